@@ -1,0 +1,148 @@
+// Shared structs and kinematics of dexmap's compute shaders, prepended to every entry-point file.
+//
+// Twin of src/kinematics.rs (f64): the functions below have the same names and do the same
+// operations in the same order, in f32. The structs mirror src/gpu/types.rs.
+
+// Fail codes; the same numbers as FailReason in src/kinematics.rs.
+const FEASIBLE: u32 = 0u;
+const NO_IK: u32 = 1u;
+const STROKE_LOW: u32 = 2u;
+const STROKE_HIGH: u32 = 3u;
+const CONE_AXIS1: u32 = 4u;
+const CONE_AXIS2: u32 = 5u;
+
+// Mirrors GpuLimb. Every vec4 uses xyz; w is padding.
+struct Limb {
+    rail_offset: vec4<f32>,   // a_i - b_i
+    rail_dir: vec4<f32>,      // d_i0
+    cone_normal1: vec4<f32>,  // n_i1
+    cone_normal2: vec4<f32>,  // n_i2
+}
+
+// Mirrors GpuDesign: one design and its voxel grid.
+struct Design {
+    limbs: array<Limb, 3>,
+    // xyz: centre of voxel (0, 0, 0); w: voxel edge length.
+    first_centre: vec4<f32>,
+    // x, y, z: voxels along each axis; w: workgroups of this design.
+    dims: vec4<u32>,
+    link: f32,
+    half_stroke: f32,
+    sin_cone: f32,
+    _pad: f32,
+}
+
+struct LimbPose {
+    d: f32,
+    link_dir: vec3<f32>,
+    reached: bool,
+}
+
+// IK of one limb: the negative root of d² - 2d(d_i0·L_i) + L_i·L_i - l² = 0.
+fn inverse_kinematics(limb: Limb, link: f32, p: vec3<f32>) -> LimbPose {
+    let leg = p - limb.rail_offset.xyz;
+    let along = dot(limb.rail_dir.xyz, leg);
+    let disc = along * along - dot(leg, leg) + link * link;
+    if (disc < 0.0) {
+        return LimbPose(0.0, vec3<f32>(0.0), false);
+    }
+    let d = along - sqrt(disc);
+    return LimbPose(d, (leg - d * limb.rail_dir.xyz) / link, true);
+}
+
+// 1/κ = sqrt(λ_min / λ_max) of the Gram matrix of the rows r0, r1, r2. λ_max from the trigonometric
+// solution of the cubic; λ_min from the invariants s2 = Σ|r_i × r_j|², s3 = (r0·(r1 × r2))², which
+// keep it accurate near a singularity (see inverse_condition in src/kinematics.rs).
+fn inverse_condition(r0: vec3<f32>, r1: vec3<f32>, r2: vec3<f32>) -> f32 {
+    let m00 = dot(r0, r0);
+    let m11 = dot(r1, r1);
+    let m22 = dot(r2, r2);
+    let m01 = dot(r0, r1);
+    let m02 = dot(r0, r2);
+    let m12 = dot(r1, r2);
+    let x01 = cross(r0, r1);
+    let x02 = cross(r0, r2);
+    let x12 = cross(r1, r2);
+    let s2 = dot(x01, x01) + dot(x02, x02) + dot(x12, x12);
+    let det = dot(r0, x12);
+    let s3 = det * det;
+
+    let q = (m00 + m11 + m22) / 3.0;
+    let b00 = m00 - q;
+    let b11 = m11 - q;
+    let b22 = m22 - q;
+    let p1 = m01 * m01 + m02 * m02 + m12 * m12;
+    let p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1;
+    if (q <= 0.0) {
+        return 0.0;
+    }
+    if (p2 <= 1e-30 * q * q) {
+        return 1.0;
+    }
+    let p = sqrt(p2 / 6.0);
+    let det_b = b00 * (b11 * b22 - m12 * m12) - m01 * (m01 * b22 - m12 * m02) + m02 * (m01 * m12 - b11 * m02);
+    let r = clamp(det_b / (2.0 * p * p * p), -1.0, 1.0);
+    let phi = acos(r) / 3.0;
+    let lambda_max = q + 2.0 * p * cos(phi);
+
+    let prod = s3 / lambda_max;
+    let sum = (s2 - prod) / lambda_max;
+    let disc = max(sum * sum - 4.0 * prod, 0.0);
+    let lambda_mid = (sum + sqrt(disc)) / 2.0;
+    var lambda_min = 0.0;
+    if (lambda_mid > 0.0) {
+        lambda_min = prod / lambda_mid;
+    }
+    return sqrt(clamp(lambda_min / lambda_max, 0.0, 1.0));
+}
+
+// Rows of c1·c2·c3·J with c_i = l_i0·d_i0: the condition number of J without dividing by c_i.
+fn scaled_jacobian_rows(des: Design, link_dirs: array<vec3<f32>, 3>) -> array<vec3<f32>, 3> {
+    let c0 = dot(link_dirs[0], des.limbs[0].rail_dir.xyz);
+    let c1 = dot(link_dirs[1], des.limbs[1].rail_dir.xyz);
+    let c2 = dot(link_dirs[2], des.limbs[2].rail_dir.xyz);
+    return array<vec3<f32>, 3>(link_dirs[0] * (c1 * c2), link_dirs[1] * (c0 * c2), link_dirs[2] * (c0 * c1));
+}
+
+struct PointResult {
+    reason: u32,
+    inv_cond: f32,
+}
+
+// The feasibility test and 1/κ at one point: reach, stroke, cones, then the scaled Jacobian rows
+// c1·c2·c3·J (no division, see scaled_jacobian_rows in src/kinematics.rs).
+fn evaluate_point(des: Design, p: vec3<f32>) -> PointResult {
+    var d: array<f32, 3>;
+    var link_dirs: array<vec3<f32>, 3>;
+    for (var i = 0u; i < 3u; i++) {
+        let pose = inverse_kinematics(des.limbs[i], des.link, p);
+        if (!pose.reached) {
+            return PointResult(NO_IK, 0.0);
+        }
+        d[i] = pose.d;
+        link_dirs[i] = pose.link_dir;
+    }
+    for (var i = 0u; i < 3u; i++) {
+        if (d[i] < -des.half_stroke) {
+            return PointResult(STROKE_LOW, 0.0);
+        }
+        if (d[i] > des.half_stroke) {
+            return PointResult(STROKE_HIGH, 0.0);
+        }
+    }
+    for (var i = 0u; i < 3u; i++) {
+        if (abs(dot(des.limbs[i].cone_normal1.xyz, link_dirs[i])) > des.sin_cone) {
+            return PointResult(CONE_AXIS1, 0.0);
+        }
+        if (abs(dot(des.limbs[i].cone_normal2.xyz, link_dirs[i])) > des.sin_cone) {
+            return PointResult(CONE_AXIS2, 0.0);
+        }
+    }
+    let rows = scaled_jacobian_rows(des, link_dirs);
+    return PointResult(FEASIBLE, inverse_condition(rows[0], rows[1], rows[2]));
+}
+
+// The linear index of a workgroup in a 2-D dispatch (more than 65535 workgroups need two dimensions).
+fn linear_workgroup(wg: vec3<u32>, count: vec3<u32>) -> u32 {
+    return wg.x + wg.y * count.x;
+}

@@ -1,0 +1,44 @@
+// Field mode: 1/κ and the fail code at every point of a sample lattice, for one design. Prepended
+// with common.wgsl. Twin of cpu::field in src/cpu.rs.
+
+// Mirrors GpuSampleGrid: point (i, j, k) = origin + i·step_x + j·step_y + k·step_z.
+struct SampleGrid {
+    origin: vec4<f32>,
+    step_x: vec4<f32>,
+    step_y: vec4<f32>,
+    step_z: vec4<f32>,
+    // x, y, z: points along each lattice axis; w: index of the first point of this dispatch.
+    dims: vec4<u32>,
+    // x: points in this dispatch.
+    count: vec4<u32>,
+}
+
+// Mirrors GpuSample.
+struct Sample {
+    inv_cond: f32,
+    reason: u32,
+}
+
+@group(0) @binding(0) var<storage, read> designs: array<Design>;
+@group(0) @binding(1) var<uniform> grid: SampleGrid;
+@group(0) @binding(2) var<storage, read_write> samples: array<Sample>;
+
+@compute @workgroup_size(256)
+fn field(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) wg_count: vec3<u32>,
+    @builtin(local_invocation_index) t: u32,
+) {
+    let n = linear_workgroup(wg, wg_count) * 256u + t;
+    if (n >= grid.count.x) {
+        return;
+    }
+    let v = grid.dims.w + n;
+    let nxy = grid.dims.x * grid.dims.y;
+    let i = v % grid.dims.x;
+    let j = (v % nxy) / grid.dims.x;
+    let k = v / nxy;
+    let p = grid.origin.xyz + f32(i) * grid.step_x.xyz + f32(j) * grid.step_y.xyz + f32(k) * grid.step_z.xyz;
+    let res = evaluate_point(designs[0], p);
+    samples[n] = Sample(res.inv_cond, res.reason);
+}

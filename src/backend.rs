@@ -1,0 +1,85 @@
+//! The seam between callers and evaluators: every caller (eval, bench, sweep, render) asks a
+//! [`Backend`] for sums or fields and does not know whether the CPU or the GPU answers.
+
+use crate::cpu::{self, Field};
+use crate::gpu::{GpuError, GpuEvaluator};
+use crate::kinematics::{FailReason, Mechanism};
+use crate::metrics::Sums;
+use crate::workspace::{SampleGrid, VoxelGrid};
+
+/// Which evaluator to use, as given by `--backend`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BackendChoice {
+    /// The GPU when an adapter exists, else the CPU (with a one-line notice; an error when CI=true).
+    Auto,
+    /// The GPU; an error when no adapter exists.
+    Gpu,
+    /// The f64 CPU reference.
+    Cpu,
+}
+
+/// An evaluator: the f64 CPU reference or a GPU device.
+pub enum Backend {
+    Cpu,
+    Gpu(Box<GpuEvaluator>),
+}
+
+/// Whether this process runs in CI, where a missing GPU adapter is an error and never a fallback.
+pub fn in_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| v == "true" || v == "1")
+}
+
+impl Backend {
+    pub fn select(choice: BackendChoice) -> Result<Backend, GpuError> {
+        match choice {
+            BackendChoice::Cpu => Ok(Backend::Cpu),
+            BackendChoice::Gpu => Ok(Backend::Gpu(Box::new(GpuEvaluator::new()?))),
+            BackendChoice::Auto => match GpuEvaluator::new() {
+                Ok(g) => Ok(Backend::Gpu(Box::new(g))),
+                Err(e) if in_ci() => Err(e),
+                Err(e) => {
+                    eprintln!("dexmap: no usable GPU adapter ({e}); using the CPU");
+                    Ok(Backend::Cpu)
+                }
+            },
+        }
+    }
+
+    /// "cpu (f64, N threads)" or "gpu: <adapter> (<backend>)".
+    pub fn name(&self) -> String {
+        match self {
+            Backend::Cpu => format!("cpu (f64, {} threads)", rayon::current_num_threads()),
+            Backend::Gpu(g) => g.name(),
+        }
+    }
+
+    pub fn is_gpu(&self) -> bool {
+        matches!(self, Backend::Gpu(_))
+    }
+
+    /// Sums over every voxel of every job.
+    pub fn reduce(&self, jobs: &[(&Mechanism, VoxelGrid)]) -> Result<Vec<Sums>, GpuError> {
+        match self {
+            Backend::Cpu => Ok(jobs.iter().map(|(m, g)| cpu::reduce(m, g)).collect()),
+            Backend::Gpu(g) => g.reduce(jobs),
+        }
+    }
+
+    /// 1/κ and the fail code at every point. A design whose home pose cannot be assembled has no
+    /// workspace at all (MODEL.md §5): every point of its field is infeasible, coded NoIk.
+    pub fn field(&self, m: &Mechanism, grid: &SampleGrid) -> Result<Field, GpuError> {
+        if m.home.is_none() {
+            let n = grid.total() as usize;
+            return Ok(Field {
+                dims: grid.dims,
+                inv_cond: vec![0.0; n],
+                reason: vec![FailReason::NoIk as u8; n],
+            });
+        }
+        match self {
+            Backend::Cpu => Ok(cpu::field(m, grid)),
+            Backend::Gpu(g) => g.field(m, grid),
+        }
+    }
+}

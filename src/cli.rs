@@ -1,0 +1,537 @@
+//! The `dexmap` command line: argument parsing, and the text and JSON each command prints.
+
+use crate::backend::{Backend, BackendChoice};
+use crate::design::{Design, DesignError, DesignInput, Located, DEFAULT_PRESET};
+use crate::evaluate::evaluate;
+use crate::gpu::adapter;
+use crate::kinematics::{
+    cone_angles, evaluate_point, forward_kinematics, inverse_kinematics_all, FailReason,
+    ForwardSolutions, Mechanism, Vec3,
+};
+use crate::metrics::{Metrics, DEFAULT_WEIGHTS};
+use crate::workspace::RESOLUTION_RANGE;
+use anyhow::Result;
+use clap::{Args, Parser, Subcommand};
+use serde_json::json;
+use std::time::Instant;
+
+/// Workspace and dexterity maps of 3-PUU translational parallel manipulators.
+#[derive(Debug, Parser)]
+#[command(name = "dexmap", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Evaluate one design: workspace volume, GDI, SUR and the mixed index on a voxel grid.
+    Eval(EvalArgs),
+    /// Inverse kinematics at a platform position: slider displacements, cone angles, feasibility.
+    Ik(IkArgs),
+    /// Forward kinematics from slider displacements: the working solution and all real ones.
+    Fk(FkArgs),
+    /// Time the evaluation of a design (after a warm-up) and print voxels per second.
+    Bench(BenchArgs),
+    /// List the GPU adapters, the one dexmap would choose, and the limits that matter here.
+    Info(InfoArgs),
+}
+
+/// A design: a preset name or TOML file, optionally with fields overridden by flags.
+#[derive(Debug, Args, Clone)]
+pub struct DesignArgs {
+    /// Preset name (paper-max-volume, paper-max-sur, linear-delta) or path of a TOML design file.
+    /// Without it and without --a/--b/--l/--alpha/--stroke, paper-max-volume is used.
+    pub design: Option<String>,
+    /// Base radius a (absolute, or a/Δd with --ratios).
+    #[arg(long, allow_hyphen_values = true)]
+    pub a: Option<f64>,
+    /// Platform radius b (absolute, or b/Δd with --ratios).
+    #[arg(long, allow_hyphen_values = true)]
+    pub b: Option<f64>,
+    /// Link length l (absolute, or l/Δd with --ratios).
+    #[arg(long, allow_hyphen_values = true)]
+    pub l: Option<f64>,
+    /// Actuator layout angle α in degrees.
+    #[arg(long, allow_hyphen_values = true)]
+    pub alpha: Option<f64>,
+    /// Twist angle θ in degrees (default 0).
+    #[arg(long, allow_hyphen_values = true)]
+    pub theta: Option<f64>,
+    /// Actuator stroke Δd (absolute).
+    #[arg(long, allow_hyphen_values = true)]
+    pub stroke: Option<f64>,
+    /// U-joint cone-angle limit η in degrees (default 20).
+    #[arg(long, allow_hyphen_values = true)]
+    pub cone: Option<f64>,
+    /// Read --a, --b and --l as multiples of the stroke.
+    #[arg(long)]
+    pub ratios: bool,
+}
+
+impl DesignArgs {
+    pub fn resolve(&self) -> Result<Design, DesignError> {
+        let flags = DesignInput {
+            name: None,
+            ratios: self.ratios,
+            a: self.a.map(Located::plain),
+            b: self.b.map(Located::plain),
+            l: self.l.map(Located::plain),
+            alpha: self.alpha.map(Located::plain),
+            theta: self.theta.map(Located::plain),
+            stroke: self.stroke.map(Located::plain),
+            cone: self.cone.map(Located::plain),
+        };
+        let any_core_flag = [self.a, self.b, self.l, self.alpha, self.stroke]
+            .iter()
+            .any(Option::is_some);
+        let base = match (&self.design, any_core_flag) {
+            (Some(name), _) => DesignInput::load(name)?,
+            (None, false) => DesignInput::load(DEFAULT_PRESET)?,
+            (None, true) => DesignInput {
+                name: Some("custom".into()),
+                ..Default::default()
+            },
+        };
+        // --ratios applies to the flags; a file states its own `ratios`.
+        let file_ratios = base.ratios;
+        let mut merged = base.overridden_by(flags);
+        if self.ratios && !file_ratios {
+            merged.ratios = true;
+        }
+        merged.validate()
+    }
+}
+
+fn parse_resolution(s: &str) -> Result<u32, String> {
+    let v: u32 = s
+        .parse()
+        .map_err(|_| format!("'{s}' is not a whole number"))?;
+    if RESOLUTION_RANGE.contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v} is out of range: res must be {}..={}",
+            RESOLUTION_RANGE.start(),
+            RESOLUTION_RANGE.end()
+        ))
+    }
+}
+
+fn parse_weight(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{s} is out of range: wd must be 0 <= wd <= 1"))
+    }
+}
+
+fn parse_triple(s: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("'{s}' must be three comma-separated numbers, like 0,0,-7"));
+    }
+    let mut out = [0.0; 3];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        let v: f64 = p.parse().map_err(|_| format!("'{p}' is not a number"))?;
+        if !v.is_finite() {
+            return Err(format!("'{p}' must be a finite number"));
+        }
+        *o = v;
+    }
+    Ok(out)
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    pub design: DesignArgs,
+    /// Voxels along the longest edge of the workspace box (8..=1024).
+    #[arg(long, default_value_t = 64, value_parser = parse_resolution)]
+    pub res: u32,
+    /// Weights w_d of the mixed index η = w_d·GDI + (1 - w_d)·SUR, comma-separated, each in [0, 1].
+    #[arg(long, value_delimiter = ',', value_parser = parse_weight, default_values_t = DEFAULT_WEIGHTS)]
+    pub wd: Vec<f64>,
+    /// Evaluator: auto (GPU if an adapter exists, else CPU), gpu, or cpu.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+    pub backend: BackendChoice,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct IkArgs {
+    #[command(flatten)]
+    pub design: DesignArgs,
+    /// Platform position x,y,z (absolute units).
+    #[arg(long, value_parser = parse_triple, allow_hyphen_values = true)]
+    pub p: [f64; 3],
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct FkArgs {
+    #[command(flatten)]
+    pub design: DesignArgs,
+    /// Slider displacements d1,d2,d3 (absolute units; the stroke is [-Δd/2, Δd/2]).
+    #[arg(long, value_parser = parse_triple, allow_hyphen_values = true)]
+    pub d: [f64; 3],
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    pub design: DesignArgs,
+    /// Voxels along the longest box edge (8..=1024).
+    #[arg(long, default_value_t = 128, value_parser = parse_resolution)]
+    pub res: u32,
+    /// Designs evaluated together in one batch (copies of the design).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub batch: u32,
+    /// Evaluator: auto, gpu, or cpu.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+    pub backend: BackendChoice,
+    /// Timed runs after the warm-up (the best is reported).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub runs: u32,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// An error that is the user's input, not the program: exit code 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct InputError(pub String);
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Eval(args) => eval(args),
+        Command::Ik(args) => ik(args),
+        Command::Fk(args) => fk(args),
+        Command::Bench(args) => bench(args),
+        Command::Info(args) => info(args),
+    }
+}
+
+/// The exit code for an error: 2 for bad input, 1 for everything else.
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    if e.downcast_ref::<DesignError>().is_some() || e.downcast_ref::<InputError>().is_some() {
+        2
+    } else {
+        1
+    }
+}
+
+fn eval(args: EvalArgs) -> Result<()> {
+    let design = args.design.resolve()?;
+    let backend = Backend::select(args.backend)?;
+    let metrics = evaluate(&backend, std::slice::from_ref(&design), args.res, &args.wd)?
+        .pop()
+        .expect("one design in, one metrics out");
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&metrics)?);
+    } else {
+        print!("{}", metrics_table(&metrics));
+    }
+    Ok(())
+}
+
+/// The human-readable table of `dexmap eval`.
+pub fn metrics_table(m: &Metrics) -> String {
+    let mut s = String::new();
+    let mut line = |k: &str, v: String| s.push_str(&format!("{k:<12} {v}\n"));
+    line("design", m.design.to_string());
+    line("backend", m.backend.clone());
+    if !m.assembled {
+        line(
+            "workspace",
+            "empty: the home pose cannot be assembled (l < |a_1 - b_1|)".into(),
+        );
+    }
+    line(
+        "grid",
+        format!(
+            "{} x {} x {} voxels of {:.5} (res {}), box [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}]{}",
+            m.dims[0],
+            m.dims[1],
+            m.dims[2],
+            m.voxel_size,
+            m.resolution,
+            m.bbox_min[0],
+            m.bbox_min[1],
+            m.bbox_min[2],
+            m.bbox_max[0],
+            m.bbox_max[1],
+            m.bbox_max[2],
+            if m.box_growths > 0 {
+                format!(" (grown {}x)", m.box_growths)
+            } else {
+                String::new()
+            }
+        ),
+    );
+    line(
+        "volume",
+        format!("V = {:.6}   V/Δd³ = {:.6}", m.volume, m.volume_per_stroke3),
+    );
+    line("GDI", format!("{:.6}", m.gdi));
+    line("max|p_z|", format!("{:.6}", m.max_abs_z));
+    line("V*", format!("{:.6}", m.robot_size));
+    line("SUR", format!("{:.6}", m.sur));
+    line(
+        "mixed",
+        m.mixed
+            .iter()
+            .map(|(w, v)| format!("w_d={w}: {v:.6}"))
+            .collect::<Vec<_>>()
+            .join("   "),
+    );
+    line(
+        "voxels",
+        format!("{} feasible of {}", m.feasible_voxels, m.total_voxels),
+    );
+    line(
+        "fails",
+        m.fail_counts
+            .iter()
+            .map(|(k, v)| format!("{k}: {v}"))
+            .collect::<Vec<_>>()
+            .join("   "),
+    );
+    line(
+        "time",
+        format!(
+            "{:.4} s   {:.1} M voxels/s",
+            m.seconds,
+            m.voxels_per_second / 1e6
+        ),
+    );
+    s
+}
+
+fn ik(args: IkArgs) -> Result<()> {
+    let design = args.design.resolve()?;
+    let m = Mechanism::new(&design);
+    let p = Vec3::from(args.p);
+    let poses = inverse_kinematics_all(&m, &p);
+    let mut reasons: Vec<Vec<&str>> = Vec::new();
+    let mut d_out = Vec::new();
+    let mut cones = Vec::new();
+    for (limb, pose) in m.limbs.iter().zip(&poses) {
+        let mut r = Vec::new();
+        match pose {
+            None => {
+                r.push(FailReason::NoIk.key());
+                d_out.push(None);
+                cones.push(None);
+            }
+            Some(pose) => {
+                if pose.d < -m.half_stroke {
+                    r.push(FailReason::StrokeLow.key());
+                }
+                if pose.d > m.half_stroke {
+                    r.push(FailReason::StrokeHigh.key());
+                }
+                let g = cone_angles(limb, &pose.link_dir);
+                if g[0].abs() > m.sin_cone.asin() {
+                    r.push(FailReason::ConeAxis1.key());
+                }
+                if g[1].abs() > m.sin_cone.asin() {
+                    r.push(FailReason::ConeAxis2.key());
+                }
+                d_out.push(Some(pose.d));
+                cones.push(Some([g[0].to_degrees(), g[1].to_degrees()]));
+            }
+        }
+        reasons.push(r);
+    }
+    let assembled = m.home.is_some();
+    let point = evaluate_point(&m, &p);
+    let feasible = assembled && point.is_ok();
+    let inv_cond = point.ok().filter(|_| assembled);
+    if args.json {
+        let v = json!({
+            "design": design,
+            "p": args.p,
+            "d": d_out,
+            "cone_angles_deg": cones,
+            "feasible": feasible,
+            "assembled": assembled,
+            "reasons": reasons,
+            "reason": if !assembled { Some("not_assembled") } else { point.err().map(FailReason::key) },
+            "inverse_condition": inv_cond,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!("design       {design}");
+        println!("p            [{}, {}, {}]", p.x, p.y, p.z);
+        for i in 0..3 {
+            let d = d_out[i].map_or("unreachable".to_string(), |d| format!("{d:.9}"));
+            let c = cones[i].map_or("-".to_string(), |c| format!("{:.4}°, {:.4}°", c[0], c[1]));
+            let r = if reasons[i].is_empty() {
+                "ok".to_string()
+            } else {
+                reasons[i].join(", ")
+            };
+            println!("limb {}       d = {d}   cone angles {c}   {r}", i + 1);
+        }
+        if !assembled {
+            println!("workspace    empty: the home pose cannot be assembled");
+        }
+        println!(
+            "feasible     {feasible}{}",
+            inv_cond.map_or(String::new(), |v| format!("   1/κ = {v:.6}"))
+        );
+    }
+    Ok(())
+}
+
+fn fk(args: FkArgs) -> Result<()> {
+    let design = args.design.resolve()?;
+    let m = Mechanism::new(&design);
+    let sol = forward_kinematics(&m, args.d);
+    let (working, solutions, reason) = match &sol {
+        ForwardSolutions::None => (None, vec![], Some("the three spheres do not meet")),
+        ForwardSolutions::Degenerate => (
+            None,
+            vec![],
+            Some("degenerate: the sphere centres are collinear, no isolated solution"),
+        ),
+        ForwardSolutions::Points(p) => (
+            sol.working(),
+            p.iter().map(|v| [v.x, v.y, v.z]).collect::<Vec<_>>(),
+            None,
+        ),
+    };
+    let in_stroke = args.d.iter().all(|d| d.abs() <= m.half_stroke);
+    let working_arr = working.map(|v| [v.x, v.y, v.z]);
+    if args.json {
+        let v = json!({
+            "design": design,
+            "d": args.d,
+            "p": working_arr,
+            "reason": reason,
+            "solutions": solutions,
+            "within_stroke": in_stroke,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!("design       {design}");
+        println!("d            [{}, {}, {}]", args.d[0], args.d[1], args.d[2]);
+        match working_arr {
+            Some(p) => println!("p            [{:.9}, {:.9}, {:.9}]", p[0], p[1], p[2]),
+            None => println!("p            none: {}", reason.unwrap_or("")),
+        }
+        for (i, s) in solutions.iter().enumerate() {
+            println!(
+                "solution {}   [{:.9}, {:.9}, {:.9}]{}",
+                i + 1,
+                s[0],
+                s[1],
+                s[2],
+                if i == 0 { "   (working: lower)" } else { "" }
+            );
+        }
+        if !in_stroke {
+            println!("note         some d_i is outside the stroke [-{0}, {0}]", m.half_stroke);
+        }
+    }
+    Ok(())
+}
+
+fn bench(args: BenchArgs) -> Result<()> {
+    let design = args.design.resolve()?;
+    let backend = Backend::select(args.backend)?;
+    let designs = vec![design.clone(); args.batch as usize];
+    // Warm-up: pipelines, caches, thread pool.
+    evaluate(&backend, &designs, args.res, &DEFAULT_WEIGHTS)?;
+    let mut best = f64::INFINITY;
+    let mut voxels = 0u64;
+    for _ in 0..args.runs {
+        let t = Instant::now();
+        let metrics = evaluate(&backend, &designs, args.res, &DEFAULT_WEIGHTS)?;
+        best = best.min(t.elapsed().as_secs_f64());
+        voxels = metrics.iter().map(|m| m.total_voxels).sum();
+    }
+    let vps = voxels as f64 / best;
+    if args.json {
+        let v = json!({
+            "design": design.name,
+            "backend": backend.name(),
+            "resolution": args.res,
+            "batch": args.batch,
+            "runs": args.runs,
+            "total_voxels": voxels,
+            "seconds": best,
+            "voxels_per_second": vps,
+            "designs_per_second": f64::from(args.batch) / best,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!("design       {}", design.name);
+        println!("backend      {}", backend.name());
+        println!(
+            "work         {} design(s) at res {}: {} voxels",
+            args.batch, args.res, voxels
+        );
+        println!("best of {}    {:.4} s", args.runs, best);
+        println!("voxels/s     {:.3e}", vps);
+    }
+    Ok(())
+}
+
+fn info(args: InfoArgs) -> Result<()> {
+    let instance = adapter::instance();
+    let adapters = adapter::all_adapters(&instance);
+    let summaries: Vec<_> = adapters.iter().map(adapter::summary).collect();
+    let chosen = adapter::choose(adapters).map(|a| adapter::summary(&a));
+    if args.json {
+        let v = json!({
+            "adapters": summaries,
+            "chosen": chosen.as_ref().ok(),
+            "error": chosen.as_ref().err().map(|e| e.to_string()),
+            "cpu_threads": rayon::current_num_threads(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    if summaries.is_empty() {
+        println!("no GPU adapters found");
+    }
+    for s in &summaries {
+        println!("adapter      {} ({}, {})", s.name, s.backend, s.device_type);
+        println!("  driver     {}", s.driver);
+        println!("  compute    {}", if s.compute { "yes" } else { "no" });
+        println!(
+            "  limits     storage binding {} MiB, buffer {} MiB, {} workgroups/dim, {} invocations/workgroup, {} KiB workgroup storage, {} storage buffers/stage",
+            s.max_storage_buffer_binding_size >> 20,
+            s.max_buffer_size >> 20,
+            s.max_compute_workgroups_per_dimension,
+            s.max_compute_invocations_per_workgroup,
+            s.max_compute_workgroup_storage_size >> 10,
+            s.max_storage_buffers_per_shader_stage
+        );
+    }
+    match chosen {
+        Ok(c) => println!("chosen       {} ({})", c.name, c.backend),
+        Err(e) => println!("chosen       none: {e}"),
+    }
+    println!("cpu threads  {}", rayon::current_num_threads());
+    Ok(())
+}

@@ -1,0 +1,90 @@
+//! The CPU evaluator: the f64 oracle. It runs the per-point test of `kinematics.rs` over a voxel
+//! grid in parallel z-slabs (rayon) and keeps only sums, so memory does not grow with the grid.
+//! Read it beside `shaders/reduce.wgsl` and `shaders/field.wgsl`.
+
+use crate::kinematics::{evaluate_point, Mechanism, Vec3};
+use crate::metrics::Sums;
+use crate::workspace::{SampleGrid, VoxelGrid};
+use rayon::prelude::*;
+
+/// The counterpart of `reduce.wgsl`: sums over every voxel of `grid`.
+///
+/// Slab partials are collected in z order and added in that order, so the result is the same on
+/// every run and thread count.
+pub fn reduce(m: &Mechanism, grid: &VoxelGrid) -> Sums {
+    let [nx, ny, nz] = grid.dims;
+    let partials: Vec<Sums> = (0..nz)
+        .into_par_iter()
+        .map(|k| {
+            let mut s = Sums::default();
+            for j in 0..ny {
+                let row = grid.centre(0, j, k);
+                for i in 0..nx {
+                    let p = Vec3::new(
+                        row.x + f64::from(i) * grid.voxel_size,
+                        row.y,
+                        row.z,
+                    );
+                    match evaluate_point(m, &p) {
+                        Ok(inv_cond) => {
+                            s.feasible += 1;
+                            s.sum_inv_cond += inv_cond;
+                            s.max_abs_z = s.max_abs_z.max(p.z.abs());
+                            if grid.on_boundary(i, j, k) {
+                                s.boundary_feasible += 1;
+                            }
+                        }
+                        Err(reason) => s.fail_counts[reason.index()] += 1,
+                    }
+                }
+            }
+            s
+        })
+        .collect();
+    partials.iter().fold(Sums::default(), |mut acc, s| {
+        acc.merge(s);
+        acc
+    })
+}
+
+/// Per-point results of field mode: 1/κ (0 where infeasible) and the fail code (0 = feasible,
+/// otherwise [`crate::kinematics::FailReason`] as u8), x fastest, then y, then z.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Field {
+    pub dims: [u32; 3],
+    pub inv_cond: Vec<f32>,
+    pub reason: Vec<u8>,
+}
+
+impl Field {
+    pub fn index(&self, i: u32, j: u32, k: u32) -> usize {
+        ((k as usize * self.dims[1] as usize) + j as usize) * self.dims[0] as usize + i as usize
+    }
+}
+
+/// The counterpart of `field.wgsl`: every sample point's 1/κ and fail code.
+pub fn field(m: &Mechanism, grid: &SampleGrid) -> Field {
+    let [nx, ny, nz] = grid.dims;
+    let rows: Vec<(Vec<f32>, Vec<u8>)> = (0..ny * nz)
+        .into_par_iter()
+        .map(|row| {
+            let (j, k) = (row % ny, row / ny);
+            (0..nx)
+                .map(|i| match evaluate_point(m, &grid.point(i, j, k)) {
+                    Ok(v) => (v as f32, 0u8),
+                    Err(r) => (0.0, r as u8),
+                })
+                .unzip()
+        })
+        .collect();
+    let mut f = Field {
+        dims: grid.dims,
+        inv_cond: Vec::with_capacity(grid.total() as usize),
+        reason: Vec::with_capacity(grid.total() as usize),
+    };
+    for (v, r) in rows {
+        f.inv_cond.extend(v);
+        f.reason.extend(r);
+    }
+    f
+}

@@ -1,0 +1,115 @@
+//! Finding a wgpu adapter: `WGPU_BACKEND` picks the backends (through wgpu's own env handling) and
+//! `WGPU_ADAPTER_NAME` a name; otherwise the most capable adapter that can run compute shaders.
+
+use super::GpuError;
+use serde::Serialize;
+
+/// What `dexmap info` shows of an adapter.
+#[derive(Debug, Clone, Serialize)]
+pub struct AdapterSummary {
+    pub name: String,
+    pub backend: String,
+    pub device_type: String,
+    pub driver: String,
+    pub compute: bool,
+    pub max_storage_buffer_binding_size: u64,
+    pub max_buffer_size: u64,
+    pub max_compute_workgroups_per_dimension: u32,
+    pub max_compute_invocations_per_workgroup: u32,
+    pub max_compute_workgroup_storage_size: u32,
+    pub max_storage_buffers_per_shader_stage: u32,
+}
+
+pub fn summary(adapter: &wgpu::Adapter) -> AdapterSummary {
+    let info = adapter.get_info();
+    let limits = adapter.limits();
+    AdapterSummary {
+        name: info.name,
+        backend: format!("{:?}", info.backend),
+        device_type: format!("{:?}", info.device_type),
+        driver: format!("{} {}", info.driver, info.driver_info).trim().to_string(),
+        compute: supports_compute(adapter),
+        max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size as u64,
+        max_buffer_size: limits.max_buffer_size,
+        max_compute_workgroups_per_dimension: limits.max_compute_workgroups_per_dimension,
+        max_compute_invocations_per_workgroup: limits.max_compute_invocations_per_workgroup,
+        max_compute_workgroup_storage_size: limits.max_compute_workgroup_storage_size,
+        max_storage_buffers_per_shader_stage: limits.max_storage_buffers_per_shader_stage,
+    }
+}
+
+fn supports_compute(adapter: &wgpu::Adapter) -> bool {
+    let caps = adapter.get_downlevel_capabilities();
+    let limits = adapter.limits();
+    caps.flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS)
+        && limits.max_compute_invocations_per_workgroup >= 256
+        && limits.max_storage_buffers_per_shader_stage >= 3
+        && limits.max_compute_workgroup_storage_size >= 16 * 1024
+}
+
+/// The instance, honouring WGPU_BACKEND and the other variables wgpu reads.
+pub fn instance() -> wgpu::Instance {
+    wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
+}
+
+/// Every adapter of the instance's backends.
+pub fn all_adapters(instance: &wgpu::Instance) -> Vec<wgpu::Adapter> {
+    pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()))
+}
+
+fn rank(adapter: &wgpu::Adapter) -> (u8, u8) {
+    let info = adapter.get_info();
+    let kind = match info.device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    };
+    let backend = match info.backend {
+        wgpu::Backend::Vulkan | wgpu::Backend::Metal | wgpu::Backend::Dx12 => 0,
+        _ => 1,
+    };
+    (kind, backend)
+}
+
+/// The adapter dexmap uses: the first whose name contains WGPU_ADAPTER_NAME (case-insensitive)
+/// when that is set, else the best-ranked adapter that can run the compute shaders.
+pub fn choose(adapters: Vec<wgpu::Adapter>) -> Result<wgpu::Adapter, GpuError> {
+    let names: Vec<String> = adapters
+        .iter()
+        .map(|a| {
+            let i = a.get_info();
+            format!("{} ({:?})", i.name, i.backend)
+        })
+        .collect();
+    let mut usable: Vec<wgpu::Adapter> = adapters.into_iter().filter(supports_compute).collect();
+    if let Ok(wanted) = std::env::var("WGPU_ADAPTER_NAME") {
+        let wanted_lower = wanted.to_lowercase();
+        return usable
+            .into_iter()
+            .find(|a| a.get_info().name.to_lowercase().contains(&wanted_lower))
+            .ok_or_else(|| {
+                GpuError::NoAdapter(format!(
+                    "no adapter with compute support matches WGPU_ADAPTER_NAME={wanted}; found: {}",
+                    list_or_none(&names)
+                ))
+            });
+    }
+    usable.sort_by_key(rank);
+    usable.into_iter().next().ok_or_else(|| {
+        GpuError::NoAdapter(format!(
+            "no adapter with compute shaders was found (adapters seen: {}); on Debian, \
+             `apt-get install mesa-vulkan-drivers` gives the lavapipe software adapter",
+            list_or_none(&names)
+        ))
+    })
+}
+
+fn list_or_none(names: &[String]) -> String {
+    if names.is_empty() {
+        "none".into()
+    } else {
+        names.join(", ")
+    }
+}

@@ -1,0 +1,450 @@
+//! The GPU evaluator: wgpu compute over the voxel grids of many designs in one dispatch (reduce
+//! mode), and per-point results for renders (field mode). Same maths as `cpu.rs`, in f32.
+
+pub mod adapter;
+pub mod types;
+
+use crate::cpu::Field;
+use crate::kinematics::Mechanism;
+use crate::metrics::Sums;
+use crate::workspace::{SampleGrid, VoxelGrid};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+use types::*;
+use wgpu::util::DeviceExt;
+
+const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
+const REDUCE_WGSL: &str = include_str!("../../shaders/reduce.wgsl");
+const FIELD_WGSL: &str = include_str!("../../shaders/field.wgsl");
+
+/// Threads per workgroup and voxels per thread in `reduce.wgsl`.
+pub const WORKGROUP_SIZE: u32 = 256;
+pub const VOXELS_PER_WORKGROUP: u64 = 256 * 8;
+/// Upper bound on the workgroups of one reduce dispatch: keeps the partials buffer (40 bytes a
+/// workgroup) at 10 MiB, so that memory stays flat however many designs a sweep has.
+const MAX_WORKGROUPS_PER_DISPATCH: u64 = 1 << 18;
+/// Upper bound on the designs of one dispatch.
+const MAX_DESIGNS_PER_DISPATCH: usize = 1 << 14;
+/// Upper bound on the points of one field dispatch.
+const MAX_SAMPLES_PER_DISPATCH: u64 = 1 << 22;
+
+/// GPU failures, each reported as an error rather than a panic or a hang.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    /// No usable adapter (or none matching WGPU_ADAPTER_NAME).
+    #[error("{0}")]
+    NoAdapter(String),
+    /// The adapter refused to create a device.
+    #[error("could not create a device on {adapter}: {message}")]
+    RequestDevice { adapter: String, message: String },
+    /// wgpu reported a validation error (a bug in dexmap, or a limit it did not respect).
+    #[error("GPU validation error: {0}")]
+    Validation(String),
+    /// The device ran out of memory.
+    #[error("GPU out of memory: {0}")]
+    OutOfMemory(String),
+    /// Another error reported by wgpu.
+    #[error("GPU internal error: {0}")]
+    Internal(String),
+    /// The device was lost (driver reset, GPU removed).
+    #[error("GPU device lost: {0}")]
+    DeviceLost(String),
+    /// The GPU did not finish in time.
+    #[error("GPU work did not finish within {0} s (set DEXMAP_GPU_TIMEOUT to wait longer)")]
+    Timeout(u64),
+    /// Reading results back failed.
+    #[error("could not read GPU results back: {0}")]
+    Readback(String),
+}
+
+impl From<wgpu::Error> for GpuError {
+    fn from(e: wgpu::Error) -> Self {
+        match e {
+            wgpu::Error::OutOfMemory { .. } => GpuError::OutOfMemory(e.to_string()),
+            wgpu::Error::Validation { description, .. } => GpuError::Validation(description),
+            wgpu::Error::Internal { description, .. } => GpuError::Internal(description),
+        }
+    }
+}
+
+/// A device with the two compute pipelines.
+pub struct GpuEvaluator {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    info: wgpu::AdapterInfo,
+    limits: wgpu::Limits,
+    reduce_pipeline: wgpu::ComputePipeline,
+    field_pipeline: wgpu::ComputePipeline,
+    /// Set by the device-lost callback and by errors outside any error scope.
+    fault: Arc<Mutex<Option<String>>>,
+    timeout: Duration,
+}
+
+/// Runs `f` inside out-of-memory and validation error scopes and returns the first error.
+fn scoped<T>(device: &wgpu::Device, f: impl FnOnce() -> T) -> Result<T, GpuError> {
+    let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let out = f();
+    let v = pollster::block_on(validation.pop());
+    let o = pollster::block_on(oom.pop());
+    match v.or(o) {
+        Some(e) => Err(e.into()),
+        None => Ok(out),
+    }
+}
+
+impl GpuEvaluator {
+    /// Opens the adapter chosen by [`adapter::choose`].
+    pub fn new() -> Result<GpuEvaluator, GpuError> {
+        let instance = adapter::instance();
+        let chosen = adapter::choose(adapter::all_adapters(&instance))?;
+        Self::on(chosen)
+    }
+
+    /// Opens a given adapter.
+    pub fn on(adapter: wgpu::Adapter) -> Result<GpuEvaluator, GpuError> {
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("dexmap"),
+            required_features: wgpu::Features::empty(),
+            required_limits: limits.clone(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| GpuError::RequestDevice {
+            adapter: info.name.clone(),
+            message: e.to_string(),
+        })?;
+        let fault = Arc::new(Mutex::new(None));
+        {
+            let fault = fault.clone();
+            device.set_device_lost_callback(move |reason, message| {
+                *fault.lock().unwrap() = Some(format!("{reason:?}: {message}"));
+            });
+        }
+        {
+            let fault = fault.clone();
+            device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+                fault.lock().unwrap().get_or_insert(e.to_string());
+            }));
+        }
+        let pipeline = |source: &str, entry: &str| {
+            scoped(&device, || {
+                let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(entry),
+                    source: wgpu::ShaderSource::Wgsl(format!("{COMMON_WGSL}\n{source}").into()),
+                });
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(entry),
+                    layout: None,
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            })
+        };
+        let reduce_pipeline = pipeline(REDUCE_WGSL, "reduce")?;
+        let field_pipeline = pipeline(FIELD_WGSL, "field")?;
+        let timeout = std::env::var("DEXMAP_GPU_TIMEOUT")
+            .ok()
+            .and_then(|s| s.parse::<u64>().ok())
+            .unwrap_or(600);
+        Ok(GpuEvaluator {
+            device,
+            queue,
+            info,
+            limits,
+            reduce_pipeline,
+            field_pipeline,
+            fault,
+            timeout: Duration::from_secs(timeout),
+        })
+    }
+
+    /// "gpu: <adapter name> (<backend>)", as reported in the JSON `backend` key.
+    pub fn name(&self) -> String {
+        format!("gpu: {} ({:?})", self.info.name, self.info.backend)
+    }
+
+    pub fn info(&self) -> &wgpu::AdapterInfo {
+        &self.info
+    }
+
+    fn check_fault(&self) -> Result<(), GpuError> {
+        match self.fault.lock().unwrap().take() {
+            Some(m) => Err(GpuError::DeviceLost(m)),
+            None => Ok(()),
+        }
+    }
+
+    /// Largest number of workgroups one reduce dispatch may have on this device.
+    pub fn max_workgroups_per_dispatch(&self) -> u64 {
+        let by_binding = u64::from(self.limits.max_storage_buffer_binding_size)
+            .min(self.limits.max_buffer_size)
+            / std::mem::size_of::<GpuPartial>() as u64;
+        let dim = u64::from(self.limits.max_compute_workgroups_per_dimension);
+        MAX_WORKGROUPS_PER_DISPATCH.min(by_binding).min(dim * dim)
+    }
+
+    /// Sums over every voxel of every (mechanism, grid) job. Jobs are packed into dispatches of at
+    /// most [`Self::max_workgroups_per_dispatch`] workgroups; a job larger than that is split.
+    /// Each job's partials are added in f64 in the order of its own workgroups, so the result does
+    /// not depend on how the batch was packed.
+    pub fn reduce(&self, jobs: &[(&Mechanism, VoxelGrid)]) -> Result<Vec<Sums>, GpuError> {
+        self.reduce_with_limit(jobs, self.max_workgroups_per_dispatch())
+    }
+
+    /// [`Self::reduce`] with a smaller dispatch size, so that tests can force the splitting.
+    pub fn reduce_with_limit(
+        &self,
+        jobs: &[(&Mechanism, VoxelGrid)],
+        max_workgroups: u64,
+    ) -> Result<Vec<Sums>, GpuError> {
+        let max_designs = MAX_DESIGNS_PER_DISPATCH.min(
+            (u64::from(self.limits.max_storage_buffer_binding_size)
+                / std::mem::size_of::<GpuDesign>() as u64) as usize,
+        );
+        let mut sums = vec![Sums::default(); jobs.len()];
+        let mut batch = Batch::default();
+        for (index, (m, grid)) in jobs.iter().enumerate() {
+            let total_wg = grid.total().div_ceil(VOXELS_PER_WORKGROUP);
+            let mut done = 0u64;
+            while done < total_wg {
+                if batch.workgroups == max_workgroups || batch.designs.len() == max_designs {
+                    self.run_batch(&batch, &mut sums)?;
+                    batch = Batch::default();
+                }
+                let take = (total_wg - done).min(max_workgroups - batch.workgroups);
+                if batch.job_of.last() != Some(&index) {
+                    batch
+                        .designs
+                        .push(GpuDesign::new(m, Some(grid), total_wg as u32));
+                    batch.job_of.push(index);
+                }
+                batch.segments.push(GpuSegment {
+                    design: (batch.designs.len() - 1) as u32,
+                    first_workgroup: batch.workgroups as u32,
+                    workgroup_offset: done as u32,
+                    _pad: 0,
+                });
+                batch.workgroups += take;
+                done += take;
+            }
+        }
+        if batch.workgroups > 0 {
+            self.run_batch(&batch, &mut sums)?;
+        }
+        Ok(sums)
+    }
+
+    fn dispatch_size(&self, workgroups: u64) -> (u32, u32) {
+        let max = u64::from(self.limits.max_compute_workgroups_per_dimension);
+        let x = workgroups.min(max);
+        (x as u32, workgroups.div_ceil(x.max(1)) as u32)
+    }
+
+    fn run_batch(&self, batch: &Batch, sums: &mut [Sums]) -> Result<(), GpuError> {
+        let partial_bytes = batch.workgroups * std::mem::size_of::<GpuPartial>() as u64;
+        let (staging, submission) = scoped(&self.device, || {
+            let designs = self.storage("designs", bytemuck::cast_slice(&batch.designs));
+            let segments = self.storage("segments", bytemuck::cast_slice(&batch.segments));
+            let params = self
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("reduce params"),
+                    contents: bytemuck::bytes_of(&GpuReduceParams {
+                        segment_count: batch.segments.len() as u32,
+                        workgroup_count: batch.workgroups as u32,
+                        _pad: [0; 2],
+                    }),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                });
+            let partials = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("partials"),
+                size: partial_bytes,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            let bind = self.bind_group(
+                &self.reduce_pipeline,
+                &[&designs, &segments, &partials, &params],
+            );
+            let (x, y) = self.dispatch_size(batch.workgroups);
+            self.submit(&self.reduce_pipeline, &bind, (x, y), &partials, partial_bytes)
+        })?;
+        let bytes = self.read(&staging, submission)?;
+        let partials: &[GpuPartial] = bytemuck::cast_slice(&bytes);
+        for (s, seg) in batch.segments.iter().enumerate() {
+            let end = batch
+                .segments
+                .get(s + 1)
+                .map_or(batch.workgroups as usize, |n| n.first_workgroup as usize);
+            let out = &mut sums[batch.job_of[seg.design as usize]];
+            for p in &partials[seg.first_workgroup as usize..end] {
+                out.merge(&Sums {
+                    feasible: u64::from(p.feasible),
+                    sum_inv_cond: f64::from(p.sum_inv_cond),
+                    max_abs_z: f64::from(p.max_abs_z),
+                    fail_counts: p.fails.map(u64::from),
+                    boundary_feasible: u64::from(p.boundary_feasible),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// 1/κ and the fail code at every point of `grid`, for one design.
+    pub fn field(&self, m: &Mechanism, grid: &SampleGrid) -> Result<Field, GpuError> {
+        let total = grid.total();
+        let mut field = Field {
+            dims: grid.dims,
+            inv_cond: Vec::with_capacity(total as usize),
+            reason: Vec::with_capacity(total as usize),
+        };
+        let max = MAX_SAMPLES_PER_DISPATCH.min(
+            u64::from(self.limits.max_storage_buffer_binding_size)
+                / std::mem::size_of::<GpuSample>() as u64,
+        );
+        let mut first = 0u64;
+        while first < total {
+            let count = (total - first).min(max);
+            let bytes = count * std::mem::size_of::<GpuSample>() as u64;
+            let (staging, submission) = scoped(&self.device, || {
+                let designs = self.storage(
+                    "field design",
+                    bytemuck::bytes_of(&GpuDesign::new(m, None, 0)),
+                );
+                let uniform = self
+                    .device
+                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some("sample grid"),
+                        contents: bytemuck::bytes_of(&GpuSampleGrid::new(
+                            grid,
+                            first as u32,
+                            count as u32,
+                        )),
+                        usage: wgpu::BufferUsages::UNIFORM,
+                    });
+                let samples = self.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("samples"),
+                    size: bytes,
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                    mapped_at_creation: false,
+                });
+                let bind = self.bind_group(&self.field_pipeline, &[&designs, &uniform, &samples]);
+                let (x, y) = self.dispatch_size(count.div_ceil(u64::from(WORKGROUP_SIZE)));
+                self.submit(&self.field_pipeline, &bind, (x, y), &samples, bytes)
+            })?;
+            let data = self.read(&staging, submission)?;
+            for s in bytemuck::cast_slice::<u8, GpuSample>(&data) {
+                field.inv_cond.push(s.inv_cond);
+                field.reason.push(s.reason as u8);
+            }
+            first += count;
+        }
+        Ok(field)
+    }
+
+    fn storage(&self, label: &str, contents: &[u8]) -> wgpu::Buffer {
+        self.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage: wgpu::BufferUsages::STORAGE,
+            })
+    }
+
+    fn bind_group(&self, pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &entries,
+        })
+    }
+
+    /// Records one dispatch and the copy of `output` into a fresh staging buffer, and submits.
+    fn submit(
+        &self,
+        pipeline: &wgpu::ComputePipeline,
+        bind: &wgpu::BindGroup,
+        (x, y): (u32, u32),
+        output: &wgpu::Buffer,
+        bytes: u64,
+    ) -> (wgpu::Buffer, wgpu::SubmissionIndex) {
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("staging"),
+            size: bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: None,
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, bind, &[]);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+        encoder.copy_buffer_to_buffer(output, 0, &staging, 0, bytes);
+        let submission = self.queue.submit([encoder.finish()]);
+        (staging, submission)
+    }
+
+    /// Waits for a submission (with a timeout) and copies the staging buffer out.
+    fn read(
+        &self,
+        staging: &wgpu::Buffer,
+        submission: wgpu::SubmissionIndex,
+    ) -> Result<Vec<u8>, GpuError> {
+        let (tx, rx) = std::sync::mpsc::channel();
+        staging.map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(submission),
+                timeout: Some(self.timeout),
+            })
+            .map_err(|e| match e {
+                wgpu::PollError::Timeout => GpuError::Timeout(self.timeout.as_secs()),
+                other => GpuError::Readback(other.to_string()),
+            })?;
+        self.check_fault()?;
+        match rx.recv_timeout(Duration::from_secs(5)) {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(GpuError::Readback(e.to_string())),
+            Err(_) => return Err(GpuError::Readback("the buffer was never mapped".into())),
+        }
+        let data = staging
+            .get_mapped_range(..)
+            .map_err(|e| GpuError::Readback(e.to_string()))?
+            .to_vec();
+        staging.unmap();
+        Ok(data)
+    }
+}
+
+/// One dispatch's worth of designs and segments.
+#[derive(Default)]
+struct Batch {
+    designs: Vec<GpuDesign>,
+    /// The job each design of the batch belongs to.
+    job_of: Vec<usize>,
+    segments: Vec<GpuSegment>,
+    workgroups: u64,
+}

@@ -1,0 +1,152 @@
+//! Host structs that cross to the GPU, each the mirror of one WGSL struct (`shaders/*.wgsl`).
+//! WGSL lays a `vec4<f32>` on 16 bytes; every padding field is explicit and every size is checked
+//! at compile time.
+
+use crate::kinematics::{Limb, Mechanism};
+use crate::workspace::{SampleGrid, VoxelGrid};
+use bytemuck::{Pod, Zeroable};
+
+fn vec4(v: &crate::kinematics::Vec3) -> [f32; 4] {
+    [v.x as f32, v.y as f32, v.z as f32, 0.0]
+}
+
+/// Mirrors `Limb` in `common.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuLimb {
+    pub rail_offset: [f32; 4],
+    pub rail_dir: [f32; 4],
+    pub cone_normal1: [f32; 4],
+    pub cone_normal2: [f32; 4],
+}
+
+/// Mirrors `Design` in `common.wgsl`: one design and its voxel grid.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuDesign {
+    pub limbs: [GpuLimb; 3],
+    /// xyz: centre of voxel (0, 0, 0); w: voxel edge.
+    pub first_centre: [f32; 4],
+    /// Voxels along x, y, z; w: workgroups of this design.
+    pub dims: [u32; 4],
+    pub link: f32,
+    pub half_stroke: f32,
+    pub sin_cone: f32,
+    pub _pad: f32,
+}
+
+/// Mirrors `Segment` in `reduce.wgsl`: a run of one design's workgroups in a dispatch.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuSegment {
+    pub design: u32,
+    pub first_workgroup: u32,
+    pub workgroup_offset: u32,
+    pub _pad: u32,
+}
+
+/// Mirrors `Partial` in `reduce.wgsl`: one workgroup's sums.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuPartial {
+    pub feasible: u32,
+    pub boundary_feasible: u32,
+    pub sum_inv_cond: f32,
+    pub max_abs_z: f32,
+    pub fails: [u32; 5],
+    pub _pad: u32,
+}
+
+/// Mirrors `ReduceParams` in `reduce.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuReduceParams {
+    pub segment_count: u32,
+    pub workgroup_count: u32,
+    pub _pad: [u32; 2],
+}
+
+/// Mirrors `SampleGrid` in `field.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuSampleGrid {
+    pub origin: [f32; 4],
+    pub step_x: [f32; 4],
+    pub step_y: [f32; 4],
+    pub step_z: [f32; 4],
+    /// Points along each lattice axis; w: index of the first point of this dispatch.
+    pub dims: [u32; 4],
+    /// x: points in this dispatch.
+    pub count: [u32; 4],
+}
+
+/// Mirrors `Sample` in `field.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuSample {
+    pub inv_cond: f32,
+    pub reason: u32,
+}
+
+const _: () = assert!(std::mem::size_of::<GpuLimb>() == 64);
+const _: () = assert!(std::mem::size_of::<GpuDesign>() == 240);
+const _: () = assert!(std::mem::size_of::<GpuSegment>() == 16);
+const _: () = assert!(std::mem::size_of::<GpuPartial>() == 40);
+const _: () = assert!(std::mem::size_of::<GpuReduceParams>() == 16);
+const _: () = assert!(std::mem::size_of::<GpuSampleGrid>() == 96);
+const _: () = assert!(std::mem::size_of::<GpuSample>() == 8);
+
+impl GpuLimb {
+    fn new(limb: &Limb) -> Self {
+        GpuLimb {
+            rail_offset: vec4(&limb.rail_offset),
+            rail_dir: vec4(&limb.rail_dir),
+            cone_normal1: vec4(&limb.cone_normal1),
+            cone_normal2: vec4(&limb.cone_normal2),
+        }
+    }
+}
+
+impl GpuDesign {
+    /// A design with its grid; for field mode the grid fields are unused (pass None).
+    pub fn new(m: &Mechanism, grid: Option<&VoxelGrid>, workgroups: u32) -> Self {
+        let (first_centre, dims) = match grid {
+            Some(g) => {
+                let h = g.voxel_size;
+                (
+                    [
+                        (g.origin[0] + 0.5 * h) as f32,
+                        (g.origin[1] + 0.5 * h) as f32,
+                        (g.origin[2] + 0.5 * h) as f32,
+                        h as f32,
+                    ],
+                    [g.dims[0], g.dims[1], g.dims[2], workgroups],
+                )
+            }
+            None => ([0.0; 4], [0; 4]),
+        };
+        GpuDesign {
+            limbs: m.limbs.each_ref().map(GpuLimb::new),
+            first_centre,
+            dims,
+            link: m.link as f32,
+            half_stroke: m.half_stroke as f32,
+            sin_cone: m.sin_cone as f32,
+            _pad: 0.0,
+        }
+    }
+}
+
+impl GpuSampleGrid {
+    pub fn new(g: &SampleGrid, first: u32, count: u32) -> Self {
+        let v = |a: [f64; 3]| [a[0] as f32, a[1] as f32, a[2] as f32, 0.0];
+        GpuSampleGrid {
+            origin: v(g.origin),
+            step_x: v(g.steps[0]),
+            step_y: v(g.steps[1]),
+            step_z: v(g.steps[2]),
+            dims: [g.dims[0], g.dims[1], g.dims[2], first],
+            count: [count, 0, 0, 0],
+        }
+    }
+}

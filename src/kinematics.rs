@@ -1,0 +1,413 @@
+//! The f64 reference kinematics of MODEL.md §2–§5: inverse and forward kinematics, the Jacobian and
+//! its inverse condition number 1/κ, the U-joint cone angles, and the per-point feasibility test.
+//!
+//! Read it beside `shaders/common.wgsl`: the functions there have the same names and do the same
+//! operations in the same order, in f32.
+
+use crate::design::Design;
+use nalgebra::{Matrix3, Vector3};
+use serde::Serialize;
+
+pub type Vec3 = Vector3<f64>;
+
+/// Why a point is not in the workspace. A voxel is given the first failing check in the order
+/// reach (all limbs), stroke (limb by limb), cones (limb by limb, axis 1 before axis 2); the numeric
+/// value is the code the GPU writes (0 means feasible).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailReason {
+    /// The IK discriminant is negative: the limb cannot reach the point at any slider position.
+    NoIk = 1,
+    /// The slider would have to go below -Δd/2.
+    StrokeLow = 2,
+    /// The slider would have to go above +Δd/2.
+    StrokeHigh = 3,
+    /// The U-joint angle about the first axis exceeds η.
+    ConeAxis1 = 4,
+    /// The U-joint angle about the second axis exceeds η.
+    ConeAxis2 = 5,
+}
+
+impl FailReason {
+    pub const ALL: [FailReason; 5] = [
+        FailReason::NoIk,
+        FailReason::StrokeLow,
+        FailReason::StrokeHigh,
+        FailReason::ConeAxis1,
+        FailReason::ConeAxis2,
+    ];
+
+    /// Snake-case name used in JSON keys and legends.
+    pub fn key(self) -> &'static str {
+        match self {
+            FailReason::NoIk => "no_ik",
+            FailReason::StrokeLow => "stroke_low",
+            FailReason::StrokeHigh => "stroke_high",
+            FailReason::ConeAxis1 => "cone_axis1",
+            FailReason::ConeAxis2 => "cone_axis2",
+        }
+    }
+
+    /// The reason for a GPU code (1..=5); 0 and other codes give None.
+    pub fn from_code(code: u32) -> Option<FailReason> {
+        FailReason::ALL.get((code as usize).wrapping_sub(1)).copied()
+    }
+
+    /// Index into per-reason count arrays.
+    pub fn index(self) -> usize {
+        self as usize - 1
+    }
+}
+
+/// One limb's fixed geometry, with everything that does not depend on the platform position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limb {
+    /// a_i - b_i: the sphere centre e_i at mid-stroke, so that L_i = p - rail_offset.
+    pub rail_offset: Vec3,
+    /// d_i0: unit vector along the rail, pointing down/inward.
+    pub rail_dir: Vec3,
+    /// t_i: the tangential unit vector of the limb.
+    pub tangent: Vec3,
+    /// h_i: unit link direction at the home pose.
+    pub home_dir: Vec3,
+    /// n_i1: unit normal of cone plane 1 (the vertical plane through h_i).
+    pub cone_normal1: Vec3,
+    /// n_i2 = n_i1 × h_i: unit normal of cone plane 2.
+    pub cone_normal2: Vec3,
+}
+
+/// A design turned into the vectors of MODEL.md §1 and the cone planes of §5.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mechanism {
+    pub limbs: [Limb; 3],
+    /// Link length l.
+    pub link: f64,
+    /// Δd / 2.
+    pub half_stroke: f64,
+    /// sin η: the cone test compares |n·l_i0| with it instead of taking asin.
+    pub sin_cone: f64,
+    /// The home pose (platform on the z-axis, every slider at d = 0, lower FK solution), or None
+    /// when it cannot be assembled; such a design has an empty workspace.
+    pub home: Option<Vec3>,
+}
+
+/// The solution of one limb's inverse kinematics at a point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimbPose {
+    /// Slider displacement d_i.
+    pub d: f64,
+    /// l_i0: unit link direction from C_i to B_i.
+    pub link_dir: Vec3,
+}
+
+impl Mechanism {
+    pub fn new(design: &Design) -> Mechanism {
+        let alpha = design.alpha_deg.to_radians();
+        let theta = design.theta_deg.to_radians();
+        let mut limbs = [Limb {
+            rail_offset: Vec3::zeros(),
+            rail_dir: Vec3::zeros(),
+            tangent: Vec3::zeros(),
+            home_dir: Vec3::zeros(),
+            cone_normal1: Vec3::zeros(),
+            cone_normal2: Vec3::zeros(),
+        }; 3];
+        for (i, limb) in limbs.iter_mut().enumerate() {
+            let phi = (i as f64 * 120.0).to_radians();
+            let beta = theta + phi;
+            let a_i = design.a * Vec3::new(phi.cos(), phi.sin(), 0.0);
+            let b_i = design.b * Vec3::new(beta.cos(), beta.sin(), 0.0);
+            limb.rail_offset = a_i - b_i;
+            limb.rail_dir = Vec3::new(
+                -alpha.cos() * phi.cos(),
+                -alpha.cos() * phi.sin(),
+                -alpha.sin(),
+            );
+            limb.tangent = Vec3::new(-phi.sin(), phi.cos(), 0.0);
+        }
+        // At d = 0 the three sphere centres a_i - b_i are a 120°-symmetric triangle in z = 0 (for
+        // any θ), so the lower FK solution lies on the z-axis: p = (0, 0, -sqrt(l² - |a_1 - b_1|²)).
+        // This closed form also covers a = b, θ = 0, where the spheres coincide and FK is degenerate.
+        let r2 = limbs[0].rail_offset.norm_squared();
+        let home_z2 = design.l * design.l - r2;
+        let home = (home_z2 >= 0.0).then(|| Vec3::new(0.0, 0.0, -home_z2.sqrt()));
+        for limb in &mut limbs {
+            let h = match home {
+                Some(p) => (p - limb.rail_offset) / design.l,
+                None => -Vec3::z(),
+            };
+            let n1 = Vec3::z().cross(&h);
+            let n1 = if n1.norm() < 1e-12 {
+                limb.tangent
+            } else {
+                n1.normalize()
+            };
+            limb.home_dir = h;
+            limb.cone_normal1 = n1;
+            limb.cone_normal2 = n1.cross(&h);
+        }
+        Mechanism {
+            limbs,
+            link: design.l,
+            half_stroke: design.stroke / 2.0,
+            sin_cone: design.cone_deg.to_radians().sin(),
+            home,
+        }
+    }
+}
+
+/// IK of one limb (MODEL.md §2): the negative root of d² - 2d(d_i0·L_i) + L_i·L_i - l² = 0, or None
+/// when the discriminant is negative.
+pub fn inverse_kinematics(limb: &Limb, link: f64, p: &Vec3) -> Option<LimbPose> {
+    let leg = p - limb.rail_offset;
+    let along = limb.rail_dir.dot(&leg);
+    let disc = along * along - leg.dot(&leg) + link * link;
+    if disc < 0.0 {
+        return None;
+    }
+    let d = along - disc.sqrt();
+    Some(LimbPose {
+        d,
+        link_dir: (leg - d * limb.rail_dir) / link,
+    })
+}
+
+/// IK of all three limbs.
+pub fn inverse_kinematics_all(m: &Mechanism, p: &Vec3) -> [Option<LimbPose>; 3] {
+    m.limbs.map(|limb| inverse_kinematics(&limb, m.link, p))
+}
+
+/// The real solutions of the forward kinematics (MODEL.md §3).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ForwardSolutions {
+    /// No real solution: the three spheres do not meet.
+    None,
+    /// One or two solutions, sorted by increasing z; the first is the working one.
+    Points(Vec<Vec3>),
+    /// The sphere centres are collinear (or coincide): no isolated solutions.
+    Degenerate,
+}
+
+impl ForwardSolutions {
+    /// The working solution: the one with the smaller p_z.
+    pub fn working(&self) -> Option<Vec3> {
+        match self {
+            ForwardSolutions::Points(v) => v.first().copied(),
+            _ => None,
+        }
+    }
+}
+
+/// Forward kinematics in the robust form of MODEL.md §3.2: the line where the two radical planes
+/// meet, p = e_1 + x0 + s n with n = (e_2 - e_1) × (e_3 - e_1), intersected with the first sphere.
+pub fn forward_kinematics(m: &Mechanism, d: [f64; 3]) -> ForwardSolutions {
+    let e: [Vec3; 3] = std::array::from_fn(|i| m.limbs[i].rail_offset + d[i] * m.limbs[i].rail_dir);
+    let u = e[1] - e[0];
+    let v = e[2] - e[0];
+    let n = u.cross(&v);
+    let n2 = n.norm_squared();
+    let scale2 = u.norm_squared().max(v.norm_squared());
+    if n2 <= 1e-24 * scale2 * scale2 || scale2 == 0.0 {
+        return ForwardSolutions::Degenerate;
+    }
+    // x0 is the point of both radical planes (x·u = |u|²/2, x·v = |v|²/2) in the plane of u and v.
+    let x0 = (u.norm_squared() / 2.0 * v.cross(&n) + v.norm_squared() / 2.0 * n.cross(&u)) / n2;
+    let rest = m.link * m.link - x0.norm_squared();
+    if rest < -1e-12 * m.link * m.link {
+        return ForwardSolutions::None;
+    }
+    let s = rest.max(0.0).sqrt();
+    let nu = n / n2.sqrt();
+    let centre = e[0] + x0;
+    if s == 0.0 {
+        return ForwardSolutions::Points(vec![centre]);
+    }
+    let mut pts = vec![centre + s * nu, centre - s * nu];
+    pts.sort_by(|p, q| p.z.total_cmp(&q.z));
+    ForwardSolutions::Points(pts)
+}
+
+/// The Jacobian J = J_q⁻¹ J_x of MODEL.md §4 (q̇ = J ẋ); None where some l_i0·d_i0 = 0.
+pub fn jacobian(m: &Mechanism, poses: &[LimbPose; 3]) -> Option<Matrix3<f64>> {
+    let mut j = Matrix3::zeros();
+    for i in 0..3 {
+        let c = poses[i].link_dir.dot(&m.limbs[i].rail_dir);
+        if c == 0.0 {
+            return None;
+        }
+        j.set_row(i, &(poses[i].link_dir / c).transpose());
+    }
+    Some(j)
+}
+
+/// Rows of c1·c2·c3·J, where c_i = l_i0·d_i0: the same condition number as J (κ is scale free) but
+/// no division, so that c_i → 0 gives rank loss (1/κ → 0) instead of an infinity.
+pub fn scaled_jacobian_rows(m: &Mechanism, link_dirs: &[Vec3; 3]) -> [Vec3; 3] {
+    let c0 = link_dirs[0].dot(&m.limbs[0].rail_dir);
+    let c1 = link_dirs[1].dot(&m.limbs[1].rail_dir);
+    let c2 = link_dirs[2].dot(&m.limbs[2].rail_dir);
+    [
+        link_dirs[0] * (c1 * c2),
+        link_dirs[1] * (c0 * c2),
+        link_dirs[2] * (c0 * c1),
+    ]
+}
+
+/// 1/κ = sqrt(λ_min / λ_max) of the Gram matrix G = R Rᵀ of the rows R, in closed form.
+///
+/// λ_max comes from the trigonometric solution of the characteristic cubic (accurate relative to
+/// itself). λ_min is not taken from the same formula, which loses it to cancellation near a
+/// singularity; it comes from the invariants, each computed without cancellation:
+/// s2 = λ1λ2 + λ1λ3 + λ2λ3 = Σ |r_i × r_j|² and s3 = λ1λ2λ3 = (r_1·(r_2 × r_3))². Then
+/// λ_mid + λ_min = (s2 - s3/λ_max)/λ_max and λ_mid λ_min = s3/λ_max, a quadratic solved stably.
+pub fn inverse_condition(rows: &[Vec3; 3]) -> f64 {
+    let [r0, r1, r2] = rows;
+    let m00 = r0.dot(r0);
+    let m11 = r1.dot(r1);
+    let m22 = r2.dot(r2);
+    let m01 = r0.dot(r1);
+    let m02 = r0.dot(r2);
+    let m12 = r1.dot(r2);
+    let x01 = r0.cross(r1);
+    let x02 = r0.cross(r2);
+    let x12 = r1.cross(r2);
+    let s2 = x01.dot(&x01) + x02.dot(&x02) + x12.dot(&x12);
+    let det = r0.dot(&x12);
+    let s3 = det * det;
+
+    let q = (m00 + m11 + m22) / 3.0;
+    let b00 = m00 - q;
+    let b11 = m11 - q;
+    let b22 = m22 - q;
+    let p1 = m01 * m01 + m02 * m02 + m12 * m12;
+    let p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1;
+    if q <= 0.0 {
+        return 0.0;
+    }
+    if p2 <= 1e-30 * q * q {
+        // G is a multiple of the identity: perfectly conditioned.
+        return 1.0;
+    }
+    let p = (p2 / 6.0).sqrt();
+    let det_b =
+        b00 * (b11 * b22 - m12 * m12) - m01 * (m01 * b22 - m12 * m02) + m02 * (m01 * m12 - b11 * m02);
+    let r = (det_b / (2.0 * p * p * p)).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    let lambda_max = q + 2.0 * p * phi.cos();
+
+    let prod = s3 / lambda_max;
+    let sum = (s2 - prod) / lambda_max;
+    let disc = (sum * sum - 4.0 * prod).max(0.0);
+    let lambda_mid = (sum + disc.sqrt()) / 2.0;
+    let lambda_min = if lambda_mid > 0.0 {
+        prod / lambda_mid
+    } else {
+        0.0
+    };
+    (lambda_min / lambda_max).clamp(0.0, 1.0).sqrt()
+}
+
+/// The two cone angles (radians) of one limb at a link direction (MODEL.md §5).
+pub fn cone_angles(limb: &Limb, link_dir: &Vec3) -> [f64; 2] {
+    [
+        limb.cone_normal1.dot(link_dir).clamp(-1.0, 1.0).asin(),
+        limb.cone_normal2.dot(link_dir).clamp(-1.0, 1.0).asin(),
+    ]
+}
+
+/// The feasibility test of MODEL.md §5 and 1/κ at one point: Ok(1/κ) or the first failing reason.
+pub fn evaluate_point(m: &Mechanism, p: &Vec3) -> Result<f64, FailReason> {
+    // Stage 1: reach. The IK of every limb, with early exit on a negative discriminant.
+    let mut d = [0.0; 3];
+    let mut link_dirs = [Vec3::zeros(); 3];
+    for i in 0..3 {
+        match inverse_kinematics(&m.limbs[i], m.link, p) {
+            Some(pose) => {
+                d[i] = pose.d;
+                link_dirs[i] = pose.link_dir;
+            }
+            None => return Err(FailReason::NoIk),
+        }
+    }
+    // Stage 2: stroke.
+    for &di in &d {
+        if di < -m.half_stroke {
+            return Err(FailReason::StrokeLow);
+        }
+        if di > m.half_stroke {
+            return Err(FailReason::StrokeHigh);
+        }
+    }
+    // Stage 3: cone angles, |n·l_i0| <= sin η.
+    for i in 0..3 {
+        if m.limbs[i].cone_normal1.dot(&link_dirs[i]).abs() > m.sin_cone {
+            return Err(FailReason::ConeAxis1);
+        }
+        if m.limbs[i].cone_normal2.dot(&link_dirs[i]).abs() > m.sin_cone {
+            return Err(FailReason::ConeAxis2);
+        }
+    }
+    Ok(inverse_condition(&scaled_jacobian_rows(m, &link_dirs)))
+}
+
+/// Signed margins of every constraint at a point, each normalised to a dimensionless scale so that
+/// "within rounding of its limit" can be checked: positive is satisfied. Order: for each limb,
+/// reach (disc / l²), stroke low ((d + Δd/2)/l), stroke high ((Δd/2 - d)/l), cone 1, cone 2
+/// (sin η - |n·l_i0|). A limb that cannot be reached has only its reach margin (the rest NaN-free 0).
+pub fn constraint_margins(m: &Mechanism, p: &Vec3) -> [[f64; 5]; 3] {
+    std::array::from_fn(|i| {
+        let limb = &m.limbs[i];
+        let leg = p - limb.rail_offset;
+        let along = limb.rail_dir.dot(&leg);
+        let disc = along * along - leg.dot(&leg) + m.link * m.link;
+        let l2 = m.link * m.link;
+        match inverse_kinematics(limb, m.link, p) {
+            None => [disc / l2, 0.0, 0.0, 0.0, 0.0],
+            Some(pose) => [
+                disc / l2,
+                (pose.d + m.half_stroke) / m.link,
+                (m.half_stroke - pose.d) / m.link,
+                m.sin_cone - limb.cone_normal1.dot(&pose.link_dir).abs(),
+                m.sin_cone - limb.cone_normal2.dot(&pose.link_dir).abs(),
+            ],
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::preset;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn home_pose_matches_fk_lower_solution() {
+        let m = Mechanism::new(&preset("paper-max-volume").unwrap());
+        let home = m.home.unwrap();
+        let fk = forward_kinematics(&m, [0.0; 3]).working().unwrap();
+        assert_relative_eq!(home, fk, epsilon = 1e-12);
+        assert_relative_eq!(home.z, -(60f64).sqrt(), epsilon = 1e-12);
+    }
+
+    #[test]
+    fn cone_normals_are_orthonormal_to_home_dir() {
+        let d = Design::from_ratios("t", 2.0, 0.7, 3.0, 40.0, 25.0, 2.0, 20.0).unwrap();
+        let m = Mechanism::new(&d);
+        for limb in &m.limbs {
+            assert_relative_eq!(limb.cone_normal1.norm(), 1.0, epsilon = 1e-12);
+            assert_relative_eq!(limb.cone_normal2.norm(), 1.0, epsilon = 1e-12);
+            assert_relative_eq!(limb.cone_normal1.dot(&limb.home_dir), 0.0, epsilon = 1e-12);
+            assert_relative_eq!(limb.cone_normal2.dot(&limb.home_dir), 0.0, epsilon = 1e-12);
+            assert_relative_eq!(limb.cone_normal1.z, 0.0, epsilon = 1e-12);
+        }
+    }
+
+    #[test]
+    fn fail_reason_codes_round_trip() {
+        for r in FailReason::ALL {
+            assert_eq!(FailReason::from_code(r as u32), Some(r));
+        }
+        assert_eq!(FailReason::from_code(0), None);
+        assert_eq!(FailReason::from_code(6), None);
+    }
+}

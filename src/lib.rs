@@ -1,0 +1,15 @@
+//! dexmap: workspace and dexterity maps of the general 3-PUU translational parallel manipulator,
+//! on the GPU through wgpu, with an f64 CPU path as the reference.
+//!
+//! The data flows in the order of the modules: [`design`] → [`kinematics`] → [`workspace`] →
+//! [`cpu`] / [`gpu`] behind [`backend`] → [`evaluate`] → [`metrics`]; [`cli`] drives it.
+
+pub mod backend;
+pub mod cli;
+pub mod cpu;
+pub mod design;
+pub mod evaluate;
+pub mod gpu;
+pub mod kinematics;
+pub mod metrics;
+pub mod workspace;
