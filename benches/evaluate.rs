@@ -1,1 +1,78 @@
-fn main(){}
+//! Throughput of the evaluators, in voxels per second (criterion's "elements").
+//!
+//! - cpu / gpu: paper-max-volume at res 128;
+//! - gpu batch: 256 designs of MODEL.md §7's grid at res 64, in one call.
+//!
+//! The GPU groups are skipped (with a notice) when no adapter exists; `dexmap bench` and
+//! `.ci/gpu-check` are the ways to time a real card.
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use dexmap::backend::Backend;
+use dexmap::design::{preset, Design};
+use dexmap::evaluate::evaluate;
+use dexmap::gpu::GpuEvaluator;
+use std::time::Duration;
+
+fn total_voxels(backend: &Backend, designs: &[Design], res: u32) -> u64 {
+    evaluate(backend, designs, res, &[0.5])
+        .unwrap()
+        .iter()
+        .map(|m| m.total_voxels)
+        .sum()
+}
+
+/// 256 designs from the paper's sweep grid (a, b, l, α), b < a.
+fn sweep_designs() -> Vec<Design> {
+    let mut out = Vec::new();
+    for a in [1.5, 2.5, 3.5, 4.0] {
+        for b in [0.5, 1.0, 1.5, 2.0] {
+            for l in [1.5, 2.5, 3.0, 4.0] {
+                for alpha in [15.0, 30.0, 45.0, 60.0, 75.0, 90.0, 105.0, 0.0] {
+                    if b < a && out.len() < 256 {
+                        out.push(Design::from_ratios("s", a, b, l, alpha, 0.0, 2.0, 20.0).unwrap());
+                    }
+                }
+            }
+        }
+    }
+    while out.len() < 256 {
+        out.push(out[out.len() % 200].clone());
+    }
+    out
+}
+
+fn bench(c: &mut Criterion) {
+    let design = vec![preset("paper-max-volume").unwrap()];
+    let mut backends = vec![("cpu", Backend::Cpu)];
+    match GpuEvaluator::new() {
+        Ok(g) => backends.push(("gpu", Backend::Gpu(Box::new(g)))),
+        Err(e) => eprintln!("no GPU adapter ({e}): GPU benchmarks skipped"),
+    }
+    let mut group = c.benchmark_group("single design, res 128");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(5));
+    for (name, backend) in &backends {
+        group.throughput(Throughput::Elements(total_voxels(backend, &design, 128)));
+        group.bench_function(*name, |b| {
+            b.iter(|| evaluate(backend, &design, 128, &[0.5]).unwrap())
+        });
+    }
+    group.finish();
+
+    let designs = sweep_designs();
+    let mut group = c.benchmark_group("256 designs, res 64");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(10));
+    for (name, backend) in &backends {
+        group.throughput(Throughput::Elements(total_voxels(backend, &designs, 64)));
+        group.bench_function(*name, |b| {
+            b.iter(|| evaluate(backend, &designs, 64, &[0.5]).unwrap())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

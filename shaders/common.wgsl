@@ -24,12 +24,12 @@ struct Design {
     limbs: array<Limb, 3>,
     // xyz: centre of voxel (0, 0, 0); w: voxel edge length.
     first_centre: vec4<f32>,
-    // x, y, z: voxels along each axis; w: workgroups of this design.
+    // x, y, z: voxels along each axis; w: padding.
     dims: vec4<u32>,
     link: f32,
+    inv_link: f32,
     half_stroke: f32,
     sin_cone: f32,
-    _pad: f32,
 }
 
 struct LimbPose {
@@ -39,15 +39,15 @@ struct LimbPose {
 }
 
 // IK of one limb: the negative root of d² - 2d(d_i0·L_i) + L_i·L_i - l² = 0.
-fn inverse_kinematics(limb: Limb, link: f32, p: vec3<f32>) -> LimbPose {
+fn inverse_kinematics(des: Design, limb: Limb, p: vec3<f32>) -> LimbPose {
     let leg = p - limb.rail_offset.xyz;
     let along = dot(limb.rail_dir.xyz, leg);
-    let disc = along * along - dot(leg, leg) + link * link;
+    let disc = along * along - dot(leg, leg) + des.link * des.link;
     if (disc < 0.0) {
         return LimbPose(0.0, vec3<f32>(0.0), false);
     }
     let d = along - sqrt(disc);
-    return LimbPose(d, (leg - d * limb.rail_dir.xyz) / link, true);
+    return LimbPose(d, (leg - d * limb.rail_dir.xyz) * des.inv_link, true);
 }
 
 // 1/κ = sqrt(λ_min / λ_max) of the Gram matrix of the rows r0, r1, r2. λ_max from the trigonometric
@@ -79,21 +79,22 @@ fn inverse_condition(r0: vec3<f32>, r1: vec3<f32>, r2: vec3<f32>) -> f32 {
     if (p2 <= 1e-30 * q * q) {
         return 1.0;
     }
-    let p = sqrt(p2 / 6.0);
+    let p = sqrt(p2 * (1.0 / 6.0));
     let det_b = b00 * (b11 * b22 - m12 * m12) - m01 * (m01 * b22 - m12 * m02) + m02 * (m01 * m12 - b11 * m02);
-    let r = clamp(det_b / (2.0 * p * p * p), -1.0, 1.0);
-    let phi = acos(r) / 3.0;
+    let r = clamp(3.0 * det_b / (p * p2), -1.0, 1.0);
+    let phi = acos(r) * (1.0 / 3.0);
     let lambda_max = q + 2.0 * p * cos(phi);
 
-    let prod = s3 / lambda_max;
-    let sum = (s2 - prod) / lambda_max;
+    let inv_max = 1.0 / lambda_max;
+    let prod = s3 * inv_max;
+    let sum = (s2 - prod) * inv_max;
     let disc = max(sum * sum - 4.0 * prod, 0.0);
-    let lambda_mid = (sum + sqrt(disc)) / 2.0;
-    var lambda_min = 0.0;
+    let lambda_mid = 0.5 * (sum + sqrt(disc));
+    var ratio = 0.0;
     if (lambda_mid > 0.0) {
-        lambda_min = prod / lambda_mid;
+        ratio = prod * inv_max / lambda_mid;
     }
-    return sqrt(clamp(lambda_min / lambda_max, 0.0, 1.0));
+    return sqrt(clamp(ratio, 0.0, 1.0));
 }
 
 // Rows of c1·c2·c3·J with c_i = l_i0·d_i0: the condition number of J without dividing by c_i.
@@ -109,34 +110,29 @@ struct PointResult {
     inv_cond: f32,
 }
 
-// The feasibility test and 1/κ at one point: reach, stroke, cones, then the scaled Jacobian rows
-// c1·c2·c3·J (no division, see scaled_jacobian_rows in src/kinematics.rs).
+// The feasibility test and 1/κ at one point: limb by limb, reach, stroke, cone 1, cone 2; the
+// first failure ends it (see evaluate_point in src/kinematics.rs).
 fn evaluate_point(des: Design, p: vec3<f32>) -> PointResult {
-    var d: array<f32, 3>;
     var link_dirs: array<vec3<f32>, 3>;
     for (var i = 0u; i < 3u; i++) {
-        let pose = inverse_kinematics(des.limbs[i], des.link, p);
+        let limb = des.limbs[i];
+        let pose = inverse_kinematics(des, limb, p);
         if (!pose.reached) {
             return PointResult(NO_IK, 0.0);
         }
-        d[i] = pose.d;
-        link_dirs[i] = pose.link_dir;
-    }
-    for (var i = 0u; i < 3u; i++) {
-        if (d[i] < -des.half_stroke) {
+        if (pose.d < -des.half_stroke) {
             return PointResult(STROKE_LOW, 0.0);
         }
-        if (d[i] > des.half_stroke) {
+        if (pose.d > des.half_stroke) {
             return PointResult(STROKE_HIGH, 0.0);
         }
-    }
-    for (var i = 0u; i < 3u; i++) {
-        if (abs(dot(des.limbs[i].cone_normal1.xyz, link_dirs[i])) > des.sin_cone) {
+        if (abs(dot(limb.cone_normal1.xyz, pose.link_dir)) > des.sin_cone) {
             return PointResult(CONE_AXIS1, 0.0);
         }
-        if (abs(dot(des.limbs[i].cone_normal2.xyz, link_dirs[i])) > des.sin_cone) {
+        if (abs(dot(limb.cone_normal2.xyz, pose.link_dir)) > des.sin_cone) {
             return PointResult(CONE_AXIS2, 0.0);
         }
+        link_dirs[i] = pose.link_dir;
     }
     let rows = scaled_jacobian_rows(des, link_dirs);
     return PointResult(FEASIBLE, inverse_condition(rows[0], rows[1], rows[2]));

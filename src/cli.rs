@@ -130,7 +130,9 @@ fn parse_weight(s: &str) -> Result<f64, String> {
 fn parse_triple(s: &str) -> Result<[f64; 3], String> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     if parts.len() != 3 {
-        return Err(format!("'{s}' must be three comma-separated numbers, like 0,0,-7"));
+        return Err(format!(
+            "'{s}' must be three comma-separated numbers, like 0,0,-7"
+        ));
     }
     let mut out = [0.0; 3];
     for (o, p) in out.iter_mut().zip(&parts) {
@@ -449,7 +451,10 @@ fn fk(args: FkArgs) -> Result<()> {
             );
         }
         if !in_stroke {
-            println!("note         some d_i is outside the stroke [-{0}, {0}]", m.half_stroke);
+            println!(
+                "note         some d_i is outside the stroke [-{0}, {0}]",
+                m.half_stroke
+            );
         }
     }
     Ok(())

@@ -20,11 +20,7 @@ pub fn reduce(m: &Mechanism, grid: &VoxelGrid) -> Sums {
             for j in 0..ny {
                 let row = grid.centre(0, j, k);
                 for i in 0..nx {
-                    let p = Vec3::new(
-                        row.x + f64::from(i) * grid.voxel_size,
-                        row.y,
-                        row.z,
-                    );
+                    let p = Vec3::new(row.x + f64::from(i) * grid.voxel_size, row.y, row.z);
                     match evaluate_point(m, &p) {
                         Ok(inv_cond) => {
                             s.feasible += 1;

@@ -218,17 +218,26 @@ impl DesignInput {
         let l = need(&self.l, l_field)?;
         check(&l, l_field, "a finite number > 0", |v| v > 0.0)?;
         let alpha = need(&self.alpha, "alpha")?;
-        check(&alpha, "alpha", "a finite angle in degrees, -180 <= alpha <= 180", |v| {
-            (-180.0..=180.0).contains(&v)
-        })?;
+        check(
+            &alpha,
+            "alpha",
+            "a finite angle in degrees, -180 <= alpha <= 180",
+            |v| (-180.0..=180.0).contains(&v),
+        )?;
         let theta = self.theta.clone().unwrap_or(Located::plain(0.0));
-        check(&theta, "theta", "a finite angle in degrees, -180 <= theta <= 180", |v| {
-            (-180.0..=180.0).contains(&v)
-        })?;
+        check(
+            &theta,
+            "theta",
+            "a finite angle in degrees, -180 <= theta <= 180",
+            |v| (-180.0..=180.0).contains(&v),
+        )?;
         let cone = self.cone.clone().unwrap_or(Located::plain(20.0));
-        check(&cone, "cone", "a finite angle in degrees, 0 < cone < 90", |v| {
-            v > 0.0 && v < 90.0
-        })?;
+        check(
+            &cone,
+            "cone",
+            "a finite angle in degrees, 0 < cone < 90",
+            |v| v > 0.0 && v < 90.0,
+        )?;
         let design = Design {
             name: self.name.clone().unwrap_or_else(|| "custom".to_string()),
             a: a.value * scale,
@@ -350,7 +359,10 @@ mod tests {
             preset(name).unwrap();
         }
         let d = preset("paper-max-volume").unwrap();
-        assert_eq!((d.a, d.b, d.l, d.alpha_deg, d.stroke), (6.0, 4.0, 8.0, 75.0, 2.0));
+        assert_eq!(
+            (d.a, d.b, d.l, d.alpha_deg, d.stroke),
+            (6.0, 4.0, 8.0, 75.0, 2.0)
+        );
     }
 
     #[test]

@@ -10,9 +10,9 @@ use serde::Serialize;
 
 pub type Vec3 = Vector3<f64>;
 
-/// Why a point is not in the workspace. A voxel is given the first failing check in the order
-/// reach (all limbs), stroke (limb by limb), cones (limb by limb, axis 1 before axis 2); the numeric
-/// value is the code the GPU writes (0 means feasible).
+/// Why a point is not in the workspace. A voxel is given the first failing check, limb by limb, in
+/// the order reach, stroke, cone axis 1, cone axis 2; the numeric value is the code the GPU writes
+/// (0 means feasible).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FailReason {
@@ -50,7 +50,9 @@ impl FailReason {
 
     /// The reason for a GPU code (1..=5); 0 and other codes give None.
     pub fn from_code(code: u32) -> Option<FailReason> {
-        FailReason::ALL.get((code as usize).wrapping_sub(1)).copied()
+        FailReason::ALL
+            .get((code as usize).wrapping_sub(1))
+            .copied()
     }
 
     /// Index into per-reason count arrays.
@@ -82,6 +84,8 @@ pub struct Mechanism {
     pub limbs: [Limb; 3],
     /// Link length l.
     pub link: f64,
+    /// 1/l, so that the hot loop multiplies instead of dividing.
+    pub inv_link: f64,
     /// Δd / 2.
     pub half_stroke: f64,
     /// sin η: the cone test compares |n·l_i0| with it instead of taking asin.
@@ -149,6 +153,7 @@ impl Mechanism {
         Mechanism {
             limbs,
             link: design.l,
+            inv_link: 1.0 / design.l,
             half_stroke: design.stroke / 2.0,
             sin_cone: design.cone_deg.to_radians().sin(),
             home,
@@ -158,23 +163,23 @@ impl Mechanism {
 
 /// IK of one limb (MODEL.md §2): the negative root of d² - 2d(d_i0·L_i) + L_i·L_i - l² = 0, or None
 /// when the discriminant is negative.
-pub fn inverse_kinematics(limb: &Limb, link: f64, p: &Vec3) -> Option<LimbPose> {
+pub fn inverse_kinematics(m: &Mechanism, limb: &Limb, p: &Vec3) -> Option<LimbPose> {
     let leg = p - limb.rail_offset;
     let along = limb.rail_dir.dot(&leg);
-    let disc = along * along - leg.dot(&leg) + link * link;
+    let disc = along * along - leg.dot(&leg) + m.link * m.link;
     if disc < 0.0 {
         return None;
     }
     let d = along - disc.sqrt();
     Some(LimbPose {
         d,
-        link_dir: (leg - d * limb.rail_dir) / link,
+        link_dir: (leg - d * limb.rail_dir) * m.inv_link,
     })
 }
 
 /// IK of all three limbs.
 pub fn inverse_kinematics_all(m: &Mechanism, p: &Vec3) -> [Option<LimbPose>; 3] {
-    m.limbs.map(|limb| inverse_kinematics(&limb, m.link, p))
+    m.limbs.map(|limb| inverse_kinematics(m, &limb, p))
 }
 
 /// The real solutions of the forward kinematics (MODEL.md §3).
@@ -230,12 +235,12 @@ pub fn forward_kinematics(m: &Mechanism, d: [f64; 3]) -> ForwardSolutions {
 /// The Jacobian J = J_q⁻¹ J_x of MODEL.md §4 (q̇ = J ẋ); None where some l_i0·d_i0 = 0.
 pub fn jacobian(m: &Mechanism, poses: &[LimbPose; 3]) -> Option<Matrix3<f64>> {
     let mut j = Matrix3::zeros();
-    for i in 0..3 {
-        let c = poses[i].link_dir.dot(&m.limbs[i].rail_dir);
+    for (i, (pose, limb)) in poses.iter().zip(&m.limbs).enumerate() {
+        let c = pose.link_dir.dot(&limb.rail_dir);
         if c == 0.0 {
             return None;
         }
-        j.set_row(i, &(poses[i].link_dir / c).transpose());
+        j.set_row(i, &(pose.link_dir / c).transpose());
     }
     Some(j)
 }
@@ -288,23 +293,26 @@ pub fn inverse_condition(rows: &[Vec3; 3]) -> f64 {
         // G is a multiple of the identity: perfectly conditioned.
         return 1.0;
     }
-    let p = (p2 / 6.0).sqrt();
-    let det_b =
-        b00 * (b11 * b22 - m12 * m12) - m01 * (m01 * b22 - m12 * m02) + m02 * (m01 * m12 - b11 * m02);
-    let r = (det_b / (2.0 * p * p * p)).clamp(-1.0, 1.0);
-    let phi = r.acos() / 3.0;
+    let p = (p2 * (1.0 / 6.0)).sqrt();
+    let det_b = b00 * (b11 * b22 - m12 * m12) - m01 * (m01 * b22 - m12 * m02)
+        + m02 * (m01 * m12 - b11 * m02);
+    // det_b / (2p³) with p³ = p·p2/6.
+    let r = (3.0 * det_b / (p * p2)).clamp(-1.0, 1.0);
+    let phi = r.acos() * (1.0 / 3.0);
     let lambda_max = q + 2.0 * p * phi.cos();
 
-    let prod = s3 / lambda_max;
-    let sum = (s2 - prod) / lambda_max;
+    let inv_max = 1.0 / lambda_max;
+    let prod = s3 * inv_max;
+    let sum = (s2 - prod) * inv_max;
     let disc = (sum * sum - 4.0 * prod).max(0.0);
-    let lambda_mid = (sum + disc.sqrt()) / 2.0;
-    let lambda_min = if lambda_mid > 0.0 {
-        prod / lambda_mid
+    let lambda_mid = 0.5 * (sum + disc.sqrt());
+    // λ_min / λ_max = prod / (λ_mid λ_max).
+    let ratio = if lambda_mid > 0.0 {
+        prod * inv_max / lambda_mid
     } else {
         0.0
     };
-    (lambda_min / lambda_max).clamp(0.0, 1.0).sqrt()
+    ratio.clamp(0.0, 1.0).sqrt()
 }
 
 /// The two cone angles (radians) of one limb at a link direction (MODEL.md §5).
@@ -316,36 +324,26 @@ pub fn cone_angles(limb: &Limb, link_dir: &Vec3) -> [f64; 2] {
 }
 
 /// The feasibility test of MODEL.md §5 and 1/κ at one point: Ok(1/κ) or the first failing reason.
+/// Limbs are tested in turn, each for reach, stroke, cone axis 1 and cone axis 2, and the first
+/// failure ends the test: most voxels of a box fail on the first limb, after one IK.
 pub fn evaluate_point(m: &Mechanism, p: &Vec3) -> Result<f64, FailReason> {
-    // Stage 1: reach. The IK of every limb, with early exit on a negative discriminant.
-    let mut d = [0.0; 3];
     let mut link_dirs = [Vec3::zeros(); 3];
-    for i in 0..3 {
-        match inverse_kinematics(&m.limbs[i], m.link, p) {
-            Some(pose) => {
-                d[i] = pose.d;
-                link_dirs[i] = pose.link_dir;
-            }
-            None => return Err(FailReason::NoIk),
-        }
-    }
-    // Stage 2: stroke.
-    for &di in &d {
-        if di < -m.half_stroke {
+    for (limb, link_dir) in m.limbs.iter().zip(&mut link_dirs) {
+        let pose = inverse_kinematics(m, limb, p).ok_or(FailReason::NoIk)?;
+        if pose.d < -m.half_stroke {
             return Err(FailReason::StrokeLow);
         }
-        if di > m.half_stroke {
+        if pose.d > m.half_stroke {
             return Err(FailReason::StrokeHigh);
         }
-    }
-    // Stage 3: cone angles, |n·l_i0| <= sin η.
-    for i in 0..3 {
-        if m.limbs[i].cone_normal1.dot(&link_dirs[i]).abs() > m.sin_cone {
+        // |n·l_i0| <= sin η is |γ| <= η without the asin.
+        if limb.cone_normal1.dot(&pose.link_dir).abs() > m.sin_cone {
             return Err(FailReason::ConeAxis1);
         }
-        if m.limbs[i].cone_normal2.dot(&link_dirs[i]).abs() > m.sin_cone {
+        if limb.cone_normal2.dot(&pose.link_dir).abs() > m.sin_cone {
             return Err(FailReason::ConeAxis2);
         }
+        *link_dir = pose.link_dir;
     }
     Ok(inverse_condition(&scaled_jacobian_rows(m, &link_dirs)))
 }
@@ -361,7 +359,7 @@ pub fn constraint_margins(m: &Mechanism, p: &Vec3) -> [[f64; 5]; 3] {
         let along = limb.rail_dir.dot(&leg);
         let disc = along * along - leg.dot(&leg) + m.link * m.link;
         let l2 = m.link * m.link;
-        match inverse_kinematics(limb, m.link, p) {
+        match inverse_kinematics(m, limb, p) {
             None => [disc / l2, 0.0, 0.0, 0.0, 0.0],
             Some(pose) => [
                 disc / l2,

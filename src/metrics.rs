@@ -111,7 +111,11 @@ impl Metrics {
         } else {
             0.0
         };
-        let max_abs_z = if sums.feasible > 0 { sums.max_abs_z } else { 0.0 };
+        let max_abs_z = if sums.feasible > 0 {
+            sums.max_abs_z
+        } else {
+            0.0
+        };
         let robot_size = 3.0 * 3f64.sqrt() / 4.0 * design.a * design.a * max_abs_z;
         let sur = if robot_size > 0.0 {
             volume / robot_size

@@ -148,7 +148,9 @@ impl VoxelGrid {
     pub fn bounds(&self) -> Aabb {
         Aabb {
             min: self.origin,
-            max: std::array::from_fn(|k| self.origin[k] + f64::from(self.dims[k]) * self.voxel_size),
+            max: std::array::from_fn(|k| {
+                self.origin[k] + f64::from(self.dims[k]) * self.voxel_size
+            }),
         }
     }
 

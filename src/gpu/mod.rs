@@ -182,7 +182,9 @@ impl GpuEvaluator {
 
     /// Largest number of workgroups one reduce dispatch may have on this device.
     pub fn max_workgroups_per_dispatch(&self) -> u64 {
-        let by_binding = u64::from(self.limits.max_storage_buffer_binding_size)
+        let by_binding = self
+            .limits
+            .max_storage_buffer_binding_size
             .min(self.limits.max_buffer_size)
             / std::mem::size_of::<GpuPartial>() as u64;
         let dim = u64::from(self.limits.max_compute_workgroups_per_dimension);
@@ -204,8 +206,8 @@ impl GpuEvaluator {
         max_workgroups: u64,
     ) -> Result<Vec<Sums>, GpuError> {
         let max_designs = MAX_DESIGNS_PER_DISPATCH.min(
-            (u64::from(self.limits.max_storage_buffer_binding_size)
-                / std::mem::size_of::<GpuDesign>() as u64) as usize,
+            (self.limits.max_storage_buffer_binding_size / std::mem::size_of::<GpuDesign>() as u64)
+                as usize,
         );
         let mut sums = vec![Sums::default(); jobs.len()];
         let mut batch = Batch::default();
@@ -219,9 +221,7 @@ impl GpuEvaluator {
                 }
                 let take = (total_wg - done).min(max_workgroups - batch.workgroups);
                 if batch.job_of.last() != Some(&index) {
-                    batch
-                        .designs
-                        .push(GpuDesign::new(m, Some(grid), total_wg as u32));
+                    batch.designs.push(GpuDesign::new(m, Some(grid)));
                     batch.job_of.push(index);
                 }
                 batch.segments.push(GpuSegment {
@@ -273,7 +273,13 @@ impl GpuEvaluator {
                 &[&designs, &segments, &partials, &params],
             );
             let (x, y) = self.dispatch_size(batch.workgroups);
-            self.submit(&self.reduce_pipeline, &bind, (x, y), &partials, partial_bytes)
+            self.submit(
+                &self.reduce_pipeline,
+                &bind,
+                (x, y),
+                &partials,
+                partial_bytes,
+            )
         })?;
         let bytes = self.read(&staging, submission)?;
         let partials: &[GpuPartial] = bytemuck::cast_slice(&bytes);
@@ -305,18 +311,15 @@ impl GpuEvaluator {
             reason: Vec::with_capacity(total as usize),
         };
         let max = MAX_SAMPLES_PER_DISPATCH.min(
-            u64::from(self.limits.max_storage_buffer_binding_size)
-                / std::mem::size_of::<GpuSample>() as u64,
+            self.limits.max_storage_buffer_binding_size / std::mem::size_of::<GpuSample>() as u64,
         );
         let mut first = 0u64;
         while first < total {
             let count = (total - first).min(max);
             let bytes = count * std::mem::size_of::<GpuSample>() as u64;
             let (staging, submission) = scoped(&self.device, || {
-                let designs = self.storage(
-                    "field design",
-                    bytemuck::bytes_of(&GpuDesign::new(m, None, 0)),
-                );
+                let designs =
+                    self.storage("field design", bytemuck::bytes_of(&GpuDesign::new(m, None)));
                 let uniform = self
                     .device
                     .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -357,7 +360,11 @@ impl GpuEvaluator {
             })
     }
 
-    fn bind_group(&self, pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+    fn bind_group(
+        &self,
+        pipeline: &wgpu::ComputePipeline,
+        buffers: &[&wgpu::Buffer],
+    ) -> wgpu::BindGroup {
         let entries: Vec<wgpu::BindGroupEntry> = buffers
             .iter()
             .enumerate()

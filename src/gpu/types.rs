@@ -27,12 +27,12 @@ pub struct GpuDesign {
     pub limbs: [GpuLimb; 3],
     /// xyz: centre of voxel (0, 0, 0); w: voxel edge.
     pub first_centre: [f32; 4],
-    /// Voxels along x, y, z; w: workgroups of this design.
+    /// Voxels along x, y, z; w: padding (0).
     pub dims: [u32; 4],
     pub link: f32,
+    pub inv_link: f32,
     pub half_stroke: f32,
     pub sin_cone: f32,
-    pub _pad: f32,
 }
 
 /// Mirrors `Segment` in `reduce.wgsl`: a run of one design's workgroups in a dispatch.
@@ -109,7 +109,7 @@ impl GpuLimb {
 
 impl GpuDesign {
     /// A design with its grid; for field mode the grid fields are unused (pass None).
-    pub fn new(m: &Mechanism, grid: Option<&VoxelGrid>, workgroups: u32) -> Self {
+    pub fn new(m: &Mechanism, grid: Option<&VoxelGrid>) -> Self {
         let (first_centre, dims) = match grid {
             Some(g) => {
                 let h = g.voxel_size;
@@ -120,7 +120,7 @@ impl GpuDesign {
                         (g.origin[2] + 0.5 * h) as f32,
                         h as f32,
                     ],
-                    [g.dims[0], g.dims[1], g.dims[2], workgroups],
+                    [g.dims[0], g.dims[1], g.dims[2], 0],
                 )
             }
             None => ([0.0; 4], [0; 4]),
@@ -130,9 +130,9 @@ impl GpuDesign {
             first_centre,
             dims,
             link: m.link as f32,
+            inv_link: m.inv_link as f32,
             half_stroke: m.half_stroke as f32,
             sin_cone: m.sin_cone as f32,
-            _pad: 0.0,
         }
     }
 }

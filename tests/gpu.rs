@@ -1,0 +1,274 @@
+//! GPU against the f64 CPU reference, through the same `Backend` seam the commands use.
+//!
+//! In CI (`CI=true`) a missing adapter fails these tests; elsewhere they print one line and pass
+//! without checking anything, since the CPU path is then the one users get.
+
+use dexmap::backend::Backend;
+use dexmap::cpu;
+use dexmap::design::{preset, Design};
+use dexmap::evaluate::{design_grid, evaluate};
+use dexmap::gpu::GpuEvaluator;
+use dexmap::kinematics::{constraint_margins, Mechanism};
+use dexmap::metrics::Sums;
+use dexmap::workspace::SampleGrid;
+use std::sync::OnceLock;
+
+/// A constraint whose normalised margin is below this is "within f32 rounding of its limit".
+const ROUNDING_MARGIN: f64 = 2e-5;
+
+fn gpu() -> Option<&'static Backend> {
+    static GPU: OnceLock<Option<Backend>> = OnceLock::new();
+    GPU.get_or_init(|| match GpuEvaluator::new() {
+        Ok(g) => Some(Backend::Gpu(Box::new(g))),
+        Err(e) if dexmap::backend::in_ci() => panic!("CI=true but no GPU adapter: {e}"),
+        Err(e) => {
+            eprintln!("no GPU adapter ({e}): GPU tests not run on this machine");
+            None
+        }
+    })
+    .as_ref()
+}
+
+/// A deterministic pseudo-random generator (SplitMix64), so that failures can be reproduced.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// 64 designs over MODEL.md §7's ranges (b < a), 12 with θ ≠ 0, 4 that cannot be assembled.
+fn test_designs() -> Vec<Design> {
+    let mut rng = Rng(20061);
+    let mut out = Vec::new();
+    for i in 0..64 {
+        let a = rng.range(0.5, 4.0);
+        let b = rng.range(0.5, a.max(0.51));
+        let l = rng.range(1.0, 4.0);
+        let alpha = rng.range(0.0, 105.0);
+        let theta = if i % 5 == 0 {
+            rng.range(-45.0, 45.0)
+        } else {
+            0.0
+        };
+        let stroke = rng.range(0.5, 4.0);
+        out.push(
+            Design::from_ratios(&format!("r{i}"), a, b, l, alpha, theta, stroke, 20.0).unwrap(),
+        );
+    }
+    for (i, (a, b, l)) in [
+        (4.0, 0.5, 1.0),
+        (3.5, 0.5, 2.0),
+        (4.0, 1.0, 2.5),
+        (3.0, 0.5, 1.5),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        out.push(Design::from_ratios(&format!("empty{i}"), a, b, l, 45.0, 0.0, 2.0, 20.0).unwrap());
+    }
+    out.push(preset("paper-max-volume").unwrap());
+    out.push(preset("paper-max-sur").unwrap());
+    out
+}
+
+/// Voxels of a design's grid where some constraint is within rounding of its limit, on the CPU.
+fn near_limit(m: &Mechanism, grid: &SampleGrid, index: usize) -> bool {
+    let [nx, ny, _] = grid.dims;
+    let (i, j, k) = (
+        index as u32 % nx,
+        (index as u32 / nx) % ny,
+        index as u32 / (nx * ny),
+    );
+    constraint_margins(m, &grid.point(i, j, k))
+        .iter()
+        .flatten()
+        .any(|v| v.abs() < ROUNDING_MARGIN)
+}
+
+#[test]
+fn gpu_matches_cpu_over_random_designs() {
+    let Some(gpu) = gpu() else { return };
+    let designs = test_designs();
+    let res = 40;
+    let weights = [0.0, 0.5, 1.0];
+    let on_gpu = evaluate(gpu, &designs, res, &weights).unwrap();
+    let on_cpu = evaluate(&Backend::Cpu, &designs, res, &weights).unwrap();
+    let mut checked = 0;
+    for (g, c) in on_gpu.iter().zip(&on_cpu) {
+        let name = &c.design.name;
+        assert_eq!(g.total_voxels, c.total_voxels, "{name}");
+        if c.feasible_voxels == 0 {
+            assert_eq!(g.feasible_voxels, 0, "{name}");
+            assert_eq!((g.volume, g.gdi, g.sur), (0.0, 0.0, 0.0), "{name}");
+            continue;
+        }
+        checked += 1;
+        // Voxel by voxel (field mode over the same centres): every disagreement is a voxel where
+        // some constraint is within rounding of its limit.
+        let m = Mechanism::new(&c.design);
+        let grid = SampleGrid::from_voxels(&design_grid(&m, res).unwrap());
+        let fg = gpu.field(&m, &grid).unwrap();
+        let fc = cpu::field(&m, &grid);
+        let mut ambiguous = 0u64;
+        for idx in 0..fc.reason.len() {
+            let near = near_limit(&m, &grid, idx);
+            ambiguous += u64::from(near);
+            if (fg.reason[idx] == 0) != (fc.reason[idx] == 0) {
+                assert!(near, "{name}: voxel {idx} differs (gpu {}, cpu {}) but no constraint is near its limit", fg.reason[idx], fc.reason[idx]);
+            }
+            if fc.reason[idx] == 0 && fg.reason[idx] == 0 {
+                let diff = (fg.inv_cond[idx] - fc.inv_cond[idx]).abs();
+                assert!(
+                    diff < 1e-3,
+                    "{name}: voxel {idx} 1/κ gpu {} cpu {}",
+                    fg.inv_cond[idx],
+                    fc.inv_cond[idx]
+                );
+            }
+        }
+        // Reduce mode: counts differ by no more than the ambiguous voxels.
+        let dv = g.feasible_voxels.abs_diff(c.feasible_voxels);
+        assert!(
+            dv <= ambiguous,
+            "{name}: feasible gpu {} cpu {} (ambiguous {ambiguous})",
+            g.feasible_voxels,
+            c.feasible_voxels
+        );
+        // V within 0.2 % where the workspace has enough voxels for that to be meaningful; GDI
+        // within 1e-4, plus at most 1/feasible for each voxel the two sides classify differently.
+        if c.feasible_voxels >= 2000 {
+            let rel_v = (g.volume - c.volume).abs() / c.volume;
+            assert!(rel_v <= 2e-3, "{name}: V gpu {} cpu {}", g.volume, c.volume);
+        }
+        let gdi_bound = 1e-4 + dv as f64 / c.feasible_voxels as f64;
+        assert!(
+            (g.gdi - c.gdi).abs() <= gdi_bound,
+            "{name}: GDI gpu {} cpu {}",
+            g.gdi,
+            c.gdi
+        );
+        assert!(g.gdi.is_finite() && g.sur.is_finite(), "{name}");
+    }
+    assert!(checked >= 50, "only {checked} designs had a workspace");
+}
+
+#[test]
+fn paper_designs_agree_closely() {
+    let Some(gpu) = gpu() else { return };
+    for name in ["paper-max-volume", "paper-max-sur"] {
+        let d = preset(name).unwrap();
+        let g = &evaluate(gpu, std::slice::from_ref(&d), 64, &[0.5]).unwrap()[0];
+        let c = &evaluate(&Backend::Cpu, std::slice::from_ref(&d), 64, &[0.5]).unwrap()[0];
+        assert!(
+            (g.volume - c.volume).abs() <= 2e-3 * c.volume,
+            "{name}: V {} vs {}",
+            g.volume,
+            c.volume
+        );
+        assert!(
+            (g.gdi - c.gdi).abs() <= 1e-4,
+            "{name}: GDI {} vs {}",
+            g.gdi,
+            c.gdi
+        );
+        assert!(
+            (g.max_abs_z - c.max_abs_z).abs() <= 1e-5 * c.max_abs_z,
+            "{name}"
+        );
+        assert!(g.backend.starts_with("gpu: "), "{}", g.backend);
+    }
+}
+
+/// The mechanisms and grids of the designs that have a workspace box.
+fn jobs(designs: &[Design], res: u32) -> (Vec<Mechanism>, Vec<dexmap::workspace::VoxelGrid>) {
+    designs
+        .iter()
+        .map(Mechanism::new)
+        .filter_map(|m| design_grid(&m, res).map(|g| (m, g)))
+        .unzip()
+}
+
+#[test]
+fn batch_equals_single_runs_bit_for_bit() {
+    let Some(Backend::Gpu(gpu)) = gpu() else {
+        return;
+    };
+    let designs: Vec<Design> = test_designs()
+        .into_iter()
+        .filter(|d| !d.name.starts_with("empty"))
+        .take(24)
+        .collect();
+    let (ms, grids) = jobs(&designs, 32);
+    assert!(ms.len() >= 16);
+    let batch: Vec<_> = ms.iter().zip(&grids).map(|(m, g)| (m, *g)).collect();
+    let together = gpu.reduce(&batch).unwrap();
+    for (i, job) in batch.iter().enumerate() {
+        let alone = gpu.reduce(std::slice::from_ref(job)).unwrap();
+        assert_eq!(alone[0], together[i], "design {i}");
+    }
+    // And the same again: no run-to-run differences.
+    assert_eq!(gpu.reduce(&batch).unwrap(), together);
+}
+
+#[test]
+fn chunked_dispatches_equal_one_dispatch() {
+    let Some(Backend::Gpu(gpu)) = gpu() else {
+        return;
+    };
+    let designs = [
+        preset("paper-max-volume").unwrap(),
+        preset("paper-max-sur").unwrap(),
+        preset("linear-delta").unwrap(),
+    ];
+    let (ms, grids) = jobs(&designs, 48);
+    let batch: Vec<_> = ms.iter().zip(&grids).map(|(m, g)| (m, *g)).collect();
+    let whole = gpu.reduce(&batch).unwrap();
+    // 7 workgroups a dispatch: every design is split over many dispatches, and dispatches mix
+    // the tail of one design with the head of the next.
+    let split = gpu.reduce_with_limit(&batch, 7).unwrap();
+    assert_eq!(whole, split);
+    assert!(whole.iter().all(|s: &Sums| s.feasible > 0));
+}
+
+#[test]
+fn field_mode_matches_cpu_on_a_slice() {
+    let Some(gpu) = gpu() else { return };
+    let d = Design::from_ratios("twisted", 2.0, 1.0, 3.0, 50.0, 20.0, 2.0, 20.0).unwrap();
+    let m = Mechanism::new(&d);
+    let home = m.home.unwrap();
+    let px = 200;
+    let h = 4.0 / f64::from(px);
+    let grid = SampleGrid {
+        origin: [-2.0, -2.0, home.z],
+        steps: [[h, 0.0, 0.0], [0.0, h, 0.0], [0.0, 0.0, 0.0]],
+        dims: [px, px, 1],
+    };
+    let fg = gpu.field(&m, &grid).unwrap();
+    let fc = cpu::field(&m, &grid);
+    assert_eq!(fg.dims, fc.dims);
+    let feasible = fc.reason.iter().filter(|&&r| r == 0).count();
+    assert!(
+        feasible > 1000,
+        "slice through the home pose has a workspace: {feasible}"
+    );
+    for idx in 0..fc.reason.len() {
+        if fg.reason[idx] != fc.reason[idx] {
+            assert!(
+                near_limit(&m, &grid, idx),
+                "point {idx}: gpu {} cpu {}",
+                fg.reason[idx],
+                fc.reason[idx]
+            );
+        } else if fc.reason[idx] == 0 {
+            assert!((fg.inv_cond[idx] - fc.inv_cond[idx]).abs() < 1e-3);
+        }
+    }
+}

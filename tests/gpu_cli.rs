@@ -1,0 +1,163 @@
+//! Backend choice through the real binary: `--backend auto|gpu|cpu`, `WGPU_BACKEND`,
+//! `WGPU_ADAPTER_NAME`, `dexmap info`, and the GL backend giving the same answers as Vulkan.
+
+use assert_cmd::Command;
+use serde_json::Value;
+
+fn dexmap() -> Command {
+    let mut c = Command::cargo_bin("dexmap").unwrap();
+    c.env("XDG_RUNTIME_DIR", std::env::temp_dir());
+    c
+}
+
+fn has_adapter() -> bool {
+    let out = dexmap().args(["info", "--json"]).output().unwrap();
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let found = !v["chosen"].is_null();
+    if !found && std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true but `dexmap info` finds no adapter: {}", v["error"]);
+    }
+    if !found {
+        eprintln!("no GPU adapter: GPU CLI tests not run on this machine");
+    }
+    found
+}
+
+fn eval_json(extra_env: &[(&str, &str)], args: &[&str]) -> Value {
+    let mut c = dexmap();
+    for (k, v) in extra_env {
+        c.env(k, v);
+    }
+    let out = c
+        .args(["eval", "--json", "--res", "48"])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn info_lists_adapters_and_limits() {
+    if !has_adapter() {
+        return;
+    }
+    let out = dexmap().args(["info", "--json"]).output().unwrap();
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["adapters"].as_array().unwrap().len() >= 1);
+    assert!(
+        v["chosen"]["max_storage_buffer_binding_size"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
+    let text = dexmap().arg("info").output().unwrap();
+    assert!(String::from_utf8_lossy(&text.stdout).contains("chosen"));
+}
+
+#[test]
+fn gpu_backend_is_named_and_agrees_with_cpu() {
+    if !has_adapter() {
+        return;
+    }
+    let g = eval_json(&[], &["--backend", "gpu"]);
+    let c = eval_json(&[], &["--backend", "cpu"]);
+    assert!(
+        g["backend"].as_str().unwrap().starts_with("gpu: "),
+        "{}",
+        g["backend"]
+    );
+    assert!(c["backend"].as_str().unwrap().starts_with("cpu"));
+    let (gv, cv) = (g["volume"].as_f64().unwrap(), c["volume"].as_f64().unwrap());
+    assert!((gv - cv).abs() <= 2e-3 * cv, "{gv} vs {cv}");
+    let a = eval_json(&[], &["--backend", "auto"]);
+    assert!(a["backend"].as_str().unwrap().starts_with("gpu: "));
+}
+
+#[test]
+fn gl_backend_agrees_with_vulkan() {
+    if !has_adapter() {
+        return;
+    }
+    let vk = eval_json(&[("WGPU_BACKEND", "vulkan")], &["--backend", "gpu"]);
+    let gl = eval_json(&[("WGPU_BACKEND", "gl")], &["--backend", "gpu"]);
+    assert!(
+        gl["backend"].as_str().unwrap().contains("(Gl)"),
+        "{}",
+        gl["backend"]
+    );
+    assert!(
+        vk["backend"].as_str().unwrap().contains("(Vulkan)"),
+        "{}",
+        vk["backend"]
+    );
+    let (a, b) = (
+        vk["volume"].as_f64().unwrap(),
+        gl["volume"].as_f64().unwrap(),
+    );
+    assert!((a - b).abs() <= 2e-3 * a, "{a} vs {b}");
+    let (a, b) = (vk["gdi"].as_f64().unwrap(), gl["gdi"].as_f64().unwrap());
+    assert!((a - b).abs() <= 1e-4, "{a} vs {b}");
+}
+
+#[test]
+fn adapter_name_filter_is_honoured() {
+    if !has_adapter() {
+        return;
+    }
+    let out = dexmap()
+        .env("WGPU_ADAPTER_NAME", "no-such-adapter-xyz")
+        .args(["eval", "--backend", "gpu"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("WGPU_ADAPTER_NAME=no-such-adapter-xyz"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+/// With no adapter at all (a backend this OS does not have), `gpu` is an error, `auto` falls back
+/// to the CPU with one line on stderr, and `auto` under CI=true is an error.
+#[test]
+fn missing_adapter_gpu_errors_auto_falls_back() {
+    let no_gpu = [("WGPU_BACKEND", "metal")];
+    let out = dexmap()
+        .envs(no_gpu)
+        .env_remove("CI")
+        .args(["eval", "--backend", "gpu", "--res", "16"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no adapter"));
+
+    let out = dexmap()
+        .envs(no_gpu)
+        .env_remove("CI")
+        .args(["eval", "--backend", "auto", "--res", "16", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        err.lines().filter(|l| l.contains("using the CPU")).count(),
+        1,
+        "{err}"
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["backend"].as_str().unwrap().starts_with("cpu"));
+
+    let out = dexmap()
+        .envs(no_gpu)
+        .env("CI", "true")
+        .args(["eval", "--backend", "auto", "--res", "16"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+}
