@@ -2,7 +2,7 @@
 //! [`Backend`] for sums or fields and does not know whether the CPU or the GPU answers.
 
 use crate::cpu::{self, Field};
-use crate::gpu::{GpuError, GpuEvaluator};
+use crate::gpu::{adapter, GpuError, GpuEvaluator};
 use crate::kinematics::{FailReason, Mechanism};
 use crate::metrics::Sums;
 use crate::workspace::{SampleGrid, VoxelGrid};
@@ -11,7 +11,9 @@ use crate::workspace::{SampleGrid, VoxelGrid};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BackendChoice {
-    /// The GPU when an adapter exists, else the CPU (with a one-line notice; an error when CI=true).
+    /// A hardware GPU adapter when one exists, else the CPU with a one-line notice. A software
+    /// adapter (lavapipe) is used only when WGPU_ADAPTER_NAME names it. With CI=true, finding no
+    /// adapter at all is an error.
     Auto,
     /// The GPU; an error when no adapter exists.
     Gpu,
@@ -35,14 +37,29 @@ impl Backend {
         match choice {
             BackendChoice::Cpu => Ok(Backend::Cpu),
             BackendChoice::Gpu => Ok(Backend::Gpu(Box::new(GpuEvaluator::new()?))),
-            BackendChoice::Auto => match GpuEvaluator::new() {
-                Ok(g) => Ok(Backend::Gpu(Box::new(g))),
-                Err(e) if in_ci() => Err(e),
-                Err(e) => {
-                    eprintln!("dexmap: no usable GPU adapter ({e}); using the CPU");
-                    Ok(Backend::Cpu)
+            BackendChoice::Auto => {
+                let instance = adapter::instance();
+                match adapter::choose(adapter::all_adapters(&instance)) {
+                    // A software rasteriser (lavapipe, llvmpipe) is slower than the CPU path on
+                    // the same cores; auto takes it only when WGPU_ADAPTER_NAME asks for it.
+                    Ok(a)
+                        if a.get_info().device_type == wgpu::DeviceType::Cpu
+                            && std::env::var_os("WGPU_ADAPTER_NAME").is_none() =>
+                    {
+                        eprintln!(
+                            "dexmap: only a software adapter ({}); using the CPU path, which is faster here (--backend gpu forces the adapter)",
+                            a.get_info().name
+                        );
+                        Ok(Backend::Cpu)
+                    }
+                    Ok(a) => Ok(Backend::Gpu(Box::new(GpuEvaluator::on(a)?))),
+                    Err(e) if in_ci() => Err(e),
+                    Err(e) => {
+                        eprintln!("dexmap: no usable GPU adapter ({e}); using the CPU");
+                        Ok(Backend::Cpu)
+                    }
                 }
-            },
+            }
         }
     }
 

@@ -35,6 +35,58 @@ pub enum Command {
     Bench(BenchArgs),
     /// List the GPU adapters, the one dexmap would choose, and the limits that matter here.
     Info(InfoArgs),
+    /// Evaluate a grid of designs (MODEL.md §7's 1568 by default): results.csv, summary.json
+    /// with the optima per w_d and the Pareto front, and plots.
+    Sweep(SweepArgs),
+    /// Combine the folders of `sweep --shard k/n` runs into the results of one unsharded run.
+    Merge(MergeArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// A TOML grid file (each of a, b, l, alpha, theta, stroke, cone as a value, a list, or
+    /// { from, to, step }; filters = ["b < a"]; ratios = true). Without it: MODEL.md §7's grid.
+    pub grid: Option<String>,
+    /// Output folder.
+    #[arg(long, default_value = "sweep-out")]
+    pub out: std::path::PathBuf,
+    /// Voxels along the longest box edge of each design (8..=1024; default 64, or the file's res).
+    #[arg(long, value_parser = parse_resolution)]
+    pub res: Option<u32>,
+    /// Weights w_d for the optima, comma-separated in [0, 1] (default 0, 0.1, ..., 1).
+    #[arg(long, value_delimiter = ',', value_parser = parse_weight)]
+    pub wd: Option<Vec<f64>>,
+    /// Evaluator: auto, gpu, or cpu.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+    pub backend: BackendChoice,
+    /// Finish an interrupted sweep in --out without redoing the designs already in results.csv.
+    #[arg(long)]
+    pub resume: bool,
+    /// Overwrite the results already in --out.
+    #[arg(long, conflicts_with = "resume")]
+    pub force: bool,
+    /// Evaluate only shard k of n (designs with index mod n = k - 1), e.g. --shard 3/8.
+    #[arg(long)]
+    pub shard: Option<crate::sweep::Shard>,
+    /// After the grid, a local search from each w_d optimum within the grid's bounds.
+    #[arg(long)]
+    pub refine: bool,
+    /// Designs per evaluator call (memory grows with this, not with the sweep).
+    #[arg(long, default_value_t = 2048, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub batch: u32,
+    /// Evaluate every design even where a θ = 0 class (same a - b, l, α, Δd, η) was evaluated.
+    #[arg(long)]
+    pub no_class_sharing: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Shard folders written by `dexmap sweep --shard k/n --out DIR`.
+    #[arg(required = true)]
+    pub dirs: Vec<std::path::PathBuf>,
+    /// Output folder for the merged results, summary and plots.
+    #[arg(long, default_value = "sweep-out")]
+    pub out: std::path::PathBuf,
 }
 
 /// A design: a preset name or TOML file, optionally with fields overridden by flags.
@@ -228,13 +280,108 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Fk(args) => fk(args),
         Command::Bench(args) => bench(args),
         Command::Info(args) => info(args),
+        Command::Sweep(args) => sweep(args),
+        Command::Merge(args) => merge(args),
     }
 }
 
-/// The exit code for an error: 2 for bad input, 1 for everything else.
+fn sweep(args: SweepArgs) -> Result<()> {
+    use crate::sweep::{self, grid::SweepGrid, SweepError, SweepOptions};
+    let grid = match &args.grid {
+        Some(path) => SweepGrid::load(path).map_err(|e| InputError(e.to_string()))?,
+        None => SweepGrid::paper(),
+    };
+    let backend = Backend::select(args.backend)?;
+    let opts = SweepOptions {
+        resolution: args.res.or(grid.res).unwrap_or(64),
+        weights: args
+            .wd
+            .clone()
+            .or(grid.wd.clone())
+            .unwrap_or_else(sweep::default_weights),
+        grid,
+        out: args.out.clone(),
+        resume: args.resume,
+        force: args.force,
+        shard: args.shard,
+        batch: args.batch as usize,
+        share_classes: !args.no_class_sharing,
+        refine: args.refine,
+        stop_after: None,
+    };
+    let _ = ctrlc::set_handler(|| {
+        sweep::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
+    });
+    eprintln!(
+        "dexmap: sweeping {} designs{} at res {} on {}",
+        opts.grid.count(),
+        opts.shard
+            .map_or(String::new(), |s| format!(" (shard {}/{})", s.k, s.n)),
+        opts.resolution,
+        backend.name()
+    );
+    let report = match sweep::run(&backend, &opts) {
+        Err(e @ SweepError::Mismatch(_)) => return Err(InputError(e.to_string()).into()),
+        other => other?,
+    };
+    print_report(&report, &opts.out);
+    Ok(())
+}
+
+fn merge(args: MergeArgs) -> Result<()> {
+    // The merge re-evaluates nothing; the backend is only needed for a --refine (never here).
+    let report = crate::sweep::merge(&Backend::Cpu, &args.dirs, &args.out)
+        .map_err(|e| anyhow::anyhow!(e))?;
+    print_report(&report, &args.out);
+    Ok(())
+}
+
+fn print_report(report: &crate::sweep::SweepReport, out: &std::path::Path) {
+    print!("{}", report.summary.table());
+    println!(
+        "{} designs ({} evaluated now, {} already done), {} with a workspace; {} on the Pareto front; {:.2} s",
+        report.summary.designs,
+        report.evaluated,
+        report.skipped,
+        report.summary.non_empty,
+        report.summary.pareto_front.len(),
+        report.seconds
+    );
+    for r in &report.summary.refined {
+        println!(
+            "refined w_d={}: {:.6} -> {:.6} (+{:.6}) in {} evaluations",
+            crate::metrics::weight_key(r.wd),
+            r.grid_mixed,
+            r.refined_mixed,
+            r.improvement,
+            r.evaluations
+        );
+    }
+    println!(
+        "wrote {}/{{results.csv, summary.json, sweep.json}} and {}",
+        out.display(),
+        report
+            .plots
+            .iter()
+            .map(|p| p
+                .file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+}
+
+/// The exit code for an error: 2 for bad input, 130 for an interrupted sweep, 1 otherwise.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     if e.downcast_ref::<DesignError>().is_some() || e.downcast_ref::<InputError>().is_some() {
         2
+    } else if matches!(
+        e.downcast_ref::<crate::sweep::SweepError>(),
+        Some(crate::sweep::SweepError::Interrupted { .. })
+    ) {
+        130
     } else {
         1
     }

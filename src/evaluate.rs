@@ -17,65 +17,100 @@ pub fn design_grid(m: &Mechanism, resolution: u32) -> Option<VoxelGrid> {
     workspace_box(m).map(|b| VoxelGrid::covering(&b, resolution))
 }
 
-/// Evaluates designs in one batch on a backend. `seconds` of each design is its share (by voxels)
-/// of the batch's wall time.
-pub fn evaluate(
+/// What evaluating one mechanism gives: its grid (None when the workspace is empty for certain),
+/// the sums over it, how often the grid grew, and its share of the batch's wall time.
+#[derive(Debug, Clone, Copy)]
+pub struct Evaluated {
+    pub grid: Option<VoxelGrid>,
+    pub sums: Sums,
+    pub growths: u32,
+    pub seconds: f64,
+}
+
+/// Evaluates mechanisms in one batch on a backend, growing any grid whose outer layer was not
+/// empty. Each mechanism's `seconds` is its share (by voxels) of the batch's wall time.
+pub fn evaluate_mechanisms(
     backend: &Backend,
-    designs: &[Design],
+    mechanisms: &[Mechanism],
     resolution: u32,
-    weights: &[f64],
-) -> Result<Vec<Metrics>, GpuError> {
+) -> Result<Vec<Evaluated>, GpuError> {
     let start = Instant::now();
-    let mechanisms: Vec<Mechanism> = designs.iter().map(Mechanism::new).collect();
-    let mut grids: Vec<Option<VoxelGrid>> = mechanisms
+    let mut out: Vec<Evaluated> = mechanisms
         .iter()
-        .map(|m| design_grid(m, resolution))
+        .map(|m| Evaluated {
+            grid: design_grid(m, resolution),
+            sums: Sums::default(),
+            growths: 0,
+            seconds: 0.0,
+        })
         .collect();
-    let mut sums = vec![Sums::default(); designs.len()];
-    let mut growths = vec![0u32; designs.len()];
-    let mut pending: Vec<usize> = (0..designs.len()).filter(|&i| grids[i].is_some()).collect();
+    let mut pending: Vec<usize> = (0..out.len()).filter(|&i| out[i].grid.is_some()).collect();
     while !pending.is_empty() {
         let jobs: Vec<(&Mechanism, VoxelGrid)> = pending
             .iter()
-            .map(|&i| (&mechanisms[i], grids[i].unwrap()))
+            .filter_map(|&i| Some((&mechanisms[i], out[i].grid?)))
             .collect();
         let results = backend.reduce(&jobs)?;
         let mut again = Vec::new();
         for (&i, s) in pending.iter().zip(results) {
-            sums[i] = s;
-            if s.boundary_feasible > 0 && growths[i] < MAX_GROWTHS {
+            let e = &mut out[i];
+            e.sums = s;
+            if let (true, Some(g)) = (s.boundary_feasible > 0 && e.growths < MAX_GROWTHS, e.grid) {
                 // The box was too small: add an eighth of the grid on every side and redo.
-                let g = grids[i].unwrap();
-                let layers = (g.dims.iter().max().unwrap() / 8).max(1);
-                grids[i] = Some(g.grown(layers));
-                growths[i] += 1;
+                let layers = (g.dims.iter().max().unwrap_or(&8) / 8).max(1);
+                e.grid = Some(g.grown(layers));
+                e.growths += 1;
                 again.push(i);
             }
         }
         pending = again;
     }
     let seconds = start.elapsed().as_secs_f64();
-    let voxels: u64 = grids.iter().flatten().map(|g| g.total()).sum();
+    let voxels: u64 = out.iter().filter_map(|e| e.grid).map(|g| g.total()).sum();
+    for e in &mut out {
+        if let (Some(g), true) = (e.grid, voxels > 0) {
+            e.seconds = seconds * g.total() as f64 / voxels as f64;
+        }
+    }
+    Ok(out)
+}
+
+/// The metrics of a design from its evaluation.
+pub fn metrics_of(
+    design: &Design,
+    mechanism: &Mechanism,
+    e: &Evaluated,
+    resolution: u32,
+    weights: &[f64],
+    backend: &str,
+) -> Metrics {
+    Metrics::from_sums(
+        design,
+        mechanism.home.is_some(),
+        e.grid.as_ref(),
+        resolution,
+        &e.sums,
+        e.growths,
+        weights,
+        backend,
+        e.seconds,
+    )
+}
+
+/// Evaluates designs in one batch on a backend.
+pub fn evaluate(
+    backend: &Backend,
+    designs: &[Design],
+    resolution: u32,
+    weights: &[f64],
+) -> Result<Vec<Metrics>, GpuError> {
+    let mechanisms: Vec<Mechanism> = designs.iter().map(Mechanism::new).collect();
+    let evaluated = evaluate_mechanisms(backend, &mechanisms, resolution)?;
     let name = backend.name();
     Ok(designs
         .iter()
-        .enumerate()
-        .map(|(i, d)| {
-            let share = match (&grids[i], voxels) {
-                (Some(g), v) if v > 0 => seconds * g.total() as f64 / v as f64,
-                _ => 0.0,
-            };
-            Metrics::from_sums(
-                d,
-                mechanisms[i].home.is_some(),
-                grids[i].as_ref(),
-                resolution,
-                &sums[i],
-                growths[i],
-                weights,
-                &name,
-                share,
-            )
-        })
+        .zip(&mechanisms)
+        .zip(&evaluated)
+        .map(|((d, m), e)| metrics_of(d, m, e, resolution, weights, &name))
         .collect())
 }

@@ -119,9 +119,14 @@ impl Mechanism {
         for (i, limb) in limbs.iter_mut().enumerate() {
             let phi = (i as f64 * 120.0).to_radians();
             let beta = theta + phi;
-            let a_i = design.a * Vec3::new(phi.cos(), phi.sin(), 0.0);
-            let b_i = design.b * Vec3::new(beta.cos(), beta.sin(), 0.0);
-            limb.rail_offset = a_i - b_i;
+            let radial = Vec3::new(phi.cos(), phi.sin(), 0.0);
+            // With θ = 0, a_i - b_i = (a - b)·radial, written so that designs with the same a - b
+            // get bit-identical mechanisms (the sweep evaluates such a class once).
+            limb.rail_offset = if design.theta_deg == 0.0 {
+                (design.a - design.b) * radial
+            } else {
+                design.a * radial - design.b * Vec3::new(beta.cos(), beta.sin(), 0.0)
+            };
             limb.rail_dir = Vec3::new(
                 -alpha.cos() * phi.cos(),
                 -alpha.cos() * phi.sin(),

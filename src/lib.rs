@@ -12,4 +12,6 @@ pub mod evaluate;
 pub mod gpu;
 pub mod kinematics;
 pub mod metrics;
+pub mod plots;
+pub mod sweep;
 pub mod workspace;

@@ -74,8 +74,33 @@ fn gpu_backend_is_named_and_agrees_with_cpu() {
     assert!(c["backend"].as_str().unwrap().starts_with("cpu"));
     let (gv, cv) = (g["volume"].as_f64().unwrap(), c["volume"].as_f64().unwrap());
     assert!((gv - cv).abs() <= 2e-3 * cv, "{gv} vs {cv}");
-    let a = eval_json(&[], &["--backend", "auto"]);
-    assert!(a["backend"].as_str().unwrap().starts_with("gpu: "));
+}
+
+/// `auto` takes a hardware adapter; a software one (lavapipe) only when WGPU_ADAPTER_NAME names
+/// it, since the CPU path is faster on the same cores.
+#[test]
+fn auto_prefers_hardware_and_skips_software_adapters() {
+    if !has_adapter() {
+        return;
+    }
+    let info = dexmap().args(["info", "--json"]).output().unwrap();
+    let info: Value = serde_json::from_slice(&info.stdout).unwrap();
+    let software = info["chosen"]["device_type"] == "Cpu";
+    let out = dexmap()
+        .args(["eval", "--json", "--res", "16", "--backend", "auto"])
+        .output()
+        .unwrap();
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let backend = v["backend"].as_str().unwrap();
+    if software {
+        assert!(backend.starts_with("cpu"), "{backend}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("software adapter"));
+        let name = info["chosen"]["name"].as_str().unwrap();
+        let forced = eval_json(&[("WGPU_ADAPTER_NAME", name)], &["--backend", "auto"]);
+        assert!(forced["backend"].as_str().unwrap().starts_with("gpu: "));
+    } else {
+        assert!(backend.starts_with("gpu: "), "{backend}");
+    }
 }
 
 #[test]

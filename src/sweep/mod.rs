@@ -1,0 +1,673 @@
+//! Design sweeps: evaluate every design of a grid in large batches, stream one CSV row per design,
+//! and summarise. Resumable (`--resume` skips the rows already written), shardable (`--shard k/n`
+//! takes every n-th design), and mergeable (`merge` joins shard folders into what one unsharded run
+//! writes).
+
+pub mod grid;
+pub mod refine;
+pub mod summary;
+
+use crate::backend::Backend;
+use crate::design::Design;
+use crate::evaluate::{evaluate_mechanisms, metrics_of};
+use crate::kinematics::{FailReason, Mechanism};
+use crate::metrics::{weight_key, Metrics};
+use grid::SweepGrid;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::fs;
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use summary::{Candidate, Summary, SummaryBuilder};
+
+pub const RESULTS: &str = "results.csv";
+pub const META: &str = "sweep.json";
+pub const SUMMARY: &str = "summary.json";
+
+/// The default weights of a sweep: 0, 0.1, ..., 1.
+pub fn default_weights() -> Vec<f64> {
+    (0..=10).map(|i| f64::from(i) / 10.0).collect()
+}
+
+/// Errors of sweeps and merges.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    /// A results file could not be parsed.
+    #[error("{path}: {message}")]
+    Csv { path: String, message: String },
+    /// The folder holds results of another sweep, or a run would overwrite results.
+    #[error("{0}")]
+    Mismatch(String),
+    /// The evaluator failed.
+    #[error(transparent)]
+    Gpu(#[from] crate::gpu::GpuError),
+    /// The run was interrupted (Ctrl-C / SIGTERM); the CSV holds every finished batch.
+    #[error("interrupted after {done} of {total} designs; `--resume` finishes the sweep")]
+    Interrupted { done: u64, total: u64 },
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
+    move |source| SweepError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// Which of n shards a run evaluates: designs whose index i has i mod n = k - 1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub k: u64,
+    pub n: u64,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (k, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("'{s}' is not k/n (for example 2/8)"))?;
+        let k: u64 = k
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{k}' is not a whole number"))?;
+        let n: u64 = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{n}' is not a whole number"))?;
+        if n == 0 || k == 0 || k > n {
+            return Err(format!("shard {k}/{n} is out of range: need 1 <= k <= n"));
+        }
+        Ok(Shard { k, n })
+    }
+}
+
+impl Shard {
+    pub fn contains(&self, index: u64) -> bool {
+        index % self.n == self.k - 1
+    }
+}
+
+/// `sweep.json`: what a results folder holds, so that `--resume` and `merge` can check it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepMeta {
+    pub grid: SweepGrid,
+    pub resolution: u32,
+    pub weights: Vec<f64>,
+    pub shard: Option<Shard>,
+    /// Designs of the whole grid, and of this shard.
+    pub grid_designs: u64,
+    pub shard_designs: u64,
+}
+
+impl SweepMeta {
+    /// Whether two folders hold parts of the same sweep.
+    fn same_sweep(&self, other: &SweepMeta) -> bool {
+        self.grid == other.grid
+            && self.resolution == other.resolution
+            && self.weights == other.weights
+    }
+}
+
+/// Options of one sweep run.
+pub struct SweepOptions {
+    pub grid: SweepGrid,
+    pub out: PathBuf,
+    pub resolution: u32,
+    pub weights: Vec<f64>,
+    pub resume: bool,
+    pub force: bool,
+    pub shard: Option<Shard>,
+    /// Designs per backend call; memory is bounded by this, not by the size of the sweep.
+    pub batch: usize,
+    /// Evaluate each θ = 0 class (same a - b, l, α, Δd, η) once.
+    pub share_classes: bool,
+    pub refine: bool,
+    /// Stop after this many designs (tests use it to simulate an interruption).
+    pub stop_after: Option<u64>,
+}
+
+/// Set by Ctrl-C / SIGTERM; the sweep stops after the batch in flight.
+pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// The CSV header for a set of weights.
+pub fn header(weights: &[f64]) -> Vec<String> {
+    let mut h: Vec<String> = [
+        "index",
+        "name",
+        "a",
+        "b",
+        "l",
+        "a_ratio",
+        "b_ratio",
+        "l_ratio",
+        "alpha_deg",
+        "theta_deg",
+        "stroke",
+        "cone_deg",
+        "assembled",
+        "volume",
+        "volume_per_stroke3",
+        "gdi",
+        "sur",
+        "robot_size",
+        "max_abs_z",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    h.extend(weights.iter().map(|w| format!("mixed_{}", weight_key(*w))));
+    h.extend(
+        [
+            "feasible_voxels",
+            "total_voxels",
+            "voxel_size",
+            "bbox_min_x",
+            "bbox_min_y",
+            "bbox_min_z",
+            "bbox_max_x",
+            "bbox_max_y",
+            "bbox_max_z",
+            "resolution",
+            "nx",
+            "ny",
+            "nz",
+            "box_growths",
+        ]
+        .iter()
+        .map(|s| s.to_string()),
+    );
+    h.extend(FailReason::ALL.iter().map(|r| format!("fail_{}", r.key())));
+    h.extend(
+        ["backend", "seconds", "voxels_per_second"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
+    h
+}
+
+/// Columns that depend on the run (timing, evaluator) rather than on the design: everything
+/// else must be the same for the same design, whichever way the sweep was run.
+pub const RUN_COLUMNS: [&str; 3] = ["backend", "seconds", "voxels_per_second"];
+
+fn row(index: u64, m: &Metrics) -> Vec<String> {
+    let d = &m.design;
+    let f = |v: f64| format!("{v}");
+    let mut r = vec![
+        index.to_string(),
+        d.name.clone(),
+        f(d.a),
+        f(d.b),
+        f(d.l),
+        f(d.a_ratio()),
+        f(d.b_ratio()),
+        f(d.l_ratio()),
+        f(d.alpha_deg),
+        f(d.theta_deg),
+        f(d.stroke),
+        f(d.cone_deg),
+        m.assembled.to_string(),
+        f(m.volume),
+        f(m.volume_per_stroke3),
+        f(m.gdi),
+        f(m.sur),
+        f(m.robot_size),
+        f(m.max_abs_z),
+    ];
+    r.extend(m.mixed.values().map(|v| f(*v)));
+    r.extend([
+        m.feasible_voxels.to_string(),
+        m.total_voxels.to_string(),
+        f(m.voxel_size),
+    ]);
+    r.extend(m.bbox_min.iter().chain(&m.bbox_max).map(|v| f(*v)));
+    r.push(m.resolution.to_string());
+    r.extend(m.dims.iter().map(|v| v.to_string()));
+    r.push(m.box_growths.to_string());
+    r.extend(
+        FailReason::ALL
+            .iter()
+            .map(|k| m.fail_counts[k.key()].to_string()),
+    );
+    r.extend([m.backend.clone(), f(m.seconds), f(m.voxels_per_second)]);
+    r
+}
+
+/// Evaluates a batch of designs. With `share_classes`, designs with θ = 0 and the same
+/// (a - b, l, α, Δd, η) have bit-identical mechanisms (see `Mechanism::new`), so one evaluation
+/// serves the whole class; V*, SUR and the mixed index are then computed per design.
+pub fn evaluate_batch(
+    backend: &Backend,
+    designs: &[Design],
+    resolution: u32,
+    weights: &[f64],
+    share_classes: bool,
+) -> Result<Vec<Metrics>, crate::gpu::GpuError> {
+    let mechanisms: Vec<Mechanism> = designs.iter().map(Mechanism::new).collect();
+    let mut class_of = Vec::with_capacity(designs.len());
+    let mut unique: Vec<usize> = Vec::new();
+    let mut seen: HashMap<[u64; 5], usize> = HashMap::new();
+    for (i, d) in designs.iter().enumerate() {
+        let key = [d.a - d.b, d.l, d.alpha_deg, d.stroke, d.cone_deg].map(f64::to_bits);
+        let class = if share_classes && d.theta_deg == 0.0 {
+            *seen.entry(key).or_insert_with(|| {
+                unique.push(i);
+                unique.len() - 1
+            })
+        } else {
+            unique.push(i);
+            unique.len() - 1
+        };
+        class_of.push(class);
+    }
+    let reps: Vec<Mechanism> = unique.iter().map(|&i| mechanisms[i].clone()).collect();
+    let evaluated = evaluate_mechanisms(backend, &reps, resolution)?;
+    // A class's time is shared among its members, so that the seconds column adds up.
+    let mut members = vec![0u32; unique.len()];
+    for &c in &class_of {
+        members[c] += 1;
+    }
+    let name = backend.name();
+    Ok(designs
+        .iter()
+        .zip(&mechanisms)
+        .zip(&class_of)
+        .map(|((d, m), &c)| {
+            let mut e = evaluated[c];
+            e.seconds /= f64::from(members[c]);
+            metrics_of(d, m, &e, resolution, weights, &name)
+        })
+        .collect())
+}
+
+/// Reads the rows of a results file, dropping a trailing line cut short by a kill.
+fn read_rows(path: &Path) -> Result<(csv::StringRecord, Vec<csv::StringRecord>), SweepError> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .flexible(true)
+        .from_path(path)
+        .map_err(|e| SweepError::Csv {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+    let header = rdr.headers().cloned().map_err(|e| SweepError::Csv {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let mut rows = Vec::new();
+    for rec in rdr.records() {
+        match rec {
+            Ok(r) if r.len() == header.len() => rows.push(r),
+            _ => break,
+        }
+    }
+    Ok((header, rows))
+}
+
+/// Streams the rows of a results file, in file order.
+pub fn for_each_row(
+    path: &Path,
+    mut f: impl FnMut(&csv::StringRecord, &csv::StringRecord),
+) -> Result<(), SweepError> {
+    let mut rdr = csv::Reader::from_path(path).map_err(|e| SweepError::Csv {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let header = rdr.headers().cloned().map_err(|e| SweepError::Csv {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| SweepError::Csv {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        f(&header, &rec);
+    }
+    Ok(())
+}
+
+/// The candidate of a CSV row.
+pub fn candidate(header: &csv::StringRecord, rec: &csv::StringRecord) -> Option<Candidate> {
+    let col = |name: &str| -> Option<f64> {
+        let i = header.iter().position(|h| h == name)?;
+        rec.get(i)?.parse().ok()
+    };
+    Some(Candidate {
+        index: col("index")? as u64,
+        a: col("a")?,
+        b: col("b")?,
+        l: col("l")?,
+        a_ratio: col("a_ratio")?,
+        b_ratio: col("b_ratio")?,
+        l_ratio: col("l_ratio")?,
+        alpha_deg: col("alpha_deg")?,
+        theta_deg: col("theta_deg")?,
+        stroke: col("stroke")?,
+        cone_deg: col("cone_deg")?,
+        volume: col("volume")?,
+        volume_per_stroke3: col("volume_per_stroke3")?,
+        gdi: col("gdi")?,
+        sur: col("sur")?,
+    })
+}
+
+/// Writes `bytes` to `path` through a temporary name, so that no reader sees half a file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("")
+    ));
+    fs::write(&tmp, bytes).map_err(io_err(&tmp))?;
+    fs::rename(&tmp, path).map_err(io_err(path))
+}
+
+/// The summary of a results file.
+pub fn summarise(path: &Path, resolution: u32, weights: &[f64]) -> Result<Summary, SweepError> {
+    let mut b = SummaryBuilder::new(resolution, weights);
+    let mut bad = None;
+    for_each_row(path, |h, r| match candidate(h, r) {
+        Some(c) => b.add(c),
+        None => bad = bad.take().or(Some(r.iter().collect::<Vec<_>>().join(","))),
+    })?;
+    if let Some(line) = bad {
+        return Err(SweepError::Csv {
+            path: path.display().to_string(),
+            message: format!("row with missing or invalid numbers: {line}"),
+        });
+    }
+    Ok(b.finish())
+}
+
+/// What a finished run reports.
+pub struct SweepReport {
+    pub summary: Summary,
+    pub evaluated: u64,
+    pub skipped: u64,
+    pub seconds: f64,
+    pub plots: Vec<PathBuf>,
+}
+
+/// Runs a sweep into `opts.out`.
+pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepError> {
+    let start = std::time::Instant::now();
+    fs::create_dir_all(&opts.out).map_err(io_err(&opts.out))?;
+    let results = opts.out.join(RESULTS);
+    let meta_path = opts.out.join(META);
+    let in_shard = |i: u64| opts.shard.is_none_or(|s| s.contains(i));
+    let grid_designs = opts.grid.count();
+    let shard_designs = opts.grid.designs().filter(|(i, _)| in_shard(*i)).count() as u64;
+    let meta = SweepMeta {
+        grid: opts.grid.clone(),
+        resolution: opts.resolution,
+        weights: opts.weights.clone(),
+        shard: opts.shard,
+        grid_designs,
+        shard_designs,
+    };
+
+    // What is already done: with --resume, the indices in the CSV (a cut-off last line dropped).
+    let mut done = std::collections::HashSet::new();
+    if results.exists() && opts.resume {
+        let old: SweepMeta = serde_json::from_slice(
+            &fs::read(&meta_path).map_err(io_err(&meta_path))?,
+        )
+        .map_err(|e| SweepError::Csv {
+            path: meta_path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        if old != meta {
+            return Err(SweepError::Mismatch(format!(
+                "{} holds another sweep (grid, resolution, weights or shard differ); use another --out",
+                opts.out.display()
+            )));
+        }
+        let (header, rows) = read_rows(&results)?;
+        if header.iter().collect::<Vec<_>>() != crate::sweep::header(&opts.weights) {
+            return Err(SweepError::Mismatch(format!(
+                "{} has other columns than this sweep writes",
+                results.display()
+            )));
+        }
+        // Rewrite the complete rows only, dropping a partial line a kill may have left.
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(&header).expect("in memory");
+        for r in &rows {
+            w.write_record(r).expect("in memory");
+            done.insert(r[0].parse::<u64>().map_err(|_| SweepError::Csv {
+                path: results.display().to_string(),
+                message: format!("bad index '{}'", &r[0]),
+            })?);
+        }
+        write_atomic(&results, &w.into_inner().expect("in memory"))?;
+    } else if results.exists() && !opts.force {
+        return Err(SweepError::Mismatch(format!(
+            "{} exists: pass --resume to finish that sweep, --force to start over, or another --out",
+            results.display()
+        )));
+    } else {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(header(&opts.weights)).expect("in memory");
+        write_atomic(&results, &w.into_inner().expect("in memory"))?;
+        let _ = fs::remove_file(opts.out.join(SUMMARY));
+    }
+    write_atomic(
+        &meta_path,
+        &serde_json::to_vec_pretty(&meta).expect("serialisable"),
+    )?;
+
+    let todo = shard_designs - done.len() as u64;
+    let bar = indicatif::ProgressBar::new(todo);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} designs  {per_sec}  ETA {eta}",
+        )
+        .expect("valid template"),
+    );
+    let mut file = fs::OpenOptions::new()
+        .append(true)
+        .open(&results)
+        .map_err(io_err(&results))?;
+    let mut pending = opts
+        .grid
+        .designs()
+        .filter(|(i, _)| in_shard(*i) && !done.contains(i));
+    let mut evaluated = 0u64;
+    loop {
+        let batch: Vec<(u64, Design)> = pending.by_ref().take(opts.batch).collect();
+        if batch.is_empty() {
+            break;
+        }
+        let designs: Vec<Design> = batch.iter().map(|(_, d)| d.clone()).collect();
+        let metrics = evaluate_batch(
+            backend,
+            &designs,
+            opts.resolution,
+            &opts.weights,
+            opts.share_classes,
+        )?;
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for ((i, _), m) in batch.iter().zip(&metrics) {
+            w.write_record(row(*i, m)).expect("in memory");
+        }
+        // One write per batch, then flush: a kill leaves at most one partial line at the end.
+        file.write_all(&w.into_inner().expect("in memory"))
+            .and_then(|_| file.flush())
+            .map_err(io_err(&results))?;
+        evaluated += batch.len() as u64;
+        bar.inc(batch.len() as u64);
+        let stop = opts.stop_after.is_some_and(|n| evaluated >= n);
+        if INTERRUPTED.load(Ordering::SeqCst) || stop {
+            bar.abandon();
+            return Err(SweepError::Interrupted {
+                done: done.len() as u64 + evaluated,
+                total: shard_designs,
+            });
+        }
+    }
+    bar.finish_and_clear();
+    drop(file);
+    finish_folder(
+        backend,
+        &opts.out,
+        &meta,
+        opts.refine,
+        evaluated,
+        done.len() as u64,
+        start,
+    )
+}
+
+/// Writes summary.json and the plots of a results folder (after a run or a merge).
+fn finish_folder(
+    backend: &Backend,
+    out: &Path,
+    meta: &SweepMeta,
+    refine: bool,
+    evaluated: u64,
+    skipped: u64,
+    start: std::time::Instant,
+) -> Result<SweepReport, SweepError> {
+    let results = out.join(RESULTS);
+    let mut summary = summarise(&results, meta.resolution, &meta.weights)?;
+    if refine {
+        summary.refined = refine::refine_optima(backend, &meta.grid, &summary, meta.resolution)?;
+    }
+    write_atomic(
+        &out.join(SUMMARY),
+        &serde_json::to_vec_pretty(&summary).expect("serialisable"),
+    )?;
+    let plots = crate::plots::sweep_plots(&results, &summary, out).map_err(|e| SweepError::Io {
+        path: out.display().to_string(),
+        source: std::io::Error::other(e.to_string()),
+    })?;
+    Ok(SweepReport {
+        summary,
+        evaluated,
+        skipped,
+        seconds: start.elapsed().as_secs_f64(),
+        plots,
+    })
+}
+
+/// Joins shard folders into `out`: rows merged by index (each shard file is in index order), then
+/// the same summary and plots as one unsharded run.
+pub fn merge(backend: &Backend, dirs: &[PathBuf], out: &Path) -> Result<SweepReport, SweepError> {
+    let start = std::time::Instant::now();
+    if dirs.is_empty() {
+        return Err(SweepError::Mismatch(
+            "merge needs at least one folder".into(),
+        ));
+    }
+    let mut metas = Vec::new();
+    for d in dirs {
+        let p = d.join(META);
+        let m: SweepMeta =
+            serde_json::from_slice(&fs::read(&p).map_err(io_err(&p))?).map_err(|e| {
+                SweepError::Csv {
+                    path: p.display().to_string(),
+                    message: e.to_string(),
+                }
+            })?;
+        if let Some(first) = metas.first() {
+            if !m.same_sweep(first) {
+                return Err(SweepError::Mismatch(format!(
+                    "{} holds another sweep than {} (grid, resolution or weights differ)",
+                    d.display(),
+                    dirs[0].display()
+                )));
+            }
+        }
+        metas.push(m);
+    }
+    fs::create_dir_all(out).map_err(io_err(out))?;
+    // k-way merge by index; memory holds one row per shard.
+    let mut readers = Vec::new();
+    let mut header = None;
+    for d in dirs {
+        let p = d.join(RESULTS);
+        let mut r = csv::ReaderBuilder::new()
+            .flexible(true)
+            .from_path(&p)
+            .map_err(|e| SweepError::Csv {
+                path: p.display().to_string(),
+                message: e.to_string(),
+            })?;
+        let h = r.headers().cloned().map_err(|e| SweepError::Csv {
+            path: p.display().to_string(),
+            message: e.to_string(),
+        })?;
+        if header.get_or_insert_with(|| h.clone()) != &h {
+            return Err(SweepError::Mismatch(format!(
+                "{} has other columns",
+                p.display()
+            )));
+        }
+        readers.push(r.into_records());
+    }
+    let header = header.expect("at least one folder");
+    let width = header.len();
+    let mut next =
+        |r: &mut csv::StringRecordsIntoIter<fs::File>| -> Option<(u64, csv::StringRecord)> {
+            r.next()
+                .and_then(Result::ok)
+                .filter(|rec| rec.len() == width)
+                .and_then(|rec| Some((rec.get(0)?.parse().ok()?, rec)))
+        };
+    let mut heads: Vec<Option<(u64, csv::StringRecord)>> =
+        readers.iter_mut().map(&mut next).collect();
+    let tmp = out.join(format!("{RESULTS}.tmp"));
+    let mut w = csv::Writer::from_path(&tmp).map_err(|e| SweepError::Csv {
+        path: tmp.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let csv_err = |e: csv::Error| SweepError::Csv {
+        path: tmp.display().to_string(),
+        message: e.to_string(),
+    };
+    w.write_record(&header).map_err(csv_err)?;
+    let mut last = None;
+    let mut rows = 0u64;
+    while let Some(s) = (0..heads.len())
+        .filter(|&s| heads[s].is_some())
+        .min_by_key(|&s| heads[s].as_ref().map(|(i, _)| *i))
+    {
+        let (index, rec) = heads[s].take().expect("chosen among Some");
+        if last != Some(index) {
+            w.write_record(&rec).map_err(csv_err)?;
+            rows += 1;
+        }
+        last = Some(index);
+        heads[s] = next(&mut readers[s]);
+    }
+    w.flush().map_err(io_err(&tmp))?;
+    drop(w);
+    fs::rename(&tmp, out.join(RESULTS)).map_err(io_err(out))?;
+    let first = &metas[0];
+    let meta = SweepMeta {
+        shard: None,
+        shard_designs: first.grid_designs,
+        ..first.clone()
+    };
+    write_atomic(
+        &out.join(META),
+        &serde_json::to_vec_pretty(&meta).expect("serialisable"),
+    )?;
+    if rows < first.grid_designs {
+        eprintln!(
+            "dexmap: merged {rows} of {} designs: some shards are missing or unfinished",
+            first.grid_designs
+        );
+    }
+    finish_folder(backend, out, &meta, false, 0, rows, start)
+}
+
+/// Lines of a results file (for tests and tools): header first.
+pub fn lines(path: &Path) -> std::io::Result<Vec<String>> {
+    BufReader::new(fs::File::open(path)?).lines().collect()
+}

@@ -1,0 +1,323 @@
+//! Sweeps: GPU and CPU agree on the optima; shards merged equal one run; an interrupted then resumed
+//! run equals an uninterrupted one; class sharing changes nothing; bad grid files are refused.
+
+use assert_cmd::Command;
+use dexmap::backend::Backend;
+use dexmap::gpu::GpuEvaluator;
+use dexmap::sweep::grid::SweepGrid;
+use dexmap::sweep::summary::Summary;
+use dexmap::sweep::{self, Shard, SweepError, SweepOptions, RUN_COLUMNS};
+use std::path::Path;
+
+const SMALL_GRID: &str = r#"
+ratios = true
+a = { from = 1.0, to = 3.0, step = 1.0 }
+b = [0.5, 1.5]
+l = [2.0, 3.0]
+alpha = { from = 30, to = 90, step = 30 }
+filters = ["b < a"]
+"#;
+
+fn options(out: &Path) -> SweepOptions {
+    SweepOptions {
+        grid: SweepGrid::from_toml(SMALL_GRID, "small.toml").unwrap(),
+        out: out.to_path_buf(),
+        resolution: 24,
+        weights: vec![0.0, 0.5, 1.0],
+        resume: false,
+        force: false,
+        shard: None,
+        batch: 5,
+        share_classes: true,
+        refine: false,
+        stop_after: None,
+    }
+}
+
+/// The rows of a results file with the run-dependent columns (backend, timing) blanked.
+fn design_rows(dir: &Path) -> Vec<Vec<String>> {
+    let mut rdr = csv::Reader::from_path(dir.join(sweep::RESULTS)).unwrap();
+    let header = rdr.headers().unwrap().clone();
+    let run: Vec<usize> = header
+        .iter()
+        .enumerate()
+        .filter(|(_, h)| RUN_COLUMNS.contains(h))
+        .map(|(i, _)| i)
+        .collect();
+    rdr.records()
+        .map(|r| {
+            r.unwrap()
+                .iter()
+                .enumerate()
+                .map(|(i, v)| {
+                    if run.contains(&i) {
+                        String::new()
+                    } else {
+                        v.to_string()
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+fn summary(dir: &Path) -> Summary {
+    serde_json::from_slice(&std::fs::read(dir.join(sweep::SUMMARY)).unwrap()).unwrap()
+}
+
+#[test]
+fn small_grid_writes_results_summary_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = sweep::run(&Backend::Cpu, &options(dir.path())).unwrap();
+    // a ∈ {1,2,3}, b ∈ {0.5,1.5} with b < a: 5 pairs; × 2 l × 3 α = 30.
+    assert_eq!(report.summary.designs, 30);
+    assert_eq!(design_rows(dir.path()).len(), 30);
+    let s = summary(dir.path());
+    assert_eq!(s.optima.len(), 3);
+    assert!(!s.pareto_front.is_empty());
+    assert_eq!(s.by_alpha.len(), 3);
+    // The w_d = 1 optimum has the best GDI of all rows, the w_d = 0 one the best SUR.
+    let best_gdi = s.pareto_front.iter().map(|c| c.gdi).fold(0.0, f64::max);
+    assert_eq!(s.optima[2].design.gdi, best_gdi);
+    for name in ["gdi_vs_sur.png", "best_vs_alpha.png"] {
+        let img = image::open(dir.path().join(name)).unwrap();
+        assert!(img.width() >= 800 && img.height() >= 700, "{name}");
+    }
+}
+
+#[test]
+fn class_sharing_gives_the_same_rows() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    sweep::run(&Backend::Cpu, &options(a.path())).unwrap();
+    let mut o = options(b.path());
+    o.share_classes = false;
+    sweep::run(&Backend::Cpu, &o).unwrap();
+    assert_eq!(design_rows(a.path()), design_rows(b.path()));
+}
+
+#[test]
+fn merged_shards_equal_one_run() {
+    let whole = tempfile::tempdir().unwrap();
+    sweep::run(&Backend::Cpu, &options(whole.path())).unwrap();
+    let shards: Vec<tempfile::TempDir> = (0..3).map(|_| tempfile::tempdir().unwrap()).collect();
+    for (k, dir) in shards.iter().enumerate() {
+        let mut o = options(dir.path());
+        o.shard = Some(Shard {
+            k: k as u64 + 1,
+            n: 3,
+        });
+        let r = sweep::run(&Backend::Cpu, &o).unwrap();
+        assert_eq!(r.summary.designs, 10);
+    }
+    let merged = tempfile::tempdir().unwrap();
+    let dirs: Vec<_> = shards.iter().map(|d| d.path().to_path_buf()).collect();
+    sweep::merge(&Backend::Cpu, &dirs, merged.path()).unwrap();
+    assert_eq!(design_rows(merged.path()), design_rows(whole.path()));
+    assert_eq!(summary(merged.path()), summary(whole.path()));
+}
+
+#[test]
+fn interrupted_then_resumed_equals_uninterrupted() {
+    let whole = tempfile::tempdir().unwrap();
+    sweep::run(&Backend::Cpu, &options(whole.path())).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut o = options(dir.path());
+    o.stop_after = Some(12);
+    match sweep::run(&Backend::Cpu, &o) {
+        Err(SweepError::Interrupted { done, total }) => assert_eq!((done, total), (15, 30)),
+        other => panic!(
+            "expected an interruption, got {:?}",
+            other.map(|r| r.evaluated)
+        ),
+    }
+    // A kill in the middle of a write leaves a partial last line; resume must drop it.
+    let results = dir.path().join(sweep::RESULTS);
+    let mut text = std::fs::read_to_string(&results).unwrap();
+    text.push_str("15,d15,2,0.5,3,1,0.25");
+    std::fs::write(&results, text).unwrap();
+    // Without --resume the folder is not overwritten.
+    assert!(matches!(
+        sweep::run(&Backend::Cpu, &options(dir.path())),
+        Err(SweepError::Mismatch(_))
+    ));
+    let mut o = options(dir.path());
+    o.resume = true;
+    let r = sweep::run(&Backend::Cpu, &o).unwrap();
+    assert_eq!((r.evaluated, r.skipped), (15, 15));
+    assert_eq!(design_rows(dir.path()), design_rows(whole.path()));
+    assert_eq!(summary(dir.path()), summary(whole.path()));
+    // Resuming with other settings is refused.
+    let mut o = options(dir.path());
+    o.resume = true;
+    o.resolution = 32;
+    assert!(matches!(
+        sweep::run(&Backend::Cpu, &o),
+        Err(SweepError::Mismatch(_))
+    ));
+}
+
+/// A real SIGINT through the binary: the CSV stays valid and `--resume` completes it.
+#[test]
+fn sigint_leaves_a_valid_csv_that_resume_finishes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let bin = assert_cmd::cargo::cargo_bin("dexmap");
+    let mut child = std::process::Command::new(&bin)
+        .args([
+            "sweep",
+            "--backend",
+            "cpu",
+            "--res",
+            "40",
+            "--batch",
+            "4",
+            "--no-class-sharing",
+            "--wd",
+            "0,1",
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let results = out.join(sweep::RESULTS);
+    let t = std::time::Instant::now();
+    while std::fs::read_to_string(&results).map_or(0, |s| s.lines().count()) < 10 {
+        assert!(t.elapsed().as_secs() < 60, "sweep wrote no rows");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "an interrupted sweep must not exit 0");
+    let rows = design_rows(&out);
+    assert!(rows.len() >= 9 && rows.len() < 1568, "{} rows", rows.len());
+    let resumed = Command::new(&bin)
+        .args([
+            "sweep",
+            "--backend",
+            "cpu",
+            "--res",
+            "40",
+            "--batch",
+            "4",
+            "--no-class-sharing",
+            "--wd",
+            "0,1",
+            "--resume",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    let rows = design_rows(&out);
+    assert_eq!(rows.len(), 1568);
+    let indices: Vec<u64> = rows.iter().map(|r| r[0].parse().unwrap()).collect();
+    assert_eq!(indices, (0..1568).collect::<Vec<u64>>());
+}
+
+#[test]
+fn gpu_and_cpu_find_the_same_optima() {
+    let gpu = match GpuEvaluator::new() {
+        Ok(g) => Backend::Gpu(Box::new(g)),
+        Err(e) if dexmap::backend::in_ci() => panic!("CI=true but no GPU adapter: {e}"),
+        Err(e) => return eprintln!("no GPU adapter ({e}): not run"),
+    };
+    let (c, g) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let mut o = options(c.path());
+    o.resolution = 40;
+    sweep::run(&Backend::Cpu, &o).unwrap();
+    o.out = g.path().to_path_buf();
+    sweep::run(&gpu, &o).unwrap();
+    let (sc, sg) = (summary(c.path()), summary(g.path()));
+    for (a, b) in sc.optima.iter().zip(&sg.optima) {
+        assert_eq!(a.design.index, b.design.index, "w_d = {}", a.wd);
+        assert!(
+            (a.mixed - b.mixed).abs() < 2e-3,
+            "w_d = {}: {} vs {}",
+            a.wd,
+            a.mixed,
+            b.mixed
+        );
+    }
+    assert_eq!(
+        sc.largest_volume.unwrap().index,
+        sg.largest_volume.unwrap().index
+    );
+}
+
+#[test]
+fn refine_does_not_get_worse_than_the_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut o = options(dir.path());
+    o.refine = true;
+    o.weights = vec![0.0, 1.0];
+    let r = sweep::run(&Backend::Cpu, &o).unwrap();
+    assert_eq!(r.summary.refined.len(), 2);
+    for x in &r.summary.refined {
+        assert!(x.improvement >= 0.0 && x.refined_mixed >= x.grid_mixed);
+        assert!(x.evaluations > 0);
+        let d = &x.design;
+        assert!(d.b_ratio < d.a_ratio, "the filter b < a holds");
+        assert!((1.0..=3.0).contains(&d.a_ratio) && (30.0..=90.0).contains(&d.alpha_deg));
+    }
+}
+
+fn grid_error(text: &str) -> String {
+    SweepGrid::from_toml(text, "bad.toml")
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn bad_grid_files_name_key_line_and_column() {
+    let e = grid_error("a = { from = 1, to = 3, step = 0 }\n");
+    assert!(
+        e.contains("`a`") && e.contains("line 1") && e.contains("step"),
+        "{e}"
+    );
+    let e = grid_error("ratios = true\nl = [1.0, 2.0]\nfilters = [\"c < a\"]\n");
+    assert!(e.contains("`filters`") && e.contains("line 3"), "{e}");
+    let e = grid_error("alpha = \"steep\"\n");
+    assert!(e.contains("alpha") && e.contains("line 1"), "{e}");
+    let e = grid_error("a = [1.0]\nq = 3\n");
+    assert!(e.contains("q") && e.contains("line 2"), "{e}");
+    let e = grid_error("ratios = true\nb = [5.0]\na = [1.0]\nfilters = [\"b < a\"]\n");
+    assert!(e.contains("no design"), "{e}");
+    let e = grid_error("l = [-1.0, 2.0]\n");
+    assert!(e.contains("`l`") && e.contains("> 0"), "{e}");
+    let e = grid_error("res = 4\n");
+    assert!(e.contains("`res`") && e.contains("8..=1024"), "{e}");
+}
+
+#[test]
+fn bad_grid_file_through_the_binary_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("g.toml");
+    std::fs::write(&path, "a = { from = 3, to = 1, step = 0.5 }\n").unwrap();
+    let out = Command::cargo_bin("dexmap")
+        .unwrap()
+        .args(["sweep", "--backend", "cpu", "--out"])
+        .arg(dir.path().join("o"))
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("`a`") && err.contains("line 1"), "{err}");
+    assert!(!err.contains("panicked"));
+    let out = Command::cargo_bin("dexmap")
+        .unwrap()
+        .args(["sweep", "--shard", "4/3"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
