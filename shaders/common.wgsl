@@ -32,6 +32,12 @@ struct Design {
     sin_cone: f32,
 }
 
+// Mirrors GpuSample: one point of a field.
+struct Sample {
+    inv_cond: f32,
+    reason: u32,
+}
+
 struct LimbPose {
     d: f32,
     link_dir: vec3<f32>,

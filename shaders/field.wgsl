@@ -13,12 +13,6 @@ struct SampleGrid {
     count: vec4<u32>,
 }
 
-// Mirrors GpuSample.
-struct Sample {
-    inv_cond: f32,
-    reason: u32,
-}
-
 @group(0) @binding(0) var<storage, read> designs: array<Design>;
 @group(0) @binding(1) var<uniform> grid: SampleGrid;
 @group(0) @binding(2) var<storage, read_write> samples: array<Sample>;
@@ -41,4 +35,34 @@ fn field(
     let p = grid.origin.xyz + f32(i) * grid.step_x.xyz + f32(j) * grid.step_y.xyz + f32(k) * grid.step_z.xyz;
     let res = evaluate_point(designs[0], p);
     samples[n] = Sample(res.inv_cond, res.reason);
+}
+
+// The top view: for each (i, j) of the lattice, the best 1/κ over its nz points along step_z
+// (reason 0 when some point is feasible, else the reason of the last point). One dispatch covers
+// every (i, j); grid.count.x = nx·ny. Twin of cpu::field_max_z.
+@compute @workgroup_size(256)
+fn field_max_z(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) wg_count: vec3<u32>,
+    @builtin(local_invocation_index) t: u32,
+) {
+    let n = linear_workgroup(wg, wg_count) * 256u + t;
+    if (n >= grid.count.x) {
+        return;
+    }
+    let i = n % grid.dims.x;
+    let j = n / grid.dims.x;
+    var best = Sample(0.0, NO_IK);
+    for (var k = 0u; k < grid.dims.z; k++) {
+        let p = grid.origin.xyz + f32(i) * grid.step_x.xyz + f32(j) * grid.step_y.xyz + f32(k) * grid.step_z.xyz;
+        let res = evaluate_point(designs[0], p);
+        if (res.reason == FEASIBLE) {
+            if (best.reason != FEASIBLE || res.inv_cond > best.inv_cond) {
+                best = Sample(res.inv_cond, FEASIBLE);
+            }
+        } else if (best.reason != FEASIBLE) {
+            best.reason = res.reason;
+        }
+    }
+    samples[n] = best;
 }

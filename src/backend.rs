@@ -1,9 +1,10 @@
 //! The seam between callers and evaluators: every caller (eval, bench, sweep, render) asks a
 //! [`Backend`] for sums or fields and does not know whether the CPU or the GPU answers.
 
+use crate::colormap::{colorize, ColorMode};
 use crate::cpu::{self, Field};
 use crate::gpu::{adapter, GpuError, GpuEvaluator};
-use crate::kinematics::{FailReason, Mechanism};
+use crate::kinematics::Mechanism;
 use crate::metrics::Sums;
 use crate::workspace::{SampleGrid, VoxelGrid};
 
@@ -83,16 +84,30 @@ impl Backend {
         }
     }
 
+    /// RGB pixels (rows from +y down) of a 2-D lattice coloured by 1/κ, or with `max_over_z` of
+    /// the best 1/κ along the lattice's third axis (the top view). The GPU makes the image
+    /// off-screen; the CPU makes the same picture from the f64 reference.
+    pub fn render(
+        &self,
+        m: &Mechanism,
+        grid: &SampleGrid,
+        max_over_z: bool,
+        mode: ColorMode,
+    ) -> Result<Vec<u8>, GpuError> {
+        let field = match self {
+            _ if m.home.is_none() => Field::unreachable([grid.dims[0], grid.dims[1], 1]),
+            Backend::Gpu(g) => return g.render(m, grid, max_over_z, mode == ColorMode::Reason),
+            Backend::Cpu if max_over_z => cpu::field_max_z(m, grid),
+            Backend::Cpu => cpu::field(m, grid),
+        };
+        Ok(colorize(&field, mode))
+    }
+
     /// 1/κ and the fail code at every point. A design whose home pose cannot be assembled has no
     /// workspace at all (MODEL.md §5): every point of its field is infeasible, coded NoIk.
     pub fn field(&self, m: &Mechanism, grid: &SampleGrid) -> Result<Field, GpuError> {
         if m.home.is_none() {
-            let n = grid.total() as usize;
-            return Ok(Field {
-                dims: grid.dims,
-                inv_cond: vec![0.0; n],
-                reason: vec![FailReason::NoIk as u8; n],
-            });
+            return Ok(Field::unreachable(grid.dims));
         }
         match self {
             Backend::Cpu => Ok(cpu::field(m, grid)),

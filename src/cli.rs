@@ -40,6 +40,82 @@ pub enum Command {
     Sweep(SweepArgs),
     /// Combine the folders of `sweep --shard k/n` runs into the results of one unsharded run.
     Merge(MergeArgs),
+    /// PNG cross-sections of a design's workspace coloured by 1/κ, and a top view.
+    Render(RenderArgs),
+    /// Write a design's voxels with 1/κ and fail reason as PLY or VTK ImageData (.vti).
+    Export(ExportArgs),
+}
+
+fn parse_px(s: &str) -> Result<u32, String> {
+    let v: u32 = s
+        .parse()
+        .map_err(|_| format!("'{s}' is not a whole number"))?;
+    if (16..=2048).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} is out of range: px must be 16..=2048"))
+    }
+}
+
+fn parse_export_res(s: &str) -> Result<u32, String> {
+    let v: u32 = s
+        .parse()
+        .map_err(|_| format!("'{s}' is not a whole number"))?;
+    let r = crate::export::EXPORT_RESOLUTION;
+    if r.contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v} is out of range: res must be {}..={}",
+            r.start(),
+            r.end()
+        ))
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub design: DesignArgs,
+    /// Output folder for slices_<axis>.png and top.png.
+    #[arg(long, default_value = "render-out")]
+    pub out: std::path::PathBuf,
+    /// Number of cross-sections, evenly spaced through the workspace along --axis (1..=64).
+    #[arg(long, default_value_t = 9, value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub slices: u32,
+    /// The axis the sections cut across.
+    #[arg(long, value_enum, default_value_t = crate::render::Axis::Z)]
+    pub axis: crate::render::Axis,
+    /// Pixels along each side of a panel (16..=2048), independent of any voxel resolution.
+    #[arg(long, default_value_t = 512, value_parser = parse_px)]
+    pub px: u32,
+    /// Colour unreachable points in one grey (dexterity) or by the failing constraint (reason).
+    #[arg(long, value_enum, default_value_t = crate::colormap::ColorMode::Dexterity)]
+    pub color: crate::colormap::ColorMode,
+    /// Evaluator: auto, gpu, or cpu.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+    pub backend: BackendChoice,
+}
+
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    #[command(flatten)]
+    pub design: DesignArgs,
+    /// ply (point cloud) or vti (VTK ImageData).
+    #[arg(long, value_enum)]
+    pub format: crate::export::ExportFormat,
+    /// Voxels along the longest box edge (8..=256).
+    #[arg(long, default_value_t = 64, value_parser = parse_export_res)]
+    pub res: u32,
+    /// Output file (default: <design name>.<format>).
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// PLY: every voxel, not only the feasible ones.
+    #[arg(long)]
+    pub all: bool,
+    /// Evaluator: auto, gpu, or cpu.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+    pub backend: BackendChoice,
 }
 
 #[derive(Debug, Args)]
@@ -125,6 +201,7 @@ impl DesignArgs {
     pub fn resolve(&self) -> Result<Design, DesignError> {
         let flags = DesignInput {
             name: None,
+            unit: None,
             ratios: self.ratios,
             a: self.a.map(Located::plain),
             b: self.b.map(Located::plain),
@@ -282,7 +359,60 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Info(args) => info(args),
         Command::Sweep(args) => sweep(args),
         Command::Merge(args) => merge(args),
+        Command::Render(args) => render(args),
+        Command::Export(args) => export(args),
     }
+}
+
+fn render(args: RenderArgs) -> Result<()> {
+    let design = args.design.resolve()?;
+    crate::plots::ensure_font().map_err(anyhow::Error::msg)?;
+    let backend = Backend::select(args.backend)?;
+    let opts = crate::render::RenderOptions {
+        out: args.out,
+        slices: args.slices,
+        axis: args.axis,
+        px: args.px,
+        color: args.color,
+        top_layers: 64,
+    };
+    let t = Instant::now();
+    let paths = crate::render::render(&backend, &design, &opts)?;
+    for p in &paths {
+        println!("wrote {}", p.display());
+    }
+    println!(
+        "{} on {} in {:.2} s",
+        design.name,
+        backend.name(),
+        t.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn export(args: ExportArgs) -> Result<()> {
+    let design = args.design.resolve()?;
+    let backend = Backend::select(args.backend)?;
+    let ext = match args.format {
+        crate::export::ExportFormat::Ply => "ply",
+        crate::export::ExportFormat::Vti => "vti",
+    };
+    let path = args
+        .out
+        .unwrap_or_else(|| format!("{}.{ext}", design.name).into());
+    let s = crate::export::export(&backend, &design, args.res, args.format, args.all, &path)?;
+    println!(
+        "wrote {}: {} points ({} feasible) of a {} x {} x {} grid, voxel {:.5} {}",
+        path.display(),
+        s.points,
+        s.feasible,
+        s.dims[0],
+        s.dims[1],
+        s.dims[2],
+        s.voxel_size,
+        design.unit
+    );
+    Ok(())
 }
 
 fn sweep(args: SweepArgs) -> Result<()> {

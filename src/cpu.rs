@@ -53,6 +53,17 @@ pub struct Field {
 }
 
 impl Field {
+    /// A field where no point is reachable: what a design whose home pose cannot be assembled
+    /// has (MODEL.md §5), coded NoIk.
+    pub fn unreachable(dims: [u32; 3]) -> Field {
+        let n = dims.iter().map(|&d| d as usize).product();
+        Field {
+            dims,
+            inv_cond: vec![0.0; n],
+            reason: vec![crate::kinematics::FailReason::NoIk as u8; n],
+        }
+    }
+
     pub fn index(&self, i: u32, j: u32, k: u32) -> usize {
         ((k as usize * self.dims[1] as usize) + j as usize) * self.dims[0] as usize + i as usize
     }
@@ -83,4 +94,37 @@ pub fn field(m: &Mechanism, grid: &SampleGrid) -> Field {
         f.reason.extend(r);
     }
     f
+}
+
+/// The counterpart of `field_max_z` in `field.wgsl`: for each (i, j), the best 1/κ over the nz
+/// points along the lattice's third axis (reason 0 when some point is feasible, else the reason
+/// of the last point). The result is a 2-D field (dims [nx, ny, 1]).
+pub fn field_max_z(m: &Mechanism, grid: &SampleGrid) -> Field {
+    let [nx, ny, nz] = grid.dims;
+    let cells: Vec<(f32, u8)> = (0..nx * ny)
+        .into_par_iter()
+        .map(|n| {
+            let (i, j) = (n % nx, n / nx);
+            let mut best = (0.0f32, crate::kinematics::FailReason::NoIk as u8);
+            for k in 0..nz {
+                match evaluate_point(m, &grid.point(i, j, k)) {
+                    Ok(v) => {
+                        let v = v as f32;
+                        if best.1 != 0 || v > best.0 {
+                            best = (v, 0);
+                        }
+                    }
+                    Err(r) if best.1 != 0 => best.1 = r as u8,
+                    Err(_) => {}
+                }
+            }
+            best
+        })
+        .collect();
+    let (inv_cond, reason) = cells.into_iter().unzip();
+    Field {
+        dims: [nx, ny, 1],
+        inv_cond,
+        reason,
+    }
 }

@@ -63,6 +63,9 @@ pub enum DesignError {
 pub struct Design {
     /// A label for tables and file names.
     pub name: String,
+    /// The length unit of a, b, l and the stroke, for axis labels ("mm"; "units" when not given).
+    #[serde(default = "default_unit")]
+    pub unit: String,
     /// Radius of the circle through the rail points A_i on the base plane.
     pub a: f64,
     /// Radius of the circle through the platform points B_i.
@@ -83,6 +86,7 @@ pub struct Design {
 #[derive(Debug, Clone, Default)]
 pub struct DesignInput {
     pub name: Option<String>,
+    pub unit: Option<String>,
     /// When true, a, b and l are multiples of the stroke.
     pub ratios: bool,
     pub a: Option<Located>,
@@ -116,6 +120,7 @@ impl Located {
 #[serde(deny_unknown_fields)]
 struct DesignFile {
     name: Option<String>,
+    unit: Option<String>,
     #[serde(default)]
     ratios: bool,
     a: Option<Spanned<f64>>,
@@ -153,6 +158,7 @@ impl DesignInput {
         };
         Ok(Self {
             name: file.name,
+            unit: file.unit,
             ratios: file.ratios,
             a: locate(file.a),
             b: locate(file.b),
@@ -189,7 +195,7 @@ impl DesignInput {
         macro_rules! take {
             ($($f:ident),*) => { $( if other.$f.is_some() { self.$f = other.$f; } )* };
         }
-        take!(name, a, b, l, alpha, theta, stroke, cone);
+        take!(name, unit, a, b, l, alpha, theta, stroke, cone);
         self.ratios = self.ratios || other.ratios;
         self
     }
@@ -240,6 +246,7 @@ impl DesignInput {
         )?;
         let design = Design {
             name: self.name.clone().unwrap_or_else(|| "custom".to_string()),
+            unit: self.unit.clone().unwrap_or_else(default_unit),
             a: a.value * scale,
             b: b.value * scale,
             l: l.value * scale,
@@ -281,6 +288,10 @@ fn check(
     }
 }
 
+fn default_unit() -> String {
+    "units".to_string()
+}
+
 /// Names of the presets shipped with dexmap.
 pub fn preset_names() -> Vec<&'static str> {
     PRESETS.iter().map(|(n, _)| *n).collect()
@@ -306,6 +317,7 @@ impl Design {
     ) -> Result<Design, DesignError> {
         DesignInput {
             name: Some(name.to_string()),
+            unit: None,
             ratios: true,
             a: Some(Located::plain(a_ratio)),
             b: Some(Located::plain(b_ratio)),

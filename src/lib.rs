@@ -6,12 +6,15 @@
 
 pub mod backend;
 pub mod cli;
+pub mod colormap;
 pub mod cpu;
 pub mod design;
 pub mod evaluate;
+pub mod export;
 pub mod gpu;
 pub mod kinematics;
 pub mod metrics;
 pub mod plots;
+pub mod render;
 pub mod sweep;
 pub mod workspace;

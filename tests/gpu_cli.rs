@@ -48,7 +48,7 @@ fn info_lists_adapters_and_limits() {
     }
     let out = dexmap().args(["info", "--json"]).output().unwrap();
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert!(v["adapters"].as_array().unwrap().len() >= 1);
+    assert!(!v["adapters"].as_array().unwrap().is_empty());
     assert!(
         v["chosen"]["max_storage_buffer_binding_size"]
             .as_u64()

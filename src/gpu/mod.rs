@@ -16,6 +16,7 @@ use wgpu::util::DeviceExt;
 const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
 const REDUCE_WGSL: &str = include_str!("../../shaders/reduce.wgsl");
 const FIELD_WGSL: &str = include_str!("../../shaders/field.wgsl");
+const COLORIZE_WGSL: &str = include_str!("../../shaders/colorize.wgsl");
 
 /// Threads per workgroup and voxels per thread in `reduce.wgsl`.
 pub const WORKGROUP_SIZE: u32 = 256;
@@ -75,6 +76,8 @@ pub struct GpuEvaluator {
     limits: wgpu::Limits,
     reduce_pipeline: wgpu::ComputePipeline,
     field_pipeline: wgpu::ComputePipeline,
+    field_max_z_pipeline: wgpu::ComputePipeline,
+    colorize_pipeline: wgpu::ComputePipeline,
     /// Set by the device-lost callback and by errors outside any error scope.
     fault: Arc<Mutex<Option<String>>>,
     timeout: Duration,
@@ -148,6 +151,8 @@ impl GpuEvaluator {
         };
         let reduce_pipeline = pipeline(REDUCE_WGSL, "reduce")?;
         let field_pipeline = pipeline(FIELD_WGSL, "field")?;
+        let field_max_z_pipeline = pipeline(FIELD_WGSL, "field_max_z")?;
+        let colorize_pipeline = pipeline(COLORIZE_WGSL, "colorize")?;
         let timeout = std::env::var("DEXMAP_GPU_TIMEOUT")
             .ok()
             .and_then(|s| s.parse::<u64>().ok())
@@ -159,6 +164,8 @@ impl GpuEvaluator {
             limits,
             reduce_pipeline,
             field_pipeline,
+            field_max_z_pipeline,
+            colorize_pipeline,
             fault,
             timeout: Duration::from_secs(timeout),
         })
@@ -349,6 +356,160 @@ impl GpuEvaluator {
             first += count;
         }
         Ok(field)
+    }
+
+    /// Largest image side `render` accepts: one field dispatch, one texture.
+    pub fn max_image_side(&self) -> u32 {
+        let by_binding = (self.limits.max_storage_buffer_binding_size
+            / std::mem::size_of::<GpuSample>() as u64) as f64;
+        (by_binding.sqrt() as u32).min(self.limits.max_texture_dimension_2d)
+    }
+
+    /// An image of a 2-D lattice, made off-screen: the field (or, with `max_over_z`, the best 1/κ
+    /// along the lattice's third axis) goes to a storage buffer, `colorize.wgsl` colours it into an
+    /// rgba8 texture, and the texture is copied out with rows padded to 256 bytes. Returns RGB
+    /// rows from +y (top) down.
+    pub fn render(
+        &self,
+        m: &Mechanism,
+        grid: &SampleGrid,
+        max_over_z: bool,
+        by_reason: bool,
+    ) -> Result<Vec<u8>, GpuError> {
+        let (nx, ny) = (grid.dims[0], grid.dims[1]);
+        if nx.max(ny) > self.max_image_side() {
+            return Err(GpuError::Validation(format!(
+                "an image of {nx} x {ny} exceeds this adapter's limit of {} pixels a side",
+                self.max_image_side()
+            )));
+        }
+        let count = u64::from(nx) * u64::from(ny);
+        let padded_row = (nx * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let bytes = u64::from(padded_row) * u64::from(ny);
+        let (staging, submission) = scoped(&self.device, || {
+            let designs = self.storage(
+                "render design",
+                bytemuck::bytes_of(&GpuDesign::new(m, None)),
+            );
+            let uniform = self
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("sample grid"),
+                    contents: bytemuck::bytes_of(&GpuSampleGrid::new(grid, 0, count as u32)),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                });
+            let samples = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("samples"),
+                size: count * std::mem::size_of::<GpuSample>() as u64,
+                usage: wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            });
+            let palette =
+                self.storage("palette", bytemuck::cast_slice(&crate::colormap::palette()));
+            let params = self
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("colorize params"),
+                    contents: bytemuck::bytes_of(&GpuColorizeParams {
+                        dims: [nx, ny, u32::from(by_reason), 0],
+                    }),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                });
+            let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("image"),
+                size: wgpu::Extent3d {
+                    width: nx,
+                    height: ny,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::Rgba8Unorm,
+                usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            });
+            let view = texture.create_view(&Default::default());
+            let field_pipeline = if max_over_z {
+                &self.field_max_z_pipeline
+            } else {
+                &self.field_pipeline
+            };
+            let field_bind = self.bind_group(field_pipeline, &[&designs, &uniform, &samples]);
+            let colorize_bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("colorize"),
+                layout: &self.colorize_pipeline.get_bind_group_layout(0),
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: samples.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: palette.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: params.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: wgpu::BindingResource::TextureView(&view),
+                    },
+                ],
+            });
+            let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("image staging"),
+                size: bytes,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let mut encoder = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                pass.set_pipeline(field_pipeline);
+                pass.set_bind_group(0, &field_bind, &[]);
+                let (x, y) = self.dispatch_size(count.div_ceil(u64::from(WORKGROUP_SIZE)));
+                pass.dispatch_workgroups(x, y, 1);
+                pass.set_pipeline(&self.colorize_pipeline);
+                pass.set_bind_group(0, &colorize_bind, &[]);
+                pass.dispatch_workgroups(nx.div_ceil(16), ny.div_ceil(16), 1);
+            }
+            encoder.copy_texture_to_buffer(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &staging,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(padded_row),
+                        rows_per_image: Some(ny),
+                    },
+                },
+                wgpu::Extent3d {
+                    width: nx,
+                    height: ny,
+                    depth_or_array_layers: 1,
+                },
+            );
+            let submission = self.queue.submit([encoder.finish()]);
+            (staging, submission)
+        })?;
+        let data = self.read(&staging, submission)?;
+        let mut rgb = Vec::with_capacity((nx * ny * 3) as usize);
+        for row in data.chunks_exact(padded_row as usize) {
+            for px in row[..(nx * 4) as usize].chunks_exact(4) {
+                rgb.extend_from_slice(&px[..3]);
+            }
+        }
+        Ok(rgb)
     }
 
     fn storage(&self, label: &str, contents: &[u8]) -> wgpu::Buffer {

@@ -80,7 +80,7 @@ pub struct GpuSampleGrid {
     pub count: [u32; 4],
 }
 
-/// Mirrors `Sample` in `field.wgsl`.
+/// Mirrors `Sample` in `common.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 pub struct GpuSample {
@@ -88,6 +88,15 @@ pub struct GpuSample {
     pub reason: u32,
 }
 
+/// Mirrors `ColorizeParams` in `colorize.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuColorizeParams {
+    /// Field width and height; z: 1 to colour by reason; w: padding.
+    pub dims: [u32; 4],
+}
+
+const _: () = assert!(std::mem::size_of::<GpuColorizeParams>() == 16);
 const _: () = assert!(std::mem::size_of::<GpuLimb>() == 64);
 const _: () = assert!(std::mem::size_of::<GpuDesign>() == 240);
 const _: () = assert!(std::mem::size_of::<GpuSegment>() == 16);

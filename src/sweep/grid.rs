@@ -289,6 +289,7 @@ impl SweepGrid {
     ) -> Result<Design, crate::design::DesignError> {
         DesignInput {
             name: Some(name.to_string()),
+            unit: None,
             ratios: self.ratios,
             a: Some(Located::plain(v[0])),
             b: Some(Located::plain(v[1])),

@@ -1,0 +1,73 @@
+//! Colouring fields for images: the palette (viridis for 1/κ, a neutral grey and one colour per
+//! fail reason) and the CPU twin of `shaders/colorize.wgsl`.
+
+use crate::cpu::Field;
+use crate::kinematics::FailReason;
+use plotters::style::colors::colormaps::{ColorMap, ViridisRGB};
+
+/// How unreachable points are coloured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ColorMode {
+    /// Feasible points by 1/κ, unreachable ones in one neutral grey.
+    Dexterity,
+    /// Feasible points by 1/κ, unreachable ones by the constraint that fails.
+    Reason,
+}
+
+/// The neutral colour of unreachable points.
+pub const NEUTRAL: [u8; 3] = [215, 215, 215];
+
+/// One colour per fail reason, distinct from viridis and from each other.
+pub fn reason_color(r: FailReason) -> [u8; 3] {
+    match r {
+        FailReason::NoIk => [60, 60, 60],
+        FailReason::StrokeLow => [232, 120, 40],
+        FailReason::StrokeHigh => [200, 30, 45],
+        FailReason::ConeAxis1 => [150, 110, 220],
+        FailReason::ConeAxis2 => [240, 130, 200],
+    }
+}
+
+/// Viridis at a value in [0, 1].
+pub fn viridis(v: f64) -> [u8; 3] {
+    let c = ViridisRGB.get_color(v.clamp(0.0, 1.0) as f32);
+    [c.0, c.1, c.2]
+}
+
+/// The palette uploaded to the GPU: 256 viridis entries, NEUTRAL, then the reasons 1..=5,
+/// each packed as r | g << 8 | b << 16 | 255 << 24.
+pub fn palette() -> Vec<u32> {
+    let pack =
+        |c: [u8; 3]| u32::from(c[0]) | u32::from(c[1]) << 8 | u32::from(c[2]) << 16 | 255 << 24;
+    let mut p: Vec<u32> = (0..256)
+        .map(|i| pack(viridis(f64::from(i) / 255.0)))
+        .collect();
+    p.push(pack(NEUTRAL));
+    p.extend(FailReason::ALL.iter().map(|&r| pack(reason_color(r))));
+    p
+}
+
+/// RGB pixels of a 2-D field (dims[2] == 1), rows from +y (top) to -y, as `colorize.wgsl` writes.
+pub fn colorize(field: &Field, mode: ColorMode) -> Vec<u8> {
+    let pal = palette();
+    let [nx, ny, _] = field.dims;
+    let mut out = vec![0u8; (nx * ny * 3) as usize];
+    for j in 0..ny {
+        for i in 0..nx {
+            let s = field.index(i, j, 0);
+            let entry = if field.reason[s] == 0 {
+                // The same quantisation as the shader: u32(clamp(v·255 + 0.5, 0, 255)).
+                (field.inv_cond[s] * 255.0 + 0.5).clamp(0.0, 255.0) as usize
+            } else if mode == ColorMode::Reason {
+                256 + usize::from(field.reason[s])
+            } else {
+                256
+            };
+            let px = pal[entry];
+            let o = (((ny - 1 - j) * nx + i) * 3) as usize;
+            out[o..o + 3].copy_from_slice(&px.to_le_bytes()[..3]);
+        }
+    }
+    out
+}

@@ -1,0 +1,140 @@
+//! 3-D export of a design's voxels: PLY point clouds (MeshLab, CloudCompare) and VTK ImageData
+//! `.vti` (ParaView), each with 1/κ and the fail reason per voxel. Files are written through a
+//! temporary name.
+
+use crate::backend::Backend;
+use crate::design::Design;
+use crate::evaluate::design_grid;
+use crate::kinematics::Mechanism;
+use crate::render::RenderError;
+use crate::sweep::write_atomic;
+use crate::workspace::{SampleGrid, VoxelGrid};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Accepted voxel resolutions of an export (the field is held in memory: 5 bytes a voxel).
+pub const EXPORT_RESOLUTION: std::ops::RangeInclusive<u32> = 8..=256;
+
+/// File formats of `dexmap export`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExportFormat {
+    /// Binary little-endian PLY: x, y, z, inv_condition (float), fail_reason (uchar) per point.
+    Ply,
+    /// VTK XML ImageData: the whole grid, point data inv_condition (Float32), fail_reason (UInt8).
+    Vti,
+}
+
+/// What an export wrote.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ExportSummary {
+    pub points: u64,
+    pub feasible: u64,
+    pub dims: [u32; 3],
+    pub voxel_size: f64,
+}
+
+/// Evaluates the design's voxel grid at `res` in field mode and writes it to `path`. A PLY holds
+/// the feasible voxels, or every voxel with `all`; a VTI always holds the whole grid.
+pub fn export(
+    backend: &Backend,
+    design: &Design,
+    res: u32,
+    format: ExportFormat,
+    all: bool,
+    path: &Path,
+) -> Result<ExportSummary, RenderError> {
+    let m = Mechanism::new(design);
+    let grid = design_grid(&m, res).ok_or_else(|| {
+        RenderError::Empty(format!(
+            "{}: the workspace is empty; nothing to export",
+            design.name
+        ))
+    })?;
+    let field = backend.field(&m, &SampleGrid::from_voxels(&grid))?;
+    let feasible = field.reason.iter().filter(|&&r| r == 0).count() as u64;
+    let bytes = match format {
+        ExportFormat::Ply => ply(&grid, &field, all),
+        ExportFormat::Vti => vti(&grid, &field).into_bytes(),
+    };
+    write_atomic(path, &bytes).map_err(|e| RenderError::Draw(e.to_string()))?;
+    Ok(ExportSummary {
+        points: match format {
+            ExportFormat::Ply if !all => feasible,
+            _ => grid.total(),
+        },
+        feasible,
+        dims: grid.dims,
+        voxel_size: grid.voxel_size,
+    })
+}
+
+fn ply(grid: &VoxelGrid, field: &crate::cpu::Field, all: bool) -> Vec<u8> {
+    let [nx, ny, nz] = grid.dims;
+    let mut body = Vec::new();
+    let mut count = 0u64;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let s = field.index(i, j, k);
+                if !all && field.reason[s] != 0 {
+                    continue;
+                }
+                let p = grid.centre(i, j, k);
+                for v in [p.x as f32, p.y as f32, p.z as f32, field.inv_cond[s]] {
+                    body.extend_from_slice(&v.to_le_bytes());
+                }
+                body.push(field.reason[s]);
+                count += 1;
+            }
+        }
+    }
+    let header = format!(
+        "ply\nformat binary_little_endian 1.0\ncomment dexmap workspace voxels; fail_reason 0 = feasible, 1 no_ik, 2 stroke_low, 3 stroke_high, 4 cone_axis1, 5 cone_axis2\nelement vertex {count}\nproperty float x\nproperty float y\nproperty float z\nproperty float inv_condition\nproperty uchar fail_reason\nend_header\n"
+    );
+    let mut out = header.into_bytes();
+    out.extend(body);
+    out
+}
+
+fn vti(grid: &VoxelGrid, field: &crate::cpu::Field) -> String {
+    let [nx, ny, nz] = grid.dims;
+    let h = grid.voxel_size;
+    let o = grid.origin.map(|v| v + 0.5 * h);
+    let extent = format!("0 {} 0 {} 0 {}", nx - 1, ny - 1, nz - 1);
+    let mut s = String::new();
+    let _ = writeln!(s, "<?xml version=\"1.0\"?>");
+    let _ = writeln!(
+        s,
+        "<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\">"
+    );
+    let _ = writeln!(
+        s,
+        "  <ImageData WholeExtent=\"{extent}\" Origin=\"{} {} {}\" Spacing=\"{h} {h} {h}\">",
+        o[0], o[1], o[2]
+    );
+    let _ = writeln!(s, "    <Piece Extent=\"{extent}\">");
+    let _ = writeln!(s, "      <PointData Scalars=\"inv_condition\">");
+    let _ = writeln!(
+        s,
+        "        <DataArray type=\"Float32\" Name=\"inv_condition\" format=\"ascii\">"
+    );
+    for row in field.inv_cond.chunks(nx as usize) {
+        let line: Vec<String> = row.iter().map(|v| v.to_string()).collect();
+        let _ = writeln!(s, "{}", line.join(" "));
+    }
+    let _ = writeln!(s, "        </DataArray>");
+    let _ = writeln!(
+        s,
+        "        <DataArray type=\"UInt8\" Name=\"fail_reason\" format=\"ascii\">"
+    );
+    for row in field.reason.chunks(nx as usize) {
+        let line: Vec<String> = row.iter().map(|v| v.to_string()).collect();
+        let _ = writeln!(s, "{}", line.join(" "));
+    }
+    let _ = writeln!(s, "        </DataArray>");
+    let _ = writeln!(s, "      </PointData>");
+    let _ = writeln!(s, "    </Piece>");
+    let _ = writeln!(s, "  </ImageData>");
+    let _ = writeln!(s, "</VTKFile>");
+    s
+}

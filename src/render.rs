@@ -1,0 +1,352 @@
+//! Off-screen pictures of a design's workspace: a montage of cross-sections coloured by 1/κ (or,
+//! where unreachable, by the failing constraint), and a top view. The panels come from
+//! [`Backend::render`] (on the GPU: field mode, then a colouring compute pass into a texture);
+//! this module lays them out with axes, a colour bar, a legend and a title (plotters) and writes
+//! PNGs through a temporary name.
+
+use crate::backend::Backend;
+use crate::colormap::{reason_color, viridis, ColorMode, NEUTRAL};
+use crate::design::Design;
+use crate::evaluate::design_grid;
+use crate::gpu::GpuError;
+use crate::kinematics::{FailReason, Mechanism};
+use crate::plots::{ensure_font, save_png};
+use crate::workspace::{Aabb, SampleGrid};
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// Errors of `render` and `export`.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// The design has no workspace, so there is nothing to draw.
+    #[error("{0}")]
+    Empty(String),
+    /// The evaluator failed.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// Drawing, encoding or writing an image failed (the font included).
+    #[error("{0}")]
+    Draw(String),
+}
+
+/// The axis a montage cuts across.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+impl Axis {
+    fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+    /// The panel's horizontal and vertical world axes.
+    fn panel_axes(self) -> (usize, usize) {
+        match self {
+            Axis::X => (1, 2),
+            Axis::Y => (0, 2),
+            Axis::Z => (0, 1),
+        }
+    }
+}
+
+const AXIS_NAMES: [&str; 3] = ["x", "y", "z"];
+
+/// Options of `dexmap render`.
+#[derive(Debug, Clone)]
+pub struct RenderOptions {
+    pub out: PathBuf,
+    pub slices: u32,
+    pub axis: Axis,
+    /// Pixels along each side of a panel.
+    pub px: u32,
+    pub color: ColorMode,
+    /// Layers sampled along z for the top view.
+    pub top_layers: u32,
+}
+
+/// The box of the feasible voxel centres at a coarse resolution, padded by two coarse voxels,
+/// or None when the workspace is empty.
+pub fn feasible_extent(backend: &Backend, m: &Mechanism) -> Result<Option<Aabb>, GpuError> {
+    let Some(grid) = design_grid(m, 64) else {
+        return Ok(None);
+    };
+    let samples = SampleGrid::from_voxels(&grid);
+    let field = backend.field(m, &samples)?;
+    let mut b = Aabb {
+        min: [f64::INFINITY; 3],
+        max: [f64::NEG_INFINITY; 3],
+    };
+    let [nx, ny, nz] = grid.dims;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                if field.reason[field.index(i, j, k)] == 0 {
+                    let p = grid.centre(i, j, k);
+                    for a in 0..3 {
+                        b.min[a] = b.min[a].min(p[a]);
+                        b.max[a] = b.max[a].max(p[a]);
+                    }
+                }
+            }
+        }
+    }
+    if b.is_empty() {
+        return Ok(None);
+    }
+    let pad = 2.0 * grid.voxel_size;
+    Ok(Some(Aabb {
+        min: b.min.map(|v| v - pad),
+        max: b.max.map(|v| v + pad),
+    }))
+}
+
+/// A square panel lattice: `px × px` points over the square around the extent's (u, v) centre,
+/// at `w` along the cut axis (or, for the top view, `layers` points through the extent's z).
+fn panel_grid(extent: &Aabb, axis: Axis, at: f64, px: u32, layers: u32) -> (SampleGrid, [f64; 4]) {
+    let (u, v) = axis.panel_axes();
+    let side = (extent.max[u] - extent.min[u]).max(extent.max[v] - extent.min[v]);
+    let cu = 0.5 * (extent.min[u] + extent.max[u]);
+    let cv = 0.5 * (extent.min[v] + extent.max[v]);
+    let h = side / f64::from(px);
+    let mut origin = [0.0; 3];
+    origin[u] = cu - side / 2.0 + h / 2.0;
+    origin[v] = cv - side / 2.0 + h / 2.0;
+    let w = axis.index();
+    let mut steps = [[0.0; 3]; 3];
+    steps[0][u] = h;
+    steps[1][v] = h;
+    if layers > 1 {
+        let dz = (extent.max[w] - extent.min[w]) / f64::from(layers);
+        origin[w] = extent.min[w] + dz / 2.0;
+        steps[2][w] = dz;
+    } else {
+        origin[w] = at;
+    }
+    (
+        SampleGrid {
+            origin,
+            steps,
+            dims: [px, px, layers.max(1)],
+        },
+        [
+            cu - side / 2.0,
+            cu + side / 2.0,
+            cv - side / 2.0,
+            cv + side / 2.0,
+        ],
+    )
+}
+
+fn title(d: &Design, what: &str) -> String {
+    format!(
+        "{}: a={} b={} l={} α={}° θ={}° Δd={} η={}° ({}) — {}",
+        d.name, d.a, d.b, d.l, d.alpha_deg, d.theta_deg, d.stroke, d.cone_deg, d.unit, what
+    )
+}
+
+/// A panel's pixels resized (nearest neighbour) to the plotting area it is drawn into.
+fn resize(rgb: &[u8], px: u32, w: u32, h: u32) -> Vec<u8> {
+    let mut out = Vec::with_capacity((w * h * 3) as usize);
+    for y in 0..h {
+        let sy = (u64::from(y) * u64::from(px) / u64::from(h.max(1))) as u32;
+        for x in 0..w {
+            let sx = (u64::from(x) * u64::from(px) / u64::from(w.max(1))) as u32;
+            let o = ((sy * px + sx) * 3) as usize;
+            out.extend_from_slice(&rgb[o..o + 3]);
+        }
+    }
+    out
+}
+
+type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
+
+struct Panel {
+    caption: String,
+    rgb: Vec<u8>,
+    range: [f64; 4],
+}
+
+/// Draws panels in a grid with a colour bar (and a reason legend) on the right.
+fn compose(
+    panels: &[Panel],
+    px: u32,
+    axes: (usize, usize),
+    design: &Design,
+    what: &str,
+    color: ColorMode,
+    path: &Path,
+) -> DrawResult<()> {
+    ensure_font()?;
+    let n = panels.len() as u32;
+    let cols = (f64::from(n).sqrt().ceil() as u32).max(1);
+    let rows = n.div_ceil(cols);
+    let (panel_w, panel_h) = (px + 90, px + 80);
+    let side_w = 200;
+    let title_h = 50;
+    let width = cols * panel_w + side_w;
+    let height = (rows * panel_h + title_h).max(560);
+    let mut buf = vec![255u8; (width * height * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let root = root.titled(&title(design, what), ("sans-serif", 20))?;
+        let (grid_area, side) = root.split_horizontally(cols * panel_w);
+        let cells = grid_area.split_evenly((rows as usize, cols as usize));
+        let unit = &design.unit;
+        for (cell, p) in cells.iter().zip(panels) {
+            let [u0, u1, v0, v1] = p.range;
+            let mut chart = ChartBuilder::on(cell)
+                .caption(&p.caption, ("sans-serif", 16))
+                .margin(8)
+                .x_label_area_size(40)
+                .y_label_area_size(64)
+                .build_cartesian_2d(u0..u1, v0..v1)?;
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_desc(format!("{} ({unit})", AXIS_NAMES[axes.0]))
+                .y_desc(format!("{} ({unit})", AXIS_NAMES[axes.1]))
+                .x_labels(5)
+                .y_labels(5)
+                .label_style(("sans-serif", 12))
+                .draw()?;
+            let (w, h) = chart.plotting_area().dim_in_pixel();
+            let img = BitMapElement::with_owned_buffer((u0, v1), (w, h), resize(&p.rgb, px, w, h))
+                .ok_or("panel buffer size")?;
+            chart.draw_series(std::iter::once(img))?;
+        }
+        // Colour bar: 1/κ from 0 (bottom) to 1 (top).
+        let (bar_area, legend_area) = side.split_vertically(420);
+        let mut bar = ChartBuilder::on(&bar_area)
+            .margin_top(40)
+            .margin_right(110)
+            .margin_left(10)
+            .margin_bottom(10)
+            .y_label_area_size(50)
+            .caption("1/κ", ("sans-serif", 16))
+            .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+        bar.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_labels(6)
+            .y_label_formatter(&|v| format!("{v:.1}"))
+            .label_style(("sans-serif", 12))
+            .draw()?;
+        let steps = 200;
+        bar.draw_series((0..steps).map(|i| {
+            let lo = f64::from(i) / f64::from(steps);
+            let hi = f64::from(i + 1) / f64::from(steps);
+            let c = viridis(lo);
+            Rectangle::new([(0.0, lo), (1.0, hi)], RGBColor(c[0], c[1], c[2]).filled())
+        }))?;
+        // Legend of what unreachable points look like.
+        let entries: Vec<(String, [u8; 3])> = match color {
+            ColorMode::Dexterity => vec![("unreachable".into(), NEUTRAL)],
+            ColorMode::Reason => FailReason::ALL
+                .iter()
+                .map(|&r| (reason_label(r).to_string(), reason_color(r)))
+                .collect(),
+        };
+        for (i, (label, c)) in entries.iter().enumerate() {
+            let y = 10 + 26 * i as i32;
+            legend_area.draw(&Rectangle::new(
+                [(12, y), (30, y + 18)],
+                RGBColor(c[0], c[1], c[2]).filled(),
+            ))?;
+            legend_area.draw(&Rectangle::new([(12, y), (30, y + 18)], BLACK))?;
+            legend_area.draw(&Text::new(label.as_str(), (38, y + 2), ("sans-serif", 14)))?;
+        }
+        root.present()?;
+    }
+    save_png(path, width, height, buf)
+}
+
+fn reason_label(r: FailReason) -> &'static str {
+    match r {
+        FailReason::NoIk => "no IK solution",
+        FailReason::StrokeLow => "stroke low",
+        FailReason::StrokeHigh => "stroke high",
+        FailReason::ConeAxis1 => "cone axis 1",
+        FailReason::ConeAxis2 => "cone axis 2",
+    }
+}
+
+/// Writes `slices_<axis>.png` and `top.png` into `opts.out`; returns their paths.
+pub fn render(
+    backend: &Backend,
+    design: &Design,
+    opts: &RenderOptions,
+) -> Result<Vec<PathBuf>, RenderError> {
+    let m = Mechanism::new(design);
+    if m.home.is_none() {
+        return Err(RenderError::Empty(format!(
+            "{}: the home pose cannot be assembled (l < |a_1 - b_1|), so the workspace is empty and there is nothing to render",
+            design.name
+        )));
+    }
+    let extent = feasible_extent(backend, &m)?.ok_or_else(|| {
+        RenderError::Empty(format!(
+            "{}: the workspace is empty at res 64; nothing to render",
+            design.name
+        ))
+    })?;
+    std::fs::create_dir_all(&opts.out)
+        .map_err(|e| RenderError::Draw(format!("{}: {e}", opts.out.display())))?;
+    let draw_err = |e: Box<dyn std::error::Error>| RenderError::Draw(e.to_string());
+
+    let w = opts.axis.index();
+    let (lo, hi) = (extent.min[w], extent.max[w]);
+    let mut panels = Vec::new();
+    for s in 0..opts.slices {
+        let at = lo + (f64::from(s) + 0.5) / f64::from(opts.slices) * (hi - lo);
+        let (grid, range) = panel_grid(&extent, opts.axis, at, opts.px, 1);
+        panels.push(Panel {
+            caption: format!("{} = {at:.4}", AXIS_NAMES[w]),
+            rgb: backend.render(&m, &grid, false, opts.color)?,
+            range,
+        });
+    }
+    let slices_path = opts.out.join(format!("slices_{}.png", AXIS_NAMES[w]));
+    let what = match opts.color {
+        ColorMode::Dexterity => format!("{} sections, 1/κ", AXIS_NAMES[w]),
+        ColorMode::Reason => format!("{} sections, 1/κ and failing constraint", AXIS_NAMES[w]),
+    };
+    compose(
+        &panels,
+        opts.px,
+        opts.axis.panel_axes(),
+        design,
+        &what,
+        opts.color,
+        &slices_path,
+    )
+    .map_err(draw_err)?;
+
+    let (grid, range) = panel_grid(&extent, Axis::Z, 0.0, opts.px, opts.top_layers);
+    let top = Panel {
+        caption: format!(
+            "best 1/κ over z ∈ [{:.3}, {:.3}]",
+            extent.min[2], extent.max[2]
+        ),
+        rgb: backend.render(&m, &grid, true, ColorMode::Dexterity)?,
+        range,
+    };
+    let top_path = opts.out.join("top.png");
+    compose(
+        std::slice::from_ref(&top),
+        opts.px,
+        Axis::Z.panel_axes(),
+        design,
+        "top view",
+        ColorMode::Dexterity,
+        &top_path,
+    )
+    .map_err(draw_err)?;
+    Ok(vec![slices_path, top_path])
+}

@@ -1,0 +1,230 @@
+//! Renders and exports: GPU and CPU pictures agree, a golden image guards against regressions,
+//! reason colouring and the top view are drawn, and PLY / VTI files parse back to the field.
+
+use dexmap::backend::Backend;
+use dexmap::colormap::{self, ColorMode};
+use dexmap::design::{preset, Design};
+use dexmap::export::{export, ExportFormat};
+use dexmap::gpu::GpuEvaluator;
+use dexmap::render::{render, Axis, RenderOptions};
+use std::path::Path;
+
+fn options(out: &Path, px: u32, slices: u32, color: ColorMode) -> RenderOptions {
+    RenderOptions {
+        out: out.to_path_buf(),
+        slices,
+        axis: Axis::Z,
+        px,
+        color,
+        top_layers: 32,
+    }
+}
+
+fn load(path: &Path) -> image::RgbImage {
+    image::open(path).unwrap().to_rgb8()
+}
+
+/// Mean absolute difference per channel, in 0..255 units.
+fn mean_abs_diff(a: &image::RgbImage, b: &image::RgbImage) -> f64 {
+    assert_eq!(a.dimensions(), b.dimensions());
+    let total: u64 = a
+        .as_raw()
+        .iter()
+        .zip(b.as_raw())
+        .map(|(x, y)| u64::from(x.abs_diff(*y)))
+        .sum();
+    total as f64 / a.as_raw().len() as f64
+}
+
+fn gpu() -> Option<Backend> {
+    match GpuEvaluator::new() {
+        Ok(g) => Some(Backend::Gpu(Box::new(g))),
+        Err(e) if dexmap::backend::in_ci() => panic!("CI=true but no GPU adapter: {e}"),
+        Err(e) => {
+            eprintln!("no GPU adapter ({e}): GPU render test not run");
+            None
+        }
+    }
+}
+
+/// Mean absolute difference per channel between the GPU's off-screen picture and the CPU's:
+/// under 0.5 (of 255); pixels differ only where a voxel is within rounding of a limit or 1/κ
+/// rounds to the next palette entry.
+#[test]
+fn gpu_and_cpu_pictures_agree() {
+    let Some(gpu) = gpu() else { return };
+    for (design, color) in [
+        (preset("paper-max-sur").unwrap(), ColorMode::Dexterity),
+        (
+            Design::from_ratios("twisted", 2.0, 1.0, 3.0, 50.0, 15.0, 2.0, 20.0).unwrap(),
+            ColorMode::Reason,
+        ),
+    ] {
+        let (c, g) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        render(&Backend::Cpu, &design, &options(c.path(), 160, 4, color)).unwrap();
+        render(&gpu, &design, &options(g.path(), 160, 4, color)).unwrap();
+        for name in ["slices_z.png", "top.png"] {
+            let d = mean_abs_diff(&load(&c.path().join(name)), &load(&g.path().join(name)));
+            assert!(d < 0.5, "{} {name}: mean abs diff {d}", design.name);
+        }
+    }
+}
+
+/// The golden image was made by the CPU path of this commit (`DEXMAP_BLESS=1` rewrites it).
+#[test]
+fn golden_image_of_paper_max_sur() {
+    let golden =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/paper-max-sur-slices_z.png");
+    let dir = tempfile::tempdir().unwrap();
+    render(
+        &Backend::Cpu,
+        &preset("paper-max-sur").unwrap(),
+        &options(dir.path(), 96, 4, ColorMode::Reason),
+    )
+    .unwrap();
+    let made = dir.path().join("slices_z.png");
+    if std::env::var_os("DEXMAP_BLESS").is_some() {
+        std::fs::copy(&made, &golden).unwrap();
+    }
+    let d = mean_abs_diff(&load(&golden), &load(&made));
+    assert!(d < 1.0, "mean abs diff from the golden image: {d}");
+}
+
+/// Colours in the picture are the palette's: feasible pixels viridis, unreachable ones the
+/// reason colours (reason mode) or the neutral grey (dexterity mode).
+#[test]
+fn reason_mode_uses_reason_colours() {
+    let d = preset("paper-max-volume").unwrap();
+    let count = |color: ColorMode, rgb: [u8; 3]| {
+        let dir = tempfile::tempdir().unwrap();
+        render(&Backend::Cpu, &d, &options(dir.path(), 96, 4, color)).unwrap();
+        load(&dir.path().join("slices_z.png"))
+            .pixels()
+            .filter(|p| p.0 == rgb)
+            .count()
+    };
+    let stroke_high = colormap::reason_color(dexmap::kinematics::FailReason::StrokeHigh);
+    // Beyond the legend swatch, many panel pixels are stroke-high in reason mode, none otherwise.
+    assert!(count(ColorMode::Reason, stroke_high) > 1000);
+    assert!(count(ColorMode::Dexterity, stroke_high) < 400);
+    assert!(count(ColorMode::Dexterity, colormap::NEUTRAL) > 1000);
+}
+
+#[test]
+fn palette_matches_between_cpu_twin_and_gpu_upload() {
+    let p = colormap::palette();
+    assert_eq!(p.len(), 256 + 1 + 5);
+    assert_eq!(p[0].to_le_bytes()[..3], colormap::viridis(0.0));
+    assert_eq!(p[255].to_le_bytes()[..3], colormap::viridis(1.0));
+    assert_eq!(p[256].to_le_bytes()[..3], colormap::NEUTRAL);
+}
+
+#[test]
+fn empty_design_is_refused_with_a_message() {
+    let d = Design::from_ratios("empty", 4.0, 0.5, 1.0, 45.0, 0.0, 2.0, 20.0).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let e = render(
+        &Backend::Cpu,
+        &d,
+        &options(dir.path(), 64, 2, ColorMode::Dexterity),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("cannot be assembled"), "{e}");
+}
+
+fn ply_records(bytes: &[u8]) -> (usize, Vec<([f32; 4], u8)>) {
+    let end = bytes
+        .windows(11)
+        .position(|w| w == b"end_header\n")
+        .unwrap()
+        + 11;
+    let header = std::str::from_utf8(&bytes[..end]).unwrap();
+    assert!(header.starts_with("ply\nformat binary_little_endian 1.0\n"));
+    let n: usize = header
+        .lines()
+        .find_map(|l| l.strip_prefix("element vertex "))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let body = &bytes[end..];
+    assert_eq!(body.len(), n * 17, "17 bytes a point");
+    let recs = body
+        .chunks_exact(17)
+        .map(|c| {
+            let f = |i: usize| f32::from_le_bytes(c[4 * i..4 * i + 4].try_into().unwrap());
+            ([f(0), f(1), f(2), f(3)], c[16])
+        })
+        .collect();
+    (n, recs)
+}
+
+#[test]
+fn ply_export_parses_to_the_feasible_voxels() {
+    let d = preset("paper-max-sur").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("w.ply");
+    let s = export(&Backend::Cpu, &d, 32, ExportFormat::Ply, false, &path).unwrap();
+    let (n, recs) = ply_records(&std::fs::read(&path).unwrap());
+    let metrics = &dexmap::evaluate::evaluate(&Backend::Cpu, std::slice::from_ref(&d), 32, &[0.5])
+        .unwrap()[0];
+    assert_eq!(n as u64, metrics.feasible_voxels);
+    assert_eq!(s.feasible, metrics.feasible_voxels);
+    let mean = recs.iter().map(|r| f64::from(r.0[3])).sum::<f64>() / n as f64;
+    assert!(
+        (mean - metrics.gdi).abs() < 1e-5,
+        "{mean} vs GDI {}",
+        metrics.gdi
+    );
+    assert!(recs
+        .iter()
+        .all(|r| r.1 == 0 && (0.0..=1.0).contains(&r.0[3])));
+    // --all writes every voxel, with reasons.
+    let s = export(&Backend::Cpu, &d, 32, ExportFormat::Ply, true, &path).unwrap();
+    let (n, recs) = ply_records(&std::fs::read(&path).unwrap());
+    assert_eq!(n as u64, metrics.total_voxels);
+    assert_eq!(s.points, metrics.total_voxels);
+    let by_reason = |r: u8| recs.iter().filter(|x| x.1 == r).count() as u64;
+    assert_eq!(by_reason(3), metrics.fail_counts["stroke_high"]);
+    assert_eq!(by_reason(1), metrics.fail_counts["no_ik"]);
+}
+
+#[test]
+fn vti_export_parses_to_the_whole_grid() {
+    let d = preset("paper-max-volume").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("w.vti");
+    let s = export(&Backend::Cpu, &d, 24, ExportFormat::Vti, false, &path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("<VTKFile type=\"ImageData\""));
+    let [nx, ny, nz] = s.dims;
+    assert!(text.contains(&format!(
+        "WholeExtent=\"0 {} 0 {} 0 {}\"",
+        nx - 1,
+        ny - 1,
+        nz - 1
+    )));
+    let array = |name: &str| -> Vec<f64> {
+        let start = text.find(&format!("Name=\"{name}\"")).unwrap();
+        let body = &text[start..];
+        let open = body.find('>').unwrap() + 1;
+        let close = body.find("</DataArray>").unwrap();
+        body[open..close]
+            .split_whitespace()
+            .map(|v| v.parse().unwrap())
+            .collect()
+    };
+    let inv = array("inv_condition");
+    let reason = array("fail_reason");
+    let total = (nx * ny * nz) as usize;
+    assert_eq!((inv.len(), reason.len()), (total, total));
+    let metrics = &dexmap::evaluate::evaluate(&Backend::Cpu, std::slice::from_ref(&d), 24, &[0.5])
+        .unwrap()[0];
+    assert_eq!(
+        reason.iter().filter(|&&r| r == 0.0).count() as u64,
+        metrics.feasible_voxels
+    );
+    assert!(inv
+        .iter()
+        .zip(&reason)
+        .all(|(v, r)| (*r == 0.0) == (*v > 0.0) || *v == 0.0));
+}
