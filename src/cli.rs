@@ -202,10 +202,9 @@ impl DesignArgs {
         let flags = DesignInput {
             name: None,
             unit: None,
-            ratios: self.ratios,
-            a: self.a.map(Located::plain),
-            b: self.b.map(Located::plain),
-            l: self.l.map(Located::plain),
+            a: self.a.map(|v| Located::length(v, self.ratios)),
+            b: self.b.map(|v| Located::length(v, self.ratios)),
+            l: self.l.map(|v| Located::length(v, self.ratios)),
             alpha: self.alpha.map(Located::plain),
             theta: self.theta.map(Located::plain),
             stroke: self.stroke.map(Located::plain),
@@ -222,13 +221,8 @@ impl DesignArgs {
                 ..Default::default()
             },
         };
-        // --ratios applies to the flags; a file states its own `ratios`.
-        let file_ratios = base.ratios;
-        let mut merged = base.overridden_by(flags);
-        if self.ratios && !file_ratios {
-            merged.ratios = true;
-        }
-        merged.validate()
+        // --ratios applies to the flags; a file states its own `ratios` (each value keeps its scale).
+        base.overridden_by(flags).validate()
     }
 }
 

@@ -87,8 +87,6 @@ pub struct Design {
 pub struct DesignInput {
     pub name: Option<String>,
     pub unit: Option<String>,
-    /// When true, a, b and l are multiples of the stroke.
-    pub ratios: bool,
     pub a: Option<Located>,
     pub b: Option<Located>,
     pub l: Option<Located>,
@@ -98,18 +96,30 @@ pub struct DesignInput {
     pub cone: Option<Located>,
 }
 
-/// A number together with where it came from ("line 3, column 5 of x.toml"), for error messages.
+/// A number together with where it came from ("line 3, column 5 of x.toml"), for error messages,
+/// and, for a length, whether it is a multiple of the stroke. Each value carries its own scale, so
+/// that `--ratios` applies to the flags that come with it and a file's `ratios` to that file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Located {
     pub value: f64,
     pub location: String,
+    pub ratio: bool,
 }
 
 impl Located {
+    /// An absolute value (or an angle) given without a location.
     pub fn plain(value: f64) -> Self {
         Self {
             value,
             location: String::new(),
+            ratio: false,
+        }
+    }
+    /// A length given as a multiple of the stroke when `ratio`.
+    pub fn length(value: f64, ratio: bool) -> Self {
+        Self {
+            ratio,
+            ..Self::plain(value)
         }
     }
 }
@@ -147,26 +157,26 @@ impl DesignInput {
             path: origin.to_string(),
             message: e.to_string().trim_end().to_string(),
         })?;
-        let locate = |v: Option<Spanned<f64>>| {
+        let locate = |v: Option<Spanned<f64>>, ratio: bool| {
             v.map(|s| {
                 let (line, column) = line_column(text, s.span().start);
                 Located {
                     value: *s.get_ref(),
                     location: format!(" (line {line}, column {column} of {origin})"),
+                    ratio,
                 }
             })
         };
         Ok(Self {
             name: file.name,
             unit: file.unit,
-            ratios: file.ratios,
-            a: locate(file.a),
-            b: locate(file.b),
-            l: locate(file.l),
-            alpha: locate(file.alpha),
-            theta: locate(file.theta),
-            stroke: locate(file.stroke),
-            cone: locate(file.cone),
+            a: locate(file.a, file.ratios),
+            b: locate(file.b, file.ratios),
+            l: locate(file.l, file.ratios),
+            alpha: locate(file.alpha, false),
+            theta: locate(file.theta, false),
+            stroke: locate(file.stroke, false),
+            cone: locate(file.cone, false),
         })
     }
 
@@ -196,7 +206,6 @@ impl DesignInput {
             ($($f:ident),*) => { $( if other.$f.is_some() { self.$f = other.$f; } )* };
         }
         take!(name, unit, a, b, l, alpha, theta, stroke, cone);
-        self.ratios = self.ratios || other.ratios;
         self
     }
 
@@ -211,18 +220,34 @@ impl DesignInput {
         };
         let stroke = need(&self.stroke, "stroke")?;
         check(&stroke, "stroke", "a finite number > 0", |v| v > 0.0)?;
-        let scale = if self.ratios { stroke.value } else { 1.0 };
-        let (a_field, b_field, l_field) = if self.ratios {
-            ("a/stroke", "b/stroke", "l/stroke")
-        } else {
-            ("a", "b", "l")
+        // A length given as a ratio is named "a/stroke" in messages and multiplied by the stroke.
+        let length = |v: &Option<Located>,
+                      names: (&'static str, &'static str),
+                      range: &'static str,
+                      ok: fn(f64) -> bool|
+         -> Result<f64, DesignError> {
+            let name = |l: &Located| if l.ratio { names.1 } else { names.0 };
+            let l = v.clone().ok_or(DesignError::Missing {
+                field: names.0,
+                location: String::new(),
+                hint: "give a preset or design file, or all of --a --b --l --alpha --stroke",
+            })?;
+            check(&l, name(&l), range, ok)?;
+            Ok(if l.ratio {
+                l.value * stroke.value
+            } else {
+                l.value
+            })
         };
-        let a = need(&self.a, a_field)?;
-        check(&a, a_field, "a finite number > 0", |v| v > 0.0)?;
-        let b = need(&self.b, b_field)?;
-        check(&b, b_field, "a finite number >= 0", |v| v >= 0.0)?;
-        let l = need(&self.l, l_field)?;
-        check(&l, l_field, "a finite number > 0", |v| v > 0.0)?;
+        let a = length(&self.a, ("a", "a/stroke"), "a finite number > 0", |v| {
+            v > 0.0
+        })?;
+        let b = length(&self.b, ("b", "b/stroke"), "a finite number >= 0", |v| {
+            v >= 0.0
+        })?;
+        let l = length(&self.l, ("l", "l/stroke"), "a finite number > 0", |v| {
+            v > 0.0
+        })?;
         let alpha = need(&self.alpha, "alpha")?;
         check(
             &alpha,
@@ -247,9 +272,9 @@ impl DesignInput {
         let design = Design {
             name: self.name.clone().unwrap_or_else(|| "custom".to_string()),
             unit: self.unit.clone().unwrap_or_else(default_unit),
-            a: a.value * scale,
-            b: b.value * scale,
-            l: l.value * scale,
+            a,
+            b,
+            l,
             alpha_deg: alpha.value,
             theta_deg: theta.value,
             stroke: stroke.value,
@@ -318,10 +343,9 @@ impl Design {
         DesignInput {
             name: Some(name.to_string()),
             unit: None,
-            ratios: true,
-            a: Some(Located::plain(a_ratio)),
-            b: Some(Located::plain(b_ratio)),
-            l: Some(Located::plain(l_ratio)),
+            a: Some(Located::length(a_ratio, true)),
+            b: Some(Located::length(b_ratio, true)),
+            l: Some(Located::length(l_ratio, true)),
             alpha: Some(Located::plain(alpha_deg)),
             theta: Some(Located::plain(theta_deg)),
             stroke: Some(Located::plain(stroke)),

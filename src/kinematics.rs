@@ -267,9 +267,12 @@ pub fn scaled_jacobian_rows(m: &Mechanism, link_dirs: &[Vec3; 3]) -> [Vec3; 3] {
 ///
 /// λ_max comes from the trigonometric solution of the characteristic cubic (accurate relative to
 /// itself). λ_min is not taken from the same formula, which loses it to cancellation near a
-/// singularity; it comes from the invariants, each computed without cancellation:
-/// s2 = λ1λ2 + λ1λ3 + λ2λ3 = Σ |r_i × r_j|² and s3 = λ1λ2λ3 = (r_1·(r_2 × r_3))². Then
-/// λ_mid + λ_min = (s2 - s3/λ_max)/λ_max and λ_mid λ_min = s3/λ_max, a quadratic solved stably.
+/// singularity; it comes from the invariants s2 = λ1λ2 + λ1λ3 + λ2λ3 = Σ |r_i × r_j|² and
+/// s3 = λ1λ2λ3 = (r_1·(r_2 × r_3))², sums of squares that need no subtraction of large terms.
+/// Then λ_mid + λ_min = (s2 - s3/λ_max)/λ_max and λ_mid λ_min = s3/λ_max, a quadratic solved
+/// stably. The triple product is accurate to about ε|r_1||r_2||r_3|, so when the rows are close to
+/// rank 1 (σ_2/σ_1 ≲ 1e-6, all three links nearly parallel) 1/κ carries an absolute error of about
+/// ε·σ_1/σ_2; elsewhere (tested down to σ_2/σ_1 = 1e-5) it agrees with an SVD to 1e-9.
 pub fn inverse_condition(rows: &[Vec3; 3]) -> f64 {
     let [r0, r1, r2] = rows;
     let m00 = r0.dot(r0);

@@ -290,10 +290,9 @@ impl SweepGrid {
         DesignInput {
             name: Some(name.to_string()),
             unit: None,
-            ratios: self.ratios,
-            a: Some(Located::plain(v[0])),
-            b: Some(Located::plain(v[1])),
-            l: Some(Located::plain(v[2])),
+            a: Some(Located::length(v[0], self.ratios)),
+            b: Some(Located::length(v[1], self.ratios)),
+            l: Some(Located::length(v[2], self.ratios)),
             alpha: Some(Located::plain(v[3])),
             theta: Some(Located::plain(v[4])),
             stroke: Some(Located::plain(v[5])),

@@ -1,0 +1,419 @@
+//! Integration tests of the `dexmap` binary (CPU backend only): JSON output of eval, ik, fk and
+//! bench, and the messages and exit codes for bad input.
+
+use assert_cmd::Command;
+use serde_json::Value;
+use std::io::Write;
+
+fn dexmap() -> Command {
+    let mut cmd = Command::cargo_bin("dexmap").unwrap();
+    // Never let a test pick a GPU through the environment.
+    cmd.env_remove("CI");
+    cmd
+}
+
+/// Runs dexmap, expects success, and parses stdout as JSON.
+fn json_of(args: &[&str]) -> Value {
+    let out = dexmap().args(args).output().unwrap();
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "dexmap {args:?} failed: {stderr}");
+    assert!(!stdout.contains("NaN"), "{stdout}");
+    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {stdout}"))
+}
+
+/// Runs dexmap, expects exit code 2 without a panic, and returns stderr.
+fn input_error(args: &[&str]) -> String {
+    let out = dexmap().args(args).output().unwrap();
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(out.status.code(), Some(2), "dexmap {args:?}: {stderr}");
+    assert!(
+        !stderr.contains("panicked"),
+        "dexmap {args:?} panicked: {stderr}"
+    );
+    assert!(out.stdout.is_empty(), "dexmap {args:?} printed to stdout");
+    stderr
+}
+
+/// Paths (like "mixed.0.5") of every null or non-finite number in a JSON value.
+fn nulls(v: &Value, path: &str, out: &mut Vec<String>) {
+    match v {
+        Value::Null => out.push(path.to_string()),
+        Value::Number(n) if !n.as_f64().is_some_and(f64::is_finite) => out.push(path.to_string()),
+        Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                nulls(x, &format!("{path}[{i}]"), out);
+            }
+        }
+        Value::Object(o) => {
+            for (k, x) in o {
+                nulls(x, &format!("{path}.{k}"), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+fn num(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} is not a number: {v}"))
+}
+
+fn triple(v: &Value) -> [f64; 3] {
+    let a = v.as_array().unwrap_or_else(|| panic!("not an array: {v}"));
+    assert_eq!(a.len(), 3, "{v}");
+    std::array::from_fn(|i| a[i].as_f64().unwrap())
+}
+
+fn temp_toml(text: &str) -> tempfile::NamedTempFile {
+    let mut f = tempfile::Builder::new().suffix(".toml").tempfile().unwrap();
+    f.write_all(text.as_bytes()).unwrap();
+    f
+}
+
+/// `dexmap eval --backend cpu --json` prints one JSON object with every documented key, plausible
+/// values, and no null or NaN anywhere.
+#[test]
+fn eval_json_has_every_key_and_no_nulls() {
+    let v = json_of(&["eval", "--backend", "cpu", "--json"]);
+    for key in [
+        "volume",
+        "volume_per_stroke3",
+        "gdi",
+        "sur",
+        "robot_size",
+        "max_abs_z",
+        "feasible_voxels",
+        "total_voxels",
+        "voxel_size",
+        "bbox_min",
+        "bbox_max",
+        "resolution",
+        "backend",
+        "seconds",
+        "voxels_per_second",
+        "mixed",
+        "fail_counts",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key} in {v}");
+    }
+    let mut bad = Vec::new();
+    nulls(&v, "", &mut bad);
+    assert!(bad.is_empty(), "null or non-finite values at {bad:?}");
+    assert!(
+        v["backend"].as_str().unwrap().starts_with("cpu"),
+        "{}",
+        v["backend"]
+    );
+    assert_eq!(v["resolution"], 64);
+    assert_eq!(v["design"]["name"], "paper-max-volume");
+    let volume = num(&v, "volume");
+    assert!(volume > 0.0);
+    assert!((num(&v, "volume_per_stroke3") - volume / 8.0).abs() <= 1e-12 * volume);
+    let gdi = num(&v, "gdi");
+    let sur = num(&v, "sur");
+    assert!(
+        gdi > 0.0 && gdi <= 1.0 && sur > 0.0 && sur <= 1.0,
+        "gdi {gdi}, sur {sur}"
+    );
+    let feasible = v["feasible_voxels"].as_u64().unwrap();
+    let total = v["total_voxels"].as_u64().unwrap();
+    assert!(feasible > 0 && feasible < total);
+    let h = num(&v, "voxel_size");
+    assert!((volume - feasible as f64 * h * h * h).abs() <= 1e-9 * volume);
+    let fails: u64 = v["fail_counts"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|x| x.as_u64().unwrap())
+        .sum();
+    assert_eq!(feasible + fails, total);
+    let mixed = v["mixed"].as_object().unwrap();
+    assert_eq!(mixed.len(), 3, "{mixed:?}");
+    assert!((mixed["0.5"].as_f64().unwrap() - 0.5 * (gdi + sur)).abs() < 1e-12);
+    let (lo, hi) = (triple(&v["bbox_min"]), triple(&v["bbox_max"]));
+    assert!((0..3).all(|k| lo[k] < hi[k]));
+    assert!(num(&v, "seconds") >= 0.0 && num(&v, "voxels_per_second") > 0.0);
+}
+
+/// A negative `a` is refused with exit code 2 and a message that names `a` and its range.
+#[test]
+fn negative_a_is_an_input_error() {
+    let err = input_error(&[
+        "eval",
+        "--backend",
+        "cpu",
+        "--a",
+        "-1",
+        "--b",
+        "0",
+        "--l",
+        "2",
+        "--alpha",
+        "45",
+        "--stroke",
+        "1",
+    ]);
+    assert!(err.contains("a = -1"), "{err}");
+    assert!(err.contains("> 0"), "{err}");
+}
+
+/// A cone limit of 95° is refused, naming `cone` and its range.
+#[test]
+fn cone_out_of_range_is_an_input_error() {
+    let err = input_error(&["eval", "--backend", "cpu", "--cone", "95"]);
+    assert!(err.contains("cone"), "{err}");
+    assert!(err.contains("0 < cone < 90"), "{err}");
+}
+
+/// Resolutions outside 8..=1024 are refused by the argument parser, naming the range.
+#[test]
+fn resolution_out_of_range_is_an_input_error() {
+    for res in ["4", "2000"] {
+        let err = input_error(&["eval", "--backend", "cpu", "--res", res]);
+        assert!(err.contains("8..=1024"), "--res {res}: {err}");
+    }
+}
+
+/// NaN lengths are refused (a NaN must never reach the evaluation).
+#[test]
+fn nan_is_an_input_error() {
+    let err = input_error(&[
+        "eval",
+        "--backend",
+        "cpu",
+        "--a",
+        "nan",
+        "--b",
+        "0",
+        "--l",
+        "2",
+        "--alpha",
+        "45",
+        "--stroke",
+        "1",
+    ]);
+    assert!(err.contains("a = NaN"), "{err}");
+    assert!(err.contains("finite"), "{err}");
+}
+
+/// An unknown preset name is refused and the message lists the presets.
+#[test]
+fn unknown_preset_is_an_input_error() {
+    let err = input_error(&["eval", "--backend", "cpu", "no-such-design"]);
+    assert!(err.contains("no-such-design"), "{err}");
+    assert!(err.contains("paper-max-volume"), "{err}");
+}
+
+/// A TOML design file with a syntax error is refused with its line and column.
+#[test]
+fn toml_syntax_error_names_line_and_column() {
+    let f = temp_toml("stroke = 2\na = 1\nb = = 0.5\nl = 3\nalpha = 45\n");
+    let err = input_error(&["eval", "--backend", "cpu", f.path().to_str().unwrap()]);
+    assert!(err.contains("line 3"), "{err}");
+    assert!(err.contains("column"), "{err}");
+}
+
+/// A TOML design file with `l = -3` on line 4 is refused naming `l`, the line and the range.
+#[test]
+fn toml_value_error_names_the_line() {
+    let f = temp_toml("stroke = 2\na = 1\nb = 0.5\nl = -3\nalpha = 45\n");
+    let err = input_error(&["eval", "--backend", "cpu", f.path().to_str().unwrap()]);
+    assert!(err.contains("l = -3"), "{err}");
+    assert!(err.contains("line 4"), "{err}");
+    assert!(err.contains("> 0"), "{err}");
+}
+
+/// IK at the home pose of paper-max-volume: feasible, every d = 0 and every cone angle 0.
+#[test]
+fn ik_at_home_pose() {
+    let v = json_of(&[
+        "ik",
+        "paper-max-volume",
+        "--p",
+        "0,0,-7.745966692414834",
+        "--json",
+    ]);
+    assert_eq!(v["feasible"], true, "{v}");
+    assert_eq!(v["assembled"], true);
+    for d in triple(&v["d"]) {
+        assert!(d.abs() < 1e-9, "d = {d}");
+    }
+    let cones = v["cone_angles_deg"].as_array().unwrap();
+    assert_eq!(cones.len(), 3);
+    for c in cones {
+        let c = c.as_array().unwrap();
+        for g in c {
+            assert!(g.as_f64().unwrap().abs() < 1e-6, "cone angle {g}");
+        }
+    }
+    let k = num(&v, "inverse_condition");
+    assert!(k > 0.0 && k <= 1.0);
+}
+
+/// IK at an unreachable point gives JSON with null displacements (not NaN), infeasible. (The
+/// rails are lines, so a point straight above the base, like (0, 0, 20), is still reachable at
+/// some d outside the stroke; (30, 0, 0) is farther than l from every rail.)
+#[test]
+fn ik_at_unreachable_point() {
+    let out = dexmap()
+        .args(["ik", "paper-max-volume", "--p", "30,0,0", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert!(!stdout.contains("NaN"), "{stdout}");
+    let v: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["feasible"], false);
+    assert_eq!(v["reason"], "no_ik");
+    let d = v["d"].as_array().unwrap();
+    assert_eq!(d.len(), 3);
+    assert!(d.iter().any(Value::is_null), "{v}");
+    assert!(v["inverse_condition"].is_null());
+}
+
+/// A point reachable by every limb but outside the stroke is reported as such, with numbers.
+#[test]
+fn ik_outside_the_stroke() {
+    let v = json_of(&["ik", "paper-max-volume", "--p", "0,0,20", "--json"]);
+    assert_eq!(v["feasible"], false);
+    assert_eq!(v["reason"], "stroke_low");
+    for d in triple(&v["d"]) {
+        assert!(d < -1.0, "d = {d} is within the stroke");
+    }
+}
+
+/// FK at mid-stroke of paper-max-volume: the working solution is (0, 0, −√60), and there are two
+/// real solutions, mirror images about z = 0.
+#[test]
+fn fk_at_mid_stroke() {
+    let v = json_of(&["fk", "paper-max-volume", "--d", "0,0,0", "--json"]);
+    let p = triple(&v["p"]);
+    let z = -(60f64).sqrt();
+    assert!(
+        p[0].abs() < 1e-12 && p[1].abs() < 1e-12 && (p[2] - z).abs() < 1e-12,
+        "{p:?}"
+    );
+    let sols = v["solutions"].as_array().unwrap();
+    assert_eq!(sols.len(), 2, "{v}");
+    assert_eq!(triple(&sols[0]), p);
+    assert!((triple(&sols[1])[2] + z).abs() < 1e-12);
+    assert_eq!(v["within_stroke"], true);
+}
+
+/// `--ratios` with a/Δd = 3, b/Δd = 2, l/Δd = 4, α = 75°, Δd = 2 is the paper-max-volume preset:
+/// the same volume, GDI and SUR.
+#[test]
+fn ratios_flags_equal_the_preset() {
+    let flags = json_of(&[
+        "eval",
+        "--backend",
+        "cpu",
+        "--res",
+        "32",
+        "--ratios",
+        "--a",
+        "3",
+        "--b",
+        "2",
+        "--l",
+        "4",
+        "--alpha",
+        "75",
+        "--stroke",
+        "2",
+        "--json",
+    ]);
+    let preset = json_of(&[
+        "eval",
+        "--backend",
+        "cpu",
+        "--res",
+        "32",
+        "paper-max-volume",
+        "--json",
+    ]);
+    for key in ["volume", "gdi", "sur", "feasible_voxels"] {
+        let (a, b) = (num(&flags, key), num(&preset, key));
+        assert!((a - b).abs() <= 1e-12 * b.abs(), "{key}: {a} vs {b}");
+    }
+    assert!(num(&preset, "volume") > 0.0);
+    assert_eq!(flags["design"]["a"], 6.0);
+}
+
+/// `dexmap bench --backend cpu --res 32 --runs 1 --json` measures a positive throughput.
+#[test]
+fn bench_reports_throughput() {
+    let v = json_of(&[
+        "bench",
+        "--backend",
+        "cpu",
+        "--res",
+        "32",
+        "--runs",
+        "1",
+        "--json",
+    ]);
+    assert!(num(&v, "voxels_per_second") > 0.0, "{v}");
+    assert!(v["total_voxels"].as_u64().unwrap() > 0);
+    assert!(num(&v, "seconds") > 0.0);
+}
+
+/// The subcommands that `dexmap --help` lists (without `help` itself).
+fn subcommands() -> Vec<String> {
+    let out = dexmap().arg("--help").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    text.lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| !l.trim().is_empty())
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .map(str::to_string)
+        .collect()
+}
+
+/// `--help` of dexmap and of every subcommand it lists exits 0 and prints usage.
+#[test]
+fn help_exits_zero() {
+    let subs = subcommands();
+    for required in ["eval", "ik", "fk", "bench", "info"] {
+        assert!(
+            subs.iter().any(|s| s == required),
+            "{required} not in {subs:?}"
+        );
+    }
+    for sub in std::iter::once(None).chain(subs.iter().map(Some)) {
+        let mut cmd = dexmap();
+        if let Some(s) = sub {
+            cmd.arg(s);
+        }
+        let out = cmd.arg("--help").output().unwrap();
+        assert!(out.status.success(), "{sub:?} --help failed");
+        let text = String::from_utf8(out.stdout).unwrap();
+        assert!(text.contains("Usage"), "{sub:?}: {text}");
+    }
+}
+
+/// `--ratios` applies to the flags only (cli.rs: "a file states its own `ratios`"; --a help:
+/// "absolute, or a/Δd with --ratios"): overriding `a` of the absolute linear-delta preset with
+/// `--ratios --a 0.5` gives a = 0.5·300 = 150 and keeps the file's absolute b = 40, l = 250.
+#[test]
+fn ratios_flag_does_not_rescale_file_values() {
+    let v = json_of(&[
+        "ik",
+        "linear-delta",
+        "--ratios",
+        "--a",
+        "0.5",
+        "--p",
+        "0,0,-200",
+        "--json",
+    ]);
+    let d = &v["design"];
+    assert_eq!(d["a"], 150.0, "{d}");
+    assert_eq!(d["b"], 40.0, "{d}");
+    assert_eq!(d["l"], 250.0, "{d}");
+}
