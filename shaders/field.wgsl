@@ -17,6 +17,10 @@ struct SampleGrid {
 @group(0) @binding(1) var<uniform> grid: SampleGrid;
 @group(0) @binding(2) var<storage, read_write> samples: array<Sample>;
 
+fn lattice_point(i: u32, j: u32, k: u32) -> vec3<f32> {
+    return grid.origin.xyz + f32(i) * grid.step_x.xyz + f32(j) * grid.step_y.xyz + f32(k) * grid.step_z.xyz;
+}
+
 @compute @workgroup_size(256)
 fn field(
     @builtin(workgroup_id) wg: vec3<u32>,
@@ -32,8 +36,7 @@ fn field(
     let i = v % grid.dims.x;
     let j = (v % nxy) / grid.dims.x;
     let k = v / nxy;
-    let p = grid.origin.xyz + f32(i) * grid.step_x.xyz + f32(j) * grid.step_y.xyz + f32(k) * grid.step_z.xyz;
-    let res = evaluate_point(designs[0], p);
+    let res = evaluate_point(designs[0], lattice_point(i, j, k));
     samples[n] = Sample(res.inv_cond, res.reason);
 }
 
@@ -54,8 +57,7 @@ fn field_max_z(
     let j = n / grid.dims.x;
     var best = Sample(0.0, NO_IK);
     for (var k = 0u; k < grid.dims.z; k++) {
-        let p = grid.origin.xyz + f32(i) * grid.step_x.xyz + f32(j) * grid.step_y.xyz + f32(k) * grid.step_z.xyz;
-        let res = evaluate_point(designs[0], p);
+        let res = evaluate_point(designs[0], lattice_point(i, j, k));
         if (res.reason == FEASIBLE) {
             if (best.reason != FEASIBLE || res.inv_cond > best.inv_cond) {
                 best = Sample(res.inv_cond, FEASIBLE);

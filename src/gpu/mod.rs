@@ -258,23 +258,19 @@ impl GpuEvaluator {
         let (staging, submission) = scoped(&self.device, || {
             let designs = self.storage("designs", bytemuck::cast_slice(&batch.designs));
             let segments = self.storage("segments", bytemuck::cast_slice(&batch.segments));
-            let params = self
-                .device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("reduce params"),
-                    contents: bytemuck::bytes_of(&GpuReduceParams {
-                        segment_count: batch.segments.len() as u32,
-                        workgroup_count: batch.workgroups as u32,
-                        _pad: [0; 2],
-                    }),
-                    usage: wgpu::BufferUsages::UNIFORM,
-                });
-            let partials = self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("partials"),
-                size: partial_bytes,
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-                mapped_at_creation: false,
-            });
+            let params = self.uniform(
+                "reduce params",
+                bytemuck::bytes_of(&GpuReduceParams {
+                    segment_count: batch.segments.len() as u32,
+                    workgroup_count: batch.workgroups as u32,
+                    _pad: [0; 2],
+                }),
+            );
+            let partials = self.buffer(
+                "partials",
+                partial_bytes,
+                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            );
             let bind = self.bind_group(
                 &self.reduce_pipeline,
                 &[&designs, &segments, &partials, &params],
@@ -325,25 +321,12 @@ impl GpuEvaluator {
             let count = (total - first).min(max);
             let bytes = count * std::mem::size_of::<GpuSample>() as u64;
             let (staging, submission) = scoped(&self.device, || {
-                let designs =
-                    self.storage("field design", bytemuck::bytes_of(&GpuDesign::new(m, None)));
-                let uniform = self
-                    .device
-                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                        label: Some("sample grid"),
-                        contents: bytemuck::bytes_of(&GpuSampleGrid::new(
-                            grid,
-                            first as u32,
-                            count as u32,
-                        )),
-                        usage: wgpu::BufferUsages::UNIFORM,
-                    });
-                let samples = self.device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("samples"),
-                    size: bytes,
-                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-                    mapped_at_creation: false,
-                });
+                let (designs, uniform) = self.field_inputs(m, grid, first as u32, count as u32);
+                let samples = self.buffer(
+                    "samples",
+                    bytes,
+                    wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                );
                 let bind = self.bind_group(&self.field_pipeline, &[&designs, &uniform, &samples]);
                 let (x, y) = self.dispatch_size(count.div_ceil(u64::from(WORKGROUP_SIZE)));
                 self.submit(&self.field_pipeline, &bind, (x, y), &samples, bytes)
@@ -388,34 +371,20 @@ impl GpuEvaluator {
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let bytes = u64::from(padded_row) * u64::from(ny);
         let (staging, submission) = scoped(&self.device, || {
-            let designs = self.storage(
-                "render design",
-                bytemuck::bytes_of(&GpuDesign::new(m, None)),
+            let (designs, uniform) = self.field_inputs(m, grid, 0, count as u32);
+            let samples = self.buffer(
+                "samples",
+                count * std::mem::size_of::<GpuSample>() as u64,
+                wgpu::BufferUsages::STORAGE,
             );
-            let uniform = self
-                .device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("sample grid"),
-                    contents: bytemuck::bytes_of(&GpuSampleGrid::new(grid, 0, count as u32)),
-                    usage: wgpu::BufferUsages::UNIFORM,
-                });
-            let samples = self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("samples"),
-                size: count * std::mem::size_of::<GpuSample>() as u64,
-                usage: wgpu::BufferUsages::STORAGE,
-                mapped_at_creation: false,
-            });
             let palette =
                 self.storage("palette", bytemuck::cast_slice(&crate::colormap::palette()));
-            let params = self
-                .device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("colorize params"),
-                    contents: bytemuck::bytes_of(&GpuColorizeParams {
-                        dims: [nx, ny, u32::from(by_reason), 0],
-                    }),
-                    usage: wgpu::BufferUsages::UNIFORM,
-                });
+            let params = self.uniform(
+                "colorize params",
+                bytemuck::bytes_of(&GpuColorizeParams {
+                    dims: [nx, ny, u32::from(by_reason), 0],
+                }),
+            );
             let texture = self.device.create_texture(&wgpu::TextureDescriptor {
                 label: Some("image"),
                 size: wgpu::Extent3d {
@@ -459,12 +428,11 @@ impl GpuEvaluator {
                     },
                 ],
             });
-            let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("image staging"),
-                size: bytes,
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
+            let staging = self.buffer(
+                "image staging",
+                bytes,
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            );
             let mut encoder = self
                 .device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
@@ -512,6 +480,41 @@ impl GpuEvaluator {
         Ok(rgb)
     }
 
+    fn buffer(&self, label: &str, size: u64, usage: wgpu::BufferUsages) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage,
+            mapped_at_creation: false,
+        })
+    }
+
+    fn uniform(&self, label: &str, contents: &[u8]) -> wgpu::Buffer {
+        self.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage: wgpu::BufferUsages::UNIFORM,
+            })
+    }
+
+    /// The design and sample-grid buffers of a field dispatch over points [first, first + count).
+    fn field_inputs(
+        &self,
+        m: &Mechanism,
+        grid: &SampleGrid,
+        first: u32,
+        count: u32,
+    ) -> (wgpu::Buffer, wgpu::Buffer) {
+        (
+            self.storage("field design", bytemuck::bytes_of(&GpuDesign::new(m, None))),
+            self.uniform(
+                "sample grid",
+                bytemuck::bytes_of(&GpuSampleGrid::new(grid, first, count)),
+            ),
+        )
+    }
+
     fn storage(&self, label: &str, contents: &[u8]) -> wgpu::Buffer {
         self.device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -550,12 +553,11 @@ impl GpuEvaluator {
         output: &wgpu::Buffer,
         bytes: u64,
     ) -> (wgpu::Buffer, wgpu::SubmissionIndex) {
-        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("staging"),
-            size: bytes,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let staging = self.buffer(
+            "staging",
+            bytes,
+            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        );
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });

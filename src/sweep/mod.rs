@@ -286,19 +286,30 @@ pub fn evaluate_batch(
         .collect())
 }
 
-/// Reads the rows of a results file, dropping a trailing line cut short by a kill.
-fn read_rows(path: &Path) -> Result<(csv::StringRecord, Vec<csv::StringRecord>), SweepError> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .flexible(true)
-        .from_path(path)
-        .map_err(|e| SweepError::Csv {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-    let header = rdr.headers().cloned().map_err(|e| SweepError::Csv {
+fn csv_error(path: &Path) -> impl Fn(csv::Error) -> SweepError + '_ {
+    move |e| SweepError::Csv {
         path: path.display().to_string(),
         message: e.to_string(),
-    })?;
+    }
+}
+
+/// Opens a results file and reads its header. `flexible` lets rows of another width through (a
+/// line cut short by a kill), for the caller to drop.
+fn open_results(
+    path: &Path,
+    flexible: bool,
+) -> Result<(csv::Reader<fs::File>, csv::StringRecord), SweepError> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .flexible(flexible)
+        .from_path(path)
+        .map_err(csv_error(path))?;
+    let header = rdr.headers().cloned().map_err(csv_error(path))?;
+    Ok((rdr, header))
+}
+
+/// Reads the rows of a results file, dropping a trailing line cut short by a kill.
+fn read_rows(path: &Path) -> Result<(csv::StringRecord, Vec<csv::StringRecord>), SweepError> {
+    let (mut rdr, header) = open_results(path, true)?;
     let mut rows = Vec::new();
     for rec in rdr.records() {
         match rec {
@@ -314,20 +325,9 @@ pub fn for_each_row(
     path: &Path,
     mut f: impl FnMut(&csv::StringRecord, &csv::StringRecord),
 ) -> Result<(), SweepError> {
-    let mut rdr = csv::Reader::from_path(path).map_err(|e| SweepError::Csv {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })?;
-    let header = rdr.headers().cloned().map_err(|e| SweepError::Csv {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })?;
+    let (mut rdr, header) = open_results(path, false)?;
     for rec in rdr.records() {
-        let rec = rec.map_err(|e| SweepError::Csv {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        f(&header, &rec);
+        f(&header, &rec.map_err(csv_error(path))?);
     }
     Ok(())
 }
@@ -591,17 +591,7 @@ pub fn merge(backend: &Backend, dirs: &[PathBuf], out: &Path) -> Result<SweepRep
     let mut header = None;
     for d in dirs {
         let p = d.join(RESULTS);
-        let mut r = csv::ReaderBuilder::new()
-            .flexible(true)
-            .from_path(&p)
-            .map_err(|e| SweepError::Csv {
-                path: p.display().to_string(),
-                message: e.to_string(),
-            })?;
-        let h = r.headers().cloned().map_err(|e| SweepError::Csv {
-            path: p.display().to_string(),
-            message: e.to_string(),
-        })?;
+        let (r, h) = open_results(&p, true)?;
         if header.get_or_insert_with(|| h.clone()) != &h {
             return Err(SweepError::Mismatch(format!(
                 "{} has other columns",
@@ -622,15 +612,8 @@ pub fn merge(backend: &Backend, dirs: &[PathBuf], out: &Path) -> Result<SweepRep
     let mut heads: Vec<Option<(u64, csv::StringRecord)>> =
         readers.iter_mut().map(&mut next).collect();
     let tmp = out.join(format!("{RESULTS}.tmp"));
-    let mut w = csv::Writer::from_path(&tmp).map_err(|e| SweepError::Csv {
-        path: tmp.display().to_string(),
-        message: e.to_string(),
-    })?;
-    let csv_err = |e: csv::Error| SweepError::Csv {
-        path: tmp.display().to_string(),
-        message: e.to_string(),
-    };
-    w.write_record(&header).map_err(csv_err)?;
+    let mut w = csv::Writer::from_path(&tmp).map_err(csv_error(&tmp))?;
+    w.write_record(&header).map_err(csv_error(&tmp))?;
     let mut last = None;
     let mut rows = 0u64;
     while let Some(s) = (0..heads.len())
@@ -639,7 +622,7 @@ pub fn merge(backend: &Backend, dirs: &[PathBuf], out: &Path) -> Result<SweepRep
     {
         let (index, rec) = heads[s].take().expect("chosen among Some");
         if last != Some(index) {
-            w.write_record(&rec).map_err(csv_err)?;
+            w.write_record(&rec).map_err(csv_error(&tmp))?;
             rows += 1;
         }
         last = Some(index);
