@@ -1,7 +1,8 @@
 //! Throughput of the evaluators, in voxels per second (criterion's "elements").
 //!
 //! - cpu / gpu: paper-max-volume at res 128;
-//! - gpu batch: 256 designs of MODEL.md §7's grid at res 64, in one call.
+//! - gpu batch: 256 designs of MODEL.md §7's grid at res 64, in one call;
+//! - the paper's 1568-design sweep at res 64 (designs per second).
 //!
 //! The GPU groups are skipped (with a notice) when no adapter exists; `dexmap bench` and
 //! `.ci/gpu-check` are the ways to time a real card.
@@ -69,6 +70,22 @@ fn bench(c: &mut Criterion) {
         group.throughput(Throughput::Elements(total_voxels(backend, &designs, 64)));
         group.bench_function(*name, |b| {
             b.iter(|| evaluate(backend, &designs, 64, &[0.5]).unwrap())
+        });
+    }
+    group.finish();
+
+    // The default sweep (MODEL.md §7, 1568 designs) at res 64, class sharing on, as `dexmap
+    // sweep` runs it; throughput in designs.
+    let grid = dexmap::sweep::grid::SweepGrid::paper();
+    let designs: Vec<Design> = grid.designs().map(|(_, d)| d).collect();
+    let mut group = c.benchmark_group("paper sweep (1568 designs), res 64");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(10));
+    group.throughput(Throughput::Elements(designs.len() as u64));
+    for (name, backend) in &backends {
+        group.bench_function(*name, |b| {
+            b.iter(|| dexmap::sweep::evaluate_batch(backend, &designs, 64, &[0.5], true).unwrap())
         });
     }
     group.finish();

@@ -49,7 +49,7 @@ fn inverse_kinematics(des: Design, limb: Limb, p: vec3<f32>) -> LimbPose {
     let leg = p - limb.rail_offset.xyz;
     let along = dot(limb.rail_dir.xyz, leg);
     let disc = along * along - dot(leg, leg) + des.link * des.link;
-    if (disc < 0.0) {
+    if (!(disc >= 0.0)) {
         return LimbPose(0.0, vec3<f32>(0.0), false);
     }
     let d = along - sqrt(disc);

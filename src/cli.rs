@@ -260,8 +260,10 @@ fn parse_triple(s: &str) -> Result<[f64; 3], String> {
     let mut out = [0.0; 3];
     for (o, p) in out.iter_mut().zip(&parts) {
         let v: f64 = p.parse().map_err(|_| format!("'{p}' is not a number"))?;
-        if !v.is_finite() {
-            return Err(format!("'{p}' must be a finite number"));
+        if !v.is_finite() || v.abs() > 1e12 {
+            return Err(format!(
+                "'{p}' is out of range: each value must be finite, |v| <= 1e12"
+            ));
         }
         *o = v;
     }

@@ -172,7 +172,8 @@ pub fn inverse_kinematics(m: &Mechanism, limb: &Limb, p: &Vec3) -> Option<LimbPo
     let leg = p - limb.rail_offset;
     let along = limb.rail_dir.dot(&leg);
     let disc = along * along - leg.dot(&leg) + m.link * m.link;
-    if disc < 0.0 {
+    // A NaN (a point so far out that |L|² overflows) is refused too.
+    if disc.is_nan() || disc < 0.0 {
         return None;
     }
     let d = along - disc.sqrt();
