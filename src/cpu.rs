@@ -2,37 +2,74 @@
 //! grid in parallel z-slabs (rayon) and keeps only sums, so memory does not grow with the grid.
 //! Read it beside `shaders/reduce.wgsl` and `shaders/field.wgsl`.
 
-use crate::kinematics::{evaluate_point, Mechanism, Vec3};
+use crate::kinematics::{
+    evaluate_point, inverse_condition_many, leg_terms, limb_check, scaled_jacobian_rows, Mechanism,
+    Vec3,
+};
 use crate::metrics::Sums;
 use crate::workspace::{SampleGrid, VoxelGrid};
 use rayon::prelude::*;
 
+/// Voxels of a row whose first limb is tested together (see [`reduce`]).
+const CHUNK: usize = 16;
+
 /// The counterpart of `reduce.wgsl`: sums over every voxel of `grid`.
 ///
-/// Slab partials are collected in z order and added in that order, so the result is the same on
-/// every run and thread count.
+/// The arithmetic is that of [`evaluate_point`], voxel for voxel, in an order that keeps the
+/// cores busy: along a row, the first limb's IK (with its square root) is computed for 16
+/// voxels in a branch-free loop the compiler vectorises, and 1/κ of the feasible voxels is
+/// taken in runs rather than between the branchy limb tests. Slab partials are collected in z
+/// order and added in that order, so the result is the same on every run and thread count.
 pub fn reduce(m: &Mechanism, grid: &VoxelGrid) -> Sums {
     let [nx, ny, nz] = grid.dims;
+    let h = grid.voxel_size;
+    let first = &m.limbs[0];
     let partials: Vec<Sums> = (0..nz)
         .into_par_iter()
         .map(|k| {
             let mut s = Sums::default();
+            let mut pending: Vec<[Vec3; 3]> = Vec::with_capacity(nx as usize);
             for j in 0..ny {
                 let row = grid.centre(0, j, k);
-                for i in 0..nx {
-                    let p = Vec3::new(row.x + f64::from(i) * grid.voxel_size, row.y, row.z);
-                    match evaluate_point(m, &p) {
-                        Ok(inv_cond) => {
-                            s.feasible += 1;
-                            s.sum_inv_cond += inv_cond;
-                            s.max_abs_z = s.max_abs_z.max(p.z.abs());
-                            if grid.on_boundary(i, j, k) {
-                                s.boundary_feasible += 1;
+                for start in (0..nx).step_by(CHUNK) {
+                    let n = CHUNK.min((nx - start) as usize);
+                    let mut terms = [(Vec3::zeros(), 0.0, 0.0, 0.0); CHUNK];
+                    for (t, term) in terms.iter_mut().enumerate() {
+                        let p = Vec3::new(row.x + f64::from(start + t as u32) * h, row.y, row.z);
+                        let (leg, along, disc) = leg_terms(m, first, &p);
+                        *term = (leg, along, disc, disc.max(0.0).sqrt());
+                    }
+                    for (t, &(leg, along, disc, root)) in terms[..n].iter().enumerate() {
+                        let i = start + t as u32;
+                        let p = Vec3::new(row.x + f64::from(i) * h, row.y, row.z);
+                        let dirs = limb_check(m, first, &leg, along, disc, root).and_then(|d0| {
+                            let mut dirs = [d0, Vec3::zeros(), Vec3::zeros()];
+                            for (limb, dir) in m.limbs[1..].iter().zip(&mut dirs[1..]) {
+                                let (leg, along, disc) = leg_terms(m, limb, &p);
+                                *dir =
+                                    limb_check(m, limb, &leg, along, disc, disc.max(0.0).sqrt())?;
                             }
+                            Ok(dirs)
+                        });
+                        match dirs {
+                            Ok(dirs) => {
+                                s.feasible += 1;
+                                s.max_abs_z = s.max_abs_z.max(p.z.abs());
+                                if grid.on_boundary(i, j, k) {
+                                    s.boundary_feasible += 1;
+                                }
+                                pending.push(dirs);
+                            }
+                            Err(reason) => s.fail_counts[reason.index()] += 1,
                         }
-                        Err(reason) => s.fail_counts[reason.index()] += 1,
                     }
                 }
+                // 1/κ of the row's feasible voxels, in order, several chains at a time.
+                for dirs in pending.iter_mut() {
+                    *dirs = scaled_jacobian_rows(m, dirs);
+                }
+                inverse_condition_many(&pending, |v| s.sum_inv_cond += v);
+                pending.clear();
             }
             s
         })

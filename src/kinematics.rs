@@ -169,9 +169,7 @@ impl Mechanism {
 /// IK of one limb (MODEL.md §2): the negative root of d² - 2d(d_i0·L_i) + L_i·L_i - l² = 0, or None
 /// when the discriminant is negative.
 pub fn inverse_kinematics(m: &Mechanism, limb: &Limb, p: &Vec3) -> Option<LimbPose> {
-    let leg = p - limb.rail_offset;
-    let along = limb.rail_dir.dot(&leg);
-    let disc = along * along - leg.dot(&leg) + m.link * m.link;
+    let (leg, along, disc) = leg_terms(m, limb, p);
     // A NaN (a point so far out that |L|² overflows) is refused too.
     if disc.is_nan() || disc < 0.0 {
         return None;
@@ -275,6 +273,58 @@ pub fn scaled_jacobian_rows(m: &Mechanism, link_dirs: &[Vec3; 3]) -> [Vec3; 3] {
 /// rank 1 (σ_2/σ_1 ≲ 1e-6, all three links nearly parallel) 1/κ carries an absolute error of about
 /// ε·σ_1/σ_2; elsewhere (tested down to σ_2/σ_1 = 1e-5) it agrees with an SVD to 1e-9.
 pub fn inverse_condition(rows: &[Vec3; 3]) -> f64 {
+    let t = condition_terms(rows);
+    match t.special {
+        Some(v) => v,
+        None => condition_from(&t, (t.r.acos() * (1.0 / 3.0)).cos()),
+    }
+}
+
+/// [`inverse_condition`] of many row sets, bit for bit the same values. The work is done in
+/// three passes over groups of 8 (the invariants, then the acos/cos pairs, then the rest), so
+/// that the independent chains of different voxels overlap in the core instead of each waiting
+/// on its own square roots, divisions and library calls.
+pub fn inverse_condition_many(rows: &[[Vec3; 3]], mut emit: impl FnMut(f64)) {
+    const GROUP: usize = 8;
+    for group in rows.chunks(GROUP) {
+        let terms: [ConditionTerms; GROUP] = std::array::from_fn(|i| {
+            group
+                .get(i)
+                .map_or(ConditionTerms::IDENTITY, condition_terms)
+        });
+        let cos_phi: [f64; GROUP] =
+            std::array::from_fn(|i| (terms[i].r.acos() * (1.0 / 3.0)).cos());
+        for (t, c) in terms.iter().zip(cos_phi).take(group.len()) {
+            emit(t.special.unwrap_or_else(|| condition_from(t, c)));
+        }
+    }
+}
+
+/// What [`inverse_condition`] computes before its acos/cos pair.
+#[derive(Clone, Copy)]
+struct ConditionTerms {
+    q: f64,
+    p: f64,
+    r: f64,
+    s2: f64,
+    s3: f64,
+    /// The answer when it is known without the trigonometry (G = 0, or G a multiple of I).
+    special: Option<f64>,
+}
+
+impl ConditionTerms {
+    const IDENTITY: ConditionTerms = ConditionTerms {
+        q: 1.0,
+        p: 0.0,
+        r: 0.0,
+        s2: 3.0,
+        s3: 1.0,
+        special: Some(1.0),
+    };
+}
+
+#[inline(always)]
+fn condition_terms(rows: &[Vec3; 3]) -> ConditionTerms {
     let [r0, r1, r2] = rows;
     let m00 = r0.dot(r0);
     let m11 = r1.dot(r1);
@@ -295,24 +345,40 @@ pub fn inverse_condition(rows: &[Vec3; 3]) -> f64 {
     let b22 = m22 - q;
     let p1 = m01 * m01 + m02 * m02 + m12 * m12;
     let p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1;
-    if q <= 0.0 {
-        return 0.0;
-    }
-    if p2 <= 1e-30 * q * q {
+    let special = if q <= 0.0 {
+        Some(0.0)
+    } else if p2 <= 1e-30 * q * q {
         // G is a multiple of the identity: perfectly conditioned.
-        return 1.0;
-    }
+        Some(1.0)
+    } else {
+        None
+    };
     let p = (p2 * (1.0 / 6.0)).sqrt();
     let det_b = b00 * (b11 * b22 - m12 * m12) - m01 * (m01 * b22 - m12 * m02)
         + m02 * (m01 * m12 - b11 * m02);
-    // det_b / (2p³) with p³ = p·p2/6.
-    let r = (3.0 * det_b / (p * p2)).clamp(-1.0, 1.0);
-    let phi = r.acos() * (1.0 / 3.0);
-    let lambda_max = q + 2.0 * p * phi.cos();
+    // det_b / (2p³) with p³ = p·p2/6; 0 where `special` answers (keeps acos in range).
+    let r = if special.is_some() {
+        0.0
+    } else {
+        (3.0 * det_b / (p * p2)).clamp(-1.0, 1.0)
+    };
+    ConditionTerms {
+        q,
+        p,
+        r,
+        s2,
+        s3,
+        special,
+    }
+}
 
+/// The rest of [`inverse_condition`], from cos(acos(r)/3).
+#[inline(always)]
+fn condition_from(t: &ConditionTerms, cos_phi: f64) -> f64 {
+    let lambda_max = t.q + 2.0 * t.p * cos_phi;
     let inv_max = 1.0 / lambda_max;
-    let prod = s3 * inv_max;
-    let sum = (s2 - prod) * inv_max;
+    let prod = t.s3 * inv_max;
+    let sum = (t.s2 - prod) * inv_max;
     let disc = (sum * sum - 4.0 * prod).max(0.0);
     let lambda_mid = 0.5 * (sum + disc.sqrt());
     // λ_min / λ_max = prod / (λ_mid λ_max).
@@ -332,28 +398,65 @@ pub fn cone_angles(limb: &Limb, link_dir: &Vec3) -> [f64; 2] {
     ]
 }
 
-/// The feasibility test of MODEL.md §5 and 1/κ at one point: Ok(1/κ) or the first failing reason.
+/// The tests of one limb (reach, stroke low, stroke high, cone 1, cone 2) from its IK quantities:
+/// the leg vector L_i = p - (a_i - b_i), `along` = d_i0·L_i, the discriminant, and `root` =
+/// sqrt(max(disc, 0)). Returns l_i0 when the limb passes. Split out of [`evaluate_point`] so that
+/// the CPU's row kernel can take the square roots of many voxels at once (see `cpu::reduce`).
+#[inline(always)]
+pub fn limb_check(
+    m: &Mechanism,
+    limb: &Limb,
+    leg: &Vec3,
+    along: f64,
+    disc: f64,
+    root: f64,
+) -> Result<Vec3, FailReason> {
+    // A NaN (a point so far out that |L|² overflows) is refused too.
+    if disc.is_nan() || disc < 0.0 {
+        return Err(FailReason::NoIk);
+    }
+    let d = along - root;
+    if d < -m.half_stroke {
+        return Err(FailReason::StrokeLow);
+    }
+    if d > m.half_stroke {
+        return Err(FailReason::StrokeHigh);
+    }
+    let dir = (leg - d * limb.rail_dir) * m.inv_link;
+    // |n·l_i0| <= sin η is |γ| <= η without the asin.
+    if limb.cone_normal1.dot(&dir).abs() > m.sin_cone {
+        return Err(FailReason::ConeAxis1);
+    }
+    if limb.cone_normal2.dot(&dir).abs() > m.sin_cone {
+        return Err(FailReason::ConeAxis2);
+    }
+    Ok(dir)
+}
+
+/// The IK quantities of one limb at p: (L_i, d_i0·L_i, discriminant).
+#[inline(always)]
+pub fn leg_terms(m: &Mechanism, limb: &Limb, p: &Vec3) -> (Vec3, f64, f64) {
+    let leg = p - limb.rail_offset;
+    let along = limb.rail_dir.dot(&leg);
+    (leg, along, along * along - leg.dot(&leg) + m.link * m.link)
+}
+
+/// The link directions l_i0 at p when every limb passes its tests, else the first failing reason.
 /// Limbs are tested in turn, each for reach, stroke, cone axis 1 and cone axis 2, and the first
 /// failure ends the test: most voxels of a box fail on the first limb, after one IK.
-pub fn evaluate_point(m: &Mechanism, p: &Vec3) -> Result<f64, FailReason> {
+#[inline(always)]
+pub fn feasible_link_dirs(m: &Mechanism, p: &Vec3) -> Result<[Vec3; 3], FailReason> {
     let mut link_dirs = [Vec3::zeros(); 3];
     for (limb, link_dir) in m.limbs.iter().zip(&mut link_dirs) {
-        let pose = inverse_kinematics(m, limb, p).ok_or(FailReason::NoIk)?;
-        if pose.d < -m.half_stroke {
-            return Err(FailReason::StrokeLow);
-        }
-        if pose.d > m.half_stroke {
-            return Err(FailReason::StrokeHigh);
-        }
-        // |n·l_i0| <= sin η is |γ| <= η without the asin.
-        if limb.cone_normal1.dot(&pose.link_dir).abs() > m.sin_cone {
-            return Err(FailReason::ConeAxis1);
-        }
-        if limb.cone_normal2.dot(&pose.link_dir).abs() > m.sin_cone {
-            return Err(FailReason::ConeAxis2);
-        }
-        *link_dir = pose.link_dir;
+        let (leg, along, disc) = leg_terms(m, limb, p);
+        *link_dir = limb_check(m, limb, &leg, along, disc, disc.max(0.0).sqrt())?;
     }
+    Ok(link_dirs)
+}
+
+/// The feasibility test of MODEL.md §5 and 1/κ at one point: Ok(1/κ) or the first failing reason.
+pub fn evaluate_point(m: &Mechanism, p: &Vec3) -> Result<f64, FailReason> {
+    let link_dirs = feasible_link_dirs(m, p)?;
     Ok(inverse_condition(&scaled_jacobian_rows(m, &link_dirs)))
 }
 
@@ -416,5 +519,37 @@ mod tests {
         }
         assert_eq!(FailReason::from_code(0), None);
         assert_eq!(FailReason::from_code(6), None);
+    }
+}
+
+#[cfg(test)]
+mod batch_tests {
+    use super::*;
+
+    /// The grouped form gives the scalar values bit for bit, special cases included.
+    #[test]
+    fn inverse_condition_many_equals_scalar_bit_for_bit() {
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let mut rows: Vec<[Vec3; 3]> = (0..203)
+            .map(|_| std::array::from_fn(|_| Vec3::new(next(), next(), next())))
+            .collect();
+        rows.push([Vec3::zeros(); 3]);
+        rows.push([Vec3::x(), Vec3::y(), Vec3::z()]);
+        rows.push([Vec3::x(), Vec3::x(), Vec3::z()]);
+        let mut many = Vec::new();
+        inverse_condition_many(&rows, |v| many.push(v));
+        assert_eq!(many.len(), rows.len());
+        for (r, v) in rows.iter().zip(&many) {
+            assert_eq!(inverse_condition(r).to_bits(), v.to_bits());
+        }
+        assert_eq!(many[203], 0.0);
+        assert_eq!(many[204], 1.0);
+        assert_eq!(many[205], 0.0);
     }
 }
