@@ -186,3 +186,30 @@ fn missing_adapter_gpu_errors_auto_falls_back() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
 }
+
+/// A GPU that does not finish in time is an error with a message (exit 1), not a hang or a panic.
+#[test]
+fn gpu_timeout_is_an_error_not_a_hang() {
+    if !has_adapter() {
+        return;
+    }
+    // Enough work that no adapter finishes it between submit and poll: 10⁷ voxels on a software
+    // adapter, 10⁹ on a hardware one.
+    let info = dexmap().args(["info", "--json"]).output().unwrap();
+    let info: Value = serde_json::from_slice(&info.stdout).unwrap();
+    let res = if info["chosen"]["device_type"] == "Cpu" {
+        "256"
+    } else {
+        "1024"
+    };
+    let out = dexmap()
+        .env("DEXMAP_GPU_TIMEOUT", "0")
+        .args(["eval", "--backend", "gpu", "--res", res])
+        .timeout(std::time::Duration::from_secs(120))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("did not finish within 0 s"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}

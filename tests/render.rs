@@ -228,3 +228,46 @@ fn vti_export_parses_to_the_whole_grid() {
         .zip(&reason)
         .all(|(v, r)| (*r == 0.0) == (*v > 0.0) || *v == 0.0));
 }
+
+/// The label font: a DEXMAP_FONT that cannot be read, or is not a font, is a clear error (exit 1,
+/// no panic, no image); a bad --px is refused as input (exit 2).
+#[test]
+fn font_and_input_errors_through_the_binary() {
+    let dir = tempfile::tempdir().unwrap();
+    let not_a_font = dir.path().join("font.ttf");
+    std::fs::write(&not_a_font, b"not a font").unwrap();
+    for (font, needle) in [
+        (dir.path().join("missing.ttf"), "cannot read the font"),
+        (not_a_font, "not a valid TrueType font"),
+    ] {
+        let out = assert_cmd::Command::cargo_bin("dexmap")
+            .unwrap()
+            .env("DEXMAP_FONT", &font)
+            .args([
+                "render",
+                "--backend",
+                "cpu",
+                "--px",
+                "32",
+                "--slices",
+                "1",
+                "--out",
+            ])
+            .arg(dir.path().join("out"))
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("DEXMAP_FONT") || err.contains(needle), "{err}");
+        assert!(err.contains(needle), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!dir.path().join("out/slices_z.png").exists());
+    }
+    let out = assert_cmd::Command::cargo_bin("dexmap")
+        .unwrap()
+        .args(["render", "--px", "4"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("16..=2048"));
+}
