@@ -4,6 +4,7 @@
 use crate::sweep::summary::Summary;
 use crate::sweep::{candidate, for_each_row, write_atomic};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -128,12 +129,21 @@ fn gdi_vs_sur(results: &Path, summary: &Summary, path: &Path) -> PlotResult<()> 
                 None => labelled.push((o.design.index, vec![key], (o.design.sur, o.design.gdi))),
             }
         }
+        // Labels in the right third of the plot end at their point instead of starting there, so
+        // that they stay inside the frame.
         chart.draw_series(labelled.iter().map(|(_, ws, p)| {
-            Text::new(
-                format!(" w_d={}", ws.join(",")),
-                *p,
-                ("sans-serif", 14).into_font().color(&BLUE),
-            )
+            let right = p.0 > max_sur * 0.66;
+            let anchor = if right { HPos::Right } else { HPos::Left };
+            let text = if right {
+                format!("w_d={} ", ws.join(","))
+            } else {
+                format!(" w_d={}", ws.join(","))
+            };
+            let style = ("sans-serif", 14)
+                .into_font()
+                .color(&BLUE)
+                .pos(Pos::new(anchor, VPos::Bottom));
+            Text::new(text, *p, style)
         }))?;
         chart
             .configure_series_labels()
