@@ -163,6 +163,9 @@ pub struct MergeArgs {
     /// Output folder for the merged results, summary and plots.
     #[arg(long, default_value = "sweep-out")]
     pub out: std::path::PathBuf,
+    /// Overwrite results already in --out (never one of the shard folders).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// A design: a preset name or TOML file, optionally with fields overridden by flags.
@@ -411,20 +414,35 @@ fn export(args: ExportArgs) -> Result<()> {
     Ok(())
 }
 
+/// Ctrl-C / SIGTERM: the first asks the sweep to stop after the batch in flight (the CSV stays
+/// whole); a second one ends the process at once.
+fn install_interrupt_handler() {
+    let _ = ctrlc::set_handler(|| {
+        if crate::sweep::INTERRUPTED.swap(true, std::sync::atomic::Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("dexmap: stopping after the batch in flight (again to stop now)");
+    });
+}
+
 fn sweep(args: SweepArgs) -> Result<()> {
     use crate::sweep::{self, grid::SweepGrid, SweepError, SweepOptions};
     let grid = match &args.grid {
         Some(path) => SweepGrid::load(path).map_err(|e| InputError(e.to_string()))?,
         None => SweepGrid::paper(),
     };
+    // The plots need the font: find out now, not after the sweep.
+    crate::plots::ensure_font().map_err(anyhow::Error::msg)?;
     let backend = Backend::select(args.backend)?;
     let opts = SweepOptions {
         resolution: args.res.or(grid.res).unwrap_or(64),
-        weights: args
-            .wd
-            .clone()
-            .or(grid.wd.clone())
-            .unwrap_or_else(sweep::default_weights),
+        weights: crate::metrics::unique_weights(
+            &args
+                .wd
+                .clone()
+                .or(grid.wd.clone())
+                .unwrap_or_else(sweep::default_weights),
+        ),
         grid,
         out: args.out.clone(),
         resume: args.resume,
@@ -435,9 +453,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
         refine: args.refine,
         stop_after: None,
     };
-    let _ = ctrlc::set_handler(|| {
-        sweep::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
-    });
+    install_interrupt_handler();
     eprintln!(
         "dexmap: sweeping {} designs{} at res {} on {}",
         opts.grid.count(),
@@ -456,8 +472,14 @@ fn sweep(args: SweepArgs) -> Result<()> {
 
 fn merge(args: MergeArgs) -> Result<()> {
     // The merge re-evaluates nothing; the backend is only needed for a --refine (never here).
-    let report = crate::sweep::merge(&Backend::Cpu, &args.dirs, &args.out)
-        .map_err(|e| anyhow::anyhow!(e))?;
+    use crate::sweep::SweepError;
+    crate::plots::ensure_font().map_err(anyhow::Error::msg)?;
+    let report = match crate::sweep::merge(&Backend::Cpu, &args.dirs, &args.out, args.force) {
+        Err(e @ (SweepError::Mismatch(_) | SweepError::Io { .. } | SweepError::Csv { .. })) => {
+            return Err(InputError(e.to_string()).into())
+        }
+        other => other?,
+    };
     print_report(&report, &args.out);
     Ok(())
 }
@@ -516,7 +538,8 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
 fn eval(args: EvalArgs) -> Result<()> {
     let design = args.design.resolve()?;
     let backend = Backend::select(args.backend)?;
-    let metrics = evaluate(&backend, std::slice::from_ref(&design), args.res, &args.wd)?
+    let weights = crate::metrics::unique_weights(&args.wd);
+    let metrics = evaluate(&backend, std::slice::from_ref(&design), args.res, &weights)?
         .pop()
         .expect("one design in, one metrics out");
     if args.json {

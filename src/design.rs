@@ -23,6 +23,10 @@ const PRESETS: &[(&str, &str)] = &[
     ),
 ];
 
+/// Absolute lengths dexmap accepts (a, l and the stroke; b may also be 0).
+pub const MIN_LENGTH: f64 = 1e-9;
+pub const MAX_LENGTH: f64 = 1e9;
+
 /// The preset used when a command is given no design at all.
 pub const DEFAULT_PRESET: &str = "paper-max-volume";
 
@@ -219,7 +223,12 @@ impl DesignInput {
             })
         };
         let stroke = need(&self.stroke, "stroke")?;
-        check(&stroke, "stroke", "a finite number > 0", |v| v > 0.0)?;
+        check(
+            &stroke,
+            "stroke",
+            "a finite number, 1e-9 <= stroke <= 1e9",
+            |v| (MIN_LENGTH..=MAX_LENGTH).contains(&v),
+        )?;
         // A length given as a ratio is named "a/stroke" in messages and multiplied by the stroke.
         let length = |v: &Option<Located>,
                       names: (&'static str, &'static str),
@@ -280,13 +289,22 @@ impl DesignInput {
             stroke: stroke.value,
             cone_deg: cone.value,
         };
-        // Products of valid numbers can still overflow (1e200 * 1e200): refuse those too.
-        for (field, v) in [("a", design.a), ("b", design.b), ("l", design.l)] {
-            if !v.is_finite() || v > 1e12 {
+        // Absolute lengths (after a ratio is multiplied out) within a range where voxel volumes
+        // neither overflow nor underflow: V/Δd³ is then the same at every scale.
+        for (field, v, min) in [
+            ("a", design.a, MIN_LENGTH),
+            ("b", design.b, 0.0),
+            ("l", design.l, MIN_LENGTH),
+        ] {
+            if !(v.is_finite() && v >= min && v <= MAX_LENGTH) {
                 return Err(DesignError::OutOfRange {
                     field,
                     value: v,
-                    range: "at most 1e12 (absolute length)",
+                    range: if min > 0.0 {
+                        "an absolute length with 1e-9 <= a, l <= 1e9"
+                    } else {
+                        "an absolute length with 0 <= b <= 1e9"
+                    },
                     location: String::new(),
                 });
             }

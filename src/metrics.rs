@@ -73,14 +73,21 @@ pub struct Metrics {
 }
 
 /// Formats a weight as a stable JSON key ("0", "0.5", "1").
+/// Formats a weight as a JSON key and CSV column suffix: the shortest text that reads back as the
+/// same number ("0", "0.5", "0.1234567"), so that distinct weights never share a key.
 pub fn weight_key(w: f64) -> String {
-    let s = format!("{w:.6}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s.is_empty() || s == "-" {
-        "0".into()
-    } else {
-        s.to_string()
+    format!("{}", w + 0.0)
+}
+
+/// The weights without repeats, in the order given.
+pub fn unique_weights(weights: &[f64]) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::new();
+    for &w in weights {
+        if !out.contains(&w) {
+            out.push(w);
+        }
     }
+    out
 }
 
 /// The mixed index of MODEL.md §6.
@@ -162,6 +169,13 @@ impl Metrics {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn weights_are_deduplicated_in_order() {
+        assert_eq!(unique_weights(&[1.0, 0.0, 1.0, 0.5]), vec![1.0, 0.0, 0.5]);
+        assert_ne!(weight_key(0.1234567), weight_key(0.1234568));
+        assert_eq!(weight_key(1e-7), "0.0000001");
+    }
 
     #[test]
     fn weight_keys_are_short() {

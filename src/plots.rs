@@ -174,7 +174,9 @@ fn best_vs_alpha(summary: &Summary, path: &Path) -> PlotResult<()> {
         let alphas: Vec<f64> = summary.by_alpha.iter().map(|a| a.alpha_deg).collect();
         let lo = alphas.iter().cloned().fold(f64::INFINITY, f64::min);
         let hi = alphas.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-        let (lo, hi) = if hi > lo {
+        let (lo, hi) = if alphas.is_empty() {
+            (0.0, 105.0)
+        } else if hi > lo {
             (lo, hi)
         } else {
             (lo - 1.0, hi + 1.0)

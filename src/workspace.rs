@@ -4,8 +4,9 @@
 //! with d_i within the stroke and l_i0 inside the limb's cone set U_i = {u : |u|=1, |u·n_i1| ≤ sin η,
 //! |u·n_i2| ≤ sin η, u·d_i0 ≥ 0} (the last from the negative IK root: l_i0·d_i0 = sqrt(disc)/l).
 //! So p_k ≤ max_d e_i(d)_k + l·max_{u∈U_i} u_k for every limb i and axis k; the box is the
-//! intersection of the three limbs' boxes. The support function of U_i is exact (see
-//! [`cone_support`]), so the box is tight up to how the three limbs' sets intersect.
+//! intersection of the three limbs' boxes. For η ≤ 45° the support function of U_i is exact (see
+//! [`cone_support`]), so the box is tight up to how the three limbs' sets intersect; above 45° the
+//! corner candidates are not unit vectors and it is an upper bound, still valid but looser.
 
 use crate::kinematics::{Limb, Mechanism, Vec3};
 use serde::Serialize;
@@ -110,13 +111,20 @@ pub struct VoxelGrid {
 pub const RESOLUTION_RANGE: std::ops::RangeInclusive<u32> = 8..=1024;
 
 impl VoxelGrid {
-    /// A grid of `res` voxels along the longest edge of `bbox`, with one extra layer of voxels
-    /// outside the box on every side: that layer lies wholly outside the provable box, so it must
-    /// come out empty; a feasible voxel there means the box was too small.
+    /// A grid of `res` voxels along its longest axis: res - 2 span the longest edge of `bbox`,
+    /// and one extra layer of voxels lies outside the box on every side. That layer is wholly
+    /// outside the provable box, so it must come out empty; a feasible voxel there means the box
+    /// was too small.
     pub fn covering(bbox: &Aabb, res: u32) -> VoxelGrid {
         let res = res.max(3);
         let ext = bbox.extent();
-        let longest = ext.iter().cloned().fold(0.0, f64::max).max(1e-12);
+        // No absolute floor: a design scaled by any factor gets the same grid, scaled.
+        let longest = ext.iter().cloned().fold(0.0, f64::max);
+        let longest = if longest > 0.0 {
+            longest
+        } else {
+            f64::MIN_POSITIVE
+        };
         let voxel_size = longest / f64::from(res - 2);
         let dims: [u32; 3] = std::array::from_fn(|k| {
             let inner = (ext[k] / voxel_size - 1e-9).ceil().max(1.0) as u32;

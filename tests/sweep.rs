@@ -111,7 +111,16 @@ fn merged_shards_equal_one_run() {
     }
     let merged = tempfile::tempdir().unwrap();
     let dirs: Vec<_> = shards.iter().map(|d| d.path().to_path_buf()).collect();
-    sweep::merge(&Backend::Cpu, &dirs, merged.path()).unwrap();
+    sweep::merge(&Backend::Cpu, &dirs, merged.path(), false).unwrap();
+    // A second merge into the same folder, or into a shard folder, is refused.
+    assert!(matches!(
+        sweep::merge(&Backend::Cpu, &dirs, merged.path(), false),
+        Err(SweepError::Mismatch(_))
+    ));
+    assert!(matches!(
+        sweep::merge(&Backend::Cpu, &dirs, &dirs[0], true),
+        Err(SweepError::Mismatch(_))
+    ));
     assert_eq!(design_rows(merged.path()), design_rows(whole.path()));
     assert_eq!(summary(merged.path()), summary(whole.path()));
 }
@@ -320,4 +329,106 @@ fn bad_grid_file_through_the_binary_exits_2() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
+}
+
+/// A shard with no designs (more shards than designs) finishes with an empty summary and plots.
+#[test]
+fn empty_shard_finishes() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut o = options(dir.path());
+    o.shard = Some(Shard { k: 31, n: 31 });
+    let r = sweep::run(&Backend::Cpu, &o).unwrap();
+    assert_eq!(r.summary.designs, 0);
+    assert!(r.summary.by_alpha.is_empty() && r.summary.optima.is_empty());
+    assert!(dir.path().join("best_vs_alpha.png").exists());
+    let merged = tempfile::tempdir().unwrap();
+    let r = sweep::merge(
+        &Backend::Cpu,
+        &[dir.path().to_path_buf()],
+        merged.path(),
+        true,
+    )
+    .unwrap();
+    assert_eq!(r.summary.designs, 0);
+}
+
+/// The mixed columns follow the weights as given, whatever their order.
+#[test]
+fn mixed_columns_follow_the_given_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut o = options(dir.path());
+    o.weights = vec![1.0, 0.0];
+    sweep::run(&Backend::Cpu, &o).unwrap();
+    let mut rdr = csv::Reader::from_path(dir.path().join(sweep::RESULTS)).unwrap();
+    let h = rdr.headers().unwrap().clone();
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let (gdi, sur, m1, m0) = (col("gdi"), col("sur"), col("mixed_1"), col("mixed_0"));
+    for r in rdr.records() {
+        let r = r.unwrap();
+        assert_eq!(r[m1], r[gdi]);
+        assert_eq!(r[m0], r[sur]);
+    }
+}
+
+/// Repeated weights on the command line count once; the CSV stays rectangular.
+#[test]
+fn repeated_weights_count_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = dir.path().join("g.toml");
+    std::fs::write(&grid, SMALL_GRID).unwrap();
+    let out = Command::cargo_bin("dexmap")
+        .unwrap()
+        .args([
+            "sweep",
+            "--backend",
+            "cpu",
+            "--res",
+            "8",
+            "--wd",
+            "0.5,0.5,1",
+            "--out",
+        ])
+        .arg(dir.path().join("o"))
+        .arg(&grid)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows = design_rows(&dir.path().join("o"));
+    assert_eq!(rows.len(), 30);
+    let header = sweep::lines(&dir.path().join("o").join(sweep::RESULTS)).unwrap()[0].clone();
+    assert_eq!(header.matches("mixed_").count(), 2, "{header}");
+}
+
+/// Results do not depend on the absolute size: the same ratios at Δd = 2 and Δd = 1e-9.
+#[test]
+fn results_are_scale_free() {
+    use dexmap::design::Design;
+    let eval = |stroke: f64| {
+        let d = Design::from_ratios("s", 1.5, 0.5, 3.0, 60.0, 0.0, stroke, 20.0).unwrap();
+        dexmap::evaluate::evaluate(&Backend::Cpu, &[d], 32, &[0.5])
+            .unwrap()
+            .remove(0)
+    };
+    let (a, b) = (eval(2.0), eval(1e-9));
+    assert_eq!(a.feasible_voxels, b.feasible_voxels);
+    assert!((a.volume_per_stroke3 - b.volume_per_stroke3).abs() < 1e-9 * a.volume_per_stroke3);
+    assert!((a.sur - b.sur).abs() < 1e-9 * a.sur && (a.gdi - b.gdi).abs() < 1e-12);
+}
+
+/// Writing to a folder path is an error that leaves no temporary file behind.
+#[test]
+fn atomic_write_to_a_folder_fails_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    assert!(sweep::write_atomic(dir.path(), b"x").is_err());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    let parent = dir.path().parent().unwrap();
+    let stray = parent.join(format!(
+        "{}.tmp",
+        dir.path().file_name().unwrap().to_string_lossy()
+    ));
+    assert!(!stray.exists());
 }

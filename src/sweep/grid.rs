@@ -53,8 +53,7 @@ struct GridFile {
     theta: Option<Spanned<Axis>>,
     stroke: Option<Spanned<Axis>>,
     cone: Option<Spanned<Axis>>,
-    #[serde(default)]
-    filters: Vec<Spanned<String>>,
+    filters: Option<Vec<Spanned<String>>>,
     res: Option<Spanned<u32>>,
     wd: Option<Spanned<Vec<f64>>>,
 }
@@ -196,7 +195,6 @@ impl SweepGrid {
         };
         let mut grid = SweepGrid::paper();
         grid.ratios = file.ratios.unwrap_or(true);
-        grid.filters.clear();
         let given = [
             file.a,
             file.b,
@@ -227,10 +225,14 @@ impl SweepGrid {
             }
             grid.axes[k] = values;
         }
-        for f in file.filters {
-            let span = f.span();
-            grid.filters
-                .push(Filter::parse(f.get_ref()).map_err(|m| key_error("filters", span, m))?);
+        // Without a `filters` key the §7 filter b < a stays; `filters = []` removes it.
+        if let Some(filters) = file.filters {
+            grid.filters.clear();
+            for f in filters {
+                let span = f.span();
+                grid.filters
+                    .push(Filter::parse(f.get_ref()).map_err(|m| key_error("filters", span, m))?);
+            }
         }
         if let Some(res) = file.res {
             let span = res.span();
@@ -354,16 +356,17 @@ fn range_values(from: f64, to: f64, step: f64) -> Result<Vec<f64>, String> {
     if to < from {
         return Err(format!("to = {to} must be >= from = {from}"));
     }
-    let n = ((to - from) / step + 1e-9).floor() as u64 + 1;
-    if n > 1_000_000 {
-        return Err(format!("{n} values; at most 1000000 per variable"));
+    let count = ((to - from) / step + 1e-9).floor() + 1.0;
+    if !(count <= 1_000_000.0) {
+        return Err(format!("{count} values; at most 1000000 per variable"));
     }
-    // from + i·step rounded to 12 significant decimals, so that 0.1 steps give 0.3, not
+    let n = count as u64;
+    // from + i·step rounded to 12 significant digits, so that 0.1 steps give 0.3, not
     // 0.30000000000000004, and two grids with the same numbers give the same designs.
     Ok((0..n)
         .map(|i| {
             let v = from + i as f64 * step;
-            format!("{v:.12}").parse().unwrap()
+            format!("{v:.11e}").parse().unwrap()
         })
         .collect())
 }
@@ -397,5 +400,12 @@ mod tests {
         );
         assert!(range_values(1.0, 0.0, 0.1).is_err());
         assert!(range_values(0.0, 1.0, 0.0).is_err());
+        assert!(range_values(1.0, 2.0, 1e-300)
+            .unwrap_err()
+            .contains("at most"));
+        assert_eq!(
+            range_values(1e-13, 3e-13, 1e-13).unwrap(),
+            vec![1e-13, 2e-13, 3e-13]
+        );
     }
 }

@@ -49,7 +49,7 @@ pub enum SweepError {
     #[error(transparent)]
     Gpu(#[from] crate::gpu::GpuError),
     /// The run was interrupted (Ctrl-C / SIGTERM); the CSV holds every finished batch.
-    #[error("interrupted after {done} of {total} designs; `--resume` finishes the sweep")]
+    #[error("interrupted after {done} of {total} designs; `--resume` finishes the sweep (and redoes --refine)")]
     Interrupted { done: u64, total: u64 },
 }
 
@@ -196,7 +196,7 @@ pub fn header(weights: &[f64]) -> Vec<String> {
 /// else must be the same for the same design, whichever way the sweep was run.
 pub const RUN_COLUMNS: [&str; 3] = ["backend", "seconds", "voxels_per_second"];
 
-fn row(index: u64, m: &Metrics) -> Vec<String> {
+fn row(index: u64, m: &Metrics, weights: &[f64]) -> Vec<String> {
     let d = &m.design;
     let f = |v: f64| format!("{v}");
     let mut r = vec![
@@ -220,7 +220,8 @@ fn row(index: u64, m: &Metrics) -> Vec<String> {
         f(m.robot_size),
         f(m.max_abs_z),
     ];
-    r.extend(m.mixed.values().map(|v| f(*v)));
+    // In the order of the header (the weights as given), not the map's key order.
+    r.extend(weights.iter().map(|w| f(m.mixed[&weight_key(*w)])));
     r.extend([
         m.feasible_voxels.to_string(),
         m.total_voxels.to_string(),
@@ -359,12 +360,22 @@ pub fn candidate(header: &csv::StringRecord, rec: &csv::StringRecord) -> Option<
 
 /// Writes `bytes` to `path` through a temporary name, so that no reader sees half a file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
+    let name = path
+        .file_name()
+        .filter(|_| !path.is_dir())
+        .ok_or_else(|| SweepError::Io {
+            path: path.display().to_string(),
+            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"),
+        })?;
+    // The temporary file sits beside the target, so that the rename stays on one file system.
+    let mut tmp_name = name.to_os_string();
+    tmp_name.push(".tmp");
+    let tmp = path.with_file_name(tmp_name);
     fs::write(&tmp, bytes).map_err(io_err(&tmp))?;
-    fs::rename(&tmp, path).map_err(io_err(path))
+    fs::rename(&tmp, path).map_err(|e| {
+        let _ = fs::remove_file(&tmp);
+        io_err(path)(e)
+    })
 }
 
 /// The summary of a results file.
@@ -493,7 +504,8 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         )?;
         let mut w = csv::Writer::from_writer(Vec::new());
         for ((i, _), m) in batch.iter().zip(&metrics) {
-            w.write_record(row(*i, m)).expect("in memory");
+            w.write_record(row(*i, m, &opts.weights))
+                .expect("in memory");
         }
         // One write per batch, then flush: a kill leaves at most one partial line at the end.
         file.write_all(&w.into_inner().expect("in memory"))
@@ -557,12 +569,33 @@ fn finish_folder(
 
 /// Joins shard folders into `out`: rows merged by index (each shard file is in index order), then
 /// the same summary and plots as one unsharded run.
-pub fn merge(backend: &Backend, dirs: &[PathBuf], out: &Path) -> Result<SweepReport, SweepError> {
+pub fn merge(
+    backend: &Backend,
+    dirs: &[PathBuf],
+    out: &Path,
+    force: bool,
+) -> Result<SweepReport, SweepError> {
     let start = std::time::Instant::now();
     if dirs.is_empty() {
         return Err(SweepError::Mismatch(
             "merge needs at least one folder".into(),
         ));
+    }
+    let same_folder = |d: &PathBuf| match (fs::canonicalize(d), fs::canonicalize(out)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if dirs.iter().any(same_folder) {
+        return Err(SweepError::Mismatch(format!(
+            "--out {} is one of the shard folders; merge into a new folder",
+            out.display()
+        )));
+    }
+    if out.join(RESULTS).exists() && !force {
+        return Err(SweepError::Mismatch(format!(
+            "{} exists: pass --force to overwrite it, or choose another --out",
+            out.join(RESULTS).display()
+        )));
     }
     let mut metas = Vec::new();
     for d in dirs {

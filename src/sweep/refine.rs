@@ -4,10 +4,11 @@
 use super::evaluate_batch;
 use super::grid::{SweepGrid, VARIABLES};
 use super::summary::{Candidate, Refined, Summary};
+use super::{SweepError, INTERRUPTED};
 use crate::backend::Backend;
 use crate::design::Design;
-use crate::gpu::GpuError;
 use crate::metrics::{mixed_index, Metrics};
+use std::sync::atomic::Ordering;
 
 /// Halvings of the step before the search stops, and the most evaluations per start.
 const HALVINGS: u32 = 4;
@@ -50,7 +51,7 @@ pub fn refine_optima(
     grid: &SweepGrid,
     summary: &Summary,
     resolution: u32,
-) -> Result<Vec<Refined>, GpuError> {
+) -> Result<Vec<Refined>, SweepError> {
     // Variables that the grid varies (the stroke only scales the results when a, b, l are ratios).
     let free: Vec<usize> = (0..7)
         .filter(|&k| grid.axes[k].len() > 1 && !(grid.ratios && VARIABLES[k] == "stroke"))
@@ -75,6 +76,12 @@ pub fn refine_optima(
         let mut evaluations = 0u64;
         let mut halvings = 0;
         while halvings <= HALVINGS && evaluations < MAX_EVALUATIONS && !free.is_empty() {
+            if INTERRUPTED.load(Ordering::SeqCst) {
+                return Err(SweepError::Interrupted {
+                    done: summary.designs,
+                    total: summary.designs,
+                });
+            }
             let mut trial: Vec<Design> = Vec::new();
             for (f, &k) in free.iter().enumerate() {
                 let (lo, hi) = bounds[VARIABLES[k]];
