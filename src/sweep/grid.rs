@@ -357,7 +357,7 @@ fn range_values(from: f64, to: f64, step: f64) -> Result<Vec<f64>, String> {
         return Err(format!("to = {to} must be >= from = {from}"));
     }
     let count = ((to - from) / step + 1e-9).floor() + 1.0;
-    if !(count <= 1_000_000.0) {
+    if count.is_nan() || count > 1_000_000.0 {
         return Err(format!("{count} values; at most 1000000 per variable"));
     }
     let n = count as u64;
