@@ -72,10 +72,6 @@ impl Backend {
         }
     }
 
-    pub fn is_gpu(&self) -> bool {
-        matches!(self, Backend::Gpu(_))
-    }
-
     /// Sums over every voxel of every job.
     pub fn reduce(&self, jobs: &[(&Mechanism, VoxelGrid)]) -> Result<Vec<Sums>, GpuError> {
         match self {

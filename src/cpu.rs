@@ -3,8 +3,8 @@
 //! Read it beside `shaders/reduce.wgsl` and `shaders/field.wgsl`.
 
 use crate::kinematics::{
-    evaluate_point, inverse_condition_many, leg_terms, limb_check, scaled_jacobian_rows, Mechanism,
-    Vec3,
+    evaluate_point, feasible_link_dirs_after_first, inverse_condition_many, leg_terms,
+    scaled_jacobian_rows, Mechanism, Vec3,
 };
 use crate::metrics::Sums;
 use crate::workspace::{SampleGrid, VoxelGrid};
@@ -39,18 +39,10 @@ pub fn reduce(m: &Mechanism, grid: &VoxelGrid) -> Sums {
                         let (leg, along, disc) = leg_terms(m, first, &p);
                         *term = (leg, along, disc, disc.max(0.0).sqrt());
                     }
-                    for (t, &(leg, along, disc, root)) in terms[..n].iter().enumerate() {
+                    for (t, &first_terms) in terms[..n].iter().enumerate() {
                         let i = start + t as u32;
                         let p = Vec3::new(row.x + f64::from(i) * h, row.y, row.z);
-                        let dirs = limb_check(m, first, &leg, along, disc, root).and_then(|d0| {
-                            let mut dirs = [d0, Vec3::zeros(), Vec3::zeros()];
-                            for (limb, dir) in m.limbs[1..].iter().zip(&mut dirs[1..]) {
-                                let (leg, along, disc) = leg_terms(m, limb, &p);
-                                *dir =
-                                    limb_check(m, limb, &leg, along, disc, disc.max(0.0).sqrt())?;
-                            }
-                            Ok(dirs)
-                        });
+                        let dirs = feasible_link_dirs_after_first(m, &p, first_terms);
                         match dirs {
                             Ok(dirs) => {
                                 s.feasible += 1;

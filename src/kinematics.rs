@@ -446,8 +446,24 @@ pub fn leg_terms(m: &Mechanism, limb: &Limb, p: &Vec3) -> (Vec3, f64, f64) {
 /// failure ends the test: most voxels of a box fail on the first limb, after one IK.
 #[inline(always)]
 pub fn feasible_link_dirs(m: &Mechanism, p: &Vec3) -> Result<[Vec3; 3], FailReason> {
-    let mut link_dirs = [Vec3::zeros(); 3];
-    for (limb, link_dir) in m.limbs.iter().zip(&mut link_dirs) {
+    let (leg, along, disc) = leg_terms(m, &m.limbs[0], p);
+    feasible_link_dirs_after_first(m, p, (leg, along, disc, disc.max(0.0).sqrt()))
+}
+
+/// [`feasible_link_dirs`] with the first limb's IK terms (L, d·L, disc, sqrt(max(disc, 0)))
+/// already computed, as the CPU's row kernel computes them for many voxels at once.
+#[inline(always)]
+pub fn feasible_link_dirs_after_first(
+    m: &Mechanism,
+    p: &Vec3,
+    (leg, along, disc, root): (Vec3, f64, f64, f64),
+) -> Result<[Vec3; 3], FailReason> {
+    let mut link_dirs = [
+        limb_check(m, &m.limbs[0], &leg, along, disc, root)?,
+        Vec3::zeros(),
+        Vec3::zeros(),
+    ];
+    for (limb, link_dir) in m.limbs[1..].iter().zip(&mut link_dirs[1..]) {
         let (leg, along, disc) = leg_terms(m, limb, p);
         *link_dir = limb_check(m, limb, &leg, along, disc, disc.max(0.0).sqrt())?;
     }

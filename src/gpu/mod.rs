@@ -176,10 +176,6 @@ impl GpuEvaluator {
         format!("gpu: {} ({:?})", self.info.name, self.info.backend)
     }
 
-    pub fn info(&self) -> &wgpu::AdapterInfo {
-        &self.info
-    }
-
     fn check_fault(&self) -> Result<(), GpuError> {
         match self.fault.lock().unwrap().take() {
             Some(m) => Err(GpuError::DeviceLost(m)),
