@@ -8,6 +8,7 @@
 //! `.ci/gpu-check` are the ways to time a real card.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use dexmap::regions::RegionSpec;
 use dexmap::backend::Backend;
 use dexmap::design::{preset, Design};
 use dexmap::evaluate::evaluate;
@@ -15,7 +16,7 @@ use dexmap::gpu::GpuEvaluator;
 use std::time::Duration;
 
 fn total_voxels(backend: &Backend, designs: &[Design], res: u32) -> u64 {
-    evaluate(backend, designs, res, &[0.5])
+    evaluate(backend, designs, res, &[0.5], &RegionSpec::default())
         .unwrap()
         .iter()
         .map(|m| m.total_voxels)
@@ -56,7 +57,7 @@ fn bench(c: &mut Criterion) {
     for (name, backend) in &backends {
         group.throughput(Throughput::Elements(total_voxels(backend, &design, 128)));
         group.bench_function(*name, |b| {
-            b.iter(|| evaluate(backend, &design, 128, &[0.5]).unwrap())
+            b.iter(|| evaluate(backend, &design, 128, &[0.5], &RegionSpec::default()).unwrap())
         });
     }
     group.finish();
@@ -69,7 +70,7 @@ fn bench(c: &mut Criterion) {
     for (name, backend) in &backends {
         group.throughput(Throughput::Elements(total_voxels(backend, &designs, 64)));
         group.bench_function(*name, |b| {
-            b.iter(|| evaluate(backend, &designs, 64, &[0.5]).unwrap())
+            b.iter(|| evaluate(backend, &designs, 64, &[0.5], &RegionSpec::default()).unwrap())
         });
     }
     group.finish();
@@ -78,6 +79,10 @@ fn bench(c: &mut Criterion) {
     // sweep` runs it; throughput in designs.
     let grid = dexmap::sweep::grid::SweepGrid::paper();
     let designs: Vec<Design> = grid.designs().map(|(_, d)| d).collect();
+    let rows = dexmap::sweep::RowSpec {
+        weights: vec![0.5],
+        ..Default::default()
+    };
     let mut group = c.benchmark_group("paper sweep (1568 designs), res 64");
     group
         .sample_size(10)
@@ -85,9 +90,32 @@ fn bench(c: &mut Criterion) {
     group.throughput(Throughput::Elements(designs.len() as u64));
     for (name, backend) in &backends {
         group.bench_function(*name, |b| {
-            b.iter(|| dexmap::sweep::evaluate_batch(backend, &designs, 64, &[0.5], true).unwrap())
+            b.iter(|| {
+                dexmap::sweep::evaluate_batch(backend, &designs, 64, &rows, true).unwrap()
+            })
         });
     }
+    group.finish();
+
+    // What the usable regions cost on the CPU: the plain evaluation (sums only) against the
+    // evaluation with the region profile and the region search, paper-max-volume at res 128.
+    let m = dexmap::kinematics::Mechanism::new(&design[0]);
+    let grid = dexmap::evaluate::design_grid(&m, 128).unwrap();
+    let spec = RegionSpec::default();
+    let mut group = c.benchmark_group("usable regions, cpu, res 128");
+    group
+        .sample_size(20)
+        .measurement_time(Duration::from_secs(5))
+        .throughput(Throughput::Elements(grid.total()));
+    group.bench_function("plain", |b| {
+        b.iter(|| dexmap::cpu::reduce_sums_only(&m, &grid))
+    });
+    group.bench_function("with regions", |b| {
+        b.iter(|| {
+            let (sums, profile) = dexmap::cpu::reduce(&m, &grid, spec.min_inv_cond);
+            (sums, dexmap::regions::find_regions(&profile, &grid, &spec))
+        })
+    });
     group.finish();
 }
 

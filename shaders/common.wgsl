@@ -30,6 +30,11 @@ struct Design {
     inv_link: f32,
     half_stroke: f32,
     sin_cone: f32,
+    // x: min_inv_cond k (a good voxel has 1/κ >= k); y: 1/Δ, the inverse bin width of the
+    // usable-region profile; zw: padding.
+    region: vec4<f32>,
+    // x: first word of this design's profile; y: bins per layer; zw: padding.
+    profile: vec4<u32>,
 }
 
 // Mirrors GpuSample: one point of a field.

@@ -68,3 +68,30 @@ fn field_max_z(
     }
     samples[n] = best;
 }
+
+// The build view: for each (i, j), whether every one of its nz points along step_z is feasible,
+// with the worst 1/κ among them (else 0 and the reason of the first point that fails). One
+// dispatch covers every (i, j). Twin of cpu::field_min_z.
+@compute @workgroup_size(256)
+fn field_min_z(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) wg_count: vec3<u32>,
+    @builtin(local_invocation_index) t: u32,
+) {
+    let n = linear_workgroup(wg, wg_count) * 256u + t;
+    if (n >= grid.count.x) {
+        return;
+    }
+    let i = n % grid.dims.x;
+    let j = n / grid.dims.x;
+    var worst = Sample(1.0, FEASIBLE);
+    for (var k = 0u; k < grid.dims.z; k++) {
+        let res = evaluate_point(designs[0], lattice_point(i, j, k));
+        if (res.reason != FEASIBLE) {
+            worst = Sample(0.0, res.reason);
+            break;
+        }
+        worst.inv_cond = min(worst.inv_cond, res.inv_cond);
+    }
+    samples[n] = worst;
+}

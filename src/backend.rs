@@ -6,6 +6,7 @@ use crate::cpu::{self, Field};
 use crate::gpu::{adapter, GpuError, GpuEvaluator};
 use crate::kinematics::Mechanism;
 use crate::metrics::Sums;
+use crate::regions::{find_regions, RegionSpec, Regions};
 use crate::workspace::{SampleGrid, VoxelGrid};
 
 /// Which evaluator to use, as given by `--backend`.
@@ -20,6 +21,17 @@ pub enum BackendChoice {
     Gpu,
     /// The f64 CPU reference.
     Cpu,
+}
+
+/// How a rendered lattice's third axis is combined into one pixel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Through {
+    /// No third axis: the lattice is one slice.
+    Slice,
+    /// The best 1/κ along it (`field_max_z`).
+    Best,
+    /// Feasible only where every point along it is, with the worst 1/κ (`field_min_z`).
+    AllFeasible,
 }
 
 /// An evaluator: the f64 CPU reference or a GPU device.
@@ -72,29 +84,43 @@ impl Backend {
         }
     }
 
-    /// Sums over every voxel of every job.
-    pub fn reduce(&self, jobs: &[(&Mechanism, VoxelGrid)]) -> Result<Vec<Sums>, GpuError> {
+    /// Sums over every voxel of every job, and each job's usable regions under `spec`.
+    pub fn reduce(
+        &self,
+        jobs: &[(&Mechanism, VoxelGrid)],
+        spec: &RegionSpec,
+    ) -> Result<Vec<(Sums, Regions)>, GpuError> {
         match self {
-            Backend::Cpu => Ok(jobs.iter().map(|(m, g)| cpu::reduce(m, g)).collect()),
-            Backend::Gpu(g) => g.reduce(jobs),
+            Backend::Cpu => Ok(jobs
+                .iter()
+                .map(|(m, g)| {
+                    let (sums, profile) = cpu::reduce(m, g, spec.min_inv_cond);
+                    (sums, find_regions(&profile, g, spec))
+                })
+                .collect()),
+            Backend::Gpu(g) => g.reduce(jobs, spec),
         }
     }
 
-    /// RGB pixels (rows from +y down) of a 2-D lattice coloured by 1/κ, or with `max_over_z` of
-    /// the best 1/κ along the lattice's third axis (the top view). The GPU makes the image
-    /// off-screen; the CPU makes the same picture from the f64 reference.
+    /// RGB pixels (rows from +y down) of a 2-D lattice coloured by 1/κ, or, through the
+    /// lattice's third axis, by the best 1/κ (the top view) or by the worst where every point is
+    /// feasible (the build view). The GPU makes the image off-screen; the CPU makes the same
+    /// picture from the f64 reference.
     pub fn render(
         &self,
         m: &Mechanism,
         grid: &SampleGrid,
-        max_over_z: bool,
+        through: Through,
         mode: ColorMode,
     ) -> Result<Vec<u8>, GpuError> {
         let field = match self {
             _ if m.home.is_none() => Field::unreachable([grid.dims[0], grid.dims[1], 1]),
-            Backend::Gpu(g) => return g.render(m, grid, max_over_z, mode == ColorMode::Reason),
-            Backend::Cpu if max_over_z => cpu::field_max_z(m, grid),
-            Backend::Cpu => cpu::field(m, grid),
+            Backend::Gpu(g) => return g.render(m, grid, through, mode == ColorMode::Reason),
+            Backend::Cpu => match through {
+                Through::Slice => cpu::field(m, grid),
+                Through::Best => cpu::field_max_z(m, grid),
+                Through::AllFeasible => cpu::field_min_z(m, grid),
+            },
         };
         Ok(colorize(&field, mode))
     }

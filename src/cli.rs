@@ -1,7 +1,11 @@
 //! The `dexmap` command line: argument parsing, and the text and JSON each command prints.
 
 use crate::backend::{Backend, BackendChoice};
-use crate::design::{Design, DesignError, DesignInput, Located, DEFAULT_PRESET};
+use crate::design::{Design, DesignError, DesignInput, FileRegions, Located, DEFAULT_PRESET};
+use crate::regions::{
+    check_length, check_min_inv_cond, region_text, Fix, Objective, RegionError, RegionSpec,
+    Requirement, Shape,
+};
 use crate::evaluate::evaluate;
 use crate::gpu::adapter;
 use crate::kinematics::{
@@ -95,6 +99,19 @@ pub struct RenderArgs {
     /// Evaluator: auto, gpu, or cpu.
     #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
     pub backend: BackendChoice,
+    /// The region outlined on the slices and the top view: the usable cylinder, the usable box,
+    /// or none (a --require outlines the required region instead).
+    #[arg(long, value_enum, default_value_t = crate::render::Outline::Cylinder)]
+    pub outline: crate::render::Outline,
+    /// Top view: the best 1/κ over z (best), or the (x, y) feasible at every z of the outlined
+    /// region, coloured by the worst 1/κ there (build: what a printer can print).
+    #[arg(long, value_enum, default_value_t = crate::render::TopView::Best)]
+    pub top: crate::render::TopView,
+    /// Voxels along the longest box edge of the evaluation that finds the outlined region.
+    #[arg(long, default_value_t = 64, value_parser = parse_resolution)]
+    pub res: u32,
+    #[command(flatten)]
+    pub regions: RegionArgs,
 }
 
 #[derive(Debug, Args)]
@@ -153,6 +170,12 @@ pub struct SweepArgs {
     /// Evaluate every design even where a θ = 0 class (same a - b, l, α, Δd, η) was evaluated.
     #[arg(long)]
     pub no_class_sharing: bool,
+    #[command(flatten)]
+    pub regions: RegionArgs,
+    /// With a requirement: what makes a design compact, smallest first: robot_size (V*, the
+    /// default), a, l, stroke, or a weighted sum of a, b, l, stroke such as "2*a + l".
+    #[arg(long)]
+    pub minimize: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -200,7 +223,57 @@ pub struct DesignArgs {
     pub ratios: bool,
 }
 
+/// Usable-region settings shared by eval, sweep and render.
+#[derive(Debug, Args, Clone, Default)]
+pub struct RegionArgs {
+    /// Dexterity floor k of the usable regions: a voxel counts when it is feasible with 1/κ >= k
+    /// (0..=1; default 0, or the file's min_inv_cond).
+    #[arg(long, allow_hyphen_values = true)]
+    pub min_inv_cond: Option<f64>,
+    /// Report the widest usable cylinder and box of this height instead of the largest ones.
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "region_width")]
+    pub region_height: Option<f64>,
+    /// Report the tallest usable cylinder of this diameter and box of this width.
+    #[arg(long, allow_hyphen_values = true)]
+    pub region_width: Option<f64>,
+    /// A required region, cylinder=D,H or box=W,H (absolute lengths in the design's unit): does
+    /// the design hold it somewhere along z, and with what margins (or the file's require).
+    #[arg(long)]
+    pub require: Option<String>,
+}
+
+impl RegionArgs {
+    /// The settings, flags over the file's keys.
+    pub fn spec(&self, file: &FileRegions) -> Result<RegionSpec, RegionError> {
+        let fix = match (self.region_height, self.region_width) {
+            (Some(h), _) => Some(Fix::Height(check_length("region_height", h)?)),
+            (None, Some(w)) => Some(Fix::Width(check_length("region_width", w)?)),
+            (None, None) => None,
+        };
+        Ok(RegionSpec {
+            min_inv_cond: match self.min_inv_cond {
+                Some(k) => check_min_inv_cond(k, " (--min-inv-cond)")?,
+                None => file.min_inv_cond.unwrap_or(0.0),
+            },
+            fix,
+            require: match &self.require {
+                Some(r) => Some(Requirement::parse(r, " (--require)")?),
+                None => file.require,
+            },
+        })
+    }
+}
+
 impl DesignArgs {
+    /// The design and the usable-region keys of its file.
+    pub fn resolve_with_regions(&self) -> Result<(Design, FileRegions), DesignError> {
+        let regions = match &self.design {
+            Some(name) => DesignInput::load(name)?.regions,
+            None => FileRegions::default(),
+        };
+        Ok((self.resolve()?, regions))
+    }
+
     pub fn resolve(&self) -> Result<Design, DesignError> {
         let flags = DesignInput {
             name: None,
@@ -212,6 +285,7 @@ impl DesignArgs {
             theta: self.theta.map(Located::plain),
             stroke: self.stroke.map(Located::plain),
             cone: self.cone.map(Located::plain),
+            regions: FileRegions::default(),
         };
         let any_core_flag = [self.a, self.b, self.l, self.alpha, self.stroke]
             .iter()
@@ -286,6 +360,8 @@ pub struct EvalArgs {
     /// Evaluator: auto (GPU if an adapter exists, else CPU), gpu, or cpu.
     #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
     pub backend: BackendChoice,
+    #[command(flatten)]
+    pub regions: RegionArgs,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -364,7 +440,8 @@ pub fn run(cli: Cli) -> Result<()> {
 }
 
 fn render(args: RenderArgs) -> Result<()> {
-    let design = args.design.resolve()?;
+    let (design, file_regions) = args.design.resolve_with_regions()?;
+    let spec = args.regions.spec(&file_regions)?;
     crate::plots::ensure_font().map_err(anyhow::Error::msg)?;
     let backend = Backend::select(args.backend)?;
     let opts = crate::render::RenderOptions {
@@ -374,6 +451,10 @@ fn render(args: RenderArgs) -> Result<()> {
         px: args.px,
         color: args.color,
         top_layers: 64,
+        outline: args.outline,
+        top: args.top,
+        res: args.res,
+        regions: spec,
     };
     let t = Instant::now();
     let paths = crate::render::render(&backend, &design, &opts)?;
@@ -433,16 +514,38 @@ fn sweep(args: SweepArgs) -> Result<()> {
     };
     // The plots need the font: find out now, not after the sweep.
     crate::plots::ensure_font().map_err(anyhow::Error::msg)?;
+    let regions = args.regions.spec(&FileRegions {
+        require: grid.require,
+        min_inv_cond: grid.min_inv_cond,
+    })?;
+    let objective = match &args.minimize {
+        Some(text) => Some(Objective::parse(text)?),
+        None => grid.minimize.clone(),
+    };
+    if objective.is_some() && regions.require.is_none() {
+        return Err(InputError(
+            "--minimize ranks the designs that hold a required region: give --require cylinder=D,H or box=W,H (or require in the grid file)".into(),
+        )
+        .into());
+    }
+    // A requirement always ranks by something: the overall size V* unless told otherwise.
+    let objective = regions
+        .require
+        .map(|_| objective.unwrap_or(Objective::RobotSize));
     let backend = Backend::select(args.backend)?;
     let opts = SweepOptions {
         resolution: args.res.or(grid.res).unwrap_or(64),
-        weights: crate::metrics::unique_weights(
-            &args
-                .wd
-                .clone()
-                .or(grid.wd.clone())
-                .unwrap_or_else(sweep::default_weights),
-        ),
+        rows: sweep::RowSpec {
+            weights: crate::metrics::unique_weights(
+                &args
+                    .wd
+                    .clone()
+                    .or(grid.wd.clone())
+                    .unwrap_or_else(sweep::default_weights),
+            ),
+            regions,
+            objective,
+        },
         grid,
         out: args.out.clone(),
         resume: args.resume,
@@ -495,6 +598,12 @@ fn print_report(report: &crate::sweep::SweepReport, out: &std::path::Path) {
         report.summary.pareto_front.len(),
         report.seconds
     );
+    if let Some(r) = &report.summary.refined_required {
+        println!(
+            "refined the most compact design that holds the requirement: {:.6} -> {:.6} in {} evaluations",
+            r.grid_objective, r.refined_objective, r.evaluations
+        );
+    }
     for r in &report.summary.refined {
         println!(
             "refined w_d={}: {:.6} -> {:.6} (+{:.6}) in {} evaluations",
@@ -523,7 +632,10 @@ fn print_report(report: &crate::sweep::SweepReport, out: &std::path::Path) {
 
 /// The exit code for an error: 2 for bad input, 130 for an interrupted sweep, 1 otherwise.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
-    if e.downcast_ref::<DesignError>().is_some() || e.downcast_ref::<InputError>().is_some() {
+    if e.downcast_ref::<DesignError>().is_some()
+        || e.downcast_ref::<InputError>().is_some()
+        || e.downcast_ref::<RegionError>().is_some()
+    {
         2
     } else if matches!(
         e.downcast_ref::<crate::sweep::SweepError>(),
@@ -536,10 +648,11 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
 }
 
 fn eval(args: EvalArgs) -> Result<()> {
-    let design = args.design.resolve()?;
+    let (design, file_regions) = args.design.resolve_with_regions()?;
+    let spec = args.regions.spec(&file_regions)?;
     let backend = Backend::select(args.backend)?;
     let weights = crate::metrics::unique_weights(&args.wd);
-    let metrics = evaluate(&backend, std::slice::from_ref(&design), args.res, &weights)?
+    let metrics = evaluate(&backend, std::slice::from_ref(&design), args.res, &weights, &spec)?
         .pop()
         .expect("one design in, one metrics out");
     if args.json {
@@ -600,6 +713,44 @@ pub fn metrics_table(m: &Metrics) -> String {
             .collect::<Vec<_>>()
             .join("   "),
     );
+    let unit = &m.design.unit;
+    let r = &m.regions;
+    let floor = if r.min_inv_cond > 0.0 {
+        format!("   (1/κ >= {})", r.min_inv_cond)
+    } else {
+        String::new()
+    };
+    line(
+        "usable",
+        format!(
+            "cylinder {}{floor}",
+            region_text(Shape::Cylinder, &r.cylinder, unit)
+        ),
+    );
+    line(
+        "",
+        format!("box      {}", region_text(Shape::Box, &r.cuboid, unit)),
+    );
+    if let Some(f) = &r.required {
+        let q = &f.requirement;
+        let margins = format!(
+            "{} margin {:+.4} {unit}, height margin {:+.4} {unit}",
+            q.shape.width_name(),
+            f.width_margin,
+            f.height_margin
+        );
+        line(
+            "required",
+            if f.holds {
+                format!(
+                    "{q}: holds, {margins}; placed at z {:.4} .. {:.4}, 1/κ mean {:.4} min {:.4}",
+                    f.placed.z_lo, f.placed.z_hi, f.placed.mean_inv_cond, f.placed.min_inv_cond
+                )
+            } else {
+                format!("{q}: does not hold, {margins}")
+            },
+        );
+    }
     line(
         "voxels",
         format!("{} feasible of {}", m.feasible_voxels, m.total_voxels),
@@ -761,12 +912,13 @@ fn bench(args: BenchArgs) -> Result<()> {
     let backend = Backend::select(args.backend)?;
     let designs = vec![design.clone(); args.batch as usize];
     // Warm-up: pipelines, caches, thread pool.
-    evaluate(&backend, &designs, args.res, &DEFAULT_WEIGHTS)?;
+    let spec = RegionSpec::default();
+    evaluate(&backend, &designs, args.res, &DEFAULT_WEIGHTS, &spec)?;
     let mut best = f64::INFINITY;
     let mut voxels = 0u64;
     for _ in 0..args.runs {
         let t = Instant::now();
-        let metrics = evaluate(&backend, &designs, args.res, &DEFAULT_WEIGHTS)?;
+        let metrics = evaluate(&backend, &designs, args.res, &DEFAULT_WEIGHTS, &spec)?;
         best = best.min(t.elapsed().as_secs_f64());
         voxels = metrics.iter().map(|m| m.total_voxels).sum();
     }

@@ -7,30 +7,54 @@ use crate::kinematics::{
     scaled_jacobian_rows, Mechanism, Vec3,
 };
 use crate::metrics::Sums;
+use crate::regions::{LayerProfile, Profile, ProfileLayout};
 use crate::workspace::{SampleGrid, VoxelGrid};
 use rayon::prelude::*;
 
 /// Voxels of a row whose first limb is tested together (see [`reduce`]).
 const CHUNK: usize = 16;
 
-/// The counterpart of `reduce.wgsl`: sums over every voxel of `grid`.
+/// The counterpart of `reduce.wgsl`: sums over every voxel of `grid`, and the profile of the
+/// usable regions (see [`crate::regions`]) with good voxels those with 1/κ ≥ `min_inv_cond`.
 ///
 /// The arithmetic is that of [`evaluate_point`], voxel for voxel, in an order that keeps the
 /// cores busy: along a row, the first limb's IK (with its square root) is computed for 16
 /// voxels in a branch-free loop the compiler vectorises, and 1/κ of the feasible voxels is
-/// taken in runs rather than between the branchy limb tests. Slab partials are collected in z
-/// order and added in that order, so the result is the same on every run and thread count.
-pub fn reduce(m: &Mechanism, grid: &VoxelGrid) -> Sums {
+/// taken in runs rather than between the branchy limb tests. Each z layer is one task, so the
+/// layer's profile is private to it; a row's bad voxels only matter through the one nearest to
+/// x = 0, so they cost one `min` each. Slab partials are collected in z order and added in that
+/// order, so the result is the same on every run and thread count.
+pub fn reduce(m: &Mechanism, grid: &VoxelGrid, min_inv_cond: f64) -> (Sums, Profile) {
+    reduce_with::<true>(m, grid, min_inv_cond)
+}
+
+/// [`reduce`] without the usable-region profile (the profile comes back empty): the plain
+/// evaluation that the benchmarks compare against, to measure what the regions cost.
+pub fn reduce_sums_only(m: &Mechanism, grid: &VoxelGrid) -> Sums {
+    reduce_with::<false>(m, grid, 0.0).0
+}
+
+fn reduce_with<const PROFILE: bool>(
+    m: &Mechanism,
+    grid: &VoxelGrid,
+    min_inv_cond: f64,
+) -> (Sums, Profile) {
     let [nx, ny, nz] = grid.dims;
     let h = grid.voxel_size;
     let first = &m.limbs[0];
-    let partials: Vec<Sums> = (0..nz)
+    let layout = ProfileLayout::of(grid);
+    let empty = ProfileLayout { nbins: 0, ..layout };
+    let partials: Vec<(Sums, LayerProfile)> = (0..nz)
         .into_par_iter()
         .map(|k| {
             let mut s = Sums::default();
+            let mut layer = LayerProfile::new(if PROFILE { &layout } else { &empty });
             let mut pending: Vec<[Vec3; 3]> = Vec::with_capacity(nx as usize);
+            let mut pending_x: Vec<f64> = Vec::with_capacity(nx as usize);
             for j in 0..ny {
                 let row = grid.centre(0, j, k);
+                // |x| of the row's bad voxel nearest to the axis.
+                let mut bad_abs_x = f64::INFINITY;
                 for start in (0..nx).step_by(CHUNK) {
                     let n = CHUNK.min((nx - start) as usize);
                     let mut terms = [(Vec3::zeros(), 0.0, 0.0, 0.0); CHUNK];
@@ -51,8 +75,16 @@ pub fn reduce(m: &Mechanism, grid: &VoxelGrid) -> Sums {
                                     s.boundary_feasible += 1;
                                 }
                                 pending.push(dirs);
+                                if PROFILE {
+                                    pending_x.push(p.x);
+                                }
                             }
-                            Err(reason) => s.fail_counts[reason.index()] += 1,
+                            Err(reason) => {
+                                s.fail_counts[reason.index()] += 1;
+                                if PROFILE {
+                                    bad_abs_x = bad_abs_x.min(p.x.abs());
+                                }
+                            }
                         }
                     }
                 }
@@ -60,16 +92,34 @@ pub fn reduce(m: &Mechanism, grid: &VoxelGrid) -> Sums {
                 for dirs in pending.iter_mut() {
                     *dirs = scaled_jacobian_rows(m, dirs);
                 }
-                inverse_condition_many(&pending, |v| s.sum_inv_cond += v);
+                let mut xs = pending_x.iter();
+                inverse_condition_many(&pending, |v| {
+                    s.sum_inv_cond += v;
+                    if PROFILE {
+                        let x = *xs.next().expect("one x per feasible voxel");
+                        if v >= min_inv_cond {
+                            layer.good(x, row.y, v);
+                        } else {
+                            bad_abs_x = bad_abs_x.min(x.abs());
+                        }
+                    }
+                });
+                if PROFILE && bad_abs_x.is_finite() {
+                    layer.bad(bad_abs_x, row.y);
+                }
                 pending.clear();
+                pending_x.clear();
             }
-            s
+            (s, layer)
         })
         .collect();
-    partials.iter().fold(Sums::default(), |mut acc, s| {
-        acc.merge(s);
-        acc
-    })
+    let mut sums = Sums::default();
+    let mut layers = Vec::with_capacity(partials.len());
+    for (s, layer) in partials {
+        sums.merge(&s);
+        layers.push(layer);
+    }
+    (sums, LayerProfile::stack(layout, layers))
 }
 
 /// Per-point results of field mode: 1/κ (0 where infeasible) and the fail code (0 = feasible,
@@ -148,6 +198,33 @@ pub fn field_max_z(m: &Mechanism, grid: &SampleGrid) -> Field {
                 }
             }
             best
+        })
+        .collect();
+    let (inv_cond, reason) = cells.into_iter().unzip();
+    Field {
+        dims: [nx, ny, 1],
+        inv_cond,
+        reason,
+    }
+}
+
+/// The counterpart of `field_min_z` in `field.wgsl`: for each (i, j), whether all nz points along
+/// the lattice's third axis are feasible, with the worst 1/κ among them (else 0 and the reason of
+/// the first point that fails). A 2-D field (dims [nx, ny, 1]): what a printer can print.
+pub fn field_min_z(m: &Mechanism, grid: &SampleGrid) -> Field {
+    let [nx, ny, nz] = grid.dims;
+    let cells: Vec<(f32, u8)> = (0..nx * ny)
+        .into_par_iter()
+        .map(|n| {
+            let (i, j) = (n % nx, n / nx);
+            let mut worst = (1.0f32, 0u8);
+            for k in 0..nz {
+                match evaluate_point(m, &grid.point(i, j, k)) {
+                    Ok(v) => worst.0 = worst.0.min(v as f32),
+                    Err(r) => return (0.0, r as u8),
+                }
+            }
+            worst
         })
         .collect();
     let (inv_cond, reason) = cells.into_iter().unzip();

@@ -48,6 +48,9 @@ pub enum DesignError {
         location: String,
         hint: &'static str,
     },
+    /// A usable-region key of the file is wrong (the message names it, with line and column).
+    #[error(transparent)]
+    Region(#[from] crate::regions::RegionError),
     /// The TOML text could not be parsed (the message names line and column).
     #[error("{path}: {message}")]
     Toml { path: String, message: String },
@@ -98,6 +101,15 @@ pub struct DesignInput {
     pub theta: Option<Located>,
     pub stroke: Option<Located>,
     pub cone: Option<Located>,
+    /// Usable-region settings a file may carry (`require = "cylinder=D,H"`, `min_inv_cond`).
+    pub regions: FileRegions,
+}
+
+/// The usable-region keys of a design or grid file, validated when read.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FileRegions {
+    pub require: Option<crate::regions::Requirement>,
+    pub min_inv_cond: Option<f64>,
 }
 
 /// A number together with where it came from ("line 3, column 5 of x.toml"), for error messages,
@@ -144,6 +156,29 @@ struct DesignFile {
     theta: Option<Spanned<f64>>,
     stroke: Option<Spanned<f64>>,
     cone: Option<Spanned<f64>>,
+    require: Option<Spanned<String>>,
+    min_inv_cond: Option<Spanned<f64>>,
+}
+
+/// Reads the `require` and `min_inv_cond` keys of a file; errors name the line and column.
+pub fn file_regions(
+    text: &str,
+    origin: &str,
+    require: Option<Spanned<String>>,
+    min_inv_cond: Option<Spanned<f64>>,
+) -> Result<FileRegions, crate::regions::RegionError> {
+    let at = |span: std::ops::Range<usize>| {
+        let (line, column) = line_column(text, span.start);
+        format!(" (line {line}, column {column} of {origin})")
+    };
+    Ok(FileRegions {
+        require: require
+            .map(|r| crate::regions::Requirement::parse(r.get_ref(), &at(r.span())))
+            .transpose()?,
+        min_inv_cond: min_inv_cond
+            .map(|k| crate::regions::check_min_inv_cond(*k.get_ref(), &at(k.span())))
+            .transpose()?,
+    })
 }
 
 /// Line and column (1-based) of a byte offset in `text`.
@@ -181,6 +216,7 @@ impl DesignInput {
             theta: locate(file.theta, false),
             stroke: locate(file.stroke, false),
             cone: locate(file.cone, false),
+            regions: file_regions(text, origin, file.require, file.min_inv_cond)?,
         })
     }
 
@@ -210,6 +246,8 @@ impl DesignInput {
             ($($f:ident),*) => { $( if other.$f.is_some() { self.$f = other.$f; } )* };
         }
         take!(name, unit, a, b, l, alpha, theta, stroke, cone);
+        self.regions.require = other.regions.require.or(self.regions.require);
+        self.regions.min_inv_cond = other.regions.min_inv_cond.or(self.regions.min_inv_cond);
         self
     }
 
@@ -368,6 +406,7 @@ impl Design {
             theta: Some(Located::plain(theta_deg)),
             stroke: Some(Located::plain(stroke)),
             cone: Some(Located::plain(cone_deg)),
+            regions: FileRegions::default(),
         }
         .validate()
     }

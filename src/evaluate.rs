@@ -6,6 +6,7 @@ use crate::design::Design;
 use crate::gpu::GpuError;
 use crate::kinematics::Mechanism;
 use crate::metrics::{Metrics, Sums};
+use crate::regions::{RegionSpec, Regions, RequiredFit};
 use crate::workspace::{workspace_box, VoxelGrid};
 use std::time::Instant;
 
@@ -23,6 +24,8 @@ pub fn design_grid(m: &Mechanism, resolution: u32) -> Option<VoxelGrid> {
 pub struct Evaluated {
     pub grid: Option<VoxelGrid>,
     pub sums: Sums,
+    /// The usable regions (all empty when the workspace is).
+    pub regions: Regions,
     pub growths: u32,
     pub seconds: f64,
 }
@@ -33,6 +36,7 @@ pub fn evaluate_mechanisms(
     backend: &Backend,
     mechanisms: &[Mechanism],
     resolution: u32,
+    spec: &RegionSpec,
 ) -> Result<Vec<Evaluated>, GpuError> {
     let start = Instant::now();
     let mut out: Vec<Evaluated> = mechanisms
@@ -40,6 +44,11 @@ pub fn evaluate_mechanisms(
         .map(|m| Evaluated {
             grid: design_grid(m, resolution),
             sums: Sums::default(),
+            regions: Regions {
+                min_inv_cond: spec.min_inv_cond,
+                required: spec.require.map(RequiredFit::missing),
+                ..Regions::default()
+            },
             growths: 0,
             seconds: 0.0,
         })
@@ -50,11 +59,12 @@ pub fn evaluate_mechanisms(
             .iter()
             .filter_map(|&i| Some((&mechanisms[i], out[i].grid?)))
             .collect();
-        let results = backend.reduce(&jobs)?;
+        let results = backend.reduce(&jobs, spec)?;
         let mut again = Vec::new();
-        for (&i, s) in pending.iter().zip(results) {
+        for (&i, (s, regions)) in pending.iter().zip(results) {
             let e = &mut out[i];
             e.sums = s;
+            e.regions = regions;
             if let (true, Some(g)) = (s.boundary_feasible > 0 && e.growths < MAX_GROWTHS, e.grid) {
                 // The box was too small: add an eighth of the grid on every side and redo.
                 let layers = (g.dims.iter().max().unwrap_or(&8) / 8).max(1);
@@ -90,6 +100,7 @@ pub fn metrics_of(
         e.grid.as_ref(),
         resolution,
         &e.sums,
+        &e.regions,
         e.growths,
         weights,
         backend,
@@ -103,9 +114,10 @@ pub fn evaluate(
     designs: &[Design],
     resolution: u32,
     weights: &[f64],
+    spec: &RegionSpec,
 ) -> Result<Vec<Metrics>, GpuError> {
     let mechanisms: Vec<Mechanism> = designs.iter().map(Mechanism::new).collect();
-    let evaluated = evaluate_mechanisms(backend, &mechanisms, resolution)?;
+    let evaluated = evaluate_mechanisms(backend, &mechanisms, resolution, spec)?;
     let name = backend.name();
     Ok(designs
         .iter()

@@ -15,6 +15,7 @@ pub mod gpu;
 pub mod kinematics;
 pub mod metrics;
 pub mod plots;
+pub mod regions;
 pub mod render;
 pub mod sweep;
 pub mod workspace;

@@ -2,6 +2,7 @@
 
 use crate::design::Design;
 use crate::kinematics::FailReason;
+use crate::regions::{Objective, Region, RegionSpec, Regions};
 use crate::workspace::VoxelGrid;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -67,6 +68,8 @@ pub struct Metrics {
     /// How many times the grid had to grow because its outer layer was not empty.
     pub box_growths: u32,
     pub fail_counts: BTreeMap<&'static str, u64>,
+    /// The usable cylinder and box, and the required region when one was given.
+    pub regions: Regions,
     pub backend: String,
     pub seconds: f64,
     pub voxels_per_second: f64,
@@ -105,6 +108,7 @@ impl Metrics {
         grid: Option<&VoxelGrid>,
         resolution: u32,
         sums: &Sums,
+        regions: &Regions,
         box_growths: u32,
         weights: &[f64],
         backend: &str,
@@ -155,6 +159,7 @@ impl Metrics {
                 .iter()
                 .map(|r| (r.key(), sums.fail_counts[r.index()]))
                 .collect(),
+            regions: *regions,
             backend: backend.to_string(),
             seconds,
             voxels_per_second: if seconds > 0.0 {
@@ -164,6 +169,180 @@ impl Metrics {
             },
         }
     }
+}
+
+/// What a column's numbers are, for headers, units and the printed tables.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Unit {
+    /// A pure number (an index, a ratio, 1/κ).
+    Number,
+    /// A length in the design's unit.
+    Length,
+    /// A volume in the design's unit cubed.
+    Volume,
+    /// Degrees.
+    Angle,
+    /// A count of voxels or grid steps.
+    Count,
+    /// true / false (1 / 0 where a number is needed).
+    Flag,
+    /// Text (the design's name, the backend).
+    Text,
+    /// Seconds, or per second: how the run went, not the design.
+    Run,
+}
+
+/// One value of a column.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cell {
+    Num(f64),
+    Int(u64),
+    Flag(bool),
+    Text(String),
+}
+
+impl Cell {
+    /// The CSV text: floats in Rust's shortest round-trip form.
+    pub fn text(&self) -> String {
+        match self {
+            Cell::Num(v) => format!("{v}"),
+            Cell::Int(v) => v.to_string(),
+            Cell::Flag(v) => v.to_string(),
+            Cell::Text(v) => v.clone(),
+        }
+    }
+    /// The value as a number (a flag as 1 / 0), None for text.
+    pub fn number(&self) -> Option<f64> {
+        match self {
+            Cell::Num(v) => Some(*v),
+            Cell::Int(v) => Some(*v as f64),
+            Cell::Flag(v) => Some(f64::from(u8::from(*v))),
+            Cell::Text(_) => None,
+        }
+    }
+}
+
+/// Reads a column's value from a design's metrics.
+pub type Getter = Box<dyn Fn(&Metrics) -> Cell + Send + Sync>;
+
+/// A per-design metric: its name (CSV header, candidate key), its unit, and how it is read from
+/// the metrics. [`columns`] is the one list: the CSV header and rows, the sweep's candidates and
+/// the region lines of the printed tables all come from it, so a new metric is added there.
+pub struct Column {
+    pub name: String,
+    pub unit: Unit,
+    pub get: Getter,
+}
+
+fn col(name: &str, unit: Unit, get: impl Fn(&Metrics) -> Cell + Send + Sync + 'static) -> Column {
+    Column {
+        name: name.to_string(),
+        unit,
+        get: Box::new(get),
+    }
+}
+
+fn region_columns(prefix: &str, width: &str, pick: fn(&Regions) -> Region) -> Vec<Column> {
+    let num = |f: fn(&Region) -> f64| move |m: &Metrics| Cell::Num(f(&pick(&m.regions)));
+    vec![
+        col(&format!("{prefix}_{width}"), Unit::Length, num(|r| r.width)),
+        col(&format!("{prefix}_height"), Unit::Length, num(|r| r.height)),
+        col(&format!("{prefix}_z_lo"), Unit::Length, num(|r| r.z_lo)),
+        col(&format!("{prefix}_z_hi"), Unit::Length, num(|r| r.z_hi)),
+        col(&format!("{prefix}_volume"), Unit::Volume, num(|r| r.volume)),
+        col(&format!("{prefix}_mean_inv_cond"), Unit::Number, num(|r| r.mean_inv_cond)),
+        col(&format!("{prefix}_min_inv_cond"), Unit::Number, num(|r| r.min_inv_cond)),
+    ]
+}
+
+/// The columns of a design's row, in order, for a run with these weights and region settings
+/// (the required-region columns only with a requirement, `objective` only with one).
+pub fn columns(weights: &[f64], spec: &RegionSpec, objective: Option<&Objective>) -> Vec<Column> {
+    let num = |f: fn(&Metrics) -> f64| move |m: &Metrics| Cell::Num(f(m));
+    let int = |f: fn(&Metrics) -> u64| move |m: &Metrics| Cell::Int(f(m));
+    let mut c = vec![
+        col("name", Unit::Text, |m| Cell::Text(m.design.name.clone())),
+        col("a", Unit::Length, num(|m| m.design.a)),
+        col("b", Unit::Length, num(|m| m.design.b)),
+        col("l", Unit::Length, num(|m| m.design.l)),
+        col("a_ratio", Unit::Number, num(|m| m.design.a_ratio())),
+        col("b_ratio", Unit::Number, num(|m| m.design.b_ratio())),
+        col("l_ratio", Unit::Number, num(|m| m.design.l_ratio())),
+        col("alpha_deg", Unit::Angle, num(|m| m.design.alpha_deg)),
+        col("theta_deg", Unit::Angle, num(|m| m.design.theta_deg)),
+        col("stroke", Unit::Length, num(|m| m.design.stroke)),
+        col("cone_deg", Unit::Angle, num(|m| m.design.cone_deg)),
+        col("assembled", Unit::Flag, |m| Cell::Flag(m.assembled)),
+        col("volume", Unit::Volume, num(|m| m.volume)),
+        col("volume_per_stroke3", Unit::Number, num(|m| m.volume_per_stroke3)),
+        col("gdi", Unit::Number, num(|m| m.gdi)),
+        col("sur", Unit::Number, num(|m| m.sur)),
+        col("robot_size", Unit::Volume, num(|m| m.robot_size)),
+        col("max_abs_z", Unit::Length, num(|m| m.max_abs_z)),
+    ];
+    for &w in weights {
+        let key = weight_key(w);
+        c.push(col(&format!("mixed_{key}"), Unit::Number, move |m| {
+            Cell::Num(m.mixed[&key])
+        }));
+    }
+    c.extend([
+        col("feasible_voxels", Unit::Count, int(|m| m.feasible_voxels)),
+        col("total_voxels", Unit::Count, int(|m| m.total_voxels)),
+        col("voxel_size", Unit::Length, num(|m| m.voxel_size)),
+    ]);
+    for (end, pick) in [("min", 0), ("max", 1)] {
+        for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+            c.push(col(&format!("bbox_{end}_{axis}"), Unit::Length, move |m| {
+                Cell::Num(if pick == 0 { m.bbox_min[k] } else { m.bbox_max[k] })
+            }));
+        }
+    }
+    c.push(col("resolution", Unit::Count, |m| Cell::Int(u64::from(m.resolution))));
+    for (k, axis) in ["nx", "ny", "nz"].into_iter().enumerate() {
+        c.push(col(axis, Unit::Count, move |m| Cell::Int(u64::from(m.dims[k]))));
+    }
+    c.push(col("box_growths", Unit::Count, |m| Cell::Int(u64::from(m.box_growths))));
+    for r in FailReason::ALL {
+        c.push(col(&format!("fail_{}", r.key()), Unit::Count, move |m| {
+            Cell::Int(m.fail_counts[r.key()])
+        }));
+    }
+    c.push(col("min_inv_cond", Unit::Number, num(|m| m.regions.min_inv_cond)));
+    c.extend(region_columns("cyl", "diameter", |r| r.cylinder));
+    c.extend(region_columns("box", "width", |r| r.cuboid));
+    if let Some(req) = spec.require {
+        let fit = |m: &Metrics| m.regions.required;
+        c.push(col("req_holds", Unit::Flag, move |m| {
+            Cell::Flag(fit(m).is_some_and(|f| f.holds))
+        }));
+        let width = format!("req_{}_margin", req.shape.width_name());
+        c.push(col(&width, Unit::Length, move |m| {
+            Cell::Num(fit(m).map_or(0.0, |f| f.width_margin))
+        }));
+        c.push(col("req_height_margin", Unit::Length, move |m| {
+            Cell::Num(fit(m).map_or(0.0, |f| f.height_margin))
+        }));
+        let placed = |f: fn(&Region) -> f64| {
+            move |m: &Metrics| Cell::Num(m.regions.required.map_or(0.0, |r| f(&r.placed)))
+        };
+        c.push(col("req_z_lo", Unit::Length, placed(|r| r.z_lo)));
+        c.push(col("req_z_hi", Unit::Length, placed(|r| r.z_hi)));
+        c.push(col("req_mean_inv_cond", Unit::Number, placed(|r| r.mean_inv_cond)));
+        c.push(col("req_min_inv_cond", Unit::Number, placed(|r| r.min_inv_cond)));
+    }
+    if let Some(obj) = objective {
+        let obj = obj.clone();
+        c.push(col("objective", Unit::Number, move |m| {
+            Cell::Num(obj.value(m))
+        }));
+    }
+    c.extend([
+        col("backend", Unit::Text, |m| Cell::Text(m.backend.clone())),
+        col("seconds", Unit::Run, num(|m| m.seconds)),
+        col("voxels_per_second", Unit::Run, num(|m| m.voxels_per_second)),
+    ]);
+    c
 }
 
 #[cfg(test)]

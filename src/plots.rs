@@ -60,14 +60,14 @@ fn gdi_vs_sur(results: &Path, summary: &Summary, path: &Path) -> PlotResult<()> 
         let max_sur = summary
             .pareto_front
             .iter()
-            .map(|c| c.sur)
+            .map(|c| c.sur())
             .fold(0.0, f64::max)
             .max(1e-6)
             * 1.08;
         let max_gdi = summary
             .pareto_front
             .iter()
-            .map(|c| c.gdi)
+            .map(|c| c.gdi())
             .fold(0.0, f64::max)
             .max(1e-6)
             * 1.08;
@@ -92,8 +92,8 @@ fn gdi_vs_sur(results: &Path, summary: &Summary, path: &Path) -> PlotResult<()> 
         // Every design with a workspace (16 bytes each: the one part of a sweep held in memory).
         let mut points = Vec::new();
         for_each_row(results, |hd, r| {
-            if let Some(c) = candidate(hd, r).filter(|c| c.volume > 0.0) {
-                points.push((c.sur, c.gdi));
+            if let Some(c) = candidate(hd, r).filter(|c| c.volume() > 0.0) {
+                points.push((c.sur(), c.gdi()));
             }
         })?;
         let grey = RGBColor(150, 150, 150);
@@ -104,7 +104,7 @@ fn gdi_vs_sur(results: &Path, summary: &Summary, path: &Path) -> PlotResult<()> 
         let front: Vec<(f64, f64)> = summary
             .pareto_front
             .iter()
-            .map(|c| (c.sur, c.gdi))
+            .map(|c| (c.sur(), c.gdi()))
             .collect();
         chart
             .draw_series(LineSeries::new(front.clone(), RED.stroke_width(2)))?
@@ -116,7 +116,7 @@ fn gdi_vs_sur(results: &Path, summary: &Summary, path: &Path) -> PlotResult<()> 
                 summary
                     .optima
                     .iter()
-                    .map(|o| TriangleMarker::new((o.design.sur, o.design.gdi), 9, BLUE.filled())),
+                    .map(|o| TriangleMarker::new((o.design.sur(), o.design.gdi()), 9, BLUE.filled())),
             )?
             .label("best for w_d (label: w_d)")
             .legend(|(x, y)| TriangleMarker::new((x + 10, y), 7, BLUE.filled()));
@@ -126,7 +126,7 @@ fn gdi_vs_sur(results: &Path, summary: &Summary, path: &Path) -> PlotResult<()> 
             let key = crate::metrics::weight_key(o.wd);
             match labelled.iter_mut().find(|l| l.0 == o.design.index) {
                 Some(l) => l.1.push(key),
-                None => labelled.push((o.design.index, vec![key], (o.design.sur, o.design.gdi))),
+                None => labelled.push((o.design.index, vec![key], (o.design.sur(), o.design.gdi()))),
             }
         }
         // Labels in the right third of the plot end at their point instead of starting there, so

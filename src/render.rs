@@ -4,7 +4,8 @@
 //! this module lays them out with axes, a colour bar, a legend and a title (plotters) and writes
 //! PNGs through a temporary name.
 
-use crate::backend::Backend;
+use crate::backend::{Backend, Through};
+use crate::regions::{RegionSpec, Regions, Shape};
 use crate::colormap::{reason_color, viridis, ColorMode, NEUTRAL};
 use crate::design::Design;
 use crate::evaluate::design_grid;
@@ -57,6 +58,23 @@ impl Axis {
 
 const AXIS_NAMES: [&str; 3] = ["x", "y", "z"];
 
+/// Which region `render` outlines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Outline {
+    Cylinder,
+    Box,
+    None,
+}
+
+/// What the top view shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TopView {
+    /// The best 1/κ over all z.
+    Best,
+    /// The (x, y) feasible at every z of the outlined region, coloured by the worst 1/κ there.
+    Build,
+}
+
 /// Options of `dexmap render`.
 #[derive(Debug, Clone)]
 pub struct RenderOptions {
@@ -68,6 +86,88 @@ pub struct RenderOptions {
     pub color: ColorMode,
     /// Layers sampled along z for the top view.
     pub top_layers: u32,
+    pub outline: Outline,
+    pub top: TopView,
+    /// Resolution of the evaluation that finds the outlined region.
+    pub res: u32,
+    /// Region settings (a requirement there is outlined instead of the usable region).
+    pub regions: RegionSpec,
+}
+
+/// A region to draw: its shape, width (diameter or side) and z range, and what it is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Drawn {
+    pub shape: Shape,
+    pub width: f64,
+    pub z_lo: f64,
+    pub z_hi: f64,
+    pub label: &'static str,
+}
+
+impl Drawn {
+    /// The outline where the plane `axis = at` cuts the region, in the panel's (u, v)
+    /// coordinates, or None where it does not.
+    fn section(&self, axis: Axis, at: f64) -> Option<Vec<(f64, f64)>> {
+        let half = 0.5 * self.width;
+        let closed = |pts: Vec<(f64, f64)>| {
+            let mut p = pts;
+            p.push(p[0]);
+            p
+        };
+        let rect = |u0: f64, u1: f64, v0: f64, v1: f64| closed(vec![(u0, v0), (u1, v0), (u1, v1), (u0, v1)]);
+        match axis {
+            Axis::Z if at < self.z_lo || at > self.z_hi => None,
+            Axis::Z => Some(self.footprint()),
+            Axis::X | Axis::Y => {
+                let reach = match self.shape {
+                    Shape::Cylinder if at.abs() < half => (half * half - at * at).sqrt(),
+                    Shape::Box if at.abs() <= half => half,
+                    _ => return None,
+                };
+                Some(rect(-reach, reach, self.z_lo, self.z_hi))
+            }
+        }
+    }
+
+    /// The (x, y) outline of the region.
+    fn footprint(&self) -> Vec<(f64, f64)> {
+        let half = 0.5 * self.width;
+        match self.shape {
+            Shape::Cylinder => (0..=128)
+                .map(|i| {
+                    let t = f64::from(i) / 128.0 * std::f64::consts::TAU;
+                    (half * t.cos(), half * t.sin())
+                })
+                .collect(),
+            Shape::Box => vec![(-half, -half), (half, -half), (half, half), (-half, half), (-half, -half)],
+        }
+    }
+}
+
+/// The region `render` outlines: the required one (placed where it fits) when there is a
+/// requirement, else the usable cylinder or box; None when there is none to draw.
+pub fn region_to_draw(regions: &Regions, outline: Outline) -> Option<Drawn> {
+    if let Some(f) = &regions.required {
+        return f.holds.then_some(Drawn {
+            shape: f.requirement.shape,
+            width: f.requirement.width,
+            z_lo: f.placed.z_lo,
+            z_hi: f.placed.z_hi,
+            label: "required",
+        });
+    }
+    let (shape, r) = match outline {
+        Outline::Cylinder => (Shape::Cylinder, regions.cylinder),
+        Outline::Box => (Shape::Box, regions.cuboid),
+        Outline::None => return None,
+    };
+    (r.voxels > 0).then_some(Drawn {
+        shape,
+        width: r.width,
+        z_lo: r.z_lo,
+        z_hi: r.z_hi,
+        label: "usable",
+    })
 }
 
 /// The box of the feasible voxel centres at a coarse resolution, padded by two coarse voxels,
@@ -170,6 +270,8 @@ struct Panel {
     caption: String,
     rgb: Vec<u8>,
     range: [f64; 4],
+    /// A region's outline in the panel's (u, v) coordinates.
+    outline: Option<Vec<(f64, f64)>>,
 }
 
 /// Draws panels in a grid with a colour bar (and a reason legend) on the right.
@@ -220,6 +322,17 @@ fn compose(
             let img = BitMapElement::with_owned_buffer((u0, v1), (w, h), resize(&p.rgb, px, w, h))
                 .ok_or("panel buffer size")?;
             chart.draw_series(std::iter::once(img))?;
+            if let Some(line) = &p.outline {
+                // White under black, so that the outline shows on every colour of the map.
+                chart.draw_series(std::iter::once(PathElement::new(
+                    line.clone(),
+                    WHITE.stroke_width(4),
+                )))?;
+                chart.draw_series(std::iter::once(PathElement::new(
+                    line.clone(),
+                    BLACK.stroke_width(2),
+                )))?;
+            }
         }
         // Colour bar: 1/κ from 0 (bottom) to 1 (top).
         let (bar_area, legend_area) = side.split_vertically(420);
@@ -300,6 +413,43 @@ pub fn render(
         .map_err(|e| RenderError::Draw(format!("{}: {e}", opts.out.display())))?;
     let draw_err = |e: Box<dyn std::error::Error>| RenderError::Draw(e.to_string());
 
+    // The region to outline, from a full evaluation at opts.res.
+    let wants_region = opts.outline != Outline::None
+        || opts.top == TopView::Build
+        || opts.regions.require.is_some();
+    let drawn = if wants_region {
+        let metrics = crate::evaluate::evaluate(
+            backend,
+            std::slice::from_ref(design),
+            opts.res,
+            &[],
+            &opts.regions,
+        )?;
+        let outline = match (opts.outline, opts.top) {
+            (Outline::None, TopView::Build) => Outline::Cylinder,
+            (o, _) => o,
+        };
+        region_to_draw(&metrics[0].regions, outline)
+    } else {
+        None
+    };
+    if opts.top == TopView::Build && drawn.is_none() {
+        return Err(RenderError::Empty(format!(
+            "{}: no usable (or required) region at res {}, so there is no build view to draw",
+            design.name, opts.res
+        )));
+    }
+    let region_note = |d: &Drawn| {
+        format!(
+            "{} {} {} {:.4} {}",
+            d.label,
+            d.shape.key(),
+            d.shape.width_name(),
+            d.width,
+            design.unit
+        )
+    };
+
     let w = opts.axis.index();
     let (lo, hi) = (extent.min[w], extent.max[w]);
     let mut panels = Vec::new();
@@ -308,15 +458,19 @@ pub fn render(
         let (grid, range) = panel_grid(&extent, opts.axis, at, opts.px, 1);
         panels.push(Panel {
             caption: format!("{} = {at:.4}", AXIS_NAMES[w]),
-            rgb: backend.render(&m, &grid, false, opts.color)?,
+            rgb: backend.render(&m, &grid, Through::Slice, opts.color)?,
             range,
+            outline: drawn.and_then(|d| d.section(opts.axis, at)),
         });
     }
     let slices_path = opts.out.join(format!("slices_{}.png", AXIS_NAMES[w]));
-    let what = match opts.color {
+    let mut what = match opts.color {
         ColorMode::Dexterity => format!("{} sections, 1/κ", AXIS_NAMES[w]),
         ColorMode::Reason => format!("{} sections, 1/κ and failing constraint", AXIS_NAMES[w]),
     };
+    if let Some(d) = &drawn {
+        what.push_str(&format!("; outline: {}", region_note(d)));
+    }
     compose(
         &panels,
         opts.px,
@@ -328,14 +482,48 @@ pub fn render(
     )
     .map_err(draw_err)?;
 
-    let (grid, range) = panel_grid(&extent, Axis::Z, 0.0, opts.px, opts.top_layers);
-    let top = Panel {
-        caption: format!(
-            "best 1/κ over z ∈ [{:.3}, {:.3}]",
-            extent.min[2], extent.max[2]
-        ),
-        rgb: backend.render(&m, &grid, true, ColorMode::Dexterity)?,
-        range,
+    let (top, top_what) = match (opts.top, drawn) {
+        (TopView::Build, Some(d)) => {
+            // The region's z range only, sampled at its ends and evenly between.
+            let mut z_extent = extent;
+            z_extent.min[2] = d.z_lo;
+            z_extent.max[2] = d.z_hi;
+            let (mut grid, range) = panel_grid(&z_extent, Axis::Z, 0.0, opts.px, opts.top_layers);
+            let layers = opts.top_layers.max(2);
+            grid.dims[2] = layers;
+            grid.origin[2] = d.z_lo;
+            grid.steps[2][2] = (d.z_hi - d.z_lo) / f64::from(layers - 1);
+            (
+                Panel {
+                    caption: format!(
+                        "feasible at every z ∈ [{:.3}, {:.3}]: worst 1/κ",
+                        d.z_lo, d.z_hi
+                    ),
+                    rgb: backend.render(&m, &grid, Through::AllFeasible, ColorMode::Dexterity)?,
+                    range,
+                    outline: Some(d.footprint()),
+                },
+                format!("build view; outline: {}", region_note(&d)),
+            )
+        }
+        _ => {
+            let (grid, range) = panel_grid(&extent, Axis::Z, 0.0, opts.px, opts.top_layers);
+            (
+                Panel {
+                    caption: format!(
+                        "best 1/κ over z ∈ [{:.3}, {:.3}]",
+                        extent.min[2], extent.max[2]
+                    ),
+                    rgb: backend.render(&m, &grid, Through::Best, ColorMode::Dexterity)?,
+                    range,
+                    outline: drawn.map(|d| d.footprint()),
+                },
+                match &drawn {
+                    Some(d) => format!("top view; outline: {}", region_note(d)),
+                    None => "top view".to_string(),
+                },
+            )
+        }
     };
     let top_path = opts.out.join("top.png");
     compose(
@@ -343,7 +531,7 @@ pub fn render(
         opts.px,
         Axis::Z.panel_axes(),
         design,
-        "top view",
+        &top_what,
         ColorMode::Dexterity,
         &top_path,
     )

@@ -3,6 +3,7 @@
 //! In CI (`CI=true`) a missing adapter fails these tests; elsewhere they print one line and pass
 //! without checking anything, since the CPU path is then the one users get.
 
+use dexmap::regions::RegionSpec;
 use dexmap::backend::Backend;
 use dexmap::cpu;
 use dexmap::design::{preset, Design};
@@ -99,8 +100,8 @@ fn gpu_matches_cpu_over_random_designs() {
     let designs = test_designs();
     let res = 40;
     let weights = [0.0, 0.5, 1.0];
-    let on_gpu = evaluate(gpu, &designs, res, &weights).unwrap();
-    let on_cpu = evaluate(&Backend::Cpu, &designs, res, &weights).unwrap();
+    let on_gpu = evaluate(gpu, &designs, res, &weights, &RegionSpec::default()).unwrap();
+    let on_cpu = evaluate(&Backend::Cpu, &designs, res, &weights, &RegionSpec::default()).unwrap();
     let mut checked = 0;
     for (g, c) in on_gpu.iter().zip(&on_cpu) {
         let name = &c.design.name;
@@ -165,8 +166,8 @@ fn paper_designs_agree_closely() {
     let Some(gpu) = gpu() else { return };
     for name in ["paper-max-volume", "paper-max-sur"] {
         let d = preset(name).unwrap();
-        let g = &evaluate(gpu, std::slice::from_ref(&d), 64, &[0.5]).unwrap()[0];
-        let c = &evaluate(&Backend::Cpu, std::slice::from_ref(&d), 64, &[0.5]).unwrap()[0];
+        let g = &evaluate(gpu, std::slice::from_ref(&d), 64, &[0.5], &RegionSpec::default()).unwrap()[0];
+        let c = &evaluate(&Backend::Cpu, std::slice::from_ref(&d), 64, &[0.5], &RegionSpec::default()).unwrap()[0];
         assert!(
             (g.volume - c.volume).abs() <= 2e-3 * c.volume,
             "{name}: V {} vs {}",
@@ -209,13 +210,20 @@ fn batch_equals_single_runs_bit_for_bit() {
     let (ms, grids) = jobs(&designs, 32);
     assert!(ms.len() >= 16);
     let batch: Vec<_> = ms.iter().zip(&grids).map(|(m, g)| (m, *g)).collect();
-    let together = gpu.reduce(&batch).unwrap();
+    // With a dexterity floor and a requirement, so that every part of the profile is exercised.
+    let spec = RegionSpec {
+        min_inv_cond: 0.1,
+        fix: None,
+        require: Some(dexmap::regions::Requirement::parse("cylinder=1,0.5", "").unwrap()),
+    };
+    let together = gpu.reduce(&batch, &spec).unwrap();
     for (i, job) in batch.iter().enumerate() {
-        let alone = gpu.reduce(std::slice::from_ref(job)).unwrap();
+        let alone = gpu.reduce(std::slice::from_ref(job), &spec).unwrap();
         assert_eq!(alone[0], together[i], "design {i}");
     }
     // And the same again: no run-to-run differences.
-    assert_eq!(gpu.reduce(&batch).unwrap(), together);
+    assert_eq!(gpu.reduce(&batch, &spec).unwrap(), together);
+    assert!(together.iter().any(|(_, r)| r.cylinder.voxels > 0));
 }
 
 #[test]
@@ -230,12 +238,13 @@ fn chunked_dispatches_equal_one_dispatch() {
     ];
     let (ms, grids) = jobs(&designs, 48);
     let batch: Vec<_> = ms.iter().zip(&grids).map(|(m, g)| (m, *g)).collect();
-    let whole = gpu.reduce(&batch).unwrap();
+    let spec = RegionSpec::default();
+    let whole = gpu.reduce(&batch, &spec).unwrap();
     // 7 workgroups a dispatch: every design is split over many dispatches, and dispatches mix
-    // the tail of one design with the head of the next.
-    let split = gpu.reduce_with_limit(&batch, 7).unwrap();
+    // the tail of one design with the head of the next (their profiles merged on the host).
+    let split = gpu.reduce_with_limit(&batch, &spec, 7).unwrap();
     assert_eq!(whole, split);
-    assert!(whole.iter().all(|s: &Sums| s.feasible > 0));
+    assert!(whole.iter().all(|(s, r): &(Sums, _)| s.feasible > 0 && r.cylinder.voxels > 0));
 }
 
 #[test]

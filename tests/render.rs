@@ -1,12 +1,13 @@
 //! Renders and exports: GPU and CPU pictures agree, a golden image guards against regressions,
 //! reason colouring and the top view are drawn, and PLY / VTI files parse back to the field.
 
+use dexmap::regions::RegionSpec;
 use dexmap::backend::Backend;
 use dexmap::colormap::{self, ColorMode};
 use dexmap::design::{preset, Design};
 use dexmap::export::{export, ExportFormat};
 use dexmap::gpu::GpuEvaluator;
-use dexmap::render::{render, Axis, RenderOptions};
+use dexmap::render::{render, Axis, Outline, RenderOptions, TopView};
 use std::path::Path;
 
 fn options(out: &Path, px: u32, slices: u32, color: ColorMode) -> RenderOptions {
@@ -17,6 +18,11 @@ fn options(out: &Path, px: u32, slices: u32, color: ColorMode) -> RenderOptions 
         px,
         color,
         top_layers: 32,
+        // The golden images predate outlines: keep them plain here (outlines are tested apart).
+        outline: Outline::None,
+        top: TopView::Best,
+        res: 48,
+        regions: RegionSpec::default(),
     }
 }
 
@@ -165,7 +171,7 @@ fn ply_export_parses_to_the_feasible_voxels() {
     let path = dir.path().join("w.ply");
     let s = export(&Backend::Cpu, &d, 32, ExportFormat::Ply, false, &path).unwrap();
     let (n, recs) = ply_records(&std::fs::read(&path).unwrap());
-    let metrics = &dexmap::evaluate::evaluate(&Backend::Cpu, std::slice::from_ref(&d), 32, &[0.5])
+    let metrics = &dexmap::evaluate::evaluate(&Backend::Cpu, std::slice::from_ref(&d), 32, &[0.5], &RegionSpec::default())
         .unwrap()[0];
     assert_eq!(n as u64, metrics.feasible_voxels);
     assert_eq!(s.feasible, metrics.feasible_voxels);
@@ -217,7 +223,7 @@ fn vti_export_parses_to_the_whole_grid() {
     let reason = array("fail_reason");
     let total = (nx * ny * nz) as usize;
     assert_eq!((inv.len(), reason.len()), (total, total));
-    let metrics = &dexmap::evaluate::evaluate(&Backend::Cpu, std::slice::from_ref(&d), 24, &[0.5])
+    let metrics = &dexmap::evaluate::evaluate(&Backend::Cpu, std::slice::from_ref(&d), 24, &[0.5], &RegionSpec::default())
         .unwrap()[0];
     assert_eq!(
         reason.iter().filter(|&&r| r == 0.0).count() as u64,

@@ -2,6 +2,7 @@
 //! run equals an uninterrupted one; class sharing changes nothing; bad grid files are refused.
 
 use assert_cmd::Command;
+use dexmap::regions::RegionSpec;
 use dexmap::backend::Backend;
 use dexmap::gpu::GpuEvaluator;
 use dexmap::sweep::grid::SweepGrid;
@@ -23,7 +24,10 @@ fn options(out: &Path) -> SweepOptions {
         grid: SweepGrid::from_toml(SMALL_GRID, "small.toml").unwrap(),
         out: out.to_path_buf(),
         resolution: 24,
-        weights: vec![0.0, 0.5, 1.0],
+        rows: sweep::RowSpec {
+            weights: vec![0.0, 0.5, 1.0],
+            ..Default::default()
+        },
         resume: false,
         force: false,
         shard: None,
@@ -77,8 +81,8 @@ fn small_grid_writes_results_summary_and_plots() {
     assert!(!s.pareto_front.is_empty());
     assert_eq!(s.by_alpha.len(), 3);
     // The w_d = 1 optimum has the best GDI of all rows, the w_d = 0 one the best SUR.
-    let best_gdi = s.pareto_front.iter().map(|c| c.gdi).fold(0.0, f64::max);
-    assert_eq!(s.optima[2].design.gdi, best_gdi);
+    let best_gdi = s.pareto_front.iter().map(|c| c.gdi()).fold(0.0, f64::max);
+    assert_eq!(s.optima[2].design.gdi(), best_gdi);
     for name in ["gdi_vs_sur.png", "best_vs_alpha.png"] {
         let img = image::open(dir.path().join(name)).unwrap();
         assert!(img.width() >= 800 && img.height() >= 700, "{name}");
@@ -268,15 +272,15 @@ fn refine_does_not_get_worse_than_the_grid() {
     let dir = tempfile::tempdir().unwrap();
     let mut o = options(dir.path());
     o.refine = true;
-    o.weights = vec![0.0, 1.0];
+    o.rows.weights = vec![0.0, 1.0];
     let r = sweep::run(&Backend::Cpu, &o).unwrap();
     assert_eq!(r.summary.refined.len(), 2);
     for x in &r.summary.refined {
         assert!(x.improvement >= 0.0 && x.refined_mixed >= x.grid_mixed);
         assert!(x.evaluations > 0);
         let d = &x.design;
-        assert!(d.b_ratio < d.a_ratio, "the filter b < a holds");
-        assert!((1.0..=3.0).contains(&d.a_ratio) && (30.0..=90.0).contains(&d.alpha_deg));
+        assert!(d.get("b_ratio") < d.get("a_ratio"), "the filter b < a holds");
+        assert!((1.0..=3.0).contains(&d.get("a_ratio")) && (30.0..=90.0).contains(&d.alpha_deg()));
     }
 }
 
@@ -357,7 +361,7 @@ fn empty_shard_finishes() {
 fn mixed_columns_follow_the_given_weights() {
     let dir = tempfile::tempdir().unwrap();
     let mut o = options(dir.path());
-    o.weights = vec![1.0, 0.0];
+    o.rows.weights = vec![1.0, 0.0];
     sweep::run(&Backend::Cpu, &o).unwrap();
     let mut rdr = csv::Reader::from_path(dir.path().join(sweep::RESULTS)).unwrap();
     let h = rdr.headers().unwrap().clone();
@@ -409,7 +413,7 @@ fn results_are_scale_free() {
     use dexmap::design::Design;
     let eval = |stroke: f64| {
         let d = Design::from_ratios("s", 1.5, 0.5, 3.0, 60.0, 0.0, stroke, 20.0).unwrap();
-        dexmap::evaluate::evaluate(&Backend::Cpu, &[d], 32, &[0.5])
+        dexmap::evaluate::evaluate(&Backend::Cpu, &[d], 32, &[0.5], &RegionSpec::default())
             .unwrap()
             .remove(0)
     };

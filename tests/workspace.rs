@@ -1,6 +1,7 @@
 //! Integration tests of the voxel workspace on the CPU reference (MODEL.md §5–§6): symmetries,
 //! invariance in a − b, grid convergence, empty workspaces, and the provable box.
 
+use dexmap::regions::RegionSpec;
 use dexmap::backend::Backend;
 use dexmap::cpu;
 use dexmap::design::{preset, Design};
@@ -138,7 +139,7 @@ fn symmetric_designs() -> Vec<Design> {
         let d = sweep_design(&mut rng);
         let m = Mechanism::new(&d);
         if let Some(g) = design_grid(&m, 32) {
-            if cpu::reduce(&m, &g).feasible > 50 {
+            if cpu::reduce(&m, &g, 0.0).0.feasible > 50 {
                 v.push(d);
             }
         }
@@ -224,7 +225,7 @@ fn theta_zero_depends_on_a_minus_b_only() {
         )
         .unwrap();
         let m = Mechanism::new(&d);
-        if design_grid(&m, 32).is_some_and(|g| cpu::reduce(&m, &g).feasible > 50) {
+        if design_grid(&m, 32).is_some_and(|g| cpu::reduce(&m, &g, 0.0).0.feasible > 50) {
             pairs.push((d, e));
         }
     }
@@ -266,7 +267,7 @@ fn theta_zero_depends_on_a_minus_b_only() {
             &Backend::Cpu,
             &[d1.clone(), d2.clone()],
             40,
-            &[0.0, 0.5, 1.0],
+            &[0.0, 0.5, 1.0], &RegionSpec::default(),
         )
         .unwrap();
         let (v1, v2) = (&ms[0], &ms[1]);
@@ -300,14 +301,14 @@ fn volume_converges_with_resolution() {
             &Backend::Cpu,
             std::slice::from_ref(&d),
             48,
-            &[0.0, 0.5, 1.0],
+            &[0.0, 0.5, 1.0], &RegionSpec::default(),
         )
         .unwrap()[0];
         let fine = &evaluate(
             &Backend::Cpu,
             std::slice::from_ref(&d),
             96,
-            &[0.0, 0.5, 1.0],
+            &[0.0, 0.5, 1.0], &RegionSpec::default(),
         )
         .unwrap()[0];
         assert!(coarse.volume > 0.0 && fine.volume > 0.0);
@@ -357,7 +358,7 @@ fn unassemblable_design_has_empty_workspace() {
     let mech = Mechanism::new(&d);
     assert!(mech.home.is_none());
     assert!(workspace_box(&mech).is_none());
-    let m = &evaluate(&Backend::Cpu, &[d], 32, &[0.0, 0.5, 1.0]).unwrap()[0];
+    let m = &evaluate(&Backend::Cpu, &[d], 32, &[0.0, 0.5, 1.0], &RegionSpec::default()).unwrap()[0];
     assert!(!m.assembled);
     assert_eq!((m.volume, m.gdi, m.sur), (0.0, 0.0, 0.0));
     assert_eq!(m.feasible_voxels, 0);
@@ -374,13 +375,13 @@ fn outer_voxel_layer_is_empty() {
     let mut rng = Rng(2024);
     let mut designs: Vec<Design> = (0..12).map(|_| sweep_design(&mut rng)).collect();
     designs.extend((0..8).map(|_| continuous_design(&mut rng)));
-    let metrics = evaluate(&Backend::Cpu, &designs, 32, &[0.0, 0.5, 1.0]).unwrap();
+    let metrics = evaluate(&Backend::Cpu, &designs, 32, &[0.0, 0.5, 1.0], &RegionSpec::default()).unwrap();
     let mut non_empty = 0;
     for (d, met) in designs.iter().zip(&metrics) {
         assert_eq!(met.box_growths, 0, "{d}: grid had to grow");
         let m = Mechanism::new(d);
         if let Some(grid) = design_grid(&m, 32) {
-            let s = cpu::reduce(&m, &grid);
+            let s = cpu::reduce(&m, &grid, 0.0).0;
             assert_eq!(
                 s.boundary_feasible, 0,
                 "{d}: feasible voxels on the outer layer"
@@ -434,7 +435,7 @@ fn reduce_matches_pointwise_evaluation() {
     let d = preset("paper-max-sur").unwrap();
     let m = Mechanism::new(&d);
     let grid = design_grid(&m, 48).unwrap();
-    let s = cpu::reduce(&m, &grid);
+    let s = cpu::reduce(&m, &grid, 0.0).0;
     let (mut n, mut sum, mut zmax, mut boundary) = (0u64, 0.0, 0.0f64, 0u64);
     for p in centres(&grid) {
         if let Ok(k) = evaluate_point(&m, &p) {
@@ -459,13 +460,13 @@ fn reduce_matches_pointwise_evaluation() {
         assert_eq!(s.max_abs_z, zmax);
     }
     assert_eq!(s.feasible + s.fail_counts.iter().sum::<u64>(), grid.total());
-    assert_eq!(s, cpu::reduce(&m, &grid), "reduce is not deterministic");
+    assert_eq!(s, cpu::reduce(&m, &grid, 0.0).0, "reduce is not deterministic");
 
     let met = &evaluate(
         &Backend::Cpu,
         std::slice::from_ref(&d),
         48,
-        &[0.0, 0.5, 1.0],
+        &[0.0, 0.5, 1.0], &RegionSpec::default(),
     )
     .unwrap()[0];
     assert_eq!(met.feasible_voxels, s.feasible);
@@ -490,7 +491,7 @@ fn too_small_grid_has_feasible_boundary_voxels() {
         max: std::array::from_fn(|k| 0.25 * b.min[k] + 0.75 * b.max[k]),
     };
     let grid = VoxelGrid::covering(&half, 32);
-    let s = cpu::reduce(&m, &grid);
+    let s = cpu::reduce(&m, &grid, 0.0).0;
     let [nx, ny, nz] = grid.dims;
     let mut expected = 0;
     for k in 0..nz {
@@ -505,6 +506,6 @@ fn too_small_grid_has_feasible_boundary_voxels() {
     assert!(expected > 0, "half-size box should cut the workspace");
     assert_eq!(s.boundary_feasible, expected);
     let grown = grid.grown(nx.max(ny).max(nz));
-    assert_eq!(cpu::reduce(&m, &grown).boundary_feasible, 0);
-    assert!(cpu::reduce(&m, &grown).feasible > s.feasible);
+    assert_eq!(cpu::reduce(&m, &grown, 0.0).0.boundary_feasible, 0);
+    assert!(cpu::reduce(&m, &grown, 0.0).0.feasible > s.feasible);
 }

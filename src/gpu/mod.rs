@@ -4,9 +4,11 @@
 pub mod adapter;
 pub mod types;
 
+use crate::backend::Through;
 use crate::cpu::Field;
 use crate::kinematics::Mechanism;
 use crate::metrics::Sums;
+use crate::regions::{find_regions, Profile, ProfileLayout, RegionSpec, Regions, ShapeProfile, GPU_SUM_SCALE};
 use crate::workspace::{SampleGrid, VoxelGrid};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -26,6 +28,8 @@ pub const VOXELS_PER_WORKGROUP: u64 = 256 * 8;
 const MAX_WORKGROUPS_PER_DISPATCH: u64 = 1 << 18;
 /// Upper bound on the designs of one dispatch.
 const MAX_DESIGNS_PER_DISPATCH: usize = 1 << 14;
+/// Upper bound on the usable-region profile words of one reduce dispatch (64 MiB).
+pub const MAX_PROFILE_WORDS: u64 = 1 << 24;
 /// Upper bound on the points of one field dispatch.
 const MAX_SAMPLES_PER_DISPATCH: u64 = 1 << 22;
 
@@ -77,6 +81,7 @@ pub struct GpuEvaluator {
     reduce_pipeline: wgpu::ComputePipeline,
     field_pipeline: wgpu::ComputePipeline,
     field_max_z_pipeline: wgpu::ComputePipeline,
+    field_min_z_pipeline: wgpu::ComputePipeline,
     colorize_pipeline: wgpu::ComputePipeline,
     /// Set by the device-lost callback and by errors outside any error scope.
     fault: Arc<Mutex<Option<String>>>,
@@ -152,6 +157,7 @@ impl GpuEvaluator {
         let reduce_pipeline = pipeline(REDUCE_WGSL, "reduce")?;
         let field_pipeline = pipeline(FIELD_WGSL, "field")?;
         let field_max_z_pipeline = pipeline(FIELD_WGSL, "field_max_z")?;
+        let field_min_z_pipeline = pipeline(FIELD_WGSL, "field_min_z")?;
         let colorize_pipeline = pipeline(COLORIZE_WGSL, "colorize")?;
         let timeout = std::env::var("DEXMAP_GPU_TIMEOUT")
             .ok()
@@ -165,6 +171,7 @@ impl GpuEvaluator {
             reduce_pipeline,
             field_pipeline,
             field_max_z_pipeline,
+            field_min_z_pipeline,
             colorize_pipeline,
             fault,
             timeout: Duration::from_secs(timeout),
@@ -194,38 +201,68 @@ impl GpuEvaluator {
         MAX_WORKGROUPS_PER_DISPATCH.min(by_binding).min(dim * dim)
     }
 
-    /// Sums over every voxel of every (mechanism, grid) job. Jobs are packed into dispatches of at
-    /// most [`Self::max_workgroups_per_dispatch`] workgroups; a job larger than that is split.
-    /// Each job's partials are added in f64 in the order of its own workgroups, so the result does
+    /// Sums over every voxel of every (mechanism, grid) job, and each job's usable regions. Jobs
+    /// are packed into dispatches of at most [`Self::max_workgroups_per_dispatch`] workgroups
+    /// (and profiles of at most [`MAX_PROFILE_WORDS`]); a job larger than that is split. Each
+    /// job's partials are added in f64 in the order of its own workgroups, so the result does
     /// not depend on how the batch was packed.
-    pub fn reduce(&self, jobs: &[(&Mechanism, VoxelGrid)]) -> Result<Vec<Sums>, GpuError> {
-        self.reduce_with_limit(jobs, self.max_workgroups_per_dispatch())
+    pub fn reduce(
+        &self,
+        jobs: &[(&Mechanism, VoxelGrid)],
+        spec: &RegionSpec,
+    ) -> Result<Vec<(Sums, Regions)>, GpuError> {
+        self.reduce_with_limit(jobs, spec, self.max_workgroups_per_dispatch())
     }
 
     /// [`Self::reduce`] with a smaller dispatch size, so that tests can force the splitting.
     pub fn reduce_with_limit(
         &self,
         jobs: &[(&Mechanism, VoxelGrid)],
+        spec: &RegionSpec,
         max_workgroups: u64,
-    ) -> Result<Vec<Sums>, GpuError> {
+    ) -> Result<Vec<(Sums, Regions)>, GpuError> {
         let max_designs = MAX_DESIGNS_PER_DISPATCH.min(
             (self.limits.max_storage_buffer_binding_size / std::mem::size_of::<GpuDesign>() as u64)
                 as usize,
         );
-        let mut sums = vec![Sums::default(); jobs.len()];
+        let max_words = MAX_PROFILE_WORDS.min(self.limits.max_storage_buffer_binding_size / 4);
+        let mut out = Output {
+            sums: vec![Sums::default(); jobs.len()],
+            regions: vec![Regions::default(); jobs.len()],
+            open: None,
+        };
         let mut batch = Batch::default();
         for (index, (m, grid)) in jobs.iter().enumerate() {
+            let layout = ProfileLayout::of(grid);
+            let words = layout.gpu_words();
+            if words > max_words {
+                return Err(GpuError::Validation(format!(
+                    "a usable-region profile of {words} words exceeds this adapter's {max_words}"
+                )));
+            }
             let total_wg = grid.total().div_ceil(VOXELS_PER_WORKGROUP);
             let mut done = 0u64;
             while done < total_wg {
-                if batch.workgroups == max_workgroups || batch.designs.len() == max_designs {
-                    self.run_batch(&batch, &mut sums)?;
+                let full = batch.workgroups == max_workgroups
+                    || batch.designs.len() == max_designs
+                    || (batch.job_of.last() != Some(&index)
+                        && batch.profile_words + words > max_words);
+                if full {
+                    self.run_batch(&batch, jobs, spec, &mut out)?;
                     batch = Batch::default();
                 }
                 let take = (total_wg - done).min(max_workgroups - batch.workgroups);
                 if batch.job_of.last() != Some(&index) {
-                    batch.designs.push(GpuDesign::new(m, Some(grid)));
+                    batch.designs.push(
+                        GpuDesign::new(m, Some(grid)).with_profile(
+                            &layout,
+                            spec.min_inv_cond,
+                            batch.profile_words as u32,
+                        ),
+                    );
                     batch.job_of.push(index);
+                    batch.completes.push(false);
+                    batch.profile_words += words;
                 }
                 batch.segments.push(GpuSegment {
                     design: (batch.designs.len() - 1) as u32,
@@ -235,12 +272,13 @@ impl GpuEvaluator {
                 });
                 batch.workgroups += take;
                 done += take;
+                *batch.completes.last_mut().expect("pushed above") = done == total_wg;
             }
         }
         if batch.workgroups > 0 {
-            self.run_batch(&batch, &mut sums)?;
+            self.run_batch(&batch, jobs, spec, &mut out)?;
         }
-        Ok(sums)
+        Ok(out.sums.into_iter().zip(out.regions).collect())
     }
 
     fn dispatch_size(&self, workgroups: u64) -> (u32, u32) {
@@ -249,9 +287,17 @@ impl GpuEvaluator {
         (x as u32, workgroups.div_ceil(x.max(1)) as u32)
     }
 
-    fn run_batch(&self, batch: &Batch, sums: &mut [Sums]) -> Result<(), GpuError> {
+    fn run_batch(
+        &self,
+        batch: &Batch,
+        jobs: &[(&Mechanism, VoxelGrid)],
+        spec: &RegionSpec,
+        out: &mut Output,
+    ) -> Result<(), GpuError> {
         let partial_bytes = batch.workgroups * std::mem::size_of::<GpuPartial>() as u64;
-        let (staging, submission) = scoped(&self.device, || {
+        // At least one word: wgpu refuses empty bindings.
+        let profile_bytes = 4 * batch.profile_words.max(1);
+        let (staging, profile_staging, submission) = scoped(&self.device, || {
             let designs = self.storage("designs", bytemuck::cast_slice(&batch.designs));
             let segments = self.storage("segments", bytemuck::cast_slice(&batch.segments));
             let params = self.uniform(
@@ -267,35 +313,81 @@ impl GpuEvaluator {
                 partial_bytes,
                 wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
             );
+            let profile = self.buffer(
+                "profile",
+                profile_bytes,
+                wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
+            );
             let bind = self.bind_group(
                 &self.reduce_pipeline,
-                &[&designs, &segments, &partials, &params],
+                &[&designs, &segments, &partials, &params, &profile],
             );
-            let (x, y) = self.dispatch_size(batch.workgroups);
-            self.submit(
-                &self.reduce_pipeline,
-                &bind,
-                (x, y),
-                &partials,
+            let staging = self.buffer(
+                "staging",
                 partial_bytes,
-            )
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            );
+            let profile_staging = self.buffer(
+                "profile staging",
+                profile_bytes,
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            );
+            let mut encoder = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+            // Zero is "nothing yet" in every word of the profile encoding.
+            encoder.clear_buffer(&profile, 0, None);
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&self.reduce_pipeline);
+                pass.set_bind_group(0, &bind, &[]);
+                let (x, y) = self.dispatch_size(batch.workgroups);
+                pass.dispatch_workgroups(x, y, 1);
+            }
+            encoder.copy_buffer_to_buffer(&partials, 0, &staging, 0, partial_bytes);
+            encoder.copy_buffer_to_buffer(&profile, 0, &profile_staging, 0, profile_bytes);
+            let submission = self.queue.submit([encoder.finish()]);
+            (staging, profile_staging, submission)
         })?;
-        let bytes = self.read(&staging, submission)?;
+        let bytes = self.read(&staging, submission.clone())?;
+        let profile_bytes = self.read(&profile_staging, submission)?;
         let partials: &[GpuPartial] = bytemuck::cast_slice(&bytes);
+        let words: &[u32] = bytemuck::cast_slice(&profile_bytes);
         for (s, seg) in batch.segments.iter().enumerate() {
             let end = batch
                 .segments
                 .get(s + 1)
                 .map_or(batch.workgroups as usize, |n| n.first_workgroup as usize);
-            let out = &mut sums[batch.job_of[seg.design as usize]];
+            let sums = &mut out.sums[batch.job_of[seg.design as usize]];
             for p in &partials[seg.first_workgroup as usize..end] {
-                out.merge(&Sums {
+                sums.merge(&Sums {
                     feasible: u64::from(p.feasible),
                     sum_inv_cond: f64::from(p.sum_inv_cond),
                     max_abs_z: f64::from(p.max_abs_z),
                     fail_counts: p.fails.map(u64::from),
                     boundary_feasible: u64::from(p.boundary_feasible),
                 });
+            }
+        }
+        for (d, des) in batch.designs.iter().enumerate() {
+            let job = batch.job_of[d];
+            let grid = &jobs[job].1;
+            let layout = ProfileLayout::of(grid);
+            let mut profile = decode_profile(&words[des.profile[0] as usize..], layout);
+            // A job split across dispatches: add the parts before it.
+            if let Some((open_job, part)) = out.open.take() {
+                if open_job == job {
+                    profile.merge(&part);
+                } else {
+                    out.open = Some((open_job, part));
+                }
+            }
+            if batch.completes[d] {
+                out.regions[job] = find_regions(&profile, grid, spec);
+            } else {
+                out.open = Some((job, profile));
             }
         }
         Ok(())
@@ -344,15 +436,15 @@ impl GpuEvaluator {
         (by_binding.sqrt() as u32).min(self.limits.max_texture_dimension_2d)
     }
 
-    /// An image of a 2-D lattice, made off-screen: the field (or, with `max_over_z`, the best 1/κ
-    /// along the lattice's third axis) goes to a storage buffer, `colorize.wgsl` colours it into an
+    /// An image of a 2-D lattice, made off-screen: the field (or its best or all-feasible
+    /// combination along the lattice's third axis, see [`Through`]) goes to a storage buffer, `colorize.wgsl` colours it into an
     /// rgba8 texture, and the texture is copied out with rows padded to 256 bytes. Returns RGB
     /// rows from +y (top) down.
     pub fn render(
         &self,
         m: &Mechanism,
         grid: &SampleGrid,
-        max_over_z: bool,
+        through: Through,
         by_reason: bool,
     ) -> Result<Vec<u8>, GpuError> {
         let (nx, ny) = (grid.dims[0], grid.dims[1]);
@@ -396,10 +488,10 @@ impl GpuEvaluator {
                 view_formats: &[],
             });
             let view = texture.create_view(&Default::default());
-            let field_pipeline = if max_over_z {
-                &self.field_max_z_pipeline
-            } else {
-                &self.field_pipeline
+            let field_pipeline = match through {
+                Through::Slice => &self.field_pipeline,
+                Through::Best => &self.field_max_z_pipeline,
+                Through::AllFeasible => &self.field_min_z_pipeline,
             };
             let field_bind = self.bind_group(field_pipeline, &[&designs, &uniform, &samples]);
             let colorize_bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -611,6 +703,45 @@ struct Batch {
     designs: Vec<GpuDesign>,
     /// The job each design of the batch belongs to.
     job_of: Vec<usize>,
+    /// Whether the design's last workgroup is in this dispatch.
+    completes: Vec<bool>,
     segments: Vec<GpuSegment>,
     workgroups: u64,
+    profile_words: u64,
+}
+
+/// What `reduce` collects across dispatches.
+struct Output {
+    sums: Vec<Sums>,
+    regions: Vec<Regions>,
+    /// The profile of a job that continues into the next dispatch.
+    open: Option<(usize, Profile)>,
+}
+
+/// A design's profile from the GPU's words (layout in `reduce.wgsl`).
+fn decode_profile(words: &[u32], layout: ProfileLayout) -> Profile {
+    let nz = layout.nz as usize;
+    let plane = nz * layout.nbins as usize;
+    let bad = |w: &[u32]| -> Vec<u32> { w.iter().map(|&e| if e == 0 { u32::MAX } else { !e }).collect() };
+    let sum = |w: &[u32]| -> Vec<f64> { w.iter().map(|&e| f64::from(e) / GPU_SUM_SCALE).collect() };
+    let min = |w: &[u32]| -> Vec<f64> {
+        w.iter()
+            .map(|&e| if e == 0 { f64::INFINITY } else { f64::from(f32::from_bits(!e)) })
+            .collect()
+    };
+    let at = |k: usize, n: usize| &words[k..k + n];
+    let base = 2 * nz;
+    Profile {
+        layout,
+        cylinder: ShapeProfile {
+            bad: bad(at(0, nz)),
+            sum: sum(at(base, plane)),
+            min: min(at(base + plane, plane)),
+        },
+        cuboid: ShapeProfile {
+            bad: bad(at(nz, nz)),
+            sum: sum(at(base + 2 * plane, plane)),
+            min: min(at(base + 3 * plane, plane)),
+        },
+    }
 }

@@ -3,6 +3,7 @@
 //! at compile time.
 
 use crate::kinematics::{Limb, Mechanism};
+use crate::regions::ProfileLayout;
 use crate::workspace::{SampleGrid, VoxelGrid};
 use bytemuck::{Pod, Zeroable};
 
@@ -33,6 +34,10 @@ pub struct GpuDesign {
     pub inv_link: f32,
     pub half_stroke: f32,
     pub sin_cone: f32,
+    /// x: min_inv_cond k; y: 1/Δ of the usable-region bins; zw: padding (0).
+    pub region: [f32; 4],
+    /// x: first word of the design's profile; y: bins per layer; zw: padding (0).
+    pub profile: [u32; 4],
 }
 
 /// Mirrors `Segment` in `reduce.wgsl`: a run of one design's workgroups in a dispatch.
@@ -98,7 +103,7 @@ pub struct GpuColorizeParams {
 
 const _: () = assert!(std::mem::size_of::<GpuColorizeParams>() == 16);
 const _: () = assert!(std::mem::size_of::<GpuLimb>() == 64);
-const _: () = assert!(std::mem::size_of::<GpuDesign>() == 240);
+const _: () = assert!(std::mem::size_of::<GpuDesign>() == 272);
 const _: () = assert!(std::mem::size_of::<GpuSegment>() == 16);
 const _: () = assert!(std::mem::size_of::<GpuPartial>() == 40);
 const _: () = assert!(std::mem::size_of::<GpuReduceParams>() == 16);
@@ -117,7 +122,8 @@ impl GpuLimb {
 }
 
 impl GpuDesign {
-    /// A design with its grid; for field mode the grid fields are unused (pass None).
+    /// A design with its grid; for field mode the grid fields are unused (pass None). The region
+    /// fields are set by [`Self::with_profile`].
     pub fn new(m: &Mechanism, grid: Option<&VoxelGrid>) -> Self {
         let (first_centre, dims) = match grid {
             Some(g) => {
@@ -142,7 +148,16 @@ impl GpuDesign {
             inv_link: m.inv_link as f32,
             half_stroke: m.half_stroke as f32,
             sin_cone: m.sin_cone as f32,
+            region: [0.0; 4],
+            profile: [0; 4],
         }
+    }
+
+    /// The design with its usable-region profile at word `offset`.
+    pub fn with_profile(mut self, layout: &ProfileLayout, min_inv_cond: f64, offset: u32) -> Self {
+        self.region = [min_inv_cond as f32, layout.inv_delta as f32, 0.0, 0.0];
+        self.profile = [offset, layout.nbins, 0, 0];
+        self
     }
 }
 

@@ -21,6 +21,9 @@ pub enum GridError {
         column: usize,
         message: String,
     },
+    /// A usable-region key is wrong (the message names it, with line and column).
+    #[error("{0}")]
+    Region(String),
     /// The grid spans no design at all.
     #[error("{0}: the grid spans no design (check the ranges and the filters)")]
     Empty(String),
@@ -56,6 +59,10 @@ struct GridFile {
     filters: Option<Vec<Spanned<String>>>,
     res: Option<Spanned<u32>>,
     wd: Option<Spanned<Vec<f64>>>,
+    unit: Option<String>,
+    require: Option<Spanned<String>>,
+    min_inv_cond: Option<Spanned<f64>>,
+    minimize: Option<Spanned<String>>,
 }
 
 /// The names of the grid variables, in enumeration order (the last varies fastest).
@@ -152,6 +159,20 @@ pub struct SweepGrid {
     /// Resolution and weights given in the file (the command line overrides them).
     pub res: Option<u32>,
     pub wd: Option<Vec<f64>>,
+    /// The length unit of every design ("units" when not given).
+    #[serde(default = "default_unit")]
+    pub unit: String,
+    /// Region settings and objective given in the file (the command line overrides them).
+    #[serde(default)]
+    pub require: Option<crate::regions::Requirement>,
+    #[serde(default)]
+    pub min_inv_cond: Option<f64>,
+    #[serde(default)]
+    pub minimize: Option<crate::regions::Objective>,
+}
+
+fn default_unit() -> String {
+    "units".to_string()
 }
 
 impl SweepGrid {
@@ -173,6 +194,10 @@ impl SweepGrid {
             filters: vec![Filter::parse("b < a").unwrap()],
             res: None,
             wd: None,
+            unit: default_unit(),
+            require: None,
+            min_inv_cond: None,
+            minimize: None,
         }
     }
 
@@ -254,6 +279,20 @@ impl SweepGrid {
             }
             grid.wd = Some(v);
         }
+        if let Some(unit) = file.unit {
+            grid.unit = unit;
+        }
+        let regions = crate::design::file_regions(text, origin, file.require, file.min_inv_cond)
+            .map_err(|e| GridError::Region(e.to_string()))?;
+        grid.require = regions.require;
+        grid.min_inv_cond = regions.min_inv_cond;
+        if let Some(m) = file.minimize {
+            let span = m.span();
+            grid.minimize = Some(
+                crate::regions::Objective::parse(m.get_ref())
+                    .map_err(|e| key_error("minimize", span, e.to_string()))?,
+            );
+        }
         // Every value through the design rules, the other variables at harmless values.
         let base = [2.0, 1.0, 2.0, 45.0, 0.0, 2.0, 20.0];
         for (k, values) in grid.axes.iter().enumerate() {
@@ -299,8 +338,13 @@ impl SweepGrid {
             theta: Some(Located::plain(v[4])),
             stroke: Some(Located::plain(v[5])),
             cone: Some(Located::plain(v[6])),
+            regions: Default::default(),
         }
         .validate()
+        .map(|mut d| {
+            d.unit.clone_from(&self.unit);
+            d
+        })
     }
 
     /// Every combination that passes the filters, numbered from 0 in enumeration order (the last

@@ -10,8 +10,9 @@ pub mod summary;
 use crate::backend::Backend;
 use crate::design::Design;
 use crate::evaluate::{evaluate_mechanisms, metrics_of};
-use crate::kinematics::{FailReason, Mechanism};
-use crate::metrics::{weight_key, Metrics};
+use crate::kinematics::Mechanism;
+use crate::metrics::{Column, Metrics, Unit};
+use crate::regions::{Objective, RegionSpec};
 use grid::SweepGrid;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -99,7 +100,9 @@ impl Shard {
 pub struct SweepMeta {
     pub grid: SweepGrid,
     pub resolution: u32,
-    pub weights: Vec<f64>,
+    /// Weights, region settings and objective.
+    #[serde(flatten)]
+    pub rows: RowSpec,
     pub shard: Option<Shard>,
     /// Designs of the whole grid, and of this shard.
     pub grid_designs: u64,
@@ -111,7 +114,7 @@ impl SweepMeta {
     fn same_sweep(&self, other: &SweepMeta) -> bool {
         self.grid == other.grid
             && self.resolution == other.resolution
-            && self.weights == other.weights
+            && self.rows == other.rows
     }
 }
 
@@ -120,7 +123,8 @@ pub struct SweepOptions {
     pub grid: SweepGrid,
     pub out: PathBuf,
     pub resolution: u32,
-    pub weights: Vec<f64>,
+    /// Weights, region settings and objective of the rows.
+    pub rows: RowSpec,
     pub resume: bool,
     pub force: bool,
     pub shard: Option<Shard>,
@@ -136,108 +140,51 @@ pub struct SweepOptions {
 /// Set by Ctrl-C / SIGTERM; the sweep stops after the batch in flight.
 pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
-/// The CSV header for a set of weights.
-pub fn header(weights: &[f64]) -> Vec<String> {
-    let mut h: Vec<String> = [
-        "index",
-        "name",
-        "a",
-        "b",
-        "l",
-        "a_ratio",
-        "b_ratio",
-        "l_ratio",
-        "alpha_deg",
-        "theta_deg",
-        "stroke",
-        "cone_deg",
-        "assembled",
-        "volume",
-        "volume_per_stroke3",
-        "gdi",
-        "sur",
-        "robot_size",
-        "max_abs_z",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    h.extend(weights.iter().map(|w| format!("mixed_{}", weight_key(*w))));
-    h.extend(
-        [
-            "feasible_voxels",
-            "total_voxels",
-            "voxel_size",
-            "bbox_min_x",
-            "bbox_min_y",
-            "bbox_min_z",
-            "bbox_max_x",
-            "bbox_max_y",
-            "bbox_max_z",
-            "resolution",
-            "nx",
-            "ny",
-            "nz",
-            "box_growths",
-        ]
-        .iter()
-        .map(|s| s.to_string()),
-    );
-    h.extend(FailReason::ALL.iter().map(|r| format!("fail_{}", r.key())));
-    h.extend(
-        ["backend", "seconds", "voxels_per_second"]
-            .iter()
-            .map(|s| s.to_string()),
-    );
-    h
+/// What a sweep's rows hold besides the design: the weights, the region settings and the
+/// objective. The CSV columns come from [`crate::metrics::columns`], the one list of metrics.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct RowSpec {
+    pub weights: Vec<f64>,
+    #[serde(default)]
+    pub regions: RegionSpec,
+    #[serde(default)]
+    pub objective: Option<Objective>,
+}
+
+impl RowSpec {
+    /// The metric columns of a row (without `index`).
+    pub fn columns(&self) -> Vec<Column> {
+        crate::metrics::columns(&self.weights, &self.regions, self.objective.as_ref())
+    }
+}
+
+/// The CSV header: `index`, then every metric column.
+pub fn header(spec: &RowSpec) -> Vec<String> {
+    std::iter::once("index".to_string())
+        .chain(spec.columns().into_iter().map(|c| c.name))
+        .collect()
 }
 
 /// Columns that depend on the run (timing, evaluator) rather than on the design: everything
 /// else must be the same for the same design, whichever way the sweep was run.
 pub const RUN_COLUMNS: [&str; 3] = ["backend", "seconds", "voxels_per_second"];
 
-fn row(index: u64, m: &Metrics, weights: &[f64]) -> Vec<String> {
-    let d = &m.design;
-    let f = |v: f64| format!("{v}");
-    let mut r = vec![
-        index.to_string(),
-        d.name.clone(),
-        f(d.a),
-        f(d.b),
-        f(d.l),
-        f(d.a_ratio()),
-        f(d.b_ratio()),
-        f(d.l_ratio()),
-        f(d.alpha_deg),
-        f(d.theta_deg),
-        f(d.stroke),
-        f(d.cone_deg),
-        m.assembled.to_string(),
-        f(m.volume),
-        f(m.volume_per_stroke3),
-        f(m.gdi),
-        f(m.sur),
-        f(m.robot_size),
-        f(m.max_abs_z),
-    ];
-    // In the order of the header (the weights as given), not the map's key order.
-    r.extend(weights.iter().map(|w| f(m.mixed[&weight_key(*w)])));
-    r.extend([
-        m.feasible_voxels.to_string(),
-        m.total_voxels.to_string(),
-        f(m.voxel_size),
-    ]);
-    r.extend(m.bbox_min.iter().chain(&m.bbox_max).map(|v| f(*v)));
-    r.push(m.resolution.to_string());
-    r.extend(m.dims.iter().map(|v| v.to_string()));
-    r.push(m.box_growths.to_string());
-    r.extend(
-        FailReason::ALL
+fn row(index: u64, m: &Metrics, columns: &[Column]) -> Vec<String> {
+    std::iter::once(index.to_string())
+        .chain(columns.iter().map(|c| (c.get)(m).text()))
+        .collect()
+}
+
+/// The candidate of a design's metrics: every numeric column, as the CSV row would give it.
+pub fn candidate_of(index: u64, m: &Metrics, columns: &[Column]) -> Candidate {
+    Candidate {
+        index,
+        values: columns
             .iter()
-            .map(|k| m.fail_counts[k.key()].to_string()),
-    );
-    r.extend([m.backend.clone(), f(m.seconds), f(m.voxels_per_second)]);
-    r
+            .filter(|c| c.unit != Unit::Text && c.unit != Unit::Run)
+            .filter_map(|c| Some((c.name.clone(), (c.get)(m).number()?)))
+            .collect(),
+    }
 }
 
 /// Evaluates a batch of designs. With `share_classes`, designs with θ = 0 and the same
@@ -247,7 +194,7 @@ pub fn evaluate_batch(
     backend: &Backend,
     designs: &[Design],
     resolution: u32,
-    weights: &[f64],
+    spec: &RowSpec,
     share_classes: bool,
 ) -> Result<Vec<Metrics>, crate::gpu::GpuError> {
     let mechanisms: Vec<Mechanism> = designs.iter().map(Mechanism::new).collect();
@@ -268,7 +215,7 @@ pub fn evaluate_batch(
         class_of.push(class);
     }
     let reps: Vec<Mechanism> = unique.iter().map(|&i| mechanisms[i].clone()).collect();
-    let evaluated = evaluate_mechanisms(backend, &reps, resolution)?;
+    let evaluated = evaluate_mechanisms(backend, &reps, resolution, &spec.regions)?;
     // A class's time is shared among its members, so that the seconds column adds up.
     let mut members = vec![0u32; unique.len()];
     for &c in &class_of {
@@ -282,7 +229,7 @@ pub fn evaluate_batch(
         .map(|((d, m), &c)| {
             let mut e = evaluated[c];
             e.seconds /= f64::from(members[c]);
-            metrics_of(d, m, &e, resolution, weights, &name)
+            metrics_of(d, m, &e, resolution, &spec.weights, &name)
         })
         .collect())
 }
@@ -333,29 +280,27 @@ pub fn for_each_row(
     Ok(())
 }
 
-/// The candidate of a CSV row.
+/// The candidate of a CSV row: `index` and every numeric column (None when a number is bad).
 pub fn candidate(header: &csv::StringRecord, rec: &csv::StringRecord) -> Option<Candidate> {
-    let col = |name: &str| -> Option<f64> {
-        let i = header.iter().position(|h| h == name)?;
-        rec.get(i)?.parse().ok()
-    };
-    Some(Candidate {
-        index: col("index")? as u64,
-        a: col("a")?,
-        b: col("b")?,
-        l: col("l")?,
-        a_ratio: col("a_ratio")?,
-        b_ratio: col("b_ratio")?,
-        l_ratio: col("l_ratio")?,
-        alpha_deg: col("alpha_deg")?,
-        theta_deg: col("theta_deg")?,
-        stroke: col("stroke")?,
-        cone_deg: col("cone_deg")?,
-        volume: col("volume")?,
-        volume_per_stroke3: col("volume_per_stroke3")?,
-        gdi: col("gdi")?,
-        sur: col("sur")?,
-    })
+    let index = rec.get(header.iter().position(|h| h == "index")?)?.parse().ok()?;
+    let mut values = std::collections::BTreeMap::new();
+    for (h, v) in header.iter().zip(rec.iter()) {
+        // Text, and how the run went, are not a design's values.
+        if h == "index" || h == "name" || RUN_COLUMNS.contains(&h) {
+            continue;
+        }
+        let x = match v {
+            "true" => 1.0,
+            "false" => 0.0,
+            v => v.parse::<f64>().ok().filter(|x| !x.is_nan())?,
+        };
+        values.insert(h.to_string(), x);
+    }
+    // The summary ranks by these: a row without them is not a design's row.
+    for need in ["gdi", "sur", "volume", "alpha_deg"] {
+        values.get(need)?;
+    }
+    Some(Candidate { index, values })
 }
 
 /// Writes `bytes` to `path` through a temporary name, so that no reader sees half a file.
@@ -379,8 +324,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
 }
 
 /// The summary of a results file.
-pub fn summarise(path: &Path, resolution: u32, weights: &[f64]) -> Result<Summary, SweepError> {
-    let mut b = SummaryBuilder::new(resolution, weights);
+pub fn summarise(path: &Path, resolution: u32, spec: &RowSpec) -> Result<Summary, SweepError> {
+    let mut b = SummaryBuilder::new(resolution, spec);
     let mut bad = None;
     for_each_row(path, |h, r| match candidate(h, r) {
         Some(c) => b.add(c),
@@ -416,7 +361,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
     let meta = SweepMeta {
         grid: opts.grid.clone(),
         resolution: opts.resolution,
-        weights: opts.weights.clone(),
+        rows: opts.rows.clone(),
         shard: opts.shard,
         grid_designs,
         shard_designs,
@@ -434,12 +379,12 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         })?;
         if old != meta {
             return Err(SweepError::Mismatch(format!(
-                "{} holds another sweep (grid, resolution, weights or shard differ); use another --out",
+                "{} holds another sweep (grid, resolution, weights, region settings or shard differ); use another --out",
                 opts.out.display()
             )));
         }
         let (header, rows) = read_rows(&results)?;
-        if header.iter().collect::<Vec<_>>() != crate::sweep::header(&opts.weights) {
+        if header.iter().collect::<Vec<_>>() != crate::sweep::header(&opts.rows) {
             return Err(SweepError::Mismatch(format!(
                 "{} has other columns than this sweep writes",
                 results.display()
@@ -463,7 +408,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         )));
     } else {
         let mut w = csv::Writer::from_writer(Vec::new());
-        w.write_record(header(&opts.weights)).expect("in memory");
+        w.write_record(header(&opts.rows)).expect("in memory");
         write_atomic(&results, &w.into_inner().expect("in memory"))?;
         let _ = fs::remove_file(opts.out.join(SUMMARY));
     }
@@ -489,6 +434,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         .designs()
         .filter(|(i, _)| in_shard(*i) && !done.contains(i));
     let mut evaluated = 0u64;
+    let columns = opts.rows.columns();
     loop {
         let batch: Vec<(u64, Design)> = pending.by_ref().take(opts.batch).collect();
         if batch.is_empty() {
@@ -499,12 +445,12 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
             backend,
             &designs,
             opts.resolution,
-            &opts.weights,
+            &opts.rows,
             opts.share_classes,
         )?;
         let mut w = csv::Writer::from_writer(Vec::new());
         for ((i, _), m) in batch.iter().zip(&metrics) {
-            w.write_record(row(*i, m, &opts.weights))
+            w.write_record(row(*i, m, &columns))
                 .expect("in memory");
         }
         // One write per batch, then flush: a kill leaves at most one partial line at the end.
@@ -546,9 +492,12 @@ fn finish_folder(
     start: std::time::Instant,
 ) -> Result<SweepReport, SweepError> {
     let results = out.join(RESULTS);
-    let mut summary = summarise(&results, meta.resolution, &meta.weights)?;
+    let mut summary = summarise(&results, meta.resolution, &meta.rows)?;
     if refine {
-        summary.refined = refine::refine_optima(backend, &meta.grid, &summary, meta.resolution)?;
+        summary.refined =
+            refine::refine_optima(backend, &meta.grid, &summary, meta.resolution, &meta.rows)?;
+        summary.refined_required =
+            refine::refine_required(backend, &meta.grid, &summary, meta.resolution, &meta.rows)?;
     }
     write_atomic(
         &out.join(SUMMARY),
@@ -610,7 +559,7 @@ pub fn merge(
         if let Some(first) = metas.first() {
             if !m.same_sweep(first) {
                 return Err(SweepError::Mismatch(format!(
-                    "{} holds another sweep than {} (grid, resolution or weights differ)",
+                    "{} holds another sweep than {} (grid, resolution, weights or region settings differ)",
                     d.display(),
                     dirs[0].display()
                 )));

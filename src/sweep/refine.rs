@@ -1,10 +1,11 @@
 //! `--refine`: a local pattern search (Hooke–Jeeves style, continuous variables within the grid's
-//! bounds and filters) from the best grid design of each weight w_d.
+//! bounds and filters) from the best grid design of each weight w_d, and, with a requirement,
+//! from the most compact design that holds it (the objective made smaller, the requirement kept
+//! as a constraint).
 
-use super::evaluate_batch;
 use super::grid::{SweepGrid, VARIABLES};
-use super::summary::{Candidate, Refined, Summary};
-use super::{SweepError, INTERRUPTED};
+use super::summary::{Candidate, Refined, RefinedRequired, Summary};
+use super::{candidate_of, evaluate_batch, RowSpec, SweepError, INTERRUPTED};
 use crate::backend::Backend;
 use crate::design::Design;
 use crate::metrics::{mixed_index, Metrics};
@@ -16,32 +17,102 @@ const MAX_EVALUATIONS: u64 = 240;
 
 fn values_of(grid: &SweepGrid, c: &Candidate) -> [f64; 7] {
     let (a, b, l) = if grid.ratios {
-        (c.a_ratio, c.b_ratio, c.l_ratio)
+        (c.get("a_ratio"), c.get("b_ratio"), c.get("l_ratio"))
     } else {
-        (c.a, c.b, c.l)
+        (c.get("a"), c.get("b"), c.get("l"))
     };
-    [a, b, l, c.alpha_deg, c.theta_deg, c.stroke, c.cone_deg]
+    [
+        a,
+        b,
+        l,
+        c.alpha_deg(),
+        c.get("theta_deg"),
+        c.get("stroke"),
+        c.get("cone_deg"),
+    ]
 }
 
-fn candidate_of(index: u64, m: &Metrics) -> Candidate {
-    let d = &m.design;
-    Candidate {
-        index,
-        a: d.a,
-        b: d.b,
-        l: d.l,
-        a_ratio: d.a_ratio(),
-        b_ratio: d.b_ratio(),
-        l_ratio: d.l_ratio(),
-        alpha_deg: d.alpha_deg,
-        theta_deg: d.theta_deg,
-        stroke: d.stroke,
-        cone_deg: d.cone_deg,
-        volume: m.volume,
-        volume_per_stroke3: m.volume_per_stroke3,
-        gdi: m.gdi,
-        sur: m.sur,
+/// The best point a search found: its score, candidate, and the evaluations it took.
+struct Found {
+    score: f64,
+    candidate: Candidate,
+    evaluations: u64,
+}
+
+/// Pattern search from `start` (score `start_score`), maximising `score` (None: not allowed).
+fn search(
+    backend: &Backend,
+    grid: &SweepGrid,
+    resolution: u32,
+    rows: &RowSpec,
+    start: &Candidate,
+    start_score: f64,
+    score: impl Fn(&Metrics) -> Option<f64>,
+    done: u64,
+) -> Result<Found, SweepError> {
+    // Variables that the grid varies (the stroke only scales the results when a, b, l are ratios).
+    let free: Vec<usize> = (0..7)
+        .filter(|&k| grid.axes[k].len() > 1 && !(grid.ratios && VARIABLES[k] == "stroke"))
+        .collect();
+    let bounds = grid.bounds();
+    let columns = rows.columns();
+    let mut x = values_of(grid, start);
+    let mut best = Found {
+        score: start_score,
+        candidate: start.clone(),
+        evaluations: 0,
+    };
+    let mut step: Vec<f64> = free
+        .iter()
+        .map(|&k| {
+            let (lo, hi) = bounds[VARIABLES[k]];
+            (hi - lo) / (grid.axes[k].len() - 1) as f64 / 2.0
+        })
+        .collect();
+    let mut halvings = 0;
+    while halvings <= HALVINGS && best.evaluations < MAX_EVALUATIONS && !free.is_empty() {
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            return Err(SweepError::Interrupted {
+                done,
+                total: done,
+            });
+        }
+        let mut trial: Vec<Design> = Vec::new();
+        for (f, &k) in free.iter().enumerate() {
+            let (lo, hi) = bounds[VARIABLES[k]];
+            for sign in [-1.0, 1.0] {
+                let mut y = x;
+                y[k] = (x[k] + sign * step[f]).clamp(lo, hi);
+                if y[k] == x[k] || !grid.filters.iter().all(|flt| flt.holds(&y)) {
+                    continue;
+                }
+                if let Ok(d) = grid.design_from(&y, "refined") {
+                    trial.push(d);
+                }
+            }
+        }
+        if trial.is_empty() {
+            break;
+        }
+        best.evaluations += trial.len() as u64;
+        let metrics = evaluate_batch(backend, &trial, resolution, rows, true)?;
+        let winner = metrics
+            .iter()
+            .filter_map(|m| Some((score(m)?, m)))
+            .max_by(|p, q| p.0.total_cmp(&q.0));
+        match winner {
+            Some((v, m)) if v > best.score + 1e-12 * best.score.abs().max(1e-300) => {
+                best.score = v;
+                best.candidate = candidate_of(start.index, m, &columns);
+                x = values_of(grid, &best.candidate);
+            }
+            _ => {
+                step.iter_mut().for_each(|s| *s /= 2.0);
+                halvings += 1;
+            }
+        }
     }
+    Ok(best)
 }
 
 /// Refines each distinct grid optimum of the summary; the result's `design.index` is the index
@@ -51,80 +122,74 @@ pub fn refine_optima(
     grid: &SweepGrid,
     summary: &Summary,
     resolution: u32,
+    rows: &RowSpec,
 ) -> Result<Vec<Refined>, SweepError> {
-    // Variables that the grid varies (the stroke only scales the results when a, b, l are ratios).
-    let free: Vec<usize> = (0..7)
-        .filter(|&k| grid.axes[k].len() > 1 && !(grid.ratios && VARIABLES[k] == "stroke"))
-        .collect();
-    let bounds = grid.bounds();
     let mut out = Vec::new();
     for opt in &summary.optima {
-        if opt.design.volume <= 0.0 {
+        if opt.design.volume() <= 0.0 {
             continue;
         }
         let wd = opt.wd;
-        let mut x = values_of(grid, &opt.design);
-        let mut best = opt.mixed;
-        let mut best_c = opt.design.clone();
-        let mut step: Vec<f64> = free
-            .iter()
-            .map(|&k| {
-                let (lo, hi) = bounds[VARIABLES[k]];
-                (hi - lo) / (grid.axes[k].len() - 1) as f64 / 2.0
-            })
-            .collect();
-        let mut evaluations = 0u64;
-        let mut halvings = 0;
-        while halvings <= HALVINGS && evaluations < MAX_EVALUATIONS && !free.is_empty() {
-            if INTERRUPTED.load(Ordering::SeqCst) {
-                return Err(SweepError::Interrupted {
-                    done: summary.designs,
-                    total: summary.designs,
-                });
-            }
-            let mut trial: Vec<Design> = Vec::new();
-            for (f, &k) in free.iter().enumerate() {
-                let (lo, hi) = bounds[VARIABLES[k]];
-                for sign in [-1.0, 1.0] {
-                    let mut y = x;
-                    y[k] = (x[k] + sign * step[f]).clamp(lo, hi);
-                    if y[k] == x[k] || !grid.filters.iter().all(|flt| flt.holds(&y)) {
-                        continue;
-                    }
-                    if let Ok(d) = grid.design_from(&y, "refined") {
-                        trial.push(d);
-                    }
-                }
-            }
-            if trial.is_empty() {
-                break;
-            }
-            evaluations += trial.len() as u64;
-            let metrics = evaluate_batch(backend, &trial, resolution, &[wd], true)?;
-            let winner = metrics
-                .iter()
-                .map(|m| (mixed_index(m.gdi, m.sur, wd), m))
-                .max_by(|p, q| p.0.total_cmp(&q.0));
-            match winner {
-                Some((v, m)) if v > best + 1e-12 => {
-                    best = v;
-                    best_c = candidate_of(opt.design.index, m);
-                    x = values_of(grid, &best_c);
-                }
-                _ => {
-                    step.iter_mut().for_each(|s| *s /= 2.0);
-                    halvings += 1;
-                }
-            }
-        }
+        let found = search(
+            backend,
+            grid,
+            resolution,
+            &RowSpec {
+                weights: vec![wd],
+                ..rows.clone()
+            },
+            &opt.design,
+            opt.mixed,
+            |m| Some(mixed_index(m.gdi, m.sur, wd)),
+            summary.designs,
+        )?;
         out.push(Refined {
             wd,
             grid_mixed: opt.mixed,
-            refined_mixed: best,
-            improvement: best - opt.mixed,
-            evaluations,
-            design: best_c,
+            refined_mixed: found.score,
+            improvement: found.score - opt.mixed,
+            evaluations: found.evaluations,
+            design: found.candidate,
         });
     }
     Ok(out)
+}
+
+/// With a requirement: a search from the most compact design that holds it, making the
+/// objective smaller among designs that still hold it.
+pub fn refine_required(
+    backend: &Backend,
+    grid: &SweepGrid,
+    summary: &Summary,
+    resolution: u32,
+    rows: &RowSpec,
+) -> Result<Option<RefinedRequired>, SweepError> {
+    let (Some(req), Some(objective)) = (&summary.required, &rows.objective) else {
+        return Ok(None);
+    };
+    let Some(start) = req.ranking.first() else {
+        return Ok(None);
+    };
+    let grid_objective = start.get("objective");
+    let found = search(
+        backend,
+        grid,
+        resolution,
+        rows,
+        start,
+        -grid_objective,
+        |m| {
+            m.regions
+                .required
+                .filter(|f| f.holds)
+                .map(|_| -objective.value(m))
+        },
+        summary.designs,
+    )?;
+    Ok(Some(RefinedRequired {
+        grid_objective,
+        refined_objective: -found.score,
+        evaluations: found.evaluations,
+        design: found.candidate,
+    }))
 }

@@ -2,28 +2,57 @@
 //! Pareto front of (GDI, SUR), and the best values against α. Built in one streaming pass over
 //! `results.csv`, so it needs memory for the answers only, not for every design.
 
+use super::RowSpec;
 use crate::metrics::{mixed_index, weight_key};
+use crate::regions::Requirement;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// A design of the sweep with the indices the summary ranks it by.
+/// A design of the sweep: its index and every numeric column of its row (the metric table of
+/// [`crate::metrics::columns`]: inputs, indices, usable regions, ...), by column name.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Candidate {
     pub index: u64,
-    pub a: f64,
-    pub b: f64,
-    pub l: f64,
-    pub a_ratio: f64,
-    pub b_ratio: f64,
-    pub l_ratio: f64,
-    pub alpha_deg: f64,
-    pub theta_deg: f64,
-    pub stroke: f64,
-    pub cone_deg: f64,
-    pub volume: f64,
-    pub volume_per_stroke3: f64,
-    pub gdi: f64,
-    pub sur: f64,
+    #[serde(flatten)]
+    pub values: BTreeMap<String, f64>,
+}
+
+impl Candidate {
+    /// A column's value (0 when the row has no such column).
+    pub fn get(&self, name: &str) -> f64 {
+        self.values.get(name).copied().unwrap_or(0.0)
+    }
+    pub fn gdi(&self) -> f64 {
+        self.get("gdi")
+    }
+    pub fn sur(&self) -> f64 {
+        self.get("sur")
+    }
+    pub fn volume(&self) -> f64 {
+        self.get("volume")
+    }
+    pub fn volume_per_stroke3(&self) -> f64 {
+        self.get("volume_per_stroke3")
+    }
+    pub fn alpha_deg(&self) -> f64 {
+        self.get("alpha_deg")
+    }
+}
+
+/// How many designs a requirement's summary lists, most compact first.
+pub const RANKED: usize = 10;
+
+/// The designs that hold a required region, ranked by the objective (smallest first).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RequiredSummary {
+    pub requirement: Requirement,
+    pub min_inv_cond: f64,
+    /// The objective, as `--minimize` takes it.
+    pub minimize: String,
+    /// Designs that hold the requirement.
+    pub holding: u64,
+    /// The most compact of them (at most [`RANKED`]), ties to the lower index.
+    pub ranking: Vec<Candidate>,
 }
 
 /// The best design for one weight.
@@ -55,6 +84,17 @@ pub struct Refined {
     pub design: Candidate,
 }
 
+/// The `--refine` result for a requirement: the most compact holding design of the grid made
+/// more compact by a local search that keeps the requirement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RefinedRequired {
+    pub grid_objective: f64,
+    pub refined_objective: f64,
+    pub evaluations: u64,
+    /// The refined design (`index` is that of the grid design the search started from).
+    pub design: Candidate,
+}
+
 /// `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
@@ -66,11 +106,24 @@ pub struct Summary {
     pub weights: Vec<f64>,
     pub optima: Vec<Optimum>,
     pub largest_volume: Option<Candidate>,
+    /// The designs with the largest usable cylinder and box (by volume; with a fixed dimension,
+    /// the widest or tallest), under `min_inv_cond`.
+    #[serde(default)]
+    pub largest_cylinder: Option<Candidate>,
+    #[serde(default)]
+    pub largest_box: Option<Candidate>,
+    #[serde(default)]
+    pub min_inv_cond: f64,
+    /// With a requirement: how many designs hold it and the most compact ones.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub required: Option<RequiredSummary>,
     /// Designs not dominated in (GDI, SUR), by increasing SUR.
     pub pareto_front: Vec<Candidate>,
     pub by_alpha: Vec<AlphaBest>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub refined: Vec<Refined>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refined_required: Option<RefinedRequired>,
 }
 
 /// Builds a [`Summary`] one design at a time. Ties go to the lower index, so the summary does not
@@ -78,10 +131,15 @@ pub struct Summary {
 pub struct SummaryBuilder {
     resolution: u32,
     weights: Vec<f64>,
+    spec: RowSpec,
     designs: u64,
     non_empty: u64,
     optima: Vec<Option<Optimum>>,
     largest: Option<Candidate>,
+    largest_cylinder: Option<Candidate>,
+    largest_box: Option<Candidate>,
+    holding: u64,
+    ranking: Vec<Candidate>,
     front: Vec<Candidate>,
     by_alpha: BTreeMap<Ordered, AlphaBest>,
 }
@@ -91,14 +149,19 @@ fn better(new: f64, new_index: u64, old: f64, old_index: u64) -> bool {
 }
 
 impl SummaryBuilder {
-    pub fn new(resolution: u32, weights: &[f64]) -> Self {
+    pub fn new(resolution: u32, spec: &RowSpec) -> Self {
         SummaryBuilder {
             resolution,
-            weights: weights.to_vec(),
+            weights: spec.weights.clone(),
+            spec: spec.clone(),
             designs: 0,
             non_empty: 0,
-            optima: vec![None; weights.len()],
+            optima: vec![None; spec.weights.len()],
             largest: None,
+            largest_cylinder: None,
+            largest_box: None,
+            holding: 0,
+            ranking: Vec::new(),
             front: Vec::new(),
             by_alpha: BTreeMap::new(),
         }
@@ -106,11 +169,11 @@ impl SummaryBuilder {
 
     pub fn add(&mut self, c: Candidate) {
         self.designs += 1;
-        if c.volume > 0.0 {
+        if c.volume() > 0.0 {
             self.non_empty += 1;
         }
         for (slot, &wd) in self.optima.iter_mut().zip(&self.weights) {
-            let mixed = mixed_index(c.gdi, c.sur, wd);
+            let mixed = mixed_index(c.gdi(), c.sur(), wd);
             let replace = match slot {
                 None => true,
                 Some(o) => better(mixed, c.index, o.mixed, o.design.index),
@@ -123,37 +186,56 @@ impl SummaryBuilder {
                 });
             }
         }
-        if self
-            .largest
-            .as_ref()
-            .is_none_or(|l| better(c.volume, c.index, l.volume, l.index))
-        {
-            self.largest = Some(c.clone());
+        for (slot, key) in [
+            (&mut self.largest, "volume"),
+            (&mut self.largest_cylinder, "cyl_volume"),
+            (&mut self.largest_box, "box_volume"),
+        ] {
+            let v = c.get(key);
+            if v > 0.0 && slot.as_ref().is_none_or(|l| better(v, c.index, l.get(key), l.index)) {
+                *slot = Some(c.clone());
+            }
+        }
+        if self.spec.regions.require.is_some() && c.get("req_holds") == 1.0 {
+            self.holding += 1;
+            self.rank(c.clone());
         }
         let entry = self
             .by_alpha
-            .entry(Ordered(c.alpha_deg))
+            .entry(Ordered(c.alpha_deg()))
             .or_insert(AlphaBest {
-                alpha_deg: c.alpha_deg,
+                alpha_deg: c.alpha_deg(),
                 best_gdi: 0.0,
                 best_sur: 0.0,
                 max_volume_per_stroke3: 0.0,
             });
-        entry.best_gdi = entry.best_gdi.max(c.gdi);
-        entry.best_sur = entry.best_sur.max(c.sur);
-        entry.max_volume_per_stroke3 = entry.max_volume_per_stroke3.max(c.volume_per_stroke3);
+        entry.best_gdi = entry.best_gdi.max(c.gdi());
+        entry.best_sur = entry.best_sur.max(c.sur());
+        entry.max_volume_per_stroke3 = entry.max_volume_per_stroke3.max(c.volume_per_stroke3());
         self.add_to_front(c);
+    }
+
+    /// Keeps the [`RANKED`] smallest objectives (ties to the lower index).
+    fn rank(&mut self, c: Candidate) {
+        let key = |c: &Candidate| (c.get("objective"), c.index);
+        let pos = self
+            .ranking
+            .partition_point(|r| key(r).0 < key(&c).0 || (key(r).0 == key(&c).0 && r.index < c.index));
+        if pos < RANKED {
+            self.ranking.insert(pos, c);
+            self.ranking.truncate(RANKED);
+        }
     }
 
     /// Keeps the designs that no other design beats in both GDI and SUR; of equal points, the one
     /// with the lowest index. Empty workspaces never enter.
     fn add_to_front(&mut self, c: Candidate) {
-        if c.volume <= 0.0 {
+        if c.volume() <= 0.0 {
             return;
         }
         let dominates = |p: &Candidate, q: &Candidate| {
-            (p.gdi >= q.gdi && p.sur >= q.sur)
-                && (p.gdi > q.gdi || p.sur > q.sur || p.index < q.index)
+            (p.gdi() >= q.gdi() && p.sur() >= q.sur())
+                && (p.gdi() > q.gdi() || p.sur() > q.sur() || p.index < q.index)
         };
         if self.front.iter().any(|p| dominates(p, &c)) {
             return;
@@ -164,7 +246,18 @@ impl SummaryBuilder {
 
     pub fn finish(mut self) -> Summary {
         self.front
-            .sort_by(|p, q| p.sur.total_cmp(&q.sur).then(p.index.cmp(&q.index)));
+            .sort_by(|p, q| p.sur().total_cmp(&q.sur()).then(p.index.cmp(&q.index)));
+        let required = self.spec.regions.require.map(|requirement| RequiredSummary {
+            requirement,
+            min_inv_cond: self.spec.regions.min_inv_cond,
+            minimize: self
+                .spec
+                .objective
+                .as_ref()
+                .map_or_else(|| "robot_size".into(), |o| o.to_string()),
+            holding: self.holding,
+            ranking: self.ranking,
+        });
         Summary {
             designs: self.designs,
             non_empty: self.non_empty,
@@ -172,9 +265,14 @@ impl SummaryBuilder {
             weights: self.weights,
             optima: self.optima.into_iter().flatten().collect(),
             largest_volume: self.largest,
+            largest_cylinder: self.largest_cylinder,
+            largest_box: self.largest_box,
+            min_inv_cond: self.spec.regions.min_inv_cond,
+            required,
             pareto_front: self.front,
             by_alpha: self.by_alpha.into_values().collect(),
             refined: Vec::new(),
+            refined_required: None,
         }
     }
 }
@@ -195,33 +293,43 @@ impl Ord for Ordered {
 }
 
 impl Summary {
-    /// The table printed at the end of a sweep.
+    /// The table printed at the end of a sweep: the optimum of each w_d, the largest workspace,
+    /// usable cylinder and box, and with a requirement the most compact designs that hold it.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "{:>5}  {:>6} {:>6} {:>6} {:>6} {:>6}  {:>9} {:>8} {:>8} {:>8}  {}\n",
-            "w_d", "a/Δd", "b/Δd", "l/Δd", "α°", "θ°", "V/Δd³", "GDI", "SUR", "η", "design"
+            "{:>5}  {:>6} {:>6} {:>6} {:>6} {:>6}  {:>9} {:>8} {:>8} {:>8}  {:>10} {:>10}  {}\n",
+            "w_d", "a/Δd", "b/Δd", "l/Δd", "α°", "θ°", "V/Δd³", "GDI", "SUR", "mixed", "cyl V", "box V",
+            "design"
         );
         let mut row = |label: String, mixed: Option<f64>, c: &Candidate| {
             s.push_str(&format!(
-                "{:>5}  {:>6.3} {:>6.3} {:>6.3} {:>6.1} {:>6.1}  {:>9.4} {:>8.5} {:>8.5} {:>8}  d{}\n",
+                "{:>5}  {:>6.3} {:>6.3} {:>6.3} {:>6.1} {:>6.1}  {:>9.4} {:>8.5} {:>8.5} {:>8}  {:>10.4} {:>10.4}  d{}\n",
                 label,
-                c.a_ratio,
-                c.b_ratio,
-                c.l_ratio,
-                c.alpha_deg,
-                c.theta_deg,
-                c.volume_per_stroke3,
-                c.gdi,
-                c.sur,
+                c.get("a_ratio"),
+                c.get("b_ratio"),
+                c.get("l_ratio"),
+                c.alpha_deg(),
+                c.get("theta_deg"),
+                c.volume_per_stroke3(),
+                c.gdi(),
+                c.sur(),
                 mixed.map_or("-".to_string(), |m| format!("{m:.5}")),
+                c.get("cyl_volume"),
+                c.get("box_volume"),
                 c.index
             ));
         };
         for o in &self.optima {
             row(weight_key(o.wd), Some(o.mixed), &o.design);
         }
-        if let Some(c) = &self.largest_volume {
-            row("maxV".into(), None, c);
+        for (label, c) in [
+            ("maxV", &self.largest_volume),
+            ("maxCy", &self.largest_cylinder),
+            ("maxBx", &self.largest_box),
+        ] {
+            if let Some(c) = c {
+                row(label.into(), None, c);
+            }
         }
         for r in &self.refined {
             row(
@@ -229,6 +337,33 @@ impl Summary {
                 Some(r.refined_mixed),
                 &r.design,
             );
+        }
+        if let Some(r) = &self.refined_required {
+            row("rReq".into(), None, &r.design);
+        }
+        if let Some(req) = &self.required {
+            s.push_str(&format!(
+                "required {} (1/κ >= {}): held by {} of {} designs; most compact by {}:\n",
+                req.requirement, req.min_inv_cond, req.holding, self.designs, req.minimize
+            ));
+            let width = format!("req_{}_margin", req.requirement.shape.width_name());
+            for (rank, c) in req.ranking.iter().enumerate() {
+                s.push_str(&format!(
+                    "  {:>2}. d{:<6} {} = {:<12.6} a = {:<9.4} b = {:<9.4} l = {:<9.4} α = {:<5.1} stroke = {:<9.4} margins: {} {:+.4}, height {:+.4}\n",
+                    rank + 1,
+                    c.index,
+                    req.minimize,
+                    c.get("objective"),
+                    c.get("a"),
+                    c.get("b"),
+                    c.get("l"),
+                    c.alpha_deg(),
+                    c.get("stroke"),
+                    req.requirement.shape.width_name(),
+                    c.get(&width),
+                    c.get("req_height_margin"),
+                ));
+            }
         }
         s
     }
@@ -239,28 +374,32 @@ mod tests {
     use super::*;
 
     fn cand(index: u64, gdi: f64, sur: f64) -> Candidate {
+        let values = [
+            ("a", 1.0),
+            ("b", 0.5),
+            ("l", 2.0),
+            ("alpha_deg", 45.0),
+            ("volume", 1.0),
+            ("volume_per_stroke3", 0.125),
+            ("gdi", gdi),
+            ("sur", sur),
+        ];
         Candidate {
             index,
-            a: 1.0,
-            b: 0.5,
-            l: 2.0,
-            a_ratio: 0.5,
-            b_ratio: 0.25,
-            l_ratio: 1.0,
-            alpha_deg: 45.0,
-            theta_deg: 0.0,
-            stroke: 2.0,
-            cone_deg: 20.0,
-            volume: 1.0,
-            volume_per_stroke3: 0.125,
-            gdi,
-            sur,
+            values: values.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        }
+    }
+
+    fn spec(weights: &[f64]) -> RowSpec {
+        RowSpec {
+            weights: weights.to_vec(),
+            ..RowSpec::default()
         }
     }
 
     #[test]
     fn pareto_front_keeps_non_dominated_only() {
-        let mut b = SummaryBuilder::new(32, &[0.0, 1.0]);
+        let mut b = SummaryBuilder::new(32, &spec(&[0.0, 1.0]));
         for (i, (g, s)) in [(0.5, 0.1), (0.4, 0.2), (0.3, 0.05), (0.1, 0.3), (0.4, 0.2)]
             .into_iter()
             .enumerate()
@@ -278,7 +417,7 @@ mod tests {
     fn order_of_arrival_does_not_matter() {
         let pts = [(0.5, 0.1), (0.4, 0.2), (0.4, 0.2), (0.1, 0.3), (0.2, 0.2)];
         let build = |order: &[usize]| {
-            let mut b = SummaryBuilder::new(32, &[0.0, 0.5, 1.0]);
+            let mut b = SummaryBuilder::new(32, &spec(&[0.0, 0.5, 1.0]));
             for &i in order {
                 b.add(cand(i as u64, pts[i].0, pts[i].1));
             }

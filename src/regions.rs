@@ -1,0 +1,849 @@
+//! Usable regions of a workspace: the largest cylinder about the z axis and the largest centred
+//! box with a square footprint inside which every voxel centre is feasible (and, with
+//! `--min-inv-cond k`, has 1/κ ≥ k), and whether a required region fits.
+//!
+//! # How they are found, exactly and in one pass
+//!
+//! The evaluators (`cpu::reduce`, `reduce.wgsl`) fill a [`Profile`] alongside the sums. For every
+//! z layer of the grid it holds, for each shape, the *radial bin of the nearest bad voxel*: bins
+//! are Δ = h/2 wide in r = √(x² + y²) for the cylinder and in c = max(|x|, |y|) for the box, so
+//! the bin of a centre is ⌊r/Δ⌋. A "bad" voxel is infeasible or below k. Every centre of layer k
+//! in a bin below B_k (that layer's nearest bad bin) is good, so a cylinder of radius B·Δ fits in
+//! the run of layers [k0, k1] exactly when B ≤ min B_k over the run. The largest one is the
+//! largest rectangle under the histogram B_k² (volume ∝ B²·layers), found by trying every run.
+//!
+//! The profile also holds, per layer and bin, Σ1/κ and min 1/κ of the good centres, so the mean
+//! and the minimum 1/κ inside the chosen region come out exactly, without a second evaluation;
+//! the number of centres per bin is a property of the grid's xy lattice alone (every centre of a
+//! region's bins is good), so it is counted here rather than by the evaluators.
+//!
+//! A reported region's radius is B·Δ and its height a whole number of layers h: its lattice
+//! points are all good, the nearest bad centre lies within one bin of its side, so it is within
+//! about a voxel of the true largest region, and points more than a voxel inside it are feasible.
+//! Bins stop at the grid's nearest side (`ProfileLayout::nbins`): a region never reaches past the
+//! evaluated grid.
+
+use crate::workspace::VoxelGrid;
+use serde::{Deserialize, Serialize};
+
+/// Bin width Δ as a fraction of the voxel edge h.
+pub const BIN_FRACTION: f64 = 0.5;
+
+/// Fixed-point scale of the GPU's Σ1/κ per bin (integer atomics keep the sum deterministic).
+/// 1/κ ≤ 1 and a bin of one layer holds fewer than 4096 centres up to res 1024, so the sum
+/// stays below 2³².
+pub const GPU_SUM_SCALE: f64 = 1048576.0;
+
+/// The two shapes of usable region.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Shape {
+    /// {x² + y² ≤ r², z_lo ≤ z ≤ z_hi}: a printer's build volume.
+    Cylinder,
+    /// {|x|, |y| ≤ w/2, z_lo ≤ z ≤ z_hi}: a pick-and-place box.
+    Box,
+}
+
+impl Shape {
+    pub fn key(self) -> &'static str {
+        match self {
+            Shape::Cylinder => "cylinder",
+            Shape::Box => "box",
+        }
+    }
+    /// What "width" means for the shape.
+    pub fn width_name(self) -> &'static str {
+        match self {
+            Shape::Cylinder => "diameter",
+            Shape::Box => "width",
+        }
+    }
+}
+
+/// Errors in region settings; each names the field and what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RegionError {
+    /// `--require` (or `require = ...`) is not `cylinder=D,H` or `box=W,H` with positive sizes.
+    #[error("require = '{value}'{location}: {message}; write cylinder=D,H (diameter, height) or box=W,H (width, height), each a finite length with 1e-9 <= value <= 1e9")]
+    Require {
+        value: String,
+        location: String,
+        message: String,
+    },
+    /// `--minimize` is not one of the objectives.
+    #[error("minimize = '{text}': {message}; write robot_size, a, l, stroke, or a weighted sum of a, b, l and stroke such as 2*a + l")]
+    Minimize { text: String, message: String },
+    /// A length or threshold outside its range.
+    #[error("{field} = {value}{location} is out of range: {field} must be {range}")]
+    OutOfRange {
+        field: &'static str,
+        value: f64,
+        location: String,
+        range: &'static str,
+    },
+}
+
+/// A required working region: the shape and its two sizes, absolute lengths in the design's unit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Requirement {
+    pub shape: Shape,
+    /// Diameter of a cylinder, side of a box.
+    pub width: f64,
+    pub height: f64,
+}
+
+impl Requirement {
+    /// Parses `cylinder=D,H` or `box=W,H`; `location` is appended to messages (" (line 3 ...)").
+    pub fn parse(text: &str, location: &str) -> Result<Requirement, RegionError> {
+        let err = |message: String| RegionError::Require {
+            value: text.to_string(),
+            location: location.to_string(),
+            message,
+        };
+        let (shape, sizes) = text
+            .split_once('=')
+            .ok_or_else(|| err("no '=' between the shape and its sizes".into()))?;
+        let shape = match shape.trim() {
+            "cylinder" => Shape::Cylinder,
+            "box" => Shape::Box,
+            other => return Err(err(format!("'{other}' is not a shape (cylinder or box)"))),
+        };
+        let parts: Vec<&str> = sizes.split(',').map(str::trim).collect();
+        if parts.len() != 2 {
+            return Err(err(format!("{} sizes given, 2 needed", parts.len())));
+        }
+        let mut v = [0.0; 2];
+        for (slot, (p, name)) in v
+            .iter_mut()
+            .zip(parts.iter().zip([shape.width_name(), "height"]))
+        {
+            let x: f64 = p
+                .parse()
+                .map_err(|_| err(format!("{name} '{p}' is not a number")))?;
+            if !(x.is_finite() && (crate::design::MIN_LENGTH..=crate::design::MAX_LENGTH).contains(&x)) {
+                return Err(err(format!("{name} {p} is out of range")));
+            }
+            *slot = x;
+        }
+        Ok(Requirement {
+            shape,
+            width: v[0],
+            height: v[1],
+        })
+    }
+}
+
+impl std::fmt::Display for Requirement {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}={},{}", self.shape.key(), self.width, self.height)
+    }
+}
+
+/// A dimension the user fixes for the usable regions: the widest region of a given height, or the
+/// tallest of a given width (a cylinder's diameter, a box's side).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Fix {
+    Height(f64),
+    Width(f64),
+}
+
+/// What to look for besides the sums: the dexterity floor, a fixed dimension, a requirement.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct RegionSpec {
+    /// k: a voxel is good when feasible with 1/κ ≥ k (0 = feasible is enough).
+    pub min_inv_cond: f64,
+    pub fix: Option<Fix>,
+    pub require: Option<Requirement>,
+}
+
+/// Checks a `--min-inv-cond` value.
+pub fn check_min_inv_cond(v: f64, location: &str) -> Result<f64, RegionError> {
+    if v.is_finite() && (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(RegionError::OutOfRange {
+            field: "min_inv_cond",
+            value: v,
+            location: location.to_string(),
+            range: "a number with 0 <= min_inv_cond <= 1",
+        })
+    }
+}
+
+/// Checks a fixed region height or width.
+pub fn check_length(field: &'static str, v: f64) -> Result<f64, RegionError> {
+    if v.is_finite() && (crate::design::MIN_LENGTH..=crate::design::MAX_LENGTH).contains(&v) {
+        Ok(v)
+    } else {
+        Err(RegionError::OutOfRange {
+            field,
+            value: v,
+            location: String::new(),
+            range: "a finite length with 1e-9 <= value <= 1e9",
+        })
+    }
+}
+
+/// How a grid's profile is laid out: bins of Δ = h/2, as many as fit between the z axis and the
+/// grid's nearest side (0 when the axis is outside the grid's footprint).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProfileLayout {
+    pub nz: u32,
+    pub nbins: u32,
+    pub delta: f64,
+    /// 1/Δ: evaluators bin a centre as ⌊r · inv_delta⌋.
+    pub inv_delta: f64,
+}
+
+impl ProfileLayout {
+    pub fn of(grid: &VoxelGrid) -> ProfileLayout {
+        let h = grid.voxel_size;
+        let delta = BIN_FRACTION * h;
+        let first = |k: usize| grid.origin[k] + 0.5 * h;
+        let last = |k: usize| grid.origin[k] + (f64::from(grid.dims[k]) - 0.5) * h;
+        // The outermost centres are the grid's padding: a region stays strictly inside them.
+        let reach = (-first(0)).min(last(0)).min(-first(1)).min(last(1));
+        let nbins = if reach > 0.0 && delta > 0.0 {
+            ((reach / delta).floor() as u32).min(4 * grid.dims[0].max(grid.dims[1]))
+        } else {
+            0
+        };
+        ProfileLayout {
+            nz: grid.dims[2],
+            nbins,
+            delta,
+            inv_delta: 1.0 / delta,
+        }
+    }
+
+    /// Words of the GPU's profile for this layout (see `reduce.wgsl`).
+    pub fn gpu_words(&self) -> u64 {
+        u64::from(self.nz) * (2 + 4 * u64::from(self.nbins))
+    }
+}
+
+/// The cylinder and box bins of a centre at (x, y): ⌊r/Δ⌋ and ⌊max(|x|, |y|)/Δ⌋, as u32 (huge
+/// values saturate). The evaluators compute exactly this.
+#[inline(always)]
+pub fn bins_of(x: f64, y: f64, inv_delta: f64) -> (u32, u32) {
+    let r = (x * x + y * y).sqrt();
+    let c = x.abs().max(y.abs());
+    ((r * inv_delta) as u32, (c * inv_delta) as u32)
+}
+
+/// One shape's part of a [`Profile`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShapeProfile {
+    /// Per layer: the bin of the nearest bad centre (u32::MAX when none was seen).
+    pub bad: Vec<u32>,
+    /// Per layer and bin (layer-major): Σ1/κ and min 1/κ of the good centres (min: +∞ if none).
+    pub sum: Vec<f64>,
+    pub min: Vec<f64>,
+}
+
+impl ShapeProfile {
+    fn new(layout: &ProfileLayout) -> ShapeProfile {
+        let n = layout.nz as usize * layout.nbins as usize;
+        ShapeProfile {
+            bad: vec![u32::MAX; layout.nz as usize],
+            sum: vec![0.0; n],
+            min: vec![f64::INFINITY; n],
+        }
+    }
+}
+
+/// What the evaluators reduce for the usable regions of one design on one grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profile {
+    pub layout: ProfileLayout,
+    pub cylinder: ShapeProfile,
+    pub cuboid: ShapeProfile,
+}
+
+impl Profile {
+    pub fn new(layout: ProfileLayout) -> Profile {
+        Profile {
+            layout,
+            cylinder: ShapeProfile::new(&layout),
+            cuboid: ShapeProfile::new(&layout),
+        }
+    }
+
+    /// Adds the voxels of another part of the same grid (a GPU design split across dispatches).
+    pub fn merge(&mut self, other: &Profile) {
+        for (a, b) in [
+            (&mut self.cylinder, &other.cylinder),
+            (&mut self.cuboid, &other.cuboid),
+        ] {
+            for (x, y) in a.bad.iter_mut().zip(&b.bad) {
+                *x = (*x).min(*y);
+            }
+            for (x, y) in a.sum.iter_mut().zip(&b.sum) {
+                *x += y;
+            }
+            for (x, y) in a.min.iter_mut().zip(&b.min) {
+                *x = x.min(*y);
+            }
+        }
+    }
+}
+
+/// The CPU's per-layer accumulator: one z layer's part of a [`Profile`]. `cpu::reduce` feeds it
+/// voxel by voxel (bad ones through the nearest |x| of each row).
+#[derive(Debug, Clone)]
+pub struct LayerProfile {
+    pub nbins: u32,
+    pub inv_delta: f64,
+    pub cyl_bad: u32,
+    pub box_bad: u32,
+    pub cyl_sum: Vec<f64>,
+    pub cyl_min: Vec<f64>,
+    pub box_sum: Vec<f64>,
+    pub box_min: Vec<f64>,
+}
+
+impl LayerProfile {
+    pub fn new(layout: &ProfileLayout) -> LayerProfile {
+        let n = layout.nbins as usize;
+        LayerProfile {
+            nbins: layout.nbins,
+            inv_delta: layout.inv_delta,
+            cyl_bad: u32::MAX,
+            box_bad: u32::MAX,
+            cyl_sum: vec![0.0; n],
+            cyl_min: vec![f64::INFINITY; n],
+            box_sum: vec![0.0; n],
+            box_min: vec![f64::INFINITY; n],
+        }
+    }
+
+    /// A good centre at (x, y) with 1/κ = v.
+    #[inline(always)]
+    pub fn good(&mut self, x: f64, y: f64, v: f64) {
+        let (rb, cb) = bins_of(x, y, self.inv_delta);
+        if rb < self.nbins {
+            self.cyl_sum[rb as usize] += v;
+            let m = &mut self.cyl_min[rb as usize];
+            *m = m.min(v);
+        }
+        if cb < self.nbins {
+            self.box_sum[cb as usize] += v;
+            let m = &mut self.box_min[cb as usize];
+            *m = m.min(v);
+        }
+    }
+
+    /// A bad centre at (x, y) (for a row, the one nearest to x = 0 is enough).
+    #[inline(always)]
+    pub fn bad(&mut self, x: f64, y: f64) {
+        let (rb, cb) = bins_of(x, y, self.inv_delta);
+        self.cyl_bad = self.cyl_bad.min(rb);
+        self.box_bad = self.box_bad.min(cb);
+    }
+
+    /// Stacks the layers (in z order) into a profile.
+    pub fn stack(layout: ProfileLayout, layers: impl IntoIterator<Item = LayerProfile>) -> Profile {
+        let mut p = Profile {
+            layout,
+            cylinder: ShapeProfile {
+                bad: Vec::new(),
+                sum: Vec::new(),
+                min: Vec::new(),
+            },
+            cuboid: ShapeProfile {
+                bad: Vec::new(),
+                sum: Vec::new(),
+                min: Vec::new(),
+            },
+        };
+        for l in layers {
+            p.cylinder.bad.push(l.cyl_bad);
+            p.cylinder.sum.extend(l.cyl_sum);
+            p.cylinder.min.extend(l.cyl_min);
+            p.cuboid.bad.push(l.box_bad);
+            p.cuboid.sum.extend(l.box_sum);
+            p.cuboid.min.extend(l.box_min);
+        }
+        p
+    }
+}
+
+/// One usable (or required) region, in the design's length unit.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Region {
+    /// Diameter of a cylinder, side of a box (0 when no region fits).
+    pub width: f64,
+    pub height: f64,
+    pub z_lo: f64,
+    pub z_hi: f64,
+    pub volume: f64,
+    /// Mean and minimum 1/κ over the voxel centres inside (0 when empty).
+    pub mean_inv_cond: f64,
+    pub min_inv_cond: f64,
+    /// Voxel centres inside.
+    pub voxels: u64,
+}
+
+/// Whether a required region fits, and by how much.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RequiredFit {
+    pub requirement: Requirement,
+    pub holds: bool,
+    /// The widest region of the required height minus the required width (negative: too narrow).
+    pub width_margin: f64,
+    /// The tallest region of the required width minus the required height (negative: too short).
+    pub height_margin: f64,
+    /// Where it fits (the widest placement of the required height): the required sizes with that
+    /// placement's z range and 1/κ statistics; zero sizes when it does not fit.
+    pub placed: Region,
+}
+
+impl RequiredFit {
+    /// The answer for a design without a workspace: it does not fit, by the whole requirement.
+    pub fn missing(requirement: Requirement) -> RequiredFit {
+        RequiredFit {
+            requirement,
+            holds: false,
+            width_margin: -requirement.width,
+            height_margin: -requirement.height,
+            placed: Region::default(),
+        }
+    }
+}
+
+/// The usable regions of one design.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Regions {
+    /// The dexterity floor k they were found under.
+    pub min_inv_cond: f64,
+    /// Largest volume (or, with a fixed dimension, widest / tallest).
+    pub cylinder: Region,
+    #[serde(rename = "box")]
+    pub cuboid: Region,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub required: Option<RequiredFit>,
+}
+
+/// A run of layers [k0, k0 + layers) with every centre of bins below `bins` good.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Run {
+    k0: usize,
+    layers: usize,
+    bins: u32,
+}
+
+/// Bins usable in each layer: the nearest bad bin, capped at the layout's bins.
+fn usable_bins(s: &ShapeProfile, layout: &ProfileLayout) -> Vec<u32> {
+    s.bad.iter().map(|&b| b.min(layout.nbins)).collect()
+}
+
+/// The run of largest volume (bins² · layers); ties go to the lowest, then the shortest run.
+fn largest_run(bins: &[u32]) -> Option<Run> {
+    let mut best: Option<(u64, Run)> = None;
+    for k0 in 0..bins.len() {
+        let mut b = u32::MAX;
+        for (k1, &bk) in bins.iter().enumerate().skip(k0) {
+            b = b.min(bk);
+            if b == 0 {
+                break;
+            }
+            let layers = k1 - k0 + 1;
+            let v = u64::from(b) * u64::from(b) * layers as u64;
+            if best.is_none_or(|(bv, _)| v > bv) {
+                best = Some((v, Run { k0, layers, bins: b }));
+            }
+        }
+    }
+    best.map(|(_, r)| r)
+}
+
+/// The widest run of exactly `layers` layers (ties: the lowest).
+fn widest_run(bins: &[u32], layers: usize) -> Option<Run> {
+    if layers == 0 || layers > bins.len() {
+        return None;
+    }
+    let mut best: Option<Run> = None;
+    for k0 in 0..=bins.len() - layers {
+        let b = *bins[k0..k0 + layers].iter().min().expect("layers > 0");
+        if b > 0 && best.is_none_or(|r| b > r.bins) {
+            best = Some(Run { k0, layers, bins: b });
+        }
+    }
+    best
+}
+
+/// The tallest run whose layers all have at least `need` bins (ties: the lowest).
+fn tallest_run(bins: &[u32], need: u32) -> Option<Run> {
+    let mut best: Option<Run> = None;
+    let mut start = None;
+    for k in 0..=bins.len() {
+        let ok = k < bins.len() && bins[k] >= need && need > 0;
+        match (ok, start) {
+            (true, None) => start = Some(k),
+            (false, Some(k0)) => {
+                let layers = k - k0;
+                if best.is_none_or(|r| layers > r.layers) {
+                    best = Some(Run {
+                        k0,
+                        layers,
+                        bins: need,
+                    });
+                }
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    best
+}
+
+/// Centres of the xy lattice per bin, for each shape: every layer has the same lattice.
+fn lattice_counts(grid: &VoxelGrid, layout: &ProfileLayout) -> (Vec<u64>, Vec<u64>) {
+    let n = layout.nbins as usize;
+    let (mut cyl, mut cub) = (vec![0u64; n], vec![0u64; n]);
+    let h = grid.voxel_size;
+    let row0 = grid.centre(0, 0, 0);
+    for j in 0..grid.dims[1] {
+        let y = grid.centre(0, j, 0).y;
+        for i in 0..grid.dims[0] {
+            // The same arithmetic as the CPU kernel's centres.
+            let x = row0.x + f64::from(i) * h;
+            let (rb, cb) = bins_of(x, y, layout.inv_delta);
+            if rb < layout.nbins {
+                cyl[rb as usize] += 1;
+            }
+            if cb < layout.nbins {
+                cub[cb as usize] += 1;
+            }
+        }
+    }
+    (cyl, cub)
+}
+
+/// The statistics and extent of a run as a region of `width` × `height` centred in the run's
+/// layers (for a fixed height the run may be a little taller than the region).
+#[allow(clippy::too_many_arguments)]
+fn region_of(
+    run: Run,
+    shape: Shape,
+    s: &ShapeProfile,
+    counts: &[u64],
+    layout: &ProfileLayout,
+    grid: &VoxelGrid,
+    width: f64,
+    height: f64,
+) -> Region {
+    let nb = layout.nbins as usize;
+    let bins = run.bins as usize;
+    let (mut sum, mut min) = (0.0, f64::INFINITY);
+    for k in run.k0..run.k0 + run.layers {
+        for b in 0..bins {
+            sum += s.sum[k * nb + b];
+            min = min.min(s.min[k * nb + b]);
+        }
+    }
+    let voxels = counts[..bins].iter().sum::<u64>() * run.layers as u64;
+    let h = grid.voxel_size;
+    let run_lo = grid.origin[2] + run.k0 as f64 * h;
+    let run_height = run.layers as f64 * h;
+    let z_lo = run_lo + 0.5 * (run_height - height);
+    let area = match shape {
+        Shape::Cylinder => std::f64::consts::PI * 0.25 * width * width,
+        Shape::Box => width * width,
+    };
+    Region {
+        width,
+        height,
+        z_lo,
+        z_hi: z_lo + height,
+        volume: area * height,
+        mean_inv_cond: if voxels > 0 { sum / voxels as f64 } else { 0.0 },
+        min_inv_cond: if min.is_finite() { min } else { 0.0 },
+        voxels,
+    }
+}
+
+/// Layers needed for a height (a run of n layers is n·h tall).
+fn layers_for(height: f64, h: f64) -> usize {
+    let n = (height / h * (1.0 - 1e-12)).ceil();
+    if n.is_finite() && n < 1e9 {
+        (n as usize).max(1)
+    } else {
+        usize::MAX
+    }
+}
+
+/// Bins needed for a width (a region of b bins is 2bΔ wide).
+fn bins_for(width: f64, delta: f64) -> u32 {
+    let n = (0.5 * width / delta * (1.0 - 1e-12)).ceil();
+    if n.is_finite() && n < 4e9 {
+        (n as u32).max(1)
+    } else {
+        u32::MAX
+    }
+}
+
+/// The usable regions (and the required one) of a design from its profile on `grid`.
+pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> Regions {
+    let layout = &profile.layout;
+    let (cyl_counts, box_counts) = lattice_counts(grid, layout);
+    let h = grid.voxel_size;
+    let delta = layout.delta;
+    let shape_region = |shape: Shape, s: &ShapeProfile, counts: &[u64]| -> Region {
+        let bins = usable_bins(s, layout);
+        let width_of = |b: u32| 2.0 * f64::from(b) * delta;
+        let found = match spec.fix {
+            None => largest_run(&bins).map(|r| (r, width_of(r.bins), r.layers as f64 * h)),
+            Some(Fix::Height(height)) => {
+                widest_run(&bins, layers_for(height, h)).map(|r| (r, width_of(r.bins), height))
+            }
+            Some(Fix::Width(width)) => tallest_run(&bins, bins_for(width, delta))
+                .map(|r| (r, width, r.layers as f64 * h)),
+        };
+        found.map_or(Region::default(), |(run, w, ht)| {
+            region_of(run, shape, s, counts, layout, grid, w, ht)
+        })
+    };
+    let required = spec.require.map(|req| {
+        let (s, counts) = match req.shape {
+            Shape::Cylinder => (&profile.cylinder, &cyl_counts),
+            Shape::Box => (&profile.cuboid, &box_counts),
+        };
+        let bins = usable_bins(s, layout);
+        let need_bins = bins_for(req.width, delta);
+        let widest = widest_run(&bins, layers_for(req.height, h));
+        let tallest = tallest_run(&bins, need_bins);
+        let holds = widest.is_some_and(|r| r.bins >= need_bins);
+        let widest_width = widest.map_or(0.0, |r| 2.0 * f64::from(r.bins) * delta);
+        let tallest_height = tallest.map_or(0.0, |r| r.layers as f64 * h);
+        let placed = match widest {
+            Some(r) if holds => region_of(
+                Run {
+                    bins: need_bins,
+                    ..r
+                },
+                req.shape,
+                s,
+                counts,
+                layout,
+                grid,
+                req.width,
+                req.height,
+            ),
+            _ => Region::default(),
+        };
+        RequiredFit {
+            requirement: req,
+            holds,
+            width_margin: widest_width - req.width,
+            height_margin: tallest_height - req.height,
+            placed,
+        }
+    });
+    Regions {
+        min_inv_cond: spec.min_inv_cond,
+        cylinder: shape_region(Shape::Cylinder, &profile.cylinder, &cyl_counts),
+        cuboid: shape_region(Shape::Box, &profile.cuboid, &box_counts),
+        required,
+    }
+}
+
+/// What `--minimize` makes small among the designs that hold a requirement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// The overall size V* = (3√3/4) a² max|p_z| (`robot_size`).
+    RobotSize,
+    /// A weighted sum of lengths, w_a·a + w_b·b + w_l·l + w_s·Δd (`a`, `l`, `stroke` are its
+    /// one-term cases).
+    Lengths { a: f64, b: f64, l: f64, stroke: f64 },
+}
+
+impl Objective {
+    /// Parses `robot_size`, `a`, `l`, `stroke`, or a weighted sum such as `2*a + l + 0.5*stroke`
+    /// (terms of a, b, l, stroke with non-negative weights).
+    pub fn parse(text: &str) -> Result<Objective, RegionError> {
+        let err = |message: String| RegionError::Minimize {
+            text: text.to_string(),
+            message,
+        };
+        let t = text.trim();
+        if t == "robot_size" {
+            return Ok(Objective::RobotSize);
+        }
+        let mut w = [0.0; 4];
+        for term in t.split('+').map(str::trim) {
+            let (weight, name) = match term.split_once('*') {
+                Some((x, n)) => (
+                    x.trim()
+                        .parse::<f64>()
+                        .map_err(|_| err(format!("weight '{}' is not a number", x.trim())))?,
+                    n.trim(),
+                ),
+                None => (1.0, term),
+            };
+            if !(weight.is_finite() && weight >= 0.0) {
+                return Err(err(format!("weight {weight} must be finite and >= 0")));
+            }
+            let slot = ["a", "b", "l", "stroke"]
+                .iter()
+                .position(|n| *n == name)
+                .ok_or_else(|| err(format!("'{name}' is not a, b, l or stroke")))?;
+            w[slot] += weight;
+        }
+        if w.iter().all(|&x| x == 0.0) {
+            return Err(err("all weights are 0".into()));
+        }
+        Ok(Objective::Lengths {
+            a: w[0],
+            b: w[1],
+            l: w[2],
+            stroke: w[3],
+        })
+    }
+
+    /// The objective of a design (smaller is more compact).
+    pub fn value(&self, m: &crate::metrics::Metrics) -> f64 {
+        let d = &m.design;
+        match *self {
+            Objective::RobotSize => m.robot_size,
+            Objective::Lengths { a, b, l, stroke } => a * d.a + b * d.b + l * d.l + stroke * d.stroke,
+        }
+    }
+}
+
+impl std::fmt::Display for Objective {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Objective::RobotSize => write!(f, "robot_size"),
+            Objective::Lengths { a, b, l, stroke } => {
+                let terms: Vec<String> = [(a, "a"), (b, "b"), (l, "l"), (stroke, "stroke")]
+                    .iter()
+                    .filter(|(w, _)| *w != 0.0)
+                    .map(|(w, n)| if *w == 1.0 { n.to_string() } else { format!("{w}*{n}") })
+                    .collect();
+                write!(f, "{}", terms.join(" + "))
+            }
+        }
+    }
+}
+
+/// Text for a length with its unit ("182.3 mm").
+pub fn length_text(v: f64, unit: &str) -> String {
+    format!("{} {unit}", significant(v))
+}
+
+/// Text for a volume in the unit users think in: litres for mm and cm, the unit cubed otherwise.
+pub fn volume_text(v: f64, unit: &str) -> String {
+    match unit {
+        "mm" => format!("{} L", significant(v * 1e-6)),
+        "cm" => format!("{} L", significant(v * 1e-3)),
+        "m" => format!("{} m³", significant(v)),
+        u => format!("{} {u}³", significant(v)),
+    }
+}
+
+/// Four significant digits, without an exponent for ordinary sizes.
+fn significant(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if (-3..6).contains(&mag) {
+        let decimals = (3 - mag).max(0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+/// One line describing a region: "Ø 182.3 mm × 250.0 mm (z -390.1 .. -140.1 mm), 6.525 L,
+/// 1/κ mean 0.52 min 0.31".
+pub fn region_text(shape: Shape, r: &Region, unit: &str) -> String {
+    if r.voxels == 0 {
+        return "none".into();
+    }
+    let w = match shape {
+        Shape::Cylinder => format!("Ø {}", length_text(r.width, unit)),
+        Shape::Box => format!("{0} × {0}", length_text(r.width, unit)),
+    };
+    format!(
+        "{w} × {} (z {} .. {}), {}, 1/κ mean {:.4} min {:.4}",
+        length_text(r.height, unit),
+        significant(r.z_lo),
+        significant(r.z_hi),
+        volume_text(r.volume, unit),
+        r.mean_inv_cond,
+        r.min_inv_cond
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_on_a_small_histogram() {
+        let bins = [0, 3, 4, 4, 2, 5, 5, 5, 0];
+        // 4·4·2 = 32, 3·3·3 = 27, 2·2·7 = 28, 5·5·3 = 75: the last wins.
+        assert_eq!(
+            largest_run(&bins),
+            Some(Run {
+                k0: 5,
+                layers: 3,
+                bins: 5
+            })
+        );
+        assert_eq!(widest_run(&bins, 2).unwrap().bins, 5);
+        assert_eq!(widest_run(&bins, 4).unwrap().bins, 2);
+        assert_eq!(widest_run(&bins, 9), None);
+        assert_eq!(tallest_run(&bins, 4).unwrap().layers, 3);
+        assert_eq!(tallest_run(&bins, 4).unwrap().k0, 5);
+        assert_eq!(tallest_run(&bins, 2).unwrap().layers, 7);
+        assert_eq!(tallest_run(&bins, 6), None);
+    }
+
+    #[test]
+    fn requirement_parses_and_names_what_is_wrong() {
+        let r = Requirement::parse("cylinder=200,250", "").unwrap();
+        assert_eq!((r.shape, r.width, r.height), (Shape::Cylinder, 200.0, 250.0));
+        let r = Requirement::parse(" box = 1.5, 2 ", "").unwrap();
+        assert_eq!((r.shape, r.width, r.height), (Shape::Box, 1.5, 2.0));
+        for (text, what) in [
+            ("sphere=1,2", "not a shape"),
+            ("cylinder=1", "1 sizes given"),
+            ("cylinder=1,2,3", "3 sizes given"),
+            ("cylinder=-1,2", "diameter -1 is out of range"),
+            ("box=1,nan", "height nan is out of range"),
+            ("box=1,x", "height 'x' is not a number"),
+            ("cylinder", "no '='"),
+        ] {
+            let e = Requirement::parse(text, " (line 2)").unwrap_err().to_string();
+            assert!(e.contains(what), "{text}: {e}");
+            assert!(e.contains("require"), "{e}");
+            assert!(e.contains("(line 2)"), "{e}");
+        }
+    }
+
+    #[test]
+    fn objectives_parse() {
+        assert_eq!(Objective::parse("robot_size").unwrap(), Objective::RobotSize);
+        assert_eq!(
+            Objective::parse("2*a + l + 0.5 * stroke").unwrap(),
+            Objective::Lengths { a: 2.0, b: 0.0, l: 1.0, stroke: 0.5 }
+        );
+        assert_eq!(Objective::parse("a").unwrap().to_string(), "a");
+        for bad in ["volume", "x*a", "-1*a", "0*a", ""] {
+            let e = Objective::parse(bad).unwrap_err().to_string();
+            assert!(e.contains("minimize"), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn volumes_read_in_litres_for_millimetres() {
+        assert_eq!(volume_text(6.5e6, "mm"), "6.500 L");
+        assert_eq!(length_text(182.34, "mm"), "182.3 mm");
+        assert_eq!(volume_text(30.5883, "units"), "30.59 units³");
+    }
+}
