@@ -63,11 +63,12 @@ var<workgroup> wg_sum: array<f32, 256>;
 var<workgroup> wg_max_z: array<f32, 256>;
 var<workgroup> wg_fails: array<array<u32, 5>, 256>;
 
-// The cylinder and box bins of a centre: floor(r/Δ) and floor(max(|x|, |y|)/Δ) (regions::bins_of).
+// The cylinder and box bins of a centre: floor(r/Δ + 1/2) and floor(max(|x|, |y|)/Δ + 1/2)
+// (regions::bins_of: no lattice centre lies on an edge).
 fn bins_of(p: vec3<f32>, inv_delta: f32) -> vec2<u32> {
     let r = sqrt(p.x * p.x + p.y * p.y);
     let c = max(abs(p.x), abs(p.y));
-    return vec2<u32>(u32(r * inv_delta), u32(c * inv_delta));
+    return vec2<u32>(u32(r * inv_delta + 0.5), u32(c * inv_delta + 0.5));
 }
 
 // A good voxel's 1/κ into its layer's bins.

@@ -7,9 +7,9 @@
 //! The evaluators (`cpu::reduce`, `reduce.wgsl`) fill a [`Profile`] alongside the sums. For every
 //! z layer of the grid it holds, for each shape, the *radial bin of the nearest bad voxel*: bins
 //! are Δ = h/2 wide in r = √(x² + y²) for the cylinder and in c = max(|x|, |y|) for the box, so
-//! the bin of a centre is ⌊r/Δ⌋. A "bad" voxel is infeasible or below k. Every centre of layer k
-//! in a bin below B_k (that layer's nearest bad bin) is good, so a cylinder of radius B·Δ fits in
-//! the run of layers [k0, k1] exactly when B ≤ min B_k over the run. The largest one is the
+//! the bin of a centre is ⌊r/Δ + ½⌋. A "bad" voxel is infeasible or below k. Every centre of
+//! layer k in a bin below B_k (that layer's nearest bad bin) is good, so a cylinder of radius
+//! (B - ½)·Δ fits in the run of layers [k0, k1] exactly when B ≤ min B_k over the run. The largest one is the
 //! largest rectangle under the histogram B_k² (volume ∝ B²·layers), found by trying every run.
 //!
 //! The profile also holds, per layer and bin, Σ1/κ and min 1/κ of the good centres, so the mean
@@ -17,7 +17,7 @@
 //! the number of centres per bin is a property of the grid's xy lattice alone (every centre of a
 //! region's bins is good), so it is counted here rather than by the evaluators.
 //!
-//! A reported region's radius is B·Δ and its height a whole number of layers h: its lattice
+//! A reported region's radius is (B - ½)·Δ and its height a whole number of layers h: its lattice
 //! points are all good, the nearest bad centre lies within one bin of its side, so it is within
 //! about a voxel of the true largest region, and points more than a voxel inside it are feasible.
 //! Bins stop at the grid's nearest side (`ProfileLayout::nbins`): a region never reaches past the
@@ -186,7 +186,7 @@ pub fn check_length(field: &'static str, v: f64) -> Result<f64, RegionError> {
 }
 
 /// How a grid's profile is laid out: bins of Δ = h/2, as many as fit between the z axis and the
-/// grid's nearest side (0 when the axis is outside the grid's footprint).
+/// grid's nearest side (0 when the axis is outside the grid's footprint); see [`bins_of`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProfileLayout {
     pub nz: u32,
@@ -205,7 +205,7 @@ impl ProfileLayout {
         // The outermost centres are the grid's padding: a region stays strictly inside them.
         let reach = (-first(0)).min(last(0)).min(-first(1)).min(last(1));
         let nbins = if reach > 0.0 && delta > 0.0 {
-            ((reach / delta).floor() as u32).min(4 * grid.dims[0].max(grid.dims[1]))
+            ((reach / delta + 0.5).floor() as u32).min(4 * grid.dims[0].max(grid.dims[1]))
         } else {
             0
         };
@@ -223,13 +223,22 @@ impl ProfileLayout {
     }
 }
 
-/// The cylinder and box bins of a centre at (x, y): ⌊r/Δ⌋ and ⌊max(|x|, |y|)/Δ⌋, as u32 (huge
-/// values saturate). The evaluators compute exactly this.
+/// The cylinder and box bins of a centre at (x, y): ⌊r/Δ + ½⌋ and ⌊max(|x|, |y|)/Δ + ½⌋, as
+/// u32 (huge values saturate). The evaluators compute exactly this.
+///
+/// Bin edges sit at odd multiples of Δ/2 = h/4. Lattice coordinates symmetric about an axis are
+/// odd multiples of h/2, so no centre lies on an edge, where f32 and f64 rounding would put it
+/// in different bins.
 #[inline(always)]
 pub fn bins_of(x: f64, y: f64, inv_delta: f64) -> (u32, u32) {
     let r = (x * x + y * y).sqrt();
     let c = x.abs().max(y.abs());
-    ((r * inv_delta) as u32, (c * inv_delta) as u32)
+    ((r * inv_delta + 0.5) as u32, (c * inv_delta + 0.5) as u32)
+}
+
+/// The half-width (radius) of a region of `bins` bins: its centres are those with r < (b - ½)Δ.
+pub fn half_width(bins: u32, delta: f64) -> f64 {
+    (f64::from(bins) - 0.5).max(0.0) * delta
 }
 
 /// One shape's part of a [`Profile`].
@@ -574,9 +583,9 @@ fn layers_for(height: f64, h: f64) -> usize {
     }
 }
 
-/// Bins needed for a width (a region of b bins is 2bΔ wide).
+/// Bins needed for a width (a region of b bins is (2b - 1)Δ wide).
 fn bins_for(width: f64, delta: f64) -> u32 {
-    let n = (0.5 * width / delta * (1.0 - 1e-12)).ceil();
+    let n = ((0.5 * width / delta + 0.5) * (1.0 - 1e-12)).ceil();
     if n.is_finite() && n < 4e9 {
         (n as u32).max(1)
     } else {
@@ -592,7 +601,7 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
     let delta = layout.delta;
     let shape_region = |shape: Shape, s: &ShapeProfile, counts: &[u64]| -> Region {
         let bins = usable_bins(s, layout);
-        let width_of = |b: u32| 2.0 * f64::from(b) * delta;
+        let width_of = |b: u32| 2.0 * half_width(b, delta);
         let found = match spec.fix {
             None => largest_run(&bins).map(|r| (r, width_of(r.bins), r.layers as f64 * h)),
             Some(Fix::Height(height)) => {
@@ -615,7 +624,7 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
         let widest = widest_run(&bins, layers_for(req.height, h));
         let tallest = tallest_run(&bins, need_bins);
         let holds = widest.is_some_and(|r| r.bins >= need_bins);
-        let widest_width = widest.map_or(0.0, |r| 2.0 * f64::from(r.bins) * delta);
+        let widest_width = widest.map_or(0.0, |r| 2.0 * half_width(r.bins, delta));
         let tallest_height = tallest.map_or(0.0, |r| r.layers as f64 * h);
         let placed = match widest {
             Some(r) if holds => region_of(

@@ -297,8 +297,18 @@ fn compose(
     {
         let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
         root.fill(&WHITE)?;
-        let root = root.titled(&title(design, what), ("sans-serif", 20))?;
+        // The title shrinks to fit a narrow image (one panel) rather than being cut off.
+        let text = title(design, what);
+        let size = (f64::from(width) / (text.chars().count() as f64 * 0.56)).clamp(9.0, 20.0);
+        let root = root.titled(&text, ("sans-serif", size))?;
         let (grid_area, side) = root.split_horizontally(cols * panel_w);
+        // The panels keep their square plotting areas when the image is taller than they are
+        // (the colour bar and legend need the height): circles stay circles.
+        let grid_area = if grid_area.dim_in_pixel().1 > rows * panel_h {
+            grid_area.split_vertically(rows * panel_h).0
+        } else {
+            grid_area
+        };
         let cells = grid_area.split_evenly((rows as usize, cols as usize));
         let unit = &design.unit;
         for (cell, p) in cells.iter().zip(panels) {
@@ -441,12 +451,11 @@ pub fn render(
     }
     let region_note = |d: &Drawn| {
         format!(
-            "{} {} {} {:.4} {}",
+            "{} {} {} {}",
             d.label,
             d.shape.key(),
             d.shape.width_name(),
-            d.width,
-            design.unit
+            crate::regions::length_text(d.width, &design.unit)
         )
     };
 
@@ -495,10 +504,7 @@ pub fn render(
             grid.steps[2][2] = (d.z_hi - d.z_lo) / f64::from(layers - 1);
             (
                 Panel {
-                    caption: format!(
-                        "feasible at every z ∈ [{:.3}, {:.3}]: worst 1/κ",
-                        d.z_lo, d.z_hi
-                    ),
+                    caption: format!("all z in [{:.4}, {:.4}]: worst 1/κ", d.z_lo, d.z_hi),
                     rgb: backend.render(&m, &grid, Through::AllFeasible, ColorMode::Dexterity)?,
                     range,
                     outline: Some(d.footprint()),

@@ -277,3 +277,48 @@ fn font_and_input_errors_through_the_binary() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("16..=2048"));
 }
+
+/// Pixels of one exact colour in an image.
+fn count_colour(img: &image::RgbImage, c: [u8; 3]) -> usize {
+    img.pixels().filter(|p| p.0 == c).count()
+}
+
+/// The usable cylinder is outlined (black over white) on the slices that cut it and on the top
+/// view, and the build view shows fewer reachable (x, y) than the best-over-z view: only those
+/// feasible at every z of the region. The GPU's build view agrees with the CPU's.
+#[test]
+fn outlines_and_build_view() {
+    let design = preset("linear-delta").unwrap();
+    let plain = tempfile::tempdir().unwrap();
+    render(&Backend::Cpu, &design, &options(plain.path(), 160, 4, ColorMode::Dexterity)).unwrap();
+    let outlined = tempfile::tempdir().unwrap();
+    let mut o = options(outlined.path(), 160, 4, ColorMode::Dexterity);
+    o.outline = Outline::Cylinder;
+    render(&Backend::Cpu, &design, &o).unwrap();
+    for name in ["slices_z.png", "top.png"] {
+        let (p, q) = (load(&plain.path().join(name)), load(&outlined.path().join(name)));
+        // The outline adds black pixels inside the panels (the frame and text are there in both).
+        assert!(
+            count_colour(&q, [0, 0, 0]) > count_colour(&p, [0, 0, 0]) + 100,
+            "{name}: no outline drawn"
+        );
+    }
+    let build = tempfile::tempdir().unwrap();
+    let mut b = options(build.path(), 160, 1, ColorMode::Dexterity);
+    b.top = TopView::Build;
+    render(&Backend::Cpu, &design, &b).unwrap();
+    let grey = dexmap::colormap::NEUTRAL;
+    let (best, built) = (load(&plain.path().join("top.png")), load(&build.path().join("top.png")));
+    assert!(
+        count_colour(&built, grey) > count_colour(&best, grey) + 1000,
+        "the build view should leave more (x, y) unreachable"
+    );
+    if let Some(gpu) = gpu() {
+        let g = tempfile::tempdir().unwrap();
+        let mut bg = options(g.path(), 160, 1, ColorMode::Dexterity);
+        bg.top = TopView::Build;
+        render(&gpu, &design, &bg).unwrap();
+        let d = mean_abs_diff(&built, &load(&g.path().join("top.png")));
+        assert!(d < 0.5, "build view: GPU and CPU differ by {d}");
+    }
+}

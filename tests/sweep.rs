@@ -436,3 +436,55 @@ fn atomic_write_to_a_folder_fails_cleanly() {
     ));
     assert!(!stray.exists());
 }
+
+/// A requirement in a sweep: every row says whether the design holds it, the summary counts the
+/// rows that do and lists the most compact ones by the objective, the CSV and the summary agree,
+/// and `--refine` makes the most compact one smaller without losing the requirement.
+#[test]
+fn required_region_ranks_the_designs_that_hold_it() {
+    use dexmap::regions::{Objective, RegionSpec, Requirement};
+    let dir = tempfile::tempdir().unwrap();
+    let mut o = options(dir.path());
+    o.rows.regions = RegionSpec {
+        min_inv_cond: 0.1,
+        fix: None,
+        require: Some(Requirement::parse("cylinder=1,0.4", "").unwrap()),
+    };
+    o.rows.objective = Some(Objective::parse("a + 0.5*l").unwrap());
+    o.refine = true;
+    o.rows.weights = vec![1.0];
+    let r = sweep::run(&Backend::Cpu, &o).unwrap();
+    let req = r.summary.required.as_ref().expect("a requirement summary");
+    // From the CSV itself: which rows hold, and their objective.
+    let mut rdr = csv::Reader::from_path(dir.path().join(sweep::RESULTS)).unwrap();
+    let head = rdr.headers().unwrap().clone();
+    let at = |name: &str| head.iter().position(|h| h == name).unwrap();
+    let (holds, obj, a, l) = (at("req_holds"), at("objective"), at("a"), at("l"));
+    let mut holding: Vec<(f64, u64)> = Vec::new();
+    for rec in rdr.records() {
+        let rec = rec.unwrap();
+        let objective: f64 = rec[obj].parse().unwrap();
+        let (a, l): (f64, f64) = (rec[a].parse().unwrap(), rec[l].parse().unwrap());
+        assert!((objective - (a + 0.5 * l)).abs() < 1e-12);
+        if &rec[holds] == "true" {
+            holding.push((objective, rec[0].parse().unwrap()));
+        }
+    }
+    assert!(holding.len() >= 2 && holding.len() < 30, "{} hold", holding.len());
+    assert_eq!(req.holding, holding.len() as u64);
+    holding.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1)));
+    let ranked: Vec<u64> = req.ranking.iter().map(|c| c.index).collect();
+    let expected: Vec<u64> = holding.iter().take(ranked.len()).map(|x| x.1).collect();
+    assert_eq!(ranked, expected);
+    assert!(req.ranking.iter().all(|c| c.get("req_width_margin") >= 0.0 && c.get("req_height_margin") >= 0.0));
+    let refined = r.summary.refined_required.as_ref().expect("refined");
+    assert!(refined.refined_objective <= refined.grid_objective);
+    assert_eq!(refined.design.get("req_holds"), 1.0, "the refined design still holds it");
+    assert!(r.summary.table().contains("held by"));
+    // Resuming with another requirement is refused.
+    let mut o2 = options(dir.path());
+    o2.resume = true;
+    o2.rows = o.rows.clone();
+    o2.rows.regions.require = Some(Requirement::parse("box=1,0.4", "").unwrap());
+    assert!(matches!(sweep::run(&Backend::Cpu, &o2), Err(SweepError::Mismatch(_))));
+}
