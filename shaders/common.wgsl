@@ -14,7 +14,7 @@ const CONE_AXIS2: u32 = 5u;
 // Mirrors GpuLimb. Every vec4 uses xyz; w is padding.
 struct Limb {
     rail_offset: vec4<f32>,   // a_i - b_i
-    rail_dir: vec4<f32>,      // d_i0
+    rail_dir: vec4<f32>,      // xyz: d_i0; w: σ_i, the IK branch of the home pose (±1)
     cone_normal1: vec4<f32>,  // n_i1
     cone_normal2: vec4<f32>,  // n_i2
 }
@@ -49,7 +49,8 @@ struct LimbPose {
     reached: bool,
 }
 
-// IK of one limb: the negative root of d² - 2d(d_i0·L_i) + L_i·L_i - l² = 0.
+// IK of one limb: the root d = d_i0·L_i - σ_i sqrt(disc) of d² - 2d(d_i0·L_i) + L_i·L_i - l² = 0 on
+// the limb's working branch σ_i (see inverse_kinematics in src/kinematics.rs).
 fn inverse_kinematics(des: Design, limb: Limb, p: vec3<f32>) -> LimbPose {
     let leg = p - limb.rail_offset.xyz;
     let along = dot(limb.rail_dir.xyz, leg);
@@ -57,7 +58,7 @@ fn inverse_kinematics(des: Design, limb: Limb, p: vec3<f32>) -> LimbPose {
     if (!(disc >= 0.0)) {
         return LimbPose(0.0, vec3<f32>(0.0), false);
     }
-    let d = along - sqrt(disc);
+    let d = along - limb.rail_dir.w * sqrt(disc);
     return LimbPose(d, (leg - d * limb.rail_dir.xyz) * des.inv_link, true);
 }
 

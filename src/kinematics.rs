@@ -68,6 +68,9 @@ pub struct Limb {
     pub rail_offset: Vec3,
     /// d_i0: unit vector along the rail, pointing down/inward.
     pub rail_dir: Vec3,
+    /// σ_i = ±1, the IK root the home pose lies on (MODEL.md §2): d_i = d_i0·L_i − σ_i √disc.
+    /// It is sign(h_i·d_i0), +1 where that is 0; +1 for every design of the paper's grid.
+    pub branch: f64,
     /// t_i: the tangential unit vector of the limb.
     pub tangent: Vec3,
     /// h_i: unit link direction at the home pose.
@@ -111,6 +114,7 @@ impl Mechanism {
         let mut limbs = [Limb {
             rail_offset: Vec3::zeros(),
             rail_dir: Vec3::zeros(),
+            branch: 1.0,
             tangent: Vec3::zeros(),
             home_dir: Vec3::zeros(),
             cone_normal1: Vec3::zeros(),
@@ -154,6 +158,9 @@ impl Mechanism {
             limb.home_dir = h;
             limb.cone_normal1 = n1;
             limb.cone_normal2 = n1.cross(&h);
+            // At home d_i = 0 and disc = (d_i0·L_i)², so the home pose is on the root with
+            // σ_i = sign(d_i0·L_i) = sign(h_i·d_i0): the branch the mechanism is assembled on.
+            limb.branch = if h.dot(&limb.rail_dir) < 0.0 { -1.0 } else { 1.0 };
         }
         Mechanism {
             limbs,
@@ -166,15 +173,16 @@ impl Mechanism {
     }
 }
 
-/// IK of one limb (MODEL.md §2): the negative root of d² - 2d(d_i0·L_i) + L_i·L_i - l² = 0, or None
-/// when the discriminant is negative.
+/// IK of one limb (MODEL.md §2): the root d = d_i0·L_i − σ_i √disc of
+/// d² - 2d(d_i0·L_i) + L_i·L_i - l² = 0 on the limb's working branch σ_i (the negative root for the
+/// paper's designs), or None when the discriminant is negative.
 pub fn inverse_kinematics(m: &Mechanism, limb: &Limb, p: &Vec3) -> Option<LimbPose> {
     let (leg, along, disc) = leg_terms(m, limb, p);
     // A NaN (a point so far out that |L|² overflows) is refused too.
     if disc.is_nan() || disc < 0.0 {
         return None;
     }
-    let d = along - disc.sqrt();
+    let d = along - limb.branch * disc.sqrt();
     Some(LimbPose {
         d,
         link_dir: (leg - d * limb.rail_dir) * m.inv_link,
@@ -415,7 +423,7 @@ pub fn limb_check(
     if disc.is_nan() || disc < 0.0 {
         return Err(FailReason::NoIk);
     }
-    let d = along - root;
+    let d = along - limb.branch * root;
     if d < -m.half_stroke {
         return Err(FailReason::StrokeLow);
     }

@@ -2,7 +2,8 @@
 //!
 //! The box is provable, not sampled: every feasible p satisfies p = e_i(d_i) + l·l_i0 for each limb,
 //! with d_i within the stroke and l_i0 inside the limb's cone set U_i = {u : |u|=1, |u·n_i1| ≤ sin η,
-//! |u·n_i2| ≤ sin η, u·d_i0 ≥ 0} (the last from the negative IK root: l_i0·d_i0 = sqrt(disc)/l).
+//! |u·n_i2| ≤ sin η, σ_i u·d_i0 ≥ 0} (the last from the IK root on branch σ_i:
+//! l_i0·d_i0 = σ_i sqrt(disc)/l).
 //! So p_k ≤ max_d e_i(d)_k + l·max_{u∈U_i} u_k for every limb i and axis k; the box is the
 //! intersection of the three limbs' boxes. For η ≤ 45° the support function of U_i is exact (see
 //! [`cone_support`]), so the box is tight up to how the three limbs' sets intersect; above 45° the
@@ -74,9 +75,9 @@ pub fn workspace_box(m: &Mechanism) -> Option<Aabb> {
         max: [f64::INFINITY; 3],
     };
     for limb in &m.limbs {
-        // The −h half of the cone set is reachable only if some u in it has u·d_i0 ≥ 0, that is
-        // if the +h half has a u with u·(−d_i0) ≥ 0.
-        let mirror = cone_support(limb, m.sin_cone, &-limb.rail_dir) >= 0.0;
+        // The −h half of the cone set is reachable only if some u in it has σ u·d_i0 ≥ 0, that
+        // is if the +h half has a u with u·(−σ d_i0) ≥ 0.
+        let mirror = cone_support(limb, m.sin_cone, &(-limb.branch * limb.rail_dir)) >= 0.0;
         for k in 0..3 {
             let mut axis = Vec3::zeros();
             axis[k] = 1.0;

@@ -524,3 +524,68 @@ fn inverse_condition_near_singular_rows() {
         max_relative = 1e-9
     );
 }
+
+/// Any design the validation accepts: α and θ over their whole ranges, b from 0 to above a.
+fn any_accepted_design() -> impl Strategy<Value = Design> {
+    (
+        0.5f64..4.0,
+        0.0f64..5.0,
+        0.5f64..5.0,
+        -180.0f64..180.0,
+        -180.0f64..180.0,
+        0.5f64..5.0,
+        5.0f64..60.0,
+    )
+        .prop_map(|(a, b, l, alpha, theta, stroke, cone)| {
+            Design::from_ratios("any", a, b, l, alpha, theta, stroke, cone).unwrap()
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 512, max_global_rejects: 100_000, ..ProptestConfig::default() })]
+
+    /// MODEL.md §2's root: for every accepted design that can be assembled, the IK at the home
+    /// pose gives d = 0 on every limb (the home pose lies on each limb's branch), the home pose is
+    /// feasible, and points near it round-trip through FK(IK(p)) = p.
+    #[test]
+    fn home_pose_lies_on_the_ik_branch_over_the_accepted_range(
+        design in any_accepted_design(),
+        offset in (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0),
+    ) {
+        let m = Mechanism::new(&design);
+        prop_assume!(m.home.is_some());
+        let home = m.home.unwrap();
+        // Skip designs whose links lie (nearly) in the base plane at home: FK degenerates there.
+        prop_assume!(home.z < -1e-3 * design.l);
+        let tol = 1e-9 * scale(&design);
+        let at_home = ik_all(&m, &home).expect("the home pose is reachable");
+        for q in &at_home {
+            prop_assert!(q.d.abs() <= tol, "IK at home gives d = {} for {design}", q.d);
+        }
+        prop_assert!(evaluate_point(&m, &home).is_ok(), "home pose infeasible for {design}");
+        // A point near home: FK of its IK has it among the solutions.
+        let p = home + 1e-3 * design.l * Vec3::new(offset.0, offset.1, offset.2);
+        let poses = ik_all(&m, &p);
+        prop_assume!(poses.is_some());
+        let d = poses.unwrap().map(|q| q.d);
+        if let ForwardSolutions::Points(sols) = forward_kinematics(&m, d) {
+            let nearest = sols.iter().map(|s| (s - p).norm()).fold(f64::INFINITY, f64::min);
+            prop_assert!(nearest <= 1e-6 * scale(&design), "{design}: p {p:?} not in FK {sols:?}");
+        } else {
+            prop_assert!(false, "{design}: FK of IK near home has no isolated solution");
+        }
+    }
+}
+
+/// Designs off the negative root (b > a; α beyond 90° or below 0°) have a workspace now: the
+/// cases that reported V = 0 with `assembled: true` before MODEL.md §2 named the branch.
+#[test]
+fn designs_off_the_negative_root_have_a_workspace() {
+    use dexmap::backend::Backend;
+    use dexmap::regions::RegionSpec;
+    for (a, b, l, alpha) in [(2.0, 3.0, 4.0, 60.0), (3.0, 2.0, 4.0, -20.0), (3.0, 2.0, 4.0, 170.0), (1.0, 4.0, 5.0, 45.0)] {
+        let d = Design::from_ratios("off", a, b, l, alpha, 0.0, 2.0, 20.0).unwrap();
+        let m = &dexmap::evaluate::evaluate(&Backend::Cpu, std::slice::from_ref(&d), 96, &[0.5], &RegionSpec::default()).unwrap()[0];
+        assert!(m.assembled && m.volume > 0.0, "{d}: V = {}", m.volume);
+    }
+}

@@ -114,7 +114,12 @@ impl GpuLimb {
     fn new(limb: &Limb) -> Self {
         GpuLimb {
             rail_offset: vec4(&limb.rail_offset),
-            rail_dir: vec4(&limb.rail_dir),
+            // w carries the IK branch σ_i.
+            rail_dir: {
+                let mut v = vec4(&limb.rail_dir);
+                v[3] = limb.branch as f32;
+                v
+            },
             cone_normal1: vec4(&limb.cone_normal1),
             cone_normal2: vec4(&limb.cone_normal2),
         }

@@ -298,7 +298,7 @@ impl Summary {
     pub fn table(&self) -> String {
         let mut s = format!(
             "{:>5}  {:>6} {:>6} {:>6} {:>6} {:>6}  {:>9} {:>8} {:>8} {:>8}  {:>10} {:>10}  {}\n",
-            "w_d", "a/Δd", "b/Δd", "l/Δd", "α°", "θ°", "V/Δd³", "GDI", "SUR", "mixed", "cyl V", "box V",
+            "w_d", "a/Δd", "b/Δd", "l/Δd", "α°", "θ°", "V/Δd³", "GDI", "SUR", "mixed", "cylV/Δd³", "boxV/Δd³",
             "design"
         );
         let mut row = |label: String, mixed: Option<f64>, c: &Candidate| {
@@ -314,8 +314,8 @@ impl Summary {
                 c.gdi(),
                 c.sur(),
                 mixed.map_or("-".to_string(), |m| format!("{m:.5}")),
-                c.get("cyl_volume"),
-                c.get("box_volume"),
+                c.get("cyl_volume") / c.get("stroke").powi(3),
+                c.get("box_volume") / c.get("stroke").powi(3),
                 c.index
             ));
         };
