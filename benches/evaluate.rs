@@ -8,11 +8,11 @@
 //! `.ci/gpu-check` are the ways to time a real card.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use dexmap::regions::RegionSpec;
 use dexmap::backend::Backend;
 use dexmap::design::{preset, Design};
 use dexmap::evaluate::evaluate;
 use dexmap::gpu::GpuEvaluator;
+use dexmap::regions::RegionSpec;
 use std::time::Duration;
 
 fn total_voxels(backend: &Backend, designs: &[Design], res: u32) -> u64 {
@@ -90,9 +90,7 @@ fn bench(c: &mut Criterion) {
     group.throughput(Throughput::Elements(designs.len() as u64));
     for (name, backend) in &backends {
         group.bench_function(*name, |b| {
-            b.iter(|| {
-                dexmap::sweep::evaluate_batch(backend, &designs, 64, &rows, true).unwrap()
-            })
+            b.iter(|| dexmap::sweep::evaluate_batch(backend, &designs, 64, &rows, true).unwrap())
         });
     }
     group.finish();

@@ -51,11 +51,12 @@ const VOXELS_PER_THREAD: u32 = 8u;
 @group(0) @binding(4) var<storage, read_write> profile: array<atomic<u32>>;
 
 const SUM_SCALE: f32 = 1048576.0;   // regions::GPU_SUM_SCALE
-// Layers a workgroup keeps its nearest bad bins for in workgroup memory (more go straight to
-// the profile). WGSL zero-initialises workgroup memory, which is "none" in this encoding.
-const BAD_SLOTS: u32 = 64u;
-var<workgroup> wg_bad_cyl: array<atomic<u32>, 64>;
-var<workgroup> wg_bad_box: array<atomic<u32>, 64>;
+// A workgroup's nearest bad voxel in its first two layers (the only ones it touches when a layer
+// holds at least 2048 voxels), as r² and max(|x|, |y|), reduced in the same tree as the sums.
+// Bad voxels of later layers (small grids) go straight to the profile.
+const FAR: f32 = 3.0e38;
+var<workgroup> wg_bad_r2: array<vec2<f32>, 256>;
+var<workgroup> wg_bad_c: array<vec2<f32>, 256>;
 
 var<workgroup> wg_feasible: array<u32, 256>;
 var<workgroup> wg_boundary: array<u32, 256>;
@@ -89,17 +90,10 @@ fn profile_good(des: Design, k: u32, p: vec3<f32>, inv_cond: f32) {
     }
 }
 
-// A thread's nearest bad bins of one layer, to its workgroup's slot or, past the slots, to the
-// profile itself.
-fn flush_bad(des: Design, first_layer: u32, k: u32, cyl: u32, cuboid: u32) {
-    let slot = k - first_layer;
-    if (slot < BAD_SLOTS) {
-        atomicMax(&wg_bad_cyl[slot], ~cyl);
-        atomicMax(&wg_bad_box[slot], ~cuboid);
-    } else {
-        atomicMax(&profile[des.profile.x + k], ~cyl);
-        atomicMax(&profile[des.profile.x + des.dims.z + k], ~cuboid);
-    }
+// The bins of a bad voxel (as in bins_of) into layer k's nearest bad bins of the profile.
+fn bad_to_profile(des: Design, k: u32, r2: f32, c: f32) {
+    atomicMax(&profile[des.profile.x + k], ~u32(sqrt(r2) * des.region.y + 0.5));
+    atomicMax(&profile[des.profile.x + des.dims.z + k], ~u32(c * des.region.y + 0.5));
 }
 
 fn on_boundary(i: u32, j: u32, k: u32, dims: vec4<u32>) -> bool {
@@ -138,12 +132,12 @@ fn reduce(
     var sum = 0.0;
     var max_z = 0.0;
     var fails = array<u32, 5>(0u, 0u, 0u, 0u, 0u);
-    // The first layer this workgroup touches, and this thread's nearest bad bins in the layer it
-    // is in (a thread's voxels go up in z, so each layer is flushed once).
+    // The first layer this workgroup touches, and this thread's nearest bad voxel in it and the
+    // next, kept as r² and max(|x|, |y|), which order like their bins: a bad voxel costs no
+    // square root and no branch.
     let first_layer = (wg_in_design * (WORKGROUP_SIZE * VOXELS_PER_THREAD)) / nxy;
-    var bad_layer = 0xffffffffu;
-    var bad_cyl = 0xffffffffu;
-    var bad_box = 0xffffffffu;
+    var bad_r2 = vec2<f32>(FAR, FAR);
+    var bad_c = vec2<f32>(FAR, FAR);
     for (var r = 0u; r < VOXELS_PER_THREAD; r++) {
         let v = wg_in_design * (WORKGROUP_SIZE * VOXELS_PER_THREAD) + r * WORKGROUP_SIZE + t;
         if (in_range && v < total) {
@@ -167,42 +161,26 @@ fn reduce(
             if (good) {
                 profile_good(des, k, p, res.inv_cond);
             } else {
-                let b = bins_of(p, des.region.y);
-                if (k != bad_layer) {
-                    if (bad_layer != 0xffffffffu) {
-                        flush_bad(des, first_layer, bad_layer, bad_cyl, bad_box);
-                    }
-                    bad_layer = k;
-                    bad_cyl = b.x;
-                    bad_box = b.y;
-                } else {
-                    bad_cyl = min(bad_cyl, b.x);
-                    bad_box = min(bad_box, b.y);
+                let r2 = p.x * p.x + p.y * p.y;
+                let c = max(abs(p.x), abs(p.y));
+                let slot = k - first_layer;
+                let here = vec2<bool>(slot == 0u, slot == 1u);
+                bad_r2 = select(bad_r2, min(bad_r2, vec2<f32>(r2)), here);
+                bad_c = select(bad_c, min(bad_c, vec2<f32>(c)), here);
+                if (slot > 1u) {
+                    bad_to_profile(des, k, r2, c);
                 }
             }
         }
-    }
-    if (bad_layer != 0xffffffffu) {
-        flush_bad(des, first_layer, bad_layer, bad_cyl, bad_box);
     }
     wg_feasible[t] = feasible;
     wg_boundary[t] = boundary;
     wg_sum[t] = sum;
     wg_max_z[t] = max_z;
     wg_fails[t] = fails;
+    wg_bad_r2[t] = bad_r2;
+    wg_bad_c[t] = bad_c;
     workgroupBarrier();
-
-    // The workgroup's nearest bad bins, one global atomic per layer and shape.
-    if (t < BAD_SLOTS && first_layer + t < des.dims.z) {
-        let cyl = atomicLoad(&wg_bad_cyl[t]);
-        let cuboid = atomicLoad(&wg_bad_box[t]);
-        if (cyl != 0u) {
-            atomicMax(&profile[des.profile.x + first_layer + t], cyl);
-        }
-        if (cuboid != 0u) {
-            atomicMax(&profile[des.profile.x + des.dims.z + first_layer + t], cuboid);
-        }
-    }
 
     // A fixed tree, so that the result is the same on every run.
     for (var stride = WORKGROUP_SIZE / 2u; stride > 0u; stride = stride / 2u) {
@@ -211,6 +189,8 @@ fn reduce(
             wg_boundary[t] += wg_boundary[t + stride];
             wg_sum[t] += wg_sum[t + stride];
             wg_max_z[t] = max(wg_max_z[t], wg_max_z[t + stride]);
+            wg_bad_r2[t] = min(wg_bad_r2[t], wg_bad_r2[t + stride]);
+            wg_bad_c[t] = min(wg_bad_c[t], wg_bad_c[t + stride]);
             for (var f = 0u; f < 5u; f++) {
                 wg_fails[t][f] += wg_fails[t + stride][f];
             }
@@ -218,6 +198,13 @@ fn reduce(
         workgroupBarrier();
     }
     if (t == 0u && in_range) {
+        // The workgroup's nearest bad voxels of its first two layers, one atomic per layer and
+        // shape.
+        for (var q = 0u; q < 2u; q++) {
+            if (wg_bad_r2[0][q] < FAR && first_layer + q < des.dims.z) {
+                bad_to_profile(des, first_layer + q, wg_bad_r2[0][q], wg_bad_c[0][q]);
+            }
+        }
         partials[w] = Partial(wg_feasible[0], wg_boundary[0], wg_sum[0], wg_max_z[0], wg_fails[0], 0u);
     }
 }

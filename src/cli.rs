@@ -2,10 +2,6 @@
 
 use crate::backend::{Backend, BackendChoice};
 use crate::design::{Design, DesignError, DesignInput, FileRegions, Located, DEFAULT_PRESET};
-use crate::regions::{
-    check_length, check_min_inv_cond, region_text, Fix, Objective, RegionError, RegionSpec,
-    Requirement, Shape,
-};
 use crate::evaluate::evaluate;
 use crate::gpu::adapter;
 use crate::kinematics::{
@@ -13,6 +9,10 @@ use crate::kinematics::{
     ForwardSolutions, Mechanism, Vec3,
 };
 use crate::metrics::{Metrics, DEFAULT_WEIGHTS};
+use crate::regions::{
+    check_length, check_min_inv_cond, region_text, Fix, Objective, RegionError, RegionSpec,
+    Requirement, Shape,
+};
 use crate::workspace::RESOLUTION_RANGE;
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
@@ -652,9 +652,15 @@ fn eval(args: EvalArgs) -> Result<()> {
     let spec = args.regions.spec(&file_regions)?;
     let backend = Backend::select(args.backend)?;
     let weights = crate::metrics::unique_weights(&args.wd);
-    let metrics = evaluate(&backend, std::slice::from_ref(&design), args.res, &weights, &spec)?
-        .pop()
-        .expect("one design in, one metrics out");
+    let metrics = evaluate(
+        &backend,
+        std::slice::from_ref(&design),
+        args.res,
+        &weights,
+        &spec,
+    )?
+    .pop()
+    .expect("one design in, one metrics out");
     if args.json {
         println!("{}", serde_json::to_string_pretty(&metrics)?);
     } else {

@@ -21,8 +21,8 @@ const CHUNK: usize = 16;
 /// cores busy: along a row, the first limb's IK (with its square root) is computed for 16
 /// voxels in a branch-free loop the compiler vectorises, and 1/κ of the feasible voxels is
 /// taken in runs rather than between the branchy limb tests. Each z layer is one task, so the
-/// layer's profile is private to it; a row's bad voxels only matter through the one nearest to
-/// x = 0, so they cost one `min` each. Slab partials are collected in z order and added in that
+/// layer's profile is private to it; a row's infeasible voxels only matter through the two
+/// nearest to x = 0, found after the row from the feasible ones, so they cost nothing each. Slab partials are collected in z order and added in that
 /// order, so the result is the same on every run and thread count.
 pub fn reduce(m: &Mechanism, grid: &VoxelGrid, min_inv_cond: f64) -> (Sums, Profile) {
     reduce_with::<true>(m, grid, min_inv_cond)
@@ -50,11 +50,11 @@ fn reduce_with<const PROFILE: bool>(
             let mut s = Sums::default();
             let mut layer = LayerProfile::new(if PROFILE { &layout } else { &empty });
             let mut pending: Vec<[Vec3; 3]> = Vec::with_capacity(nx as usize);
-            let mut pending_x: Vec<f64> = Vec::with_capacity(nx as usize);
+            // Indices along the row of the feasible voxels, and their 1/κ.
+            let mut pending_i: Vec<u32> = Vec::with_capacity(nx as usize);
+            let mut pending_v: Vec<f64> = Vec::with_capacity(nx as usize);
             for j in 0..ny {
                 let row = grid.centre(0, j, k);
-                // |x| of the row's bad voxel nearest to the axis.
-                let mut bad_abs_x = f64::INFINITY;
                 for start in (0..nx).step_by(CHUNK) {
                     let n = CHUNK.min((nx - start) as usize);
                     let mut terms = [(Vec3::zeros(), 0.0, 0.0, 0.0); CHUNK];
@@ -76,15 +76,10 @@ fn reduce_with<const PROFILE: bool>(
                                 }
                                 pending.push(dirs);
                                 if PROFILE {
-                                    pending_x.push(p.x);
+                                    pending_i.push(i);
                                 }
                             }
-                            Err(reason) => {
-                                s.fail_counts[reason.index()] += 1;
-                                if PROFILE {
-                                    bad_abs_x = bad_abs_x.min(p.x.abs());
-                                }
-                            }
+                            Err(reason) => s.fail_counts[reason.index()] += 1,
                         }
                     }
                 }
@@ -92,23 +87,18 @@ fn reduce_with<const PROFILE: bool>(
                 for dirs in pending.iter_mut() {
                     *dirs = scaled_jacobian_rows(m, dirs);
                 }
-                let mut xs = pending_x.iter();
                 inverse_condition_many(&pending, |v| {
                     s.sum_inv_cond += v;
                     if PROFILE {
-                        let x = *xs.next().expect("one x per feasible voxel");
-                        if v >= min_inv_cond {
-                            layer.good(x, row.y, v);
-                        } else {
-                            bad_abs_x = bad_abs_x.min(x.abs());
-                        }
+                        pending_v.push(v);
                     }
                 });
-                if PROFILE && bad_abs_x.is_finite() {
-                    layer.bad(bad_abs_x, row.y);
+                if PROFILE {
+                    layer.row(row.y, (row.x, h, nx), &pending_i, &pending_v, min_inv_cond);
                 }
                 pending.clear();
-                pending_x.clear();
+                pending_i.clear();
+                pending_v.clear();
             }
             (s, layer)
         })
@@ -119,7 +109,10 @@ fn reduce_with<const PROFILE: bool>(
         sums.merge(&s);
         layers.push(layer);
     }
-    (sums, LayerProfile::stack(layout, layers))
+    (
+        sums,
+        LayerProfile::stack(if PROFILE { layout } else { empty }, layers),
+    )
 }
 
 /// Per-point results of field mode: 1/κ (0 where infeasible) and the fail code (0 = feasible,

@@ -69,7 +69,7 @@ pub struct Limb {
     /// d_i0: unit vector along the rail, pointing down/inward.
     pub rail_dir: Vec3,
     /// σ_i = ±1, the IK root the home pose lies on (MODEL.md §2): d_i = d_i0·L_i − σ_i √disc.
-    /// It is sign(h_i·d_i0), +1 where that is 0; +1 for every design of the paper's grid.
+    /// It is sign(h_i·d_i0), +1 where that is 0: +1 for the paper's grid but where l = a − b at α > 90°.
     pub branch: f64,
     /// t_i: the tangential unit vector of the limb.
     pub tangent: Vec3,
@@ -160,7 +160,11 @@ impl Mechanism {
             limb.cone_normal2 = n1.cross(&h);
             // At home d_i = 0 and disc = (d_i0·L_i)², so the home pose is on the root with
             // σ_i = sign(d_i0·L_i) = sign(h_i·d_i0): the branch the mechanism is assembled on.
-            limb.branch = if h.dot(&limb.rail_dir) < 0.0 { -1.0 } else { 1.0 };
+            limb.branch = if h.dot(&limb.rail_dir) < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
         }
         Mechanism {
             limbs,

@@ -250,8 +250,16 @@ fn region_columns(prefix: &str, width: &str, pick: fn(&Regions) -> Region) -> Ve
         col(&format!("{prefix}_z_lo"), Unit::Length, num(|r| r.z_lo)),
         col(&format!("{prefix}_z_hi"), Unit::Length, num(|r| r.z_hi)),
         col(&format!("{prefix}_volume"), Unit::Volume, num(|r| r.volume)),
-        col(&format!("{prefix}_mean_inv_cond"), Unit::Number, num(|r| r.mean_inv_cond)),
-        col(&format!("{prefix}_min_inv_cond"), Unit::Number, num(|r| r.min_inv_cond)),
+        col(
+            &format!("{prefix}_mean_inv_cond"),
+            Unit::Number,
+            num(|r| r.mean_inv_cond),
+        ),
+        col(
+            &format!("{prefix}_min_inv_cond"),
+            Unit::Number,
+            num(|r| r.min_inv_cond),
+        ),
     ]
 }
 
@@ -274,7 +282,11 @@ pub fn columns(weights: &[f64], spec: &RegionSpec, objective: Option<&Objective>
         col("cone_deg", Unit::Angle, num(|m| m.design.cone_deg)),
         col("assembled", Unit::Flag, |m| Cell::Flag(m.assembled)),
         col("volume", Unit::Volume, num(|m| m.volume)),
-        col("volume_per_stroke3", Unit::Number, num(|m| m.volume_per_stroke3)),
+        col(
+            "volume_per_stroke3",
+            Unit::Number,
+            num(|m| m.volume_per_stroke3),
+        ),
         col("gdi", Unit::Number, num(|m| m.gdi)),
         col("sur", Unit::Number, num(|m| m.sur)),
         col("robot_size", Unit::Volume, num(|m| m.robot_size)),
@@ -294,21 +306,35 @@ pub fn columns(weights: &[f64], spec: &RegionSpec, objective: Option<&Objective>
     for (end, pick) in [("min", 0), ("max", 1)] {
         for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
             c.push(col(&format!("bbox_{end}_{axis}"), Unit::Length, move |m| {
-                Cell::Num(if pick == 0 { m.bbox_min[k] } else { m.bbox_max[k] })
+                Cell::Num(if pick == 0 {
+                    m.bbox_min[k]
+                } else {
+                    m.bbox_max[k]
+                })
             }));
         }
     }
-    c.push(col("resolution", Unit::Count, |m| Cell::Int(u64::from(m.resolution))));
+    c.push(col("resolution", Unit::Count, |m| {
+        Cell::Int(u64::from(m.resolution))
+    }));
     for (k, axis) in ["nx", "ny", "nz"].into_iter().enumerate() {
-        c.push(col(axis, Unit::Count, move |m| Cell::Int(u64::from(m.dims[k]))));
+        c.push(col(axis, Unit::Count, move |m| {
+            Cell::Int(u64::from(m.dims[k]))
+        }));
     }
-    c.push(col("box_growths", Unit::Count, |m| Cell::Int(u64::from(m.box_growths))));
+    c.push(col("box_growths", Unit::Count, |m| {
+        Cell::Int(u64::from(m.box_growths))
+    }));
     for r in FailReason::ALL {
         c.push(col(&format!("fail_{}", r.key()), Unit::Count, move |m| {
             Cell::Int(m.fail_counts[r.key()])
         }));
     }
-    c.push(col("min_inv_cond", Unit::Number, num(|m| m.regions.min_inv_cond)));
+    c.push(col(
+        "min_inv_cond",
+        Unit::Number,
+        num(|m| m.regions.min_inv_cond),
+    ));
     c.extend(region_columns("cyl", "diameter", |r| r.cylinder));
     c.extend(region_columns("box", "width", |r| r.cuboid));
     if let Some(req) = spec.require {
@@ -328,8 +354,16 @@ pub fn columns(weights: &[f64], spec: &RegionSpec, objective: Option<&Objective>
         };
         c.push(col("req_z_lo", Unit::Length, placed(|r| r.z_lo)));
         c.push(col("req_z_hi", Unit::Length, placed(|r| r.z_hi)));
-        c.push(col("req_mean_inv_cond", Unit::Number, placed(|r| r.mean_inv_cond)));
-        c.push(col("req_min_inv_cond", Unit::Number, placed(|r| r.min_inv_cond)));
+        c.push(col(
+            "req_mean_inv_cond",
+            Unit::Number,
+            placed(|r| r.mean_inv_cond),
+        ));
+        c.push(col(
+            "req_min_inv_cond",
+            Unit::Number,
+            placed(|r| r.min_inv_cond),
+        ));
     }
     if let Some(obj) = objective {
         let obj = obj.clone();

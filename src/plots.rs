@@ -113,10 +113,9 @@ fn gdi_vs_sur(results: &Path, summary: &Summary, path: &Path) -> PlotResult<()> 
         chart.draw_series(front.iter().map(|p| Circle::new(*p, 4, RED.filled())))?;
         chart
             .draw_series(
-                summary
-                    .optima
-                    .iter()
-                    .map(|o| TriangleMarker::new((o.design.sur(), o.design.gdi()), 9, BLUE.filled())),
+                summary.optima.iter().map(|o| {
+                    TriangleMarker::new((o.design.sur(), o.design.gdi()), 9, BLUE.filled())
+                }),
             )?
             .label("best for w_d (label: w_d)")
             .legend(|(x, y)| TriangleMarker::new((x + 10, y), 7, BLUE.filled()));
@@ -126,7 +125,9 @@ fn gdi_vs_sur(results: &Path, summary: &Summary, path: &Path) -> PlotResult<()> 
             let key = crate::metrics::weight_key(o.wd);
             match labelled.iter_mut().find(|l| l.0 == o.design.index) {
                 Some(l) => l.1.push(key),
-                None => labelled.push((o.design.index, vec![key], (o.design.sur(), o.design.gdi()))),
+                None => {
+                    labelled.push((o.design.index, vec![key], (o.design.sur(), o.design.gdi())))
+                }
             }
         }
         // Labels in the right third of the plot end at their point instead of starting there, so

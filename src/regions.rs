@@ -120,7 +120,9 @@ impl Requirement {
             let x: f64 = p
                 .parse()
                 .map_err(|_| err(format!("{name} '{p}' is not a number")))?;
-            if !(x.is_finite() && (crate::design::MIN_LENGTH..=crate::design::MAX_LENGTH).contains(&x)) {
+            if !(x.is_finite()
+                && (crate::design::MIN_LENGTH..=crate::design::MAX_LENGTH).contains(&x))
+            {
                 return Err(err(format!("{name} {p} is out of range")));
             }
             *slot = x;
@@ -298,8 +300,9 @@ impl Profile {
     }
 }
 
-/// The CPU's per-layer accumulator: one z layer's part of a [`Profile`]. `cpu::reduce` feeds it
-/// voxel by voxel (bad ones through the nearest |x| of each row).
+/// The CPU's per-layer accumulator: one z layer's part of a [`Profile`]. `cpu::reduce` hands it
+/// each row's feasible voxels and 1/κ ([`LayerProfile::row`]); the nearest bad bins come from
+/// the gaps between them.
 #[derive(Debug, Clone)]
 pub struct LayerProfile {
     pub nbins: u32,
@@ -327,10 +330,83 @@ impl LayerProfile {
         }
     }
 
-    /// A good centre at (x, y) with 1/κ = v.
+    /// A good centre at (x, y) with 1/κ = v, binned at once.
     #[inline(always)]
     pub fn good(&mut self, x: f64, y: f64, v: f64) {
         let (rb, cb) = bins_of(x, y, self.inv_delta);
+        self.add(rb, cb, v);
+    }
+
+    /// One row of the grid at y, whose voxel i has its centre at x0 + i·h (i < nx): the indices
+    /// of its feasible voxels in increasing order and their 1/κ (good when ≥ `min_inv_cond`).
+    /// Of the infeasible voxels only the nearest on each side of x = 0 matter; they are found
+    /// from the gaps in the feasible indices. The bins are computed for the whole row first, in
+    /// a loop the compiler vectorises, then added.
+    pub fn row(
+        &mut self,
+        y: f64,
+        (x0, h, nx): (f64, f64, u32),
+        feasible: &[u32],
+        values: &[f64],
+        min_inv_cond: f64,
+    ) {
+        let x_of = |i: u32| x0 + f64::from(i) * h;
+        let mut bad = f64::INFINITY;
+        // The voxel index where x = 0 (fractional); the nearest infeasible voxel at or left of
+        // it, and at or right of it.
+        let axis = -x0 / h;
+        let left = axis.floor().min(f64::from(nx) - 1.0);
+        if left >= 0.0 {
+            let mut j = left as u32;
+            let mut pos = feasible.partition_point(|&v| v <= j);
+            loop {
+                if pos > 0 && feasible[pos - 1] == j {
+                    pos -= 1;
+                    if j == 0 {
+                        break;
+                    }
+                    j -= 1;
+                } else {
+                    bad = bad.min(x_of(j).abs());
+                    break;
+                }
+            }
+        }
+        let right = axis.ceil().max(0.0);
+        if right < f64::from(nx) {
+            let mut j = right as u32;
+            let mut pos = feasible.partition_point(|&v| v < j);
+            while j < nx {
+                if pos < feasible.len() && feasible[pos] == j {
+                    pos += 1;
+                    j += 1;
+                } else {
+                    bad = bad.min(x_of(j).abs());
+                    break;
+                }
+            }
+        }
+        const CHUNK: usize = 16;
+        for (ic, vc) in feasible.chunks(CHUNK).zip(values.chunks(CHUNK)) {
+            let mut bins = [(0u32, 0u32); CHUNK];
+            for (b, &i) in bins.iter_mut().zip(ic) {
+                *b = bins_of(x_of(i), y, self.inv_delta);
+            }
+            for ((&(rb, cb), &i), &v) in bins.iter().zip(ic).zip(vc) {
+                if v >= min_inv_cond {
+                    self.add(rb, cb, v);
+                } else {
+                    bad = bad.min(x_of(i).abs());
+                }
+            }
+        }
+        if bad.is_finite() {
+            self.bad(bad, y);
+        }
+    }
+
+    #[inline(always)]
+    fn add(&mut self, rb: u32, cb: u32, v: f64) {
         if rb < self.nbins {
             self.cyl_sum[rb as usize] += v;
             let m = &mut self.cyl_min[rb as usize];
@@ -460,7 +536,14 @@ fn largest_run(bins: &[u32]) -> Option<Run> {
             let layers = k1 - k0 + 1;
             let v = u64::from(b) * u64::from(b) * layers as u64;
             if best.is_none_or(|(bv, _)| v > bv) {
-                best = Some((v, Run { k0, layers, bins: b }));
+                best = Some((
+                    v,
+                    Run {
+                        k0,
+                        layers,
+                        bins: b,
+                    },
+                ));
             }
         }
     }
@@ -476,7 +559,11 @@ fn widest_run(bins: &[u32], layers: usize) -> Option<Run> {
     for k0 in 0..=bins.len() - layers {
         let b = *bins[k0..k0 + layers].iter().min().expect("layers > 0");
         if b > 0 && best.is_none_or(|r| b > r.bins) {
-            best = Some(Run { k0, layers, bins: b });
+            best = Some(Run {
+                k0,
+                layers,
+                bins: b,
+            });
         }
     }
     best
@@ -607,8 +694,9 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
             Some(Fix::Height(height)) => {
                 widest_run(&bins, layers_for(height, h)).map(|r| (r, width_of(r.bins), height))
             }
-            Some(Fix::Width(width)) => tallest_run(&bins, bins_for(width, delta))
-                .map(|r| (r, width, r.layers as f64 * h)),
+            Some(Fix::Width(width)) => {
+                tallest_run(&bins, bins_for(width, delta)).map(|r| (r, width, r.layers as f64 * h))
+            }
         };
         found.map_or(Region::default(), |(run, w, ht)| {
             region_of(run, shape, s, counts, layout, grid, w, ht)
@@ -717,7 +805,9 @@ impl Objective {
         let d = &m.design;
         match *self {
             Objective::RobotSize => m.robot_size,
-            Objective::Lengths { a, b, l, stroke } => a * d.a + b * d.b + l * d.l + stroke * d.stroke,
+            Objective::Lengths { a, b, l, stroke } => {
+                a * d.a + b * d.b + l * d.l + stroke * d.stroke
+            }
         }
     }
 }
@@ -730,7 +820,13 @@ impl std::fmt::Display for Objective {
                 let terms: Vec<String> = [(a, "a"), (b, "b"), (l, "l"), (stroke, "stroke")]
                     .iter()
                     .filter(|(w, _)| *w != 0.0)
-                    .map(|(w, n)| if *w == 1.0 { n.to_string() } else { format!("{w}*{n}") })
+                    .map(|(w, n)| {
+                        if *w == 1.0 {
+                            n.to_string()
+                        } else {
+                            format!("{w}*{n}")
+                        }
+                    })
                     .collect();
                 write!(f, "{}", terms.join(" + "))
             }
@@ -816,7 +912,10 @@ mod tests {
     #[test]
     fn requirement_parses_and_names_what_is_wrong() {
         let r = Requirement::parse("cylinder=200,250", "").unwrap();
-        assert_eq!((r.shape, r.width, r.height), (Shape::Cylinder, 200.0, 250.0));
+        assert_eq!(
+            (r.shape, r.width, r.height),
+            (Shape::Cylinder, 200.0, 250.0)
+        );
         let r = Requirement::parse(" box = 1.5, 2 ", "").unwrap();
         assert_eq!((r.shape, r.width, r.height), (Shape::Box, 1.5, 2.0));
         for (text, what) in [
@@ -828,7 +927,9 @@ mod tests {
             ("box=1,x", "height 'x' is not a number"),
             ("cylinder", "no '='"),
         ] {
-            let e = Requirement::parse(text, " (line 2)").unwrap_err().to_string();
+            let e = Requirement::parse(text, " (line 2)")
+                .unwrap_err()
+                .to_string();
             assert!(e.contains(what), "{text}: {e}");
             assert!(e.contains("require"), "{e}");
             assert!(e.contains("(line 2)"), "{e}");
@@ -837,10 +938,18 @@ mod tests {
 
     #[test]
     fn objectives_parse() {
-        assert_eq!(Objective::parse("robot_size").unwrap(), Objective::RobotSize);
+        assert_eq!(
+            Objective::parse("robot_size").unwrap(),
+            Objective::RobotSize
+        );
         assert_eq!(
             Objective::parse("2*a + l + 0.5 * stroke").unwrap(),
-            Objective::Lengths { a: 2.0, b: 0.0, l: 1.0, stroke: 0.5 }
+            Objective::Lengths {
+                a: 2.0,
+                b: 0.0,
+                l: 1.0,
+                stroke: 0.5
+            }
         );
         assert_eq!(Objective::parse("a").unwrap().to_string(), "a");
         for bad in ["volume", "x*a", "-1*a", "0*a", ""] {

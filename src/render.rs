@@ -5,13 +5,13 @@
 //! PNGs through a temporary name.
 
 use crate::backend::{Backend, Through};
-use crate::regions::{RegionSpec, Regions, Shape};
 use crate::colormap::{reason_color, viridis, ColorMode, NEUTRAL};
 use crate::design::Design;
 use crate::evaluate::design_grid;
 use crate::gpu::GpuError;
 use crate::kinematics::{FailReason, Mechanism};
 use crate::plots::{ensure_font, save_png};
+use crate::regions::{RegionSpec, Regions, Shape};
 use crate::workspace::{Aabb, SampleGrid};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -114,7 +114,9 @@ impl Drawn {
             p.push(p[0]);
             p
         };
-        let rect = |u0: f64, u1: f64, v0: f64, v1: f64| closed(vec![(u0, v0), (u1, v0), (u1, v1), (u0, v1)]);
+        let rect = |u0: f64, u1: f64, v0: f64, v1: f64| {
+            closed(vec![(u0, v0), (u1, v0), (u1, v1), (u0, v1)])
+        };
         match axis {
             Axis::Z if at < self.z_lo || at > self.z_hi => None,
             Axis::Z => Some(self.footprint()),
@@ -139,7 +141,13 @@ impl Drawn {
                     (half * t.cos(), half * t.sin())
                 })
                 .collect(),
-            Shape::Box => vec![(-half, -half), (half, -half), (half, half), (-half, half), (-half, -half)],
+            Shape::Box => vec![
+                (-half, -half),
+                (half, -half),
+                (half, half),
+                (-half, half),
+                (-half, -half),
+            ],
         }
     }
 }

@@ -3,7 +3,6 @@
 //! In CI (`CI=true`) a missing adapter fails these tests; elsewhere they print one line and pass
 //! without checking anything, since the CPU path is then the one users get.
 
-use dexmap::regions::RegionSpec;
 use dexmap::backend::Backend;
 use dexmap::cpu;
 use dexmap::design::{preset, Design};
@@ -11,6 +10,7 @@ use dexmap::evaluate::{design_grid, evaluate};
 use dexmap::gpu::GpuEvaluator;
 use dexmap::kinematics::{constraint_margins, Mechanism};
 use dexmap::metrics::Sums;
+use dexmap::regions::RegionSpec;
 use dexmap::workspace::SampleGrid;
 use std::sync::OnceLock;
 
@@ -101,7 +101,14 @@ fn gpu_matches_cpu_over_random_designs() {
     let res = 40;
     let weights = [0.0, 0.5, 1.0];
     let on_gpu = evaluate(gpu, &designs, res, &weights, &RegionSpec::default()).unwrap();
-    let on_cpu = evaluate(&Backend::Cpu, &designs, res, &weights, &RegionSpec::default()).unwrap();
+    let on_cpu = evaluate(
+        &Backend::Cpu,
+        &designs,
+        res,
+        &weights,
+        &RegionSpec::default(),
+    )
+    .unwrap();
     let mut checked = 0;
     for (g, c) in on_gpu.iter().zip(&on_cpu) {
         let name = &c.design.name;
@@ -166,8 +173,22 @@ fn paper_designs_agree_closely() {
     let Some(gpu) = gpu() else { return };
     for name in ["paper-max-volume", "paper-max-sur"] {
         let d = preset(name).unwrap();
-        let g = &evaluate(gpu, std::slice::from_ref(&d), 64, &[0.5], &RegionSpec::default()).unwrap()[0];
-        let c = &evaluate(&Backend::Cpu, std::slice::from_ref(&d), 64, &[0.5], &RegionSpec::default()).unwrap()[0];
+        let g = &evaluate(
+            gpu,
+            std::slice::from_ref(&d),
+            64,
+            &[0.5],
+            &RegionSpec::default(),
+        )
+        .unwrap()[0];
+        let c = &evaluate(
+            &Backend::Cpu,
+            std::slice::from_ref(&d),
+            64,
+            &[0.5],
+            &RegionSpec::default(),
+        )
+        .unwrap()[0];
         assert!(
             (g.volume - c.volume).abs() <= 2e-3 * c.volume,
             "{name}: V {} vs {}",
@@ -244,7 +265,9 @@ fn chunked_dispatches_equal_one_dispatch() {
     // the tail of one design with the head of the next (their profiles merged on the host).
     let split = gpu.reduce_with_limit(&batch, &spec, 7).unwrap();
     assert_eq!(whole, split);
-    assert!(whole.iter().all(|(s, r): &(Sums, _)| s.feasible > 0 && r.cylinder.voxels > 0));
+    assert!(whole
+        .iter()
+        .all(|(s, r): &(Sums, _)| s.feasible > 0 && r.cylinder.voxels > 0));
 }
 
 #[test]

@@ -583,9 +583,21 @@ proptest! {
 fn designs_off_the_negative_root_have_a_workspace() {
     use dexmap::backend::Backend;
     use dexmap::regions::RegionSpec;
-    for (a, b, l, alpha) in [(2.0, 3.0, 4.0, 60.0), (3.0, 2.0, 4.0, -20.0), (3.0, 2.0, 4.0, 170.0), (1.0, 4.0, 5.0, 45.0)] {
+    for (a, b, l, alpha) in [
+        (2.0, 3.0, 4.0, 60.0),
+        (3.0, 2.0, 4.0, -20.0),
+        (3.0, 2.0, 4.0, 170.0),
+        (1.0, 4.0, 5.0, 45.0),
+    ] {
         let d = Design::from_ratios("off", a, b, l, alpha, 0.0, 2.0, 20.0).unwrap();
-        let m = &dexmap::evaluate::evaluate(&Backend::Cpu, std::slice::from_ref(&d), 96, &[0.5], &RegionSpec::default()).unwrap()[0];
+        let m = &dexmap::evaluate::evaluate(
+            &Backend::Cpu,
+            std::slice::from_ref(&d),
+            96,
+            &[0.5],
+            &RegionSpec::default(),
+        )
+        .unwrap()[0];
         assert!(m.assembled && m.volume > 0.0, "{d}: V = {}", m.volume);
     }
 }

@@ -12,8 +12,7 @@ use dexmap::gpu::GpuEvaluator;
 use dexmap::kinematics::{evaluate_point, Mechanism, Vec3};
 use dexmap::metrics::Metrics;
 use dexmap::regions::{
-    find_regions, Fix, LayerProfile, Profile, ProfileLayout, Region, RegionSpec, Requirement,
-    Shape,
+    find_regions, Fix, LayerProfile, Profile, ProfileLayout, Region, RegionSpec, Requirement, Shape,
 };
 use dexmap::workspace::{Aabb, VoxelGrid};
 use serde_json::Value;
@@ -66,22 +65,42 @@ fn grid_over(min: [f64; 3], max: [f64; 3], res: u32) -> VoxelGrid {
 fn synthetic_cylinder_has_the_known_regions() {
     let grid = grid_over([-2.5, -2.5, 0.5], [2.5, 2.5, 3.5], 100);
     let h = grid.voxel_size;
-    let solid = |p: &Vec3| (p.x * p.x + p.y * p.y <= 4.0 && (1.0..=3.0).contains(&p.z)).then(|| p.z / 4.0);
+    let solid =
+        |p: &Vec3| (p.x * p.x + p.y * p.y <= 4.0 && (1.0..=3.0).contains(&p.z)).then(|| p.z / 4.0);
     let profile = synthetic_profile(&grid, solid);
     let r = find_regions(&profile, &grid, &RegionSpec::default());
     let c = r.cylinder;
     assert!((c.width - 4.0).abs() <= h, "diameter {} (h = {h})", c.width);
     assert!((c.height - 2.0).abs() <= h, "height {}", c.height);
-    assert!((c.z_lo - 1.0).abs() <= h && (c.z_hi - 3.0).abs() <= h, "{c:?}");
+    assert!(
+        (c.z_lo - 1.0).abs() <= h && (c.z_hi - 3.0).abs() <= h,
+        "{c:?}"
+    );
     let expected_v = std::f64::consts::PI * 4.0 * 2.0;
-    assert!((c.volume - expected_v).abs() <= 0.08 * expected_v, "V {}", c.volume);
+    assert!(
+        (c.volume - expected_v).abs() <= 0.08 * expected_v,
+        "V {}",
+        c.volume
+    );
     // 1/κ = z/4 is uniform in z over the solid: mean 0.5, minimum at the lowest layer.
-    assert!((c.mean_inv_cond - 0.5).abs() <= h / 4.0, "{}", c.mean_inv_cond);
-    assert!((c.min_inv_cond - 0.25).abs() <= h / 4.0, "{}", c.min_inv_cond);
+    assert!(
+        (c.mean_inv_cond - 0.5).abs() <= h / 4.0,
+        "{}",
+        c.mean_inv_cond
+    );
+    assert!(
+        (c.min_inv_cond - 0.25).abs() <= h / 4.0,
+        "{}",
+        c.min_inv_cond
+    );
     // The box: a square of half-width 2/√2 = √2 in the disc. Its corners meet the circle on
     // the diagonal, where the nearest bad centre can lie up to h/√2 further out in max(|x|, |y|).
     let b = r.cuboid;
-    assert!((b.width - 2.0 * 2f64.sqrt()).abs() <= 1.5 * h, "box width {}", b.width);
+    assert!(
+        (b.width - 2.0 * 2f64.sqrt()).abs() <= 1.5 * h,
+        "box width {}",
+        b.width
+    );
     assert!((b.height - 2.0).abs() <= h);
     // Every centre of the reported regions is good.
     assert!(c.voxels > 0 && b.voxels > 0 && b.voxels < c.voxels);
@@ -97,9 +116,18 @@ fn synthetic_cone_has_the_known_largest_cylinder() {
         let r = (p.x * p.x + p.y * p.y).sqrt();
         (p.z >= 0.0 && p.z <= 3.0 && r <= p.z).then_some(0.5)
     };
-    let c = find_regions(&synthetic_profile(&grid, cone), &grid, &RegionSpec::default()).cylinder;
+    let c = find_regions(
+        &synthetic_profile(&grid, cone),
+        &grid,
+        &RegionSpec::default(),
+    )
+    .cylinder;
     let expected = 4.0 / 27.0 * std::f64::consts::PI * 9.0 * 3.0;
-    assert!((c.volume - expected).abs() <= 0.05 * expected, "V {} vs {expected}", c.volume);
+    assert!(
+        (c.volume - expected).abs() <= 0.05 * expected,
+        "V {} vs {expected}",
+        c.volume
+    );
     assert!((c.width - 4.0).abs() <= 3.0 * h, "diameter {}", c.width);
     assert!((c.height - 1.0).abs() <= 3.0 * h, "height {}", c.height);
     assert!((c.z_hi - 3.0).abs() <= h);
@@ -117,9 +145,15 @@ fn synthetic_cone_has_the_known_largest_cylinder() {
         .cylinder
     };
     let wide = fixed(Fix::Height(1.5));
-    assert!((wide.width - 3.0).abs() <= 2.0 * h && wide.height == 1.5, "{wide:?}");
+    assert!(
+        (wide.width - 3.0).abs() <= 2.0 * h && wide.height == 1.5,
+        "{wide:?}"
+    );
     let tall = fixed(Fix::Width(2.0));
-    assert!((tall.height - 2.0).abs() <= 2.0 * h && tall.width == 2.0, "{tall:?}");
+    assert!(
+        (tall.height - 2.0).abs() <= 2.0 * h && tall.width == 2.0,
+        "{tall:?}"
+    );
 }
 
 /// A requirement against a synthetic solid: inside by a voxel holds, outside by a voxel misses,
@@ -128,7 +162,8 @@ fn synthetic_cone_has_the_known_largest_cylinder() {
 fn synthetic_requirement_margins() {
     let grid = grid_over([-2.5, -2.5, 0.5], [2.5, 2.5, 3.5], 100);
     let h = grid.voxel_size;
-    let solid = |p: &Vec3| (p.x * p.x + p.y * p.y <= 4.0 && (1.0..=3.0).contains(&p.z)).then_some(0.7);
+    let solid =
+        |p: &Vec3| (p.x * p.x + p.y * p.y <= 4.0 && (1.0..=3.0).contains(&p.z)).then_some(0.7);
     let profile = synthetic_profile(&grid, solid);
     let fit = |text: &str| {
         let spec = RegionSpec {
@@ -139,16 +174,25 @@ fn synthetic_requirement_margins() {
     };
     let inside = fit(&format!("cylinder={},{}", 4.0 - 2.0 * h, 2.0 - 2.0 * h));
     assert!(inside.holds);
-    assert!(inside.width_margin > 0.0 && inside.width_margin <= 3.0 * h, "{inside:?}");
+    assert!(
+        inside.width_margin > 0.0 && inside.width_margin <= 3.0 * h,
+        "{inside:?}"
+    );
     assert!(inside.height_margin > 0.0 && inside.height_margin <= 3.0 * h);
     assert!((inside.placed.mean_inv_cond - 0.7).abs() < 1e-12);
     let wider = fit(&format!("cylinder={},1", 4.0 + 2.0 * h));
     assert!(!wider.holds && wider.width_margin < 0.0, "{wider:?}");
     let taller = fit(&format!("box=1,{}", 2.0 + 2.0 * h));
     // No box of that height fits at all: both margins are negative.
-    assert!(!taller.holds && taller.height_margin < 0.0 && taller.width_margin < 0.0, "{taller:?}");
+    assert!(
+        !taller.holds && taller.height_margin < 0.0 && taller.width_margin < 0.0,
+        "{taller:?}"
+    );
     let taller_ok = fit(&format!("box=1,{}", 2.0 - 2.0 * h));
-    assert!(taller_ok.holds && taller_ok.width_margin > 1.0, "{taller_ok:?}");
+    assert!(
+        taller_ok.holds && taller_ok.width_margin > 1.0,
+        "{taller_ok:?}"
+    );
 }
 
 /// A spread of real designs: §7's ranges, some with θ ≠ 0, and the presets.
@@ -164,10 +208,20 @@ fn designs() -> Vec<Design> {
         let b = rng.range(0.5, a - 0.3);
         let l = rng.range(1.5, 4.0);
         let alpha = rng.range(0.0, 105.0);
-        let theta = if out.len() % 4 == 0 { rng.range(-30.0, 30.0) } else { 0.0 };
+        let theta = if out.len() % 4 == 0 {
+            rng.range(-30.0, 30.0)
+        } else {
+            0.0
+        };
         let d = Design::from_ratios("r", a, b, l, alpha, theta, 2.0, 20.0).unwrap();
-        let m = evaluate(&Backend::Cpu, std::slice::from_ref(&d), 24, &[], &RegionSpec::default())
-            .unwrap();
+        let m = evaluate(
+            &Backend::Cpu,
+            std::slice::from_ref(&d),
+            24,
+            &[],
+            &RegionSpec::default(),
+        )
+        .unwrap();
         if m[0].regions.cylinder.voxels > 0 {
             out.push(d);
         }
@@ -208,7 +262,8 @@ fn regions_are_conservative_to_within_a_voxel() {
                 min_inv_cond: k,
                 ..RegionSpec::default()
             };
-            let met = &evaluate(&Backend::Cpu, std::slice::from_ref(&d), 48, &[], &spec).unwrap()[0];
+            let met =
+                &evaluate(&Backend::Cpu, std::slice::from_ref(&d), 48, &[], &spec).unwrap()[0];
             let h = met.voxel_size;
             for (shape, r) in [
                 (Shape::Cylinder, met.regions.cylinder),
@@ -217,7 +272,12 @@ fn regions_are_conservative_to_within_a_voxel() {
                 if r.voxels == 0 {
                     continue;
                 }
-                assert!(r.min_inv_cond >= k, "{}: {shape:?} min 1/κ {} < {k}", d, r.min_inv_cond);
+                assert!(
+                    r.min_inv_cond >= k,
+                    "{}: {shape:?} min 1/κ {} < {k}",
+                    d,
+                    r.min_inv_cond
+                );
                 assert!(r.mean_inv_cond >= r.min_inv_cond);
                 for (p, depth) in points_in(shape, &r, &mut rng, 200) {
                     if depth <= h {
@@ -241,12 +301,29 @@ fn regions_are_conservative_to_within_a_voxel() {
 fn fixed_height_regions_converge_with_resolution() {
     for name in ["paper-max-volume", "paper-max-sur", "linear-delta"] {
         let d = preset(name).unwrap();
-        let coarse0 = &evaluate(&Backend::Cpu, std::slice::from_ref(&d), 48, &[], &RegionSpec::default()).unwrap()[0];
+        let coarse0 = &evaluate(
+            &Backend::Cpu,
+            std::slice::from_ref(&d),
+            48,
+            &[],
+            &RegionSpec::default(),
+        )
+        .unwrap()[0];
         let spec = RegionSpec {
-            fix: Some(Fix::Height(0.5 * coarse0.regions.cylinder.height.max(coarse0.voxel_size * 4.0))),
+            fix: Some(Fix::Height(
+                0.5 * coarse0
+                    .regions
+                    .cylinder
+                    .height
+                    .max(coarse0.voxel_size * 4.0),
+            )),
             ..RegionSpec::default()
         };
-        let at = |res| evaluate(&Backend::Cpu, std::slice::from_ref(&d), res, &[], &spec).unwrap().remove(0);
+        let at = |res| {
+            evaluate(&Backend::Cpu, std::slice::from_ref(&d), res, &[], &spec)
+                .unwrap()
+                .remove(0)
+        };
         let (coarse, fine) = (at(48), at(96));
         let h = coarse.voxel_size;
         for (a, b) in [
@@ -254,7 +331,12 @@ fn fixed_height_regions_converge_with_resolution() {
             (coarse.regions.cuboid, fine.regions.cuboid),
         ] {
             assert!(a.voxels > 0 && b.voxels > 0, "{name}");
-            assert!((a.width - b.width).abs() <= 2.0 * h, "{name}: {} vs {}", a.width, b.width);
+            assert!(
+                (a.width - b.width).abs() <= 2.0 * h,
+                "{name}: {} vs {}",
+                a.width,
+                b.width
+            );
             assert!((a.mean_inv_cond - b.mean_inv_cond).abs() < 0.02, "{name}");
         }
     }
@@ -275,11 +357,27 @@ fn gpu() -> Option<Backend> {
 /// statistics agree to f32 accuracy.
 fn assert_close(what: &str, g: &Region, c: &Region, h: f64) {
     assert_eq!(g.voxels == 0, c.voxels == 0, "{what}: {g:?} vs {c:?}");
-    assert!((g.width - c.width).abs() <= h * 1.0001, "{what}: width {} vs {}", g.width, c.width);
-    assert!((g.height - c.height).abs() <= h * 1.0001, "{what}: height {} vs {}", g.height, c.height);
+    assert!(
+        (g.width - c.width).abs() <= h * 1.0001,
+        "{what}: width {} vs {}",
+        g.width,
+        c.width
+    );
+    assert!(
+        (g.height - c.height).abs() <= h * 1.0001,
+        "{what}: height {} vs {}",
+        g.height,
+        c.height
+    );
     if g.width == c.width && g.z_lo == c.z_lo && g.height == c.height {
-        assert!((g.mean_inv_cond - c.mean_inv_cond).abs() < 1e-3, "{what}: mean {g:?} vs {c:?}");
-        assert!((g.min_inv_cond - c.min_inv_cond).abs() < 1e-3, "{what}: min {g:?} vs {c:?}");
+        assert!(
+            (g.mean_inv_cond - c.mean_inv_cond).abs() < 1e-3,
+            "{what}: mean {g:?} vs {c:?}"
+        );
+        assert!(
+            (g.min_inv_cond - c.min_inv_cond).abs() < 1e-3,
+            "{what}: min {g:?} vs {c:?}"
+        );
     }
 }
 
@@ -306,7 +404,13 @@ fn gpu_and_cpu_regions_agree_within_a_voxel() {
                 (g.regions.cuboid, c.regions.cuboid),
             ] {
                 let tol = 0.1 * b.volume + 1e-12;
-                assert!((a.volume - b.volume).abs() <= tol, "{}: V {} vs {}", c.design, a.volume, b.volume);
+                assert!(
+                    (a.volume - b.volume).abs() <= tol,
+                    "{}: V {} vs {}",
+                    c.design,
+                    a.volume,
+                    b.volume
+                );
             }
         }
         for (i, c) in c0.iter().enumerate() {
@@ -333,11 +437,29 @@ fn gpu_and_cpu_regions_agree_within_a_voxel() {
                 let d = std::slice::from_ref(&designs[i]);
                 let g = &evaluate(&gpu, d, 40, &[], &spec).unwrap()[0];
                 let c = &evaluate(&Backend::Cpu, d, 40, &[], &spec).unwrap()[0];
-                assert_close(&format!("{} cylinder {spec:?}", c.design), &g.regions.cylinder, &c.regions.cylinder, h);
-                assert_close(&format!("{} box {spec:?}", c.design), &g.regions.cuboid, &c.regions.cuboid, h);
+                assert_close(
+                    &format!("{} cylinder {spec:?}", c.design),
+                    &g.regions.cylinder,
+                    &c.regions.cylinder,
+                    h,
+                );
+                assert_close(
+                    &format!("{} box {spec:?}", c.design),
+                    &g.regions.cuboid,
+                    &c.regions.cuboid,
+                    h,
+                );
                 if let (Some(gf), Some(cf)) = (g.regions.required, c.regions.required) {
-                    assert!((gf.width_margin - cf.width_margin).abs() <= h * 1.0001, "{}", c.design);
-                    assert!((gf.height_margin - cf.height_margin).abs() <= h * 1.0001, "{}", c.design);
+                    assert!(
+                        (gf.width_margin - cf.width_margin).abs() <= h * 1.0001,
+                        "{}",
+                        c.design
+                    );
+                    assert!(
+                        (gf.height_margin - cf.height_margin).abs() <= h * 1.0001,
+                        "{}",
+                        c.design
+                    );
                 }
             }
         }
@@ -351,8 +473,16 @@ fn dexmap() -> Command {
 }
 
 fn eval_json(args: &[&str]) -> Value {
-    let out = dexmap().args(["eval", "--backend", "cpu", "--json"]).args(args).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = dexmap()
+        .args(["eval", "--backend", "cpu", "--json"])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -374,11 +504,21 @@ fn requirement_barely_held_and_barely_missed() {
     }
     // The text says it in the design's unit.
     let out = dexmap()
-        .args(["eval", "linear-delta", "--backend", "cpu", "--require", "cylinder=80,100"])
+        .args([
+            "eval",
+            "linear-delta",
+            "--backend",
+            "cpu",
+            "--require",
+            "cylinder=80,100",
+        ])
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("cylinder Ø") && text.contains(" mm × ") && text.contains(" L,"), "{text}");
+    assert!(
+        text.contains("cylinder Ø") && text.contains(" mm × ") && text.contains(" L,"),
+        "{text}"
+    );
     assert!(text.contains("cylinder=80,100: holds"), "{text}");
 }
 
@@ -396,7 +536,11 @@ fn bad_region_settings_exit_2_naming_the_field() {
         (vec!["--region-height", "-1"], "region_height"),
         (vec!["--region-width", "0"], "region_width"),
     ] {
-        let out = dexmap().args(["eval", "--backend", "cpu"]).args(&args).output().unwrap();
+        let out = dexmap()
+            .args(["eval", "--backend", "cpu"])
+            .args(&args)
+            .output()
+            .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(field), "{args:?}: {err}");
@@ -404,18 +548,39 @@ fn bad_region_settings_exit_2_naming_the_field() {
     }
     let dir = tempfile::tempdir().unwrap();
     let design = dir.path().join("d.toml");
-    std::fs::write(&design, "a = 6\nb = 4\nl = 8\nalpha = 75\nstroke = 2\nrequire = \"cylinder=1,x\"\n").unwrap();
-    let out = dexmap().args(["eval", "--backend", "cpu"]).arg(&design).output().unwrap();
+    std::fs::write(
+        &design,
+        "a = 6\nb = 4\nl = 8\nalpha = 75\nstroke = 2\nrequire = \"cylinder=1,x\"\n",
+    )
+    .unwrap();
+    let out = dexmap()
+        .args(["eval", "--backend", "cpu"])
+        .arg(&design)
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("require") && err.contains("line 6"), "{err}");
     let grid = dir.path().join("g.toml");
-    std::fs::write(&grid, "a = [2, 3]\nrequire = \"box=1,1\"\nminimize = \"volume\"\n").unwrap();
-    let out = dexmap().args(["sweep", "--backend", "cpu", "--out"]).arg(dir.path().join("o")).arg(&grid).output().unwrap();
+    std::fs::write(
+        &grid,
+        "a = [2, 3]\nrequire = \"box=1,1\"\nminimize = \"volume\"\n",
+    )
+    .unwrap();
+    let out = dexmap()
+        .args(["sweep", "--backend", "cpu", "--out"])
+        .arg(dir.path().join("o"))
+        .arg(&grid)
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("minimize") && err.contains("line 3"), "{err}");
-    let out = dexmap().args(["sweep", "--backend", "cpu", "--minimize", "a", "--out"]).arg(dir.path().join("p")).output().unwrap();
+    let out = dexmap()
+        .args(["sweep", "--backend", "cpu", "--minimize", "a", "--out"])
+        .arg(dir.path().join("p"))
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("--require"), "{err}");

@@ -1,12 +1,12 @@
 //! Renders and exports: GPU and CPU pictures agree, a golden image guards against regressions,
 //! reason colouring and the top view are drawn, and PLY / VTI files parse back to the field.
 
-use dexmap::regions::RegionSpec;
 use dexmap::backend::Backend;
 use dexmap::colormap::{self, ColorMode};
 use dexmap::design::{preset, Design};
 use dexmap::export::{export, ExportFormat};
 use dexmap::gpu::GpuEvaluator;
+use dexmap::regions::RegionSpec;
 use dexmap::render::{render, Axis, Outline, RenderOptions, TopView};
 use std::path::Path;
 
@@ -171,8 +171,14 @@ fn ply_export_parses_to_the_feasible_voxels() {
     let path = dir.path().join("w.ply");
     let s = export(&Backend::Cpu, &d, 32, ExportFormat::Ply, false, &path).unwrap();
     let (n, recs) = ply_records(&std::fs::read(&path).unwrap());
-    let metrics = &dexmap::evaluate::evaluate(&Backend::Cpu, std::slice::from_ref(&d), 32, &[0.5], &RegionSpec::default())
-        .unwrap()[0];
+    let metrics = &dexmap::evaluate::evaluate(
+        &Backend::Cpu,
+        std::slice::from_ref(&d),
+        32,
+        &[0.5],
+        &RegionSpec::default(),
+    )
+    .unwrap()[0];
     assert_eq!(n as u64, metrics.feasible_voxels);
     assert_eq!(s.feasible, metrics.feasible_voxels);
     let mean = recs.iter().map(|r| f64::from(r.0[3])).sum::<f64>() / n as f64;
@@ -223,8 +229,14 @@ fn vti_export_parses_to_the_whole_grid() {
     let reason = array("fail_reason");
     let total = (nx * ny * nz) as usize;
     assert_eq!((inv.len(), reason.len()), (total, total));
-    let metrics = &dexmap::evaluate::evaluate(&Backend::Cpu, std::slice::from_ref(&d), 24, &[0.5], &RegionSpec::default())
-        .unwrap()[0];
+    let metrics = &dexmap::evaluate::evaluate(
+        &Backend::Cpu,
+        std::slice::from_ref(&d),
+        24,
+        &[0.5],
+        &RegionSpec::default(),
+    )
+    .unwrap()[0];
     assert_eq!(
         reason.iter().filter(|&&r| r == 0.0).count() as u64,
         metrics.feasible_voxels
@@ -290,13 +302,21 @@ fn count_colour(img: &image::RgbImage, c: [u8; 3]) -> usize {
 fn outlines_and_build_view() {
     let design = preset("linear-delta").unwrap();
     let plain = tempfile::tempdir().unwrap();
-    render(&Backend::Cpu, &design, &options(plain.path(), 160, 4, ColorMode::Dexterity)).unwrap();
+    render(
+        &Backend::Cpu,
+        &design,
+        &options(plain.path(), 160, 4, ColorMode::Dexterity),
+    )
+    .unwrap();
     let outlined = tempfile::tempdir().unwrap();
     let mut o = options(outlined.path(), 160, 4, ColorMode::Dexterity);
     o.outline = Outline::Cylinder;
     render(&Backend::Cpu, &design, &o).unwrap();
     for name in ["slices_z.png", "top.png"] {
-        let (p, q) = (load(&plain.path().join(name)), load(&outlined.path().join(name)));
+        let (p, q) = (
+            load(&plain.path().join(name)),
+            load(&outlined.path().join(name)),
+        );
         // The outline adds black pixels inside the panels (the frame and text are there in both).
         assert!(
             count_colour(&q, [0, 0, 0]) > count_colour(&p, [0, 0, 0]) + 100,
@@ -308,7 +328,10 @@ fn outlines_and_build_view() {
     b.top = TopView::Build;
     render(&Backend::Cpu, &design, &b).unwrap();
     let grey = dexmap::colormap::NEUTRAL;
-    let (best, built) = (load(&plain.path().join("top.png")), load(&build.path().join("top.png")));
+    let (best, built) = (
+        load(&plain.path().join("top.png")),
+        load(&build.path().join("top.png")),
+    );
     assert!(
         count_colour(&built, grey) > count_colour(&best, grey) + 1000,
         "the build view should leave more (x, y) unreachable"

@@ -2,9 +2,9 @@
 //! run equals an uninterrupted one; class sharing changes nothing; bad grid files are refused.
 
 use assert_cmd::Command;
-use dexmap::regions::RegionSpec;
 use dexmap::backend::Backend;
 use dexmap::gpu::GpuEvaluator;
+use dexmap::regions::RegionSpec;
 use dexmap::sweep::grid::SweepGrid;
 use dexmap::sweep::summary::Summary;
 use dexmap::sweep::{self, Shard, SweepError, SweepOptions, RUN_COLUMNS};
@@ -279,7 +279,10 @@ fn refine_does_not_get_worse_than_the_grid() {
         assert!(x.improvement >= 0.0 && x.refined_mixed >= x.grid_mixed);
         assert!(x.evaluations > 0);
         let d = &x.design;
-        assert!(d.get("b_ratio") < d.get("a_ratio"), "the filter b < a holds");
+        assert!(
+            d.get("b_ratio") < d.get("a_ratio"),
+            "the filter b < a holds"
+        );
         assert!((1.0..=3.0).contains(&d.get("a_ratio")) && (30.0..=90.0).contains(&d.alpha_deg()));
     }
 }
@@ -470,21 +473,35 @@ fn required_region_ranks_the_designs_that_hold_it() {
             holding.push((objective, rec[0].parse().unwrap()));
         }
     }
-    assert!(holding.len() >= 2 && holding.len() < 30, "{} hold", holding.len());
+    assert!(
+        holding.len() >= 2 && holding.len() < 30,
+        "{} hold",
+        holding.len()
+    );
     assert_eq!(req.holding, holding.len() as u64);
     holding.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1)));
     let ranked: Vec<u64> = req.ranking.iter().map(|c| c.index).collect();
     let expected: Vec<u64> = holding.iter().take(ranked.len()).map(|x| x.1).collect();
     assert_eq!(ranked, expected);
-    assert!(req.ranking.iter().all(|c| c.get("req_width_margin") >= 0.0 && c.get("req_height_margin") >= 0.0));
+    assert!(req
+        .ranking
+        .iter()
+        .all(|c| c.get("req_width_margin") >= 0.0 && c.get("req_height_margin") >= 0.0));
     let refined = r.summary.refined_required.as_ref().expect("refined");
     assert!(refined.refined_objective <= refined.grid_objective);
-    assert_eq!(refined.design.get("req_holds"), 1.0, "the refined design still holds it");
+    assert_eq!(
+        refined.design.get("req_holds"),
+        1.0,
+        "the refined design still holds it"
+    );
     assert!(r.summary.table().contains("held by"));
     // Resuming with another requirement is refused.
     let mut o2 = options(dir.path());
     o2.resume = true;
     o2.rows = o.rows.clone();
     o2.rows.regions.require = Some(Requirement::parse("box=1,0.4", "").unwrap());
-    assert!(matches!(sweep::run(&Backend::Cpu, &o2), Err(SweepError::Mismatch(_))));
+    assert!(matches!(
+        sweep::run(&Backend::Cpu, &o2),
+        Err(SweepError::Mismatch(_))
+    ));
 }

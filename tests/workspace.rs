@@ -1,7 +1,6 @@
 //! Integration tests of the voxel workspace on the CPU reference (MODEL.md §5–§6): symmetries,
 //! invariance in a − b, grid convergence, empty workspaces, and the provable box.
 
-use dexmap::regions::RegionSpec;
 use dexmap::backend::Backend;
 use dexmap::cpu;
 use dexmap::design::{preset, Design};
@@ -10,6 +9,7 @@ use dexmap::kinematics::{
     constraint_margins, evaluate_point, forward_kinematics, inverse_kinematics_all, Mechanism, Vec3,
 };
 use dexmap::metrics::Metrics;
+use dexmap::regions::RegionSpec;
 use dexmap::workspace::{workspace_box, VoxelGrid};
 
 /// Margins closer to their limit than this are boundary rounding: a point there may flip.
@@ -267,7 +267,8 @@ fn theta_zero_depends_on_a_minus_b_only() {
             &Backend::Cpu,
             &[d1.clone(), d2.clone()],
             40,
-            &[0.0, 0.5, 1.0], &RegionSpec::default(),
+            &[0.0, 0.5, 1.0],
+            &RegionSpec::default(),
         )
         .unwrap();
         let (v1, v2) = (&ms[0], &ms[1]);
@@ -301,14 +302,16 @@ fn volume_converges_with_resolution() {
             &Backend::Cpu,
             std::slice::from_ref(&d),
             48,
-            &[0.0, 0.5, 1.0], &RegionSpec::default(),
+            &[0.0, 0.5, 1.0],
+            &RegionSpec::default(),
         )
         .unwrap()[0];
         let fine = &evaluate(
             &Backend::Cpu,
             std::slice::from_ref(&d),
             96,
-            &[0.0, 0.5, 1.0], &RegionSpec::default(),
+            &[0.0, 0.5, 1.0],
+            &RegionSpec::default(),
         )
         .unwrap()[0];
         assert!(coarse.volume > 0.0 && fine.volume > 0.0);
@@ -358,7 +361,14 @@ fn unassemblable_design_has_empty_workspace() {
     let mech = Mechanism::new(&d);
     assert!(mech.home.is_none());
     assert!(workspace_box(&mech).is_none());
-    let m = &evaluate(&Backend::Cpu, &[d], 32, &[0.0, 0.5, 1.0], &RegionSpec::default()).unwrap()[0];
+    let m = &evaluate(
+        &Backend::Cpu,
+        &[d],
+        32,
+        &[0.0, 0.5, 1.0],
+        &RegionSpec::default(),
+    )
+    .unwrap()[0];
     assert!(!m.assembled);
     assert_eq!((m.volume, m.gdi, m.sur), (0.0, 0.0, 0.0));
     assert_eq!(m.feasible_voxels, 0);
@@ -375,7 +385,14 @@ fn outer_voxel_layer_is_empty() {
     let mut rng = Rng(2024);
     let mut designs: Vec<Design> = (0..12).map(|_| sweep_design(&mut rng)).collect();
     designs.extend((0..8).map(|_| continuous_design(&mut rng)));
-    let metrics = evaluate(&Backend::Cpu, &designs, 32, &[0.0, 0.5, 1.0], &RegionSpec::default()).unwrap();
+    let metrics = evaluate(
+        &Backend::Cpu,
+        &designs,
+        32,
+        &[0.0, 0.5, 1.0],
+        &RegionSpec::default(),
+    )
+    .unwrap();
     let mut non_empty = 0;
     for (d, met) in designs.iter().zip(&metrics) {
         assert_eq!(met.box_growths, 0, "{d}: grid had to grow");
@@ -460,13 +477,18 @@ fn reduce_matches_pointwise_evaluation() {
         assert_eq!(s.max_abs_z, zmax);
     }
     assert_eq!(s.feasible + s.fail_counts.iter().sum::<u64>(), grid.total());
-    assert_eq!(s, cpu::reduce(&m, &grid, 0.0).0, "reduce is not deterministic");
+    assert_eq!(
+        s,
+        cpu::reduce(&m, &grid, 0.0).0,
+        "reduce is not deterministic"
+    );
 
     let met = &evaluate(
         &Backend::Cpu,
         std::slice::from_ref(&d),
         48,
-        &[0.0, 0.5, 1.0], &RegionSpec::default(),
+        &[0.0, 0.5, 1.0],
+        &RegionSpec::default(),
     )
     .unwrap()[0];
     assert_eq!(met.feasible_voxels, s.feasible);

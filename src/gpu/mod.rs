@@ -8,7 +8,9 @@ use crate::backend::Through;
 use crate::cpu::Field;
 use crate::kinematics::Mechanism;
 use crate::metrics::Sums;
-use crate::regions::{find_regions, Profile, ProfileLayout, RegionSpec, Regions, ShapeProfile, GPU_SUM_SCALE};
+use crate::regions::{
+    find_regions, Profile, ProfileLayout, RegionSpec, Regions, ShapeProfile, GPU_SUM_SCALE,
+};
 use crate::workspace::{SampleGrid, VoxelGrid};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -253,13 +255,13 @@ impl GpuEvaluator {
                 }
                 let take = (total_wg - done).min(max_workgroups - batch.workgroups);
                 if batch.job_of.last() != Some(&index) {
-                    batch.designs.push(
-                        GpuDesign::new(m, Some(grid)).with_profile(
+                    batch
+                        .designs
+                        .push(GpuDesign::new(m, Some(grid)).with_profile(
                             &layout,
                             spec.min_inv_cond,
                             batch.profile_words as u32,
-                        ),
-                    );
+                        ));
                     batch.job_of.push(index);
                     batch.completes.push(false);
                     batch.profile_words += words;
@@ -722,11 +724,21 @@ struct Output {
 fn decode_profile(words: &[u32], layout: ProfileLayout) -> Profile {
     let nz = layout.nz as usize;
     let plane = nz * layout.nbins as usize;
-    let bad = |w: &[u32]| -> Vec<u32> { w.iter().map(|&e| if e == 0 { u32::MAX } else { !e }).collect() };
+    let bad = |w: &[u32]| -> Vec<u32> {
+        w.iter()
+            .map(|&e| if e == 0 { u32::MAX } else { !e })
+            .collect()
+    };
     let sum = |w: &[u32]| -> Vec<f64> { w.iter().map(|&e| f64::from(e) / GPU_SUM_SCALE).collect() };
     let min = |w: &[u32]| -> Vec<f64> {
         w.iter()
-            .map(|&e| if e == 0 { f64::INFINITY } else { f64::from(f32::from_bits(!e)) })
+            .map(|&e| {
+                if e == 0 {
+                    f64::INFINITY
+                } else {
+                    f64::from(f32::from_bits(!e))
+                }
+            })
             .collect()
     };
     let at = |k: usize, n: usize| &words[k..k + n];

@@ -112,9 +112,7 @@ pub struct SweepMeta {
 impl SweepMeta {
     /// Whether two folders hold parts of the same sweep.
     fn same_sweep(&self, other: &SweepMeta) -> bool {
-        self.grid == other.grid
-            && self.resolution == other.resolution
-            && self.rows == other.rows
+        self.grid == other.grid && self.resolution == other.resolution && self.rows == other.rows
     }
 }
 
@@ -282,7 +280,10 @@ pub fn for_each_row(
 
 /// The candidate of a CSV row: `index` and every numeric column (None when a number is bad).
 pub fn candidate(header: &csv::StringRecord, rec: &csv::StringRecord) -> Option<Candidate> {
-    let index = rec.get(header.iter().position(|h| h == "index")?)?.parse().ok()?;
+    let index = rec
+        .get(header.iter().position(|h| h == "index")?)?
+        .parse()
+        .ok()?;
     let mut values = std::collections::BTreeMap::new();
     for (h, v) in header.iter().zip(rec.iter()) {
         // Text, and how the run went, are not a design's values.
@@ -450,8 +451,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         )?;
         let mut w = csv::Writer::from_writer(Vec::new());
         for ((i, _), m) in batch.iter().zip(&metrics) {
-            w.write_record(row(*i, m, &columns))
-                .expect("in memory");
+            w.write_record(row(*i, m, &columns)).expect("in memory");
         }
         // One write per batch, then flush: a kill leaves at most one partial line at the end.
         file.write_all(&w.into_inner().expect("in memory"))

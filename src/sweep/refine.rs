@@ -39,17 +39,30 @@ struct Found {
     evaluations: u64,
 }
 
+/// Where a search runs: the evaluator, the grid it stays within, the resolution and row
+/// settings, and the designs already done (for the interruption message).
+struct Context<'a> {
+    backend: &'a Backend,
+    grid: &'a SweepGrid,
+    resolution: u32,
+    rows: RowSpec,
+    done: u64,
+}
+
 /// Pattern search from `start` (score `start_score`), maximising `score` (None: not allowed).
 fn search(
-    backend: &Backend,
-    grid: &SweepGrid,
-    resolution: u32,
-    rows: &RowSpec,
+    cx: &Context,
     start: &Candidate,
     start_score: f64,
     score: impl Fn(&Metrics) -> Option<f64>,
-    done: u64,
 ) -> Result<Found, SweepError> {
+    let Context {
+        backend,
+        grid,
+        resolution,
+        ref rows,
+        done,
+    } = *cx;
     // Variables that the grid varies (the stroke only scales the results when a, b, l are ratios).
     let free: Vec<usize> = (0..7)
         .filter(|&k| grid.axes[k].len() > 1 && !(grid.ratios && VARIABLES[k] == "stroke"))
@@ -72,10 +85,7 @@ fn search(
     let mut halvings = 0;
     while halvings <= HALVINGS && best.evaluations < MAX_EVALUATIONS && !free.is_empty() {
         if INTERRUPTED.load(Ordering::SeqCst) {
-            return Err(SweepError::Interrupted {
-                done,
-                total: done,
-            });
+            return Err(SweepError::Interrupted { done, total: done });
         }
         let mut trial: Vec<Design> = Vec::new();
         for (f, &k) in free.iter().enumerate() {
@@ -130,19 +140,19 @@ pub fn refine_optima(
             continue;
         }
         let wd = opt.wd;
-        let found = search(
+        let cx = Context {
             backend,
             grid,
             resolution,
-            &RowSpec {
+            rows: RowSpec {
                 weights: vec![wd],
                 ..rows.clone()
             },
-            &opt.design,
-            opt.mixed,
-            |m| Some(mixed_index(m.gdi, m.sur, wd)),
-            summary.designs,
-        )?;
+            done: summary.designs,
+        };
+        let found = search(&cx, &opt.design, opt.mixed, |m| {
+            Some(mixed_index(m.gdi, m.sur, wd))
+        })?;
         out.push(Refined {
             wd,
             grid_mixed: opt.mixed,
@@ -171,21 +181,19 @@ pub fn refine_required(
         return Ok(None);
     };
     let grid_objective = start.get("objective");
-    let found = search(
+    let cx = Context {
         backend,
         grid,
         resolution,
-        rows,
-        start,
-        -grid_objective,
-        |m| {
-            m.regions
-                .required
-                .filter(|f| f.holds)
-                .map(|_| -objective.value(m))
-        },
-        summary.designs,
-    )?;
+        rows: rows.clone(),
+        done: summary.designs,
+    };
+    let found = search(&cx, start, -grid_objective, |m| {
+        m.regions
+            .required
+            .filter(|f| f.holds)
+            .map(|_| -objective.value(m))
+    })?;
     Ok(Some(RefinedRequired {
         grid_objective,
         refined_objective: -found.score,

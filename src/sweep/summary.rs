@@ -192,7 +192,11 @@ impl SummaryBuilder {
             (&mut self.largest_box, "box_volume"),
         ] {
             let v = c.get(key);
-            if v > 0.0 && slot.as_ref().is_none_or(|l| better(v, c.index, l.get(key), l.index)) {
+            if v > 0.0
+                && slot
+                    .as_ref()
+                    .is_none_or(|l| better(v, c.index, l.get(key), l.index))
+            {
                 *slot = Some(c.clone());
             }
         }
@@ -218,9 +222,9 @@ impl SummaryBuilder {
     /// Keeps the [`RANKED`] smallest objectives (ties to the lower index).
     fn rank(&mut self, c: Candidate) {
         let key = |c: &Candidate| (c.get("objective"), c.index);
-        let pos = self
-            .ranking
-            .partition_point(|r| key(r).0 < key(&c).0 || (key(r).0 == key(&c).0 && r.index < c.index));
+        let pos = self.ranking.partition_point(|r| {
+            key(r).0 < key(&c).0 || (key(r).0 == key(&c).0 && r.index < c.index)
+        });
         if pos < RANKED {
             self.ranking.insert(pos, c);
             self.ranking.truncate(RANKED);
@@ -247,17 +251,21 @@ impl SummaryBuilder {
     pub fn finish(mut self) -> Summary {
         self.front
             .sort_by(|p, q| p.sur().total_cmp(&q.sur()).then(p.index.cmp(&q.index)));
-        let required = self.spec.regions.require.map(|requirement| RequiredSummary {
-            requirement,
-            min_inv_cond: self.spec.regions.min_inv_cond,
-            minimize: self
-                .spec
-                .objective
-                .as_ref()
-                .map_or_else(|| "robot_size".into(), |o| o.to_string()),
-            holding: self.holding,
-            ranking: self.ranking,
-        });
+        let required = self
+            .spec
+            .regions
+            .require
+            .map(|requirement| RequiredSummary {
+                requirement,
+                min_inv_cond: self.spec.regions.min_inv_cond,
+                minimize: self
+                    .spec
+                    .objective
+                    .as_ref()
+                    .map_or_else(|| "robot_size".into(), |o| o.to_string()),
+                holding: self.holding,
+                ranking: self.ranking,
+            });
         Summary {
             designs: self.designs,
             non_empty: self.non_empty,
@@ -298,7 +306,18 @@ impl Summary {
     pub fn table(&self) -> String {
         let mut s = format!(
             "{:>5}  {:>6} {:>6} {:>6} {:>6} {:>6}  {:>9} {:>8} {:>8} {:>8}  {:>10} {:>10}  {}\n",
-            "w_d", "a/Δd", "b/Δd", "l/Δd", "α°", "θ°", "V/Δd³", "GDI", "SUR", "mixed", "cylV/Δd³", "boxV/Δd³",
+            "w_d",
+            "a/Δd",
+            "b/Δd",
+            "l/Δd",
+            "α°",
+            "θ°",
+            "V/Δd³",
+            "GDI",
+            "SUR",
+            "mixed",
+            "cylV/Δd³",
+            "boxV/Δd³",
             "design"
         );
         let mut row = |label: String, mixed: Option<f64>, c: &Candidate| {
