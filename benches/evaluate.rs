@@ -1,7 +1,7 @@
 //! Throughput of the evaluators, in voxels per second (criterion's "elements").
 //!
 //! - cpu / gpu: paper-max-volume at res 128;
-//! - gpu batch: 256 designs of MODEL.md §7's grid at res 64, in one call;
+//! - gpu batch: 256 designs of docs/model.md §7's grid at res 64, in one call;
 //! - the paper's 1568-design sweep at res 64 (designs per second).
 //!
 //! The GPU groups are skipped (with a notice) when no adapter exists; `dexmap bench` and
@@ -75,7 +75,7 @@ fn bench(c: &mut Criterion) {
     }
     group.finish();
 
-    // The default sweep (MODEL.md §7, 1568 designs) at res 64, class sharing on, as `dexmap
+    // The default sweep (docs/model.md §7, 1568 designs) at res 64, class sharing on, as `dexmap
     // sweep` runs it; throughput in designs.
     let grid = dexmap::sweep::grid::SweepGrid::paper();
     let designs: Vec<Design> = grid.designs().map(|(_, d)| d).collect();

@@ -126,7 +126,7 @@ impl Backend {
     }
 
     /// 1/κ and the fail code at every point. A design whose home pose cannot be assembled has no
-    /// workspace at all (MODEL.md §5): every point of its field is infeasible, coded NoIk.
+    /// workspace at all (docs/model.md §5): every point of its field is infeasible, coded NoIk.
     pub fn field(&self, m: &Mechanism, grid: &SampleGrid) -> Result<Field, GpuError> {
         if m.home.is_none() {
             return Ok(Field::unreachable(grid.dims));

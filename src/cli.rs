@@ -39,7 +39,7 @@ pub enum Command {
     Bench(BenchArgs),
     /// List the GPU adapters, the one dexmap would choose, and the limits that matter here.
     Info(InfoArgs),
-    /// Evaluate a grid of designs (MODEL.md §7's 1568 by default): results.csv, summary.json
+    /// Evaluate a grid of designs (docs/model.md §7's 1568 by default): results.csv, summary.json
     /// with the optima per w_d and the Pareto front, and plots.
     Sweep(SweepArgs),
     /// Combine the folders of `sweep --shard k/n` runs into the results of one unsharded run.
@@ -138,7 +138,7 @@ pub struct ExportArgs {
 #[derive(Debug, Args)]
 pub struct SweepArgs {
     /// A TOML grid file (each of a, b, l, alpha, theta, stroke, cone as a value, a list, or
-    /// { from, to, step }; filters = ["b < a"]; ratios = true). Without it: MODEL.md §7's grid.
+    /// { from, to, step }; filters = ["b < a"]; ratios = true). Without it: docs/model.md §7's grid.
     pub grid: Option<String>,
     /// Output folder.
     #[arg(long, default_value = "sweep-out")]

@@ -126,7 +126,7 @@ pub struct Field {
 
 impl Field {
     /// A field where no point is reachable: what a design whose home pose cannot be assembled
-    /// has (MODEL.md §5), coded NoIk.
+    /// has (docs/model.md §5), coded NoIk.
     pub fn unreachable(dims: [u32; 3]) -> Field {
         let n = dims.iter().map(|&d| d as usize).product();
         Field {
@@ -172,55 +172,49 @@ pub fn field(m: &Mechanism, grid: &SampleGrid) -> Field {
 /// points along the lattice's third axis (reason 0 when some point is feasible, else the reason
 /// of the last point). The result is a 2-D field (dims [nx, ny, 1]).
 pub fn field_max_z(m: &Mechanism, grid: &SampleGrid) -> Field {
-    let [nx, ny, nz] = grid.dims;
-    let cells: Vec<(f32, u8)> = (0..nx * ny)
-        .into_par_iter()
-        .map(|n| {
-            let (i, j) = (n % nx, n / nx);
-            let mut best = (0.0f32, crate::kinematics::FailReason::NoIk as u8);
-            for k in 0..nz {
-                match evaluate_point(m, &grid.point(i, j, k)) {
-                    Ok(v) => {
-                        let v = v as f32;
-                        if best.1 != 0 || v > best.0 {
-                            best = (v, 0);
-                        }
+    through_z(grid, |i, j| {
+        let mut best = (0.0f32, crate::kinematics::FailReason::NoIk as u8);
+        for k in 0..grid.dims[2] {
+            match evaluate_point(m, &grid.point(i, j, k)) {
+                Ok(v) => {
+                    let v = v as f32;
+                    if best.1 != 0 || v > best.0 {
+                        best = (v, 0);
                     }
-                    Err(r) if best.1 != 0 => best.1 = r as u8,
-                    Err(_) => {}
                 }
+                Err(r) if best.1 != 0 => best.1 = r as u8,
+                Err(_) => {}
             }
-            best
-        })
-        .collect();
-    let (inv_cond, reason) = cells.into_iter().unzip();
-    Field {
-        dims: [nx, ny, 1],
-        inv_cond,
-        reason,
-    }
+        }
+        best
+    })
 }
 
 /// The counterpart of `field_min_z` in `field.wgsl`: for each (i, j), whether all nz points along
 /// the lattice's third axis are feasible, with the worst 1/κ among them (else 0 and the reason of
 /// the first point that fails). A 2-D field (dims [nx, ny, 1]): what a printer can print.
 pub fn field_min_z(m: &Mechanism, grid: &SampleGrid) -> Field {
-    let [nx, ny, nz] = grid.dims;
-    let cells: Vec<(f32, u8)> = (0..nx * ny)
-        .into_par_iter()
-        .map(|n| {
-            let (i, j) = (n % nx, n / nx);
-            let mut worst = (1.0f32, 0u8);
-            for k in 0..nz {
-                match evaluate_point(m, &grid.point(i, j, k)) {
-                    Ok(v) => worst.0 = worst.0.min(v as f32),
-                    Err(r) => return (0.0, r as u8),
-                }
+    through_z(grid, |i, j| {
+        let mut worst = (1.0f32, 0u8);
+        for k in 0..grid.dims[2] {
+            match evaluate_point(m, &grid.point(i, j, k)) {
+                Ok(v) => worst.0 = worst.0.min(v as f32),
+                Err(r) => return (0.0, r as u8),
             }
-            worst
-        })
-        .collect();
-    let (inv_cond, reason) = cells.into_iter().unzip();
+        }
+        worst
+    })
+}
+
+/// A 2-D field (dims [nx, ny, 1]) from one (1/κ, code) per (i, j) column of the lattice.
+fn through_z(grid: &SampleGrid, column: impl Fn(u32, u32) -> (f32, u8) + Sync) -> Field {
+    let [nx, ny, _] = grid.dims;
+    let (inv_cond, reason) = (0..nx * ny)
+        .into_par_iter()
+        .map(|n| column(n % nx, n / nx))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .unzip();
     Field {
         dims: [nx, ny, 1],
         inv_cond,

@@ -1,4 +1,4 @@
-//! Design parameters of a general 3-PUU translational parallel manipulator (MODEL.md §1), their
+//! Design parameters of a general 3-PUU translational parallel manipulator (docs/model.md §1), their
 //! validation, and the three ways to give them: TOML files, presets shipped in `assets/designs/`, and
 //! command-line values.
 
@@ -384,7 +384,7 @@ pub fn preset(name: &str) -> Result<Design, DesignError> {
 }
 
 impl Design {
-    /// Builds a design from lengths given as multiples of the stroke (MODEL.md §1).
+    /// Builds a design from lengths given as multiples of the stroke (docs/model.md §1).
     #[allow(clippy::too_many_arguments)]
     pub fn from_ratios(
         name: &str,

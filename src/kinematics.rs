@@ -1,4 +1,4 @@
-//! The f64 reference kinematics of MODEL.md §2–§5: inverse and forward kinematics, the Jacobian and
+//! The f64 reference kinematics of docs/model.md §2–§5: inverse and forward kinematics, the Jacobian and
 //! its inverse condition number 1/κ, the U-joint cone angles, and the per-point feasibility test.
 //!
 //! Read it beside `shaders/common.wgsl`: the functions there have the same names and do the same
@@ -68,7 +68,7 @@ pub struct Limb {
     pub rail_offset: Vec3,
     /// d_i0: unit vector along the rail, pointing down/inward.
     pub rail_dir: Vec3,
-    /// σ_i = ±1, the IK root the home pose lies on (MODEL.md §2): d_i = d_i0·L_i − σ_i √disc.
+    /// σ_i = ±1, the IK root the home pose lies on (docs/model.md §2): d_i = d_i0·L_i − σ_i √disc.
     /// It is sign(h_i·d_i0), +1 where that is 0: +1 for the paper's grid but where l = a − b at α > 90°.
     pub branch: f64,
     /// t_i: the tangential unit vector of the limb.
@@ -81,7 +81,7 @@ pub struct Limb {
     pub cone_normal2: Vec3,
 }
 
-/// A design turned into the vectors of MODEL.md §1 and the cone planes of §5.
+/// A design turned into the vectors of docs/model.md §1 and the cone planes of §5.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mechanism {
     pub limbs: [Limb; 3],
@@ -177,7 +177,7 @@ impl Mechanism {
     }
 }
 
-/// IK of one limb (MODEL.md §2): the root d = d_i0·L_i − σ_i √disc of
+/// IK of one limb (docs/model.md §2): the root d = d_i0·L_i − σ_i √disc of
 /// d² - 2d(d_i0·L_i) + L_i·L_i - l² = 0 on the limb's working branch σ_i (the negative root for the
 /// paper's designs), or None when the discriminant is negative.
 pub fn inverse_kinematics(m: &Mechanism, limb: &Limb, p: &Vec3) -> Option<LimbPose> {
@@ -198,7 +198,7 @@ pub fn inverse_kinematics_all(m: &Mechanism, p: &Vec3) -> [Option<LimbPose>; 3] 
     m.limbs.map(|limb| inverse_kinematics(m, &limb, p))
 }
 
-/// The real solutions of the forward kinematics (MODEL.md §3).
+/// The real solutions of the forward kinematics (docs/model.md §3).
 #[derive(Debug, Clone, PartialEq)]
 pub enum ForwardSolutions {
     /// No real solution: the three spheres do not meet.
@@ -219,7 +219,7 @@ impl ForwardSolutions {
     }
 }
 
-/// Forward kinematics in the robust form of MODEL.md §3.2: the line where the two radical planes
+/// Forward kinematics in the robust form of docs/model.md §3.2: the line where the two radical planes
 /// meet, p = e_1 + x0 + s n with n = (e_2 - e_1) × (e_3 - e_1), intersected with the first sphere.
 pub fn forward_kinematics(m: &Mechanism, d: [f64; 3]) -> ForwardSolutions {
     let e: [Vec3; 3] = std::array::from_fn(|i| m.limbs[i].rail_offset + d[i] * m.limbs[i].rail_dir);
@@ -248,7 +248,7 @@ pub fn forward_kinematics(m: &Mechanism, d: [f64; 3]) -> ForwardSolutions {
     ForwardSolutions::Points(pts)
 }
 
-/// The Jacobian J = J_q⁻¹ J_x of MODEL.md §4 (q̇ = J ẋ); None where some l_i0·d_i0 = 0.
+/// The Jacobian J = J_q⁻¹ J_x of docs/model.md §4 (q̇ = J ẋ); None where some l_i0·d_i0 = 0.
 pub fn jacobian(m: &Mechanism, poses: &[LimbPose; 3]) -> Option<Matrix3<f64>> {
     let mut j = Matrix3::zeros();
     for (i, (pose, limb)) in poses.iter().zip(&m.limbs).enumerate() {
@@ -402,7 +402,7 @@ fn condition_from(t: &ConditionTerms, cos_phi: f64) -> f64 {
     ratio.clamp(0.0, 1.0).sqrt()
 }
 
-/// The two cone angles (radians) of one limb at a link direction (MODEL.md §5).
+/// The two cone angles (radians) of one limb at a link direction (docs/model.md §5).
 pub fn cone_angles(limb: &Limb, link_dir: &Vec3) -> [f64; 2] {
     [
         limb.cone_normal1.dot(link_dir).clamp(-1.0, 1.0).asin(),
@@ -482,7 +482,7 @@ pub fn feasible_link_dirs_after_first(
     Ok(link_dirs)
 }
 
-/// The feasibility test of MODEL.md §5 and 1/κ at one point: Ok(1/κ) or the first failing reason.
+/// The feasibility test of docs/model.md §5 and 1/κ at one point: Ok(1/κ) or the first failing reason.
 pub fn evaluate_point(m: &Mechanism, p: &Vec3) -> Result<f64, FailReason> {
     let link_dirs = feasible_link_dirs(m, p)?;
     Ok(inverse_condition(&scaled_jacobian_rows(m, &link_dirs)))

@@ -1,4 +1,4 @@
-//! Reduction results and the performance indices of MODEL.md §6.
+//! Reduction results and the performance indices of docs/model.md §6.
 
 use crate::design::Design;
 use crate::kinematics::FailReason;
@@ -93,7 +93,7 @@ pub fn unique_weights(weights: &[f64]) -> Vec<f64> {
     out
 }
 
-/// The mixed index of MODEL.md §6.
+/// The mixed index of docs/model.md §6.
 pub fn mixed_index(gdi: f64, sur: f64, wd: f64) -> f64 {
     wd * gdi + (1.0 - wd) * sur
 }

@@ -45,7 +45,7 @@ impl Rng {
     }
 }
 
-/// 64 designs over MODEL.md §7's ranges (b < a), 12 with θ ≠ 0, 4 that cannot be assembled.
+/// 64 designs over docs/model.md §7's ranges (b < a), 12 with θ ≠ 0, 4 that cannot be assembled.
 fn test_designs() -> Vec<Design> {
     let mut rng = Rng(20061);
     let mut out = Vec::new();

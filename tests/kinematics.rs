@@ -1,4 +1,4 @@
-//! Integration tests of the f64 reference kinematics (MODEL.md §2–§5): IK/FK round trips, the
+//! Integration tests of the f64 reference kinematics (docs/model.md §2–§5): IK/FK round trips, the
 //! Jacobian against finite differences, 1/κ against an SVD, and the cone angles at the home pose.
 
 use approx::assert_relative_eq;
@@ -304,7 +304,7 @@ proptest! {
     }
 }
 
-/// What MODEL.md §2 and §5 say about a point, computed from the design parameters alone (not
+/// What docs/model.md §2 and §5 say about a point, computed from the design parameters alone (not
 /// from the fields of `Mechanism`): the slider displacements, and feasibility with the first
 /// failing check in the documented order of `FailReason` (limb by limb: reach, stroke, cone axis
 /// 1, cone axis 2), plus the smallest distance of any deciding quantity from its limit.
@@ -394,7 +394,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 256, max_global_rejects: 100_000, ..ProptestConfig::default() })]
 
     /// `evaluate_point` and `inverse_kinematics_all` agree with an independent implementation of
-    /// MODEL.md §2/§5 written from the design parameters: the same d_i and the same verdict
+    /// docs/model.md §2/§5 written from the design parameters: the same d_i and the same verdict
     /// (feasible, or the same first failing reason), except within rounding of a limit.
     #[test]
     fn evaluate_point_matches_the_model(
@@ -544,7 +544,7 @@ fn any_accepted_design() -> impl Strategy<Value = Design> {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 512, max_global_rejects: 100_000, ..ProptestConfig::default() })]
 
-    /// MODEL.md §2's root: for every accepted design that can be assembled, the IK at the home
+    /// docs/model.md §2's root: for every accepted design that can be assembled, the IK at the home
     /// pose gives d = 0 on every limb (the home pose lies on each limb's branch), the home pose is
     /// feasible, and points near it round-trip through FK(IK(p)) = p.
     #[test]
@@ -578,7 +578,7 @@ proptest! {
 }
 
 /// Designs off the negative root (b > a; α beyond 90° or below 0°) have a workspace now: the
-/// cases that reported V = 0 with `assembled: true` before MODEL.md §2 named the branch.
+/// cases that reported V = 0 with `assembled: true` before docs/model.md §2 named the branch.
 #[test]
 fn designs_off_the_negative_root_have_a_workspace() {
     use dexmap::backend::Backend;

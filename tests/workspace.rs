@@ -1,4 +1,4 @@
-//! Integration tests of the voxel workspace on the CPU reference (MODEL.md §5–§6): symmetries,
+//! Integration tests of the voxel workspace on the CPU reference (docs/model.md §5–§6): symmetries,
 //! invariance in a − b, grid convergence, empty workspaces, and the provable box.
 
 use dexmap::backend::Backend;

@@ -176,7 +176,7 @@ fn default_unit() -> String {
 }
 
 impl SweepGrid {
-    /// MODEL.md §7: 0.5 ≤ a/Δd, b/Δd ≤ 4 and 1 ≤ l/Δd ≤ 4 in steps of 0.5, α = 0..105° in steps of
+    /// docs/model.md §7: 0.5 ≤ a/Δd, b/Δd ≤ 4 and 1 ≤ l/Δd ≤ 4 in steps of 0.5, α = 0..105° in steps of
     /// 15°, θ = 0, η = 20°, Δd = 2, b < a: 1568 designs.
     pub fn paper() -> SweepGrid {
         let steps = |from: f64, to: f64, step: f64| range_values(from, to, step).unwrap();
