@@ -50,7 +50,7 @@ const VOXELS_PER_THREAD: u32 = 8u;
 // means "none yet" (1/κ >= 0, whose f32 bits order like the values). Sums are fixed point.
 @group(0) @binding(4) var<storage, read_write> profile: array<atomic<u32>>;
 
-const SUM_SCALE: f32 = 1048576.0;   // regions::GPU_SUM_SCALE
+const SUM_SCALE: f32 = 262144.0;   // regions::GPU_SUM_SCALE (2^18)
 // A workgroup's nearest bad voxel in its first two layers (the only ones it touches when a layer
 // holds at least 2048 voxels), as r² and max(|x|, |y|), reduced in the same tree as the sums.
 // Bad voxels of later layers (small grids) go straight to the profile.

@@ -1,5 +1,6 @@
 //! The CPU evaluator: the f64 oracle. It runs the per-point test of `kinematics.rs` over a voxel
-//! grid in parallel z-slabs (rayon) and keeps only sums, so memory does not grow with the grid.
+//! grid in parallel z-slabs (rayon) and keeps only sums and the usable-region profile (4 numbers
+//! per layer and radial bin, O(res²)), never a per-voxel field.
 //! Read it beside `shaders/reduce.wgsl` and `shaders/field.wgsl`.
 
 use crate::kinematics::{

@@ -30,9 +30,9 @@ use serde::{Deserialize, Serialize};
 pub const BIN_FRACTION: f64 = 0.5;
 
 /// Fixed-point scale of the GPU's Σ1/κ per bin (integer atomics keep the sum deterministic).
-/// 1/κ ≤ 1 and a bin of one layer holds fewer than 4096 centres up to res 1024, so the sum
-/// stays below 2³².
-pub const GPU_SUM_SCALE: f64 = 1048576.0;
+/// 1/κ ≤ 1 and a bin of one layer holds at most about 4·max(nx, ny) centres, under 16384 even
+/// for a res-1024 grid grown four times (2000 voxels a side), so the sum stays below 2³².
+pub const GPU_SUM_SCALE: f64 = 262144.0;
 
 /// The two shapes of usable region.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -228,9 +228,11 @@ impl ProfileLayout {
 /// The cylinder and box bins of a centre at (x, y): ⌊r/Δ + ½⌋ and ⌊max(|x|, |y|)/Δ + ½⌋, as
 /// u32 (huge values saturate). The evaluators compute exactly this.
 ///
-/// Bin edges sit at odd multiples of Δ/2 = h/4. Lattice coordinates symmetric about an axis are
-/// odd multiples of h/2, so no centre lies on an edge, where f32 and f64 rounding would put it
-/// in different bins.
+/// Bin edges sit at odd multiples of Δ/2 = h/4. Where the lattice is symmetric about an axis
+/// (the y axis for θ = 0 designs), its coordinates there are odd multiples of h/2 and no centre
+/// lies on an edge; without that shift whole rows sat exactly on edges and f32 and f64 binned
+/// them differently. Elsewhere centres lie at arbitrary distances from the edges, and the two
+/// paths can still differ by a bin for a centre within rounding of one.
 #[inline(always)]
 pub fn bins_of(x: f64, y: f64, inv_delta: f64) -> (u32, u32) {
     let r = (x * x + y * y).sqrt();
@@ -518,12 +520,29 @@ struct Run {
     bins: u32,
 }
 
-/// Bins usable in each layer: the nearest bad bin, capped at the layout's bins.
-fn usable_bins(s: &ShapeProfile, layout: &ProfileLayout) -> Vec<u32> {
-    s.bad.iter().map(|&b| b.min(layout.nbins)).collect()
+/// Bins usable in each layer: the nearest bad bin, capped at the layout's bins, and 0 where the
+/// bins below it hold no lattice centre at all (bin 0, r < h/4, is often empty): a region must
+/// contain a centre to be known good.
+fn usable_bins(s: &ShapeProfile, layout: &ProfileLayout, counts: &[u64]) -> Vec<u32> {
+    let first_filled = counts
+        .iter()
+        .position(|&c| c > 0)
+        .map_or(u32::MAX, |b| b as u32);
+    s.bad
+        .iter()
+        .map(|&b| {
+            let b = b.min(layout.nbins);
+            if b > first_filled {
+                b
+            } else {
+                0
+            }
+        })
+        .collect()
 }
 
-/// The run of largest volume (bins² · layers); ties go to the lowest, then the shortest run.
+/// The run of largest volume ((2·bins − 1)² · layers, as the region's width is (2b − 1)Δ); ties
+/// go to the lowest, then the shortest run.
 fn largest_run(bins: &[u32]) -> Option<Run> {
     let mut best: Option<(u64, Run)> = None;
     for k0 in 0..bins.len() {
@@ -534,7 +553,8 @@ fn largest_run(bins: &[u32]) -> Option<Run> {
                 break;
             }
             let layers = k1 - k0 + 1;
-            let v = u64::from(b) * u64::from(b) * layers as u64;
+            let w = 2 * u64::from(b) - 1;
+            let v = w * w * layers as u64;
             if best.is_none_or(|(bv, _)| v > bv) {
                 best = Some((
                     v,
@@ -687,7 +707,7 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
     let h = grid.voxel_size;
     let delta = layout.delta;
     let shape_region = |shape: Shape, s: &ShapeProfile, counts: &[u64]| -> Region {
-        let bins = usable_bins(s, layout);
+        let bins = usable_bins(s, layout, counts);
         let width_of = |b: u32| 2.0 * half_width(b, delta);
         let found = match spec.fix {
             None => largest_run(&bins).map(|r| (r, width_of(r.bins), r.layers as f64 * h)),
@@ -707,7 +727,7 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
             Shape::Cylinder => (&profile.cylinder, &cyl_counts),
             Shape::Box => (&profile.cuboid, &box_counts),
         };
-        let bins = usable_bins(s, layout);
+        let bins = usable_bins(s, layout, counts);
         let need_bins = bins_for(req.width, delta);
         let widest = widest_run(&bins, layers_for(req.height, h));
         let tallest = tallest_run(&bins, need_bins);
@@ -891,7 +911,7 @@ mod tests {
     #[test]
     fn runs_on_a_small_histogram() {
         let bins = [0, 3, 4, 4, 2, 5, 5, 5, 0];
-        // 4·4·2 = 32, 3·3·3 = 27, 2·2·7 = 28, 5·5·3 = 75: the last wins.
+        // Scores (2b − 1)²·layers: 7²·2 = 98, 5²·3 = 75, 3²·7 = 63, 9²·3 = 243: the last wins.
         assert_eq!(
             largest_run(&bins),
             Some(Run {
@@ -907,6 +927,12 @@ mod tests {
         assert_eq!(tallest_run(&bins, 4).unwrap().k0, 5);
         assert_eq!(tallest_run(&bins, 2).unwrap().layers, 7);
         assert_eq!(tallest_run(&bins, 6), None);
+        // Ranked by the reported volume, (2b − 1)²·layers, not b²·layers: 3 bins for 10 layers
+        // (25·10 = 250) beat 2 bins for 23 (9·23 = 207), which b² (90 vs 92) got wrong.
+        let mut bins = vec![3u32; 10];
+        bins.push(0);
+        bins.extend([2u32; 23]);
+        assert_eq!(largest_run(&bins).unwrap().bins, 3);
     }
 
     #[test]

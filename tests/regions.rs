@@ -195,6 +195,29 @@ fn synthetic_requirement_margins() {
     );
 }
 
+/// Regression: a workspace with no good centre has no region, even though the innermost bin
+/// (r < h/4) holds no lattice centre and so no bad one either; a required region narrower than a
+/// voxel does not "fit" in nothing.
+#[test]
+fn no_good_centre_means_no_region() {
+    let grid = grid_over([-2.0, -2.0, 0.0], [2.0, 2.0, 4.0], 64);
+    let h = grid.voxel_size;
+    let profile = synthetic_profile(&grid, |_| None);
+    let spec = RegionSpec {
+        require: Some(Requirement {
+            shape: Shape::Cylinder,
+            width: 0.4 * h,
+            height: 2.0,
+        }),
+        ..RegionSpec::default()
+    };
+    let r = find_regions(&profile, &grid, &spec);
+    for region in [r.cylinder, r.cuboid] {
+        assert_eq!(region, Region::default(), "{region:?}");
+    }
+    assert!(!r.required.unwrap().holds);
+}
+
 /// A spread of real designs: §7's ranges, some with θ ≠ 0, and the presets.
 fn designs() -> Vec<Design> {
     let mut rng = Rng(808);
