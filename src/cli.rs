@@ -630,11 +630,34 @@ fn print_report(report: &crate::sweep::SweepReport, out: &std::path::Path) {
     );
 }
 
-/// The exit code for an error: 2 for bad input, 130 for an interrupted sweep, 1 otherwise.
+/// The exit code for an error: 2 for bad input (and an output folder another run holds), 130
+/// for an interrupted sweep, 1 otherwise.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
+    let bad_setting =
+        |g: &crate::gpu::GpuError| matches!(g, crate::gpu::GpuError::BadSetting { .. });
+    let bad_env = e
+        .downcast_ref::<crate::gpu::GpuError>()
+        .is_some_and(bad_setting)
+        || matches!(
+            e.downcast_ref::<crate::sweep::SweepError>(),
+            Some(crate::sweep::SweepError::Gpu(g)) if bad_setting(g)
+        )
+        || matches!(
+            e.downcast_ref::<crate::render::RenderError>(),
+            Some(crate::render::RenderError::Gpu(g)) if bad_setting(g)
+        );
+    let locked = matches!(
+        e.downcast_ref::<crate::sweep::SweepError>(),
+        Some(crate::sweep::SweepError::Lock(_))
+    ) || matches!(
+        e.downcast_ref::<crate::render::RenderError>(),
+        Some(crate::render::RenderError::Lock(_))
+    );
     if e.downcast_ref::<DesignError>().is_some()
         || e.downcast_ref::<InputError>().is_some()
         || e.downcast_ref::<RegionError>().is_some()
+        || locked
+        || bad_env
     {
         2
     } else if matches!(

@@ -43,6 +43,12 @@ pub fn export(
     all: bool,
     path: &Path,
 ) -> Result<ExportSummary, RenderError> {
+    // The file's folder is locked for the write, like the folders of sweep and render.
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let _lock = crate::lock::FolderLock::acquire(&folder)?;
     let m = Mechanism::new(design);
     let grid = design_grid(&m, res).ok_or_else(|| {
         RenderError::Empty(format!(

@@ -13,6 +13,7 @@ pub mod evaluate;
 pub mod export;
 pub mod gpu;
 pub mod kinematics;
+pub mod lock;
 pub mod metrics;
 pub mod plots;
 pub mod regions;

@@ -25,6 +25,9 @@ pub enum RenderError {
     /// The evaluator failed.
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    /// Another run holds the output folder.
+    #[error(transparent)]
+    Lock(#[from] crate::lock::LockError),
     /// Drawing, encoding or writing an image failed (the font included).
     #[error("{0}")]
     Draw(String),
@@ -429,6 +432,7 @@ pub fn render(
     })?;
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| RenderError::Draw(format!("{}: {e}", opts.out.display())))?;
+    let _lock = crate::lock::FolderLock::acquire(&opts.out)?;
     let draw_err = |e: Box<dyn std::error::Error>| RenderError::Draw(e.to_string());
 
     // The region to outline, from a full evaluation at opts.res.

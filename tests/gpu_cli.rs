@@ -213,3 +213,31 @@ fn gpu_timeout_is_an_error_not_a_hang() {
     assert!(err.contains("did not finish within 0 s"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// Regression: bad `DEXMAP_GPU_TIMEOUT` values were ignored without a word; now they are refused
+/// (exit 2, naming the variable), and small ones are honoured rather than rounded to whole seconds.
+#[test]
+fn gpu_timeout_values_are_checked_and_small_ones_honoured() {
+    if !has_adapter() {
+        return;
+    }
+    for bad in ["abc", "-1", "nan", "", "inf", "1e9"] {
+        let out = dexmap()
+            .env("DEXMAP_GPU_TIMEOUT", bad)
+            .args(["eval", "--backend", "gpu", "--res", "16"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad:?}: {err}");
+        assert!(err.contains("DEXMAP_GPU_TIMEOUT"), "{bad:?}: {err}");
+    }
+    let out = dexmap()
+        .env("DEXMAP_GPU_TIMEOUT", "0.001")
+        .args(["eval", "--backend", "gpu", "--res", "256"])
+        .timeout(std::time::Duration::from_secs(120))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("within 0.001 s"), "{err}");
+}

@@ -505,3 +505,74 @@ fn required_region_ranks_the_designs_that_hold_it() {
         Err(SweepError::Mismatch(_))
     ));
 }
+
+/// Regression (a requeued job): a second `sweep --resume` on a folder while the first still runs
+/// is refused with the holder's PID and exit 2, and the first finishes with every row.
+#[test]
+fn two_concurrent_runs_on_one_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let bin = assert_cmd::cargo::cargo_bin("dexmap");
+    let mut first = std::process::Command::new(&bin)
+        .args(["sweep", "--backend", "cpu", "--res", "160", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until the first run holds the folder (its PID is in the lock file).
+    let lock = out.join(dexmap::lock::LOCK_FILE);
+    let pid = first.id().to_string();
+    let start = std::time::Instant::now();
+    while std::fs::read_to_string(&lock).map_or(true, |s| s.trim() != pid) {
+        assert!(
+            start.elapsed().as_secs() < 60,
+            "the first run never took the lock"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let second = Command::cargo_bin("dexmap")
+        .unwrap()
+        .args([
+            "sweep",
+            "--backend",
+            "cpu",
+            "--res",
+            "160",
+            "--resume",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&second.stderr);
+    let still_running = first.try_wait().unwrap().is_none();
+    assert_eq!(second.status.code(), Some(2), "{err}");
+    assert!(err.contains("in use") && err.contains(&pid), "{err}");
+    assert!(
+        still_running,
+        "the first run ended before the second was tried; slow the first down"
+    );
+    assert!(first.wait().unwrap().success());
+    assert_eq!(sweep::lines(&out.join(sweep::RESULTS)).unwrap().len(), 1569);
+    // Once the first has ended, the folder is free again (no stale lock).
+    let again = Command::cargo_bin("dexmap")
+        .unwrap()
+        .args([
+            "sweep",
+            "--backend",
+            "cpu",
+            "--res",
+            "160",
+            "--resume",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+}

@@ -58,7 +58,14 @@ pub enum GpuError {
     DeviceLost(String),
     /// The GPU did not finish in time.
     #[error("GPU work did not finish within {0} s (set DEXMAP_GPU_TIMEOUT to wait longer)")]
-    Timeout(u64),
+    Timeout(f64),
+    /// An environment setting has a value dexmap cannot use.
+    #[error("{name} = '{value}' is out of range: {name} must be {range}")]
+    BadSetting {
+        name: &'static str,
+        value: String,
+        range: &'static str,
+    },
     /// Reading results back failed.
     #[error("could not read GPU results back: {0}")]
     Readback(String),
@@ -88,6 +95,23 @@ pub struct GpuEvaluator {
     /// Set by the device-lost callback and by errors outside any error scope.
     fault: Arc<Mutex<Option<String>>>,
     timeout: Duration,
+}
+
+/// How long to wait for the GPU: `DEXMAP_GPU_TIMEOUT` seconds (fractions honoured), 600 when
+/// unset; any other value than a number from 0 to 10⁶ is refused rather than ignored.
+pub fn gpu_timeout() -> Result<Duration, GpuError> {
+    let Some(raw) = std::env::var_os("DEXMAP_GPU_TIMEOUT") else {
+        return Ok(Duration::from_secs(600));
+    };
+    let text = raw.to_string_lossy().into_owned();
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.0..=1e6).contains(&v) => Ok(Duration::from_secs_f64(v)),
+        _ => Err(GpuError::BadSetting {
+            name: "DEXMAP_GPU_TIMEOUT",
+            value: text,
+            range: "a number of seconds from 0 to 1000000 (fractions allowed)",
+        }),
+    }
 }
 
 /// Runs `f` inside out-of-memory and validation error scopes and returns the first error.
@@ -161,10 +185,7 @@ impl GpuEvaluator {
         let field_max_z_pipeline = pipeline(FIELD_WGSL, "field_max_z")?;
         let field_min_z_pipeline = pipeline(FIELD_WGSL, "field_min_z")?;
         let colorize_pipeline = pipeline(COLORIZE_WGSL, "colorize")?;
-        let timeout = std::env::var("DEXMAP_GPU_TIMEOUT")
-            .ok()
-            .and_then(|s| s.parse::<u64>().ok())
-            .unwrap_or(600);
+        let timeout = gpu_timeout()?;
         Ok(GpuEvaluator {
             device,
             queue,
@@ -176,7 +197,7 @@ impl GpuEvaluator {
             field_min_z_pipeline,
             colorize_pipeline,
             fault,
-            timeout: Duration::from_secs(timeout),
+            timeout,
         })
     }
 
@@ -681,7 +702,7 @@ impl GpuEvaluator {
                 timeout: Some(self.timeout),
             })
             .map_err(|e| match e {
-                wgpu::PollError::Timeout => GpuError::Timeout(self.timeout.as_secs()),
+                wgpu::PollError::Timeout => GpuError::Timeout(self.timeout.as_secs_f64()),
                 other => GpuError::Readback(other.to_string()),
             })?;
         self.check_fault()?;

@@ -49,6 +49,9 @@ pub enum SweepError {
     /// The evaluator failed.
     #[error(transparent)]
     Gpu(#[from] crate::gpu::GpuError),
+    /// Another run holds the output folder.
+    #[error(transparent)]
+    Lock(#[from] crate::lock::LockError),
     /// The run was interrupted (Ctrl-C / SIGTERM); the CSV holds every finished batch.
     #[error("interrupted after {done} of {total} designs; `--resume` finishes the sweep (and redoes --refine)")]
     Interrupted { done: u64, total: u64 },
@@ -354,6 +357,8 @@ pub struct SweepReport {
 pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepError> {
     let start = std::time::Instant::now();
     fs::create_dir_all(&opts.out).map_err(io_err(&opts.out))?;
+    // One run at a time in a folder: a second `--resume` would interleave its rows.
+    let _lock = crate::lock::FolderLock::acquire(&opts.out)?;
     let results = opts.out.join(RESULTS);
     let meta_path = opts.out.join(META);
     let in_shard = |i: u64| opts.shard.is_none_or(|s| s.contains(i));
@@ -568,6 +573,7 @@ pub fn merge(
         metas.push(m);
     }
     fs::create_dir_all(out).map_err(io_err(out))?;
+    let _lock = crate::lock::FolderLock::acquire(out)?;
     // k-way merge by index; memory holds one row per shard.
     let mut readers = Vec::new();
     let mut header = None;
