@@ -719,10 +719,11 @@ pub fn metrics_table(m: &Metrics) -> String {
             m.bbox_max[0],
             m.bbox_max[1],
             m.bbox_max[2],
-            if m.box_growths > 0 {
-                format!(" (grown {}x)", m.box_growths)
-            } else {
-                String::new()
+            match (m.fitted_grid, m.box_growths) {
+                (true, 0) => " (fitted to a thin workspace)".to_string(),
+                (true, g) => format!(" (fitted to a thin workspace, grown {g}x)"),
+                (false, 0) => String::new(),
+                (false, g) => format!(" (grown {g}x)"),
             }
         ),
     );

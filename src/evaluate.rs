@@ -7,7 +7,7 @@ use crate::gpu::GpuError;
 use crate::kinematics::Mechanism;
 use crate::metrics::{Metrics, Sums};
 use crate::regions::{RegionSpec, Regions, RequiredFit};
-use crate::workspace::{workspace_box, VoxelGrid};
+use crate::workspace::{workspace_box, Aabb, SampleGrid, VoxelGrid};
 use std::time::Instant;
 
 /// How often a grid may grow before dexmap gives up on an outer layer that stays non-empty.
@@ -27,11 +27,18 @@ pub struct Evaluated {
     /// The usable regions (all empty when the workspace is).
     pub regions: Regions,
     pub growths: u32,
+    /// Whether the grid was fitted to a thin workspace (see [`evaluate_mechanisms`]).
+    pub fitted: bool,
+    /// The resolution of the grid: the one asked for, or more where a workspace thinner than a
+    /// voxel needed it.
+    pub resolution: u32,
     pub seconds: f64,
 }
 
 /// Evaluates mechanisms in one batch on a backend, growing any grid whose outer layer was not
-/// empty. Each mechanism's `seconds` is its share (by voxels) of the batch's wall time.
+/// empty, and fitting a new grid to any workspace that fills less than 1/64 of its provable box
+/// (a thin workspace the box's grid would resolve with a few voxels or miss). Each mechanism's
+/// `seconds` is its share (by voxels) of the batch's wall time.
 pub fn evaluate_mechanisms(
     backend: &Backend,
     mechanisms: &[Mechanism],
@@ -50,10 +57,145 @@ pub fn evaluate_mechanisms(
                 ..Regions::default()
             },
             growths: 0,
+            fitted: false,
+            resolution,
             seconds: 0.0,
         })
         .collect();
-    let mut pending: Vec<usize> = (0..out.len()).filter(|&i| out[i].grid.is_some()).collect();
+    let pending: Vec<usize> = (0..out.len()).filter(|&i| out[i].grid.is_some()).collect();
+    settle(backend, mechanisms, &mut out, pending, spec)?;
+    // Thin workspaces: where the workspace fills little of the provable box, fit the grid to the
+    // workspace found and evaluate again, so that the resolution is spent on it.
+    let mut refit = Vec::new();
+    for (i, (m, e)) in mechanisms.iter().zip(out.iter_mut()).enumerate() {
+        let Some(g) = e.grid else { continue };
+        if m.home.is_none() || e.sums.feasible * THIN_FRACTION >= g.total() {
+            continue;
+        }
+        if let Some(fitted) = fitted_grid(backend, m, &g, resolution)? {
+            e.grid = Some(fitted);
+            e.growths = 0;
+            e.fitted = true;
+            refit.push(i);
+        }
+    }
+    settle(backend, mechanisms, &mut out, refit, spec)?;
+    // An assembled design always has its home pose in its workspace, so a grid that still sees
+    // no feasible voxel is too coarse for a workspace thinner than a voxel (a sheet): double the
+    // resolution over the same box until it shows, up to 8 times the resolution asked for (and
+    // res 256): a design whose home pose is degenerate (links in the base plane, l = |a - b|)
+    // can have a workspace of no volume, which no resolution shows.
+    let finest = (resolution * 8).min(256).max(resolution);
+    loop {
+        let mut finer = Vec::new();
+        for (i, (m, e)) in mechanisms.iter().zip(out.iter_mut()).enumerate() {
+            let Some(g) = e.grid else { continue };
+            if m.home.is_none() || e.sums.feasible > 0 || e.resolution * 2 > finest {
+                continue;
+            }
+            e.resolution *= 2;
+            e.grid = Some(VoxelGrid::covering(&g.bounds(), e.resolution));
+            e.growths = 0;
+            finer.push(i);
+        }
+        if finer.is_empty() {
+            break;
+        }
+        settle(backend, mechanisms, &mut out, finer, spec)?;
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    let voxels: u64 = out.iter().filter_map(|e| e.grid).map(|g| g.total()).sum();
+    for e in &mut out {
+        if let (Some(g), true) = (e.grid, voxels > 0) {
+            e.seconds = seconds * g.total() as f64 / voxels as f64;
+        }
+    }
+    Ok(out)
+}
+
+/// A workspace filling less than 1/THIN_FRACTION of its grid gets a grid fitted to it.
+const THIN_FRACTION: u64 = 64;
+/// Points along the longest edge of the coarse probe that finds a thin workspace's extent.
+const PROBE_POINTS: u32 = 32;
+/// How often the probe zooms in on the home pose (by 8 each time) when it finds nothing.
+const PROBE_ZOOMS: u32 = 5;
+
+/// A grid of `resolution` over the extent of the workspace that a coarse probe finds (padded by
+/// one probe step, inside the current grid), or None when the probe finds no smaller extent.
+/// The probe starts over the whole grid and, where it finds no feasible point, zooms in on the
+/// home pose, which an assembled design always has in its workspace. The fitted grid is then
+/// evaluated like any other: its outer layer must come out empty, or it grows.
+fn fitted_grid(
+    backend: &Backend,
+    m: &Mechanism,
+    grid: &VoxelGrid,
+    resolution: u32,
+) -> Result<Option<VoxelGrid>, GpuError> {
+    let whole = grid.bounds();
+    let home = m.home.expect("only assembled designs are fitted");
+    let mut probe_box = whole;
+    for zoom in 0..=PROBE_ZOOMS {
+        if zoom > 0 {
+            let scale = 0.5 / 8f64.powi(zoom as i32);
+            let ext = whole.extent();
+            probe_box = Aabb {
+                min: std::array::from_fn(|k| (home[k] - scale * ext[k]).max(whole.min[k])),
+                max: std::array::from_fn(|k| (home[k] + scale * ext[k]).min(whole.max[k])),
+            };
+        }
+        let ext = probe_box.extent();
+        let step = ext.iter().cloned().fold(0.0, f64::max) / f64::from(PROBE_POINTS);
+        if !(step > 0.0) {
+            return Ok(None);
+        }
+        let dims: [u32; 3] = std::array::from_fn(|k| (ext[k] / step).ceil() as u32 + 1);
+        let lattice = SampleGrid {
+            origin: probe_box.min,
+            steps: [[step, 0.0, 0.0], [0.0, step, 0.0], [0.0, 0.0, step]],
+            dims,
+        };
+        let field = backend.field(m, &lattice)?;
+        let mut found = Aabb {
+            min: [f64::INFINITY; 3],
+            max: [f64::NEG_INFINITY; 3],
+        };
+        for k in 0..dims[2] {
+            for j in 0..dims[1] {
+                for i in 0..dims[0] {
+                    if field.reason[field.index(i, j, k)] == 0 {
+                        let p = lattice.point(i, j, k);
+                        for a in 0..3 {
+                            found.min[a] = found.min[a].min(p[a] - step);
+                            found.max[a] = found.max[a].max(p[a] + step);
+                        }
+                    }
+                }
+            }
+        }
+        if found.is_empty() {
+            continue;
+        }
+        let fit = Aabb {
+            min: std::array::from_fn(|k| found.min[k].max(whole.min[k])),
+            max: std::array::from_fn(|k| found.max[k].min(whole.max[k])),
+        };
+        let volume = |b: &Aabb| b.extent().iter().product::<f64>();
+        return Ok(
+            (volume(&fit) < 0.5 * volume(&whole)).then(|| VoxelGrid::covering(&fit, resolution))
+        );
+    }
+    Ok(None)
+}
+
+/// Evaluates the `pending` designs until their grids' outer layers are empty (growing each grid
+/// that has a feasible voxel there, at most [`MAX_GROWTHS`] times).
+fn settle(
+    backend: &Backend,
+    mechanisms: &[Mechanism],
+    out: &mut [Evaluated],
+    mut pending: Vec<usize>,
+    spec: &RegionSpec,
+) -> Result<(), GpuError> {
     while !pending.is_empty() {
         let jobs: Vec<(&Mechanism, VoxelGrid)> = pending
             .iter()
@@ -75,14 +217,7 @@ pub fn evaluate_mechanisms(
         }
         pending = again;
     }
-    let seconds = start.elapsed().as_secs_f64();
-    let voxels: u64 = out.iter().filter_map(|e| e.grid).map(|g| g.total()).sum();
-    for e in &mut out {
-        if let (Some(g), true) = (e.grid, voxels > 0) {
-            e.seconds = seconds * g.total() as f64 / voxels as f64;
-        }
-    }
-    Ok(out)
+    Ok(())
 }
 
 /// The metrics of a design from its evaluation.
@@ -94,7 +229,7 @@ pub fn metrics_of(
     weights: &[f64],
     backend: &str,
 ) -> Metrics {
-    Metrics::from_sums(
+    let mut metrics = Metrics::from_sums(
         design,
         mechanism.home.is_some(),
         e.grid.as_ref(),
@@ -105,7 +240,9 @@ pub fn metrics_of(
         weights,
         backend,
         e.seconds,
-    )
+    );
+    metrics.fitted_grid = e.fitted;
+    metrics
 }
 
 /// Evaluates designs in one batch on a backend.
@@ -123,6 +260,6 @@ pub fn evaluate(
         .iter()
         .zip(&mechanisms)
         .zip(&evaluated)
-        .map(|((d, m), e)| metrics_of(d, m, e, resolution, weights, &name))
+        .map(|((d, m), e)| metrics_of(d, m, e, e.resolution, weights, &name))
         .collect())
 }

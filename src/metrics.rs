@@ -67,6 +67,8 @@ pub struct Metrics {
     pub dims: [u32; 3],
     /// How many times the grid had to grow because its outer layer was not empty.
     pub box_growths: u32,
+    /// Whether the grid was fitted to a thin workspace instead of laid over the provable box.
+    pub fitted_grid: bool,
     pub fail_counts: BTreeMap<&'static str, u64>,
     /// The usable cylinder and box, and the required region when one was given.
     pub regions: Regions,
@@ -155,6 +157,7 @@ impl Metrics {
             resolution,
             dims: grid.map_or([0; 3], |g| g.dims),
             box_growths,
+            fitted_grid: false,
             fail_counts: FailReason::ALL
                 .iter()
                 .map(|r| (r.key(), sums.fail_counts[r.index()]))
@@ -324,6 +327,9 @@ pub fn columns(weights: &[f64], spec: &RegionSpec, objective: Option<&Objective>
     }
     c.push(col("box_growths", Unit::Count, |m| {
         Cell::Int(u64::from(m.box_growths))
+    }));
+    c.push(col("fitted_grid", Unit::Flag, |m| {
+        Cell::Flag(m.fitted_grid)
     }));
     for r in FailReason::ALL {
         c.push(col(&format!("fail_{}", r.key()), Unit::Count, move |m| {

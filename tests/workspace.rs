@@ -395,8 +395,15 @@ fn outer_voxel_layer_is_empty() {
     .unwrap();
     let mut non_empty = 0;
     for (d, met) in designs.iter().zip(&metrics) {
-        assert_eq!(met.box_growths, 0, "{d}: grid had to grow");
         let m = Mechanism::new(d);
+        // A thin workspace's grid is fitted to it (tested in thin_workspace_gets_a_fitted_grid);
+        // the provable box's grid is what this test is about.
+        if met.fitted_grid {
+            non_empty += 1;
+            assert_all_finite(met);
+            continue;
+        }
+        assert_eq!(met.box_growths, 0, "{d}: grid had to grow");
         if let Some(grid) = design_grid(&m, 32) {
             let s = cpu::reduce(&m, &grid, 0.0).0;
             assert_eq!(
@@ -530,4 +537,33 @@ fn too_small_grid_has_feasible_boundary_voxels() {
     let grown = grid.grown(nx.max(ny).max(nz));
     assert_eq!(cpu::reduce(&m, &grown, 0.0).0.boundary_feasible, 0);
     assert!(cpu::reduce(&m, &grown, 0.0).0.feasible > s.feasible);
+}
+
+/// Regression (issue: thin workspaces): a design whose workspace is far smaller than its provable
+/// box reported V = 0 at res 64 (res 512 gives about 1.62). The grid is now fitted to the
+/// workspace a coarse probe finds, so res 64 sees it, close to the fine value.
+#[test]
+fn thin_workspace_gets_a_fitted_grid() {
+    let d = Design::from_ratios("thin", 100.0, 50.0, 100.0, 45.0, 0.0, 1.0, 20.0).unwrap();
+    let m = &evaluate(
+        &Backend::Cpu,
+        std::slice::from_ref(&d),
+        64,
+        &[0.5],
+        &RegionSpec::default(),
+    )
+    .unwrap()[0];
+    assert!(m.fitted_grid, "the grid was not fitted");
+    assert!(m.feasible_voxels > 1000, "{} voxels", m.feasible_voxels);
+    assert!((m.volume - 1.62).abs() < 0.05 * 1.62, "V = {}", m.volume);
+    // A workspace filling its box is left alone.
+    let p = &evaluate(
+        &Backend::Cpu,
+        &[preset("paper-max-volume").unwrap()],
+        64,
+        &[0.5],
+        &RegionSpec::default(),
+    )
+    .unwrap()[0];
+    assert!(!p.fitted_grid);
 }

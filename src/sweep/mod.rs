@@ -230,7 +230,7 @@ pub fn evaluate_batch(
         .map(|((d, m), &c)| {
             let mut e = evaluated[c];
             e.seconds /= f64::from(members[c]);
-            metrics_of(d, m, &e, resolution, &spec.weights, &name)
+            metrics_of(d, m, &e, e.resolution, &spec.weights, &name)
         })
         .collect())
 }
