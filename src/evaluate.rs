@@ -145,7 +145,7 @@ fn fitted_grid(
         }
         let ext = probe_box.extent();
         let step = ext.iter().cloned().fold(0.0, f64::max) / f64::from(PROBE_POINTS);
-        if !(step > 0.0) {
+        if step.is_nan() || step <= 0.0 {
             return Ok(None);
         }
         let dims: [u32; 3] = std::array::from_fn(|k| (ext[k] / step).ceil() as u32 + 1);
