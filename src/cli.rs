@@ -110,6 +110,9 @@ pub struct RenderArgs {
     /// Voxels along the longest box edge of the evaluation that finds the outlined region.
     #[arg(long, default_value_t = 64, value_parser = parse_resolution)]
     pub res: u32,
+    /// Replace the pictures if they exist in --out.
+    #[arg(long)]
+    pub force: bool,
     #[command(flatten)]
     pub regions: RegionArgs,
 }
@@ -130,6 +133,9 @@ pub struct ExportArgs {
     /// PLY: every voxel, not only the feasible ones.
     #[arg(long)]
     pub all: bool,
+    /// Replace the output file if it exists.
+    #[arg(long)]
+    pub force: bool,
     /// Evaluator: auto, gpu, or cpu.
     #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
     pub backend: BackendChoice,
@@ -443,6 +449,21 @@ fn render(args: RenderArgs) -> Result<()> {
     let (design, file_regions) = args.design.resolve_with_regions()?;
     let spec = args.regions.spec(&file_regions)?;
     crate::plots::ensure_font().map_err(anyhow::Error::msg)?;
+    let names = [
+        format!("slices_{}.png", ["x", "y", "z"][args.axis as usize]),
+        "top.png".to_string(),
+    ];
+    if let (false, Some(old)) = (
+        args.force,
+        names.iter().map(|n| args.out.join(n)).find(|p| p.exists()),
+    ) {
+        return Err(InputError(format!(
+            "{} exists: pass --force to replace the pictures in {}, or choose another --out",
+            old.display(),
+            args.out.display()
+        ))
+        .into());
+    }
     let backend = Backend::select(args.backend)?;
     let opts = crate::render::RenderOptions {
         out: args.out,
@@ -479,7 +500,14 @@ fn export(args: ExportArgs) -> Result<()> {
     };
     let path = args
         .out
-        .unwrap_or_else(|| format!("{}.{ext}", design.name).into());
+        .unwrap_or_else(|| format!("{}.{ext}", crate::export::file_stem_of(&design.name)).into());
+    if path.exists() && !args.force {
+        return Err(InputError(format!(
+            "{} exists: pass --force to replace it, or choose another --out",
+            path.display()
+        ))
+        .into());
+    }
     let s = crate::export::export(&backend, &design, args.res, args.format, args.all, &path)?;
     println!(
         "wrote {}: {} points ({} feasible) of a {} x {} x {} grid, voxel {:.5} {}",

@@ -35,6 +35,28 @@ pub struct ExportSummary {
 
 /// Evaluates the design's voxel grid at `res` in field mode and writes it to `path`. A PLY holds
 /// the feasible voxels, or every voxel with `all`; a VTI always holds the whole grid.
+/// A design's name as a file stem: letters, digits, '-', '_' and '.' kept, anything else
+/// (path separators included) made '_', no leading dot, and "design" for an empty name, so
+/// that a name never writes outside the folder or a hidden file.
+pub fn file_stem_of(name: &str) -> String {
+    let cleaned: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let trimmed = cleaned.trim_start_matches('.');
+    if trimmed.is_empty() {
+        "design".to_string()
+    } else {
+        trimmed.to_string()
+    }
+}
+
 pub fn export(
     backend: &Backend,
     design: &Design,

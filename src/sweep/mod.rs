@@ -320,11 +320,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
     let mut tmp_name = name.to_os_string();
     tmp_name.push(".tmp");
     let tmp = path.with_file_name(tmp_name);
-    fs::write(&tmp, bytes).map_err(io_err(&tmp))?;
-    fs::rename(&tmp, path).map_err(|e| {
-        let _ = fs::remove_file(&tmp);
-        io_err(path)(e)
-    })
+    // On any failure (a full disk, a file-size limit) the temporary goes, and the message names
+    // the file the user asked for.
+    fs::write(&tmp, bytes)
+        .and_then(|_| fs::rename(&tmp, path))
+        .map_err(|e| {
+            let _ = fs::remove_file(&tmp);
+            io_err(path)(e)
+        })
 }
 
 /// The summary of a results file.
@@ -351,6 +354,14 @@ pub struct SweepReport {
     pub skipped: u64,
     pub seconds: f64,
     pub plots: Vec<PathBuf>,
+}
+
+/// The first of a sweep's own files (besides results.csv) that exists in `folder`.
+fn outputs_in(folder: &Path) -> Option<PathBuf> {
+    [SUMMARY, META, "gdi_vs_sur.png", "best_vs_alpha.png"]
+        .iter()
+        .map(|n| folder.join(n))
+        .find(|p| p.exists())
 }
 
 /// Runs a sweep into `opts.out`.
@@ -413,6 +424,13 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
             results.display()
         )));
     } else {
+        // A folder without results.csv may still hold another run's summary and plots.
+        if let (false, Some(old)) = (opts.force, outputs_in(&opts.out)) {
+            return Err(SweepError::Mismatch(format!(
+                "{} exists: pass --force to replace it, or choose another --out",
+                old.display()
+            )));
+        }
         let mut w = csv::Writer::from_writer(Vec::new());
         w.write_record(header(&opts.rows)).expect("in memory");
         write_atomic(&results, &w.into_inner().expect("in memory"))?;
@@ -545,10 +563,13 @@ pub fn merge(
             out.display()
         )));
     }
-    if out.join(RESULTS).exists() && !force {
+    let existing = Some(out.join(RESULTS))
+        .filter(|p| p.exists())
+        .or_else(|| outputs_in(out));
+    if let (false, Some(old)) = (force, existing) {
         return Err(SweepError::Mismatch(format!(
             "{} exists: pass --force to overwrite it, or choose another --out",
-            out.join(RESULTS).display()
+            old.display()
         )));
     }
     let mut metas = Vec::new();
@@ -599,26 +620,34 @@ pub fn merge(
         };
     let mut heads: Vec<Option<(u64, csv::StringRecord)>> =
         readers.iter_mut().map(&mut next).collect();
+    let target = out.join(RESULTS);
     let tmp = out.join(format!("{RESULTS}.tmp"));
-    let mut w = csv::Writer::from_path(&tmp).map_err(csv_error(&tmp))?;
-    w.write_record(&header).map_err(csv_error(&tmp))?;
-    let mut last = None;
     let mut rows = 0u64;
-    while let Some(s) = (0..heads.len())
-        .filter(|&s| heads[s].is_some())
-        .min_by_key(|&s| heads[s].as_ref().map(|(i, _)| *i))
-    {
-        let (index, rec) = heads[s].take().expect("chosen among Some");
-        if last != Some(index) {
-            w.write_record(&rec).map_err(csv_error(&tmp))?;
-            rows += 1;
+    let written = (|| -> Result<(), SweepError> {
+        let mut w = csv::Writer::from_path(&tmp).map_err(csv_error(&target))?;
+        w.write_record(&header).map_err(csv_error(&target))?;
+        let mut last = None;
+        while let Some(s) = (0..heads.len())
+            .filter(|&s| heads[s].is_some())
+            .min_by_key(|&s| heads[s].as_ref().map(|(i, _)| *i))
+        {
+            let (index, rec) = heads[s].take().expect("chosen among Some");
+            if last != Some(index) {
+                w.write_record(&rec).map_err(csv_error(&target))?;
+                rows += 1;
+            }
+            last = Some(index);
+            heads[s] = next(&mut readers[s]);
         }
-        last = Some(index);
-        heads[s] = next(&mut readers[s]);
+        w.flush().map_err(io_err(&target))?;
+        drop(w);
+        fs::rename(&tmp, &target).map_err(io_err(&target))
+    })();
+    if written.is_err() {
+        // No half-written temporary is left behind (it would keep a full disk full).
+        let _ = fs::remove_file(&tmp);
     }
-    w.flush().map_err(io_err(&tmp))?;
-    drop(w);
-    fs::rename(&tmp, out.join(RESULTS)).map_err(io_err(out))?;
+    written?;
     let first = &metas[0];
     let meta = SweepMeta {
         shard: None,
