@@ -176,6 +176,9 @@ pub struct SweepArgs {
     /// Evaluate every design even where a θ = 0 class (same a - b, l, α, Δd, η) was evaluated.
     #[arg(long)]
     pub no_class_sharing: bool,
+    /// With --resume: allow rows from another kind of backend (GPU f32 and CPU f64) in one file.
+    #[arg(long, requires = "resume")]
+    pub mixed_backends: bool,
     #[command(flatten)]
     pub regions: RegionArgs,
     /// With a requirement: what makes a design compact, smallest first: robot_size (V*, the
@@ -195,6 +198,10 @@ pub struct MergeArgs {
     /// Overwrite results already in --out (never one of the shard folders).
     #[arg(long)]
     pub force: bool,
+    /// Merge the shards that are there even if some are missing or unfinished; the result is
+    /// marked partial (summary.json and sweep.json).
+    #[arg(long)]
+    pub allow_partial: bool,
 }
 
 /// A design: a preset name or TOML file, optionally with fields overridden by flags.
@@ -582,6 +589,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
         batch: args.batch as usize,
         share_classes: !args.no_class_sharing,
         refine: args.refine,
+        mixed_backends: args.mixed_backends,
         stop_after: None,
     };
     install_interrupt_handler();
@@ -594,7 +602,9 @@ fn sweep(args: SweepArgs) -> Result<()> {
         backend.name()
     );
     let report = match sweep::run(&backend, &opts) {
-        Err(e @ SweepError::Mismatch(_)) => return Err(InputError(e.to_string()).into()),
+        Err(e @ (SweepError::Mismatch(_) | SweepError::Csv { .. })) => {
+            return Err(InputError(e.to_string()).into())
+        }
         other => other?,
     };
     print_report(&report, &opts.out);
@@ -605,7 +615,13 @@ fn merge(args: MergeArgs) -> Result<()> {
     // The merge re-evaluates nothing; the backend is only needed for a --refine (never here).
     use crate::sweep::SweepError;
     crate::plots::ensure_font().map_err(anyhow::Error::msg)?;
-    let report = match crate::sweep::merge(&Backend::Cpu, &args.dirs, &args.out, args.force) {
+    let report = match crate::sweep::merge(
+        &Backend::Cpu,
+        &args.dirs,
+        &args.out,
+        args.force,
+        args.allow_partial,
+    ) {
         Err(e @ (SweepError::Mismatch(_) | SweepError::Io { .. } | SweepError::Csv { .. })) => {
             return Err(InputError(e.to_string()).into())
         }

@@ -164,3 +164,192 @@ fn a_full_disk_leaves_no_temporary_and_names_the_file() {
         .collect();
     assert!(left.is_empty(), "left behind: {left:?}");
 }
+
+const GRID: &str = "a = [2.0, 3.0]\nb = [0.5, 1.0]\nl = [3.0, 4.0]\nalpha = [45, 75]\nres = 12\n";
+
+fn sweep_into(dir: &Path, grid: &Path, name: &str, extra: &[&str]) -> std::process::Output {
+    dexmap()
+        .arg("sweep")
+        .arg(grid)
+        .args(["--backend", "cpu", "--out"])
+        .arg(dir.join(name))
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// `merge s1 s2 s4` (shard 3 of 4 missing) exited 0 with 3/4 of the designs; shards of /3 and /4
+/// mixed, a shard cut short and an unfinished shard were taken too. Now each is refused, naming
+/// the shard, and `--allow-partial` merges what is there, marked partial.
+#[test]
+fn merge_refuses_missing_mixed_short_and_unfinished_shards() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let grid = d.join("g.toml");
+    std::fs::write(&grid, GRID).unwrap();
+    for k in 1..=4 {
+        assert!(
+            sweep_into(d, &grid, &format!("s{k}"), &["--shard", &format!("{k}/4")])
+                .status
+                .success()
+        );
+    }
+    assert!(sweep_into(d, &grid, "t1", &["--shard", "1/3"])
+        .status
+        .success());
+    let merge = |dirs: &[&str], out: &str, extra: &[&str]| {
+        dexmap()
+            .arg("merge")
+            .args(dirs.iter().map(|n| d.join(n)))
+            .arg("--out")
+            .arg(d.join(out))
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let missing = merge(&["s1", "s2", "s4"], "m1", &[]);
+    assert_eq!(missing.status.code(), Some(2), "{}", stderr(&missing));
+    assert!(
+        stderr(&missing).contains("shard 3/4 is missing"),
+        "{}",
+        stderr(&missing)
+    );
+    let mixed = merge(&["s1", "s2", "t1"], "m2", &[]);
+    assert_eq!(mixed.status.code(), Some(2));
+    assert!(
+        stderr(&mixed).contains("different splits"),
+        "{}",
+        stderr(&mixed)
+    );
+    let twice = merge(&["s1", "s1", "s2", "s3", "s4"], "m3", &[]);
+    assert!(stderr(&twice).contains("given twice"), "{}", stderr(&twice));
+    // A finished shard whose file lost its last rows.
+    let results = d.join("s2").join("results.csv");
+    let text = std::fs::read_to_string(&results).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    std::fs::write(&results, lines[..lines.len() - 1].join("\n") + "\n").unwrap();
+    let short = merge(&["s1", "s2", "s3", "s4"], "m4", &[]);
+    assert_eq!(short.status.code(), Some(2));
+    assert!(
+        stderr(&short).contains("finished with"),
+        "{}",
+        stderr(&short)
+    );
+    assert!(
+        !d.join("m4").join("results.csv").exists(),
+        "a refused merge left results"
+    );
+    std::fs::write(&results, &text).unwrap();
+    // An unfinished shard (its sweep.json says so, as an interrupted run leaves it).
+    let meta = d.join("s3").join("sweep.json");
+    let m = std::fs::read_to_string(&meta).unwrap();
+    std::fs::write(
+        &meta,
+        m.replace("\"finished\": true", "\"finished\": false"),
+    )
+    .unwrap();
+    let unfinished = merge(&["s1", "s2", "s3", "s4"], "m5", &[]);
+    assert!(
+        stderr(&unfinished).contains("shard 3/4") && stderr(&unfinished).contains("unfinished"),
+        "{}",
+        stderr(&unfinished)
+    );
+    std::fs::write(&meta, m).unwrap();
+    // All four, complete: fine. Three with --allow-partial: fine, and marked partial.
+    assert!(merge(&["s1", "s2", "s3", "s4"], "ok", &[]).status.success());
+    let partial = merge(&["s1", "s2", "s4"], "part", &["--allow-partial"]);
+    assert!(partial.status.success(), "{}", stderr(&partial));
+    let summary = std::fs::read_to_string(d.join("part").join("summary.json")).unwrap();
+    assert!(summary.contains("\"partial\": true"), "{summary}");
+}
+
+/// On `--resume`, a duplicated row gave 1569 designs, a NaN cell shrank the Pareto front, a
+/// deleted row was re-added out of order and a change of backend mixed f32 and f64 rows. Each is
+/// now refused with the line named; only a torn last line is repaired.
+#[test]
+fn resume_checks_the_rows_it_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let grid = d.join("g.toml");
+    std::fs::write(&grid, GRID).unwrap();
+    assert!(sweep_into(d, &grid, "base", &[]).status.success());
+    let text = std::fs::read_to_string(d.join("base").join("results.csv")).unwrap();
+    let lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let head = &lines[0];
+    let gdi = head.split(',').position(|h| h == "gdi").unwrap();
+    // The header has no quoted cells, so its commas count columns.
+    let backend = head.split(',').position(|h| h == "backend").unwrap();
+    let edit = |f: &dyn Fn(&mut Vec<String>)| {
+        let mut l = lines.clone();
+        f(&mut l);
+        l.join("\n") + "\n"
+    };
+    // Through the csv crate: the backend column holds commas and is quoted.
+    let set_cell = |line: &str, col: usize, value: &str| {
+        let mut rdr = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(line.as_bytes());
+        let mut cells: Vec<String> = rdr
+            .records()
+            .next()
+            .unwrap()
+            .unwrap()
+            .iter()
+            .map(str::to_string)
+            .collect();
+        cells[col] = value.to_string();
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(&cells).unwrap();
+        String::from_utf8(w.into_inner().unwrap())
+            .unwrap()
+            .trim_end()
+            .to_string()
+    };
+    let cases: Vec<(&str, String, &str)> = vec![
+        (
+            "duplicate",
+            edit(&|l| {
+                let r = l[3].clone();
+                l.insert(3, r);
+            }),
+            "out of order",
+        ),
+        (
+            "nan",
+            edit(&|l| l[4] = set_cell(&l[4], gdi, "NaN")),
+            "invalid number",
+        ),
+        (
+            "deleted",
+            edit(&|l| {
+                l.remove(2);
+            }),
+            "missing, repeated or out of order",
+        ),
+        (
+            "backend",
+            edit(&|l| l[2] = set_cell(&l[2], backend, "gpu: some card (Vulkan)")),
+            "--mixed-backends",
+        ),
+    ];
+    let meta = std::fs::read_to_string(d.join("base").join("sweep.json")).unwrap();
+    for (name, csv, what) in cases {
+        let folder = d.join(name);
+        std::fs::create_dir(&folder).unwrap();
+        std::fs::write(folder.join("results.csv"), csv).unwrap();
+        std::fs::write(folder.join("sweep.json"), &meta).unwrap();
+        let out = sweep_into(d, &grid, name, &["--resume"]);
+        assert_eq!(out.status.code(), Some(2), "{name}: {}", stderr(&out));
+        assert!(stderr(&out).contains(what), "{name}: {}", stderr(&out));
+    }
+    // The backend change is taken when asked for.
+    let out = sweep_into(d, &grid, "backend", &["--resume", "--mixed-backends"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    // An empty results.csv says so.
+    let empty = d.join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    std::fs::write(empty.join("results.csv"), "").unwrap();
+    std::fs::write(empty.join("sweep.json"), &meta).unwrap();
+    let out = sweep_into(d, &grid, "empty", &["--resume"]);
+    assert!(stderr(&out).contains("is empty"), "{}", stderr(&out));
+}

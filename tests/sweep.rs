@@ -34,6 +34,7 @@ fn options(out: &Path) -> SweepOptions {
         batch: 5,
         share_classes: true,
         refine: false,
+        mixed_backends: false,
         stop_after: None,
     }
 }
@@ -115,14 +116,14 @@ fn merged_shards_equal_one_run() {
     }
     let merged = tempfile::tempdir().unwrap();
     let dirs: Vec<_> = shards.iter().map(|d| d.path().to_path_buf()).collect();
-    sweep::merge(&Backend::Cpu, &dirs, merged.path(), false).unwrap();
+    sweep::merge(&Backend::Cpu, &dirs, merged.path(), false, false).unwrap();
     // A second merge into the same folder, or into a shard folder, is refused.
     assert!(matches!(
-        sweep::merge(&Backend::Cpu, &dirs, merged.path(), false),
+        sweep::merge(&Backend::Cpu, &dirs, merged.path(), false, false),
         Err(SweepError::Mismatch(_))
     ));
     assert!(matches!(
-        sweep::merge(&Backend::Cpu, &dirs, &dirs[0], true),
+        sweep::merge(&Backend::Cpu, &dirs, &dirs[0], true, false),
         Err(SweepError::Mismatch(_))
     ));
     assert_eq!(design_rows(merged.path()), design_rows(whole.path()));
@@ -349,14 +350,17 @@ fn empty_shard_finishes() {
     assert!(r.summary.by_alpha.is_empty() && r.summary.optima.is_empty());
     assert!(dir.path().join("best_vs_alpha.png").exists());
     let merged = tempfile::tempdir().unwrap();
+    // One shard of 31 is a partial merge.
     let r = sweep::merge(
         &Backend::Cpu,
         &[dir.path().to_path_buf()],
         merged.path(),
         true,
+        true,
     )
     .unwrap();
     assert_eq!(r.summary.designs, 0);
+    assert!(r.summary.partial);
 }
 
 /// The mixed columns follow the weights as given, whatever their order.

@@ -110,9 +110,51 @@ pub struct SweepMeta {
     /// Designs of the whole grid, and of this shard.
     pub grid_designs: u64,
     pub shard_designs: u64,
+    /// Set when the run finished: every design of the shard has its row.
+    #[serde(default)]
+    pub finished: bool,
+    /// Rows in results.csv when the run finished.
+    #[serde(default)]
+    pub rows_written: u64,
+    /// A merge of fewer than all shards (`merge --allow-partial`).
+    #[serde(default)]
+    pub partial: bool,
 }
 
 impl SweepMeta {
+    /// What differs between two folders' settings, for messages ("resolution 64 vs 96").
+    fn differences(&self, other: &SweepMeta) -> Vec<String> {
+        let mut d = Vec::new();
+        if self.grid != other.grid {
+            d.push("the grid".to_string());
+        }
+        if self.resolution != other.resolution {
+            d.push(format!(
+                "resolution {} vs {}",
+                self.resolution, other.resolution
+            ));
+        }
+        if self.rows.weights != other.rows.weights {
+            d.push(format!(
+                "weights {:?} vs {:?}",
+                self.rows.weights, other.rows.weights
+            ));
+        }
+        if self.rows.regions != other.rows.regions || self.rows.objective != other.rows.objective {
+            d.push("region settings (--require, --min-inv-cond, --region-*, --minimize)".into());
+        }
+        if self.shard != other.shard {
+            let show =
+                |s: Option<Shard>| s.map_or("none".to_string(), |s| format!("{}/{}", s.k, s.n));
+            d.push(format!(
+                "shard {} vs {}",
+                show(self.shard),
+                show(other.shard)
+            ));
+        }
+        d
+    }
+
     /// Whether two folders hold parts of the same sweep.
     fn same_sweep(&self, other: &SweepMeta) -> bool {
         self.grid == other.grid && self.resolution == other.resolution && self.rows == other.rows
@@ -134,6 +176,8 @@ pub struct SweepOptions {
     /// Evaluate each θ = 0 class (same a - b, l, α, Δd, η) once.
     pub share_classes: bool,
     pub refine: bool,
+    /// Let `--resume` add rows from another kind of backend than the rows already there.
+    pub mixed_backends: bool,
     /// Stop after this many designs (tests use it to simulate an interruption).
     pub stop_after: Option<u64>,
 }
@@ -256,19 +300,6 @@ fn open_results(
     Ok((rdr, header))
 }
 
-/// Reads the rows of a results file, dropping a trailing line cut short by a kill.
-fn read_rows(path: &Path) -> Result<(csv::StringRecord, Vec<csv::StringRecord>), SweepError> {
-    let (mut rdr, header) = open_results(path, true)?;
-    let mut rows = Vec::new();
-    for rec in rdr.records() {
-        match rec {
-            Ok(r) if r.len() == header.len() => rows.push(r),
-            _ => break,
-        }
-    }
-    Ok((header, rows))
-}
-
 /// Streams the rows of a results file, in file order.
 pub fn for_each_row(
     path: &Path,
@@ -382,6 +413,9 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         shard: opts.shard,
         grid_designs,
         shard_designs,
+        finished: false,
+        rows_written: 0,
+        partial: false,
     };
 
     // What is already done: with --resume, the indices in the CSV (a cut-off last line dropped).
@@ -394,28 +428,42 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
             path: meta_path.display().to_string(),
             message: e.to_string(),
         })?;
-        if old != meta {
+        let differ = old.differences(&meta);
+        if !differ.is_empty() {
             return Err(SweepError::Mismatch(format!(
-                "{} holds another sweep (grid, resolution, weights, region settings or shard differ); use another --out",
-                opts.out.display()
+                "{} holds another sweep ({} differ: {}); use another --out",
+                opts.out.display(),
+                if differ.len() == 1 {
+                    "this setting"
+                } else {
+                    "these settings"
+                },
+                differ.join("; ")
             )));
         }
-        let (header, rows) = read_rows(&results)?;
-        if header.iter().collect::<Vec<_>>() != crate::sweep::header(&opts.rows) {
-            return Err(SweepError::Mismatch(format!(
-                "{} has other columns than this sweep writes",
-                results.display()
-            )));
+        let rows = checked_rows(&results, &opts.rows, &backend.name(), opts.mixed_backends)?;
+        // The rows must be the first designs of the shard, in order: rows are written batch by
+        // batch in index order, so anything else is a file that was edited or mixed up.
+        let expected = opts.grid.designs().map(|(i, _)| i).filter(|&i| in_shard(i));
+        for (n, (r, want)) in rows.iter().zip(expected).enumerate() {
+            let got: u64 = r[0].parse().expect("checked_rows parsed it");
+            if got != want {
+                return Err(SweepError::Csv {
+                    path: results.display().to_string(),
+                    message: format!(
+                        "row {} is design {got}, but the sweep's row {} is design {want} (a row is missing, repeated or out of order); start over with --force",
+                        n + 2,
+                        n + 1
+                    ),
+                });
+            }
         }
-        // Rewrite the complete rows only, dropping a partial line a kill may have left.
+        // Rewrite the complete rows only, dropping a partial last line a kill may have left.
         let mut w = csv::Writer::from_writer(Vec::new());
-        w.write_record(&header).expect("in memory");
+        w.write_record(header(&opts.rows)).expect("in memory");
         for r in &rows {
             w.write_record(r).expect("in memory");
-            done.insert(r[0].parse::<u64>().map_err(|_| SweepError::Csv {
-                path: results.display().to_string(),
-                message: format!("bad index '{}'", &r[0]),
-            })?);
+            done.insert(r[0].parse::<u64>().expect("checked_rows parsed it"));
         }
         write_atomic(&results, &w.into_inner().expect("in memory"))?;
     } else if results.exists() && !opts.force {
@@ -493,7 +541,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
     }
     bar.finish_and_clear();
     drop(file);
-    finish_folder(
+    let report = finish_folder(
         backend,
         &opts.out,
         &meta,
@@ -501,7 +549,74 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         evaluated,
         done.len() as u64,
         start,
-    )
+    )?;
+    // Only now is the folder a finished shard that `merge` takes.
+    let finished = SweepMeta {
+        finished: true,
+        rows_written: done.len() as u64 + evaluated,
+        ..meta
+    };
+    write_atomic(
+        &meta_path,
+        &serde_json::to_vec_pretty(&finished).expect("serialisable"),
+    )?;
+    Ok(report)
+}
+
+/// The rows of a results file to resume, checked: the header this run writes, every row
+/// complete with parseable numbers (no NaN), and only the last line allowed to be cut short
+/// (what a kill leaves). Rows from another kind of backend (CPU f64 against GPU f32) are refused
+/// unless `mixed` is set.
+fn checked_rows(
+    path: &Path,
+    spec: &RowSpec,
+    backend: &str,
+    mixed: bool,
+) -> Result<Vec<csv::StringRecord>, SweepError> {
+    let bad = |message: String| SweepError::Csv {
+        path: path.display().to_string(),
+        message,
+    };
+    if fs::metadata(path).map_err(io_err(path))?.len() == 0 {
+        return Err(bad(
+            "is empty (not even a header): remove it or start over with --force".into(),
+        ));
+    }
+    let (mut rdr, head) = open_results(path, true)?;
+    if head.iter().collect::<Vec<_>>() != header(spec) {
+        return Err(bad(
+            "has other columns than this sweep writes (another version or other settings); use another --out or --force".into(),
+        ));
+    }
+    let records: Vec<Result<csv::StringRecord, csv::Error>> = rdr.records().collect();
+    let kind = |b: &str| if b.starts_with("gpu") { "gpu" } else { "cpu" };
+    let backend_col = head.iter().position(|h| h == "backend");
+    let mut rows = Vec::new();
+    for (n, rec) in records.iter().enumerate() {
+        let last = n + 1 == records.len();
+        let line = n + 2;
+        let rec = match rec {
+            Ok(r) if r.len() == head.len() => r,
+            // A torn last line: a kill in the middle of a write.
+            _ if last => break,
+            _ => return Err(bad(format!("line {line} is not a complete row"))),
+        };
+        if rec[0].parse::<u64>().is_err() || candidate(&head, rec).is_none() {
+            return Err(bad(format!(
+                "line {line} has a missing or invalid number (NaN included); start over with --force"
+            )));
+        }
+        if let (Some(c), false) = (backend_col, mixed) {
+            if kind(&rec[c]) != kind(backend) {
+                return Err(bad(format!(
+                    "line {line} was computed on {} and this run uses {backend}: resuming would mix f32 and f64 rows (pass --mixed-backends to allow it)",
+                    &rec[c]
+                )));
+            }
+        }
+        rows.push(rec.clone());
+    }
+    Ok(rows)
 }
 
 /// Writes summary.json and the plots of a results folder (after a run or a merge).
@@ -516,6 +631,7 @@ fn finish_folder(
 ) -> Result<SweepReport, SweepError> {
     let results = out.join(RESULTS);
     let mut summary = summarise(&results, meta.resolution, &meta.rows)?;
+    summary.partial = meta.partial;
     if refine {
         summary.refined =
             refine::refine_optima(backend, &meta.grid, &summary, meta.resolution, &meta.rows)?;
@@ -546,6 +662,7 @@ pub fn merge(
     dirs: &[PathBuf],
     out: &Path,
     force: bool,
+    allow_partial: bool,
 ) -> Result<SweepReport, SweepError> {
     let start = std::time::Instant::now();
     if dirs.is_empty() {
@@ -585,13 +702,54 @@ pub fn merge(
         if let Some(first) = metas.first() {
             if !m.same_sweep(first) {
                 return Err(SweepError::Mismatch(format!(
-                    "{} holds another sweep than {} (grid, resolution, weights or region settings differ)",
+                    "{} holds another sweep than {} ({} differ)",
                     d.display(),
-                    dirs[0].display()
+                    dirs[0].display(),
+                    m.differences(first).join("; ")
                 )));
             }
         }
         metas.push(m);
+    }
+    // The folders must be exactly shards 1..n of one split, each finished.
+    let split = |m: &SweepMeta| m.shard.map_or((1, 1), |s| (s.k, s.n));
+    let n = split(&metas[0]).1;
+    let mut seen: std::collections::BTreeMap<u64, &PathBuf> = Default::default();
+    let mut problems = Vec::new();
+    for (d, m) in dirs.iter().zip(&metas) {
+        let (k, nk) = split(m);
+        if nk != n {
+            return Err(SweepError::Mismatch(format!(
+                "{} is shard {k}/{nk} but {} is shard {}/{n}: shards of different splits cannot be merged",
+                d.display(),
+                dirs[0].display(),
+                split(&metas[0]).0
+            )));
+        }
+        if let Some(other) = seen.insert(k, d) {
+            return Err(SweepError::Mismatch(format!(
+                "shard {k}/{n} is given twice: {} and {}",
+                other.display(),
+                d.display()
+            )));
+        }
+        if !m.finished {
+            problems.push(format!(
+                "shard {k}/{n} in {} is unfinished (finish it with `dexmap sweep --resume`)",
+                d.display()
+            ));
+        }
+    }
+    problems.extend(
+        (1..=n)
+            .filter(|k| !seen.contains_key(k))
+            .map(|k| format!("shard {k}/{n} is missing")),
+    );
+    if !problems.is_empty() && !allow_partial {
+        return Err(SweepError::Mismatch(format!(
+            "{} (--allow-partial merges what is there and marks the result partial)",
+            problems.join("; ")
+        )));
     }
     fs::create_dir_all(out).map_err(io_err(out))?;
     let _lock = crate::lock::FolderLock::acquire(out)?;
@@ -611,15 +769,14 @@ pub fn merge(
     }
     let header = header.expect("at least one folder");
     let width = header.len();
-    let mut next =
-        |r: &mut csv::StringRecordsIntoIter<fs::File>| -> Option<(u64, csv::StringRecord)> {
-            r.next()
-                .and_then(Result::ok)
-                .filter(|rec| rec.len() == width)
-                .and_then(|rec| Some((rec.get(0)?.parse().ok()?, rec)))
-        };
-    let mut heads: Vec<Option<(u64, csv::StringRecord)>> =
-        readers.iter_mut().map(&mut next).collect();
+    let next = |r: &mut csv::StringRecordsIntoIter<fs::File>| -> Option<(u64, csv::StringRecord)> {
+        r.next()
+            .and_then(Result::ok)
+            .filter(|rec| rec.len() == width)
+            .and_then(|rec| Some((rec.get(0)?.parse().ok()?, rec)))
+    };
+    let mut heads: Vec<Option<(u64, csv::StringRecord)>> = readers.iter_mut().map(next).collect();
+    let mut per_shard = vec![0u64; dirs.len()];
     let target = out.join(RESULTS);
     let tmp = out.join(format!("{RESULTS}.tmp"));
     let mut rows = 0u64;
@@ -632,6 +789,7 @@ pub fn merge(
             .min_by_key(|&s| heads[s].as_ref().map(|(i, _)| *i))
         {
             let (index, rec) = heads[s].take().expect("chosen among Some");
+            per_shard[s] += 1;
             if last != Some(index) {
                 w.write_record(&rec).map_err(csv_error(&target))?;
                 rows += 1;
@@ -643,25 +801,52 @@ pub fn merge(
         drop(w);
         fs::rename(&tmp, &target).map_err(io_err(&target))
     })();
+    // A shard whose file holds fewer rows than it finished with was cut or edited afterwards.
+    let short: Vec<String> = dirs
+        .iter()
+        .zip(&metas)
+        .zip(&per_shard)
+        .filter(|((_, m), &got)| m.finished && got != m.rows_written)
+        .map(|((d, m), got)| {
+            format!(
+                "{} holds {got} complete rows but finished with {}",
+                d.display(),
+                m.rows_written
+            )
+        })
+        .collect();
+    let written = written.and_then(|()| {
+        if short.is_empty() || allow_partial {
+            Ok(())
+        } else {
+            Err(SweepError::Mismatch(short.join("; ")))
+        }
+    });
     if written.is_err() {
-        // No half-written temporary is left behind (it would keep a full disk full).
+        // No half-written temporary or unchecked result is left behind.
         let _ = fs::remove_file(&tmp);
+        let _ = fs::remove_file(&target);
     }
     written?;
     let first = &metas[0];
+    let partial = rows < first.grid_designs;
     let meta = SweepMeta {
         shard: None,
         shard_designs: first.grid_designs,
+        finished: !partial,
+        rows_written: rows,
+        partial,
         ..first.clone()
     };
     write_atomic(
         &out.join(META),
         &serde_json::to_vec_pretty(&meta).expect("serialisable"),
     )?;
-    if rows < first.grid_designs {
+    if partial {
         eprintln!(
-            "dexmap: merged {rows} of {} designs: some shards are missing or unfinished",
-            first.grid_designs
+            "dexmap: merged {rows} of {} designs (partial): {}",
+            first.grid_designs,
+            problems.join("; ")
         );
     }
     finish_folder(backend, out, &meta, false, 0, rows, start)

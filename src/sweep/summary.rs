@@ -98,6 +98,9 @@ pub struct RefinedRequired {
 /// `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
+    /// Whether the results are a merge of only some of the shards (`merge --allow-partial`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub partial: bool,
     /// Designs in the results (after merging shards).
     pub designs: u64,
     /// Designs with a non-empty workspace.
@@ -267,6 +270,7 @@ impl SummaryBuilder {
                 ranking: self.ranking,
             });
         Summary {
+            partial: false,
             designs: self.designs,
             non_empty: self.non_empty,
             resolution: self.resolution,
