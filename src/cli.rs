@@ -179,6 +179,10 @@ pub struct SweepArgs {
     /// With --resume: allow rows from another kind of backend (GPU f32 and CPU f64) in one file.
     #[arg(long, requires = "resume")]
     pub mixed_backends: bool,
+    /// Keep designs with SUR > 1 (the workspace leaves the base prism, so V* no longer bounds
+    /// it) in the optima, the Pareto front and --refine; by default they are left out.
+    #[arg(long = "keep-sur-above-1")]
+    pub keep_sur_above_one: bool,
     #[command(flatten)]
     pub regions: RegionArgs,
     /// With a requirement: what makes a design compact, smallest first: robot_size (V*, the
@@ -590,6 +594,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
         share_classes: !args.no_class_sharing,
         refine: args.refine,
         mixed_backends: args.mixed_backends,
+        keep_sur_above_one: args.keep_sur_above_one,
         stop_after: None,
     };
     install_interrupt_handler();

@@ -292,6 +292,8 @@ pub fn columns(weights: &[f64], spec: &RegionSpec, objective: Option<&Objective>
         ),
         col("gdi", Unit::Number, num(|m| m.gdi)),
         col("sur", Unit::Number, num(|m| m.sur)),
+        // SUR > 1: the workspace leaves the base prism (left out of sweep optima by default).
+        col("sur_above_one", Unit::Flag, |m| Cell::Flag(m.sur > 1.0)),
         col("robot_size", Unit::Volume, num(|m| m.robot_size)),
         col("max_abs_z", Unit::Length, num(|m| m.max_abs_z)),
     ];

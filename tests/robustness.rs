@@ -353,3 +353,46 @@ fn resume_checks_the_rows_it_resumes() {
     let out = sweep_into(d, &grid, "empty", &["--resume"]);
     assert!(stderr(&out).contains("is empty"), "{}", stderr(&out));
 }
+
+/// SUR reached 3.3 (max|p_z| small makes V* vanish) and such designs won the w_d = 0 optimum.
+/// They are flagged in the row and left out of the optima and the Pareto front by default, the
+/// summary says how many, and `--keep-sur-above-1` puts them back.
+#[test]
+fn sur_above_one_is_flagged_and_left_out_of_the_optima() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let grid = d.join("g.toml");
+    // a/Δd = 0.5, b = 0, l/Δd = 4, α = 90° has SUR ≈ 3.3; the others are ordinary.
+    std::fs::write(
+        &grid,
+        "a = [0.5, 3.0]\nb = [0.0, 1.0]\nl = [4.0]\nalpha = [60, 90]\nfilters = []\nres = 24\n",
+    )
+    .unwrap();
+    let out = sweep_into(d, &grid, "ex", &[]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("SUR > 1"), "{text}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("ex").join("summary.json")).unwrap())
+            .unwrap();
+    assert!(summary["sur_above_one"].as_u64().unwrap() >= 1, "{summary}");
+    for o in summary["optima"].as_array().unwrap() {
+        assert!(o["design"]["sur"].as_f64().unwrap() <= 1.0, "{o}");
+        assert_eq!(o["design"]["sur_above_one"], 0.0);
+    }
+    for c in summary["pareto_front"].as_array().unwrap() {
+        assert!(c["sur"].as_f64().unwrap() <= 1.0);
+    }
+    let rows = std::fs::read_to_string(d.join("ex").join("results.csv")).unwrap();
+    assert!(rows.lines().next().unwrap().contains("sur_above_one"));
+    let kept = sweep_into(d, &grid, "keep", &["--keep-sur-above-1"]);
+    assert!(kept.status.success());
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(d.join("keep").join("summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(
+        summary["optima"][0]["design"]["sur"].as_f64().unwrap() > 1.0,
+        "{summary}"
+    );
+}

@@ -35,6 +35,7 @@ fn options(out: &Path) -> SweepOptions {
         share_classes: true,
         refine: false,
         mixed_backends: false,
+        keep_sur_above_one: false,
         stop_after: None,
     }
 }

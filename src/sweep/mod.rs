@@ -119,6 +119,10 @@ pub struct SweepMeta {
     /// A merge of fewer than all shards (`merge --allow-partial`).
     #[serde(default)]
     pub partial: bool,
+    /// Keep SUR > 1 designs in the optima (`--keep-sur-above-1`); a summary setting, not compared
+    /// between folders.
+    #[serde(default)]
+    pub keep_sur_above_one: bool,
 }
 
 impl SweepMeta {
@@ -178,6 +182,8 @@ pub struct SweepOptions {
     pub refine: bool,
     /// Let `--resume` add rows from another kind of backend than the rows already there.
     pub mixed_backends: bool,
+    /// Keep SUR > 1 designs in the optima, the Pareto front and `--refine`.
+    pub keep_sur_above_one: bool,
     /// Stop after this many designs (tests use it to simulate an interruption).
     pub stop_after: Option<u64>,
 }
@@ -362,8 +368,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
 }
 
 /// The summary of a results file.
-pub fn summarise(path: &Path, resolution: u32, spec: &RowSpec) -> Result<Summary, SweepError> {
-    let mut b = SummaryBuilder::new(resolution, spec);
+pub fn summarise(
+    path: &Path,
+    resolution: u32,
+    spec: &RowSpec,
+    keep_sur_above_one: bool,
+) -> Result<Summary, SweepError> {
+    let mut b = SummaryBuilder::new(resolution, spec).keep_sur_above_one(keep_sur_above_one);
     let mut bad = None;
     for_each_row(path, |h, r| match candidate(h, r) {
         Some(c) => b.add(c),
@@ -416,6 +427,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         finished: false,
         rows_written: 0,
         partial: false,
+        keep_sur_above_one: opts.keep_sur_above_one,
     };
 
     // What is already done: with --resume, the indices in the CSV (a cut-off last line dropped).
@@ -630,7 +642,12 @@ fn finish_folder(
     start: std::time::Instant,
 ) -> Result<SweepReport, SweepError> {
     let results = out.join(RESULTS);
-    let mut summary = summarise(&results, meta.resolution, &meta.rows)?;
+    let mut summary = summarise(
+        &results,
+        meta.resolution,
+        &meta.rows,
+        meta.keep_sur_above_one,
+    )?;
     summary.partial = meta.partial;
     if refine {
         summary.refined =

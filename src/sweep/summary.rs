@@ -103,6 +103,12 @@ pub struct Summary {
     pub partial: bool,
     /// Designs in the results (after merging shards).
     pub designs: u64,
+    /// Designs with SUR > 1 (the workspace leaves the base prism), and whether they were left
+    /// out of the optima and the Pareto front (the default; `--keep-sur-above-1` keeps them).
+    #[serde(default)]
+    pub sur_above_one: u64,
+    #[serde(default)]
+    pub sur_above_one_excluded: bool,
     /// Designs with a non-empty workspace.
     pub non_empty: u64,
     pub resolution: u32,
@@ -143,6 +149,8 @@ pub struct SummaryBuilder {
     largest_box: Option<Candidate>,
     holding: u64,
     ranking: Vec<Candidate>,
+    sur_above_one: u64,
+    keep_sur_above_one: bool,
     front: Vec<Candidate>,
     by_alpha: BTreeMap<Ordered, AlphaBest>,
 }
@@ -165,15 +173,31 @@ impl SummaryBuilder {
             largest_box: None,
             holding: 0,
             ranking: Vec::new(),
+            sur_above_one: 0,
+            keep_sur_above_one: false,
             front: Vec::new(),
             by_alpha: BTreeMap::new(),
         }
+    }
+
+    /// Counts SUR > 1 designs in but keeps them out of the optima and the Pareto front (unless
+    /// `keep`): SUR above 1 means the workspace leaves the base prism, where V* no longer bounds it.
+    pub fn keep_sur_above_one(mut self, keep: bool) -> Self {
+        self.keep_sur_above_one = keep;
+        self
     }
 
     pub fn add(&mut self, c: Candidate) {
         self.designs += 1;
         if c.volume() > 0.0 {
             self.non_empty += 1;
+        }
+        if c.sur() > 1.0 {
+            self.sur_above_one += 1;
+            if !self.keep_sur_above_one {
+                self.add_outside_optima(c);
+                return;
+            }
         }
         for (slot, &wd) in self.optima.iter_mut().zip(&self.weights) {
             let mixed = mixed_index(c.gdi(), c.sur(), wd);
@@ -220,6 +244,29 @@ impl SummaryBuilder {
         entry.best_sur = entry.best_sur.max(c.sur());
         entry.max_volume_per_stroke3 = entry.max_volume_per_stroke3.max(c.volume_per_stroke3());
         self.add_to_front(c);
+    }
+
+    /// The parts of [`Self::add`] that are not rankings by the indices: the largest regions, the
+    /// requirement's ranking and the per-α bests (a SUR > 1 design still has its V and regions).
+    fn add_outside_optima(&mut self, c: Candidate) {
+        for (slot, key) in [
+            (&mut self.largest, "volume"),
+            (&mut self.largest_cylinder, "cyl_volume"),
+            (&mut self.largest_box, "box_volume"),
+        ] {
+            let v = c.get(key);
+            if v > 0.0
+                && slot
+                    .as_ref()
+                    .is_none_or(|l| better(v, c.index, l.get(key), l.index))
+            {
+                *slot = Some(c.clone());
+            }
+        }
+        if self.spec.regions.require.is_some() && c.get("req_holds") == 1.0 {
+            self.holding += 1;
+            self.rank(c);
+        }
     }
 
     /// Keeps the [`RANKED`] smallest objectives (ties to the lower index).
@@ -272,6 +319,8 @@ impl SummaryBuilder {
         Summary {
             partial: false,
             designs: self.designs,
+            sur_above_one: self.sur_above_one,
+            sur_above_one_excluded: !self.keep_sur_above_one,
             non_empty: self.non_empty,
             resolution: self.resolution,
             weights: self.weights,
@@ -363,6 +412,12 @@ impl Summary {
         }
         if let Some(r) = &self.refined_required {
             row("rReq".into(), None, &r.design);
+        }
+        if self.sur_above_one_excluded && self.sur_above_one > 0 {
+            s.push_str(&format!(
+                "{} designs with SUR > 1 (workspace outside the base prism) are left out of the optima and the Pareto front (--keep-sur-above-1 keeps them)\n",
+                self.sur_above_one
+            ));
         }
         if let Some(req) = &self.required {
             s.push_str(&format!(
