@@ -292,6 +292,25 @@ impl DesignArgs {
     }
 
     pub fn resolve(&self) -> Result<Design, DesignError> {
+        // A bad flag value is the error to report, before anything the flags leave missing.
+        for (field, v) in [
+            ("a", self.a),
+            ("b", self.b),
+            ("l", self.l),
+            ("alpha", self.alpha),
+            ("theta", self.theta),
+            ("stroke", self.stroke),
+            ("cone", self.cone),
+        ] {
+            if let Some(v) = v.filter(|v| !v.is_finite()) {
+                return Err(DesignError::OutOfRange {
+                    field,
+                    value: v,
+                    range: "a finite number",
+                    location: format!(" (--{field})"),
+                });
+            }
+        }
         let flags = DesignInput {
             name: None,
             unit: None,
@@ -303,6 +322,7 @@ impl DesignArgs {
             stroke: self.stroke.map(Located::plain),
             cone: self.cone.map(Located::plain),
             regions: FileRegions::default(),
+            origin: None,
         };
         let any_core_flag = [self.a, self.b, self.l, self.alpha, self.stroke]
             .iter()
@@ -504,6 +524,12 @@ fn render(args: RenderArgs) -> Result<()> {
 
 fn export(args: ExportArgs) -> Result<()> {
     let design = args.design.resolve()?;
+    if args.all && args.format == crate::export::ExportFormat::Vti {
+        return Err(InputError(
+            "--all applies to --format ply: a .vti always holds every voxel".into(),
+        )
+        .into());
+    }
     let backend = Backend::select(args.backend)?;
     let ext = match args.format {
         crate::export::ExportFormat::Ply => "ply",
@@ -711,7 +737,10 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
         2
     } else if matches!(
         e.downcast_ref::<crate::sweep::SweepError>(),
-        Some(crate::sweep::SweepError::Interrupted { .. })
+        Some(
+            crate::sweep::SweepError::Interrupted { .. }
+                | crate::sweep::SweepError::InterruptedRefine { .. }
+        )
     ) {
         130
     } else {

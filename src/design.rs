@@ -34,7 +34,7 @@ pub const DEFAULT_PRESET: &str = "paper-max-volume";
 #[derive(Debug, thiserror::Error)]
 pub enum DesignError {
     /// A parameter is outside its allowed range (or not a finite number).
-    #[error("{field} = {value}{location} is out of range: {field} must be {range}")]
+    #[error("{field} = {shown}{location} is out of range: {field} must be {range}", shown = show_number(*value))]
     OutOfRange {
         field: &'static str,
         value: f64,
@@ -46,7 +46,7 @@ pub enum DesignError {
     Missing {
         field: &'static str,
         location: String,
-        hint: &'static str,
+        hint: String,
     },
     /// A usable-region key of the file is wrong (the message names it, with line and column).
     #[error(transparent)]
@@ -55,10 +55,11 @@ pub enum DesignError {
     #[error("{path}: {message}")]
     Toml { path: String, message: String },
     /// A design file could not be read.
-    #[error("cannot read design file {path}: {source}")]
+    #[error("cannot read design file {path}: {cause}")]
     Io {
         path: String,
-        source: std::io::Error,
+        /// The system error, in the message (not a separate source, which would print it twice).
+        cause: std::io::Error,
     },
     /// The name is neither a preset nor an existing file.
     #[error("unknown design '{0}': not a preset ({presets}) and not a file", presets = preset_names().join(", "))]
@@ -101,6 +102,8 @@ pub struct DesignInput {
     pub theta: Option<Located>,
     pub stroke: Option<Located>,
     pub cone: Option<Located>,
+    /// The file the values came from, for messages ("missing l in d.toml").
+    pub origin: Option<String>,
     /// Usable-region settings a file may carry (`require = "cylinder=D,H"`, `min_inv_cond`).
     pub regions: FileRegions,
 }
@@ -181,6 +184,16 @@ pub fn file_regions(
     })
 }
 
+/// A number for a message: plain where that is short, with an exponent where plain would print
+/// hundreds of digits (1e300).
+pub fn show_number(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-6..1e16).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// Line and column (1-based) of a byte offset in `text`.
 pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
@@ -217,6 +230,7 @@ impl DesignInput {
             stroke: locate(file.stroke, false),
             cone: locate(file.cone, false),
             regions: file_regions(text, origin, file.require, file.min_inv_cond)?,
+            origin: Some(origin.to_string()),
         })
     }
 
@@ -229,9 +243,9 @@ impl DesignInput {
         if !path.exists() {
             return Err(DesignError::Unknown(name_or_path.to_string()));
         }
-        let text = std::fs::read_to_string(path).map_err(|source| DesignError::Io {
+        let text = std::fs::read_to_string(path).map_err(|cause| DesignError::Io {
             path: name_or_path.to_string(),
-            source,
+            cause,
         })?;
         let mut input = Self::from_toml(&text, name_or_path)?;
         if input.name.is_none() {
@@ -253,11 +267,17 @@ impl DesignInput {
 
     /// Validates every field and converts ratios to absolute lengths.
     pub fn validate(&self) -> Result<Design, DesignError> {
+        let hint = |field: &str| match &self.origin {
+            Some(origin) => {
+                format!("{origin} has no `{field}`: add `{field} = ...` to it, or pass --{field}")
+            }
+            None => "give a preset or design file, or all of --a --b --l --alpha --stroke".into(),
+        };
         let need = |v: &Option<Located>, field: &'static str| -> Result<Located, DesignError> {
-            v.clone().ok_or(DesignError::Missing {
+            v.clone().ok_or_else(|| DesignError::Missing {
                 field,
                 location: String::new(),
-                hint: "give a preset or design file, or all of --a --b --l --alpha --stroke",
+                hint: hint(field),
             })
         };
         let stroke = need(&self.stroke, "stroke")?;
@@ -274,10 +294,10 @@ impl DesignInput {
                       ok: fn(f64) -> bool|
          -> Result<f64, DesignError> {
             let name = |l: &Located| if l.ratio { names.1 } else { names.0 };
-            let l = v.clone().ok_or(DesignError::Missing {
+            let l = v.clone().ok_or_else(|| DesignError::Missing {
                 field: names.0,
                 location: String::new(),
-                hint: "give a preset or design file, or all of --a --b --l --alpha --stroke",
+                hint: hint(names.0),
             })?;
             check(&l, name(&l), range, ok)?;
             Ok(if l.ratio {
@@ -407,6 +427,7 @@ impl Design {
             stroke: Some(Located::plain(stroke)),
             cone: Some(Located::plain(cone_deg)),
             regions: FileRegions::default(),
+            origin: None,
         }
         .validate()
     }

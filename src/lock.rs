@@ -19,10 +19,11 @@ pub enum LockError {
     #[error("{folder} is in use by another dexmap run (pid {pid}); wait for it to finish or choose another output folder")]
     Busy { folder: String, pid: String },
     /// The lock file could not be created or locked.
-    #[error("cannot lock {folder}: {source}")]
+    #[error("cannot lock {folder}: {cause}")]
     Io {
         folder: String,
-        source: std::io::Error,
+        /// The system error, in the message (not a separate source, which would print it twice).
+        cause: std::io::Error,
     },
 }
 
@@ -38,7 +39,7 @@ impl FolderLock {
     pub fn acquire(folder: &Path) -> Result<FolderLock, LockError> {
         let io = |source| LockError::Io {
             folder: folder.display().to_string(),
-            source,
+            cause: source,
         };
         fs::create_dir_all(folder).map_err(io)?;
         let path = folder.join(LOCK_FILE);

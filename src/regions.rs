@@ -74,7 +74,7 @@ pub enum RegionError {
     #[error("minimize = '{text}': {message}; write robot_size, a, l, stroke, or a weighted sum of a, b, l and stroke such as 2*a + l")]
     Minimize { text: String, message: String },
     /// A length or threshold outside its range.
-    #[error("{field} = {value}{location} is out of range: {field} must be {range}")]
+    #[error("{field} = {shown}{location} is out of range: {field} must be {range}", shown = crate::design::show_number(*value))]
     OutOfRange {
         field: &'static str,
         value: f64,

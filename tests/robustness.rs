@@ -396,3 +396,269 @@ fn sur_above_one_is_flagged_and_left_out_of_the_optima() {
         "{summary}"
     );
 }
+
+/// Messages that confused: each now names what is wrong (and exits 2).
+#[test]
+fn unclear_errors_now_say_what_is_wrong() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let file = |name: &str, text: &str| {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let design_without_l = file("d.toml", "a = 6\nb = 4\nalpha = 75\nstroke = 2\n");
+    let empty_wd = file("g1.toml", "wd = []\n");
+    let range_by = file("g2.toml", "a = { from = 1, to = 3, by = 2 }\n");
+    let nan_filter = file("g3.toml", "filters = [\"a < nan\"]\n");
+    let out_dir = d.join("o").display().to_string();
+    let cases: Vec<(Vec<&str>, &str, &str)> = vec![
+        (vec!["eval", "--a", "NaN"], "a = NaN", "missing stroke"),
+        (
+            vec![
+                "eval", "--a", "1e300", "--b", "1", "--l", "2", "--alpha", "45", "--stroke", "1",
+            ],
+            "a = 1e300",
+            "000000000000",
+        ),
+        (
+            vec!["eval", &design_without_l],
+            "has no `l`",
+            "give a preset",
+        ),
+        (
+            vec!["sweep", &empty_wd, "--out", &out_dir],
+            "is empty",
+            "must be in [0, 1]",
+        ),
+        (
+            vec!["sweep", &range_by, "--out", &out_dir],
+            "exactly the keys from, to and step",
+            "\u{0}",
+        ),
+        (
+            vec!["sweep", &nan_filter, "--out", &out_dir],
+            "not a finite number",
+            "\u{0}",
+        ),
+        (
+            vec![
+                "export",
+                "paper-max-sur",
+                "--format",
+                "vti",
+                "--all",
+                "--out",
+                "q.vti",
+            ],
+            "--all applies to --format ply",
+            "\u{0}",
+        ),
+    ];
+    for (args, says, not) in cases {
+        let out = run_in(d, &args);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+        assert!(!err.contains(not), "{args:?}: {err}");
+    }
+    // A system error is said once, not twice ("File exists (os error 17): File exists ...").
+    let out = run_in(d, &["sweep", "--out", "/etc/passwd", "--backend", "cpu"]);
+    let err = stderr(&out);
+    assert!(
+        err.contains("/etc/passwd: File exists") && err.matches("os error").count() == 1,
+        "{err}"
+    );
+    let bad_backend = dexmap()
+        .env("WGPU_BACKEND", "nonsense")
+        .args(["eval", "--backend", "gpu"])
+        .output()
+        .unwrap();
+    let err = stderr(&bad_backend);
+    assert_eq!(bad_backend.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("WGPU_BACKEND") && !err.contains("mesa"),
+        "{err}"
+    );
+}
+
+/// SplitMix64 for the fuzz test.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// True once in `n`.
+    fn one_in(&mut self, n: u64) -> bool {
+        self.next().is_multiple_of(n)
+    }
+    fn pick<'a>(&mut self, xs: &[&'a str]) -> &'a str {
+        xs[(self.next() % xs.len() as u64) as usize]
+    }
+}
+
+/// No input panics: random design files, grid files and flag values give exit 0 or 2, never a
+/// panic (101), and no NaN in what they print or write.
+#[test]
+fn random_inputs_never_panic_or_print_nan() {
+    let mut rng = Rng(1234);
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let numbers = [
+        "2", "0.5", "-1", "0", "1e300", "1e-300", "nan", "inf", "-inf", "90", "180", "4", "\"x\"",
+        "true", "[1, 2]",
+    ];
+    let flag_values = [
+        "2", "0.5", "-1", "0", "1e300", "nan", "abc", "", "45", "-180",
+    ];
+    let keys = [
+        "a",
+        "b",
+        "l",
+        "alpha",
+        "theta",
+        "stroke",
+        "cone",
+        "min_inv_cond",
+    ];
+    let (mut evals_ok, mut sweeps_ok) = (0, 0);
+    for case in 0..60 {
+        // A design file with random keys and values, and maybe a requirement.
+        let mut text = String::new();
+        // A valid design with some of its values replaced, dropped or left as they are.
+        let base = ["6", "4", "8", "75", "0", "2", "20", "0.1"];
+        for (k, good) in keys.iter().zip(base) {
+            match rng.next() % 6 {
+                0 => text.push_str(&format!("{k} = {}\n", rng.pick(&numbers))),
+                1 => {}
+                _ => text.push_str(&format!("{k} = {good}\n")),
+            }
+        }
+        if rng.one_in(3) {
+            text.push_str(&format!(
+                "require = \"{}\"\n",
+                rng.pick(&[
+                    "cylinder=1,1",
+                    "box=0,1",
+                    "cylinder=nan,1",
+                    "sphere=1,1",
+                    "box=1e300,1"
+                ])
+            ));
+        }
+        if rng.one_in(2) {
+            text.push_str("ratios = true\n");
+        }
+        let file = d.join(format!("d{case}.toml"));
+        std::fs::write(&file, &text).unwrap();
+        let mut args: Vec<String> = vec![
+            "eval".into(),
+            file.display().to_string(),
+            "--backend".into(),
+            "cpu".into(),
+            "--res".into(),
+            "12".into(),
+            "--json".into(),
+        ];
+        for flag in [
+            "--a",
+            "--b",
+            "--l",
+            "--alpha",
+            "--stroke",
+            "--cone",
+            "--min-inv-cond",
+            "--region-height",
+        ] {
+            if rng.one_in(5) {
+                args.push(flag.into());
+                args.push(rng.pick(&flag_values).into());
+            }
+        }
+        let out = dexmap()
+            .args(&args)
+            .timeout(std::time::Duration::from_secs(60))
+            .output()
+            .unwrap();
+        let code = out.status.code();
+        assert!(
+            code == Some(0) || code == Some(2),
+            "{text}\n{args:?}: {code:?} {}",
+            stderr(&out)
+        );
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            !stdout.contains("NaN") && !stdout.contains("null"),
+            "{text}\n{args:?}: {stdout}"
+        );
+        evals_ok += usize::from(code == Some(0));
+    }
+    let axes = [
+        "[2.0, 3.0]",
+        "2",
+        "{ from = 1, to = 2, step = 0.5 }",
+        "{ from = 1, to = 0, step = 1 }",
+        "{ from = 0, to = 1, step = 0 }",
+        "[]",
+        "nan",
+        "\"a\"",
+        "[1e300]",
+        "{ from = 1, to = 2, step = 1, by = 3 }",
+    ];
+    for case in 0..30 {
+        let mut text = String::from("res = 8\n");
+        for k in ["a", "b", "l", "alpha", "cone"] {
+            if rng.one_in(3) {
+                text.push_str(&format!("{k} = {}\n", rng.pick(&axes)));
+            }
+        }
+        if rng.one_in(3) {
+            text.push_str(&format!(
+                "filters = [\"{}\"]\n",
+                rng.pick(&["b < a", "a <", "l >= nan", "x < 1", "a == a"])
+            ));
+        }
+        if rng.one_in(3) {
+            text.push_str(&format!(
+                "wd = {}\n",
+                rng.pick(&["[]", "[0.5]", "[2]", "[nan]"])
+            ));
+        }
+        // Keep a random grid small: at most two values of the variables not given.
+        text.push_str("theta = 0\nstroke = 2\n");
+        let file = d.join(format!("g{case}.toml"));
+        std::fs::write(&file, &text).unwrap();
+        let out_dir = d.join(format!("out{case}"));
+        let out = dexmap()
+            .arg("sweep")
+            .arg(&file)
+            .args(["--backend", "cpu", "--shard", "1/50", "--out"])
+            .arg(&out_dir)
+            .timeout(std::time::Duration::from_secs(120))
+            .output()
+            .unwrap();
+        let code = out.status.code();
+        assert!(
+            code == Some(0) || code == Some(2),
+            "{text}: {code:?} {}",
+            stderr(&out)
+        );
+        if code == Some(0) {
+            let csv = std::fs::read_to_string(out_dir.join("results.csv")).unwrap();
+            assert!(
+                !csv.contains("NaN") && !csv.contains(",inf"),
+                "{text}: NaN in results"
+            );
+            sweeps_ok += 1;
+        }
+    }
+    // The random inputs reach the evaluations too, not only the input checks.
+    assert!(
+        evals_ok >= 3 && sweeps_ok >= 3,
+        "{evals_ok} evals and {sweeps_ok} sweeps ran"
+    );
+}

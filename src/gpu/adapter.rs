@@ -75,9 +75,34 @@ fn rank(adapter: &wgpu::Adapter) -> (u8, u8) {
     (kind, backend)
 }
 
+/// The names wgpu takes in `WGPU_BACKEND` (wgpu ignores any other with a log line nobody sees).
+const BACKEND_NAMES: [&str; 10] = [
+    "vulkan", "vk", "dx12", "d3d12", "metal", "mtl", "opengl", "gles", "gl", "webgpu",
+];
+
+/// Refuses a `WGPU_BACKEND` that names no backend wgpu knows: it would find no adapter and
+/// send the user after the wrong fix.
+pub fn check_backend_env() -> Result<(), GpuError> {
+    let Some(raw) = std::env::var_os("WGPU_BACKEND") else {
+        return Ok(());
+    };
+    let text = raw.to_string_lossy().into_owned();
+    let known = |t: &str| BACKEND_NAMES.contains(&t.trim().to_lowercase().as_str());
+    if text.split(',').all(known) {
+        Ok(())
+    } else {
+        Err(GpuError::BadSetting {
+            name: "WGPU_BACKEND",
+            value: text,
+            range: "a comma-separated list of vulkan, gl, metal, dx12 or webgpu",
+        })
+    }
+}
+
 /// The adapter dexmap uses: the first whose name contains WGPU_ADAPTER_NAME (case-insensitive)
 /// when that is set, else the best-ranked adapter that can run the compute shaders.
 pub fn choose(adapters: Vec<wgpu::Adapter>) -> Result<wgpu::Adapter, GpuError> {
+    check_backend_env()?;
     let names: Vec<String> = adapters
         .iter()
         .map(|a| {
@@ -99,10 +124,18 @@ pub fn choose(adapters: Vec<wgpu::Adapter>) -> Result<wgpu::Adapter, GpuError> {
             });
     }
     usable.sort_by_key(rank);
+    let hint = match std::env::var("WGPU_BACKEND") {
+        Ok(b) if !b.to_lowercase().contains("vulkan") && !b.to_lowercase().contains("vk") => {
+            format!("; WGPU_BACKEND={b} limits the search to those backends")
+        }
+        _ => {
+            "; on Debian, `apt-get install mesa-vulkan-drivers` gives the lavapipe software adapter"
+                .to_string()
+        }
+    };
     usable.into_iter().next().ok_or_else(|| {
         GpuError::NoAdapter(format!(
-            "no adapter with compute shaders was found (adapters seen: {}); on Debian, \
-             `apt-get install mesa-vulkan-drivers` gives the lavapipe software adapter",
+            "no adapter with compute shaders was found (adapters seen: {}){hint}",
             list_or_none(&names)
         ))
     })

@@ -28,10 +28,11 @@ pub enum GridError {
     #[error("{0}: the grid spans no design (check the ranges and the filters)")]
     Empty(String),
     /// A grid file could not be read.
-    #[error("cannot read grid file {path}: {source}")]
+    #[error("cannot read grid file {path}: {cause}")]
     Io {
         path: String,
-        source: std::io::Error,
+        /// The system error, in the message (not a separate source, which would print it twice).
+        cause: std::io::Error,
     },
 }
 
@@ -41,7 +42,18 @@ pub enum GridError {
 enum Axis {
     One(f64),
     List(Vec<f64>),
-    Range { from: f64, to: f64, step: f64 },
+    Range(RangeSpec),
+    /// Anything else, refused with a message that says what is allowed.
+    Other(toml::Value),
+}
+
+/// `{ from, to, step }`, and no other key (a `by = 2` is a mistake, not something to ignore).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RangeSpec {
+    from: f64,
+    to: f64,
+    step: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -113,6 +125,8 @@ impl Filter {
             let s = s.trim();
             if let Some(i) = VARIABLES.iter().position(|v| *v == s) {
                 Ok(Operand::Var(i))
+            } else if s.parse::<f64>().is_ok_and(|v| !v.is_finite()) {
+                Err(format!("filter '{text}': '{s}' is not a finite number"))
             } else {
                 s.parse::<f64>().map(Operand::Num).map_err(|_| {
                     format!(
@@ -237,8 +251,15 @@ impl SweepGrid {
             let values = match axis.into_inner() {
                 Axis::One(v) => vec![v],
                 Axis::List(v) => v,
-                Axis::Range { from, to, step } => range_values(from, to, step)
+                Axis::Range(RangeSpec { from, to, step }) => range_values(from, to, step)
                     .map_err(|m| key_error(VARIABLES[k], span.clone(), m))?,
+                Axis::Other(v) => {
+                    return Err(key_error(
+                        VARIABLES[k],
+                        span,
+                        format!("{v} is not a number, a list of numbers, or a table with exactly the keys from, to and step"),
+                    ))
+                }
             };
             if values.is_empty() {
                 return Err(key_error(VARIABLES[k], span, "no values".into()));
@@ -274,8 +295,19 @@ impl SweepGrid {
         if let Some(wd) = file.wd {
             let span = wd.span();
             let v = wd.into_inner();
-            if v.is_empty() || v.iter().any(|w| !(0.0..=1.0).contains(w)) {
-                return Err(key_error("wd", span, "weights must be in [0, 1]".into()));
+            if v.is_empty() {
+                return Err(key_error(
+                    "wd",
+                    span,
+                    "is empty: give at least one weight, e.g. wd = [0, 0.5, 1]".into(),
+                ));
+            }
+            if let Some(w) = v.iter().find(|w| !(0.0..=1.0).contains(*w)) {
+                return Err(key_error(
+                    "wd",
+                    span,
+                    format!("{w} is out of range: weights must be in [0, 1]"),
+                ));
             }
             grid.wd = Some(v);
         }
@@ -317,7 +349,7 @@ impl SweepGrid {
     pub fn load(path: &str) -> Result<SweepGrid, GridError> {
         let text = std::fs::read_to_string(path).map_err(|source| GridError::Io {
             path: path.to_string(),
-            source,
+            cause: source,
         })?;
         SweepGrid::from_toml(&text, path)
     }
@@ -339,6 +371,7 @@ impl SweepGrid {
             stroke: Some(Located::plain(v[5])),
             cone: Some(Located::plain(v[6])),
             regions: Default::default(),
+            origin: None,
         }
         .validate()
         .map(|mut d| {

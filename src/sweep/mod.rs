@@ -35,10 +35,11 @@ pub fn default_weights() -> Vec<f64> {
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
     /// Reading or writing a file failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         path: String,
-        source: std::io::Error,
+        /// The system error, in the message (not a separate source, which would print it twice).
+        cause: std::io::Error,
     },
     /// A results file could not be parsed.
     #[error("{path}: {message}")]
@@ -55,12 +56,15 @@ pub enum SweepError {
     /// The run was interrupted (Ctrl-C / SIGTERM); the CSV holds every finished batch.
     #[error("interrupted after {done} of {total} designs; `--resume` finishes the sweep (and redoes --refine)")]
     Interrupted { done: u64, total: u64 },
+    /// The run was interrupted during `--refine`, after every design of the grid was done.
+    #[error("interrupted during --refine: all {designs} designs are done and in results.csv; `--resume --refine` redoes the refinement")]
+    InterruptedRefine { designs: u64 },
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
     move |source| SweepError::Io {
         path: path.display().to_string(),
-        source,
+        cause: source,
     }
 }
 
@@ -351,7 +355,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
         .filter(|_| !path.is_dir())
         .ok_or_else(|| SweepError::Io {
             path: path.display().to_string(),
-            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"),
+            cause: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"),
         })?;
     // The temporary file sits beside the target, so that the rename stays on one file system.
     let mut tmp_name = name.to_os_string();
@@ -661,7 +665,7 @@ fn finish_folder(
     )?;
     let plots = crate::plots::sweep_plots(&results, &summary, out).map_err(|e| SweepError::Io {
         path: out.display().to_string(),
-        source: std::io::Error::other(e.to_string()),
+        cause: std::io::Error::other(e.to_string()),
     })?;
     Ok(SweepReport {
         summary,

@@ -85,7 +85,7 @@ fn search(
     let mut halvings = 0;
     while halvings <= HALVINGS && best.evaluations < MAX_EVALUATIONS && !free.is_empty() {
         if INTERRUPTED.load(Ordering::SeqCst) {
-            return Err(SweepError::Interrupted { done, total: done });
+            return Err(SweepError::InterruptedRefine { designs: done });
         }
         let mut trial: Vec<Design> = Vec::new();
         for (f, &k) in free.iter().enumerate() {
