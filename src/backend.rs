@@ -40,6 +40,17 @@ pub enum Backend {
     Gpu(Box<GpuEvaluator>),
 }
 
+impl Drop for Backend {
+    /// A device whose work ran past `DEXMAP_GPU_TIMEOUT` would block its drop until that work
+    /// ends (minutes, for a long job): it is leaked instead, so the error reaches the user at the
+    /// timeout. The process is about to end with that error anyway.
+    fn drop(&mut self) {
+        if matches!(self, Backend::Gpu(g) if g.timed_out()) {
+            std::mem::forget(std::mem::replace(self, Backend::Cpu));
+        }
+    }
+}
+
 /// Whether this process runs in CI, where a missing GPU adapter is an error and never a fallback.
 pub fn in_ci() -> bool {
     std::env::var("CI").is_ok_and(|v| v == "true" || v == "1")

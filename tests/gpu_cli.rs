@@ -241,3 +241,31 @@ fn gpu_timeout_values_are_checked_and_small_ones_honoured() {
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("within 0.001 s"), "{err}");
 }
+
+/// Regression: with DEXMAP_GPU_TIMEOUT=1 a job of 8.6 s failed only after 11.1 s, because the
+/// device waited for its work on the way out. The error now comes at the timeout: a res-512 job
+/// (about 10 s on lavapipe, more than 0.2 s on any GPU) with 0.2 s ends within a few seconds.
+#[test]
+fn gpu_timeout_ends_the_run_at_the_timeout() {
+    if !has_adapter() {
+        return;
+    }
+    let start = std::time::Instant::now();
+    let out = dexmap()
+        .env("DEXMAP_GPU_TIMEOUT", "0.2")
+        .args(["eval", "--backend", "gpu", "--res", "512"])
+        .timeout(std::time::Duration::from_secs(120))
+        .output()
+        .unwrap();
+    let took = start.elapsed().as_secs_f64();
+    let err = String::from_utf8_lossy(&out.stderr);
+    if out.status.success() {
+        // A card fast enough to finish in 0.2 s: nothing to check.
+        return;
+    }
+    assert!(err.contains("within 0.2 s"), "{err}");
+    assert!(
+        took < 4.0,
+        "the run ended {took:.1} s after it started, past a 0.2 s timeout"
+    );
+}

@@ -95,6 +95,8 @@ pub struct GpuEvaluator {
     /// Set by the device-lost callback and by errors outside any error scope.
     fault: Arc<Mutex<Option<String>>>,
     timeout: Duration,
+    /// Set when a submission did not finish in time: the device is then not waited for on drop.
+    timed_out: std::sync::atomic::AtomicBool,
 }
 
 /// How long to wait for the GPU: `DEXMAP_GPU_TIMEOUT` seconds (fractions honoured), 600 when
@@ -198,7 +200,13 @@ impl GpuEvaluator {
             colorize_pipeline,
             fault,
             timeout,
+            timed_out: std::sync::atomic::AtomicBool::new(false),
         })
+    }
+
+    /// Whether some submission ran past the timeout (its work may still be running).
+    pub fn timed_out(&self) -> bool {
+        self.timed_out.load(std::sync::atomic::Ordering::SeqCst)
     }
 
     /// "gpu: <adapter name> (<backend>)", as reported in the JSON `backend` key.
@@ -702,7 +710,11 @@ impl GpuEvaluator {
                 timeout: Some(self.timeout),
             })
             .map_err(|e| match e {
-                wgpu::PollError::Timeout => GpuError::Timeout(self.timeout.as_secs_f64()),
+                wgpu::PollError::Timeout => {
+                    self.timed_out
+                        .store(true, std::sync::atomic::Ordering::SeqCst);
+                    GpuError::Timeout(self.timeout.as_secs_f64())
+                }
                 other => GpuError::Readback(other.to_string()),
             })?;
         self.check_fault()?;
