@@ -662,3 +662,58 @@ fn random_inputs_never_panic_or_print_nan() {
         "{evals_ok} evals and {sweeps_ok} sweeps ran"
     );
 }
+
+/// "holds another sweep" did not say what differs; now it names the setting.
+#[test]
+fn a_different_sweep_in_the_folder_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let grid = d.join("g.toml");
+    std::fs::write(&grid, GRID).unwrap();
+    assert!(sweep_into(d, &grid, "s", &[]).status.success());
+    let out = sweep_into(d, &grid, "s", &["--resume", "--res", "16"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("resolution 12 vs 16"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+/// Interrupting `--refine` said "interrupted after 1568 of 1568 designs"; now it says the grid is
+/// done and what `--resume --refine` does.
+#[test]
+fn an_interrupted_refine_says_the_grid_is_done() {
+    use dexmap::backend::Backend;
+    use dexmap::sweep::{self, grid::SweepGrid, RowSpec, SweepOptions};
+    let dir = tempfile::tempdir().unwrap();
+    let opts = SweepOptions {
+        grid: SweepGrid::from_toml(GRID, "g.toml").unwrap(),
+        out: dir.path().to_path_buf(),
+        resolution: 12,
+        rows: RowSpec {
+            weights: vec![0.0, 1.0],
+            ..RowSpec::default()
+        },
+        resume: false,
+        force: false,
+        shard: None,
+        batch: 64,
+        share_classes: true,
+        refine: false,
+        mixed_backends: false,
+        keep_sur_above_one: false,
+        stop_after: None,
+    };
+    let report = sweep::run(&Backend::Cpu, &opts).unwrap();
+    // This test binary runs no other in-process sweep, so the flag reaches only this search.
+    sweep::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
+    let err =
+        sweep::refine::refine_optima(&Backend::Cpu, &opts.grid, &report.summary, 12, &opts.rows);
+    sweep::INTERRUPTED.store(false, std::sync::atomic::Ordering::SeqCst);
+    let text = err.unwrap_err().to_string();
+    assert!(
+        text.contains("during --refine") && text.contains("all 16 designs are done"),
+        "{text}"
+    );
+}
