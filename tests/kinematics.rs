@@ -60,7 +60,7 @@ fn sphere_centres(m: &Mechanism, d: [f64; 3]) -> [Vec3; 3] {
     std::array::from_fn(|i| m.limbs[i].rail_offset + d[i] * m.limbs[i].rail_dir)
 }
 
-/// c_i = l_i0 · d_i0 for each limb; ≥ 0 on the IK branch, 0 at a singularity of J_q.
+/// c_i = l_i0 · d_i0 for each limb; σ_i c_i ≥ 0 on the IK branch, 0 at a singularity of J_q.
 fn rail_cosines(m: &Mechanism, poses: &[LimbPose; 3]) -> [f64; 3] {
     std::array::from_fn(|i| poses[i].link_dir.dot(&m.limbs[i].rail_dir))
 }
@@ -133,7 +133,8 @@ proptest! {
     }
 
     /// IK(FK(d)) = d: for d in the stroke cube, the IK at the working FK solution gives d back,
-    /// wherever that solution lies on the IK's branch (l_i0·d_i0 > 0, the negative root).
+    /// wherever that solution lies on the IK's branch (σ_i l_i0·d_i0 > 0: the negative root where
+    /// σ_i = +1).
     #[test]
     fn ik_of_fk_returns_the_displacements(
         design in design_b_below_a(),
@@ -154,9 +155,10 @@ proptest! {
             prop_assert!((r - design.l).abs() <= 1e-12 * scale(&design) * 10.0,
                 "limb {i}: |p - e_i| = {r} != l = {}", design.l);
         }
-        // On the IK branch only where every link points along its rail (negative root).
+        // On the IK branch only where every link points to its branch's side of the rail.
         let on_branch = (0..3).all(|i| {
-            (w - sphere_centres(&m, d)[i]).dot(&m.limbs[i].rail_dir) > 1e-3 * design.l
+            m.limbs[i].branch * (w - sphere_centres(&m, d)[i]).dot(&m.limbs[i].rail_dir)
+                > 1e-3 * design.l
         });
         prop_assume!(on_branch);
         let poses = ik_all(&m, &w);
@@ -165,7 +167,7 @@ proptest! {
         let c = rail_cosines(&m, &poses);
         for i in 0..3 {
             // The IK root loses accuracy as c_i = sqrt(disc)/l → 0.
-            let tol = 1e-11 * scale(&design) / c[i].min(1.0);
+            let tol = 1e-11 * scale(&design) / c[i].abs().min(1.0);
             prop_assert!((poses[i].d - d[i]).abs() <= tol,
                 "limb {i}: IK gives d = {} for FK input {} (c = {})", poses[i].d, d[i], c[i]);
         }
@@ -353,7 +355,10 @@ fn oracle(design: &Design, p: &Vec3) -> Oracle {
             fail(FailReason::NoIk, &mut out);
             continue;
         }
-        let d = d_i0.dot(&big_l) - disc.sqrt();
+        // docs/model.md §2: the root the home pose lies on, σ = sign(h·d_i0) (+1 where it is 0).
+        let h = (home + b_i - a_i) / l;
+        let sigma = if h.dot(&d_i0) < 0.0 { -1.0 } else { 1.0 };
+        let d = d_i0.dot(&big_l) - sigma * disc.sqrt();
         out.d[i] = Some(d);
         out.slack = out
             .slack
