@@ -213,24 +213,7 @@ impl SummaryBuilder {
                 });
             }
         }
-        for (slot, key) in [
-            (&mut self.largest, "volume"),
-            (&mut self.largest_cylinder, "cyl_volume"),
-            (&mut self.largest_box, "box_volume"),
-        ] {
-            let v = c.get(key);
-            if v > 0.0
-                && slot
-                    .as_ref()
-                    .is_none_or(|l| better(v, c.index, l.get(key), l.index))
-            {
-                *slot = Some(c.clone());
-            }
-        }
-        if self.spec.regions.require.is_some() && c.get("req_holds") == 1.0 {
-            self.holding += 1;
-            self.rank(c.clone());
-        }
+        self.add_outside_optima(c.clone());
         let entry = self
             .by_alpha
             .entry(Ordered(c.alpha_deg()))
