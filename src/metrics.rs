@@ -205,10 +205,12 @@ pub enum Cell {
 }
 
 impl Cell {
-    /// The CSV text: floats in Rust's shortest round-trip form.
+    /// The CSV text: floats in Rust's shortest round-trip form, always with a decimal point or
+    /// an exponent ("2.0", not "2"), so that every reader types a real-valued column as float
+    /// whatever values one sweep happens to have.
     pub fn text(&self) -> String {
         match self {
-            Cell::Num(v) => format!("{v}"),
+            Cell::Num(v) => format!("{v:?}"),
             Cell::Int(v) => v.to_string(),
             Cell::Flag(v) => v.to_string(),
             Cell::Text(v) => v.clone(),

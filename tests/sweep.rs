@@ -581,3 +581,75 @@ fn two_concurrent_runs_on_one_folder() {
         String::from_utf8_lossy(&again.stderr)
     );
 }
+
+/// The type a reader infers for a CSV column (the way pandas and polars do).
+fn column_types(path: &Path) -> Vec<(String, &'static str)> {
+    let mut rdr = csv::Reader::from_path(path).unwrap();
+    let head: Vec<String> = rdr.headers().unwrap().iter().map(str::to_string).collect();
+    let mut kinds: Vec<&'static str> = vec!["int"; head.len()];
+    for rec in rdr.records() {
+        for (k, v) in kinds.iter_mut().zip(rec.unwrap().iter()) {
+            let this = if v == "true" || v == "false" {
+                "bool"
+            } else if v.parse::<i64>().is_ok() {
+                "int"
+            } else if v.parse::<f64>().is_ok() {
+                "float"
+            } else {
+                "str"
+            };
+            // int widens to float; anything else mixed is a string column.
+            *k = match (*k, this) {
+                (a, b) if a == b => a,
+                ("int", "float") | ("float", "int") => "float",
+                _ => "str",
+            };
+        }
+    }
+    head.into_iter().zip(kinds).collect()
+}
+
+/// Lengths and angles came out as integers when whole ("2", not "2.0"), so two sweeps had
+/// different column types; every real-valued column is now a float in every sweep. sweep.json
+/// names the axes and writes filters as the user wrote them, and by_alpha names its designs.
+#[test]
+fn csv_column_types_do_not_depend_on_the_values() {
+    let whole = "a = [2, 3]\nb = [1]\nl = [4]\nalpha = [60, 90]\nstroke = 2\nres = 12\n";
+    let fractional =
+        "a = [2.5, 3.5]\nb = [0.5]\nl = [3.5]\nalpha = [62.5]\nstroke = 1.5\nres = 12\n";
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    for (dir, text) in [(&a, whole), (&b, fractional)] {
+        let mut o = options(dir.path());
+        o.grid = SweepGrid::from_toml(text, "g.toml").unwrap();
+        o.resolution = 12;
+        sweep::run(&Backend::Cpu, &o).unwrap();
+    }
+    let (ta, tb) = (
+        column_types(&a.path().join(sweep::RESULTS)),
+        column_types(&b.path().join(sweep::RESULTS)),
+    );
+    assert_eq!(ta, tb);
+    let kind = |name: &str| ta.iter().find(|(n, _)| n == name).unwrap().1;
+    for real in [
+        "a",
+        "b",
+        "l",
+        "alpha_deg",
+        "stroke",
+        "cone_deg",
+        "volume",
+        "cyl_diameter",
+    ] {
+        assert_eq!(kind(real), "float", "{real}");
+    }
+    assert_eq!(kind("feasible_voxels"), "int");
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.path().join(sweep::META)).unwrap()).unwrap();
+    assert_eq!(meta["grid"]["filters"][0], "b < a");
+    assert_eq!(
+        meta["grid"]["axes"]["alpha"],
+        serde_json::json!([60.0, 90.0])
+    );
+    let s = summary(a.path());
+    assert!(s.by_alpha.iter().all(|x| x.best_gdi_design < 4));
+}

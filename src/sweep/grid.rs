@@ -80,13 +80,28 @@ struct GridFile {
 /// The names of the grid variables, in enumeration order (the last varies fastest).
 pub const VARIABLES: [&str; 7] = ["a", "b", "l", "alpha", "theta", "stroke", "cone"];
 
-/// A comparison between two variables or a variable and a number, such as `b < a`.
+/// A comparison between two variables or a variable and a number, such as `b < a`. In
+/// sweep.json it is written as the user wrote it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(into = "String", try_from = "String")]
 pub struct Filter {
     pub text: String,
     lhs: Operand,
     op: Op,
     rhs: Operand,
+}
+
+impl From<Filter> for String {
+    fn from(f: Filter) -> String {
+        f.text
+    }
+}
+
+impl TryFrom<String> for Filter {
+    type Error = String;
+    fn try_from(text: String) -> Result<Filter, String> {
+        Filter::parse(&text)
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -167,7 +182,8 @@ impl Filter {
 pub struct SweepGrid {
     /// When true, a, b and l are multiples of the stroke (in the grid and in filters).
     pub ratios: bool,
-    /// The values of each variable, in the order of [`VARIABLES`].
+    /// The values of each variable, in the order of [`VARIABLES`] (by name in sweep.json).
+    #[serde(with = "axes_by_name")]
     pub axes: Vec<Vec<f64>>,
     pub filters: Vec<Filter>,
     /// Resolution and weights given in the file (the command line overrides them).
@@ -418,6 +434,32 @@ impl SweepGrid {
                 let hi = a.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
                 (*k, (lo, hi))
             })
+            .collect()
+    }
+}
+
+/// The grid's axes in sweep.json: a table from variable name to its values, in the order of
+/// [`VARIABLES`], rather than an anonymous list of lists.
+mod axes_by_name {
+    use super::VARIABLES;
+    use serde::de::Error;
+    use serde::ser::SerializeMap;
+    use serde::{Deserialize, Deserializer, Serializer};
+    use std::collections::BTreeMap;
+
+    pub fn serialize<S: Serializer>(axes: &[Vec<f64>], s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(axes.len()))?;
+        for (name, values) in VARIABLES.iter().zip(axes) {
+            m.serialize_entry(name, values)?;
+        }
+        m.end()
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Vec<f64>>, D::Error> {
+        let mut m = BTreeMap::<String, Vec<f64>>::deserialize(d)?;
+        VARIABLES
+            .iter()
+            .map(|name| m.remove(*name).ok_or_else(|| D::Error::missing_field(name)))
             .collect()
     }
 }

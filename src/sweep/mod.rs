@@ -284,7 +284,13 @@ pub fn evaluate_batch(
         .map(|((d, m), &c)| {
             let mut e = evaluated[c];
             e.seconds /= f64::from(members[c]);
-            metrics_of(d, m, &e, e.resolution, &spec.weights, &name)
+            let mut metrics = metrics_of(d, m, &e, e.resolution, &spec.weights, &name);
+            // The voxels evaluated for the class over the time it took: a design that shared
+            // its class's evaluation did not evaluate its voxels again.
+            if let (Some(g), true) = (e.grid, evaluated[c].seconds > 0.0) {
+                metrics.voxels_per_second = g.total() as f64 / evaluated[c].seconds;
+            }
+            metrics
         })
         .collect())
 }

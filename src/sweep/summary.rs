@@ -70,6 +70,13 @@ pub struct AlphaBest {
     pub best_gdi: f64,
     pub best_sur: f64,
     pub max_volume_per_stroke3: f64,
+    /// The designs (indices) that reached each best value.
+    #[serde(default)]
+    pub best_gdi_design: u64,
+    #[serde(default)]
+    pub best_sur_design: u64,
+    #[serde(default)]
+    pub max_volume_design: u64,
 }
 
 /// A local-search result started from a grid optimum (`--refine`).
@@ -222,10 +229,25 @@ impl SummaryBuilder {
                 best_gdi: 0.0,
                 best_sur: 0.0,
                 max_volume_per_stroke3: 0.0,
+                best_gdi_design: c.index,
+                best_sur_design: c.index,
+                max_volume_design: c.index,
             });
-        entry.best_gdi = entry.best_gdi.max(c.gdi());
-        entry.best_sur = entry.best_sur.max(c.sur());
-        entry.max_volume_per_stroke3 = entry.max_volume_per_stroke3.max(c.volume_per_stroke3());
+        // Ties go to the lower index, as everywhere in the summary.
+        for (best, design, v) in [
+            (&mut entry.best_gdi, &mut entry.best_gdi_design, c.gdi()),
+            (&mut entry.best_sur, &mut entry.best_sur_design, c.sur()),
+            (
+                &mut entry.max_volume_per_stroke3,
+                &mut entry.max_volume_design,
+                c.volume_per_stroke3(),
+            ),
+        ] {
+            if better(v, c.index, *best, *design) || (*best == 0.0 && v > 0.0) {
+                *best = v;
+                *design = c.index;
+            }
+        }
         self.add_to_front(c);
     }
 
