@@ -70,16 +70,18 @@ impl Backend {
                         if a.get_info().device_type == wgpu::DeviceType::Cpu
                             && std::env::var_os("WGPU_ADAPTER_NAME").is_none() =>
                     {
-                        eprintln!(
+                        crate::notice(&format!(
                             "dexmap: only a software adapter ({}); using the CPU path, which is faster here (--backend gpu forces the adapter)",
                             a.get_info().name
-                        );
+                        ));
                         Ok(Backend::Cpu)
                     }
                     Ok(a) => Ok(Backend::Gpu(Box::new(GpuEvaluator::on(a)?))),
                     Err(e) if in_ci() => Err(e),
                     Err(e) => {
-                        eprintln!("dexmap: no usable GPU adapter ({e}); using the CPU");
+                        crate::notice(&format!(
+                            "dexmap: no usable GPU adapter ({e}); using the CPU"
+                        ));
                         Ok(Backend::Cpu)
                     }
                 }

@@ -25,6 +25,41 @@ use std::time::Instant;
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+    /// No notices and no progress bars on stderr (errors are still printed).
+    #[arg(short, long, global = true)]
+    pub quiet: bool,
+    /// CPU threads for the evaluation (default: one per core).
+    #[arg(short = 'j', long, global = true, value_parser = clap::value_parser!(u16).range(1..=4096))]
+    pub threads: Option<u16>,
+}
+
+/// Writes to standard output; a write that fails (a full disk, `> /dev/full`) is an error with a
+/// message, and a closed pipe (`| head`) ends the program quietly, never a panic.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*).map_err(crate::cli::output_error)?
+    }};
+}
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout().lock(), $($arg)*).map_err(crate::cli::output_error)?
+    }};
+}
+
+/// Standard output was closed by the reader (`dexmap ... | head`): nothing more to say.
+#[derive(Debug, thiserror::Error)]
+#[error("standard output was closed")]
+pub struct ClosedOutput;
+
+/// The error for a failed write to standard output.
+pub fn output_error(e: std::io::Error) -> anyhow::Error {
+    if e.kind() == std::io::ErrorKind::BrokenPipe {
+        ClosedOutput.into()
+    } else {
+        anyhow::anyhow!("cannot write to standard output: {e}")
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -48,6 +83,13 @@ pub enum Command {
     Render(RenderArgs),
     /// Write a design's voxels with 1/κ and fail reason as PLY or VTK ImageData (.vti).
     Export(ExportArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell) to standard output.
+    Completions {
+        /// The shell to complete for.
+        shell: clap_complete::Shell,
+    },
+    /// Print the manual page (roff) to standard output: `dexmap man > dexmap.1`.
+    Man,
 }
 
 fn parse_px(s: &str) -> Result<u32, String> {
@@ -121,9 +163,9 @@ pub struct RenderArgs {
 pub struct ExportArgs {
     #[command(flatten)]
     pub design: DesignArgs,
-    /// ply (point cloud) or vti (VTK ImageData).
+    /// ply (point cloud) or vti (VTK ImageData); without it, taken from --out's extension.
     #[arg(long, value_enum)]
-    pub format: crate::export::ExportFormat,
+    pub format: Option<crate::export::ExportFormat>,
     /// Voxels along the longest box edge (8..=256).
     #[arg(long, default_value_t = 64, value_parser = parse_export_res)]
     pub res: u32,
@@ -463,6 +505,13 @@ pub struct InputError(pub String);
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
+    crate::QUIET.store(cli.quiet, std::sync::atomic::Ordering::Relaxed);
+    if let Some(n) = cli.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(usize::from(n))
+            .build_global()
+            .map_err(|e| anyhow::anyhow!("cannot start {n} threads: {e}"))?;
+    }
     match cli.command {
         Command::Eval(args) => eval(args),
         Command::Ik(args) => ik(args),
@@ -473,6 +522,22 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Merge(args) => merge(args),
         Command::Render(args) => render(args),
         Command::Export(args) => export(args),
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            let mut text = Vec::new();
+            clap_complete::generate(shell, &mut Cli::command(), "dexmap", &mut text);
+            out!("{}", String::from_utf8_lossy(&text));
+            Ok(())
+        }
+        Command::Man => {
+            use clap::CommandFactory;
+            let mut text = Vec::new();
+            clap_mangen::Man::new(Cli::command())
+                .render(&mut text)
+                .map_err(output_error)?;
+            out!("{}", String::from_utf8_lossy(&text));
+            Ok(())
+        }
     }
 }
 
@@ -511,9 +576,9 @@ fn render(args: RenderArgs) -> Result<()> {
     let t = Instant::now();
     let paths = crate::render::render(&backend, &design, &opts)?;
     for p in &paths {
-        println!("wrote {}", p.display());
+        outln!("wrote {}", p.display());
     }
-    println!(
+    outln!(
         "{} on {} in {:.2} s",
         design.name,
         backend.name(),
@@ -524,14 +589,26 @@ fn render(args: RenderArgs) -> Result<()> {
 
 fn export(args: ExportArgs) -> Result<()> {
     let design = args.design.resolve()?;
-    if args.all && args.format == crate::export::ExportFormat::Vti {
+    use crate::export::ExportFormat;
+    let by_extension =
+        args.out
+            .as_ref()
+            .and_then(|p| match p.extension()?.to_str()?.to_lowercase().as_str() {
+                "ply" => Some(ExportFormat::Ply),
+                "vti" => Some(ExportFormat::Vti),
+                _ => None,
+            });
+    let format = args.format.or(by_extension).ok_or_else(|| {
+        InputError("give --format ply or vti, or an --out file ending in .ply or .vti".into())
+    })?;
+    if args.all && format == ExportFormat::Vti {
         return Err(InputError(
             "--all applies to --format ply: a .vti always holds every voxel".into(),
         )
         .into());
     }
     let backend = Backend::select(args.backend)?;
-    let ext = match args.format {
+    let ext = match format {
         crate::export::ExportFormat::Ply => "ply",
         crate::export::ExportFormat::Vti => "vti",
     };
@@ -545,8 +622,8 @@ fn export(args: ExportArgs) -> Result<()> {
         ))
         .into());
     }
-    let s = crate::export::export(&backend, &design, args.res, args.format, args.all, &path)?;
-    println!(
+    let s = crate::export::export(&backend, &design, args.res, format, args.all, &path)?;
+    outln!(
         "wrote {}: {} points ({} feasible) of a {} x {} x {} grid, voxel {:.5} {}",
         path.display(),
         s.points,
@@ -624,21 +701,21 @@ fn sweep(args: SweepArgs) -> Result<()> {
         stop_after: None,
     };
     install_interrupt_handler();
-    eprintln!(
+    crate::notice(&format!(
         "dexmap: sweeping {} designs{} at res {} on {}",
         opts.grid.count(),
         opts.shard
             .map_or(String::new(), |s| format!(" (shard {}/{})", s.k, s.n)),
         opts.resolution,
         backend.name()
-    );
+    ));
     let report = match sweep::run(&backend, &opts) {
         Err(e @ (SweepError::Mismatch(_) | SweepError::Csv { .. })) => {
             return Err(InputError(e.to_string()).into())
         }
         other => other?,
     };
-    print_report(&report, &opts.out);
+    print_report(&report, &opts.out)?;
     Ok(())
 }
 
@@ -658,13 +735,13 @@ fn merge(args: MergeArgs) -> Result<()> {
         }
         other => other?,
     };
-    print_report(&report, &args.out);
+    print_report(&report, &args.out)?;
     Ok(())
 }
 
-fn print_report(report: &crate::sweep::SweepReport, out: &std::path::Path) {
-    print!("{}", report.summary.table());
-    println!(
+fn print_report(report: &crate::sweep::SweepReport, out: &std::path::Path) -> Result<()> {
+    out!("{}", report.summary.table());
+    outln!(
         "{} designs ({} evaluated now, {} already done), {} with a workspace; {} on the Pareto front; {:.2} s",
         report.summary.designs,
         report.evaluated,
@@ -674,13 +751,13 @@ fn print_report(report: &crate::sweep::SweepReport, out: &std::path::Path) {
         report.seconds
     );
     if let Some(r) = &report.summary.refined_required {
-        println!(
+        outln!(
             "refined the most compact design that holds the requirement: {:.6} -> {:.6} in {} evaluations",
             r.grid_objective, r.refined_objective, r.evaluations
         );
     }
     for r in &report.summary.refined {
-        println!(
+        outln!(
             "refined w_d={}: {:.6} -> {:.6} (+{:.6}) in {} evaluations",
             crate::metrics::weight_key(r.wd),
             r.grid_mixed,
@@ -689,7 +766,7 @@ fn print_report(report: &crate::sweep::SweepReport, out: &std::path::Path) {
             r.evaluations
         );
     }
-    println!(
+    outln!(
         "wrote {}/{{results.csv, summary.json, sweep.json}} and {}",
         out.display(),
         report
@@ -703,6 +780,7 @@ fn print_report(report: &crate::sweep::SweepReport, out: &std::path::Path) {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    Ok(())
 }
 
 /// The exit code for an error: 2 for bad input (and an output folder another run holds), 130
@@ -763,9 +841,9 @@ fn eval(args: EvalArgs) -> Result<()> {
     .pop()
     .expect("one design in, one metrics out");
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&metrics)?);
+        outln!("{}", serde_json::to_string_pretty(&metrics)?);
     } else {
-        print!("{}", metrics_table(&metrics));
+        out!("{}", metrics_table(&metrics));
     }
     Ok(())
 }
@@ -934,10 +1012,10 @@ fn ik(args: IkArgs) -> Result<()> {
             "reason": if !assembled { Some("not_assembled") } else { point.err().map(FailReason::key) },
             "inverse_condition": inv_cond,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("design       {design}");
-        println!("p            [{}, {}, {}]", p.x, p.y, p.z);
+        outln!("design       {design}");
+        outln!("p            [{}, {}, {}]", p.x, p.y, p.z);
         for i in 0..3 {
             let d = d_out[i].map_or("unreachable".to_string(), |d| format!("{d:.9}"));
             let c = cones[i].map_or("-".to_string(), |c| format!("{:.4}°, {:.4}°", c[0], c[1]));
@@ -946,12 +1024,12 @@ fn ik(args: IkArgs) -> Result<()> {
             } else {
                 reasons[i].join(", ")
             };
-            println!("limb {}       d = {d}   cone angles {c}   {r}", i + 1);
+            outln!("limb {}       d = {d}   cone angles {c}   {r}", i + 1);
         }
         if !assembled {
-            println!("workspace    empty: the home pose cannot be assembled");
+            outln!("workspace    empty: the home pose cannot be assembled");
         }
-        println!(
+        outln!(
             "feasible     {feasible}{}",
             inv_cond.map_or(String::new(), |v| format!("   1/κ = {v:.6}"))
         );
@@ -987,16 +1065,16 @@ fn fk(args: FkArgs) -> Result<()> {
             "solutions": solutions,
             "within_stroke": in_stroke,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("design       {design}");
-        println!("d            [{}, {}, {}]", args.d[0], args.d[1], args.d[2]);
+        outln!("design       {design}");
+        outln!("d            [{}, {}, {}]", args.d[0], args.d[1], args.d[2]);
         match working_arr {
-            Some(p) => println!("p            [{:.9}, {:.9}, {:.9}]", p[0], p[1], p[2]),
-            None => println!("p            none: {}", reason.unwrap_or("")),
+            Some(p) => outln!("p            [{:.9}, {:.9}, {:.9}]", p[0], p[1], p[2]),
+            None => outln!("p            none: {}", reason.unwrap_or("")),
         }
         for (i, s) in solutions.iter().enumerate() {
-            println!(
+            outln!(
                 "solution {}   [{:.9}, {:.9}, {:.9}]{}",
                 i + 1,
                 s[0],
@@ -1006,7 +1084,7 @@ fn fk(args: FkArgs) -> Result<()> {
             );
         }
         if !in_stroke {
-            println!(
+            outln!(
                 "note         some d_i is outside the stroke [-{0}, {0}]",
                 m.half_stroke
             );
@@ -1043,16 +1121,18 @@ fn bench(args: BenchArgs) -> Result<()> {
             "voxels_per_second": vps,
             "designs_per_second": f64::from(args.batch) / best,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("design       {}", design.name);
-        println!("backend      {}", backend.name());
-        println!(
+        outln!("design       {}", design.name);
+        outln!("backend      {}", backend.name());
+        outln!(
             "work         {} design(s) at res {}: {} voxels",
-            args.batch, args.res, voxels
+            args.batch,
+            args.res,
+            voxels
         );
-        println!("best of {}    {:.4} s", args.runs, best);
-        println!("voxels/s     {:.3e}", vps);
+        outln!("best of {}    {:.4} s", args.runs, best);
+        outln!("voxels/s     {:.3e}", vps);
     }
     Ok(())
 }
@@ -1069,17 +1149,17 @@ fn info(args: InfoArgs) -> Result<()> {
             "error": chosen.as_ref().err().map(|e| e.to_string()),
             "cpu_threads": rayon::current_num_threads(),
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
     if summaries.is_empty() {
-        println!("no GPU adapters found");
+        outln!("no GPU adapters found");
     }
     for s in &summaries {
-        println!("adapter      {} ({}, {})", s.name, s.backend, s.device_type);
-        println!("  driver     {}", s.driver);
-        println!("  compute    {}", if s.compute { "yes" } else { "no" });
-        println!(
+        outln!("adapter      {} ({}, {})", s.name, s.backend, s.device_type);
+        outln!("  driver     {}", s.driver);
+        outln!("  compute    {}", if s.compute { "yes" } else { "no" });
+        outln!(
             "  limits     storage binding {} MiB, buffer {} MiB, {} workgroups/dim, {} invocations/workgroup, {} KiB workgroup storage, {} storage buffers/stage",
             s.max_storage_buffer_binding_size >> 20,
             s.max_buffer_size >> 20,
@@ -1090,9 +1170,9 @@ fn info(args: InfoArgs) -> Result<()> {
         );
     }
     match chosen {
-        Ok(c) => println!("chosen       {} ({})", c.name, c.backend),
-        Err(e) => println!("chosen       none: {e}"),
+        Ok(c) => outln!("chosen       {} ({})", c.name, c.backend),
+        Err(e) => outln!("chosen       none: {e}"),
     }
-    println!("cpu threads  {}", rayon::current_num_threads());
+    outln!("cpu threads  {}", rayon::current_num_threads());
     Ok(())
 }

@@ -20,3 +20,13 @@ pub mod regions;
 pub mod render;
 pub mod sweep;
 pub mod workspace;
+
+/// Set by `--quiet`: no notices and no progress bars.
+pub static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// A one-line notice on stderr (the CPU fallback, a sweep's start), unless `--quiet`.
+pub fn notice(message: &str) {
+    if !QUIET.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!("{message}");
+    }
+}

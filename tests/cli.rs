@@ -417,3 +417,110 @@ fn ratios_flag_does_not_rescale_file_values() {
     assert_eq!(d["b"], 40.0, "{d}");
     assert_eq!(d["l"], 250.0, "{d}");
 }
+
+/// `dexmap eval --json > /dev/full` panicked (exit 101); now it is an error with a message, and a
+/// reader that closes the pipe early (`| head`) ends dexmap quietly.
+#[test]
+fn full_or_closed_standard_output_never_panics() {
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let out = std::process::Command::new(assert_cmd::cargo::cargo_bin("dexmap"))
+        .args(["eval", "--backend", "cpu", "--json"])
+        .env_remove("CI")
+        .stdout(full)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("cannot write to standard output") && !err.contains("panicked"),
+        "{err}"
+    );
+    // A closed pipe: the reader takes one line and goes.
+    let bin = assert_cmd::cargo::cargo_bin("dexmap");
+    let script = format!("'{}' sweep --backend cpu --res 8 --out \"$(mktemp -d)/s\" | head -c 10 > /dev/null; echo ${{PIPESTATUS[0]}}", bin.display());
+    let piped = std::process::Command::new("bash")
+        .args(["-c", &script])
+        .env_remove("CI")
+        .output()
+        .unwrap();
+    let status = String::from_utf8_lossy(&piped.stdout).trim().to_string();
+    let err = String::from_utf8_lossy(&piped.stderr);
+    assert_eq!(status, "0", "{err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("Broken pipe"),
+        "{err}"
+    );
+}
+
+/// Conventions of cargo, ripgrep and fd: -q, -j, completions, a man page, and the export
+/// format from the file's extension.
+#[test]
+fn command_line_conventions() {
+    let quiet = dexmap()
+        .args(["-q", "sweep", "--backend", "cpu", "--res", "8", "--out"])
+        .arg(tempfile::tempdir().unwrap().path().join("s"))
+        .output()
+        .unwrap();
+    assert!(quiet.status.success());
+    assert_eq!(
+        String::from_utf8_lossy(&quiet.stderr),
+        "",
+        "-q printed notices"
+    );
+    let one = dexmap()
+        .args(["-j", "1", "eval", "--backend", "cpu", "--json"])
+        .output()
+        .unwrap();
+    let v: Value = serde_json::from_slice(&one.stdout).unwrap();
+    assert_eq!(v["backend"], "cpu (f64, 1 threads)");
+    assert_eq!(
+        dexmap()
+            .args(["-j", "0", "eval"])
+            .output()
+            .unwrap()
+            .status
+            .code(),
+        Some(2)
+    );
+    for shell in ["bash", "zsh", "fish"] {
+        let c = dexmap().args(["completions", shell]).output().unwrap();
+        assert!(c.status.success() && c.stdout.len() > 1000, "{shell}");
+    }
+    let man = dexmap().arg("man").output().unwrap();
+    assert!(String::from_utf8_lossy(&man.stdout).contains(".TH dexmap 1"));
+    let dir = tempfile::tempdir().unwrap();
+    let e = dexmap()
+        .current_dir(dir.path())
+        .args([
+            "export",
+            "paper-max-sur",
+            "--backend",
+            "cpu",
+            "--res",
+            "12",
+            "--out",
+            "w.vti",
+        ])
+        .output()
+        .unwrap();
+    assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
+    assert!(std::fs::read_to_string(dir.path().join("w.vti"))
+        .unwrap()
+        .contains("ImageData"));
+    let none = dexmap()
+        .current_dir(dir.path())
+        .args([
+            "export",
+            "paper-max-sur",
+            "--backend",
+            "cpu",
+            "--out",
+            "w.txt",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(none.status.code(), Some(2));
+}

@@ -513,6 +513,9 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
 
     let todo = shard_designs - done.len() as u64;
     let bar = indicatif::ProgressBar::new(todo);
+    if crate::QUIET.load(Ordering::Relaxed) {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
     bar.set_style(
         indicatif::ProgressStyle::with_template(
             "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} designs  {per_sec}  ETA {eta}",
