@@ -82,7 +82,7 @@ pub fn export(
     let feasible = field.reason.iter().filter(|&&r| r == 0).count() as u64;
     let bytes = match format {
         ExportFormat::Ply => ply(&grid, &field, all),
-        ExportFormat::Vti => vti(&grid, &field).into_bytes(),
+        ExportFormat::Vti => vti(&grid, &field),
     };
     write_atomic(path, &bytes).map_err(|e| RenderError::Draw(e.to_string()))?;
     Ok(ExportSummary {
@@ -96,6 +96,18 @@ pub fn export(
     })
 }
 
+/// The colour of a voxel in the renders' palette: viridis by 1/κ where feasible, the reason's
+/// colour where not.
+fn voxel_colour(inv_cond: f32, reason: u8) -> [u8; 3] {
+    match crate::kinematics::FailReason::from_code(u32::from(reason)) {
+        None => crate::colormap::viridis(f64::from(inv_cond)),
+        Some(r) => crate::colormap::reason_color(r),
+    }
+}
+
+/// Binary little-endian PLY: per point x, y, z, the standard `quality` (1/κ) and `red`, `green`,
+/// `blue` (the renders' palette) that MeshLab and VTK's reader keep, and the named
+/// `inv_condition` and `fail_reason` for readers that take custom properties.
 fn ply(grid: &VoxelGrid, field: &crate::cpu::Field, all: bool) -> Vec<u8> {
     let [nx, ny, nz] = grid.dims;
     let mut body = Vec::new();
@@ -108,61 +120,68 @@ fn ply(grid: &VoxelGrid, field: &crate::cpu::Field, all: bool) -> Vec<u8> {
                     continue;
                 }
                 let p = grid.centre(i, j, k);
-                for v in [p.x as f32, p.y as f32, p.z as f32, field.inv_cond[s]] {
-                    body.extend_from_slice(&v.to_le_bytes());
+                let v = field.inv_cond[s];
+                for x in [p.x as f32, p.y as f32, p.z as f32, v] {
+                    body.extend_from_slice(&x.to_le_bytes());
                 }
+                body.extend_from_slice(&voxel_colour(v, field.reason[s]));
+                body.extend_from_slice(&v.to_le_bytes());
                 body.push(field.reason[s]);
                 count += 1;
             }
         }
     }
     let header = format!(
-        "ply\nformat binary_little_endian 1.0\ncomment dexmap workspace voxels; fail_reason 0 = feasible, 1 no_ik, 2 stroke_low, 3 stroke_high, 4 cone_axis1, 5 cone_axis2\nelement vertex {count}\nproperty float x\nproperty float y\nproperty float z\nproperty float inv_condition\nproperty uchar fail_reason\nend_header\n"
+        "ply\nformat binary_little_endian 1.0\ncomment dexmap workspace voxels; quality = inv_condition = 1/kappa; fail_reason 0 = feasible, 1 no_ik, 2 stroke_low, 3 stroke_high, 4 cone_axis1, 5 cone_axis2\nelement vertex {count}\nproperty float x\nproperty float y\nproperty float z\nproperty float quality\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nproperty float inv_condition\nproperty uchar fail_reason\nend_header\n"
     );
     let mut out = header.into_bytes();
     out.extend(body);
     out
 }
 
-fn vti(grid: &VoxelGrid, field: &crate::cpu::Field) -> String {
+/// VTK XML ImageData with the voxels as **cells**: dims + 1 points per axis from the grid's
+/// corner, so that ParaView's Threshold on fail_reason = 0 and Integrate Variables give exactly
+/// V. The two cell arrays are raw binary in an appended section (each a UInt64 byte count, then
+/// the values), which reads several times faster than ASCII and is a fraction of its size.
+fn vti(grid: &VoxelGrid, field: &crate::cpu::Field) -> Vec<u8> {
     let [nx, ny, nz] = grid.dims;
     let h = grid.voxel_size;
-    let o = grid.origin.map(|v| v + 0.5 * h);
-    let extent = format!("0 {} 0 {} 0 {}", nx - 1, ny - 1, nz - 1);
+    let o = grid.origin;
+    let extent = format!("0 {nx} 0 {ny} 0 {nz}");
+    let inv_bytes = 4 * field.inv_cond.len() as u64;
     let mut s = String::new();
     let _ = writeln!(s, "<?xml version=\"1.0\"?>");
     let _ = writeln!(
         s,
-        "<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\">"
+        "<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">"
     );
     let _ = writeln!(
         s,
-        "  <ImageData WholeExtent=\"{extent}\" Origin=\"{} {} {}\" Spacing=\"{h} {h} {h}\">",
+        "  <ImageData WholeExtent=\"{extent}\" Origin=\"{:?} {:?} {:?}\" Spacing=\"{h:?} {h:?} {h:?}\">",
         o[0], o[1], o[2]
     );
     let _ = writeln!(s, "    <Piece Extent=\"{extent}\">");
-    let _ = writeln!(s, "      <PointData Scalars=\"inv_condition\">");
+    let _ = writeln!(s, "      <CellData Scalars=\"inv_condition\">");
     let _ = writeln!(
         s,
-        "        <DataArray type=\"Float32\" Name=\"inv_condition\" format=\"ascii\">"
+        "        <DataArray type=\"Float32\" Name=\"inv_condition\" format=\"appended\" offset=\"0\"/>"
     );
-    for row in field.inv_cond.chunks(nx as usize) {
-        let line: Vec<String> = row.iter().map(|v| v.to_string()).collect();
-        let _ = writeln!(s, "{}", line.join(" "));
-    }
-    let _ = writeln!(s, "        </DataArray>");
     let _ = writeln!(
         s,
-        "        <DataArray type=\"UInt8\" Name=\"fail_reason\" format=\"ascii\">"
+        "        <DataArray type=\"UInt8\" Name=\"fail_reason\" format=\"appended\" offset=\"{}\"/>",
+        8 + inv_bytes
     );
-    for row in field.reason.chunks(nx as usize) {
-        let line: Vec<String> = row.iter().map(|v| v.to_string()).collect();
-        let _ = writeln!(s, "{}", line.join(" "));
-    }
-    let _ = writeln!(s, "        </DataArray>");
-    let _ = writeln!(s, "      </PointData>");
+    let _ = writeln!(s, "      </CellData>");
     let _ = writeln!(s, "    </Piece>");
     let _ = writeln!(s, "  </ImageData>");
-    let _ = writeln!(s, "</VTKFile>");
-    s
+    let _ = write!(s, "  <AppendedData encoding=\"raw\">\n   _");
+    let mut out = s.into_bytes();
+    out.extend_from_slice(&inv_bytes.to_le_bytes());
+    for v in &field.inv_cond {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out.extend_from_slice(&(field.reason.len() as u64).to_le_bytes());
+    out.extend_from_slice(&field.reason);
+    out.extend_from_slice(b"\n  </AppendedData>\n</VTKFile>\n");
+    out
 }

@@ -507,9 +507,8 @@ fn command_line_conventions() {
         .output()
         .unwrap();
     assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
-    assert!(std::fs::read_to_string(dir.path().join("w.vti"))
-        .unwrap()
-        .contains("ImageData"));
+    let vti = std::fs::read(dir.path().join("w.vti")).unwrap();
+    assert!(vti.windows(9).any(|w| w == b"ImageData"));
     let none = dexmap()
         .current_dir(dir.path())
         .args([

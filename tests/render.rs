@@ -138,7 +138,10 @@ fn empty_design_is_refused_with_a_message() {
     assert!(e.to_string().contains("cannot be assembled"), "{e}");
 }
 
-fn ply_records(bytes: &[u8]) -> (usize, Vec<([f32; 4], u8)>) {
+/// A PLY reader written from the format's description (header of `property <type> <name>` lines,
+/// then binary little-endian records), not from dexmap's writer: the named properties of every
+/// vertex as f64.
+fn ply_vertices(bytes: &[u8]) -> (Vec<String>, Vec<Vec<f64>>) {
     let end = bytes
         .windows(11)
         .position(|w| w == b"end_header\n")
@@ -152,25 +155,54 @@ fn ply_records(bytes: &[u8]) -> (usize, Vec<([f32; 4], u8)>) {
         .unwrap()
         .parse()
         .unwrap();
-    let body = &bytes[end..];
-    assert_eq!(body.len(), n * 17, "17 bytes a point");
-    let recs = body
-        .chunks_exact(17)
-        .map(|c| {
-            let f = |i: usize| f32::from_le_bytes(c[4 * i..4 * i + 4].try_into().unwrap());
-            ([f(0), f(1), f(2), f(3)], c[16])
+    let props: Vec<(String, String)> = header
+        .lines()
+        .filter_map(|l| l.strip_prefix("property "))
+        .map(|l| {
+            let (t, name) = l.split_once(' ').unwrap();
+            (t.to_string(), name.to_string())
         })
         .collect();
-    (n, recs)
+    let size = |t: &str| match t {
+        "float" => 4,
+        "uchar" => 1,
+        other => panic!("unexpected PLY type {other}"),
+    };
+    let record: usize = props.iter().map(|(t, _)| size(t)).sum();
+    let body = &bytes[end..];
+    assert_eq!(body.len(), n * record, "{record} bytes a vertex");
+    let rows = body
+        .chunks_exact(record)
+        .map(|c| {
+            let mut at = 0;
+            props
+                .iter()
+                .map(|(t, _)| {
+                    let v = match t.as_str() {
+                        "float" => f64::from(f32::from_le_bytes(c[at..at + 4].try_into().unwrap())),
+                        _ => f64::from(c[at]),
+                    };
+                    at += size(t);
+                    v
+                })
+                .collect()
+        })
+        .collect();
+    (props.into_iter().map(|p| p.1).collect(), rows)
 }
 
+/// The PLY keeps the standard `quality` and RGB properties (which MeshLab and VTK's reader keep)
+/// next to the named ones.
 #[test]
 fn ply_export_parses_to_the_feasible_voxels() {
     let d = preset("paper-max-sur").unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("w.ply");
     let s = export(&Backend::Cpu, &d, 32, ExportFormat::Ply, false, &path).unwrap();
-    let (n, recs) = ply_records(&std::fs::read(&path).unwrap());
+    let (names, rows) = ply_vertices(&std::fs::read(&path).unwrap());
+    let col = |name: &str| names.iter().position(|n| n == name).unwrap();
+    let (quality, inv, reason) = (col("quality"), col("inv_condition"), col("fail_reason"));
+    let (red, blue) = (col("red"), col("blue"));
     let metrics = &dexmap::evaluate::evaluate(
         &Backend::Cpu,
         std::slice::from_ref(&d),
@@ -179,72 +211,132 @@ fn ply_export_parses_to_the_feasible_voxels() {
         &RegionSpec::default(),
     )
     .unwrap()[0];
-    assert_eq!(n as u64, metrics.feasible_voxels);
+    assert_eq!(rows.len() as u64, metrics.feasible_voxels);
     assert_eq!(s.feasible, metrics.feasible_voxels);
-    let mean = recs.iter().map(|r| f64::from(r.0[3])).sum::<f64>() / n as f64;
+    let mean = rows.iter().map(|r| r[inv]).sum::<f64>() / rows.len() as f64;
     assert!(
         (mean - metrics.gdi).abs() < 1e-5,
         "{mean} vs GDI {}",
         metrics.gdi
     );
-    assert!(recs
+    assert!(rows
         .iter()
-        .all(|r| r.1 == 0 && (0.0..=1.0).contains(&r.0[3])));
+        .all(|r| r[reason] == 0.0 && r[quality] == r[inv]));
+    // Colours are the renders' viridis: not all one colour, and varying with 1/κ.
+    assert!(rows
+        .iter()
+        .any(|r| r[red] != rows[0][red] || r[blue] != rows[0][blue]));
     // --all writes every voxel, with reasons.
     let s = export(&Backend::Cpu, &d, 32, ExportFormat::Ply, true, &path).unwrap();
-    let (n, recs) = ply_records(&std::fs::read(&path).unwrap());
-    assert_eq!(n as u64, metrics.total_voxels);
+    let (_, rows) = ply_vertices(&std::fs::read(&path).unwrap());
+    assert_eq!(rows.len() as u64, metrics.total_voxels);
     assert_eq!(s.points, metrics.total_voxels);
-    let by_reason = |r: u8| recs.iter().filter(|x| x.1 == r).count() as u64;
-    assert_eq!(by_reason(3), metrics.fail_counts["stroke_high"]);
-    assert_eq!(by_reason(1), metrics.fail_counts["no_ik"]);
+    let by_reason = |r: f64| rows.iter().filter(|x| x[reason] == r).count() as u64;
+    assert_eq!(by_reason(3.0), metrics.fail_counts["stroke_high"]);
+    assert_eq!(by_reason(1.0), metrics.fail_counts["no_ik"]);
 }
 
-#[test]
-fn vti_export_parses_to_the_whole_grid() {
-    let d = preset("paper-max-volume").unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("w.vti");
-    let s = export(&Backend::Cpu, &d, 24, ExportFormat::Vti, false, &path).unwrap();
-    let text = std::fs::read_to_string(&path).unwrap();
-    assert!(text.contains("<VTKFile type=\"ImageData\""));
-    let [nx, ny, nz] = s.dims;
-    assert!(text.contains(&format!(
-        "WholeExtent=\"0 {} 0 {} 0 {}\"",
-        nx - 1,
-        ny - 1,
-        nz - 1
-    )));
-    let array = |name: &str| -> Vec<f64> {
-        let start = text.find(&format!("Name=\"{name}\"")).unwrap();
-        let body = &text[start..];
-        let open = body.find('>').unwrap() + 1;
-        let close = body.find("</DataArray>").unwrap();
-        body[open..close]
+/// A VTK XML ImageData reader written from the VTK file-format description (WholeExtent counts
+/// points, cells are one fewer per axis; appended raw data after '_' as a UInt64 byte count and
+/// the values at each array's offset), not from dexmap's writer.
+struct ImageData {
+    points: [usize; 3],
+    origin: [f64; 3],
+    spacing: [f64; 3],
+    cell_arrays: Vec<(String, Vec<f64>)>,
+}
+
+fn read_vti(bytes: &[u8]) -> ImageData {
+    let marker = bytes.windows(8).position(|w| w == b"encoding").unwrap();
+    let underscore = marker + bytes[marker..].iter().position(|&b| b == b'_').unwrap();
+    let xml = std::str::from_utf8(&bytes[..underscore]).unwrap();
+    assert!(xml.contains("type=\"ImageData\"") && xml.contains("byte_order=\"LittleEndian\""));
+    assert!(xml.contains("header_type=\"UInt64\""));
+    let attr = |name: &str| -> Vec<f64> {
+        let at = xml.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+        let end = at + xml[at..].find('"').unwrap();
+        xml[at..end]
             .split_whitespace()
             .map(|v| v.parse().unwrap())
             .collect()
     };
-    let inv = array("inv_condition");
-    let reason = array("fail_reason");
-    let total = (nx * ny * nz) as usize;
-    assert_eq!((inv.len(), reason.len()), (total, total));
+    let extent = attr("WholeExtent");
+    let points = [0, 1, 2].map(|k| (extent[2 * k + 1] - extent[2 * k]) as usize + 1);
+    let cells: usize = points.iter().map(|p| p - 1).product();
+    let data = &bytes[underscore + 1..];
+    let cell_xml = &xml[xml.find("<CellData").unwrap()..xml.find("</CellData>").unwrap()];
+    let mut cell_arrays = Vec::new();
+    for decl in cell_xml.split("<DataArray").skip(1) {
+        let field = |k: &str| {
+            let at = decl.find(&format!("{k}=\"")).unwrap() + k.len() + 2;
+            decl[at..at + decl[at..].find('"').unwrap()].to_string()
+        };
+        assert_eq!(field("format"), "appended");
+        let offset: usize = field("offset").parse().unwrap();
+        let count = u64::from_le_bytes(data[offset..offset + 8].try_into().unwrap()) as usize;
+        let raw = &data[offset + 8..offset + 8 + count];
+        let values: Vec<f64> = match field("type").as_str() {
+            "Float32" => raw
+                .chunks_exact(4)
+                .map(|c| f64::from(f32::from_le_bytes(c.try_into().unwrap())))
+                .collect(),
+            "UInt8" => raw.iter().map(|&b| f64::from(b)).collect(),
+            t => panic!("unexpected type {t}"),
+        };
+        assert_eq!(values.len(), cells, "{}", field("Name"));
+        cell_arrays.push((field("Name"), values));
+    }
+    let o = attr("Origin");
+    let sp = attr("Spacing");
+    ImageData {
+        points,
+        origin: [o[0], o[1], o[2]],
+        spacing: [sp[0], sp[1], sp[2]],
+        cell_arrays,
+    }
+}
+
+/// ParaView's Threshold (fail_reason = 0) then Integrate Variables gave 34.90 or 26.53 for a
+/// design whose V is 30.588, because the voxels were points. As cells, the volume of the cells
+/// with fail_reason = 0 is exactly V, their mean 1/κ is GDI, and the grid is the evaluation's.
+#[test]
+fn vti_cells_integrate_to_the_volume() {
+    let d = preset("paper-max-volume").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("w.vti");
+    let res = 64;
+    let s = export(&Backend::Cpu, &d, res, ExportFormat::Vti, false, &path).unwrap();
+    let img = read_vti(&std::fs::read(&path).unwrap());
     let metrics = &dexmap::evaluate::evaluate(
         &Backend::Cpu,
         std::slice::from_ref(&d),
-        24,
+        res,
         &[0.5],
         &RegionSpec::default(),
     )
     .unwrap()[0];
-    assert_eq!(
-        reason.iter().filter(|&&r| r == 0.0).count() as u64,
-        metrics.feasible_voxels
+    assert_eq!(img.points, s.dims.map(|n| n as usize + 1));
+    assert_eq!(s.dims, metrics.dims);
+    for k in 0..3 {
+        assert!((img.spacing[k] - metrics.voxel_size).abs() < 1e-12);
+        assert!((img.origin[k] - metrics.bbox_min[k]).abs() < 1e-12);
+    }
+    let array = |n: &str| &img.cell_arrays.iter().find(|a| a.0 == n).unwrap().1;
+    let (inv, reason) = (array("inv_condition"), array("fail_reason"));
+    let cell = img.spacing.iter().product::<f64>();
+    let feasible: Vec<usize> = (0..reason.len()).filter(|&i| reason[i] == 0.0).collect();
+    let volume = feasible.len() as f64 * cell;
+    assert!(
+        (volume - metrics.volume).abs() <= 1e-9 * metrics.volume,
+        "{volume} vs {}",
+        metrics.volume
     );
-    assert!(inv
-        .iter()
-        .zip(&reason)
-        .all(|(v, r)| (*r == 0.0) == (*v > 0.0) || *v == 0.0));
+    let mean = feasible.iter().map(|&i| inv[i]).sum::<f64>() / feasible.len() as f64;
+    assert!(
+        (mean - metrics.gdi).abs() < 1e-5,
+        "{mean} vs {}",
+        metrics.gdi
+    );
 }
 
 /// The label font: a DEXMAP_FONT that cannot be read, or is not a font, is a clear error (exit 1,
