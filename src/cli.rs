@@ -212,7 +212,8 @@ pub struct SweepArgs {
     /// After the grid, a local search from each w_d optimum within the grid's bounds.
     #[arg(long)]
     pub refine: bool,
-    /// Designs per evaluator call (memory grows with this, not with the sweep).
+    /// At most this many designs per evaluator call (memory grows with this, not with the
+    /// sweep); batches are sized to take about half a second each within it.
     #[arg(long, default_value_t = 2048, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub batch: u32,
     /// Evaluate every design even where a θ = 0 class (same a - b, l, α, Δd, η) was evaluated.
@@ -697,17 +698,36 @@ fn sweep(args: SweepArgs) -> Result<()> {
         share_classes: !args.no_class_sharing,
         refine: args.refine,
         mixed_backends: args.mixed_backends,
+        adaptive_batches: true,
         keep_sur_above_one: args.keep_sur_above_one,
         stop_after: None,
     };
     install_interrupt_handler();
+    let combos = opts.grid.combinations_total();
+    if combos > 10_000_000 {
+        crate::notice(&format!(
+            "dexmap: counting the designs among {combos} combinations of the grid's values (about {:.0} s)",
+            combos as f64 / 1.5e8
+        ));
+    }
+    let count = opts.grid.count();
+    let in_run = opts.shard.map_or(count, |s| s.designs_of(count));
+    // About a kilobyte a row (some 80 columns of shortest round-trip numbers).
+    let csv_mb = in_run as f64 * 1.0e-3;
     crate::notice(&format!(
-        "dexmap: sweeping {} designs{} at res {} on {}",
-        opts.grid.count(),
-        opts.shard
-            .map_or(String::new(), |s| format!(" (shard {}/{})", s.k, s.n)),
+        "dexmap: sweeping {} designs{} at res {} on {} (results.csv about {})",
+        in_run,
+        opts.shard.map_or(String::new(), |s| format!(
+            " (shard {}/{} of {count})",
+            s.k, s.n
+        )),
         opts.resolution,
-        backend.name()
+        backend.name(),
+        if csv_mb >= 1000.0 {
+            format!("{:.1} GB", csv_mb / 1000.0)
+        } else {
+            format!("{csv_mb:.1} MB")
+        }
     ));
     let report = match sweep::run(&backend, &opts) {
         Err(e @ (SweepError::Mismatch(_) | SweepError::Csv { .. })) => {

@@ -702,6 +702,7 @@ fn an_interrupted_refine_says_the_grid_is_done() {
         share_classes: true,
         refine: false,
         mixed_backends: false,
+        adaptive_batches: false,
         keep_sur_above_one: false,
         stop_after: None,
     };

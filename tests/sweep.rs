@@ -35,6 +35,7 @@ fn options(out: &Path) -> SweepOptions {
         share_classes: true,
         refine: false,
         mixed_backends: false,
+        adaptive_batches: false,
         keep_sur_above_one: false,
         stop_after: None,
     }
@@ -652,4 +653,44 @@ fn csv_column_types_do_not_depend_on_the_values() {
     );
     let s = summary(a.path());
     assert!(s.by_alpha.iter().all(|x| x.best_gdi_design < 4));
+}
+
+/// With --res 192 the 1568-design sweep ran as one batch, so its bar never moved and Ctrl-C at
+/// 3 s stopped only at the end, leaving no summary. Batches now take about half a second: a
+/// SIGINT ends the run within a few seconds, with the summary and plots of what finished,
+/// marked partial.
+#[test]
+fn sigint_on_a_long_sweep_stops_promptly_with_a_partial_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let bin = assert_cmd::cargo::cargo_bin("dexmap");
+    let mut child = std::process::Command::new(&bin)
+        .args(["sweep", "--backend", "cpu", "--res", "192", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let results = out.join(sweep::RESULTS);
+    let t = std::time::Instant::now();
+    while std::fs::read_to_string(&results).map_or(0, |s| s.lines().count()) < 3 {
+        assert!(t.elapsed().as_secs() < 60, "sweep wrote no rows");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let sent = std::time::Instant::now();
+    std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let status = child.wait().unwrap();
+    let took = sent.elapsed().as_secs_f64();
+    assert_eq!(status.code(), Some(130));
+    assert!(
+        took < 8.0,
+        "the sweep took {took:.1} s to stop after SIGINT"
+    );
+    let s = summary(&out);
+    assert!(s.partial, "the summary is not marked partial");
+    assert!(s.designs > 0 && s.designs < 1568, "{} designs", s.designs);
+    assert!(out.join("gdi_vs_sur.png").exists());
 }

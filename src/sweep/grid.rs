@@ -356,7 +356,7 @@ impl SweepGrid {
                 }
             }
         }
-        if grid.count() == 0 {
+        if grid.combinations().next().is_none() {
             return Err(GridError::Empty(origin.to_string()));
         }
         Ok(grid)
@@ -396,32 +396,44 @@ impl SweepGrid {
         })
     }
 
+    /// The value combinations that pass the filters, in enumeration order (the last variable
+    /// fastest), without building designs.
+    fn combinations(&self) -> impl Iterator<Item = [f64; 7]> + '_ {
+        let total: u64 = self.axes.iter().map(|a| a.len() as u64).product();
+        (0..total).filter_map(move |mut flat| {
+            let mut v = [0.0; 7];
+            for k in (0..7).rev() {
+                let n = self.axes[k].len() as u64;
+                v[k] = self.axes[k][(flat % n) as usize];
+                flat /= n;
+            }
+            self.filters.iter().all(|f| f.holds(&v)).then_some(v)
+        })
+    }
+
     /// Every combination that passes the filters, numbered from 0 in enumeration order (the last
     /// variable fastest). Lazy: nothing is stored per design.
     pub fn designs(&self) -> impl Iterator<Item = (u64, Design)> + '_ {
-        let total: u64 = self.axes.iter().map(|a| a.len() as u64).product();
-        (0..total)
-            .filter_map(move |mut flat| {
-                let mut v = [0.0; 7];
-                for k in (0..7).rev() {
-                    let n = self.axes[k].len() as u64;
-                    v[k] = self.axes[k][(flat % n) as usize];
-                    flat /= n;
-                }
-                self.filters.iter().all(|f| f.holds(&v)).then_some(v)
-            })
-            .enumerate()
-            .map(|(i, v)| {
-                let d = self
-                    .design_from(&v, &format!("d{i}"))
-                    .expect("grid values were validated");
-                (i as u64, d)
-            })
+        self.combinations().enumerate().map(|(i, v)| {
+            let d = self
+                .design_from(&v, &format!("d{i}"))
+                .expect("grid values were validated");
+            (i as u64, d)
+        })
     }
 
-    /// The number of designs the grid spans.
+    /// Value combinations before the filters: what `count` has to go through.
+    pub fn combinations_total(&self) -> u64 {
+        self.axes
+            .iter()
+            .map(|a| a.len() as u64)
+            .fold(1u64, u64::saturating_mul)
+    }
+
+    /// The number of designs the grid spans (counting the filtered combinations only, so that
+    /// an enormous grid is counted in seconds, not built).
     pub fn count(&self) -> u64 {
-        self.designs().count() as u64
+        self.combinations().count() as u64
     }
 
     /// The bounds of each variable (for the local search of `--refine`).

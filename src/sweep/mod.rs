@@ -54,7 +54,7 @@ pub enum SweepError {
     #[error(transparent)]
     Lock(#[from] crate::lock::LockError),
     /// The run was interrupted (Ctrl-C / SIGTERM); the CSV holds every finished batch.
-    #[error("interrupted after {done} of {total} designs; `--resume` finishes the sweep (and redoes --refine)")]
+    #[error("interrupted after {done} of {total} designs (summary.json and the plots cover those, marked partial); `--resume` finishes the sweep (and redoes --refine)")]
     Interrupted { done: u64, total: u64 },
     /// The run was interrupted during `--refine`, after every design of the grid was done.
     #[error("interrupted during --refine: all {designs} designs are done and in results.csv; `--resume --refine` redoes the refinement")]
@@ -97,6 +97,11 @@ impl std::str::FromStr for Shard {
 }
 
 impl Shard {
+    /// Designs of a grid of `total` in this shard.
+    pub fn designs_of(&self, total: u64) -> u64 {
+        (total + self.n - self.k) / self.n
+    }
+
     pub fn contains(&self, index: u64) -> bool {
         index % self.n == self.k - 1
     }
@@ -186,6 +191,9 @@ pub struct SweepOptions {
     pub refine: bool,
     /// Let `--resume` add rows from another kind of backend than the rows already there.
     pub mixed_backends: bool,
+    /// Size batches by time (about half a second each, at most `batch` designs) rather than
+    /// always `batch` designs.
+    pub adaptive_batches: bool,
     /// Keep SUR > 1 designs in the optima, the Pareto front and `--refine`.
     pub keep_sur_above_one: bool,
     /// Stop after this many designs (tests use it to simulate an interruption).
@@ -242,6 +250,25 @@ pub fn candidate_of(index: u64, m: &Metrics, columns: &[Column]) -> Candidate {
     }
 }
 
+/// Evaluations of θ = 0 classes (same a − b, l, α, Δd, η: bit-identical mechanisms, see
+/// `Mechanism::new`) kept across the batches of one run, so that small batches (for a moving
+/// progress bar and a prompt Ctrl-C) lose none of the sharing. Bounded: cleared when full.
+#[derive(Default)]
+pub struct ClassCache {
+    done: HashMap<[u64; 5], crate::evaluate::Evaluated>,
+}
+
+/// The time an adaptive batch aims at.
+const BATCH_SECONDS: f64 = 0.5;
+
+/// Classes a cache holds before it starts over (each a few hundred bytes).
+const CLASS_CACHE_LIMIT: usize = 1 << 16;
+
+fn class_key(d: &Design) -> Option<[u64; 5]> {
+    (d.theta_deg == 0.0)
+        .then(|| [d.a - d.b, d.l, d.alpha_deg, d.stroke, d.cone_deg].map(f64::to_bits))
+}
+
 /// Evaluates a batch of designs. With `share_classes`, designs with θ = 0 and the same
 /// (a - b, l, α, Δd, η) have bit-identical mechanisms (see `Mechanism::new`), so one evaluation
 /// serves the whole class; V*, SUR and the mixed index are then computed per design.
@@ -252,43 +279,91 @@ pub fn evaluate_batch(
     spec: &RowSpec,
     share_classes: bool,
 ) -> Result<Vec<Metrics>, crate::gpu::GpuError> {
+    evaluate_batch_cached(
+        backend,
+        designs,
+        resolution,
+        spec,
+        share_classes,
+        &mut ClassCache::default(),
+    )
+}
+
+/// [`evaluate_batch`] with classes evaluated in earlier batches taken from `cache` (a design
+/// that reuses one has `seconds` 0: it cost nothing).
+pub fn evaluate_batch_cached(
+    backend: &Backend,
+    designs: &[Design],
+    resolution: u32,
+    spec: &RowSpec,
+    share_classes: bool,
+    cache: &mut ClassCache,
+) -> Result<Vec<Metrics>, crate::gpu::GpuError> {
     let mechanisms: Vec<Mechanism> = designs.iter().map(Mechanism::new).collect();
-    let mut class_of = Vec::with_capacity(designs.len());
+    // Per design: a cached evaluation, or the index of its class among those evaluated now.
+    enum Source {
+        Cached(Box<crate::evaluate::Evaluated>),
+        New(usize),
+    }
+    let mut source = Vec::with_capacity(designs.len());
     let mut unique: Vec<usize> = Vec::new();
     let mut seen: HashMap<[u64; 5], usize> = HashMap::new();
     for (i, d) in designs.iter().enumerate() {
-        let key = [d.a - d.b, d.l, d.alpha_deg, d.stroke, d.cone_deg].map(f64::to_bits);
-        let class = if share_classes && d.theta_deg == 0.0 {
-            *seen.entry(key).or_insert_with(|| {
+        let key = class_key(d).filter(|_| share_classes);
+        if let Some(e) = key.and_then(|k| cache.done.get(&k)) {
+            source.push(Source::Cached(Box::new(*e)));
+            continue;
+        }
+        let class = match key {
+            Some(k) => *seen.entry(k).or_insert_with(|| {
                 unique.push(i);
                 unique.len() - 1
-            })
-        } else {
-            unique.push(i);
-            unique.len() - 1
+            }),
+            None => {
+                unique.push(i);
+                unique.len() - 1
+            }
         };
-        class_of.push(class);
+        source.push(Source::New(class));
     }
     let reps: Vec<Mechanism> = unique.iter().map(|&i| mechanisms[i].clone()).collect();
     let evaluated = evaluate_mechanisms(backend, &reps, resolution, &spec.regions)?;
-    // A class's time is shared among its members, so that the seconds column adds up.
+    if share_classes {
+        if cache.done.len() + unique.len() > CLASS_CACHE_LIMIT {
+            cache.done.clear();
+        }
+        for (&i, e) in unique.iter().zip(&evaluated) {
+            if let Some(k) = class_key(&designs[i]) {
+                cache.done.insert(k, *e);
+            }
+        }
+    }
+    // A class's time is shared among its members in this batch, so that the seconds column adds up.
     let mut members = vec![0u32; unique.len()];
-    for &c in &class_of {
-        members[c] += 1;
+    for s in &source {
+        if let Source::New(c) = s {
+            members[*c] += 1;
+        }
     }
     let name = backend.name();
     Ok(designs
         .iter()
         .zip(&mechanisms)
-        .zip(&class_of)
-        .map(|((d, m), &c)| {
-            let mut e = evaluated[c];
-            e.seconds /= f64::from(members[c]);
+        .zip(&source)
+        .map(|((d, m), s)| {
+            let (mut e, class_seconds) = match s {
+                Source::Cached(e) => (**e, e.seconds),
+                Source::New(c) => (evaluated[*c], evaluated[*c].seconds),
+            };
+            e.seconds = match s {
+                Source::Cached(_) => 0.0,
+                Source::New(c) => e.seconds / f64::from(members[*c]),
+            };
             let mut metrics = metrics_of(d, m, &e, e.resolution, &spec.weights, &name);
             // The voxels evaluated for the class over the time it took: a design that shared
             // its class's evaluation did not evaluate its voxels again.
-            if let (Some(g), true) = (e.grid, evaluated[c].seconds > 0.0) {
-                metrics.voxels_per_second = g.total() as f64 / evaluated[c].seconds;
+            if let (Some(g), true) = (e.grid, class_seconds > 0.0) {
+                metrics.voxels_per_second = g.total() as f64 / class_seconds;
             }
             metrics
         })
@@ -426,7 +501,11 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
     let meta_path = opts.out.join(META);
     let in_shard = |i: u64| opts.shard.is_none_or(|s| s.contains(i));
     let grid_designs = opts.grid.count();
-    let shard_designs = opts.grid.designs().filter(|(i, _)| in_shard(*i)).count() as u64;
+    // Designs i < N with i mod n = k - 1.
+    let shard_designs = match opts.shard {
+        None => grid_designs,
+        Some(s) => (grid_designs + s.n - s.k) / s.n,
+    };
     let meta = SweepMeta {
         grid: opts.grid.clone(),
         resolution: opts.resolution,
@@ -532,19 +611,34 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         .filter(|(i, _)| in_shard(*i) && !done.contains(i));
     let mut evaluated = 0u64;
     let columns = opts.rows.columns();
+    let mut cache = ClassCache::default();
+    // Batches sized by time: about half a second each, so that the bar moves and Ctrl-C is
+    // honoured promptly whatever the resolution; never more than --batch designs (memory).
+    let mut batch_size = if opts.adaptive_batches {
+        opts.batch.min(4)
+    } else {
+        opts.batch
+    };
     loop {
-        let batch: Vec<(u64, Design)> = pending.by_ref().take(opts.batch).collect();
+        let batch: Vec<(u64, Design)> = pending.by_ref().take(batch_size).collect();
         if batch.is_empty() {
             break;
         }
         let designs: Vec<Design> = batch.iter().map(|(_, d)| d.clone()).collect();
-        let metrics = evaluate_batch(
+        let t = std::time::Instant::now();
+        let metrics = evaluate_batch_cached(
             backend,
             &designs,
             opts.resolution,
             &opts.rows,
             opts.share_classes,
+            &mut cache,
         )?;
+        if opts.adaptive_batches {
+            let took = t.elapsed().as_secs_f64().max(1e-4);
+            let next = (batch.len() as f64 * BATCH_SECONDS / took).round() as usize;
+            batch_size = next.clamp(1, (4 * batch.len()).max(1)).min(opts.batch);
+        }
         let mut w = csv::Writer::from_writer(Vec::new());
         for ((i, _), m) in batch.iter().zip(&metrics) {
             w.write_record(row(*i, m, &columns)).expect("in memory");
@@ -558,6 +652,22 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         let stop = opts.stop_after.is_some_and(|n| evaluated >= n);
         if INTERRUPTED.load(Ordering::SeqCst) || stop {
             bar.abandon();
+            drop(file);
+            // The summary and plots of what finished, marked partial (sweep.json stays
+            // unfinished, so `merge` refuses the folder until `--resume` completes it).
+            let partial = SweepMeta {
+                partial: true,
+                ..meta.clone()
+            };
+            finish_folder(
+                backend,
+                &opts.out,
+                &partial,
+                false,
+                evaluated,
+                done.len() as u64,
+                start,
+            )?;
             return Err(SweepError::Interrupted {
                 done: done.len() as u64 + evaluated,
                 total: shard_designs,
