@@ -442,9 +442,15 @@ pub struct EvalArgs {
     pub backend: BackendChoice,
     #[command(flatten)]
     pub regions: RegionArgs,
-    /// Print one JSON object instead of a table.
+    /// Print one JSON object instead of a table (with --designs: one JSON line per design).
     #[arg(long)]
     pub json: bool,
+    /// Evaluate many designs in one call: a CSV file with a header (name, unit, a, b, l, alpha,
+    /// theta, stroke, cone, ratios) or JSON lines with those keys, `-` for standard input. Each
+    /// row overrides the design given (or fills in from scratch); one CSV row (or JSON line)
+    /// per design comes out, in order.
+    #[arg(long)]
+    pub designs: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -846,7 +852,163 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
     }
 }
 
+/// The designs of an `eval --designs` input, each row over `base`; errors name the line.
+fn designs_of(text: &str, origin: &str, base: &DesignInput) -> Result<Vec<Design>> {
+    const KEYS: [&str; 10] = [
+        "name", "unit", "a", "b", "l", "alpha", "theta", "stroke", "cone", "ratios",
+    ];
+    let bad = |line: usize, message: String| InputError(format!("{origin} line {line}: {message}"));
+    // Rows as (line, key → text value).
+    let mut rows: Vec<(usize, Vec<(String, String)>)> = Vec::new();
+    if text.trim_start().starts_with('{') {
+        for (n, line) in text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty())
+        {
+            let v: serde_json::Map<String, serde_json::Value> = serde_json::from_str(line)
+                .map_err(|e| bad(n + 1, format!("not a JSON object: {e}")))?;
+            let fields = v
+                .into_iter()
+                .map(|(k, v)| (k, v.as_str().map_or_else(|| v.to_string(), str::to_string)))
+                .collect();
+            rows.push((n + 1, fields));
+        }
+    } else {
+        let mut rdr = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let head: Vec<String> = rdr
+            .headers()
+            .map_err(|e| bad(1, e.to_string()))?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        for (n, rec) in rdr.records().enumerate() {
+            let rec = rec.map_err(|e| bad(n + 2, e.to_string()))?;
+            rows.push((
+                n + 2,
+                head.iter()
+                    .cloned()
+                    .zip(rec.iter().map(str::to_string))
+                    .collect(),
+            ));
+        }
+    }
+    let mut out = Vec::with_capacity(rows.len());
+    for (line, fields) in rows {
+        let mut input = DesignInput::default();
+        let ratios = fields
+            .iter()
+            .find(|(k, _)| k == "ratios")
+            .is_some_and(|(_, v)| v == "true" || v == "1");
+        for (key, value) in &fields {
+            let key = key.strip_suffix("_deg").unwrap_or(key);
+            if !KEYS.contains(&key) {
+                return Err(bad(
+                    line,
+                    format!("unknown key `{key}` (known: {})", KEYS.join(", ")),
+                )
+                .into());
+            }
+            let number = || -> Result<f64> {
+                value
+                    .parse::<f64>()
+                    .map_err(|_| bad(line, format!("{key} = '{value}' is not a number")).into())
+            };
+            let located = |v: f64, ratio: bool| Located {
+                value: v,
+                location: format!(" ({origin} line {line})"),
+                ratio,
+            };
+            match key {
+                "name" => input.name = Some(value.clone()),
+                "unit" => input.unit = Some(value.clone()),
+                "ratios" => {}
+                "a" => input.a = Some(located(number()?, ratios)),
+                "b" => input.b = Some(located(number()?, ratios)),
+                "l" => input.l = Some(located(number()?, ratios)),
+                "alpha" => input.alpha = Some(located(number()?, false)),
+                "theta" => input.theta = Some(located(number()?, false)),
+                "stroke" => input.stroke = Some(located(number()?, false)),
+                _ => input.cone = Some(located(number()?, false)),
+            }
+        }
+        if input.name.is_none() {
+            input.name = Some(format!("row{}", out.len()));
+        }
+        let design = base.clone().overridden_by(input).validate()?;
+        out.push(design);
+    }
+    Ok(out)
+}
+
+/// `eval --designs`: many designs in one batch, one CSV row or JSON line each, in order.
+fn eval_many(args: &EvalArgs, source: &str) -> Result<()> {
+    let text = if source == "-" {
+        std::io::read_to_string(std::io::stdin())
+            .map_err(|e| InputError(format!("cannot read standard input: {e}")))?
+    } else {
+        std::fs::read_to_string(source)
+            .map_err(|e| InputError(format!("cannot read {source}: {e}")))?
+    };
+    let base = match &args.design.design {
+        Some(name) => DesignInput::load(name)?,
+        None => DesignInput::default(),
+    };
+    let origin = if source == "-" {
+        "standard input"
+    } else {
+        source
+    };
+    let designs = designs_of(&text, origin, &base)?;
+    let spec = args.regions.spec(&base.regions)?;
+    let backend = Backend::select(args.backend)?;
+    let rows = crate::sweep::RowSpec {
+        weights: crate::metrics::unique_weights(&args.wd),
+        regions: spec,
+        objective: None,
+    };
+    let columns = rows.columns();
+    if !args.json {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(crate::sweep::header(&rows))
+            .expect("in memory");
+        out!(
+            "{}",
+            String::from_utf8_lossy(&w.into_inner().expect("in memory"))
+        );
+    }
+    let mut cache = crate::sweep::ClassCache::default();
+    let mut index = 0u64;
+    for chunk in designs.chunks(2048) {
+        let metrics = crate::sweep::evaluate_batch_cached(
+            &backend, chunk, args.res, &rows, true, &mut cache,
+        )?;
+        for m in &metrics {
+            if args.json {
+                outln!("{}", serde_json::to_string(m)?);
+            } else {
+                let mut w = csv::Writer::from_writer(Vec::new());
+                let cells: Vec<String> = std::iter::once(index.to_string())
+                    .chain(columns.iter().map(|c| (c.get)(m).text()))
+                    .collect();
+                w.write_record(&cells).expect("in memory");
+                out!(
+                    "{}",
+                    String::from_utf8_lossy(&w.into_inner().expect("in memory"))
+                );
+            }
+            index += 1;
+        }
+    }
+    Ok(())
+}
+
 fn eval(args: EvalArgs) -> Result<()> {
+    if let Some(source) = &args.designs {
+        return eval_many(&args, source);
+    }
     let (design, file_regions) = args.design.resolve_with_regions()?;
     let spec = args.regions.spec(&file_regions)?;
     let backend = Backend::select(args.backend)?;

@@ -523,3 +523,102 @@ fn command_line_conventions() {
         .unwrap();
     assert_eq!(none.status.code(), Some(2));
 }
+
+/// External optimisers evaluate lists of designs: `eval --designs` (CSV or JSON lines, `-` for
+/// stdin) gives, row for row, what separate `eval` calls give, without a process per design.
+#[test]
+fn eval_designs_equals_separate_evals() {
+    let rows = [
+        ("3", "2", "4", "75", "0"),
+        ("1.5", "0.5", "3", "60", "0"),
+        ("2", "1", "3", "50", "15"),
+    ];
+    let mut csv_text = String::from("a,b,l,alpha,theta,stroke,ratios\n");
+    let mut jsonl = String::new();
+    for (a, b, l, alpha, theta) in rows {
+        csv_text.push_str(&format!("{a},{b},{l},{alpha},{theta},2,true\n"));
+        jsonl.push_str(&format!(
+            "{{\"a\": {a}, \"b\": {b}, \"l\": {l}, \"alpha\": {alpha}, \"theta\": {theta}, \"stroke\": 2, \"ratios\": true}}\n"
+        ));
+    }
+    let file = temp_toml(&csv_text);
+    let out = dexmap()
+        .args(["eval", "--backend", "cpu", "--res", "32", "--designs"])
+        .arg(file.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut rdr = csv::Reader::from_reader(out.stdout.as_slice());
+    let head = rdr.headers().unwrap().clone();
+    let col = |name: &str| head.iter().position(|h| h == name).unwrap();
+    let records: Vec<csv::StringRecord> = rdr.records().map(Result::unwrap).collect();
+    assert_eq!(records.len(), 3);
+    let lines = dexmap()
+        .args([
+            "eval",
+            "--backend",
+            "cpu",
+            "--res",
+            "32",
+            "--json",
+            "--designs",
+            "-",
+        ])
+        .write_stdin(jsonl)
+        .output()
+        .unwrap();
+    assert!(lines.status.success());
+    let lines: Vec<Value> = String::from_utf8_lossy(&lines.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    for (i, (a, b, l, alpha, theta)) in rows.into_iter().enumerate() {
+        let single = json_of(&[
+            "eval",
+            "--backend",
+            "cpu",
+            "--res",
+            "32",
+            "--json",
+            "--ratios",
+            "--a",
+            a,
+            "--b",
+            b,
+            "--l",
+            l,
+            "--alpha",
+            alpha,
+            "--theta",
+            theta,
+            "--stroke",
+            "2",
+        ]);
+        // serde_json's default float parsing can be one ulp off: compare to 1e-14.
+        let same = |x: f64, y: f64| (x - y).abs() <= 1e-14 * y.abs();
+        for key in ["volume", "gdi", "sur"] {
+            let from_csv: f64 = records[i][col(key)].parse().unwrap();
+            assert!(same(from_csv, num(&single, key)), "row {i} {key}");
+            assert!(
+                same(num(&lines[i], key), num(&single, key)),
+                "line {i} {key}"
+            );
+        }
+        let cyl: f64 = records[i][col("cyl_volume")].parse().unwrap();
+        assert!(same(
+            cyl,
+            single["regions"]["cylinder"]["volume"].as_f64().unwrap()
+        ));
+    }
+    let bad = dexmap()
+        .args(["eval", "--backend", "cpu", "--designs", "-"])
+        .write_stdin("a,b,l,alpha,stroke\n1,2,-3,45,1\n")
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("line 2"));
+}
