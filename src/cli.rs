@@ -334,6 +334,23 @@ impl DesignArgs {
         Ok((self.resolve()?, regions))
     }
 
+    /// The values the flags give (lengths as ratios with --ratios).
+    pub fn flags(&self) -> DesignInput {
+        DesignInput {
+            name: None,
+            unit: None,
+            a: self.a.map(|v| Located::length(v, self.ratios)),
+            b: self.b.map(|v| Located::length(v, self.ratios)),
+            l: self.l.map(|v| Located::length(v, self.ratios)),
+            alpha: self.alpha.map(Located::plain),
+            theta: self.theta.map(Located::plain),
+            stroke: self.stroke.map(Located::plain),
+            cone: self.cone.map(Located::plain),
+            regions: FileRegions::default(),
+            origin: None,
+        }
+    }
+
     pub fn resolve(&self) -> Result<Design, DesignError> {
         // A bad flag value is the error to report, before anything the flags leave missing.
         for (field, v) in [
@@ -952,10 +969,13 @@ fn eval_many(args: &EvalArgs, source: &str) -> Result<()> {
         std::fs::read_to_string(source)
             .map_err(|e| InputError(format!("cannot read {source}: {e}")))?
     };
+    // The rows override the design given and its flags (--stroke 0.05 applies to every row
+    // that has no stroke of its own).
     let base = match &args.design.design {
         Some(name) => DesignInput::load(name)?,
         None => DesignInput::default(),
-    };
+    }
+    .overridden_by(args.design.flags());
     let origin = if source == "-" {
         "standard input"
     } else {

@@ -65,6 +65,14 @@ impl FolderLock {
                     },
                 });
             }
+            // A file system without locks (Lustre without -o flock, some NFS): go on unlocked,
+            // saying so, rather than refuse every run there.
+            Err(std::fs::TryLockError::Error(e)) if e.kind() == std::io::ErrorKind::Unsupported => {
+                crate::notice(&format!(
+                    "dexmap: {} cannot be locked on this file system ({e}); make sure no other run writes there",
+                    folder.display()
+                ));
+            }
             Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
         }
         file.set_len(0).map_err(io)?;

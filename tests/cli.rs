@@ -614,6 +614,32 @@ fn eval_designs_equals_separate_evals() {
             single["regions"]["cylinder"]["volume"].as_f64().unwrap()
         ));
     }
+    // The design flags apply to every row that does not set the value itself.
+    let flagged = dexmap()
+        .args([
+            "eval",
+            "--backend",
+            "cpu",
+            "--res",
+            "32",
+            "--stroke",
+            "2",
+            "--designs",
+            "-",
+        ])
+        .write_stdin("a,b,l,alpha,ratios\n3,2,4,75,true\n")
+        .output()
+        .unwrap();
+    assert!(
+        flagged.status.success(),
+        "{}",
+        String::from_utf8_lossy(&flagged.stderr)
+    );
+    let text = String::from_utf8_lossy(&flagged.stdout).into_owned();
+    assert!(
+        text.lines().nth(1).unwrap().contains(",6.0,4.0,8.0,"),
+        "{text}"
+    );
     let bad = dexmap()
         .args(["eval", "--backend", "cpu", "--designs", "-"])
         .write_stdin("a,b,l,alpha,stroke\n1,2,-3,45,1\n")

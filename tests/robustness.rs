@@ -312,7 +312,7 @@ fn resume_checks_the_rows_it_resumes() {
                 let r = l[3].clone();
                 l.insert(3, r);
             }),
-            "out of order",
+            "holds 17 rows but the sweep has 16",
         ),
         (
             "nan",
@@ -716,5 +716,30 @@ fn an_interrupted_refine_says_the_grid_is_done() {
     assert!(
         text.contains("during --refine") && text.contains("all 16 designs are done"),
         "{text}"
+    );
+}
+
+/// Review findings: extra rows after a complete shard were never checked on resume (and could
+/// wrap the count of designs left); a grid value with 17 significant digits did not read back
+/// from sweep.json exactly, so `--resume` said the grid differed.
+#[test]
+fn resume_refuses_extra_rows_and_reads_full_precision_grids() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let grid = d.join("g.toml");
+    std::fs::write(&grid, format!("{GRID}theta = [0.9452706955539223]\n")).unwrap();
+    assert!(sweep_into(d, &grid, "s", &[]).status.success());
+    let again = sweep_into(d, &grid, "s", &["--resume"]);
+    assert!(again.status.success(), "{}", stderr(&again));
+    let results = d.join("s").join("results.csv");
+    let text = std::fs::read_to_string(&results).unwrap();
+    let last = text.lines().last().unwrap().to_string();
+    std::fs::write(&results, format!("{text}{last}\n")).unwrap();
+    let out = sweep_into(d, &grid, "s", &["--resume"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("rows but the sweep has"),
+        "{}",
+        stderr(&out)
     );
 }

@@ -76,8 +76,8 @@ fn rank(adapter: &wgpu::Adapter) -> (u8, u8) {
 }
 
 /// The names wgpu takes in `WGPU_BACKEND` (wgpu ignores any other with a log line nobody sees).
-const BACKEND_NAMES: [&str; 10] = [
-    "vulkan", "vk", "dx12", "d3d12", "metal", "mtl", "opengl", "gles", "gl", "webgpu",
+const BACKEND_NAMES: [&str; 11] = [
+    "vulkan", "vk", "dx12", "d3d12", "metal", "mtl", "opengl", "gles", "gl", "webgpu", "noop",
 ];
 
 /// Refuses a `WGPU_BACKEND` that names no backend wgpu knows: it would find no adapter and

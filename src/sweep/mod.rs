@@ -543,6 +543,15 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
             )));
         }
         let rows = checked_rows(&results, &opts.rows, &backend.name(), opts.mixed_backends)?;
+        if rows.len() as u64 > shard_designs {
+            return Err(SweepError::Csv {
+                path: results.display().to_string(),
+                message: format!(
+                    "holds {} rows but the sweep has {shard_designs} designs (rows from another file?); start over with --force",
+                    rows.len()
+                ),
+            });
+        }
         // The rows must be the first designs of the shard, in order: rows are written batch by
         // batch in index order, so anything else is a file that was edited or mixed up.
         let expected = opts.grid.designs().map(|(i, _)| i).filter(|&i| in_shard(i));
@@ -580,6 +589,11 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
                 old.display()
             )));
         }
+        // sweep.json first: a kill between the two leaves a folder `--resume` can take.
+        write_atomic(
+            &meta_path,
+            &serde_json::to_vec_pretty(&meta).expect("serialisable"),
+        )?;
         let mut w = csv::Writer::from_writer(Vec::new());
         w.write_record(header(&opts.rows)).expect("in memory");
         write_atomic(&results, &w.into_inner().expect("in memory"))?;
@@ -590,7 +604,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         &serde_json::to_vec_pretty(&meta).expect("serialisable"),
     )?;
 
-    let todo = shard_designs - done.len() as u64;
+    let todo = shard_designs.saturating_sub(done.len() as u64);
     let bar = indicatif::ProgressBar::new(todo);
     if crate::QUIET.load(Ordering::Relaxed) {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
@@ -650,7 +664,8 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         evaluated += batch.len() as u64;
         bar.inc(batch.len() as u64);
         let stop = opts.stop_after.is_some_and(|n| evaluated >= n);
-        if INTERRUPTED.load(Ordering::SeqCst) || stop {
+        let all_done = done.len() as u64 + evaluated >= shard_designs;
+        if (INTERRUPTED.load(Ordering::SeqCst) || stop) && !all_done {
             bar.abandon();
             drop(file);
             // The summary and plots of what finished, marked partial (sweep.json stays
@@ -659,7 +674,8 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
                 partial: true,
                 ..meta.clone()
             };
-            finish_folder(
+            // A failure here (a full disk) must not hide the interruption and its exit code.
+            if let Err(e) = finish_folder(
                 backend,
                 &opts.out,
                 &partial,
@@ -667,7 +683,9 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
                 evaluated,
                 done.len() as u64,
                 start,
-            )?;
+            ) {
+                eprintln!("dexmap: the partial summary could not be written: {e}");
+            }
             return Err(SweepError::Interrupted {
                 done: done.len() as u64 + evaluated,
                 total: shard_designs,
@@ -723,7 +741,15 @@ fn checked_rows(
             "has other columns than this sweep writes (another version or other settings); use another --out or --force".into(),
         ));
     }
-    let records: Vec<Result<csv::StringRecord, csv::Error>> = rdr.records().collect();
+    let mut records: Vec<Result<csv::StringRecord, csv::Error>> = rdr.records().collect();
+    // A kill inside the last field leaves a line of full width but no newline: it is torn too.
+    let ends_cleanly = fs::read(path)
+        .map_err(io_err(path))?
+        .last()
+        .is_none_or(|&b| b == b'\n');
+    if !ends_cleanly {
+        records.pop();
+    }
     let kind = |b: &str| if b.starts_with("gpu") { "gpu" } else { "cpu" };
     let backend_col = head.iter().position(|h| h == "backend");
     let mut rows = Vec::new();
