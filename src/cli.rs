@@ -327,11 +327,10 @@ impl RegionArgs {
 impl DesignArgs {
     /// The design and the usable-region keys of its file.
     pub fn resolve_with_regions(&self) -> Result<(Design, FileRegions), DesignError> {
-        let regions = match &self.design {
-            Some(name) => DesignInput::load(name)?.regions,
-            None => FileRegions::default(),
-        };
-        Ok((self.resolve()?, regions))
+        // The file is read once: its region keys survive the flags (which carry none).
+        let input = self.input()?;
+        let regions = input.regions.clone();
+        Ok((input.validate()?, regions))
     }
 
     /// The values the flags give (lengths as ratios with --ratios).
@@ -352,6 +351,12 @@ impl DesignArgs {
     }
 
     pub fn resolve(&self) -> Result<Design, DesignError> {
+        self.input()?.validate()
+    }
+
+    /// The design's values before validation: the preset or file (or the default preset), with
+    /// the flags over it.
+    fn input(&self) -> Result<DesignInput, DesignError> {
         // A bad flag value is the error to report, before anything the flags leave missing.
         for (field, v) in [
             ("a", self.a),
@@ -371,19 +376,6 @@ impl DesignArgs {
                 });
             }
         }
-        let flags = DesignInput {
-            name: None,
-            unit: None,
-            a: self.a.map(|v| Located::length(v, self.ratios)),
-            b: self.b.map(|v| Located::length(v, self.ratios)),
-            l: self.l.map(|v| Located::length(v, self.ratios)),
-            alpha: self.alpha.map(Located::plain),
-            theta: self.theta.map(Located::plain),
-            stroke: self.stroke.map(Located::plain),
-            cone: self.cone.map(Located::plain),
-            regions: FileRegions::default(),
-            origin: None,
-        };
         let any_core_flag = [self.a, self.b, self.l, self.alpha, self.stroke]
             .iter()
             .any(Option::is_some);
@@ -396,7 +388,7 @@ impl DesignArgs {
             },
         };
         // --ratios applies to the flags; a file states its own `ratios` (each value keeps its scale).
-        base.overridden_by(flags).validate()
+        Ok(base.overridden_by(self.flags()))
     }
 }
 
@@ -726,32 +718,6 @@ fn sweep(args: SweepArgs) -> Result<()> {
         stop_after: None,
     };
     install_interrupt_handler();
-    let combos = opts.grid.combinations_total();
-    if combos > 10_000_000 {
-        crate::notice(&format!(
-            "dexmap: counting the designs among {combos} combinations of the grid's values (about {:.0} s)",
-            combos as f64 / 1.5e8
-        ));
-    }
-    let count = opts.grid.count();
-    let in_run = opts.shard.map_or(count, |s| s.designs_of(count));
-    // About a kilobyte a row (some 80 columns of shortest round-trip numbers).
-    let csv_mb = in_run as f64 * 1.0e-3;
-    crate::notice(&format!(
-        "dexmap: sweeping {} designs{} at res {} on {} (results.csv about {})",
-        in_run,
-        opts.shard.map_or(String::new(), |s| format!(
-            " (shard {}/{} of {count})",
-            s.k, s.n
-        )),
-        opts.resolution,
-        backend.name(),
-        if csv_mb >= 1000.0 {
-            format!("{:.1} GB", csv_mb / 1000.0)
-        } else {
-            format!("{csv_mb:.1} MB")
-        }
-    ));
     let report = match sweep::run(&backend, &opts) {
         Err(e @ (SweepError::Mismatch(_) | SweepError::Csv { .. })) => {
             return Err(InputError(e.to_string()).into())

@@ -500,12 +500,33 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
     let results = opts.out.join(RESULTS);
     let meta_path = opts.out.join(META);
     let in_shard = |i: u64| opts.shard.is_none_or(|s| s.contains(i));
+    let combinations = opts.grid.combinations_total();
+    if combinations > 10_000_000 {
+        crate::notice(&format!(
+            "dexmap: counting the designs among {combinations} combinations of the grid's values (about {:.0} s)",
+            combinations as f64 / 1.5e8
+        ));
+    }
     let grid_designs = opts.grid.count();
-    // Designs i < N with i mod n = k - 1.
-    let shard_designs = match opts.shard {
-        None => grid_designs,
-        Some(s) => (grid_designs + s.n - s.k) / s.n,
-    };
+    let shard_designs = opts
+        .shard
+        .map_or(grid_designs, |s| s.designs_of(grid_designs));
+    // About a kilobyte a row (some 80 columns of shortest round-trip numbers).
+    let csv_mb = shard_designs as f64 * 1.0e-3;
+    crate::notice(&format!(
+        "dexmap: sweeping {shard_designs} designs{} at res {} on {} (results.csv about {})",
+        opts.shard.map_or(String::new(), |s| format!(
+            " (shard {}/{} of {grid_designs})",
+            s.k, s.n
+        )),
+        opts.resolution,
+        backend.name(),
+        if csv_mb >= 1000.0 {
+            format!("{:.1} GB", csv_mb / 1000.0)
+        } else {
+            format!("{csv_mb:.1} MB")
+        }
+    ));
     let meta = SweepMeta {
         grid: opts.grid.clone(),
         resolution: opts.resolution,
