@@ -15,8 +15,8 @@ const CONE_AXIS2: u32 = 5u;
 struct Limb {
     rail_offset: vec4<f32>,   // a_i - b_i
     rail_dir: vec4<f32>,      // xyz: d_i0; w: σ_i, the IK branch of the home pose (±1)
-    cone_normal1: vec4<f32>,  // n_i1
-    cone_normal2: vec4<f32>,  // n_i2
+    cone_normal1: vec4<f32>,  // xyz: n_i1; w: |n_i1·d_i0|
+    cone_normal2: vec4<f32>,  // xyz: n_i2; w: |n_i2·d_i0|
 }
 
 // Mirrors GpuDesign: one design and its voxel grid.
@@ -117,37 +117,122 @@ fn scaled_jacobian_rows(des: Design, link_dirs: array<vec3<f32>, 3>) -> array<ve
     return array<vec3<f32>, 3>(link_dirs[0] * (c1 * c2), link_dirs[1] * (c0 * c2), link_dirs[2] * (c0 * c1));
 }
 
+struct LimbsResult {
+    reason: u32,
+    link_dirs: array<vec3<f32>, 3>,
+    // Whether the point passed the near test (NearTest in src/kinematics.rs): some constraint it
+    // evaluated may have its surface within SUB_POINT_REACH·h (h = des.first_centre.w; 0 in
+    // field mode, where nothing is near).
+    near: bool,
+}
+
+// The limb tests at one point: limb by limb, reach, stroke, cone 1, cone 2; the first failure
+// ends them (see limb_check_near and feasible_link_dirs_near in src/kinematics.rs).
+fn check_limbs(des: Design, p: vec3<f32>) -> LimbsResult {
+    let reach = SUB_POINT_REACH * des.first_centre.w;
+    var reach_inside = 3.0e38;
+    if (reach < des.link) {
+        reach_inside = reach * (2.0 * des.link - reach);
+    }
+    let reach_outside = reach * (2.0 * des.link + reach);
+    var out: LimbsResult;
+    out.reason = FEASIBLE;
+    out.near = false;
+    for (var i = 0u; i < 3u; i++) {
+        let limb = des.limbs[i];
+        let leg = p - limb.rail_offset.xyz;
+        let along = dot(limb.rail_dir.xyz, leg);
+        let disc = along * along - dot(leg, leg) + des.link * des.link;
+        if (!(disc >= 0.0)) {
+            out.reason = NO_IK;
+            out.near = out.near || -disc < reach_outside;
+            return out;
+        }
+        let root = sqrt(disc);
+        let d = along - limb.rail_dir.w * root;
+        let c = root * des.inv_link;
+        if (d < -des.half_stroke) {
+            out.reason = STROKE_LOW;
+            out.near = out.near || -(d + des.half_stroke) * c < reach;
+            return out;
+        }
+        if (d > des.half_stroke) {
+            out.reason = STROKE_HIGH;
+            out.near = out.near || (d - des.half_stroke) * c < reach;
+            return out;
+        }
+        let dir = (leg - d * limb.rail_dir.xyz) * des.inv_link;
+        let n1 = abs(dot(limb.cone_normal1.xyz, dir));
+        if (n1 > des.sin_cone) {
+            out.reason = CONE_AXIS1;
+            out.near = out.near || (n1 - des.sin_cone) * des.link * c < reach * (c + limb.cone_normal1.w);
+            return out;
+        }
+        let n2 = abs(dot(limb.cone_normal2.xyz, dir));
+        if (n2 > des.sin_cone) {
+            out.reason = CONE_AXIS2;
+            out.near = out.near || (n2 - des.sin_cone) * des.link * c < reach * (c + limb.cone_normal2.w);
+            return out;
+        }
+        out.near = out.near || disc < reach_inside
+            || min(d + des.half_stroke, des.half_stroke - d) * c < reach
+            || (des.sin_cone - n1) * des.link * c < reach * (c + limb.cone_normal1.w)
+            || (des.sin_cone - n2) * des.link * c < reach * (c + limb.cone_normal2.w);
+        out.link_dirs[i] = dir;
+    }
+    return out;
+}
+
 struct PointResult {
     reason: u32,
     inv_cond: f32,
+    near: bool,
 }
 
-// The feasibility test and 1/κ at one point: limb by limb, reach, stroke, cone 1, cone 2; the
-// first failure ends it (see evaluate_point in src/kinematics.rs).
+// The feasibility test and 1/κ at one point (see evaluate_point in src/kinematics.rs).
 fn evaluate_point(des: Design, p: vec3<f32>) -> PointResult {
+    let limbs = check_limbs(des, p);
+    if (limbs.reason != FEASIBLE) {
+        return PointResult(limbs.reason, 0.0, limbs.near);
+    }
+    let rows = scaled_jacobian_rows(des, limbs.link_dirs);
+    return PointResult(FEASIBLE, inverse_condition(rows[0], rows[1], rows[2]), limbs.near);
+}
+
+// The sub-points of the error estimates (SUB_POINT_SHIFT, SUB_POINT_REACH and sub_point in
+// src/kinematics.rs).
+const SUB_POINT_SHIFT: vec3<f32> = vec3<f32>(0.071, 0.125, 0.029);
+const SUB_POINT_REACH: f32 = 0.65;
+
+fn sub_point(p: vec3<f32>, h: f32, c: u32) -> vec3<f32> {
+    let parity = select(-1.0, 1.0, ((c ^ (c >> 1u) ^ (c >> 2u)) & 1u) == 0u);
+    let quarter = select(vec3<f32>(-0.25), vec3<f32>(0.25), vec3<bool>((c & 1u) != 0u, (c & 2u) != 0u, (c & 4u) != 0u));
+    return p + (quarter + vec3<f32>(parity, 1.0, parity) * SUB_POINT_SHIFT) * h;
+}
+
+// The share of feasible sub-points of the voxel of edge h at p (see sub_voxel_fraction).
+fn sub_voxel_fraction(des: Design, p: vec3<f32>, h: f32) -> f32 {
+    var feasible = 0u;
+    for (var c = 0u; c < 8u; c++) {
+        if (check_limbs(des, sub_point(p, h, c)).reason == FEASIBLE) {
+            feasible += 1u;
+        }
+    }
+    return f32(feasible) / 8.0;
+}
+
+// 1/κ where every limb has an IK solution, else 0 (see inverse_condition_unconstrained).
+fn inverse_condition_unconstrained(des: Design, p: vec3<f32>) -> f32 {
     var link_dirs: array<vec3<f32>, 3>;
     for (var i = 0u; i < 3u; i++) {
-        let limb = des.limbs[i];
-        let pose = inverse_kinematics(des, limb, p);
+        let pose = inverse_kinematics(des, des.limbs[i], p);
         if (!pose.reached) {
-            return PointResult(NO_IK, 0.0);
-        }
-        if (pose.d < -des.half_stroke) {
-            return PointResult(STROKE_LOW, 0.0);
-        }
-        if (pose.d > des.half_stroke) {
-            return PointResult(STROKE_HIGH, 0.0);
-        }
-        if (abs(dot(limb.cone_normal1.xyz, pose.link_dir)) > des.sin_cone) {
-            return PointResult(CONE_AXIS1, 0.0);
-        }
-        if (abs(dot(limb.cone_normal2.xyz, pose.link_dir)) > des.sin_cone) {
-            return PointResult(CONE_AXIS2, 0.0);
+            return 0.0;
         }
         link_dirs[i] = pose.link_dir;
     }
     let rows = scaled_jacobian_rows(des, link_dirs);
-    return PointResult(FEASIBLE, inverse_condition(rows[0], rows[1], rows[2]));
+    return inverse_condition(rows[0], rows[1], rows[2]);
 }
 
 // The linear index of a workgroup in a 2-D dispatch (more than 65535 workgroups need two dimensions).

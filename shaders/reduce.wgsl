@@ -25,7 +25,13 @@ struct Partial {
     sum_inv_cond: f32,
     max_abs_z: f32,
     fails: array<u32, 5>,
-    _pad: u32,
+    // The error estimates' sub-voxel sums (Sums::add_refined in src/metrics.rs).
+    refined_voxels: u32,
+    fraction_excess: f32,
+    fraction_excess_inv_cond: f32,
+    // The box of the feasible voxels' (i, j, k) (lo = 0xffffffff when none).
+    cells_lo: array<u32, 3>,
+    cells_hi: array<u32, 3>,
 }
 
 // Mirrors GpuReduceParams.
@@ -58,8 +64,11 @@ const FAR: f32 = 3.0e38;
 var<workgroup> wg_bad_r2: array<vec2<f32>, 256>;
 var<workgroup> wg_bad_c: array<vec2<f32>, 256>;
 
+// Feasible voxels in the low 16 bits, boundary-feasible ones in the high 16 (a workgroup has at
+// most 2048 voxels), so that the workgroup arrays stay within the default 16 KiB.
 var<workgroup> wg_feasible: array<u32, 256>;
-var<workgroup> wg_boundary: array<u32, 256>;
+// Σ(f − χ), Σ(f − χ)·w, refined voxels (exact in f32 below 2^24).
+var<workgroup> wg_refined: array<vec3<f32>, 256>;
 var<workgroup> wg_sum: array<f32, 256>;
 var<workgroup> wg_max_z: array<f32, 256>;
 var<workgroup> wg_fails: array<array<u32, 5>, 256>;
@@ -132,6 +141,9 @@ fn reduce(
     var sum = 0.0;
     var max_z = 0.0;
     var fails = array<u32, 5>(0u, 0u, 0u, 0u, 0u);
+    var refined = vec3<f32>(0.0);
+    var cells_lo = vec3<u32>(0xffffffffu);
+    var cells_hi = vec3<u32>(0u);
     // The first layer this workgroup touches, and this thread's nearest bad voxel in it and the
     // next, kept as r² and max(|x|, |y|), which order like their bins: a bad voxel costs no
     // square root and no branch.
@@ -146,11 +158,21 @@ fn reduce(
             let k = v / nxy;
             let p = des.first_centre.xyz + vec3<f32>(f32(i), f32(j), f32(k)) * des.first_centre.w;
             let res = evaluate_point(des, p);
+            if (res.near) {
+                let f = sub_voxel_fraction(des, p, des.first_centre.w);
+                let chi = select(0.0, 1.0, res.reason == FEASIBLE);
+                if (f != chi) {
+                    let w = inverse_condition_unconstrained(des, p);
+                    refined += vec3<f32>(f - chi, (f - chi) * w, 1.0);
+                }
+            }
             var good = false;
             if (res.reason == FEASIBLE) {
                 feasible += 1u;
                 sum += res.inv_cond;
                 max_z = max(max_z, abs(p.z));
+                cells_lo = min(cells_lo, vec3<u32>(i, j, k));
+                cells_hi = max(cells_hi, vec3<u32>(i, j, k));
                 if (on_boundary(i, j, k, des.dims)) {
                     boundary += 1u;
                 }
@@ -173,8 +195,8 @@ fn reduce(
             }
         }
     }
-    wg_feasible[t] = feasible;
-    wg_boundary[t] = boundary;
+    wg_feasible[t] = feasible | (boundary << 16u);
+    wg_refined[t] = refined;
     wg_sum[t] = sum;
     wg_max_z[t] = max_z;
     wg_fails[t] = fails;
@@ -186,7 +208,7 @@ fn reduce(
     for (var stride = WORKGROUP_SIZE / 2u; stride > 0u; stride = stride / 2u) {
         if (t < stride) {
             wg_feasible[t] += wg_feasible[t + stride];
-            wg_boundary[t] += wg_boundary[t + stride];
+            wg_refined[t] += wg_refined[t + stride];
             wg_sum[t] += wg_sum[t + stride];
             wg_max_z[t] = max(wg_max_z[t], wg_max_z[t + stride]);
             wg_bad_r2[t] = min(wg_bad_r2[t], wg_bad_r2[t + stride]);
@@ -197,6 +219,7 @@ fn reduce(
         }
         workgroupBarrier();
     }
+    var part: Partial;
     if (t == 0u && in_range) {
         // The workgroup's nearest bad voxels of its first two layers, one atomic per layer and
         // shape.
@@ -205,6 +228,30 @@ fn reduce(
                 bad_to_profile(des, first_layer + q, wg_bad_r2[0][q], wg_bad_c[0][q]);
             }
         }
-        partials[w] = Partial(wg_feasible[0], wg_boundary[0], wg_sum[0], wg_max_z[0], wg_fails[0], 0u);
+        let c = wg_refined[0];
+        part = Partial(wg_feasible[0] & 0xffffu, wg_feasible[0] >> 16u, wg_sum[0], wg_max_z[0], wg_fails[0],
+                       u32(c.z), c.x, c.y, array<u32, 3>(0u, 0u, 0u), array<u32, 3>(0u, 0u, 0u));
+    }
+    workgroupBarrier();
+    // A second tree, for the box of the feasible cells, in the integer arrays of the first (the
+    // workgroup arrays are at the 16 KiB every adapter offers).
+    wg_feasible[t] = cells_lo.x;
+    wg_fails[t] = array<u32, 5>(cells_lo.y, cells_lo.z, cells_hi.x, cells_hi.y, cells_hi.z);
+    workgroupBarrier();
+    for (var stride = WORKGROUP_SIZE / 2u; stride > 0u; stride = stride / 2u) {
+        if (t < stride) {
+            wg_feasible[t] = min(wg_feasible[t], wg_feasible[t + stride]);
+            wg_fails[t][0] = min(wg_fails[t][0], wg_fails[t + stride][0]);
+            wg_fails[t][1] = min(wg_fails[t][1], wg_fails[t + stride][1]);
+            wg_fails[t][2] = max(wg_fails[t][2], wg_fails[t + stride][2]);
+            wg_fails[t][3] = max(wg_fails[t][3], wg_fails[t + stride][3]);
+            wg_fails[t][4] = max(wg_fails[t][4], wg_fails[t + stride][4]);
+        }
+        workgroupBarrier();
+    }
+    if (t == 0u && in_range) {
+        part.cells_lo = array<u32, 3>(wg_feasible[0], wg_fails[0][0], wg_fails[0][1]);
+        part.cells_hi = array<u32, 3>(wg_fails[0][2], wg_fails[0][3], wg_fails[0][4]);
+        partials[w] = part;
     }
 }

@@ -4,10 +4,11 @@
 //! Read it beside `shaders/reduce.wgsl` and `shaders/field.wgsl`.
 
 use crate::kinematics::{
-    evaluate_point, feasible_link_dirs_after_first, inverse_condition_many, leg_terms,
-    scaled_jacobian_rows, Mechanism, Vec3,
+    evaluate_point, feasible_link_dirs_near, inverse_condition_many,
+    inverse_condition_unconstrained, leg_terms, scaled_jacobian_rows, sub_voxel_fraction,
+    Mechanism, NearTest, Vec3,
 };
-use crate::metrics::Sums;
+use crate::metrics::{CellRange, Sums};
 use crate::regions::{LayerProfile, Profile, ProfileLayout};
 use crate::workspace::{SampleGrid, VoxelGrid};
 use rayon::prelude::*;
@@ -25,17 +26,30 @@ const CHUNK: usize = 16;
 /// layer's profile is private to it; a row's infeasible voxels only matter through the two
 /// nearest to x = 0, found after the row from the feasible ones, so they cost nothing each. Slab partials are collected in z order and added in that
 /// order, so the result is the same on every run and thread count.
+///
+/// The error estimates' sums ([`Sums::add_refined`]) come from the voxels that pass the cheap
+/// [`NearTest`] made inside the limb tests; only those get their eight sub-points tested.
 pub fn reduce(m: &Mechanism, grid: &VoxelGrid, min_inv_cond: f64) -> (Sums, Profile) {
-    reduce_with::<true>(m, grid, min_inv_cond)
+    reduce_with::<true, true>(m, grid, min_inv_cond)
 }
 
-/// [`reduce`] without the usable-region profile (the profile comes back empty): the plain
-/// evaluation that the benchmarks compare against, to measure what the regions cost.
+/// [`reduce`] without the usable-region profile (the profile comes back empty) and without the
+/// error estimates: the plain evaluation that the benchmarks compare against, to measure what
+/// the regions and the estimates cost.
 pub fn reduce_sums_only(m: &Mechanism, grid: &VoxelGrid) -> Sums {
-    reduce_with::<false>(m, grid, 0.0).0
+    reduce_with::<false, false>(m, grid, 0.0).0
 }
 
-fn reduce_with<const PROFILE: bool>(
+/// [`reduce`] without the error estimates, for the benchmark of what they cost.
+pub fn reduce_without_estimates(
+    m: &Mechanism,
+    grid: &VoxelGrid,
+    min_inv_cond: f64,
+) -> (Sums, Profile) {
+    reduce_with::<true, false>(m, grid, min_inv_cond)
+}
+
+fn reduce_with<const PROFILE: bool, const ESTIMATE: bool>(
     m: &Mechanism,
     grid: &VoxelGrid,
     min_inv_cond: f64,
@@ -43,6 +57,7 @@ fn reduce_with<const PROFILE: bool>(
     let [nx, ny, nz] = grid.dims;
     let h = grid.voxel_size;
     let first = &m.limbs[0];
+    let near_test = NearTest::new(m, h);
     let layout = ProfileLayout::of(grid);
     let empty = ProfileLayout { nbins: 0, ..layout };
     let partials: Vec<(Sums, LayerProfile)> = (0..nz)
@@ -56,6 +71,8 @@ fn reduce_with<const PROFILE: bool>(
             let mut pending_v: Vec<f64> = Vec::with_capacity(nx as usize);
             for j in 0..ny {
                 let row = grid.centre(0, j, k);
+                // The first and last feasible i of the row.
+                let mut row_cells: Option<(u32, u32)> = None;
                 for start in (0..nx).step_by(CHUNK) {
                     let n = CHUNK.min((nx - start) as usize);
                     let mut terms = [(Vec3::zeros(), 0.0, 0.0, 0.0); CHUNK];
@@ -67,10 +84,26 @@ fn reduce_with<const PROFILE: bool>(
                     for (t, &first_terms) in terms[..n].iter().enumerate() {
                         let i = start + t as u32;
                         let p = Vec3::new(row.x + f64::from(i) * h, row.y, row.z);
-                        let dirs = feasible_link_dirs_after_first(m, &p, first_terms);
+                        let mut near = false;
+                        let dirs = feasible_link_dirs_near::<ESTIMATE>(
+                            m,
+                            &p,
+                            first_terms,
+                            &near_test,
+                            &mut near,
+                        );
+                        if ESTIMATE && near {
+                            s.add_refined(sub_voxel_fraction(m, &p, h), dirs.is_ok(), || {
+                                inverse_condition_unconstrained(m, &p)
+                            });
+                        }
                         match dirs {
                             Ok(dirs) => {
                                 s.feasible += 1;
+                                row_cells = Some(match row_cells {
+                                    Some((lo, hi)) => (lo.min(i), hi.max(i)),
+                                    None => (i, i),
+                                });
                                 s.max_abs_z = s.max_abs_z.max(p.z.abs());
                                 if grid.on_boundary(i, j, k) {
                                     s.boundary_feasible += 1;
@@ -96,6 +129,13 @@ fn reduce_with<const PROFILE: bool>(
                 });
                 if PROFILE {
                     layer.row(row.y, (row.x, h, nx), &pending_i, &pending_v, min_inv_cond);
+                }
+                if let Some((lo, hi)) = row_cells {
+                    let cells = CellRange::of(lo, j, k).union(&CellRange::of(hi, j, k));
+                    s.feasible_cells = Some(match s.feasible_cells {
+                        Some(c) => c.union(&cells),
+                        None => cells,
+                    });
                 }
                 pending.clear();
                 pending_i.clear();

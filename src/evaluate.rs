@@ -5,7 +5,7 @@ use crate::backend::Backend;
 use crate::design::Design;
 use crate::gpu::GpuError;
 use crate::kinematics::Mechanism;
-use crate::metrics::{Metrics, Sums};
+use crate::metrics::{Metrics, Sums, Trust};
 use crate::regions::{RegionSpec, Regions, RequiredFit};
 use crate::workspace::{workspace_box, Aabb, SampleGrid, VoxelGrid};
 use std::time::Instant;
@@ -27,8 +27,11 @@ pub struct Evaluated {
     /// The usable regions (all empty when the workspace is).
     pub regions: Regions,
     pub growths: u32,
-    /// Whether the grid was fitted to a thin workspace (see [`evaluate_mechanisms`]).
+    /// Whether the grid was fitted to a thin workspace (see [`evaluate_mechanisms`]) ...
     pub fitted: bool,
+    /// ... around the home pose only, because no probe of the whole box saw the workspace: a
+    /// part elsewhere may be missed, so the design counts as under-resolved.
+    pub fitted_locally: bool,
     /// The resolution of the grid: the one asked for, or more where a workspace thinner than a
     /// voxel needed it.
     pub resolution: u32,
@@ -58,6 +61,7 @@ pub fn evaluate_mechanisms(
             },
             growths: 0,
             fitted: false,
+            fitted_locally: false,
             resolution,
             seconds: 0.0,
         })
@@ -67,19 +71,31 @@ pub fn evaluate_mechanisms(
     // Thin workspaces: where the workspace fills little of the provable box, fit the grid to the
     // workspace found and evaluate again, so that the resolution is spent on it.
     let mut refit = Vec::new();
+    let mut unfitted = Vec::new();
     for (i, (m, e)) in mechanisms.iter().zip(out.iter_mut()).enumerate() {
         let Some(g) = e.grid else { continue };
         if m.home.is_none() || e.sums.feasible * THIN_FRACTION >= g.total() {
             continue;
         }
-        if let Some(fitted) = fitted_grid(backend, m, &g, resolution)? {
+        let seen = e.sums.feasible_cells.map(|c| c.bounds(&g));
+        if let Some((fitted, local)) = fitted_grid(backend, m, &g, seen, resolution)? {
+            unfitted.push(*e);
             e.grid = Some(fitted);
             e.growths = 0;
             e.fitted = true;
+            e.fitted_locally = local;
             refit.push(i);
         }
     }
-    settle(backend, mechanisms, &mut out, refit, spec)?;
+    settle(backend, mechanisms, &mut out, refit.clone(), spec)?;
+    // A fitted grid whose outer layer still holds feasible voxels after every growth cuts the
+    // workspace (the probe saw only part of a long, thin one): the provable box's grid, whose
+    // outer layer is empty by construction, is the one to keep.
+    for (i, before) in refit.into_iter().zip(unfitted) {
+        if out[i].sums.boundary_feasible > 0 {
+            out[i] = before;
+        }
+    }
     // An assembled design always has its home pose in its workspace, so a grid that still sees
     // no feasible voxel is too coarse for a workspace thinner than a voxel (a sheet): double the
     // resolution over the same box until it shows, up to 8 times the resolution asked for (and
@@ -129,12 +145,18 @@ fn fitted_grid(
     backend: &Backend,
     m: &Mechanism,
     grid: &VoxelGrid,
+    seen: Option<Aabb>,
     resolution: u32,
-) -> Result<Option<VoxelGrid>, GpuError> {
+) -> Result<Option<(VoxelGrid, bool)>, GpuError> {
     let whole = grid.bounds();
     let home = m.home.expect("only assembled designs are fitted");
     let mut probe_box = whole;
-    for zoom in 0..=PROBE_ZOOMS {
+    // Over the whole box at 32 and then 64 points per edge (so that a workspace of several thin
+    // parts is seen whole), then zooming in on the home pose.
+    let probes = [(0, PROBE_POINTS), (0, 2 * PROBE_POINTS)]
+        .into_iter()
+        .chain((1..=PROBE_ZOOMS).map(|zoom| (zoom, PROBE_POINTS)));
+    for (zoom, points) in probes {
         if zoom > 0 {
             let scale = 0.5 / 8f64.powi(zoom as i32);
             let ext = whole.extent();
@@ -144,7 +166,7 @@ fn fitted_grid(
             };
         }
         let ext = probe_box.extent();
-        let step = ext.iter().cloned().fold(0.0, f64::max) / f64::from(PROBE_POINTS);
+        let step = ext.iter().cloned().fold(0.0, f64::max) / f64::from(points);
         if step.is_nan() || step <= 0.0 {
             return Ok(None);
         }
@@ -155,9 +177,18 @@ fn fitted_grid(
             dims,
         };
         let field = backend.field(m, &lattice)?;
-        let mut found = Aabb {
-            min: [f64::INFINITY; 3],
-            max: [f64::NEG_INFINITY; 3],
+        // Every voxel the grid's own pass found feasible (padded by a voxel) is in, so that no
+        // part of the workspace that pass saw is left out of the fitted grid.
+        let pad = grid.voxel_size;
+        let mut found = match seen {
+            Some(b) => Aabb {
+                min: b.min.map(|v| v - pad),
+                max: b.max.map(|v| v + pad),
+            },
+            None => Aabb {
+                min: [f64::INFINITY; 3],
+                max: [f64::NEG_INFINITY; 3],
+            },
         };
         for k in 0..dims[2] {
             for j in 0..dims[1] {
@@ -180,9 +211,8 @@ fn fitted_grid(
             max: std::array::from_fn(|k| found.max[k].min(whole.max[k])),
         };
         let volume = |b: &Aabb| b.extent().iter().product::<f64>();
-        return Ok(
-            (volume(&fit) < 0.5 * volume(&whole)).then(|| VoxelGrid::covering(&fit, resolution))
-        );
+        return Ok((volume(&fit) < 0.5 * volume(&whole))
+            .then(|| (VoxelGrid::covering(&fit, resolution), zoom > 0)));
     }
     Ok(None)
 }
@@ -242,6 +272,8 @@ pub fn metrics_of(
         e.seconds,
     );
     metrics.fitted_grid = e.fitted;
+    metrics.fitted_locally = e.fitted_locally;
+    metrics.judge(&Trust::default());
     metrics
 }
 

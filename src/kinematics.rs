@@ -79,6 +79,9 @@ pub struct Limb {
     pub cone_normal1: Vec3,
     /// n_i2 = n_i1 × h_i: unit normal of cone plane 2.
     pub cone_normal2: Vec3,
+    /// |n_i1·d_i0| and |n_i2·d_i0|, for the cheap bound on the cone tests' distances (see
+    /// [`NearTest`]).
+    pub cone_rail: [f64; 2],
 }
 
 /// A design turned into the vectors of docs/model.md §1 and the cone planes of §5.
@@ -119,6 +122,7 @@ impl Mechanism {
             home_dir: Vec3::zeros(),
             cone_normal1: Vec3::zeros(),
             cone_normal2: Vec3::zeros(),
+            cone_rail: [0.0; 2],
         }; 3];
         for (i, limb) in limbs.iter_mut().enumerate() {
             let phi = (i as f64 * 120.0).to_radians();
@@ -158,6 +162,10 @@ impl Mechanism {
             limb.home_dir = h;
             limb.cone_normal1 = n1;
             limb.cone_normal2 = n1.cross(&h);
+            limb.cone_rail = [
+                limb.cone_normal1.dot(&limb.rail_dir).abs(),
+                limb.cone_normal2.dot(&limb.rail_dir).abs(),
+            ];
             // At home d_i = 0 and disc = (d_i0·L_i)², so the home pose is on the root with
             // σ_i = sign(d_i0·L_i) = sign(h_i·d_i0): the branch the mechanism is assembled on.
             limb.branch = if h.dot(&limb.rail_dir) < 0.0 {
@@ -423,24 +431,108 @@ pub fn limb_check(
     disc: f64,
     root: f64,
 ) -> Result<Vec3, FailReason> {
+    limb_check_near::<false>(m, limb, leg, along, disc, root, &NearTest::NONE, &mut false)
+}
+
+/// The cheap test, made alongside the feasibility test, for the voxels whose sub-points
+/// ([`sub_point`]) may not all share the centre's feasibility: those with some constraint's
+/// surface within r = [`SUB_POINT_REACH`]·h of the centre. The distance to a surface is, to first
+/// order, the constraint's slack g over |∇g|; each test uses a bound of it that needs no square
+/// root or division, so that it costs a few multiplications per constraint. For a failing voxel
+/// only the failing constraint is tested: when it alone is more than r outside, so are the
+/// sub-points, whatever the rest.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NearTest {
+    /// r.
+    pub reach: f64,
+    /// The reach constraint is a cylinder of radius l about the rail (|L_⊥|² = l² − disc), so
+    /// its distance l − |L_⊥| is below r when disc < this (r·(2l − r), or always when r ≥ l) ...
+    pub reach_inside: f64,
+    /// ... and above −r when −disc < this (r·(2l + r)).
+    pub reach_outside: f64,
+}
+
+impl NearTest {
+    /// No voxel is near (for the callers that do not estimate errors).
+    pub const NONE: NearTest = NearTest {
+        reach: 0.0,
+        reach_inside: f64::NEG_INFINITY,
+        reach_outside: f64::NEG_INFINITY,
+    };
+
+    pub fn new(m: &Mechanism, h: f64) -> NearTest {
+        let r = SUB_POINT_REACH * h;
+        NearTest {
+            reach: r,
+            reach_inside: if r < m.link {
+                r * (2.0 * m.link - r)
+            } else {
+                f64::INFINITY
+            },
+            reach_outside: r * (2.0 * m.link + r),
+        }
+    }
+}
+
+/// [`limb_check`], and with `NEAR` the [`NearTest`] of the limb's constraints, or-ed into `near`.
+/// The bounds: the stroke limits have ∇d_i = l_i0/(l_i0·d_i0), so a stroke slack times
+/// |l_i0·d_i0| = √disc/l is its distance; a cone test g = sin η − |n·l_i0| has
+/// |∇(n·l_i0)| = |n − k l_i0|/l ≤ (1 + |k|)/l with k = (n·d_i0)/(l_i0·d_i0), so its distance is
+/// at least |g|·l/(1 + |k|).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn limb_check_near<const NEAR: bool>(
+    m: &Mechanism,
+    limb: &Limb,
+    leg: &Vec3,
+    along: f64,
+    disc: f64,
+    root: f64,
+    t: &NearTest,
+    near: &mut bool,
+) -> Result<Vec3, FailReason> {
     // A NaN (a point so far out that |L|² overflows) is refused too.
     if disc.is_nan() || disc < 0.0 {
+        if NEAR {
+            *near |= -disc < t.reach_outside;
+        }
         return Err(FailReason::NoIk);
     }
     let d = along - limb.branch * root;
+    let c = root * m.inv_link;
     if d < -m.half_stroke {
+        if NEAR {
+            *near |= -(d + m.half_stroke) * c < t.reach;
+        }
         return Err(FailReason::StrokeLow);
     }
     if d > m.half_stroke {
+        if NEAR {
+            *near |= (d - m.half_stroke) * c < t.reach;
+        }
         return Err(FailReason::StrokeHigh);
     }
     let dir = (leg - d * limb.rail_dir) * m.inv_link;
     // |n·l_i0| <= sin η is |γ| <= η without the asin.
-    if limb.cone_normal1.dot(&dir).abs() > m.sin_cone {
+    let n1 = limb.cone_normal1.dot(&dir).abs();
+    if n1 > m.sin_cone {
+        if NEAR {
+            *near |= (n1 - m.sin_cone) * m.link * c < t.reach * (c + limb.cone_rail[0]);
+        }
         return Err(FailReason::ConeAxis1);
     }
-    if limb.cone_normal2.dot(&dir).abs() > m.sin_cone {
+    let n2 = limb.cone_normal2.dot(&dir).abs();
+    if n2 > m.sin_cone {
+        if NEAR {
+            *near |= (n2 - m.sin_cone) * m.link * c < t.reach * (c + limb.cone_rail[1]);
+        }
         return Err(FailReason::ConeAxis2);
+    }
+    if NEAR {
+        *near |= disc < t.reach_inside
+            || (d + m.half_stroke).min(m.half_stroke - d) * c < t.reach
+            || (m.sin_cone - n1) * m.link * c < t.reach * (c + limb.cone_rail[0])
+            || (m.sin_cone - n2) * m.link * c < t.reach * (c + limb.cone_rail[1]);
     }
     Ok(dir)
 }
@@ -468,16 +560,29 @@ pub fn feasible_link_dirs(m: &Mechanism, p: &Vec3) -> Result<[Vec3; 3], FailReas
 pub fn feasible_link_dirs_after_first(
     m: &Mechanism,
     p: &Vec3,
+    first: (Vec3, f64, f64, f64),
+) -> Result<[Vec3; 3], FailReason> {
+    feasible_link_dirs_near::<false>(m, p, first, &NearTest::NONE, &mut false)
+}
+
+/// [`feasible_link_dirs_after_first`] with the [`NearTest`] of every constraint it evaluates.
+#[inline(always)]
+pub fn feasible_link_dirs_near<const NEAR: bool>(
+    m: &Mechanism,
+    p: &Vec3,
     (leg, along, disc, root): (Vec3, f64, f64, f64),
+    t: &NearTest,
+    near: &mut bool,
 ) -> Result<[Vec3; 3], FailReason> {
     let mut link_dirs = [
-        limb_check(m, &m.limbs[0], &leg, along, disc, root)?,
+        limb_check_near::<NEAR>(m, &m.limbs[0], &leg, along, disc, root, t, near)?,
         Vec3::zeros(),
         Vec3::zeros(),
     ];
     for (limb, link_dir) in m.limbs[1..].iter().zip(&mut link_dirs[1..]) {
         let (leg, along, disc) = leg_terms(m, limb, p);
-        *link_dir = limb_check(m, limb, &leg, along, disc, disc.max(0.0).sqrt())?;
+        let root = disc.max(0.0).sqrt();
+        *link_dir = limb_check_near::<NEAR>(m, limb, &leg, along, disc, root, t, near)?;
     }
     Ok(link_dirs)
 }
@@ -486,6 +591,66 @@ pub fn feasible_link_dirs_after_first(
 pub fn evaluate_point(m: &Mechanism, p: &Vec3) -> Result<f64, FailReason> {
     let link_dirs = feasible_link_dirs(m, p)?;
     Ok(inverse_condition(&scaled_jacobian_rows(m, &link_dirs)))
+}
+
+/// Offsets (in voxel edges) of the eight sub-points of a voxel that the error estimates test:
+/// the centres of its 2 × 2 × 2 sub-voxels (±1/4), moved by (±0.071, 0.125, ±0.029), the x and
+/// z shifts + for the four sub-points of even parity and − for the four of odd parity.
+///
+/// Why moved: the grids dexmap lays are mirror symmetric in y, like the workspaces of θ = 0
+/// designs, whose creases lie in the plane y = 0; a voxel count errs alike on every lattice with
+/// that symmetry (a crease is missed or hit by all of them), by an error that falls only like h.
+/// The y shift of a quarter of a sub-voxel puts the sub-points at every eighth of a voxel across
+/// that plane; the opposite x and z shifts break the remaining symmetry while keeping the mean
+/// sub-point at the centre, so that the estimate of GDI, which weights the shares by 1/κ, gains no
+/// first-order bias from them (the y shift gains none by the mirror symmetry, where there is one).
+/// Mirrored in `shaders/common.wgsl` (`sub_point`).
+pub const SUB_POINT_SHIFT: [f64; 3] = [0.071, 0.125, 0.029];
+
+/// Sub-point `c` (0..8, bit 0: +x, bit 1: +y, bit 2: +z) of the voxel of edge h centred at p.
+#[inline]
+pub fn sub_point(p: &Vec3, h: f64, c: usize) -> Vec3 {
+    let parity = if (c ^ (c >> 1) ^ (c >> 2)) & 1 == 0 {
+        1.0
+    } else {
+        -1.0
+    };
+    let quarter = |bit: usize| if c >> bit & 1 == 0 { -0.25 } else { 0.25 };
+    p + Vec3::new(
+        quarter(0) + parity * SUB_POINT_SHIFT[0],
+        quarter(1) + SUB_POINT_SHIFT[1],
+        quarter(2) + parity * SUB_POINT_SHIFT[2],
+    ) * h
+}
+
+/// The farthest a sub-point lies from its voxel's centre is |(1/4, 1/4, 1/4) + shift| = 0.567
+/// voxel edges; [`NearTest`] looks for a constraint's surface within this many (with room for
+/// the surfaces' curvature over a voxel).
+pub const SUB_POINT_REACH: f64 = 0.65;
+
+/// The share of the voxel of edge h centred at p that lies in the workspace, estimated from its
+/// eight [`sub_point`]s: the feasible ones over 8. Summed over the voxels whose share can differ
+/// from their count (those [`NearTest`] finds), it turns the voxel count into the count of a
+/// lattice twice as fine, from which the error estimates come (see `crate::metrics::Errors`).
+pub fn sub_voxel_fraction(m: &Mechanism, p: &Vec3, h: f64) -> f64 {
+    let feasible = (0..8)
+        .filter(|&c| feasible_link_dirs(m, &sub_point(p, h, c)).is_ok())
+        .count();
+    feasible as f64 / 8.0
+}
+
+/// 1/κ at p wherever every limb has an IK solution (the constraints aside), else 0: the value a
+/// voxel cut by the boundary carries in the sub-voxel estimate of GDI. At the reach boundary
+/// l_i0·d_i0 → 0 and so does 1/κ, so 0 is its limit there.
+pub fn inverse_condition_unconstrained(m: &Mechanism, p: &Vec3) -> f64 {
+    let mut dirs = [Vec3::zeros(); 3];
+    for (limb, dir) in m.limbs.iter().zip(&mut dirs) {
+        match inverse_kinematics(m, limb, p) {
+            Some(pose) => *dir = pose.link_dir,
+            None => return 0.0,
+        }
+    }
+    inverse_condition(&scaled_jacobian_rows(m, &dirs))
 }
 
 /// Signed margins of every constraint at a point, each normalised to a dimensionless scale so that

@@ -4,7 +4,7 @@ use crate::design::Design;
 use crate::kinematics::FailReason;
 use crate::regions::{Objective, Region, RegionSpec, Regions};
 use crate::workspace::VoxelGrid;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// What a backend's reduction returns for one design on one grid: sums, never per-voxel data.
@@ -20,6 +20,18 @@ pub struct Sums {
     pub fail_counts: [u64; 5],
     /// Feasible voxels in the outermost layer of the grid (must be 0: see `VoxelGrid::covering`).
     pub boundary_feasible: u64,
+    /// The box of the feasible voxels' indices (i, j, k), None when there are none: where on the
+    /// grid the workspace was seen, which a grid fitted to a thin workspace must cover.
+    pub feasible_cells: Option<CellRange>,
+    /// The sub-voxel sums of the error estimates (see [`Errors`]), over the voxels whose share f
+    /// of feasible sub-points ([`crate::kinematics::sub_voxel_fraction`]) differs from their
+    /// count χ (1 feasible, 0 not): Σ(f − χ) ...
+    pub fraction_excess: f64,
+    /// ... Σ(f − χ)·w, with w the voxel's 1/κ at its centre (without constraints;
+    /// [`crate::kinematics::inverse_condition_unconstrained`]) ...
+    pub fraction_excess_inv_cond: f64,
+    /// ... and how many voxels they are.
+    pub refined_voxels: u64,
 }
 
 impl Sums {
@@ -32,6 +44,157 @@ impl Sums {
             *a += b;
         }
         self.boundary_feasible += other.boundary_feasible;
+        self.feasible_cells = match (self.feasible_cells, other.feasible_cells) {
+            (Some(a), Some(b)) => Some(a.union(&b)),
+            (a, b) => a.or(b),
+        };
+        self.fraction_excess += other.fraction_excess;
+        self.fraction_excess_inv_cond += other.fraction_excess_inv_cond;
+        self.refined_voxels += other.refined_voxels;
+    }
+
+    /// Adds the sub-voxel terms of one voxel that passed the [`crate::kinematics::NearTest`]: its
+    /// share `f` of feasible sub-points, whether its centre is feasible, and (computed only when
+    /// needed) its 1/κ.
+    #[inline]
+    pub fn add_refined(&mut self, f: f64, feasible: bool, inv_cond: impl FnOnce() -> f64) {
+        let chi = if feasible { 1.0 } else { 0.0 };
+        if f == chi {
+            return;
+        }
+        self.fraction_excess += f - chi;
+        self.fraction_excess_inv_cond += (f - chi) * inv_cond();
+        self.refined_voxels += 1;
+    }
+}
+
+/// An inclusive box of voxel indices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CellRange {
+    pub lo: [u32; 3],
+    pub hi: [u32; 3],
+}
+
+impl CellRange {
+    pub fn of(i: u32, j: u32, k: u32) -> CellRange {
+        CellRange {
+            lo: [i, j, k],
+            hi: [i, j, k],
+        }
+    }
+    pub fn union(&self, o: &CellRange) -> CellRange {
+        CellRange {
+            lo: std::array::from_fn(|a| self.lo[a].min(o.lo[a])),
+            hi: std::array::from_fn(|a| self.hi[a].max(o.hi[a])),
+        }
+    }
+    /// The box the cells cover on a grid.
+    pub fn bounds(&self, grid: &VoxelGrid) -> crate::workspace::Aabb {
+        let h = grid.voxel_size;
+        crate::workspace::Aabb {
+            min: std::array::from_fn(|a| grid.origin[a] + f64::from(self.lo[a]) * h),
+            max: std::array::from_fn(|a| grid.origin[a] + f64::from(self.hi[a] + 1) * h),
+        }
+    }
+}
+
+/// How far to trust V, GDI and SUR at the resolution used: the half-widths of intervals that held
+/// the converged value for at least 95 % of the calibration designs (`tests/errors.rs`; README
+/// "How far to trust the numbers"), absolute and relative to the value.
+///
+/// The estimates come from the evaluation itself. Every voxel whose eight sub-points
+/// ([`crate::kinematics::sub_point`]) may not share its centre's feasibility gets its share f of
+/// feasible sub-points, so that N + Σ(f − χ) is the count of a lattice twice as fine and
+/// E_V = h³·Σ(f − χ) the change of V from refining once. With P such voxels (of N feasible),
+/// U_V = 1.5·|E_V| + 0.5·√P·h³ + 0.005·P·h³: 1.5 times the change (the finer lattice errs too,
+/// about a quarter as much for smooth boundaries, more where the workspace has creases), a floor for
+/// a change that cancels by chance, and a term for the errors that fall only like h (creases in
+/// the grid's plane of symmetry). For GDI the shares weight 1/κ at the voxel centres:
+/// E_G = (Σw + Σ(f − χ)w)/(N + Σ(f − χ)) − GDI, U_G = 2·|E_G| + 0.05·√P·GDI/N. SUR = V/V* also
+/// carries the error of max|p_z| (the top of the workspace lies up to about a voxel beyond the
+/// last feasible centre): U_S = SUR·(U_V/V + h/max|p_z|).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Errors {
+    pub volume: f64,
+    pub volume_rel: f64,
+    pub gdi: f64,
+    pub gdi_rel: f64,
+    pub sur: f64,
+    pub sur_rel: f64,
+}
+
+/// The calibrated factors of [`Errors`].
+const VOLUME_CHANGE_FACTOR: f64 = 1.5;
+const VOLUME_FLOOR_FACTOR: f64 = 0.5;
+const VOLUME_CREASE_FACTOR: f64 = 0.005;
+const GDI_CHANGE_FACTOR: f64 = 2.0;
+const GDI_FLOOR_FACTOR: f64 = 0.05;
+const TOP_FACTOR: f64 = 1.0;
+
+impl Errors {
+    /// The estimates from a design's sums on a grid of voxel edge h (all 0 for an empty workspace).
+    pub fn from_sums(s: &Sums, h: f64, volume: f64, gdi: f64, sur: f64, max_abs_z: f64) -> Errors {
+        if s.feasible == 0 {
+            return Errors::default();
+        }
+        let h3 = h * h * h;
+        let n = s.feasible as f64;
+        let refined = s.refined_voxels as f64;
+        let volume_err = VOLUME_CHANGE_FACTOR * (s.fraction_excess * h3).abs()
+            + VOLUME_FLOOR_FACTOR * refined.sqrt() * h3
+            + VOLUME_CREASE_FACTOR * refined * h3;
+        let finer_n = n + s.fraction_excess;
+        let gdi_change = if finer_n > 0.0 {
+            (s.sum_inv_cond + s.fraction_excess_inv_cond) / finer_n - gdi
+        } else {
+            gdi
+        };
+        let gdi_err =
+            GDI_CHANGE_FACTOR * gdi_change.abs() + GDI_FLOOR_FACTOR * refined.sqrt() * gdi / n;
+        let rel = |e: f64, v: f64| if v > 0.0 { e / v } else { 0.0 };
+        let volume_rel = rel(volume_err, volume);
+        let sur_rel = volume_rel + rel(TOP_FACTOR * h, max_abs_z);
+        Errors {
+            volume: volume_err,
+            volume_rel,
+            gdi: gdi_err,
+            gdi_rel: rel(gdi_err, gdi),
+            sur: sur * sur_rel,
+            sur_rel,
+        }
+    }
+}
+
+/// When a design's figures are too coarse to rank it: fewer feasible voxels than `min_voxels`,
+/// or a relative error of V or GDI above `max_rel_error`. Such designs are flagged
+/// (`under_resolved`) and left out of a sweep's optima, Pareto front and refinement starts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Trust {
+    pub min_voxels: u64,
+    pub max_rel_error: f64,
+}
+
+impl Default for Trust {
+    fn default() -> Self {
+        Trust {
+            min_voxels: DEFAULT_MIN_VOXELS,
+            max_rel_error: DEFAULT_MAX_REL_ERROR,
+        }
+    }
+}
+
+/// Defaults of [`Trust`].
+pub const DEFAULT_MIN_VOXELS: u64 = 200;
+pub const DEFAULT_MAX_REL_ERROR: f64 = 0.05;
+
+impl Trust {
+    /// Whether a design with these figures is under-resolved. An empty workspace is not: it is
+    /// empty (its home pose cannot be assembled, or no resolution shows it).
+    pub fn under_resolved(&self, feasible: u64, e: &Errors) -> bool {
+        feasible > 0
+            && (feasible < self.min_voxels
+                || e.volume_rel > self.max_rel_error
+                || e.gdi_rel > self.max_rel_error)
     }
 }
 
@@ -58,6 +221,10 @@ pub struct Metrics {
     /// Mixed index η = w_d GDI + (1 - w_d) SUR for each requested w_d (key: w_d as text).
     pub mixed: BTreeMap<String, f64>,
     pub feasible_voxels: u64,
+    /// How far to trust V, GDI and SUR (half-widths of ~95 % intervals).
+    pub errors: Errors,
+    /// Too coarse to rank (see [`Trust`]; default thresholds until [`Metrics::judge`]).
+    pub under_resolved: bool,
     pub total_voxels: u64,
     pub voxel_size: f64,
     pub bbox_min: [f64; 3],
@@ -67,8 +234,11 @@ pub struct Metrics {
     pub dims: [u32; 3],
     /// How many times the grid had to grow because its outer layer was not empty.
     pub box_growths: u32,
-    /// Whether the grid was fitted to a thin workspace instead of laid over the provable box.
+    /// Whether the grid was fitted to a thin workspace instead of laid over the provable box ...
     pub fitted_grid: bool,
+    /// ... around the home pose only (no probe of the whole box saw the workspace), so that a
+    /// part elsewhere may be missed: such a design is under-resolved.
+    pub fitted_locally: bool,
     pub fail_counts: BTreeMap<&'static str, u64>,
     /// The usable cylinder and box, and the required region when one was given.
     pub regions: Regions,
@@ -136,6 +306,7 @@ impl Metrics {
             0.0
         };
         let bounds = grid.map(|g| g.bounds());
+        let errors = Errors::from_sums(sums, voxel_size, volume, gdi, sur, max_abs_z);
         Metrics {
             design: design.clone(),
             assembled,
@@ -150,6 +321,8 @@ impl Metrics {
                 .map(|&w| (weight_key(w), mixed_index(gdi, sur, w)))
                 .collect(),
             feasible_voxels: sums.feasible,
+            errors,
+            under_resolved: Trust::default().under_resolved(sums.feasible, &errors),
             total_voxels: total,
             voxel_size,
             bbox_min: bounds.map_or([0.0; 3], |b| b.min),
@@ -158,6 +331,7 @@ impl Metrics {
             dims: grid.map_or([0; 3], |g| g.dims),
             box_growths,
             fitted_grid: false,
+            fitted_locally: false,
             fail_counts: FailReason::ALL
                 .iter()
                 .map(|r| (r.key(), sums.fail_counts[r.index()]))
@@ -171,6 +345,14 @@ impl Metrics {
                 0.0
             },
         }
+    }
+}
+
+impl Metrics {
+    /// Flags the design under-resolved or not by these thresholds.
+    pub fn judge(&mut self, trust: &Trust) {
+        self.under_resolved =
+            self.fitted_locally || trust.under_resolved(self.feasible_voxels, &self.errors);
     }
 }
 
@@ -298,6 +480,16 @@ pub fn columns(weights: &[f64], spec: &RegionSpec, objective: Option<&Objective>
         col("sur_above_one", Unit::Flag, |m| Cell::Flag(m.sur > 1.0)),
         col("robot_size", Unit::Volume, num(|m| m.robot_size)),
         col("max_abs_z", Unit::Length, num(|m| m.max_abs_z)),
+        // How far to trust V, GDI and SUR (see Errors), and whether that is too coarse to rank.
+        col("volume_err", Unit::Volume, num(|m| m.errors.volume)),
+        col("volume_rel_err", Unit::Number, num(|m| m.errors.volume_rel)),
+        col("gdi_err", Unit::Number, num(|m| m.errors.gdi)),
+        col("gdi_rel_err", Unit::Number, num(|m| m.errors.gdi_rel)),
+        col("sur_err", Unit::Number, num(|m| m.errors.sur)),
+        col("sur_rel_err", Unit::Number, num(|m| m.errors.sur_rel)),
+        col("under_resolved", Unit::Flag, |m| {
+            Cell::Flag(m.under_resolved)
+        }),
     ];
     for &w in weights {
         let key = weight_key(w);

@@ -7,7 +7,7 @@ pub mod types;
 use crate::backend::Through;
 use crate::cpu::Field;
 use crate::kinematics::Mechanism;
-use crate::metrics::Sums;
+use crate::metrics::{CellRange, Sums};
 use crate::regions::{
     find_regions, Profile, ProfileLayout, RegionSpec, Regions, ShapeProfile, GPU_SUM_SCALE,
 };
@@ -399,6 +399,13 @@ impl GpuEvaluator {
                     max_abs_z: f64::from(p.max_abs_z),
                     fail_counts: p.fails.map(u64::from),
                     boundary_feasible: u64::from(p.boundary_feasible),
+                    fraction_excess: f64::from(p.fraction_excess),
+                    fraction_excess_inv_cond: f64::from(p.fraction_excess_inv_cond),
+                    refined_voxels: u64::from(p.refined_voxels),
+                    feasible_cells: (p.feasible > 0).then_some(CellRange {
+                        lo: p.cells_lo,
+                        hi: p.cells_hi,
+                    }),
                 });
             }
         }

@@ -59,7 +59,12 @@ pub struct GpuPartial {
     pub sum_inv_cond: f32,
     pub max_abs_z: f32,
     pub fails: [u32; 5],
-    pub _pad: u32,
+    pub refined_voxels: u32,
+    pub fraction_excess: f32,
+    pub fraction_excess_inv_cond: f32,
+    /// The box of the feasible voxels' indices (lo = u32::MAX when none).
+    pub cells_lo: [u32; 3],
+    pub cells_hi: [u32; 3],
 }
 
 /// Mirrors `ReduceParams` in `reduce.wgsl`.
@@ -105,7 +110,7 @@ const _: () = assert!(std::mem::size_of::<GpuColorizeParams>() == 16);
 const _: () = assert!(std::mem::size_of::<GpuLimb>() == 64);
 const _: () = assert!(std::mem::size_of::<GpuDesign>() == 272);
 const _: () = assert!(std::mem::size_of::<GpuSegment>() == 16);
-const _: () = assert!(std::mem::size_of::<GpuPartial>() == 40);
+const _: () = assert!(std::mem::size_of::<GpuPartial>() == 72);
 const _: () = assert!(std::mem::size_of::<GpuReduceParams>() == 16);
 const _: () = assert!(std::mem::size_of::<GpuSampleGrid>() == 96);
 const _: () = assert!(std::mem::size_of::<GpuSample>() == 8);
@@ -120,8 +125,17 @@ impl GpuLimb {
                 v[3] = limb.branch as f32;
                 v
             },
-            cone_normal1: vec4(&limb.cone_normal1),
-            cone_normal2: vec4(&limb.cone_normal2),
+            // w carries |n_ij·d_i0| (Limb::cone_rail).
+            cone_normal1: {
+                let mut v = vec4(&limb.cone_normal1);
+                v[3] = limb.cone_rail[0] as f32;
+                v
+            },
+            cone_normal2: {
+                let mut v = vec4(&limb.cone_normal2);
+                v[3] = limb.cone_rail[1] as f32;
+                v
+            },
         }
     }
 }
