@@ -110,6 +110,15 @@ fn bench(c: &mut Criterion) {
     });
     group.bench_function("with regions", |b| {
         b.iter(|| {
+            let (sums, profile) =
+                dexmap::cpu::reduce_without_estimates(&m, &grid, spec.min_inv_cond);
+            (sums, dexmap::regions::find_regions(&profile, &grid, &spec))
+        })
+    });
+    // What the error estimates cost on top (the sub-points of the voxels the boundary may cut):
+    // the full evaluation every command runs.
+    group.bench_function("with regions and error estimates", |b| {
+        b.iter(|| {
             let (sums, profile) = dexmap::cpu::reduce(&m, &grid, spec.min_inv_cond);
             (sums, dexmap::regions::find_regions(&profile, &grid, &spec))
         })

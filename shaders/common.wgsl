@@ -117,67 +117,112 @@ fn scaled_jacobian_rows(des: Design, link_dirs: array<vec3<f32>, 3>) -> array<ve
     return array<vec3<f32>, 3>(link_dirs[0] * (c1 * c2), link_dirs[1] * (c0 * c2), link_dirs[2] * (c0 * c1));
 }
 
+// The near test's reach (NearTest in src/kinematics.rs) at voxel edge h.
+struct NearTest {
+    h: f32,
+    reach: f32,
+    reach_inside: f32,
+    reach_outside: f32,
+}
+
+fn near_test(des: Design, h: f32) -> NearTest {
+    let reach = SUB_POINT_REACH * h;
+    var reach_inside = 3.0e38;
+    if (reach < des.link) {
+        reach_inside = reach * (2.0 * des.link - reach);
+    }
+    return NearTest(h, reach, reach_inside, reach * (2.0 * des.link + reach));
+}
+
+// reach_along in src/subvoxel.rs.
+fn reach_along(n: vec3<f32>) -> f32 {
+    let a = abs(n);
+    return 0.25 * (a.x + a.y + a.z) + dot(SUB_POINT_SHIFT, a) + SUB_POINT_MARGIN;
+}
+
+fn reach_near(t: NearTest, disc: f32) -> bool {
+    return select(disc < t.reach_inside, -disc < t.reach_outside, disc < 0.0);
+}
+
+fn stroke_near(t: NearTest, slack: f32, c: f32, dir: vec3<f32>) -> bool {
+    let distance = abs(slack) * c;
+    return distance < t.reach && distance < t.h * reach_along(dir);
+}
+
+fn cone_near(des: Design, t: NearTest, g: f32, c: f32, cone_rail: f32) -> bool {
+    return abs(g) * des.link * c < t.reach * (c + cone_rail);
+}
+
+// Bit 31 of a near mask: the failing constraint is beyond reach (FAR_FAILURE).
+const FAR_FAILURE: u32 = 0x80000000u;
+
 struct LimbsResult {
     reason: u32,
     link_dirs: array<vec3<f32>, 3>,
-    // Whether the point passed the near test (NearTest in src/kinematics.rs): some constraint it
-    // evaluated may have its surface within SUB_POINT_REACH·h (h = des.first_centre.w; 0 in
-    // field mode, where nothing is near).
-    near: bool,
+    // The near test's mask (limb_check_near in src/kinematics.rs): bit 5·limb + c for each
+    // constraint c (0 reach, 1 stroke low, 2 stroke high, 3 cone 1, 4 cone 2) whose surface may
+    // lie within a sub-point's reach, FAR_FAILURE when the failing one is beyond reach. Nothing
+    // is near in field mode (h = 0).
+    near: u32,
+}
+
+fn flag(hit: bool, bit: u32) -> u32 {
+    return select(0u, 1u << bit, hit);
+}
+
+fn fail_flag(hit: bool, bit: u32) -> u32 {
+    return select(FAR_FAILURE, 1u << bit, hit);
 }
 
 // The limb tests at one point: limb by limb, reach, stroke, cone 1, cone 2; the first failure
 // ends them (see limb_check_near and feasible_link_dirs_near in src/kinematics.rs).
 fn check_limbs(des: Design, p: vec3<f32>) -> LimbsResult {
-    let reach = SUB_POINT_REACH * des.first_centre.w;
-    var reach_inside = 3.0e38;
-    if (reach < des.link) {
-        reach_inside = reach * (2.0 * des.link - reach);
-    }
-    let reach_outside = reach * (2.0 * des.link + reach);
+    let t = near_test(des, des.first_centre.w);
     var out: LimbsResult;
     out.reason = FEASIBLE;
-    out.near = false;
+    out.near = 0u;
     for (var i = 0u; i < 3u; i++) {
         let limb = des.limbs[i];
+        let bit = 5u * i;
         let leg = p - limb.rail_offset.xyz;
         let along = dot(limb.rail_dir.xyz, leg);
         let disc = along * along - dot(leg, leg) + des.link * des.link;
         if (!(disc >= 0.0)) {
             out.reason = NO_IK;
-            out.near = out.near || -disc < reach_outside;
+            out.near |= fail_flag(reach_near(t, disc), bit);
             return out;
         }
         let root = sqrt(disc);
         let d = along - limb.rail_dir.w * root;
         let c = root * des.inv_link;
+        let dir = (leg - d * limb.rail_dir.xyz) * des.inv_link;
         if (d < -des.half_stroke) {
             out.reason = STROKE_LOW;
-            out.near = out.near || -(d + des.half_stroke) * c < reach;
+            out.near |= fail_flag(stroke_near(t, d + des.half_stroke, c, dir), bit + 1u);
             return out;
         }
         if (d > des.half_stroke) {
             out.reason = STROKE_HIGH;
-            out.near = out.near || (d - des.half_stroke) * c < reach;
+            out.near |= fail_flag(stroke_near(t, des.half_stroke - d, c, dir), bit + 2u);
             return out;
         }
-        let dir = (leg - d * limb.rail_dir.xyz) * des.inv_link;
         let n1 = abs(dot(limb.cone_normal1.xyz, dir));
         if (n1 > des.sin_cone) {
             out.reason = CONE_AXIS1;
-            out.near = out.near || (n1 - des.sin_cone) * des.link * c < reach * (c + limb.cone_normal1.w);
+            out.near |= fail_flag(cone_near(des, t, des.sin_cone - n1, c, limb.cone_normal1.w), bit + 3u);
             return out;
         }
         let n2 = abs(dot(limb.cone_normal2.xyz, dir));
         if (n2 > des.sin_cone) {
             out.reason = CONE_AXIS2;
-            out.near = out.near || (n2 - des.sin_cone) * des.link * c < reach * (c + limb.cone_normal2.w);
+            out.near |= fail_flag(cone_near(des, t, des.sin_cone - n2, c, limb.cone_normal2.w), bit + 4u);
             return out;
         }
-        out.near = out.near || disc < reach_inside
-            || min(d + des.half_stroke, des.half_stroke - d) * c < reach
-            || (des.sin_cone - n1) * des.link * c < reach * (c + limb.cone_normal1.w)
-            || (des.sin_cone - n2) * des.link * c < reach * (c + limb.cone_normal2.w);
+        out.near |= flag(reach_near(t, disc), bit)
+            | flag(stroke_near(t, d + des.half_stroke, c, dir), bit + 1u)
+            | flag(stroke_near(t, des.half_stroke - d, c, dir), bit + 2u)
+            | flag(cone_near(des, t, des.sin_cone - n1, c, limb.cone_normal1.w), bit + 3u)
+            | flag(cone_near(des, t, des.sin_cone - n2, c, limb.cone_normal2.w), bit + 4u);
         out.link_dirs[i] = dir;
     }
     return out;
@@ -186,7 +231,7 @@ fn check_limbs(des: Design, p: vec3<f32>) -> LimbsResult {
 struct PointResult {
     reason: u32,
     inv_cond: f32,
-    near: bool,
+    near: u32,
 }
 
 // The feasibility test and 1/κ at one point (see evaluate_point in src/kinematics.rs).
@@ -199,22 +244,151 @@ fn evaluate_point(des: Design, p: vec3<f32>) -> PointResult {
     return PointResult(FEASIBLE, inverse_condition(rows[0], rows[1], rows[2]), limbs.near);
 }
 
-// The sub-points of the error estimates (SUB_POINT_SHIFT, SUB_POINT_REACH and sub_point in
-// src/kinematics.rs).
+// The sub-points of the error estimates (src/subvoxel.rs: SUB_POINT_SHIFT, SUB_POINT_MARGIN,
+// SUB_POINT_REACH, sub_offset).
 const SUB_POINT_SHIFT: vec3<f32> = vec3<f32>(0.071, 0.125, 0.029);
-const SUB_POINT_REACH: f32 = 0.65;
+const SUB_POINT_MARGIN: f32 = 0.05;
+const SUB_POINT_REACH: f32 = 0.6;
 
-fn sub_point(p: vec3<f32>, h: f32, c: u32) -> vec3<f32> {
+fn sub_offset(c: u32) -> vec3<f32> {
     let parity = select(-1.0, 1.0, ((c ^ (c >> 1u) ^ (c >> 2u)) & 1u) == 0u);
     let quarter = select(vec3<f32>(-0.25), vec3<f32>(0.25), vec3<bool>((c & 1u) != 0u, (c & 2u) != 0u, (c & 4u) != 0u));
-    return p + (quarter + vec3<f32>(parity, 1.0, parity) * SUB_POINT_SHIFT) * h;
+    return quarter + vec3<f32>(parity, 1.0, parity) * SUB_POINT_SHIFT;
 }
 
-// The share of feasible sub-points of the voxel of edge h at p (see sub_voxel_fraction).
-fn sub_voxel_fraction(des: Design, p: vec3<f32>, h: f32) -> f32 {
+// The near test of every constraint of one limb, without stopping at a failure (limb_near_all in
+// src/kinematics.rs): the bits from bit 0, or FAR_FAILURE when one is violated beyond reach.
+fn limb_near_all(des: Design, limb: Limb, p: vec3<f32>, t: NearTest) -> u32 {
+    let leg = p - limb.rail_offset.xyz;
+    let along = dot(limb.rail_dir.xyz, leg);
+    let disc = along * along - dot(leg, leg) + des.link * des.link;
+    let reach = reach_near(t, disc);
+    if (disc < 0.0) {
+        return select(FAR_FAILURE, 1u, reach);
+    }
+    var bits = select(0u, 1u, reach);
+    let root = sqrt(disc);
+    let d = along - limb.rail_dir.w * root;
+    let c = root * des.inv_link;
+    let dir = (leg - d * limb.rail_dir.xyz) * des.inv_link;
+    let slack = array<f32, 4>(d + des.half_stroke, des.half_stroke - d,
+                              des.sin_cone - abs(dot(limb.cone_normal1.xyz, dir)),
+                              des.sin_cone - abs(dot(limb.cone_normal2.xyz, dir)));
+    let near = array<bool, 4>(stroke_near(t, slack[0], c, dir), stroke_near(t, slack[1], c, dir),
+                              cone_near(des, t, slack[2], c, limb.cone_normal1.w),
+                              cone_near(des, t, slack[3], c, limb.cone_normal2.w));
+    for (var k = 0u; k < 4u; k++) {
+        if (near[k]) {
+            bits |= 2u << k;
+        } else if (slack[k] < 0.0) {
+            return FAR_FAILURE;
+        }
+    }
+    return bits;
+}
+
+// The flagged constraints' surfaces as planes (flagged_surfaces in src/subvoxel.rs): xyz the
+// unit normal toward the feasible side, w the centre's signed distance.
+struct NearSurfaces {
+    planes: array<vec4<f32>, 15>,
+    count: u32,
+    complete: bool,
+}
+
+fn flagged_surfaces(des: Design, p: vec3<f32>, near: u32) -> NearSurfaces {
+    var out: NearSurfaces;
+    out.count = 0u;
+    out.complete = true;
+    for (var i = 0u; i < 3u; i++) {
+        let bits = (near >> (5u * i)) & 31u;
+        if (bits == 0u) {
+            continue;
+        }
+        let limb = des.limbs[i];
+        let e = limb.rail_dir.xyz;
+        let leg = p - limb.rail_offset.xyz;
+        let along = dot(e, leg);
+        let disc = along * along - dot(leg, leg) + des.link * des.link;
+        if ((bits & 1u) != 0u) {
+            let perp = leg - along * e;
+            let norm = length(perp);
+            if (norm > 0.0) {
+                out.planes[out.count] = vec4<f32>(-perp / norm, des.link - norm);
+                out.count += 1u;
+            }
+        }
+        if (!(disc > 0.0)) {
+            out.complete = false;
+            continue;
+        }
+        if ((bits & ~1u) == 0u) {
+            continue;
+        }
+        let root = sqrt(disc);
+        let d = along - limb.rail_dir.w * root;
+        let c = root * des.inv_link;
+        let dir = (leg - d * e) * des.inv_link;
+        let c_signed = limb.rail_dir.w * c;
+        let toward_d = dir * limb.rail_dir.w;
+        if ((bits & 2u) != 0u) {
+            out.planes[out.count] = vec4<f32>(toward_d, (d + des.half_stroke) * c);
+            out.count += 1u;
+        }
+        if ((bits & 4u) != 0u) {
+            out.planes[out.count] = vec4<f32>(-toward_d, (des.half_stroke - d) * c);
+            out.count += 1u;
+        }
+        for (var j = 0u; j < 2u; j++) {
+            if ((bits & (8u << j)) == 0u) {
+                continue;
+            }
+            let n = select(limb.cone_normal1.xyz, limb.cone_normal2.xyz, j == 1u);
+            let nd = dot(n, dir);
+            let k = dot(n, e) / c_signed;
+            let grad = n - k * dir;
+            let norm = length(grad);
+            if (norm > 0.0) {
+                let g = des.sin_cone - abs(nd);
+                out.planes[out.count] = vec4<f32>(-sign(nd) * grad / norm, g * des.link / norm);
+                out.count += 1u;
+            } else {
+                out.complete = false;
+            }
+        }
+    }
+    return out;
+}
+
+// The share of feasible sub-points of the voxel of edge h at p (sub_voxel_fraction in
+// src/subvoxel.rs): those clearly on the feasible side of every flagged plane are feasible, those
+// clearly beyond one are not, the rest are tested.
+fn sub_voxel_fraction(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool) -> f32 {
+    let h = des.first_centre.w;
+    var near = near_mask;
+    if (!centre_feasible) {
+        let t = near_test(des, h);
+        near = 0u;
+        for (var i = 0u; i < 3u; i++) {
+            let bits = limb_near_all(des, des.limbs[i], p, t);
+            if (bits == FAR_FAILURE) {
+                return 0.0;
+            }
+            near |= bits << (5u * i);
+        }
+    }
+    let planes = flagged_surfaces(des, p, near);
+    let margin = SUB_POINT_MARGIN * h;
     var feasible = 0u;
     for (var c = 0u; c < 8u; c++) {
-        if (check_limbs(des, sub_point(p, h, c)).reason == FEASIBLE) {
+        let offset = sub_offset(c) * h;
+        var clear = true;
+        var out = false;
+        for (var s = 0u; s < planes.count; s++) {
+            let v = planes.planes[s].w + dot(planes.planes[s].xyz, offset);
+            out = out || v < -margin;
+            clear = clear && v > margin;
+        }
+        if (!out && ((clear && planes.complete) || check_limbs(des, p + offset).reason == FEASIBLE)) {
             feasible += 1u;
         }
     }

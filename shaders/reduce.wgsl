@@ -142,6 +142,10 @@ fn reduce(
     var max_z = 0.0;
     var fails = array<u32, 5>(0u, 0u, 0u, 0u, 0u);
     var refined = vec3<f32>(0.0);
+    // This thread's voxels that passed the near test: (index, centre feasible) and the mask.
+    var near_voxels: array<vec2<u32>, 8>;
+    var near_masks: array<u32, 8>;
+    var near_count = 0u;
     var cells_lo = vec3<u32>(0xffffffffu);
     var cells_hi = vec3<u32>(0u);
     // The first layer this workgroup touches, and this thread's nearest bad voxel in it and the
@@ -158,13 +162,11 @@ fn reduce(
             let k = v / nxy;
             let p = des.first_centre.xyz + vec3<f32>(f32(i), f32(j), f32(k)) * des.first_centre.w;
             let res = evaluate_point(des, p);
-            if (res.near) {
-                let f = sub_voxel_fraction(des, p, des.first_centre.w);
-                let chi = select(0.0, 1.0, res.reason == FEASIBLE);
-                if (f != chi) {
-                    let w = inverse_condition_unconstrained(des, p);
-                    refined += vec3<f32>(f - chi, (f - chi) * w, 1.0);
-                }
+            if (res.near != 0u && (res.near & FAR_FAILURE) == 0u) {
+                // Kept for after the loop, so that the loop stays lean.
+                near_voxels[near_count] = vec2<u32>(v, select(0u, 1u, res.reason == FEASIBLE));
+                near_masks[near_count] = res.near;
+                near_count += 1u;
             }
             var good = false;
             if (res.reason == FEASIBLE) {
@@ -193,6 +195,18 @@ fn reduce(
                     bad_to_profile(des, k, r2, c);
                 }
             }
+        }
+    }
+    // The sub-points of this thread's near voxels (Sums::add_refined in src/metrics.rs).
+    for (var q = 0u; q < near_count; q++) {
+        let v = near_voxels[q].x;
+        let p = des.first_centre.xyz + vec3<f32>(f32(v % nx), f32((v % nxy) / nx), f32(v / nxy)) * des.first_centre.w;
+        let centre_feasible = near_voxels[q].y == 1u;
+        let f = sub_voxel_fraction(des, p, near_masks[q], centre_feasible);
+        let chi = select(0.0, 1.0, centre_feasible);
+        if (f != chi) {
+            let w = inverse_condition_unconstrained(des, p);
+            refined += vec3<f32>(f - chi, (f - chi) * w, 1.0);
         }
     }
     wg_feasible[t] = feasible | (boundary << 16u);

@@ -5,11 +5,12 @@
 
 use crate::kinematics::{
     evaluate_point, feasible_link_dirs_near, inverse_condition_many,
-    inverse_condition_unconstrained, leg_terms, scaled_jacobian_rows, sub_voxel_fraction,
-    Mechanism, NearTest, Vec3,
+    inverse_condition_unconstrained, leg_terms, scaled_jacobian_rows, Mechanism, NearTest, Vec3,
+    FAR_FAILURE,
 };
 use crate::metrics::{CellRange, Sums};
 use crate::regions::{LayerProfile, Profile, ProfileLayout};
+use crate::subvoxel::sub_voxel_fraction;
 use crate::workspace::{SampleGrid, VoxelGrid};
 use rayon::prelude::*;
 
@@ -69,6 +70,8 @@ fn reduce_with<const PROFILE: bool, const ESTIMATE: bool>(
             // Indices along the row of the feasible voxels, and their 1/κ.
             let mut pending_i: Vec<u32> = Vec::with_capacity(nx as usize);
             let mut pending_v: Vec<f64> = Vec::with_capacity(nx as usize);
+            // Feasible voxels of the row whose share is not 1: (index in `pending`, share − 1).
+            let mut refined_feasible: Vec<(usize, f64)> = Vec::new();
             for j in 0..ny {
                 let row = grid.centre(0, j, k);
                 // The first and last feasible i of the row.
@@ -84,7 +87,7 @@ fn reduce_with<const PROFILE: bool, const ESTIMATE: bool>(
                     for (t, &first_terms) in terms[..n].iter().enumerate() {
                         let i = start + t as u32;
                         let p = Vec3::new(row.x + f64::from(i) * h, row.y, row.z);
-                        let mut near = false;
+                        let mut near = 0u32;
                         let dirs = feasible_link_dirs_near::<ESTIMATE>(
                             m,
                             &p,
@@ -92,10 +95,18 @@ fn reduce_with<const PROFILE: bool, const ESTIMATE: bool>(
                             &near_test,
                             &mut near,
                         );
-                        if ESTIMATE && near {
-                            s.add_refined(sub_voxel_fraction(m, &p, h), dirs.is_ok(), || {
-                                inverse_condition_unconstrained(m, &p)
-                            });
+                        // A voxel whose failing constraint is beyond reach has share 0, as
+                        // its count says; the others the test flagged get their sub-points.
+                        if ESTIMATE && near != 0 && near & FAR_FAILURE == 0 {
+                            let f = sub_voxel_fraction(m, &p, &near_test, near, dirs.is_ok());
+                            if dirs.is_ok() {
+                                // Its 1/κ comes with the row's (below).
+                                if f != 1.0 {
+                                    refined_feasible.push((pending.len(), f - 1.0));
+                                }
+                            } else {
+                                s.add_refined(f, false, || inverse_condition_unconstrained(m, &p));
+                            }
                         }
                         match dirs {
                             Ok(dirs) => {
@@ -121,12 +132,19 @@ fn reduce_with<const PROFILE: bool, const ESTIMATE: bool>(
                 for dirs in pending.iter_mut() {
                     *dirs = scaled_jacobian_rows(m, dirs);
                 }
+                let mut next_refined = refined_feasible.iter().peekable();
+                let mut index = 0;
                 inverse_condition_many(&pending, |v| {
                     s.sum_inv_cond += v;
                     if PROFILE {
                         pending_v.push(v);
                     }
+                    if let Some(&(_, excess)) = next_refined.next_if(|r| r.0 == index) {
+                        s.add_refined(1.0 + excess, true, || v);
+                    }
+                    index += 1;
                 });
+                refined_feasible.clear();
                 if PROFILE {
                     layer.row(row.y, (row.x, h, nx), &pending_i, &pending_v, min_inv_cond);
                 }

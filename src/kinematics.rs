@@ -431,19 +431,25 @@ pub fn limb_check(
     disc: f64,
     root: f64,
 ) -> Result<Vec3, FailReason> {
-    limb_check_near::<false>(m, limb, leg, along, disc, root, &NearTest::NONE, &mut false)
+    limb_check_near::<false>(m, limb, leg, along, disc, root, &NearTest::NONE, 0, &mut 0)
 }
 
+/// The bit of a near-test mask that says the failing constraint is beyond reach: the voxel's
+/// share is 0, whatever else was flagged.
+pub const FAR_FAILURE: u32 = 1 << 31;
+
 /// The cheap test, made alongside the feasibility test, for the voxels whose sub-points
-/// ([`sub_point`]) may not all share the centre's feasibility: those with some constraint's
-/// surface within r = [`SUB_POINT_REACH`]·h of the centre. The distance to a surface is, to first
-/// order, the constraint's slack g over |∇g|; each test uses a bound of it that needs no square
-/// root or division, so that it costs a few multiplications per constraint. For a failing voxel
-/// only the failing constraint is tested: when it alone is more than r outside, so are the
-/// sub-points, whatever the rest.
+/// (`crate::subvoxel`) may not all share the centre's feasibility: those with some constraint's
+/// surface within the sub-points' reach. The distance to a surface is, to first order, the
+/// constraint's slack g over |∇g|; each test uses a bound of it that needs no square root or
+/// division, so that it costs a few multiplications per constraint. For a failing voxel only the
+/// failing constraint is tested: when it alone is out of reach, so are the sub-points, whatever
+/// the rest.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NearTest {
-    /// r.
+    /// The voxel edge h.
+    pub h: f64,
+    /// The sub-points' farthest reach, r = [`crate::subvoxel::SUB_POINT_REACH`]·h.
     pub reach: f64,
     /// The reach constraint is a cylinder of radius l about the rail (|L_⊥|² = l² − disc), so
     /// its distance l − |L_⊥| is below r when disc < this (r·(2l − r), or always when r ≥ l) ...
@@ -455,14 +461,16 @@ pub struct NearTest {
 impl NearTest {
     /// No voxel is near (for the callers that do not estimate errors).
     pub const NONE: NearTest = NearTest {
+        h: 0.0,
         reach: 0.0,
         reach_inside: f64::NEG_INFINITY,
         reach_outside: f64::NEG_INFINITY,
     };
 
     pub fn new(m: &Mechanism, h: f64) -> NearTest {
-        let r = SUB_POINT_REACH * h;
+        let r = crate::subvoxel::SUB_POINT_REACH * h;
         NearTest {
+            h,
             reach: r,
             reach_inside: if r < m.link {
                 r * (2.0 * m.link - r)
@@ -472,13 +480,49 @@ impl NearTest {
             reach_outside: r * (2.0 * m.link + r),
         }
     }
+
+    /// How far the sub-points reach along a unit normal (with the margin).
+    #[inline(always)]
+    pub fn along(&self, n: &Vec3) -> f64 {
+        self.h * crate::subvoxel::reach_along(n)
+    }
+
+    /// Whether the reach cylinder may be within reach, from the discriminant.
+    #[inline(always)]
+    pub fn reach_near(&self, disc: f64) -> bool {
+        if disc < 0.0 {
+            -disc < self.reach_outside
+        } else {
+            disc < self.reach_inside
+        }
+    }
+
+    /// Whether a stroke limit with slack `slack` may be within reach (c = |l_i0·d_i0|, the
+    /// surface's normal ±l_i0 = ±`dir`): first against the farthest reach, which settles almost
+    /// every voxel with one comparison, then along the normal.
+    #[inline(always)]
+    pub fn stroke_near(&self, slack: f64, c: f64, dir: impl FnOnce() -> Vec3) -> bool {
+        let distance = slack.abs() * c;
+        distance < self.reach && distance < self.along(&dir())
+    }
+
+    /// Whether a cone test with slack g (sin η − |n·l_i0|) may be within reach.
+    #[inline(always)]
+    pub fn cone_near(&self, m: &Mechanism, g: f64, c: f64, cone_rail: f64) -> bool {
+        g.abs() * m.link * c < self.reach * (c + cone_rail)
+    }
 }
 
-/// [`limb_check`], and with `NEAR` the [`NearTest`] of the limb's constraints, or-ed into `near`.
+/// [`limb_check`], and with `NEAR` the [`NearTest`] of the limb's constraints: the bit
+/// `5·limb + c` of `near` is set for each constraint c (0 reach, 1 stroke low, 2 stroke high,
+/// 3 cone 1, 4 cone 2) whose surface may lie within reach of a sub-point, and [`FAR_FAILURE`]
+/// when the constraint that fails is beyond reach (every sub-point fails it too).
+///
 /// The bounds: the stroke limits have ∇d_i = l_i0/(l_i0·d_i0), so a stroke slack times
-/// |l_i0·d_i0| = √disc/l is its distance; a cone test g = sin η − |n·l_i0| has
-/// |∇(n·l_i0)| = |n − k l_i0|/l ≤ (1 + |k|)/l with k = (n·d_i0)/(l_i0·d_i0), so its distance is
-/// at least |g|·l/(1 + |k|).
+/// |l_i0·d_i0| = √disc/l is its distance, and the surface's normal is ±l_i0, along which the
+/// sub-points reach at most [`crate::subvoxel::reach_along`]; a cone test g = sin η − |n·l_i0|
+/// has |∇(n·l_i0)| = |n − k l_i0|/l ≤ (1 + |k|)/l with k = (n·d_i0)/(l_i0·d_i0), so its distance
+/// is at least |g|·l/(1 + |k|), compared with the sub-points' farthest reach.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn limb_check_near<const NEAR: bool>(
@@ -489,52 +533,119 @@ pub fn limb_check_near<const NEAR: bool>(
     disc: f64,
     root: f64,
     t: &NearTest,
-    near: &mut bool,
+    bit: u32,
+    near: &mut u32,
 ) -> Result<Vec3, FailReason> {
+    let flag = |near: &mut u32, c: u32, hit: bool| *near |= u32::from(hit) << (bit + c);
+    // A failing constraint beyond reach: every sub-point fails it too, whatever else is near.
+    let fail =
+        |near: &mut u32, c: u32, hit: bool| *near |= if hit { 1 << (bit + c) } else { FAR_FAILURE };
     // A NaN (a point so far out that |L|² overflows) is refused too.
     if disc.is_nan() || disc < 0.0 {
         if NEAR {
-            *near |= -disc < t.reach_outside;
+            fail(near, 0, t.reach_near(disc));
         }
         return Err(FailReason::NoIk);
     }
     let d = along - limb.branch * root;
     let c = root * m.inv_link;
+    let dir_at = || (leg - d * limb.rail_dir) * m.inv_link;
     if d < -m.half_stroke {
         if NEAR {
-            *near |= -(d + m.half_stroke) * c < t.reach;
+            fail(near, 1, t.stroke_near(d + m.half_stroke, c, dir_at));
         }
         return Err(FailReason::StrokeLow);
     }
     if d > m.half_stroke {
         if NEAR {
-            *near |= (d - m.half_stroke) * c < t.reach;
+            fail(near, 2, t.stroke_near(m.half_stroke - d, c, dir_at));
         }
         return Err(FailReason::StrokeHigh);
     }
-    let dir = (leg - d * limb.rail_dir) * m.inv_link;
+    let dir = dir_at();
     // |n·l_i0| <= sin η is |γ| <= η without the asin.
     let n1 = limb.cone_normal1.dot(&dir).abs();
     if n1 > m.sin_cone {
         if NEAR {
-            *near |= (n1 - m.sin_cone) * m.link * c < t.reach * (c + limb.cone_rail[0]);
+            fail(
+                near,
+                3,
+                t.cone_near(m, m.sin_cone - n1, c, limb.cone_rail[0]),
+            );
         }
         return Err(FailReason::ConeAxis1);
     }
     let n2 = limb.cone_normal2.dot(&dir).abs();
     if n2 > m.sin_cone {
         if NEAR {
-            *near |= (n2 - m.sin_cone) * m.link * c < t.reach * (c + limb.cone_rail[1]);
+            fail(
+                near,
+                4,
+                t.cone_near(m, m.sin_cone - n2, c, limb.cone_rail[1]),
+            );
         }
         return Err(FailReason::ConeAxis2);
     }
     if NEAR {
-        *near |= disc < t.reach_inside
-            || (d + m.half_stroke).min(m.half_stroke - d) * c < t.reach
-            || (m.sin_cone - n1) * m.link * c < t.reach * (c + limb.cone_rail[0])
-            || (m.sin_cone - n2) * m.link * c < t.reach * (c + limb.cone_rail[1]);
+        flag(near, 0, t.reach_near(disc));
+        flag(near, 1, t.stroke_near(d + m.half_stroke, c, || dir));
+        flag(near, 2, t.stroke_near(m.half_stroke - d, c, || dir));
+        flag(
+            near,
+            3,
+            t.cone_near(m, m.sin_cone - n1, c, limb.cone_rail[0]),
+        );
+        flag(
+            near,
+            4,
+            t.cone_near(m, m.sin_cone - n2, c, limb.cone_rail[1]),
+        );
     }
     Ok(dir)
+}
+
+/// The [`NearTest`] of every constraint of one limb at p, without stopping at a failure: the
+/// bits (as in [`limb_check_near`], from bit 0) of the constraints that may be within reach, or
+/// None when one is violated beyond reach (then so is every sub-point). A limb that cannot reach
+/// p has only its reach bit: its other constraints are undefined there.
+pub fn limb_near_all(m: &Mechanism, limb: &Limb, p: &Vec3, t: &NearTest) -> Option<u32> {
+    let (leg, along, disc) = leg_terms(m, limb, p);
+    if disc.is_nan() {
+        return None;
+    }
+    let reach = t.reach_near(disc);
+    if disc < 0.0 {
+        return reach.then_some(1);
+    }
+    let mut bits = u32::from(reach);
+    let root = disc.sqrt();
+    let d = along - limb.branch * root;
+    let c = root * m.inv_link;
+    let dir = (leg - d * limb.rail_dir) * m.inv_link;
+    let cones = [
+        m.sin_cone - limb.cone_normal1.dot(&dir).abs(),
+        m.sin_cone - limb.cone_normal2.dot(&dir).abs(),
+    ];
+    let tests = [
+        (
+            d + m.half_stroke,
+            t.stroke_near(d + m.half_stroke, c, || dir),
+        ),
+        (
+            m.half_stroke - d,
+            t.stroke_near(m.half_stroke - d, c, || dir),
+        ),
+        (cones[0], t.cone_near(m, cones[0], c, limb.cone_rail[0])),
+        (cones[1], t.cone_near(m, cones[1], c, limb.cone_rail[1])),
+    ];
+    for (k, (slack, near)) in tests.into_iter().enumerate() {
+        if near {
+            bits |= 2 << k;
+        } else if slack < 0.0 {
+            return None;
+        }
+    }
+    Some(bits)
 }
 
 /// The IK quantities of one limb at p: (L_i, d_i0·L_i, discriminant).
@@ -562,27 +673,29 @@ pub fn feasible_link_dirs_after_first(
     p: &Vec3,
     first: (Vec3, f64, f64, f64),
 ) -> Result<[Vec3; 3], FailReason> {
-    feasible_link_dirs_near::<false>(m, p, first, &NearTest::NONE, &mut false)
+    feasible_link_dirs_near::<false>(m, p, first, &NearTest::NONE, &mut 0)
 }
 
-/// [`feasible_link_dirs_after_first`] with the [`NearTest`] of every constraint it evaluates.
+/// [`feasible_link_dirs_after_first`] with the [`NearTest`] of every constraint it evaluates
+/// (the bits of `near` as in [`limb_check_near`]).
 #[inline(always)]
 pub fn feasible_link_dirs_near<const NEAR: bool>(
     m: &Mechanism,
     p: &Vec3,
     (leg, along, disc, root): (Vec3, f64, f64, f64),
     t: &NearTest,
-    near: &mut bool,
+    near: &mut u32,
 ) -> Result<[Vec3; 3], FailReason> {
     let mut link_dirs = [
-        limb_check_near::<NEAR>(m, &m.limbs[0], &leg, along, disc, root, t, near)?,
+        limb_check_near::<NEAR>(m, &m.limbs[0], &leg, along, disc, root, t, 0, near)?,
         Vec3::zeros(),
         Vec3::zeros(),
     ];
-    for (limb, link_dir) in m.limbs[1..].iter().zip(&mut link_dirs[1..]) {
+    for (i, (limb, link_dir)) in m.limbs[1..].iter().zip(&mut link_dirs[1..]).enumerate() {
         let (leg, along, disc) = leg_terms(m, limb, p);
         let root = disc.max(0.0).sqrt();
-        *link_dir = limb_check_near::<NEAR>(m, limb, &leg, along, disc, root, t, near)?;
+        let bit = 5 * (i as u32 + 1);
+        *link_dir = limb_check_near::<NEAR>(m, limb, &leg, along, disc, root, t, bit, near)?;
     }
     Ok(link_dirs)
 }
@@ -591,52 +704,6 @@ pub fn feasible_link_dirs_near<const NEAR: bool>(
 pub fn evaluate_point(m: &Mechanism, p: &Vec3) -> Result<f64, FailReason> {
     let link_dirs = feasible_link_dirs(m, p)?;
     Ok(inverse_condition(&scaled_jacobian_rows(m, &link_dirs)))
-}
-
-/// Offsets (in voxel edges) of the eight sub-points of a voxel that the error estimates test:
-/// the centres of its 2 × 2 × 2 sub-voxels (±1/4), moved by (±0.071, 0.125, ±0.029), the x and
-/// z shifts + for the four sub-points of even parity and − for the four of odd parity.
-///
-/// Why moved: the grids dexmap lays are mirror symmetric in y, like the workspaces of θ = 0
-/// designs, whose creases lie in the plane y = 0; a voxel count errs alike on every lattice with
-/// that symmetry (a crease is missed or hit by all of them), by an error that falls only like h.
-/// The y shift of a quarter of a sub-voxel puts the sub-points at every eighth of a voxel across
-/// that plane; the opposite x and z shifts break the remaining symmetry while keeping the mean
-/// sub-point at the centre, so that the estimate of GDI, which weights the shares by 1/κ, gains no
-/// first-order bias from them (the y shift gains none by the mirror symmetry, where there is one).
-/// Mirrored in `shaders/common.wgsl` (`sub_point`).
-pub const SUB_POINT_SHIFT: [f64; 3] = [0.071, 0.125, 0.029];
-
-/// Sub-point `c` (0..8, bit 0: +x, bit 1: +y, bit 2: +z) of the voxel of edge h centred at p.
-#[inline]
-pub fn sub_point(p: &Vec3, h: f64, c: usize) -> Vec3 {
-    let parity = if (c ^ (c >> 1) ^ (c >> 2)) & 1 == 0 {
-        1.0
-    } else {
-        -1.0
-    };
-    let quarter = |bit: usize| if c >> bit & 1 == 0 { -0.25 } else { 0.25 };
-    p + Vec3::new(
-        quarter(0) + parity * SUB_POINT_SHIFT[0],
-        quarter(1) + SUB_POINT_SHIFT[1],
-        quarter(2) + parity * SUB_POINT_SHIFT[2],
-    ) * h
-}
-
-/// The farthest a sub-point lies from its voxel's centre is |(1/4, 1/4, 1/4) + shift| = 0.567
-/// voxel edges; [`NearTest`] looks for a constraint's surface within this many (with room for
-/// the surfaces' curvature over a voxel).
-pub const SUB_POINT_REACH: f64 = 0.65;
-
-/// The share of the voxel of edge h centred at p that lies in the workspace, estimated from its
-/// eight [`sub_point`]s: the feasible ones over 8. Summed over the voxels whose share can differ
-/// from their count (those [`NearTest`] finds), it turns the voxel count into the count of a
-/// lattice twice as fine, from which the error estimates come (see `crate::metrics::Errors`).
-pub fn sub_voxel_fraction(m: &Mechanism, p: &Vec3, h: f64) -> f64 {
-    let feasible = (0..8)
-        .filter(|&c| feasible_link_dirs(m, &sub_point(p, h, c)).is_ok())
-        .count();
-    feasible as f64 / 8.0
 }
 
 /// 1/κ at p wherever every limb has an IK solution (the constraints aside), else 0: the value a

@@ -18,6 +18,7 @@ pub mod metrics;
 pub mod plots;
 pub mod regions;
 pub mod render;
+pub mod subvoxel;
 pub mod sweep;
 pub mod workspace;
 

@@ -5,11 +5,12 @@ use dexmap::backend::Backend;
 use dexmap::design::{preset, Design};
 use dexmap::evaluate::{evaluate, evaluate_mechanisms};
 use dexmap::kinematics::{
-    feasible_link_dirs_after_first, feasible_link_dirs_near, leg_terms, sub_point, Mechanism,
-    NearTest, Vec3,
+    feasible_link_dirs_after_first, feasible_link_dirs_near, leg_terms, Mechanism, NearTest, Vec3,
+    FAR_FAILURE,
 };
 use dexmap::metrics::{Metrics, Trust};
 use dexmap::regions::RegionSpec;
+use dexmap::subvoxel::{sub_voxel_fraction, sub_voxel_fraction_exact};
 
 /// A deterministic pseudo-random generator (SplitMix64), so that failures can be reproduced.
 struct Rng(u64);
@@ -246,18 +247,21 @@ fn estimates_shrink_with_resolution_and_scale_with_the_design() {
     );
 }
 
-/// The near test never misses a voxel whose sub-points disagree with its centre: over random
-/// points near the workspaces of three presets (and voxel sizes from fine to coarse), every point
-/// that the test passes over has all eight sub-points as feasible as itself.
+/// The near test never misses a voxel whose sub-points disagree with its centre, and the share
+/// of feasible sub-points decided from the flagged constraints' tangent planes equals the share
+/// with every sub-point tested: over random points near the workspaces of three presets, at voxel
+/// sizes from fine to coarse.
 #[test]
-fn near_test_finds_every_voxel_whose_sub_points_disagree() {
+fn near_test_and_sub_voxel_share_agree_with_testing_every_sub_point() {
     let mut rng = Rng(7);
     for name in ["paper-max-volume", "paper-max-sur", "linear-delta"] {
         let d = preset(name).unwrap();
         let m = Mechanism::new(&d);
         let home = m.home.unwrap();
-        let mut disagreeing = 0;
-        for h in [0.01, 0.05, 0.2].map(|f| f * d.stroke) {
+        let (mut cut, mut flagged, mut differ) = (0, 0, 0);
+        for (h, coarse) in
+            [(0.01, false), (0.05, false), (0.2, true)].map(|(f, c)| (f * d.stroke, c))
+        {
             let test = NearTest::new(&m, h);
             for _ in 0..20000 {
                 let p = home
@@ -268,7 +272,7 @@ fn near_test_finds_every_voxel_whose_sub_points_disagree() {
                     ) * (1.5 * d.stroke);
                 let (leg, along, disc) = leg_terms(&m, &m.limbs[0], &p);
                 let first = (leg, along, disc, disc.max(0.0).sqrt());
-                let mut near = false;
+                let mut near = 0;
                 let centre = feasible_link_dirs_near::<true>(&m, &p, first, &test, &mut near);
                 let plain = feasible_link_dirs_after_first(&m, &p, first);
                 assert_eq!(
@@ -276,25 +280,30 @@ fn near_test_finds_every_voxel_whose_sub_points_disagree() {
                     plain.is_ok(),
                     "{name}: the test changed the result"
                 );
-                let differ = (0..8).any(|c| {
-                    let q = sub_point(&p, h, c);
-                    let (leg, along, disc) = leg_terms(&m, &m.limbs[0], &q);
-                    feasible_link_dirs_after_first(&m, &q, (leg, along, disc, disc.max(0.0).sqrt()))
-                        .is_ok()
-                        != centre.is_ok()
-                });
-                if differ {
-                    disagreeing += 1;
+                let exact = sub_voxel_fraction_exact(&m, &p, h);
+                let chi = if centre.is_ok() { 1.0 } else { 0.0 };
+                let counted = if near != 0 && near & FAR_FAILURE == 0 {
+                    flagged += 1;
+                    sub_voxel_fraction(&m, &p, &test, near, centre.is_ok())
+                } else {
+                    chi
+                };
+                cut += usize::from(exact != chi);
+                if counted != exact {
                     assert!(
-                        near,
-                        "{name}: h {h} p {p:?} has disagreeing sub-points but was not near"
+                        coarse,
+                        "{name}: h {h} p {p:?}: share {counted}, every sub-point {exact}"
                     );
+                    differ += 1;
                 }
             }
         }
+        assert!(cut > 100, "{name}: only {cut} points near the boundary");
+        // The planes misjudge a sub-point only where a surface bends by more than the margin
+        // within a voxel: at the coarsest size here (5 voxels per stroke), rarely.
         assert!(
-            disagreeing > 100,
-            "{name}: only {disagreeing} points near the boundary"
+            differ * 100 <= flagged,
+            "{name}: {differ} of {flagged} flagged points got another share"
         );
     }
 }

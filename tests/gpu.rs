@@ -164,6 +164,31 @@ fn gpu_matches_cpu_over_random_designs() {
             c.gdi
         );
         assert!(g.gdi.is_finite() && g.sur.is_finite(), "{name}");
+        // The error estimates: the same sub-points on both sides, but the GPU tests every one
+        // where the CPU decides most from the constraints' tangent planes (which can misjudge
+        // the odd one where a surface bends within a voxel), and in f32. Each sub-point judged
+        // otherwise moves Σ(f − χ) by 1/8, so E_V by h³/8 and E_G by at most 1/(8N): the
+        // estimates agree within 10 % and the effect of four such sub-points.
+        if c.feasible_voxels >= 2000 {
+            let n = c.feasible_voxels as f64;
+            let h3 = c.voxel_size.powi(3);
+            for (what, ge, ce, few) in [
+                ("V", g.errors.volume, c.errors.volume, 4.0 * 1.5 * h3 / 8.0),
+                ("GDI", g.errors.gdi, c.errors.gdi, 4.0 * 2.0 / (8.0 * n)),
+                (
+                    "SUR",
+                    g.errors.sur,
+                    c.errors.sur,
+                    4.0 * 1.5 * h3 / 8.0 * c.sur / c.volume,
+                ),
+            ] {
+                assert!(
+                    (ge - ce).abs() <= 0.1 * ce + few,
+                    "{name}: {what} error gpu {ge} cpu {ce}"
+                );
+            }
+            assert_eq!(g.under_resolved, c.under_resolved, "{name}");
+        }
     }
     assert!(checked >= 50, "only {checked} designs had a workspace");
 }
@@ -206,6 +231,16 @@ fn paper_designs_agree_closely() {
             "{name}"
         );
         assert!(g.backend.starts_with("gpu: "), "{}", g.backend);
+        for (what, ge, ce) in [
+            ("V", g.errors.volume, c.errors.volume),
+            ("GDI", g.errors.gdi, c.errors.gdi),
+            ("SUR", g.errors.sur, c.errors.sur),
+        ] {
+            assert!(
+                (ge - ce).abs() <= 0.05 * ce,
+                "{name}: {what} error gpu {ge} cpu {ce}"
+            );
+        }
     }
 }
 

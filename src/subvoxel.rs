@@ -1,0 +1,205 @@
+//! The sub-voxel test behind the error estimates (`metrics::Errors`): for a voxel that the near
+//! test of the limb checks flags ([`NearTest`]), how many of its eight sub-points are feasible.
+//! Read it beside `sub_voxel_fraction` in `shaders/common.wgsl`, its f32 twin.
+//!
+//! A flagged voxel gets the flagged constraints' surfaces as planes (first-order distance and
+//! normal at the centre); a sub-point clearly on one side of each is decided by them, and only
+//! the sub-points within a margin of a surface are tested exactly. So a voxel costs about one
+//! plain test more, not eight.
+
+use crate::kinematics::{feasible_link_dirs, leg_terms, limb_near_all, Mechanism, NearTest, Vec3};
+
+/// The sub-points' shift from the centres of the voxel's 2 × 2 × 2 sub-voxels (±1/4 of a voxel
+/// edge): (±0.071, 0.125, ±0.029), the x and z shifts + for the four sub-points of even parity
+/// and − for the four of odd parity.
+///
+/// Why shifted: the grids dexmap lays are mirror symmetric in y, like the workspaces of θ = 0
+/// designs, whose creases lie in the plane y = 0; a voxel count errs alike on every lattice with
+/// that symmetry (a crease is missed or hit by all of them), by an error that falls only like h.
+/// The y shift of a quarter of a sub-voxel puts the sub-points at every eighth of a voxel across
+/// that plane; the opposite x and z shifts break the remaining symmetry while keeping the mean
+/// sub-point at the centre, so that the estimate of GDI, which weights the shares by 1/κ, gains no
+/// first-order bias from them (nor from the y shift, by the mirror symmetry, where there is one).
+pub const SUB_POINT_SHIFT: [f64; 3] = [0.071, 0.125, 0.029];
+
+/// How far (in voxel edges) a surface may bend away from its tangent plane over the reach of the
+/// sub-points before the plane misjudges a sub-point: those closer than this to a surface's plane
+/// are tested exactly, and the near test adds it to the reach.
+pub const SUB_POINT_MARGIN: f64 = 0.05;
+
+/// The farthest any sub-point lies from its voxel's centre, |(1/4, 1/4, 1/4) + shift| = 0.567
+/// voxel edges, with the margin: the reach of the near test where it has no normal.
+pub const SUB_POINT_REACH: f64 = 0.6;
+
+/// The offset of sub-point `c` (0..8; bit 0: +x, bit 1: +y, bit 2: +z), in voxel edges.
+#[inline]
+pub fn sub_offset(c: usize) -> Vec3 {
+    let parity = if (c ^ (c >> 1) ^ (c >> 2)) & 1 == 0 {
+        1.0
+    } else {
+        -1.0
+    };
+    let quarter = |bit: usize| if c >> bit & 1 == 0 { -0.25 } else { 0.25 };
+    Vec3::new(
+        quarter(0) + parity * SUB_POINT_SHIFT[0],
+        quarter(1) + SUB_POINT_SHIFT[1],
+        quarter(2) + parity * SUB_POINT_SHIFT[2],
+    )
+}
+
+/// Sub-point `c` of the voxel of edge h centred at p.
+#[inline]
+pub fn sub_point(p: &Vec3, h: f64, c: usize) -> Vec3 {
+    p + sub_offset(c) * h
+}
+
+/// A bound on how far the sub-points reach along a unit normal n (in voxel edges), with the
+/// margin: max over c of |n·offset(c)| ≤ |n|₁/4 + Σ shift_k |n_k|.
+#[inline(always)]
+pub fn reach_along(n: &Vec3) -> f64 {
+    0.25 * (n.x.abs() + n.y.abs() + n.z.abs())
+        + SUB_POINT_SHIFT[0] * n.x.abs()
+        + SUB_POINT_SHIFT[1] * n.y.abs()
+        + SUB_POINT_SHIFT[2] * n.z.abs()
+        + SUB_POINT_MARGIN
+}
+
+/// A constraint's surface near a voxel, to first order: the signed distance of the centre from
+/// it (positive on the feasible side) and the unit normal pointing to the feasible side.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Surface {
+    pub distance: f64,
+    pub normal: Vec3,
+}
+
+/// The surfaces of the constraints flagged in `near` (bits as in
+/// [`crate::kinematics::limb_check_near`]) as planes, from the gradients in closed form: the reach
+/// cylinder's distance is l − |L_⊥| with normal −L_⊥/|L_⊥|; a stroke limit's distance is its
+/// slack times |l_i0·d_i0| = √disc/l, with normal ±l_i0; a cone test g = sin η − |n·l_i0| has
+/// ∇g = −sign(n·l_i0)(n − k l_i0)/l, k = (n·d_i0)/(l_i0·d_i0). `complete` is false when a limb
+/// cannot reach p: its stroke and cone surfaces are then unknown, so a sub-point across its reach
+/// surface must be tested.
+pub struct NearSurfaces {
+    pub surfaces: [Surface; 15],
+    pub count: usize,
+    pub complete: bool,
+}
+
+pub fn flagged_surfaces(m: &Mechanism, p: &Vec3, near: u32) -> NearSurfaces {
+    let mut out = NearSurfaces {
+        surfaces: [Surface {
+            distance: 0.0,
+            normal: Vec3::zeros(),
+        }; 15],
+        count: 0,
+        complete: true,
+    };
+    for (i, limb) in m.limbs.iter().enumerate() {
+        let bits = (near >> (5 * i)) & 31;
+        if bits == 0 {
+            continue;
+        }
+        let mut push = |distance: f64, normal: Vec3| {
+            out.surfaces[out.count] = Surface { distance, normal };
+            out.count += 1;
+        };
+        let (leg, along, disc) = leg_terms(m, limb, p);
+        if bits & 1 != 0 {
+            let perp = leg - along * limb.rail_dir;
+            let norm = perp.norm();
+            if norm > 0.0 {
+                push(m.link - norm, -perp / norm);
+            }
+        }
+        // Unreachable, on the reach surface, or NaN.
+        if disc.is_nan() || disc <= 0.0 {
+            out.complete = false;
+            continue;
+        }
+        if bits & !1 == 0 {
+            continue;
+        }
+        let root = disc.sqrt();
+        let d = along - limb.branch * root;
+        let c = root * m.inv_link;
+        let dir = (leg - d * limb.rail_dir) * m.inv_link;
+        // l_i0·d_i0 = (d_i0·L − d)/l = σ√disc/l; d grows along σ·l_i0.
+        let c_signed = limb.branch * c;
+        let toward_d = dir * limb.branch;
+        if bits & 2 != 0 {
+            push((d + m.half_stroke) * c, toward_d);
+        }
+        if bits & 4 != 0 {
+            push((m.half_stroke - d) * c, -toward_d);
+        }
+        for (bit, n) in [(8, &limb.cone_normal1), (16, &limb.cone_normal2)] {
+            if bits & bit == 0 {
+                continue;
+            }
+            let nd = n.dot(&dir);
+            let k = n.dot(&limb.rail_dir) / c_signed;
+            let grad = n - k * dir;
+            let norm = grad.norm();
+            if norm > 0.0 {
+                let g = m.sin_cone - nd.abs();
+                push(g * m.link / norm, -nd.signum() * grad / norm);
+            } else {
+                out.complete = false;
+            }
+        }
+    }
+    out
+}
+
+/// The share of the voxel of edge h centred at p that lies in the workspace, from its eight
+/// sub-points: the feasible ones over 8. `near` holds the constraints the centre's test flagged
+/// and `centre_feasible` its result; for a failing centre, whose test stopped at the failure, the
+/// rest are tested first ([`limb_near_all`]). Each sub-point clearly on the feasible side of every
+/// flagged surface is feasible, one clearly beyond any is not, and only the rest (within
+/// [`SUB_POINT_MARGIN`] of a plane, where its curvature could mislead) are tested exactly.
+pub fn sub_voxel_fraction(
+    m: &Mechanism,
+    p: &Vec3,
+    t: &NearTest,
+    near: u32,
+    centre_feasible: bool,
+) -> f64 {
+    let near = if centre_feasible {
+        near
+    } else {
+        let mut all = 0;
+        for (i, limb) in m.limbs.iter().enumerate() {
+            match limb_near_all(m, limb, p, t) {
+                Some(bits) => all |= bits << (5 * i),
+                None => return 0.0,
+            }
+        }
+        all
+    };
+    let planes = flagged_surfaces(m, p, near);
+    let h = t.h;
+    let margin = SUB_POINT_MARGIN * h;
+    let feasible = (0..8)
+        .filter(|&c| {
+            let offset = sub_offset(c) * h;
+            let mut clear = true;
+            for s in &planes.surfaces[..planes.count] {
+                let v = s.distance + s.normal.dot(&offset);
+                if v < -margin {
+                    return false;
+                }
+                clear &= v > margin;
+            }
+            (clear && planes.complete) || feasible_link_dirs(m, &(p + offset)).is_ok()
+        })
+        .count();
+    feasible as f64 / 8.0
+}
+
+/// [`sub_voxel_fraction`] with every sub-point tested: the reference it must agree with.
+pub fn sub_voxel_fraction_exact(m: &Mechanism, p: &Vec3, h: f64) -> f64 {
+    let feasible = (0..8)
+        .filter(|&c| feasible_link_dirs(m, &sub_point(p, h, c)).is_ok())
+        .count();
+    feasible as f64 / 8.0
+}
