@@ -226,6 +226,12 @@ pub struct SweepArgs {
     /// it) in the optima, the Pareto front and --refine; by default they are left out.
     #[arg(long = "keep-sur-above-1")]
     pub keep_sur_above_one: bool,
+    /// Keep under-resolved designs (see --min-voxels and --max-rel-error) in the optima, the
+    /// Pareto front, the best per α and --refine; by default they are left out.
+    #[arg(long)]
+    pub keep_under_resolved: bool,
+    #[command(flatten)]
+    pub trust: TrustArgs,
     #[command(flatten)]
     pub regions: RegionArgs,
     /// With a requirement: what makes a design compact, smallest first: robot_size (V*, the
@@ -407,6 +413,38 @@ fn parse_resolution(s: &str) -> Result<u32, String> {
     }
 }
 
+/// When a design's figures are too coarse to rank it (the `under_resolved` flag).
+#[derive(Debug, Args)]
+pub struct TrustArgs {
+    /// A design with fewer feasible voxels than this is under-resolved.
+    #[arg(long, default_value_t = crate::metrics::DEFAULT_MIN_VOXELS)]
+    pub min_voxels: u64,
+    /// A design whose V or GDI has a larger relative error estimate than this (0 < x <= 1) is
+    /// under-resolved.
+    #[arg(long, default_value_t = crate::metrics::DEFAULT_MAX_REL_ERROR, value_parser = parse_rel_error, allow_hyphen_values = true)]
+    pub max_rel_error: f64,
+}
+
+impl TrustArgs {
+    pub fn trust(&self) -> crate::metrics::Trust {
+        crate::metrics::Trust {
+            min_voxels: self.min_voxels,
+            max_rel_error: self.max_rel_error,
+        }
+    }
+}
+
+fn parse_rel_error(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() && v > 0.0 && v <= 1.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{s} is out of range: max_rel_error must be 0 < max_rel_error <= 1"
+        ))
+    }
+}
+
 fn parse_weight(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
     if (0.0..=1.0).contains(&v) {
@@ -451,6 +489,8 @@ pub struct EvalArgs {
     pub backend: BackendChoice,
     #[command(flatten)]
     pub regions: RegionArgs,
+    #[command(flatten)]
+    pub trust: TrustArgs,
     /// Print one JSON object instead of a table (with --designs: one JSON line per design).
     #[arg(long)]
     pub json: bool,
@@ -703,6 +743,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
             ),
             regions,
             objective,
+            trust: args.trust.trust(),
         },
         grid,
         out: args.out.clone(),
@@ -715,6 +756,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
         mixed_backends: args.mixed_backends,
         adaptive_batches: true,
         keep_sur_above_one: args.keep_sur_above_one,
+        keep_under_resolved: args.keep_under_resolved,
         stop_after: None,
     };
     install_interrupt_handler();
@@ -954,6 +996,7 @@ fn eval_many(args: &EvalArgs, source: &str) -> Result<()> {
         weights: crate::metrics::unique_weights(&args.wd),
         regions: spec,
         objective: None,
+        trust: args.trust.trust(),
     };
     let columns = rows.columns();
     if !args.json {
@@ -1008,6 +1051,8 @@ fn eval(args: EvalArgs) -> Result<()> {
     )?
     .pop()
     .expect("one design in, one metrics out");
+    let mut metrics = metrics;
+    metrics.judge(&args.trust.trust());
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&metrics)?);
     } else {
@@ -1051,14 +1096,21 @@ pub fn metrics_table(m: &Metrics) -> String {
             }
         ),
     );
+    let e = &m.errors;
+    let pm = |abs: f64, rel: f64| format!(" ± {abs:.2e} ({:.2} %)", 100.0 * rel);
     line(
         "volume",
-        format!("V = {:.6}   V/Δd³ = {:.6}", m.volume, m.volume_per_stroke3),
+        format!(
+            "V = {:.6}{}   V/Δd³ = {:.6}",
+            m.volume,
+            pm(e.volume, e.volume_rel),
+            m.volume_per_stroke3
+        ),
     );
-    line("GDI", format!("{:.6}", m.gdi));
+    line("GDI", format!("{:.6}{}", m.gdi, pm(e.gdi, e.gdi_rel)));
     line("max|p_z|", format!("{:.6}", m.max_abs_z));
     line("V*", format!("{:.6}", m.robot_size));
-    line("SUR", format!("{:.6}", m.sur));
+    line("SUR", format!("{:.6}{}", m.sur, pm(e.sur, e.sur_rel)));
     line(
         "mixed",
         m.mixed
@@ -1109,6 +1161,16 @@ pub fn metrics_table(m: &Metrics) -> String {
         "voxels",
         format!("{} feasible of {}", m.feasible_voxels, m.total_voxels),
     );
+    if m.under_resolved {
+        line(
+            "trust",
+            if m.fitted_locally {
+                "UNDER-RESOLVED: the grid was fitted around the home pose only (no probe of the whole box saw the workspace), so parts elsewhere may be missed; raise --res".to_string()
+            } else {
+                "UNDER-RESOLVED: too few feasible voxels or too large an error (--min-voxels, --max-rel-error); raise --res".to_string()
+            },
+        );
+    }
     line(
         "fails",
         m.fail_counts

@@ -648,3 +648,59 @@ fn eval_designs_equals_separate_evals() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("line 2"));
 }
+
+/// eval states how far to trust V, GDI and SUR (absolute and relative, in the table and the JSON),
+/// flags an under-resolved design by the thresholds given, and refuses bad thresholds.
+#[test]
+fn eval_reports_error_estimates_and_the_under_resolved_flag() {
+    let v = json_of(&["eval", "--backend", "cpu", "--json"]);
+    let e = &v["errors"];
+    for key in ["volume", "volume_rel", "gdi", "gdi_rel", "sur", "sur_rel"] {
+        assert!(num(e, key) > 0.0 && num(e, key).is_finite(), "{key}: {e}");
+    }
+    approx::assert_relative_eq!(
+        num(e, "volume_rel"),
+        num(e, "volume") / num(&v, "volume"),
+        max_relative = 1e-12
+    );
+    assert_eq!(v["under_resolved"], Value::Bool(false));
+    let flagged = json_of(&[
+        "eval",
+        "--backend",
+        "cpu",
+        "--json",
+        "--min-voxels",
+        "1000000000",
+    ]);
+    assert_eq!(flagged["under_resolved"], Value::Bool(true));
+    let flagged = json_of(&[
+        "eval",
+        "--backend",
+        "cpu",
+        "--json",
+        "--max-rel-error",
+        "0.001",
+    ]);
+    assert_eq!(flagged["under_resolved"], Value::Bool(true));
+    let out = dexmap()
+        .args(["eval", "--backend", "cpu"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("V = 30.588361 ± "), "{text}");
+    assert!(!text.contains("UNDER-RESOLVED"), "{text}");
+    let out = dexmap()
+        .args(["eval", "--backend", "cpu", "--min-voxels", "1000000000"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8(out.stdout)
+        .unwrap()
+        .contains("UNDER-RESOLVED"));
+    for bad in ["0", "-0.1", "1.5", "nan", "x"] {
+        let err = input_error(&["eval", "--max-rel-error", bad]);
+        assert!(
+            err.contains("max-rel-error") || err.contains("max_rel_error"),
+            "{err}"
+        );
+    }
+}

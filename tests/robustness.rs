@@ -704,6 +704,8 @@ fn an_interrupted_refine_says_the_grid_is_done() {
         mixed_backends: false,
         adaptive_batches: false,
         keep_sur_above_one: false,
+        // At res 12 every design is under-resolved; this test is about the interruption.
+        keep_under_resolved: true,
         stop_after: None,
     };
     let report = sweep::run(&Backend::Cpu, &opts).unwrap();

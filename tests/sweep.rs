@@ -37,8 +37,74 @@ fn options(out: &Path) -> SweepOptions {
         mixed_backends: false,
         adaptive_batches: false,
         keep_sur_above_one: false,
+        keep_under_resolved: false,
         stop_after: None,
     }
+}
+
+/// Regression (issue: numbers that say how far to trust them): `sweep --res 24` on the default
+/// grid crowned d599 from 2 feasible voxels. Now no optimum is an under-resolved design, the
+/// summary counts the ones it left out, the dexterity optima are those of res 64, and
+/// `--keep-under-resolved` lets them back in.
+#[test]
+fn a_coarse_sweep_names_no_under_resolved_optimum() {
+    let run = |res: &str, extra: &[&str]| {
+        let dir = tempfile::tempdir().unwrap();
+        let mut args = vec!["sweep", "--backend", "cpu", "--res", res, "--out"];
+        let out = dir.path().join("out");
+        args.push(out.to_str().unwrap());
+        args.extend_from_slice(extra);
+        Command::cargo_bin("dexmap")
+            .unwrap()
+            .args(&args)
+            .assert()
+            .success();
+        let summary: Summary =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let mut rdr = csv::Reader::from_path(out.join(sweep::RESULTS)).unwrap();
+        let column = rdr
+            .headers()
+            .unwrap()
+            .iter()
+            .position(|h| h == "under_resolved")
+            .unwrap();
+        let flags: Vec<bool> = rdr
+            .records()
+            .map(|r| &r.unwrap()[column] == "true")
+            .collect();
+        (summary, flags, dir)
+    };
+    let (coarse, flags, _d1) = run("24", &[]);
+    assert!(coarse.under_resolved_excluded);
+    assert_eq!(
+        coarse.under_resolved,
+        flags.iter().filter(|&&f| f).count() as u64
+    );
+    assert!(coarse.under_resolved > 0);
+    for o in &coarse.optima {
+        assert!(
+            !flags[o.design.index as usize],
+            "w_d {}: d{} is under-resolved",
+            o.wd, o.design.index
+        );
+    }
+    for c in &coarse.pareto_front {
+        assert!(
+            !flags[c.index as usize],
+            "d{} on the front is under-resolved",
+            c.index
+        );
+    }
+    let (fine, _, _d2) = run("64", &[]);
+    for (c, f) in coarse.optima.iter().zip(&fine.optima) {
+        if c.wd >= 0.6 {
+            assert_eq!(c.design.index, f.design.index, "w_d {}", c.wd);
+        }
+    }
+    let (kept, flags, _d3) = run("24", &["--keep-under-resolved"]);
+    assert!(!kept.under_resolved_excluded);
+    assert!(kept.optima.iter().any(|o| flags[o.design.index as usize]));
 }
 
 /// The rows of a results file with the run-dependent columns (backend, timing) blanked.

@@ -11,7 +11,7 @@ use crate::backend::Backend;
 use crate::design::Design;
 use crate::evaluate::{evaluate_mechanisms, metrics_of};
 use crate::kinematics::Mechanism;
-use crate::metrics::{Column, Metrics, Unit};
+use crate::metrics::{Column, Metrics, Trust, Unit};
 use crate::regions::{Objective, RegionSpec};
 use grid::SweepGrid;
 use serde::{Deserialize, Serialize};
@@ -20,7 +20,7 @@ use std::fs;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use summary::{Candidate, Summary, SummaryBuilder};
+use summary::{Candidate, Keep, Summary, SummaryBuilder};
 
 pub const RESULTS: &str = "results.csv";
 pub const META: &str = "sweep.json";
@@ -132,6 +132,9 @@ pub struct SweepMeta {
     /// between folders.
     #[serde(default)]
     pub keep_sur_above_one: bool,
+    /// Keep under-resolved designs in the optima (`--keep-under-resolved`); likewise.
+    #[serde(default)]
+    pub keep_under_resolved: bool,
 }
 
 impl SweepMeta {
@@ -155,6 +158,9 @@ impl SweepMeta {
         }
         if self.rows.regions != other.rows.regions || self.rows.objective != other.rows.objective {
             d.push("region settings (--require, --min-inv-cond, --region-*, --minimize)".into());
+        }
+        if self.rows.trust != other.rows.trust {
+            d.push("under-resolved thresholds (--min-voxels, --max-rel-error)".into());
         }
         if self.shard != other.shard {
             let show =
@@ -196,6 +202,8 @@ pub struct SweepOptions {
     pub adaptive_batches: bool,
     /// Keep SUR > 1 designs in the optima, the Pareto front and `--refine`.
     pub keep_sur_above_one: bool,
+    /// Keep under-resolved designs there too.
+    pub keep_under_resolved: bool,
     /// Stop after this many designs (tests use it to simulate an interruption).
     pub stop_after: Option<u64>,
 }
@@ -212,6 +220,9 @@ pub struct RowSpec {
     pub regions: RegionSpec,
     #[serde(default)]
     pub objective: Option<Objective>,
+    /// When a design is too coarse to rank (the `under_resolved` column).
+    #[serde(default)]
+    pub trust: Trust,
 }
 
 impl RowSpec {
@@ -360,6 +371,7 @@ pub fn evaluate_batch_cached(
                 Source::New(c) => e.seconds / f64::from(members[*c]),
             };
             let mut metrics = metrics_of(d, m, &e, e.resolution, &spec.weights, &name);
+            metrics.judge(&spec.trust);
             // The voxels evaluated for the class over the time it took: a design that shared
             // its class's evaluation did not evaluate its voxels again.
             if let (Some(g), true) = (e.grid, class_seconds > 0.0) {
@@ -457,9 +469,9 @@ pub fn summarise(
     path: &Path,
     resolution: u32,
     spec: &RowSpec,
-    keep_sur_above_one: bool,
+    keep: Keep,
 ) -> Result<Summary, SweepError> {
-    let mut b = SummaryBuilder::new(resolution, spec).keep_sur_above_one(keep_sur_above_one);
+    let mut b = SummaryBuilder::new(resolution, spec).keep(keep);
     let mut bad = None;
     for_each_row(path, |h, r| match candidate(h, r) {
         Some(c) => b.add(c),
@@ -538,6 +550,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         rows_written: 0,
         partial: false,
         keep_sur_above_one: opts.keep_sur_above_one,
+        keep_under_resolved: opts.keep_under_resolved,
     };
 
     // What is already done: with --resume, the indices in the CSV (a cut-off last line dropped).
@@ -816,7 +829,10 @@ fn finish_folder(
         &results,
         meta.resolution,
         &meta.rows,
-        meta.keep_sur_above_one,
+        Keep {
+            sur_above_one: meta.keep_sur_above_one,
+            under_resolved: meta.keep_under_resolved,
+        },
     )?;
     summary.partial = meta.partial;
     if refine {

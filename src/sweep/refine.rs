@@ -153,8 +153,11 @@ pub fn refine_optima(
         // A SUR > 1 design is no better: the workspace has left the base prism (V* no longer
         // bounds it), the way a search "improves" by driving a toward b.
         let exclude = summary.sur_above_one_excluded;
+        // Nor is a design too coarse to rank (unless --keep-under-resolved).
+        let coarse = summary.under_resolved_excluded;
         let found = search(&cx, &opt.design, opt.mixed, |m| {
-            (!exclude || m.sur <= 1.0).then(|| mixed_index(m.gdi, m.sur, wd))
+            ((!exclude || m.sur <= 1.0) && (!coarse || !m.under_resolved))
+                .then(|| mixed_index(m.gdi, m.sur, wd))
         })?;
         out.push(Refined {
             wd,

@@ -116,6 +116,13 @@ pub struct Summary {
     pub sur_above_one: u64,
     #[serde(default)]
     pub sur_above_one_excluded: bool,
+    /// Designs flagged under-resolved (too few feasible voxels or too large an error for their
+    /// figures to rank them), and whether they were left out of the optima, the Pareto front, the
+    /// best per α and the refinement starts (the default; `--keep-under-resolved` keeps them).
+    #[serde(default)]
+    pub under_resolved: u64,
+    #[serde(default)]
+    pub under_resolved_excluded: bool,
     /// Designs with a non-empty workspace.
     pub non_empty: u64,
     pub resolution: u32,
@@ -142,6 +149,14 @@ pub struct Summary {
     pub refined_required: Option<RefinedRequired>,
 }
 
+/// The designs a summary counts but by default leaves out of its optima: those with SUR > 1
+/// (the workspace leaves the base prism, where V* no longer bounds it) and the under-resolved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Keep {
+    pub sur_above_one: bool,
+    pub under_resolved: bool,
+}
+
 /// Builds a [`Summary`] one design at a time. Ties go to the lower index, so the summary does not
 /// depend on the order designs arrive in (shards, resumed runs).
 pub struct SummaryBuilder {
@@ -157,7 +172,8 @@ pub struct SummaryBuilder {
     holding: u64,
     ranking: Vec<Candidate>,
     sur_above_one: u64,
-    keep_sur_above_one: bool,
+    under_resolved: u64,
+    keep: Keep,
     front: Vec<Candidate>,
     by_alpha: BTreeMap<Ordered, AlphaBest>,
 }
@@ -181,16 +197,17 @@ impl SummaryBuilder {
             holding: 0,
             ranking: Vec::new(),
             sur_above_one: 0,
-            keep_sur_above_one: false,
+            under_resolved: 0,
+            keep: Keep::default(),
             front: Vec::new(),
             by_alpha: BTreeMap::new(),
         }
     }
 
-    /// Counts SUR > 1 designs in but keeps them out of the optima and the Pareto front (unless
-    /// `keep`): SUR above 1 means the workspace leaves the base prism, where V* no longer bounds it.
-    pub fn keep_sur_above_one(mut self, keep: bool) -> Self {
-        self.keep_sur_above_one = keep;
+    /// Which designs that are counted but by default left out of the optima, the Pareto front
+    /// and the best per α to keep in them instead.
+    pub fn keep(mut self, keep: Keep) -> Self {
+        self.keep = keep;
         self
     }
 
@@ -199,9 +216,16 @@ impl SummaryBuilder {
         if c.volume() > 0.0 {
             self.non_empty += 1;
         }
+        let under_resolved = c.get("under_resolved") == 1.0;
+        self.under_resolved += u64::from(under_resolved);
+        if under_resolved && !self.keep.under_resolved {
+            self.sur_above_one += u64::from(c.sur() > 1.0);
+            self.add_outside_optima(c);
+            return;
+        }
         if c.sur() > 1.0 {
             self.sur_above_one += 1;
-            if !self.keep_sur_above_one {
+            if !self.keep.sur_above_one {
                 self.add_outside_optima(c);
                 return;
             }
@@ -325,7 +349,9 @@ impl SummaryBuilder {
             partial: false,
             designs: self.designs,
             sur_above_one: self.sur_above_one,
-            sur_above_one_excluded: !self.keep_sur_above_one,
+            sur_above_one_excluded: !self.keep.sur_above_one,
+            under_resolved: self.under_resolved,
+            under_resolved_excluded: !self.keep.under_resolved,
             non_empty: self.non_empty,
             resolution: self.resolution,
             weights: self.weights,
@@ -417,6 +443,12 @@ impl Summary {
         }
         if let Some(r) = &self.refined_required {
             row("rReq".into(), None, &r.design);
+        }
+        if self.under_resolved_excluded && self.under_resolved > 0 {
+            s.push_str(&format!(
+                "{} under-resolved designs (too few feasible voxels or too large an error at this resolution; see under_resolved in results.csv) are left out of the optima, the Pareto front and the best per α (--keep-under-resolved keeps them; a finer --res resolves them)\n",
+                self.under_resolved
+            ));
         }
         if self.sur_above_one_excluded && self.sur_above_one > 0 {
             s.push_str(&format!(
