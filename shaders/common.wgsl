@@ -123,6 +123,7 @@ struct NearTest {
     reach: f32,
     reach_inside: f32,
     reach_outside: f32,
+    curved: f32,
 }
 
 fn near_test(des: Design, h: f32) -> NearTest {
@@ -131,7 +132,7 @@ fn near_test(des: Design, h: f32) -> NearTest {
     if (reach < des.link) {
         reach_inside = reach * (2.0 * des.link - reach);
     }
-    return NearTest(h, reach, reach_inside, reach * (2.0 * des.link + reach));
+    return NearTest(h, reach, reach_inside, reach * (2.0 * des.link + reach), CURVED_REACH * h * des.link);
 }
 
 // reach_along in src/subvoxel.rs.
@@ -196,29 +197,32 @@ fn check_limbs(des: Design, p: vec3<f32>) -> LimbsResult {
         let d = along - limb.rail_dir.w * root;
         let c = root * des.inv_link;
         let dir = (leg - d * limb.rail_dir.xyz) * des.inv_link;
+        // Close to the reach cylinder the other surfaces bend too much to judge: flag them all.
+        let curved = disc < t.curved;
         if (d < -des.half_stroke) {
             out.reason = STROKE_LOW;
-            out.near |= fail_flag(stroke_near(t, d + des.half_stroke, c, dir), bit + 1u);
+            out.near |= fail_flag(curved || stroke_near(t, d + des.half_stroke, c, dir), bit + 1u);
             return out;
         }
         if (d > des.half_stroke) {
             out.reason = STROKE_HIGH;
-            out.near |= fail_flag(stroke_near(t, des.half_stroke - d, c, dir), bit + 2u);
+            out.near |= fail_flag(curved || stroke_near(t, des.half_stroke - d, c, dir), bit + 2u);
             return out;
         }
         let n1 = abs(dot(limb.cone_normal1.xyz, dir));
         if (n1 > des.sin_cone) {
             out.reason = CONE_AXIS1;
-            out.near |= fail_flag(cone_near(des, t, des.sin_cone - n1, c, limb.cone_normal1.w), bit + 3u);
+            out.near |= fail_flag(curved || cone_near(des, t, des.sin_cone - n1, c, limb.cone_normal1.w), bit + 3u);
             return out;
         }
         let n2 = abs(dot(limb.cone_normal2.xyz, dir));
         if (n2 > des.sin_cone) {
             out.reason = CONE_AXIS2;
-            out.near |= fail_flag(cone_near(des, t, des.sin_cone - n2, c, limb.cone_normal2.w), bit + 4u);
+            out.near |= fail_flag(curved || cone_near(des, t, des.sin_cone - n2, c, limb.cone_normal2.w), bit + 4u);
             return out;
         }
-        out.near |= flag(reach_near(t, disc), bit)
+        out.near |= select(0u, 31u << bit, curved)
+            | flag(reach_near(t, disc), bit)
             | flag(stroke_near(t, d + des.half_stroke, c, dir), bit + 1u)
             | flag(stroke_near(t, des.half_stroke - d, c, dir), bit + 2u)
             | flag(cone_near(des, t, des.sin_cone - n1, c, limb.cone_normal1.w), bit + 3u)
@@ -248,7 +252,8 @@ fn evaluate_point(des: Design, p: vec3<f32>) -> PointResult {
 // SUB_POINT_REACH, sub_offset).
 const SUB_POINT_SHIFT: vec3<f32> = vec3<f32>(0.071, 0.125, 0.029);
 const SUB_POINT_MARGIN: f32 = 0.05;
-const SUB_POINT_REACH: f32 = 0.6;
+const SUB_POINT_REACH: f32 = 0.62;
+const CURVED_REACH: f32 = 5.0;
 
 fn sub_offset(c: u32) -> vec3<f32> {
     let parity = select(-1.0, 1.0, ((c ^ (c >> 1u) ^ (c >> 2u)) & 1u) == 0u);
@@ -263,8 +268,12 @@ fn limb_near_all(des: Design, limb: Limb, p: vec3<f32>, t: NearTest) -> u32 {
     let along = dot(limb.rail_dir.xyz, leg);
     let disc = along * along - dot(leg, leg) + des.link * des.link;
     let reach = reach_near(t, disc);
-    if (disc < 0.0) {
+    // A NaN is refused (reach_near(NaN) is false).
+    if (!(disc >= 0.0)) {
         return select(FAR_FAILURE, 1u, reach);
+    }
+    if (disc < t.curved) {
+        return 31u;
     }
     var bits = select(0u, 1u, reach);
     let root = sqrt(disc);
@@ -299,6 +308,7 @@ fn flagged_surfaces(des: Design, p: vec3<f32>, near: u32) -> NearSurfaces {
     var out: NearSurfaces;
     out.count = 0u;
     out.complete = true;
+    let curved = CURVED_REACH * des.first_centre.w * des.link;
     for (var i = 0u; i < 3u; i++) {
         let bits = (near >> (5u * i)) & 31u;
         if (bits == 0u) {
@@ -309,6 +319,12 @@ fn flagged_surfaces(des: Design, p: vec3<f32>, near: u32) -> NearSurfaces {
         let leg = p - limb.rail_offset.xyz;
         let along = dot(e, leg);
         let disc = along * along - dot(leg, leg) + des.link * des.link;
+        // Where the surfaces bend too much for their planes, every sub-point is tested.
+        if (disc < curved) {
+            out.count = 0u;
+            out.complete = false;
+            return out;
+        }
         if ((bits & 1u) != 0u) {
             let perp = leg - along * e;
             let norm = length(perp);

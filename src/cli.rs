@@ -230,6 +230,14 @@ pub struct SweepArgs {
     /// Pareto front, the best per α and --refine; by default they are left out.
     #[arg(long)]
     pub keep_under_resolved: bool,
+    /// Confirm each optimum at the resolution it needs: the designs whose interval of η overlaps
+    /// the leader's are evaluated again at twice the resolution, and again, until the leader is
+    /// clear of the rest or its relative error is below TOL (e.g. 0.005), up to --max-res.
+    #[arg(long, value_parser = parse_tol, allow_hyphen_values = true)]
+    pub tol: Option<f64>,
+    /// The finest resolution --tol goes to.
+    #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
+    pub max_res: u32,
     #[command(flatten)]
     pub trust: TrustArgs,
     #[command(flatten)]
@@ -434,6 +442,15 @@ impl TrustArgs {
     }
 }
 
+fn parse_tol(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() && v > 0.0 && v <= 1.0 {
+        Ok(v)
+    } else {
+        Err(format!("{s} is out of range: tol must be 0 < tol <= 1"))
+    }
+}
+
 fn parse_rel_error(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
     if v.is_finite() && v > 0.0 && v <= 1.0 {
@@ -491,6 +508,13 @@ pub struct EvalArgs {
     pub regions: RegionArgs,
     #[command(flatten)]
     pub trust: TrustArgs,
+    /// Pick the resolution: double --res until the relative errors of V and GDI are below TOL
+    /// (e.g. 0.005), up to --max-res.
+    #[arg(long, value_parser = parse_tol, allow_hyphen_values = true, conflicts_with = "designs")]
+    pub tol: Option<f64>,
+    /// The finest resolution --tol goes to.
+    #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
+    pub max_res: u32,
     /// Print one JSON object instead of a table (with --designs: one JSON line per design).
     #[arg(long)]
     pub json: bool,
@@ -753,6 +777,8 @@ fn sweep(args: SweepArgs) -> Result<()> {
         batch: args.batch as usize,
         share_classes: !args.no_class_sharing,
         refine: args.refine,
+        tol: args.tol,
+        max_res: args.max_res,
         mixed_backends: args.mixed_backends,
         adaptive_batches: true,
         keep_sur_above_one: args.keep_sur_above_one,
@@ -1042,17 +1068,26 @@ fn eval(args: EvalArgs) -> Result<()> {
     let spec = args.regions.spec(&file_regions)?;
     let backend = Backend::select(args.backend)?;
     let weights = crate::metrics::unique_weights(&args.wd);
-    let metrics = evaluate(
-        &backend,
-        std::slice::from_ref(&design),
-        args.res,
-        &weights,
-        &spec,
-    )?
-    .pop()
-    .expect("one design in, one metrics out");
-    let mut metrics = metrics;
-    metrics.judge(&args.trust.trust());
+    let trust = args.trust.trust();
+    let mut res = args.res;
+    let metrics = loop {
+        let mut m = evaluate(
+            &backend,
+            std::slice::from_ref(&design),
+            res,
+            &weights,
+            &spec,
+        )?
+        .pop()
+        .expect("one design in, one metrics out");
+        m.judge(&trust);
+        let Some(tol) = args.tol else { break m };
+        let resolved = m.errors.volume_rel <= tol && m.errors.gdi_rel <= tol;
+        if resolved || res >= args.max_res || m.feasible_voxels == 0 {
+            break m;
+        }
+        res = (res * 2).min(args.max_res);
+    };
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&metrics)?);
     } else {

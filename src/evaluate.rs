@@ -151,8 +151,9 @@ fn fitted_grid(
     let whole = grid.bounds();
     let home = m.home.expect("only assembled designs are fitted");
     let mut probe_box = whole;
-    // Over the whole box at 32 and then 64 points per edge (so that a workspace of several thin
-    // parts is seen whole), then zooming in on the home pose.
+    // Over the whole box at 32 and then (where that finds nothing) 64 points per edge, then
+    // zooming in on the home pose. Where the grid's own pass saw feasible voxels, their box is
+    // already in and the first probe only adds what it finds besides.
     let probes = [(0, PROBE_POINTS), (0, 2 * PROBE_POINTS)]
         .into_iter()
         .chain((1..=PROBE_ZOOMS).map(|zoom| (zoom, PROBE_POINTS)));

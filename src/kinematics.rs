@@ -456,6 +456,9 @@ pub struct NearTest {
     pub reach_inside: f64,
     /// ... and above −r when −disc < this (r·(2l + r)).
     pub reach_outside: f64,
+    /// Below this disc ([`crate::subvoxel::CURVED_REACH`]·h·l) a limb's stroke and cone surfaces
+    /// bend too much for first-order distances: they are always flagged.
+    pub curved: f64,
 }
 
 impl NearTest {
@@ -465,6 +468,7 @@ impl NearTest {
         reach: 0.0,
         reach_inside: f64::NEG_INFINITY,
         reach_outside: f64::NEG_INFINITY,
+        curved: f64::NEG_INFINITY,
     };
 
     pub fn new(m: &Mechanism, h: f64) -> NearTest {
@@ -478,6 +482,7 @@ impl NearTest {
                 f64::INFINITY
             },
             reach_outside: r * (2.0 * m.link + r),
+            curved: crate::subvoxel::CURVED_REACH * h * m.link,
         }
     }
 
@@ -550,15 +555,25 @@ pub fn limb_check_near<const NEAR: bool>(
     let d = along - limb.branch * root;
     let c = root * m.inv_link;
     let dir_at = || (leg - d * limb.rail_dir) * m.inv_link;
+    // Close to the reach cylinder the other surfaces bend too much to judge: flag them all.
+    let curved = NEAR && disc < t.curved;
     if d < -m.half_stroke {
         if NEAR {
-            fail(near, 1, t.stroke_near(d + m.half_stroke, c, dir_at));
+            fail(
+                near,
+                1,
+                curved || t.stroke_near(d + m.half_stroke, c, dir_at),
+            );
         }
         return Err(FailReason::StrokeLow);
     }
     if d > m.half_stroke {
         if NEAR {
-            fail(near, 2, t.stroke_near(m.half_stroke - d, c, dir_at));
+            fail(
+                near,
+                2,
+                curved || t.stroke_near(m.half_stroke - d, c, dir_at),
+            );
         }
         return Err(FailReason::StrokeHigh);
     }
@@ -570,7 +585,7 @@ pub fn limb_check_near<const NEAR: bool>(
             fail(
                 near,
                 3,
-                t.cone_near(m, m.sin_cone - n1, c, limb.cone_rail[0]),
+                curved || t.cone_near(m, m.sin_cone - n1, c, limb.cone_rail[0]),
             );
         }
         return Err(FailReason::ConeAxis1);
@@ -581,12 +596,14 @@ pub fn limb_check_near<const NEAR: bool>(
             fail(
                 near,
                 4,
-                t.cone_near(m, m.sin_cone - n2, c, limb.cone_rail[1]),
+                curved || t.cone_near(m, m.sin_cone - n2, c, limb.cone_rail[1]),
             );
         }
         return Err(FailReason::ConeAxis2);
     }
-    if NEAR {
+    if NEAR && curved {
+        *near |= 0b11111 << bit;
+    } else if NEAR {
         flag(near, 0, t.reach_near(disc));
         flag(near, 1, t.stroke_near(d + m.half_stroke, c, || dir));
         flag(near, 2, t.stroke_near(m.half_stroke - d, c, || dir));
@@ -616,6 +633,9 @@ pub fn limb_near_all(m: &Mechanism, limb: &Limb, p: &Vec3, t: &NearTest) -> Opti
     let reach = t.reach_near(disc);
     if disc < 0.0 {
         return reach.then_some(1);
+    }
+    if disc < t.curved {
+        return Some(0b11111);
     }
     let mut bits = u32::from(reach);
     let root = disc.sqrt();

@@ -153,7 +153,8 @@ impl Errors {
             GDI_CHANGE_FACTOR * gdi_change.abs() + GDI_FLOOR_FACTOR * refined.sqrt() * gdi / n;
         let rel = |e: f64, v: f64| if v > 0.0 { e / v } else { 0.0 };
         let volume_rel = rel(volume_err, volume);
-        let sur_rel = volume_rel + rel(TOP_FACTOR * h, max_abs_z);
+        // A top at z ≈ 0 (SUR's V* vanishing) must not make the ratio infinite.
+        let sur_rel = volume_rel + rel(TOP_FACTOR * h, max_abs_z.max(0.5 * h));
         Errors {
             volume: volume_err,
             volume_rel,

@@ -29,7 +29,13 @@ pub const SUB_POINT_MARGIN: f64 = 0.05;
 
 /// The farthest any sub-point lies from its voxel's centre, |(1/4, 1/4, 1/4) + shift| = 0.567
 /// voxel edges, with the margin: the reach of the near test where it has no normal.
-pub const SUB_POINT_REACH: f64 = 0.6;
+pub const SUB_POINT_REACH: f64 = 0.62;
+
+/// Near the reach cylinder (l_i0·d_i0 = √disc/l → 0) the stroke and cone surfaces bend like
+/// 1/(l·c³), so that their tangent planes and first-order distances no longer hold over a voxel:
+/// where disc < this many h·l, a limb's stroke and cone constraints are always flagged, never
+/// judged beyond reach, and its sub-points are tested exactly.
+pub const CURVED_REACH: f64 = 5.0;
 
 /// The offset of sub-point `c` (0..8; bit 0: +x, bit 1: +y, bit 2: +z), in voxel edges.
 #[inline]
@@ -85,7 +91,7 @@ pub struct NearSurfaces {
     pub complete: bool,
 }
 
-pub fn flagged_surfaces(m: &Mechanism, p: &Vec3, near: u32) -> NearSurfaces {
+pub fn flagged_surfaces(m: &Mechanism, p: &Vec3, near: u32, h: f64) -> NearSurfaces {
     let mut out = NearSurfaces {
         surfaces: [Surface {
             distance: 0.0,
@@ -104,6 +110,12 @@ pub fn flagged_surfaces(m: &Mechanism, p: &Vec3, near: u32) -> NearSurfaces {
             out.count += 1;
         };
         let (leg, along, disc) = leg_terms(m, limb, p);
+        // Where the surfaces bend too much for their planes, every sub-point is tested.
+        if disc < CURVED_REACH * h * m.link {
+            out.complete = false;
+            out.count = 0;
+            return out;
+        }
         if bits & 1 != 0 {
             let perp = leg - along * limb.rail_dir;
             let norm = perp.norm();
@@ -176,8 +188,8 @@ pub fn sub_voxel_fraction(
         }
         all
     };
-    let planes = flagged_surfaces(m, p, near);
     let h = t.h;
+    let planes = flagged_surfaces(m, p, near, h);
     let margin = SUB_POINT_MARGIN * h;
     let feasible = (0..8)
         .filter(|&c| {

@@ -704,3 +704,27 @@ fn eval_reports_error_estimates_and_the_under_resolved_flag() {
         );
     }
 }
+
+/// `eval --tol` picks the resolution: it doubles --res until V and GDI are known to the
+/// tolerance, and stops at --max-res.
+#[test]
+fn eval_tol_picks_the_resolution() {
+    let v = json_of(&["eval", "--backend", "cpu", "--json", "--tol", "0.005"]);
+    assert_eq!(num(&v, "resolution"), 128.0);
+    assert!(num(&v["errors"], "volume_rel") <= 0.005 && num(&v["errors"], "gdi_rel") <= 0.005);
+    let capped = json_of(&[
+        "eval",
+        "--backend",
+        "cpu",
+        "--json",
+        "--tol",
+        "0.0001",
+        "--max-res",
+        "96",
+    ]);
+    assert_eq!(num(&capped, "resolution"), 96.0);
+    for bad in ["0", "2", "x"] {
+        let err = input_error(&["eval", "--tol", bad]);
+        assert!(err.contains("tol"), "{err}");
+    }
+}

@@ -701,6 +701,8 @@ fn an_interrupted_refine_says_the_grid_is_done() {
         batch: 64,
         share_classes: true,
         refine: false,
+        tol: None,
+        max_res: 256,
         mixed_backends: false,
         adaptive_batches: false,
         keep_sur_above_one: false,

@@ -34,6 +34,8 @@ fn options(out: &Path) -> SweepOptions {
         batch: 5,
         share_classes: true,
         refine: false,
+        tol: None,
+        max_res: 256,
         mixed_backends: false,
         adaptive_batches: false,
         keep_sur_above_one: false,
@@ -535,6 +537,9 @@ fn required_region_ranks_the_designs_that_hold_it() {
     let head = rdr.headers().unwrap().clone();
     let at = |name: &str| head.iter().position(|h| h == name).unwrap();
     let (holds, obj, a, l) = (at("req_holds"), at("objective"), at("a"), at("l"));
+    let coarse = at("under_resolved");
+    // Every holding design is counted; the under-resolved ones are not ranked.
+    let mut held = 0u64;
     let mut holding: Vec<(f64, u64)> = Vec::new();
     for rec in rdr.records() {
         let rec = rec.unwrap();
@@ -542,7 +547,10 @@ fn required_region_ranks_the_designs_that_hold_it() {
         let (a, l): (f64, f64) = (rec[a].parse().unwrap(), rec[l].parse().unwrap());
         assert!((objective - (a + 0.5 * l)).abs() < 1e-12);
         if &rec[holds] == "true" {
-            holding.push((objective, rec[0].parse().unwrap()));
+            held += 1;
+            if &rec[coarse] == "false" {
+                holding.push((objective, rec[0].parse().unwrap()));
+            }
         }
     }
     assert!(
@@ -550,7 +558,7 @@ fn required_region_ranks_the_designs_that_hold_it() {
         "{} hold",
         holding.len()
     );
-    assert_eq!(req.holding, holding.len() as u64);
+    assert_eq!(req.holding, held);
     holding.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1)));
     let ranked: Vec<u64> = req.ranking.iter().map(|c| c.index).collect();
     let expected: Vec<u64> = holding.iter().take(ranked.len()).map(|x| x.1).collect();
@@ -759,4 +767,48 @@ fn sigint_on_a_long_sweep_stops_promptly_with_a_partial_summary() {
     assert!(s.partial, "the summary is not marked partial");
     assert!(s.designs > 0 && s.designs < 1568, "{} designs", s.designs);
     assert!(out.join("gdi_vs_sur.png").exists());
+}
+
+/// `--tol 0.005` from res 32 on the default grid confirms, for every weight, the optimum that a
+/// full res-256 sweep names (run once to pin them: d53 for w_d ≤ 0.5, d364 for 0.6 and d596 from
+/// 0.7 on; that sweep took 191 s on the 2-core VM), at a resolution of at most 256, with far fewer
+/// evaluations than a quarter of the grid.
+#[test]
+fn tol_confirms_the_optima_of_a_res_256_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    Command::cargo_bin("dexmap")
+        .unwrap()
+        .args([
+            "sweep",
+            "--backend",
+            "cpu",
+            "--res",
+            "32",
+            "--tol",
+            "0.005",
+            "--out",
+        ])
+        .arg(&out)
+        .assert()
+        .success();
+    let summary: Summary =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary.tol, Some(0.005));
+    assert_eq!(summary.confirmed.len(), 11);
+    for c in &summary.confirmed {
+        let res_256 = if c.wd <= 0.5 {
+            53
+        } else if c.wd < 0.65 {
+            364
+        } else {
+            596
+        };
+        assert_eq!(c.design, res_256, "w_d {}", c.wd);
+        assert!((32..=256).contains(&c.resolution), "{c:?}");
+        assert!(c.separated || c.mixed_err <= 0.005 * c.mixed, "{c:?}");
+        assert!(c.evaluations < 1568 / 4, "{c:?}");
+    }
+    // Where the grid pass's leader was not clear, a finer resolution settled it.
+    assert!(summary.confirmed.iter().any(|c| c.resolution > 32));
 }

@@ -3,6 +3,7 @@
 //! takes every n-th design), and mergeable (`merge` joins shard folders into what one unsharded run
 //! writes).
 
+pub mod confirm;
 pub mod grid;
 pub mod refine;
 pub mod summary;
@@ -195,6 +196,9 @@ pub struct SweepOptions {
     /// Evaluate each θ = 0 class (same a - b, l, α, Δd, η) once.
     pub share_classes: bool,
     pub refine: bool,
+    /// `--tol`: confirm each optimum at the resolution it needs, up to `max_res`.
+    pub tol: Option<f64>,
+    pub max_res: u32,
     /// Let `--resume` add rows from another kind of backend than the rows already there.
     pub mixed_backends: bool,
     /// Size batches by time (about half a second each, at most `batch` designs) rather than
@@ -713,7 +717,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
                 backend,
                 &opts.out,
                 &partial,
-                false,
+                AfterPass::default(),
                 evaluated,
                 done.len() as u64,
                 start,
@@ -732,7 +736,11 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         backend,
         &opts.out,
         &meta,
-        opts.refine,
+        AfterPass {
+            refine: opts.refine,
+            tol: opts.tol,
+            max_res: opts.max_res,
+        },
         evaluated,
         done.len() as u64,
         start,
@@ -814,12 +822,20 @@ fn checked_rows(
     Ok(rows)
 }
 
+/// What a run does after the grid pass: `--refine`, and `--tol` up to `--max-res`.
+#[derive(Debug, Clone, Copy, Default)]
+struct AfterPass {
+    refine: bool,
+    tol: Option<f64>,
+    max_res: u32,
+}
+
 /// Writes summary.json and the plots of a results folder (after a run or a merge).
 fn finish_folder(
     backend: &Backend,
     out: &Path,
     meta: &SweepMeta,
-    refine: bool,
+    after: AfterPass,
     evaluated: u64,
     skipped: u64,
     start: std::time::Instant,
@@ -835,7 +851,24 @@ fn finish_folder(
         },
     )?;
     summary.partial = meta.partial;
-    if refine {
+    let keep = Keep {
+        sur_above_one: meta.keep_sur_above_one,
+        under_resolved: meta.keep_under_resolved,
+    };
+    if let Some(tol) = after.tol {
+        summary.confirmed = confirm::confirm_optima(
+            backend,
+            &meta.grid,
+            &results,
+            meta.resolution,
+            &meta.rows,
+            keep,
+            tol,
+            after.max_res,
+        )?;
+        summary.tol = Some(tol);
+    }
+    if after.refine {
         summary.refined =
             refine::refine_optima(backend, &meta.grid, &summary, meta.resolution, &meta.rows)?;
         summary.refined_required =
@@ -1052,7 +1085,7 @@ pub fn merge(
             problems.join("; ")
         );
     }
-    finish_folder(backend, out, &meta, false, 0, rows, start)
+    finish_folder(backend, out, &meta, AfterPass::default(), 0, rows, start)
 }
 
 /// Lines of a results file (for tests and tools): header first.

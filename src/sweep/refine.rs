@@ -194,10 +194,11 @@ pub fn refine_required(
         rows: rows.clone(),
         done: summary.designs,
     };
+    let coarse = summary.under_resolved_excluded;
     let found = search(&cx, start, -grid_objective, |m| {
         m.regions
             .required
-            .filter(|f| f.holds)
+            .filter(|f| f.holds && !(coarse && m.under_resolved))
             .map(|_| -objective.value(m))
     })?;
     Ok(Some(RefinedRequired {

@@ -147,6 +147,11 @@ pub struct Summary {
     pub refined: Vec<Refined>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refined_required: Option<RefinedRequired>,
+    /// With `--tol`: each weight's optimum at the resolution that confirmed it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tol: Option<f64>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub confirmed: Vec<super::confirm::Confirmed>,
 }
 
 /// The designs a summary counts but by default leaves out of its optima: those with SUR > 1
@@ -220,13 +225,13 @@ impl SummaryBuilder {
         self.under_resolved += u64::from(under_resolved);
         if under_resolved && !self.keep.under_resolved {
             self.sur_above_one += u64::from(c.sur() > 1.0);
-            self.add_outside_optima(c);
+            self.add_outside_optima(c, false);
             return;
         }
         if c.sur() > 1.0 {
             self.sur_above_one += 1;
             if !self.keep.sur_above_one {
-                self.add_outside_optima(c);
+                self.add_outside_optima(c, true);
                 return;
             }
         }
@@ -244,7 +249,7 @@ impl SummaryBuilder {
                 });
             }
         }
-        self.add_outside_optima(c.clone());
+        self.add_outside_optima(c.clone(), true);
         let entry = self
             .by_alpha
             .entry(Ordered(c.alpha_deg()))
@@ -277,7 +282,8 @@ impl SummaryBuilder {
 
     /// The parts of [`Self::add`] that are not rankings by the indices: the largest regions, the
     /// requirement's ranking and the per-α bests (a SUR > 1 design still has its V and regions).
-    fn add_outside_optima(&mut self, c: Candidate) {
+    /// The largest workspace and regions, and the requirement's count and (when `rank`) ranking.
+    fn add_outside_optima(&mut self, c: Candidate, rank: bool) {
         for (slot, key) in [
             (&mut self.largest, "volume"),
             (&mut self.largest_cylinder, "cyl_volume"),
@@ -294,7 +300,9 @@ impl SummaryBuilder {
         }
         if self.spec.regions.require.is_some() && c.get("req_holds") == 1.0 {
             self.holding += 1;
-            self.rank(c);
+            if rank {
+                self.rank(c);
+            }
         }
     }
 
@@ -365,6 +373,8 @@ impl SummaryBuilder {
             by_alpha: self.by_alpha.into_values().collect(),
             refined: Vec::new(),
             refined_required: None,
+            tol: None,
+            confirmed: Vec::new(),
         }
     }
 }
@@ -443,6 +453,27 @@ impl Summary {
         }
         if let Some(r) = &self.refined_required {
             row("rReq".into(), None, &r.design);
+        }
+        if let (Some(tol), false) = (self.tol, self.confirmed.is_empty()) {
+            s.push_str(&format!(
+                "optima confirmed with --tol {tol} ({} evaluations):\n",
+                self.confirmed[0].evaluations
+            ));
+            for c in &self.confirmed {
+                s.push_str(&format!(
+                    "  w_d {:<4} d{:<6} at res {:<4} η = {:.6} ± {:.2e}  {}\n",
+                    weight_key(c.wd),
+                    c.design,
+                    c.resolution,
+                    c.mixed,
+                    c.mixed_err,
+                    if c.separated {
+                        "separated from every other design".to_string()
+                    } else {
+                        format!("{} designs still within its error", c.contenders - 1)
+                    }
+                ));
+            }
         }
         if self.under_resolved_excluded && self.under_resolved > 0 {
             s.push_str(&format!(

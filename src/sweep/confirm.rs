@@ -1,0 +1,192 @@
+//! `--tol`: the optima at the resolution they need. After the grid pass, for each weight w_d the
+//! designs whose interval of the mixed index η = w_d·GDI + (1 − w_d)·SUR overlaps the leader's
+//! are evaluated again at twice the resolution, and again, until the leader's interval is clear of
+//! every other's or its relative error is below the tolerance, or the resolution reaches
+//! `--max-res`.
+
+use super::grid::SweepGrid;
+use super::summary::Keep;
+use super::{candidate, evaluate_batch, for_each_row, RowSpec, SweepError, INTERRUPTED};
+use crate::backend::Backend;
+use crate::metrics::{mixed_index, Metrics};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+use std::sync::atomic::Ordering;
+
+/// One weight's optimum as `--tol` confirmed it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Confirmed {
+    pub wd: f64,
+    /// The index of the grid design that leads.
+    pub design: u64,
+    /// The resolution its figures come from, and η ± its error there.
+    pub resolution: u32,
+    pub mixed: f64,
+    pub mixed_err: f64,
+    /// Whether the leader's interval is clear of every other's (else it stopped on the tolerance
+    /// or on `--max-res`), and how many designs were still in contention.
+    pub separated: bool,
+    pub contenders: usize,
+    /// Evaluations made for this confirmation (all weights share them).
+    pub evaluations: u64,
+}
+
+/// η and its error of one design at one resolution, or None when it may not lead (SUR > 1 or
+/// under-resolved, unless kept).
+#[derive(Debug, Clone, Copy)]
+struct Score {
+    mixed: f64,
+    err: f64,
+}
+
+fn score(wd: f64, gdi: f64, sur: f64, gdi_err: f64, sur_err: f64) -> Score {
+    Score {
+        mixed: mixed_index(gdi, sur, wd),
+        err: wd * gdi_err + (1.0 - wd) * sur_err,
+    }
+}
+
+fn eligible(keep: Keep, sur: f64, under_resolved: bool) -> bool {
+    (keep.sur_above_one || sur <= 1.0) && (keep.under_resolved || !under_resolved)
+}
+
+/// The leader of a set of scores and the indices whose intervals reach its.
+fn contest(scores: &BTreeMap<u64, Score>) -> Option<(u64, Score, BTreeSet<u64>)> {
+    let (&leader, &best) = scores
+        .iter()
+        .max_by(|a, b| a.1.mixed.total_cmp(&b.1.mixed).then_with(|| b.0.cmp(a.0)))?;
+    let floor = best.mixed - best.err;
+    let rivals = scores
+        .iter()
+        .filter(|(&i, s)| i != leader && s.mixed + s.err >= floor)
+        .map(|(&i, _)| i)
+        .collect();
+    Some((leader, best, rivals))
+}
+
+/// Confirms the optimum of every weight of `rows` from the grid pass's results at `resolution`.
+#[allow(clippy::too_many_arguments)]
+pub fn confirm_optima(
+    backend: &Backend,
+    grid: &SweepGrid,
+    results: &Path,
+    resolution: u32,
+    rows: &RowSpec,
+    keep: Keep,
+    tol: f64,
+    max_res: u32,
+) -> Result<Vec<Confirmed>, SweepError> {
+    // Two passes over the grid pass's results, so that memory holds only the contenders: the
+    // leader's floor η − U per weight, then every design whose η + U reaches it.
+    let each = |f: &mut dyn FnMut(u64, usize, Score)| {
+        for_each_row(results, |h, r| {
+            let Some(c) = candidate(h, r) else { return };
+            if c.volume() <= 0.0 || !eligible(keep, c.sur(), c.get("under_resolved") == 1.0) {
+                return;
+            }
+            for (w, &wd) in rows.weights.iter().enumerate() {
+                f(
+                    c.index,
+                    w,
+                    score(wd, c.gdi(), c.sur(), c.get("gdi_err"), c.get("sur_err")),
+                );
+            }
+        })
+    };
+    let mut leaders: Vec<Option<(u64, Score)>> = vec![None; rows.weights.len()];
+    each(&mut |i, w, v| {
+        let better =
+            leaders[w].is_none_or(|(j, b)| v.mixed > b.mixed || (v.mixed == b.mixed && i < j));
+        if better {
+            leaders[w] = Some((i, v));
+        }
+    })?;
+    let mut scores: Vec<BTreeMap<u64, Score>> = vec![BTreeMap::new(); rows.weights.len()];
+    each(&mut |i, w, v| {
+        if let Some((_, b)) = leaders[w] {
+            if v.mixed + v.err >= b.mixed - b.err {
+                scores[w].insert(i, v);
+            }
+        }
+    })?;
+    let mut out: Vec<Option<Confirmed>> = vec![None; rows.weights.len()];
+    let mut active: Vec<usize> = Vec::new();
+    for (w, s) in scores.iter_mut().enumerate() {
+        let Some((leader, best, rivals)) = contest(s) else {
+            continue;
+        };
+        // Drop the designs out of contention: they stay out as the intervals shrink.
+        s.retain(|i, _| *i == leader || rivals.contains(i));
+        let done = rivals.is_empty() || best.err <= tol * best.mixed.abs();
+        out[w] = Some(Confirmed {
+            wd: rows.weights[w],
+            design: leader,
+            resolution,
+            mixed: best.mixed,
+            mixed_err: best.err,
+            separated: rivals.is_empty(),
+            contenders: rivals.len() + 1,
+            evaluations: 0,
+        });
+        if !done {
+            active.push(w);
+        }
+    }
+    let mut res = resolution;
+    let mut evaluations = 0u64;
+    while !active.is_empty() && res < max_res {
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            break;
+        }
+        res = (res * 2).min(max_res);
+        let wanted: BTreeSet<u64> = active
+            .iter()
+            .flat_map(|&w| scores[w].keys().copied())
+            .collect();
+        let designs: Vec<(u64, crate::design::Design)> =
+            grid.designs().filter(|(i, _)| wanted.contains(i)).collect();
+        let batch: Vec<crate::design::Design> = designs.iter().map(|(_, d)| d.clone()).collect();
+        let metrics: Vec<Metrics> = evaluate_batch(backend, &batch, res, rows, true)?;
+        evaluations += metrics.len() as u64;
+        let by_index: BTreeMap<u64, &Metrics> =
+            designs.iter().map(|(i, _)| *i).zip(&metrics).collect();
+        active.retain(|&w| {
+            let wd = rows.weights[w];
+            let s = &mut scores[w];
+            for (i, v) in s.iter_mut() {
+                let m = by_index[i];
+                *v = if m.volume > 0.0 && eligible(keep, m.sur, m.under_resolved) {
+                    score(wd, m.gdi, m.sur, m.errors.gdi, m.errors.sur)
+                } else {
+                    Score {
+                        mixed: f64::NEG_INFINITY,
+                        err: 0.0,
+                    }
+                };
+            }
+            s.retain(|_, v| v.mixed.is_finite());
+            let Some((leader, best, rivals)) = contest(s) else {
+                out[w] = None;
+                return false;
+            };
+            s.retain(|i, _| *i == leader || rivals.contains(i));
+            out[w] = Some(Confirmed {
+                wd,
+                design: leader,
+                resolution: res,
+                mixed: best.mixed,
+                mixed_err: best.err,
+                separated: rivals.is_empty(),
+                contenders: rivals.len() + 1,
+                evaluations: 0,
+            });
+            !(rivals.is_empty() || best.err <= tol * best.mixed.abs())
+        });
+    }
+    Ok(out
+        .into_iter()
+        .flatten()
+        .map(|c| Confirmed { evaluations, ..c })
+        .collect())
+}
