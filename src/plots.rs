@@ -111,6 +111,37 @@ fn gdi_vs_sur(results: &Path, summary: &Summary, path: &Path) -> PlotResult<()> 
             .label("Pareto front")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
         chart.draw_series(front.iter().map(|p| Circle::new(*p, 4, RED.filled())))?;
+        // Error bars (± the estimates of `sur_err` and `gdi_err`) on the front and the optima,
+        // where they are long enough to see (over 2 pixels).
+        let (px_x, px_y) = (max_sur / f64::from(w), max_gdi / f64::from(h));
+        let bars = summary
+            .pareto_front
+            .iter()
+            .chain(summary.optima.iter().map(|o| &o.design));
+        let dark = RGBColor(90, 20, 20);
+        for c in bars {
+            let (x, y, ex, ey) = (c.sur(), c.gdi(), c.get("sur_err"), c.get("gdi_err"));
+            if ex > 2.0 * px_x {
+                chart.draw_series(std::iter::once(ErrorBar::new_horizontal(
+                    y,
+                    x - ex,
+                    x,
+                    x + ex,
+                    dark.stroke_width(1),
+                    6,
+                )))?;
+            }
+            if ey > 2.0 * px_y {
+                chart.draw_series(std::iter::once(ErrorBar::new_vertical(
+                    x,
+                    y - ey,
+                    y,
+                    y + ey,
+                    dark.stroke_width(1),
+                    6,
+                )))?;
+            }
+        }
         chart
             .draw_series(
                 summary.optima.iter().map(|o| {
