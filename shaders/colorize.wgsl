@@ -6,6 +6,8 @@
 struct ColorizeParams {
     // x, y: field size; z: 1 to colour unreachable points by reason, 0 for one neutral colour.
     dims: vec4<u32>,
+    // x: the 1/κ of the first palette entry (ColorRange::lo); y: 255 / (hi − lo); zw: padding.
+    range: vec4<f32>,
 }
 
 @group(0) @binding(0) var<storage, read> samples: array<Sample>;
@@ -27,7 +29,7 @@ fn colorize(@builtin(global_invocation_id) id: vec3<u32>) {
     let s = samples[id.y * nx + id.x];
     var entry = NEUTRAL;
     if (s.reason == FEASIBLE) {
-        entry = u32(clamp(s.inv_cond * 255.0 + 0.5, 0.0, 255.0));
+        entry = u32(clamp((s.inv_cond - params.range.x) * params.range.y + 0.5, 0.0, 255.0));
     } else if (params.dims.z == 1u) {
         entry = NEUTRAL + s.reason;
     }

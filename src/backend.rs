@@ -1,7 +1,7 @@
 //! The seam between callers and evaluators: every caller (eval, bench, sweep, render) asks a
 //! [`Backend`] for sums or fields and does not know whether the CPU or the GPU answers.
 
-use crate::colormap::{colorize, ColorMode};
+use crate::colormap::{colorize, ColorMode, ColorRange};
 use crate::cpu::{self, Field};
 use crate::gpu::{adapter, GpuError, GpuEvaluator};
 use crate::kinematics::Mechanism;
@@ -125,17 +125,18 @@ impl Backend {
         grid: &SampleGrid,
         through: Through,
         mode: ColorMode,
+        range: ColorRange,
     ) -> Result<Vec<u8>, GpuError> {
         let field = match self {
             _ if m.home.is_none() => Field::unreachable([grid.dims[0], grid.dims[1], 1]),
-            Backend::Gpu(g) => return g.render(m, grid, through, mode == ColorMode::Reason),
+            Backend::Gpu(g) => return g.render(m, grid, through, mode == ColorMode::Reason, range),
             Backend::Cpu => match through {
                 Through::Slice => cpu::field(m, grid),
                 Through::Best => cpu::field_max_z(m, grid),
                 Through::AllFeasible => cpu::field_min_z(m, grid),
             },
         };
-        Ok(colorize(&field, mode))
+        Ok(colorize(&field, mode, range))
     }
 
     /// 1/κ and the fail code at every point. A design whose home pose cannot be assembled has no

@@ -155,8 +155,32 @@ pub struct RenderArgs {
     /// Replace the pictures if they exist in --out.
     #[arg(long)]
     pub force: bool,
+    /// The 1/κ range of the colour bar, LO,HI with 0 <= LO < HI <= 1 (the same for every
+    /// picture, to compare designs); by default the range of the workspace's 1/κ.
+    #[arg(long, value_parser = parse_range)]
+    pub range: Option<crate::colormap::ColorRange>,
     #[command(flatten)]
     pub regions: RegionArgs,
+}
+
+fn parse_range(s: &str) -> Result<crate::colormap::ColorRange, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let bad = || format!("'{s}' is not a range: give LO,HI with 0 <= LO < HI <= 1 (e.g. 0.2,0.6)");
+    let [lo, hi] = parts[..] else {
+        return Err(bad());
+    };
+    let (lo, hi): (f64, f64) = (
+        lo.parse().map_err(|_| bad())?,
+        hi.parse().map_err(|_| bad())?,
+    );
+    if lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo < hi && hi <= 1.0 {
+        Ok(crate::colormap::ColorRange {
+            lo: lo as f32,
+            hi: hi as f32,
+        })
+    } else {
+        Err(bad())
+    }
 }
 
 #[derive(Debug, Args)]
@@ -652,6 +676,7 @@ fn render(args: RenderArgs) -> Result<()> {
         top: args.top,
         res: args.res,
         regions: spec,
+        range: args.range,
     };
     let t = Instant::now();
     let paths = crate::render::render(&backend, &design, &opts)?;

@@ -48,8 +48,42 @@ pub fn palette() -> Vec<u32> {
     p
 }
 
+/// The 1/κ values the colour bar spans: lo maps to the first palette entry, hi to the last (and
+/// values beyond to them). Kept in f32, as the shader has them, so that both backends quantise
+/// alike.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ColorRange {
+    pub lo: f32,
+    pub hi: f32,
+}
+
+impl ColorRange {
+    /// The fixed 0..1 scale.
+    pub const FULL: ColorRange = ColorRange { lo: 0.0, hi: 1.0 };
+
+    /// A range around the values seen (min, max), padded by 2 % of its span (at least 0.005
+    /// either way, so that a nearly uniform 1/κ still shows as a range), within 0..1.
+    pub fn around(min: f64, max: f64) -> ColorRange {
+        let pad = (0.02 * (max - min)).max(0.005);
+        ColorRange {
+            lo: (min - pad).max(0.0) as f32,
+            hi: (max + pad).min(1.0) as f32,
+        }
+    }
+
+    /// 255 / (hi − lo): what the shader multiplies by.
+    pub fn scale(&self) -> f32 {
+        255.0 / (self.hi - self.lo)
+    }
+
+    /// The palette entry of a 1/κ: u32(clamp((v − lo)·scale + 0.5, 0, 255)), as in the shader.
+    pub fn entry(&self, v: f32) -> usize {
+        ((v - self.lo) * self.scale() + 0.5).clamp(0.0, 255.0) as usize
+    }
+}
+
 /// RGB pixels of a 2-D field (dims[2] == 1), rows from +y (top) to -y, as `colorize.wgsl` writes.
-pub fn colorize(field: &Field, mode: ColorMode) -> Vec<u8> {
+pub fn colorize(field: &Field, mode: ColorMode, range: ColorRange) -> Vec<u8> {
     let pal = palette();
     let [nx, ny, _] = field.dims;
     let mut out = vec![0u8; (nx * ny * 3) as usize];
@@ -57,8 +91,7 @@ pub fn colorize(field: &Field, mode: ColorMode) -> Vec<u8> {
         for i in 0..nx {
             let s = field.index(i, j, 0);
             let entry = if field.reason[s] == 0 {
-                // The same quantisation as the shader: u32(clamp(v·255 + 0.5, 0, 255)).
-                (field.inv_cond[s] * 255.0 + 0.5).clamp(0.0, 255.0) as usize
+                range.entry(field.inv_cond[s])
             } else if mode == ColorMode::Reason {
                 256 + usize::from(field.reason[s])
             } else {

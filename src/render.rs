@@ -5,7 +5,7 @@
 //! PNGs through a temporary name.
 
 use crate::backend::{Backend, Through};
-use crate::colormap::{reason_color, viridis, ColorMode, NEUTRAL};
+use crate::colormap::{reason_color, viridis, ColorMode, ColorRange, NEUTRAL};
 use crate::design::Design;
 use crate::evaluate::design_grid;
 use crate::gpu::GpuError;
@@ -95,6 +95,8 @@ pub struct RenderOptions {
     pub res: u32,
     /// Region settings (a requirement there is outlined instead of the usable region).
     pub regions: RegionSpec,
+    /// The 1/κ the colour bar spans (`--range`), or None for the range the workspace has.
+    pub range: Option<ColorRange>,
 }
 
 /// A region to draw: its shape, width (diameter or side) and z range, and what it is.
@@ -183,7 +185,11 @@ pub fn region_to_draw(regions: &Regions, outline: Outline) -> Option<Drawn> {
 
 /// The box of the feasible voxel centres at a coarse resolution, padded by two coarse voxels,
 /// or None when the workspace is empty.
-pub fn feasible_extent(backend: &Backend, m: &Mechanism) -> Result<Option<Aabb>, GpuError> {
+/// The box of the feasible points of a coarse field (res 64) and the range of their 1/κ.
+pub fn feasible_extent(
+    backend: &Backend,
+    m: &Mechanism,
+) -> Result<Option<(Aabb, [f64; 2])>, GpuError> {
     let Some(grid) = design_grid(m, 64) else {
         return Ok(None);
     };
@@ -193,11 +199,15 @@ pub fn feasible_extent(backend: &Backend, m: &Mechanism) -> Result<Option<Aabb>,
         min: [f64::INFINITY; 3],
         max: [f64::NEG_INFINITY; 3],
     };
+    let mut inv_cond = [f64::INFINITY, f64::NEG_INFINITY];
     let [nx, ny, nz] = grid.dims;
     for k in 0..nz {
         for j in 0..ny {
             for i in 0..nx {
-                if field.reason[field.index(i, j, k)] == 0 {
+                let s = field.index(i, j, k);
+                if field.reason[s] == 0 {
+                    let v = f64::from(field.inv_cond[s]);
+                    inv_cond = [inv_cond[0].min(v), inv_cond[1].max(v)];
                     let p = grid.centre(i, j, k);
                     for a in 0..3 {
                         b.min[a] = b.min[a].min(p[a]);
@@ -211,10 +221,13 @@ pub fn feasible_extent(backend: &Backend, m: &Mechanism) -> Result<Option<Aabb>,
         return Ok(None);
     }
     let pad = 2.0 * grid.voxel_size;
-    Ok(Some(Aabb {
-        min: b.min.map(|v| v - pad),
-        max: b.max.map(|v| v + pad),
-    }))
+    Ok(Some((
+        Aabb {
+            min: b.min.map(|v| v - pad),
+            max: b.max.map(|v| v + pad),
+        },
+        inv_cond,
+    )))
 }
 
 /// A square panel lattice: `px × px` points over the square around the extent's (u, v) centre,
@@ -255,9 +268,15 @@ fn panel_grid(extent: &Aabb, axis: Axis, at: f64, px: u32, layers: u32) -> (Samp
 }
 
 fn title(d: &Design, what: &str) -> String {
+    // A design without a unit gives its lengths as they are ("units" says nothing).
+    let unit = if d.unit == "units" {
+        String::new()
+    } else {
+        format!(" ({})", d.unit)
+    };
     format!(
-        "{}: a={} b={} l={} α={}° θ={}° Δd={} η={}° ({}) — {}",
-        d.name, d.a, d.b, d.l, d.alpha_deg, d.theta_deg, d.stroke, d.cone_deg, d.unit, what
+        "{}: a={} b={} l={} α={}° θ={}° Δd={} η={}°{unit} — {}",
+        d.name, d.a, d.b, d.l, d.alpha_deg, d.theta_deg, d.stroke, d.cone_deg, what
     )
 }
 
@@ -292,7 +311,7 @@ fn compose(
     axes: (usize, usize),
     design: &Design,
     what: &str,
-    color: ColorMode,
+    (color, range): (ColorMode, ColorRange),
     path: &Path,
 ) -> DrawResult<()> {
     ensure_font()?;
@@ -303,7 +322,8 @@ fn compose(
     let side_w = 200;
     let title_h = 50;
     let width = cols * panel_w + side_w;
-    let height = (rows * panel_h + title_h).max(560);
+    // Room for the colour bar (460 px) and a legend of up to five reasons under it.
+    let height = (rows * panel_h + title_h).max(680);
     let mut buf = vec![255u8; (width * height * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
@@ -321,14 +341,21 @@ fn compose(
             grid_area
         };
         let cells = grid_area.split_evenly((rows as usize, cols as usize));
-        let unit = &design.unit;
+        // A design without a unit has lengths, not "units".
+        let unit = if design.unit == "units" {
+            "length"
+        } else {
+            design.unit.as_str()
+        };
+        // Labels grow with the panels, so that they stay legible on large images.
+        let label = (f64::from(px) / 40.0).clamp(12.0, 28.0) as u32;
         for (cell, p) in cells.iter().zip(panels) {
             let [u0, u1, v0, v1] = p.range;
             let mut chart = ChartBuilder::on(cell)
-                .caption(&p.caption, ("sans-serif", 16))
+                .caption(&p.caption, ("sans-serif", label + 4))
                 .margin(8)
-                .x_label_area_size(40)
-                .y_label_area_size(64)
+                .x_label_area_size(label * 3 + 4)
+                .y_label_area_size(label * 5 + 4)
                 .build_cartesian_2d(u0..u1, v0..v1)?;
             chart
                 .configure_mesh()
@@ -337,7 +364,7 @@ fn compose(
                 .y_desc(format!("{} ({unit})", AXIS_NAMES[axes.1]))
                 .x_labels(5)
                 .y_labels(5)
-                .label_style(("sans-serif", 12))
+                .label_style(("sans-serif", label))
                 .draw()?;
             let (w, h) = chart.plotting_area().dim_in_pixel();
             let img = BitMapElement::with_owned_buffer((u0, v1), (w, h), resize(&p.rgb, px, w, h))
@@ -355,29 +382,37 @@ fn compose(
                 )))?;
             }
         }
-        // Colour bar: 1/κ from 0 (bottom) to 1 (top).
-        let (bar_area, legend_area) = side.split_vertically(420);
+        // Colour bar: 1/κ from the range's low end (bottom) to its high end (top), stated in
+        // its caption; the margins leave room for the end ticks' labels.
+        let (bar_lo, bar_hi) = (f64::from(range.lo), f64::from(range.hi));
+        let (bar_area, legend_area) = side.split_vertically(460);
         let mut bar = ChartBuilder::on(&bar_area)
-            .margin_top(40)
-            .margin_right(110)
-            .margin_left(10)
-            .margin_bottom(10)
-            .y_label_area_size(50)
-            .caption("1/κ", ("sans-serif", 16))
-            .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+            .margin_top(24)
+            .margin_right(70)
+            .margin_left(16)
+            .margin_bottom(16)
+            .right_y_label_area_size(60)
+            .caption(
+                format!("1/κ, {} .. {}", short(bar_lo), short(bar_hi)),
+                ("sans-serif", 15),
+            )
+            .build_cartesian_2d(0.0..1.0, bar_lo..bar_hi)?;
+        let decimals = (-(bar_hi - bar_lo).log10()).ceil().clamp(1.0, 4.0) as usize;
         bar.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
             .y_labels(6)
-            .y_label_formatter(&|v| format!("{v:.1}"))
+            .y_label_formatter(&|v| format!("{v:.decimals$}"))
             .label_style(("sans-serif", 12))
             .draw()?;
         let steps = 200;
         bar.draw_series((0..steps).map(|i| {
-            let lo = f64::from(i) / f64::from(steps);
-            let hi = f64::from(i + 1) / f64::from(steps);
-            let c = viridis(lo);
-            Rectangle::new([(0.0, lo), (1.0, hi)], RGBColor(c[0], c[1], c[2]).filled())
+            let f = |k: i32| bar_lo + (bar_hi - bar_lo) * f64::from(k) / f64::from(steps);
+            let c = viridis((f64::from(i) + 0.5) / f64::from(steps));
+            Rectangle::new(
+                [(0.0, f(i)), (1.0, f(i + 1))],
+                RGBColor(c[0], c[1], c[2]).filled(),
+            )
         }))?;
         // Legend of what unreachable points look like.
         let entries: Vec<(String, [u8; 3])> = match color {
@@ -399,6 +434,11 @@ fn compose(
         root.present()?;
     }
     save_png(path, width, height, buf)
+}
+
+/// A colour-bar end: three significant digits.
+fn short(v: f64) -> String {
+    format!("{v:.3}")
 }
 
 fn reason_label(r: FailReason) -> &'static str {
@@ -424,7 +464,7 @@ pub fn render(
             design.name
         )));
     }
-    let extent = feasible_extent(backend, &m)?.ok_or_else(|| {
+    let (extent, inv_cond) = feasible_extent(backend, &m)?.ok_or_else(|| {
         RenderError::Empty(format!(
             "{}: the workspace is empty at res 64; nothing to render",
             design.name
@@ -471,6 +511,10 @@ pub fn render(
         )
     };
 
+    // The colour bar spans the workspace's 1/κ (from the coarse field, padded) unless fixed.
+    let colours = opts
+        .range
+        .unwrap_or_else(|| ColorRange::around(inv_cond[0], inv_cond[1]));
     let w = opts.axis.index();
     let (lo, hi) = (extent.min[w], extent.max[w]);
     let mut panels = Vec::new();
@@ -479,7 +523,7 @@ pub fn render(
         let (grid, range) = panel_grid(&extent, opts.axis, at, opts.px, 1);
         panels.push(Panel {
             caption: format!("{} = {at:.4}", AXIS_NAMES[w]),
-            rgb: backend.render(&m, &grid, Through::Slice, opts.color)?,
+            rgb: backend.render(&m, &grid, Through::Slice, opts.color, colours)?,
             range,
             outline: drawn.and_then(|d| d.section(opts.axis, at)),
         });
@@ -498,7 +542,7 @@ pub fn render(
         opts.axis.panel_axes(),
         design,
         &what,
-        opts.color,
+        (opts.color, colours),
         &slices_path,
     )
     .map_err(draw_err)?;
@@ -517,7 +561,13 @@ pub fn render(
             (
                 Panel {
                     caption: format!("all z in [{:.4}, {:.4}]: worst 1/κ", d.z_lo, d.z_hi),
-                    rgb: backend.render(&m, &grid, Through::AllFeasible, ColorMode::Dexterity)?,
+                    rgb: backend.render(
+                        &m,
+                        &grid,
+                        Through::AllFeasible,
+                        ColorMode::Dexterity,
+                        colours,
+                    )?,
                     range,
                     outline: Some(d.footprint()),
                 },
@@ -532,7 +582,7 @@ pub fn render(
                         "best 1/κ over z ∈ [{:.3}, {:.3}]",
                         extent.min[2], extent.max[2]
                     ),
-                    rgb: backend.render(&m, &grid, Through::Best, ColorMode::Dexterity)?,
+                    rgb: backend.render(&m, &grid, Through::Best, ColorMode::Dexterity, colours)?,
                     range,
                     outline: drawn.map(|d| d.footprint()),
                 },
@@ -550,7 +600,7 @@ pub fn render(
         Axis::Z.panel_axes(),
         design,
         &top_what,
-        ColorMode::Dexterity,
+        (ColorMode::Dexterity, colours),
         &top_path,
     )
     .map_err(draw_err)?;

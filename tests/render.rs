@@ -23,6 +23,8 @@ fn options(out: &Path, px: u32, slices: u32, color: ColorMode) -> RenderOptions 
         top: TopView::Best,
         res: 48,
         regions: RegionSpec::default(),
+        // The golden images predate the automatic range: keep 0..1.
+        range: Some(dexmap::colormap::ColorRange::FULL),
     }
 }
 
@@ -435,5 +437,74 @@ fn outlines_and_build_view() {
         render(&gpu, &design, &bg).unwrap();
         let d = mean_abs_diff(&built, &load(&g.path().join("top.png")));
         assert!(d < 0.5, "build view: GPU and CPU differ by {d}");
+    }
+}
+
+/// Regression (issue: outputs that survive the designer's own tools): the colour bar was fixed at
+/// 0..1, so a design whose 1/κ spans 0.15..0.21 came out one flat colour. By default it now spans
+/// the workspace's range (stated on the bar), `--range` fixes it, and GPU and CPU colour alike
+/// under both.
+#[test]
+fn colour_bar_spans_the_workspace_range_by_default() {
+    use dexmap::colormap::ColorRange;
+    use dexmap::kinematics::Mechanism;
+    use dexmap::render::feasible_extent;
+    let design = preset("paper-max-volume").unwrap();
+    let m = Mechanism::new(&design);
+    let (extent, [lo, hi]) = feasible_extent(&Backend::Cpu, &m).unwrap().unwrap();
+    assert!(0.1 < lo && lo < hi && hi < 0.3, "{lo} {hi}");
+    let auto = ColorRange::around(lo, hi);
+    assert!(f64::from(auto.lo) <= lo && f64::from(auto.hi) >= hi);
+    // A slice through the middle of the workspace, as `render` samples it.
+    let z = 0.5 * (extent.min[2] + extent.max[2]);
+    let grid = dexmap::workspace::SampleGrid {
+        origin: [extent.min[0], extent.min[1], z],
+        steps: [
+            [(extent.max[0] - extent.min[0]) / 127.0, 0.0, 0.0],
+            [0.0, (extent.max[1] - extent.min[1]) / 127.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ],
+        dims: [128, 128, 1],
+    };
+    let colours = |b: &Backend, r: ColorRange| {
+        let rgb = b
+            .render(
+                &m,
+                &grid,
+                dexmap::backend::Through::Slice,
+                ColorMode::Dexterity,
+                r,
+            )
+            .unwrap();
+        let distinct: std::collections::BTreeSet<&[u8]> = rgb.chunks(3).collect();
+        (distinct.len(), rgb)
+    };
+    let (full, _) = colours(&Backend::Cpu, ColorRange::FULL);
+    let (spread, cpu_rgb) = colours(&Backend::Cpu, auto);
+    assert!(
+        spread >= 8 * full,
+        "{spread} colours against {full} on 0..1"
+    );
+    if let Some(gpu) = gpu() {
+        let (_, gpu_rgb) = colours(&gpu, auto);
+        let differ = cpu_rgb
+            .chunks(3)
+            .zip(gpu_rgb.chunks(3))
+            .filter(|(c, g)| c != g)
+            .count();
+        // f32 and f64 1/κ may round to neighbouring palette entries.
+        assert!(differ * 50 < cpu_rgb.len() / 3, "{differ} pixels differ");
+    }
+    // Through the binary: the range is checked.
+    for bad in ["0.5,0.2", "0,2", "x", "0.1"] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_dexmap"))
+            .args(["render", "--range", bad, "--backend", "cpu"])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{bad}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("LO,HI"),
+            "{bad}"
+        );
     }
 }

@@ -484,6 +484,7 @@ impl GpuEvaluator {
         grid: &SampleGrid,
         through: Through,
         by_reason: bool,
+        range: crate::colormap::ColorRange,
     ) -> Result<Vec<u8>, GpuError> {
         let (nx, ny) = (grid.dims[0], grid.dims[1]);
         if nx.max(ny) > self.max_image_side() {
@@ -509,6 +510,7 @@ impl GpuEvaluator {
                 "colorize params",
                 bytemuck::bytes_of(&GpuColorizeParams {
                     dims: [nx, ny, u32::from(by_reason), 0],
+                    range: [range.lo, range.scale(), 0.0, 0.0],
                 }),
             );
             let texture = self.device.create_texture(&wgpu::TextureDescriptor {

@@ -104,9 +104,11 @@ pub struct GpuSample {
 pub struct GpuColorizeParams {
     /// Field width and height; z: 1 to colour by reason; w: padding.
     pub dims: [u32; 4],
+    /// x: the 1/κ of the first palette entry; y: 255 / (hi − lo); zw: padding.
+    pub range: [f32; 4],
 }
 
-const _: () = assert!(std::mem::size_of::<GpuColorizeParams>() == 16);
+const _: () = assert!(std::mem::size_of::<GpuColorizeParams>() == 32);
 const _: () = assert!(std::mem::size_of::<GpuLimb>() == 64);
 const _: () = assert!(std::mem::size_of::<GpuDesign>() == 272);
 const _: () = assert!(std::mem::size_of::<GpuSegment>() == 16);
