@@ -264,6 +264,9 @@ pub struct SweepArgs {
     pub max_res: u32,
     #[command(flatten)]
     pub trust: TrustArgs,
+    /// The plots' file format: png, svg (vector, for papers) or both.
+    #[arg(long, value_enum, default_value_t = crate::plots::PlotFormat::Png)]
+    pub format: crate::plots::PlotFormat,
     #[command(flatten)]
     pub regions: RegionArgs,
     /// With a requirement: what makes a design compact, smallest first: robot_size (V*, the
@@ -287,6 +290,9 @@ pub struct MergeArgs {
     /// marked partial (summary.json and sweep.json).
     #[arg(long)]
     pub allow_partial: bool,
+    /// The plots' file format: png, svg (vector, for papers) or both (default: the shards').
+    #[arg(long, value_enum)]
+    pub format: Option<crate::plots::PlotFormat>,
 }
 
 /// A design: a preset name or TOML file, optionally with fields overridden by flags.
@@ -808,6 +814,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
         adaptive_batches: true,
         keep_sur_above_one: args.keep_sur_above_one,
         keep_under_resolved: args.keep_under_resolved,
+        plot_format: args.format,
         stop_after: None,
     };
     install_interrupt_handler();
@@ -831,6 +838,7 @@ fn merge(args: MergeArgs) -> Result<()> {
         &args.out,
         args.force,
         args.allow_partial,
+        args.format,
     ) {
         Err(e @ (SweepError::Mismatch(_) | SweepError::Io { .. } | SweepError::Csv { .. })) => {
             return Err(InputError(e.to_string()).into())

@@ -708,6 +708,7 @@ fn an_interrupted_refine_says_the_grid_is_done() {
         keep_sur_above_one: false,
         // At res 12 every design is under-resolved; this test is about the interruption.
         keep_under_resolved: true,
+        plot_format: Default::default(),
         stop_after: None,
     };
     let report = sweep::run(&Backend::Cpu, &opts).unwrap();

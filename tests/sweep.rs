@@ -40,6 +40,7 @@ fn options(out: &Path) -> SweepOptions {
         adaptive_batches: false,
         keep_sur_above_one: false,
         keep_under_resolved: false,
+        plot_format: Default::default(),
         stop_after: None,
     }
 }
@@ -160,6 +161,54 @@ fn small_grid_writes_results_summary_and_plots() {
     }
 }
 
+/// `--format svg` (and `both`): the plots as SVG drawings for papers, with the same content: the
+/// optima's tags and key, and the α ticks at the values swept.
+#[test]
+fn plots_in_svg() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut o = options(dir.path());
+    o.plot_format = dexmap::plots::PlotFormat::Both;
+    let report = sweep::run(&Backend::Cpu, &o).unwrap();
+    assert_eq!(report.plots.len(), 4);
+    for name in ["gdi_vs_sur", "best_vs_alpha"] {
+        assert!(dir.path().join(format!("{name}.png")).exists());
+        let svg = std::fs::read_to_string(dir.path().join(format!("{name}.svg"))).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+            "{name}"
+        );
+    }
+    let svg = std::fs::read_to_string(dir.path().join("gdi_vs_sur.svg")).unwrap();
+    let s = summary(dir.path());
+    for o in &s.optima {
+        assert!(
+            svg.contains(&format!("d{}, w_d", o.design.index)),
+            "the key names d{}",
+            o.design.index
+        );
+    }
+    // The small grid sweeps α = 30, 60, 90: those are the ticks.
+    let alpha = std::fs::read_to_string(dir.path().join("best_vs_alpha.svg")).unwrap();
+    let texts: Vec<&str> = alpha
+        .split("<text")
+        .skip(1)
+        .filter_map(|t| Some(t.split_once('>')?.1.split("</text>").next()?.trim()))
+        .collect();
+    for tick in ["30", "60", "90"] {
+        assert_eq!(
+            texts.iter().filter(|t| **t == tick).count(),
+            3,
+            "{tick}: {texts:?}"
+        );
+    }
+    let only = tempfile::tempdir().unwrap();
+    let mut o = options(only.path());
+    o.plot_format = dexmap::plots::PlotFormat::Svg;
+    sweep::run(&Backend::Cpu, &o).unwrap();
+    assert!(!only.path().join("gdi_vs_sur.png").exists());
+    assert!(only.path().join("gdi_vs_sur.svg").exists());
+}
+
 #[test]
 fn class_sharing_gives_the_same_rows() {
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
@@ -186,14 +235,14 @@ fn merged_shards_equal_one_run() {
     }
     let merged = tempfile::tempdir().unwrap();
     let dirs: Vec<_> = shards.iter().map(|d| d.path().to_path_buf()).collect();
-    sweep::merge(&Backend::Cpu, &dirs, merged.path(), false, false).unwrap();
+    sweep::merge(&Backend::Cpu, &dirs, merged.path(), false, false, None).unwrap();
     // A second merge into the same folder, or into a shard folder, is refused.
     assert!(matches!(
-        sweep::merge(&Backend::Cpu, &dirs, merged.path(), false, false),
+        sweep::merge(&Backend::Cpu, &dirs, merged.path(), false, false, None),
         Err(SweepError::Mismatch(_))
     ));
     assert!(matches!(
-        sweep::merge(&Backend::Cpu, &dirs, &dirs[0], true, false),
+        sweep::merge(&Backend::Cpu, &dirs, &dirs[0], true, false, None),
         Err(SweepError::Mismatch(_))
     ));
     assert_eq!(design_rows(merged.path()), design_rows(whole.path()));
@@ -427,6 +476,7 @@ fn empty_shard_finishes() {
         merged.path(),
         true,
         true,
+        None,
     )
     .unwrap();
     assert_eq!(r.summary.designs, 0);

@@ -136,6 +136,9 @@ pub struct SweepMeta {
     /// Keep under-resolved designs in the optima (`--keep-under-resolved`); likewise.
     #[serde(default)]
     pub keep_under_resolved: bool,
+    /// The plots' file format (`--format`); likewise.
+    #[serde(default)]
+    pub plot_format: crate::plots::PlotFormat,
 }
 
 impl SweepMeta {
@@ -208,6 +211,8 @@ pub struct SweepOptions {
     pub keep_sur_above_one: bool,
     /// Keep under-resolved designs there too.
     pub keep_under_resolved: bool,
+    /// The plots' file format.
+    pub plot_format: crate::plots::PlotFormat,
     /// Stop after this many designs (tests use it to simulate an interruption).
     pub stop_after: Option<u64>,
 }
@@ -555,6 +560,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         partial: false,
         keep_sur_above_one: opts.keep_sur_above_one,
         keep_under_resolved: opts.keep_under_resolved,
+        plot_format: opts.plot_format,
     };
 
     // What is already done: with --resume, the indices in the CSV (a cut-off last line dropped).
@@ -878,10 +884,13 @@ fn finish_folder(
         &out.join(SUMMARY),
         &serde_json::to_vec_pretty(&summary).expect("serialisable"),
     )?;
-    let plots = crate::plots::sweep_plots(&results, &summary, out).map_err(|e| SweepError::Io {
-        path: out.display().to_string(),
-        cause: std::io::Error::other(e.to_string()),
-    })?;
+    let plots =
+        crate::plots::sweep_plots(&results, &summary, out, meta.plot_format).map_err(|e| {
+            SweepError::Io {
+                path: out.display().to_string(),
+                cause: std::io::Error::other(e.to_string()),
+            }
+        })?;
     Ok(SweepReport {
         summary,
         evaluated,
@@ -899,6 +908,7 @@ pub fn merge(
     out: &Path,
     force: bool,
     allow_partial: bool,
+    plot_format: Option<crate::plots::PlotFormat>,
 ) -> Result<SweepReport, SweepError> {
     let start = std::time::Instant::now();
     if dirs.is_empty() {
@@ -1072,6 +1082,7 @@ pub fn merge(
         finished: !partial,
         rows_written: rows,
         partial,
+        plot_format: plot_format.unwrap_or(first.plot_format),
         ..first.clone()
     };
     write_atomic(
