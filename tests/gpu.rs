@@ -30,20 +30,8 @@ fn gpu() -> Option<&'static Backend> {
     .as_ref()
 }
 
-/// A deterministic pseudo-random generator (SplitMix64), so that failures can be reproduced.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
+mod common;
+use common::Rng;
 
 /// 64 designs over docs/model.md §7's ranges (b < a), 12 with θ ≠ 0, 4 that cannot be assembled.
 fn test_designs() -> Vec<Design> {
