@@ -3,13 +3,10 @@
 // Twin of src/kinematics.rs (f64): the functions below have the same names and do the same
 // operations in the same order, in f32. The structs mirror src/gpu/types.rs.
 
-// Fail codes; the same numbers as FailReason in src/kinematics.rs.
-const FEASIBLE: u32 = 0u;
-const NO_IK: u32 = 1u;
-const STROKE_LOW: u32 = 2u;
-const STROKE_HIGH: u32 = 3u;
-const CONE_AXIS1: u32 = 4u;
-const CONE_AXIS2: u32 = 5u;
+// The prelude (src/gpu/shaders.rs) defines the constants shared with Rust: WORKGROUP_SIZE,
+// VOXELS_PER_THREAD, the fail codes FEASIBLE, NO_IK, STROKE_LOW, STROKE_HIGH, CONE_AXIS1,
+// CONE_AXIS2 (FailReason in src/kinematics.rs) and FAIL_REASONS, FAR_FAILURE, SUB_POINT_SHIFT,
+// SUB_POINT_MARGIN, SUB_POINT_REACH, CURVED_REACH (src/subvoxel.rs) and SUM_SCALE.
 
 // Mirrors GpuLimb. Every vec4 uses xyz; w is padding.
 struct Limb {
@@ -154,8 +151,7 @@ fn cone_near(des: Design, t: NearTest, g: f32, c: f32, cone_rail: f32) -> bool {
     return abs(g) * des.link * c < t.reach * (c + cone_rail);
 }
 
-// Bit 31 of a near mask: the failing constraint is beyond reach (FAR_FAILURE).
-const FAR_FAILURE: u32 = 0x80000000u;
+// Bit 31 of a near mask, FAR_FAILURE (prelude): the failing constraint is beyond reach.
 
 struct LimbsResult {
     reason: u32,
@@ -248,12 +244,8 @@ fn evaluate_point(des: Design, p: vec3<f32>) -> PointResult {
     return PointResult(FEASIBLE, inverse_condition(rows[0], rows[1], rows[2]), limbs.near);
 }
 
-// The sub-points of the error estimates (src/subvoxel.rs: SUB_POINT_SHIFT, SUB_POINT_MARGIN,
-// SUB_POINT_REACH, sub_offset).
-const SUB_POINT_SHIFT: vec3<f32> = vec3<f32>(0.071, 0.125, 0.029);
-const SUB_POINT_MARGIN: f32 = 0.05;
-const SUB_POINT_REACH: f32 = 0.62;
-const CURVED_REACH: f32 = 5.0;
+// The sub-points of the error estimates (sub_offset in src/subvoxel.rs; SUB_POINT_SHIFT,
+// SUB_POINT_MARGIN, SUB_POINT_REACH and CURVED_REACH come from the prelude).
 
 fn sub_offset(c: u32) -> vec3<f32> {
     let parity = select(-1.0, 1.0, ((c ^ (c >> 1u) ^ (c >> 2u)) & 1u) == 0u);

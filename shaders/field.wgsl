@@ -21,13 +21,13 @@ fn lattice_point(i: u32, j: u32, k: u32) -> vec3<f32> {
     return grid.origin.xyz + f32(i) * grid.step_x.xyz + f32(j) * grid.step_y.xyz + f32(k) * grid.step_z.xyz;
 }
 
-@compute @workgroup_size(256)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn field(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) wg_count: vec3<u32>,
     @builtin(local_invocation_index) t: u32,
 ) {
-    let n = linear_workgroup(wg, wg_count) * 256u + t;
+    let n = linear_workgroup(wg, wg_count) * WORKGROUP_SIZE + t;
     if (n >= grid.count.x) {
         return;
     }
@@ -43,13 +43,13 @@ fn field(
 // The top view: for each (i, j) of the lattice, the best 1/κ over its nz points along step_z
 // (reason 0 when some point is feasible, else the reason of the last point). One dispatch covers
 // every (i, j); grid.count.x = nx·ny. Twin of cpu::field_max_z.
-@compute @workgroup_size(256)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn field_max_z(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) wg_count: vec3<u32>,
     @builtin(local_invocation_index) t: u32,
 ) {
-    let n = linear_workgroup(wg, wg_count) * 256u + t;
+    let n = linear_workgroup(wg, wg_count) * WORKGROUP_SIZE + t;
     if (n >= grid.count.x) {
         return;
     }
@@ -72,13 +72,13 @@ fn field_max_z(
 // The build view: for each (i, j), whether every one of its nz points along step_z is feasible,
 // with the worst 1/κ among them (else 0 and the reason of the first point that fails). One
 // dispatch covers every (i, j). Twin of cpu::field_min_z.
-@compute @workgroup_size(256)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn field_min_z(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) wg_count: vec3<u32>,
     @builtin(local_invocation_index) t: u32,
 ) {
-    let n = linear_workgroup(wg, wg_count) * 256u + t;
+    let n = linear_workgroup(wg, wg_count) * WORKGROUP_SIZE + t;
     if (n >= grid.count.x) {
         return;
     }

@@ -24,7 +24,7 @@ struct Partial {
     boundary_feasible: u32,
     sum_inv_cond: f32,
     max_abs_z: f32,
-    fails: array<u32, 5>,
+    fails: array<u32, FAIL_REASONS>,
     // The error estimates' sub-voxel sums (Sums::add_refined in src/metrics.rs).
     refined_voxels: u32,
     fraction_excess: f32,
@@ -42,8 +42,7 @@ struct ReduceParams {
     _pad1: u32,
 }
 
-const WORKGROUP_SIZE: u32 = 256u;
-const VOXELS_PER_THREAD: u32 = 8u;
+// WORKGROUP_SIZE and VOXELS_PER_THREAD come from the prelude (src/gpu/shaders.rs).
 
 @group(0) @binding(0) var<storage, read> designs: array<Design>;
 @group(0) @binding(1) var<storage, read> segments: array<Segment>;
@@ -56,22 +55,22 @@ const VOXELS_PER_THREAD: u32 = 8u;
 // means "none yet" (1/κ >= 0, whose f32 bits order like the values). Sums are fixed point.
 @group(0) @binding(4) var<storage, read_write> profile: array<atomic<u32>>;
 
-const SUM_SCALE: f32 = 262144.0;   // regions::GPU_SUM_SCALE (2^18)
+// SUM_SCALE (prelude): regions::GPU_SUM_SCALE, 2^18.
 // A workgroup's nearest bad voxel in its first two layers (the only ones it touches when a layer
 // holds at least 2048 voxels), as r² and max(|x|, |y|), reduced in the same tree as the sums.
 // Bad voxels of later layers (small grids) go straight to the profile.
 const FAR: f32 = 3.0e38;
-var<workgroup> wg_bad_r2: array<vec2<f32>, 256>;
-var<workgroup> wg_bad_c: array<vec2<f32>, 256>;
+var<workgroup> wg_bad_r2: array<vec2<f32>, WORKGROUP_SIZE>;
+var<workgroup> wg_bad_c: array<vec2<f32>, WORKGROUP_SIZE>;
 
 // Feasible voxels in the low 16 bits, boundary-feasible ones in the high 16 (a workgroup has at
 // most 2048 voxels), so that the workgroup arrays stay within the default 16 KiB.
-var<workgroup> wg_feasible: array<u32, 256>;
+var<workgroup> wg_feasible: array<u32, WORKGROUP_SIZE>;
 // Σ(f − χ), Σ(f − χ)·w, refined voxels (exact in f32 below 2^24).
-var<workgroup> wg_refined: array<vec3<f32>, 256>;
-var<workgroup> wg_sum: array<f32, 256>;
-var<workgroup> wg_max_z: array<f32, 256>;
-var<workgroup> wg_fails: array<array<u32, 5>, 256>;
+var<workgroup> wg_refined: array<vec3<f32>, WORKGROUP_SIZE>;
+var<workgroup> wg_sum: array<f32, WORKGROUP_SIZE>;
+var<workgroup> wg_max_z: array<f32, WORKGROUP_SIZE>;
+var<workgroup> wg_fails: array<array<u32, FAIL_REASONS>, WORKGROUP_SIZE>;
 
 // The cylinder and box bins of a centre: floor(r/Δ + 1/2) and floor(max(|x|, |y|)/Δ + 1/2)
 // (regions::bins_of: no lattice centre lies on an edge).
@@ -109,7 +108,7 @@ fn on_boundary(i: u32, j: u32, k: u32, dims: vec4<u32>) -> bool {
     return i == 0u || j == 0u || k == 0u || i + 1u == dims.x || j + 1u == dims.y || k + 1u == dims.z;
 }
 
-@compute @workgroup_size(256)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn reduce(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) wg_count: vec3<u32>,
@@ -140,11 +139,11 @@ fn reduce(
     var boundary = 0u;
     var sum = 0.0;
     var max_z = 0.0;
-    var fails = array<u32, 5>(0u, 0u, 0u, 0u, 0u);
+    var fails: array<u32, FAIL_REASONS>;
     var refined = vec3<f32>(0.0);
     // This thread's voxels that passed the near test: (index, centre feasible) and the mask.
-    var near_voxels: array<vec2<u32>, 8>;
-    var near_masks: array<u32, 8>;
+    var near_voxels: array<vec2<u32>, VOXELS_PER_THREAD>;
+    var near_masks: array<u32, VOXELS_PER_THREAD>;
     var near_count = 0u;
     var cells_lo = vec3<u32>(0xffffffffu);
     var cells_hi = vec3<u32>(0u);
@@ -227,7 +226,7 @@ fn reduce(
             wg_max_z[t] = max(wg_max_z[t], wg_max_z[t + stride]);
             wg_bad_r2[t] = min(wg_bad_r2[t], wg_bad_r2[t + stride]);
             wg_bad_c[t] = min(wg_bad_c[t], wg_bad_c[t + stride]);
-            for (var f = 0u; f < 5u; f++) {
+            for (var f = 0u; f < FAIL_REASONS; f++) {
                 wg_fails[t][f] += wg_fails[t + stride][f];
             }
         }
@@ -250,7 +249,8 @@ fn reduce(
     // A second tree, for the box of the feasible cells, in the integer arrays of the first (the
     // workgroup arrays are at the 16 KiB every adapter offers).
     wg_feasible[t] = cells_lo.x;
-    wg_fails[t] = array<u32, 5>(cells_lo.y, cells_lo.z, cells_hi.x, cells_hi.y, cells_hi.z);
+    // (The five words of the box fill a thread's FAIL_REASONS fail counts, five today.)
+    wg_fails[t] = array<u32, FAIL_REASONS>(cells_lo.y, cells_lo.z, cells_hi.x, cells_hi.y, cells_hi.z);
     workgroupBarrier();
     for (var stride = WORKGROUP_SIZE / 2u; stride > 0u; stride = stride / 2u) {
         if (t < stride) {

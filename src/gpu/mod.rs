@@ -2,6 +2,7 @@
 //! mode), and per-point results for renders (field mode). Same maths as `cpu.rs`, in f32.
 
 pub mod adapter;
+pub mod shaders;
 pub mod types;
 
 use crate::backend::Through;
@@ -17,16 +18,12 @@ use std::time::Duration;
 use types::*;
 use wgpu::util::DeviceExt;
 
-const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
-const REDUCE_WGSL: &str = include_str!("../../shaders/reduce.wgsl");
-const FIELD_WGSL: &str = include_str!("../../shaders/field.wgsl");
-const COLORIZE_WGSL: &str = include_str!("../../shaders/colorize.wgsl");
+pub use shaders::{VOXELS_PER_THREAD, WORKGROUP_SIZE};
 
-/// Threads per workgroup and voxels per thread in `reduce.wgsl`.
-pub const WORKGROUP_SIZE: u32 = 256;
-pub const VOXELS_PER_WORKGROUP: u64 = 256 * 8;
-/// Upper bound on the workgroups of one reduce dispatch: keeps the partials buffer (40 bytes a
-/// workgroup) at 10 MiB, so that memory stays flat however many designs a sweep has.
+/// Voxels of one workgroup of `reduce.wgsl`.
+pub const VOXELS_PER_WORKGROUP: u64 = WORKGROUP_SIZE as u64 * VOXELS_PER_THREAD as u64;
+/// Upper bound on the workgroups of one reduce dispatch: keeps the partials buffer (72 bytes a
+/// workgroup) at 18 MiB, so that memory stays flat however many designs a sweep has.
 const MAX_WORKGROUPS_PER_DISPATCH: u64 = 1 << 18;
 /// Upper bound on the designs of one dispatch.
 const MAX_DESIGNS_PER_DISPATCH: usize = 1 << 14;
@@ -166,11 +163,11 @@ impl GpuEvaluator {
                 fault.lock().unwrap().get_or_insert(e.to_string());
             }));
         }
-        let pipeline = |source: &str, entry: &str| {
+        let pipeline = |module_name: &str, entry: &str| {
             scoped(&device, || {
                 let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                     label: Some(entry),
-                    source: wgpu::ShaderSource::Wgsl(format!("{COMMON_WGSL}\n{source}").into()),
+                    source: wgpu::ShaderSource::Wgsl(shaders::module(module_name).into()),
                 });
                 device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                     label: Some(entry),
@@ -182,11 +179,11 @@ impl GpuEvaluator {
                 })
             })
         };
-        let reduce_pipeline = pipeline(REDUCE_WGSL, "reduce")?;
-        let field_pipeline = pipeline(FIELD_WGSL, "field")?;
-        let field_max_z_pipeline = pipeline(FIELD_WGSL, "field_max_z")?;
-        let field_min_z_pipeline = pipeline(FIELD_WGSL, "field_min_z")?;
-        let colorize_pipeline = pipeline(COLORIZE_WGSL, "colorize")?;
+        let reduce_pipeline = pipeline("reduce", "reduce")?;
+        let field_pipeline = pipeline("field", "field")?;
+        let field_max_z_pipeline = pipeline("field", "field_max_z")?;
+        let field_min_z_pipeline = pipeline("field", "field_min_z")?;
+        let colorize_pipeline = pipeline("colorize", "colorize")?;
         let timeout = gpu_timeout()?;
         Ok(GpuEvaluator {
             device,

@@ -1,0 +1,192 @@
+//! The shaders checked without a GPU: every WGSL module the GPU path compiles (generated prelude,
+//! common.wgsl and its own file) parses and validates with naga, the validator wgpu itself uses,
+//! and every struct that crosses to the GPU has the size and member offsets of its host mirror
+//! (`src/gpu/types.rs`). A machine with no adapter, CI's included, catches a shader error here.
+
+use dexmap::gpu::shaders::{modules, prelude, VOXELS_PER_THREAD, WORKGROUP_SIZE};
+use dexmap::gpu::types::*;
+use std::mem::{offset_of, size_of};
+
+fn parsed(name: &str, source: &str) -> naga::Module {
+    let module = naga::front::wgsl::parse_str(source)
+        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    )
+    .validate(&module)
+    .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+    module
+}
+
+#[test]
+fn every_module_parses_and_validates() {
+    let all = modules();
+    assert_eq!(all.len(), 3);
+    for (name, source) in &all {
+        let module = parsed(name, source);
+        let entries: Vec<&str> = module
+            .entry_points
+            .iter()
+            .map(|e| e.name.as_str())
+            .collect();
+        let expected: &[&str] = match *name {
+            "reduce" => &["reduce"],
+            "field" => &["field", "field_max_z", "field_min_z"],
+            "colorize" => &["colorize"],
+            other => panic!("unexpected module {other}"),
+        };
+        assert_eq!(entries, expected, "{name}");
+        // The reduce and field kernels run WORKGROUP_SIZE threads.
+        for e in &module.entry_points {
+            if *name != "colorize" {
+                assert_eq!(
+                    e.workgroup_size,
+                    [WORKGROUP_SIZE, 1, 1],
+                    "{name}::{}",
+                    e.name
+                );
+            }
+        }
+    }
+}
+
+/// (member name in WGSL, offset in the host struct) for each member, in order.
+type Members = Vec<(&'static str, usize)>;
+
+fn check_struct(module: &naga::Module, name: &str, size: usize, members: Members) {
+    let (_, ty) = module
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no struct {name} in the module"));
+    let naga::TypeInner::Struct {
+        members: wgsl,
+        span,
+    } = &ty.inner
+    else {
+        panic!("{name} is not a struct");
+    };
+    assert_eq!(*span as usize, size, "{name}: WGSL size vs host size");
+    let got: Vec<(&str, usize)> = wgsl
+        .iter()
+        .map(|m| (m.name.as_deref().unwrap_or(""), m.offset as usize))
+        .collect();
+    assert_eq!(got, members, "{name}: members and offsets");
+}
+
+macro_rules! members {
+    ($host:ty; $($wgsl:literal => $field:ident),* $(,)?) => {
+        vec![$(($wgsl, offset_of!($host, $field))),*]
+    };
+}
+
+#[test]
+fn structs_match_their_host_mirrors() {
+    let all = modules();
+    let module = |n: &str| parsed(n, &all.iter().find(|(m, _)| *m == n).unwrap().1);
+    let reduce = module("reduce");
+    check_struct(
+        &reduce,
+        "Limb",
+        size_of::<GpuLimb>(),
+        members!(GpuLimb; "rail_offset" => rail_offset, "rail_dir" => rail_dir,
+            "cone_normal1" => cone_normal1, "cone_normal2" => cone_normal2),
+    );
+    check_struct(
+        &reduce,
+        "Design",
+        size_of::<GpuDesign>(),
+        members!(GpuDesign; "limbs" => limbs, "first_centre" => first_centre, "dims" => dims,
+            "link" => link, "inv_link" => inv_link, "half_stroke" => half_stroke,
+            "sin_cone" => sin_cone, "region" => region, "profile" => profile),
+    );
+    check_struct(
+        &reduce,
+        "Segment",
+        size_of::<GpuSegment>(),
+        members!(GpuSegment; "design" => design, "first_workgroup" => first_workgroup,
+            "workgroup_offset" => workgroup_offset, "_pad" => _pad),
+    );
+    check_struct(
+        &reduce,
+        "Partial",
+        size_of::<GpuPartial>(),
+        members!(GpuPartial; "feasible" => feasible, "boundary_feasible" => boundary_feasible,
+            "sum_inv_cond" => sum_inv_cond, "max_abs_z" => max_abs_z, "fails" => fails,
+            "refined_voxels" => refined_voxels, "fraction_excess" => fraction_excess,
+            "fraction_excess_inv_cond" => fraction_excess_inv_cond, "cells_lo" => cells_lo,
+            "cells_hi" => cells_hi),
+    );
+    // GpuReduceParams keeps its two padding words as one array.
+    check_struct(
+        &reduce,
+        "ReduceParams",
+        size_of::<GpuReduceParams>(),
+        vec![
+            ("segment_count", offset_of!(GpuReduceParams, segment_count)),
+            (
+                "workgroup_count",
+                offset_of!(GpuReduceParams, workgroup_count),
+            ),
+            ("_pad0", offset_of!(GpuReduceParams, _pad)),
+            ("_pad1", offset_of!(GpuReduceParams, _pad) + 4),
+        ],
+    );
+    let field = module("field");
+    check_struct(
+        &field,
+        "SampleGrid",
+        size_of::<GpuSampleGrid>(),
+        members!(GpuSampleGrid; "origin" => origin, "step_x" => step_x, "step_y" => step_y,
+            "step_z" => step_z, "dims" => dims, "count" => count),
+    );
+    check_struct(
+        &field,
+        "Sample",
+        size_of::<GpuSample>(),
+        members!(GpuSample; "inv_cond" => inv_cond, "reason" => reason),
+    );
+    let colorize = module("colorize");
+    check_struct(
+        &colorize,
+        "ColorizeParams",
+        size_of::<GpuColorizeParams>(),
+        members!(GpuColorizeParams; "dims" => dims, "range" => range),
+    );
+}
+
+/// The constants shared with Rust come from the prelude only: no shader file defines them again.
+#[test]
+fn shared_constants_come_from_the_prelude_alone() {
+    let files = [
+        include_str!("../shaders/common.wgsl"),
+        include_str!("../shaders/reduce.wgsl"),
+        include_str!("../shaders/field.wgsl"),
+        include_str!("../shaders/colorize.wgsl"),
+    ];
+    let pre = prelude();
+    let names: Vec<&str> = pre
+        .lines()
+        .filter_map(|l| l.strip_prefix("const ")?.split(':').next())
+        .collect();
+    assert!(names.len() >= 14, "{names:?}");
+    for name in &names {
+        for f in &files {
+            assert!(
+                !f.contains(&format!("const {name}:")),
+                "{name} is defined in a shader file as well as in the prelude"
+            );
+        }
+    }
+    assert!(pre.contains(&format!(
+        "const VOXELS_PER_THREAD: u32 = {VOXELS_PER_THREAD}u;"
+    )));
+    for r in dexmap::kinematics::FailReason::ALL {
+        assert!(pre.contains(&format!(
+            "const {}: u32 = {}u;",
+            r.key().to_uppercase(),
+            r as u32
+        )));
+    }
+}
