@@ -153,6 +153,29 @@ fn cone_near(des: Design, t: NearTest, g: f32, c: f32, cone_rail: f32) -> bool {
 
 // Bit 31 of a near mask, FAR_FAILURE (prelude): the failing constraint is beyond reach.
 
+// Each constraint's slack (reach, stroke low, stroke high, cone 1, cone 2) of a limb that reaches
+// the point, and whether the near test flags it (limb_slacks in src/kinematics.rs).
+struct LimbSlacks {
+    slack: array<f32, 5>,
+    near: array<bool, 5>,
+}
+
+fn limb_slacks(des: Design, t: NearTest, limb: Limb, disc: f32, d: f32, c: f32, dir: vec3<f32>, n1: f32, n2: f32) -> LimbSlacks {
+    let slack = array<f32, 5>(disc, d + des.half_stroke, des.half_stroke - d, des.sin_cone - n1, des.sin_cone - n2);
+    return LimbSlacks(slack, array<bool, 5>(reach_near(t, disc), stroke_near(t, slack[1], c, dir),
+        stroke_near(t, slack[2], c, dir), cone_near(des, t, slack[3], c, limb.cone_normal1.w),
+        cone_near(des, t, slack[4], c, limb.cone_normal2.w)));
+}
+
+// The bits (from bit 0) of the flagged constraints.
+fn flagged_bits(s: LimbSlacks) -> u32 {
+    var bits = 0u;
+    for (var k = 0u; k < 5u; k++) {
+        bits |= select(0u, 1u << k, s.near[k]);
+    }
+    return bits;
+}
+
 struct LimbsResult {
     reason: u32,
     link_dirs: array<vec3<f32>, 3>,
@@ -161,10 +184,6 @@ struct LimbsResult {
     // lie within a sub-point's reach, FAR_FAILURE when the failing one is beyond reach. Nothing
     // is near in field mode (h = 0).
     near: u32,
-}
-
-fn flag(hit: bool, bit: u32) -> u32 {
-    return select(0u, 1u << bit, hit);
 }
 
 fn fail_flag(hit: bool, bit: u32) -> u32 {
@@ -217,12 +236,7 @@ fn check_limbs(des: Design, p: vec3<f32>) -> LimbsResult {
             out.near |= fail_flag(curved || cone_near(des, t, des.sin_cone - n2, c, limb.cone_normal2.w), bit + 4u);
             return out;
         }
-        out.near |= select(0u, 31u << bit, curved)
-            | flag(reach_near(t, disc), bit)
-            | flag(stroke_near(t, d + des.half_stroke, c, dir), bit + 1u)
-            | flag(stroke_near(t, des.half_stroke - d, c, dir), bit + 2u)
-            | flag(cone_near(des, t, des.sin_cone - n1, c, limb.cone_normal1.w), bit + 3u)
-            | flag(cone_near(des, t, des.sin_cone - n2, c, limb.cone_normal2.w), bit + 4u);
+        out.near |= select(flagged_bits(limb_slacks(des, t, limb, disc, d, c, dir, n1, n2)), 31u, curved) << bit;
         out.link_dirs[i] = dir;
     }
     return out;
@@ -267,25 +281,18 @@ fn limb_near_all(des: Design, limb: Limb, p: vec3<f32>, t: NearTest) -> u32 {
     if (disc < t.curved) {
         return 31u;
     }
-    var bits = select(0u, 1u, reach);
     let root = sqrt(disc);
     let d = along - limb.rail_dir.w * root;
     let c = root * des.inv_link;
     let dir = (leg - d * limb.rail_dir.xyz) * des.inv_link;
-    let slack = array<f32, 4>(d + des.half_stroke, des.half_stroke - d,
-                              des.sin_cone - abs(dot(limb.cone_normal1.xyz, dir)),
-                              des.sin_cone - abs(dot(limb.cone_normal2.xyz, dir)));
-    let near = array<bool, 4>(stroke_near(t, slack[0], c, dir), stroke_near(t, slack[1], c, dir),
-                              cone_near(des, t, slack[2], c, limb.cone_normal1.w),
-                              cone_near(des, t, slack[3], c, limb.cone_normal2.w));
-    for (var k = 0u; k < 4u; k++) {
-        if (near[k]) {
-            bits |= 2u << k;
-        } else if (slack[k] < 0.0) {
+    let s = limb_slacks(des, t, limb, disc, d, c, dir,
+                        abs(dot(limb.cone_normal1.xyz, dir)), abs(dot(limb.cone_normal2.xyz, dir)));
+    for (var k = 0u; k < 5u; k++) {
+        if (!s.near[k] && s.slack[k] < 0.0) {
             return FAR_FAILURE;
         }
     }
-    return bits;
+    return flagged_bits(s);
 }
 
 // The flagged constraints' surfaces as planes (flagged_surfaces in src/subvoxel.rs): xyz the

@@ -541,7 +541,6 @@ pub fn limb_check_near<const NEAR: bool>(
     bit: u32,
     near: &mut u32,
 ) -> Result<Vec3, FailReason> {
-    let flag = |near: &mut u32, c: u32, hit: bool| *near |= u32::from(hit) << (bit + c);
     // A failing constraint beyond reach: every sub-point fails it too, whatever else is near.
     let fail =
         |near: &mut u32, c: u32, hit: bool| *near |= if hit { 1 << (bit + c) } else { FAR_FAILURE };
@@ -579,46 +578,65 @@ pub fn limb_check_near<const NEAR: bool>(
     }
     let dir = dir_at();
     // |n·l_i0| <= sin η is |γ| <= η without the asin.
-    let n1 = limb.cone_normal1.dot(&dir).abs();
-    if n1 > m.sin_cone {
-        if NEAR {
-            fail(
-                near,
-                3,
-                curved || t.cone_near(m, m.sin_cone - n1, c, limb.cone_rail[0]),
-            );
+    let normals = [&limb.cone_normal1, &limb.cone_normal2];
+    let reasons = [FailReason::ConeAxis1, FailReason::ConeAxis2];
+    let mut n = [0.0; 2];
+    for j in 0..2 {
+        n[j] = normals[j].dot(&dir).abs();
+        if n[j] > m.sin_cone {
+            if NEAR {
+                let g = m.sin_cone - n[j];
+                fail(
+                    near,
+                    3 + j as u32,
+                    curved || t.cone_near(m, g, c, limb.cone_rail[j]),
+                );
+            }
+            return Err(reasons[j]);
         }
-        return Err(FailReason::ConeAxis1);
     }
-    let n2 = limb.cone_normal2.dot(&dir).abs();
-    if n2 > m.sin_cone {
-        if NEAR {
-            fail(
-                near,
-                4,
-                curved || t.cone_near(m, m.sin_cone - n2, c, limb.cone_rail[1]),
-            );
-        }
-        return Err(FailReason::ConeAxis2);
-    }
-    if NEAR && curved {
-        *near |= 0b11111 << bit;
-    } else if NEAR {
-        flag(near, 0, t.reach_near(disc));
-        flag(near, 1, t.stroke_near(d + m.half_stroke, c, || dir));
-        flag(near, 2, t.stroke_near(m.half_stroke - d, c, || dir));
-        flag(
-            near,
-            3,
-            t.cone_near(m, m.sin_cone - n1, c, limb.cone_rail[0]),
-        );
-        flag(
-            near,
-            4,
-            t.cone_near(m, m.sin_cone - n2, c, limb.cone_rail[1]),
-        );
+    if NEAR {
+        *near |= if curved {
+            0b11111
+        } else {
+            let slacks = limb_slacks(m, limb, disc, d, c, &dir, n, t);
+            slacks
+                .iter()
+                .enumerate()
+                .fold(0, |bits, (k, &(_, hit))| bits | u32::from(hit) << k)
+        } << bit;
     }
     Ok(dir)
+}
+
+/// The slack of each constraint of a limb that reaches p (reach, stroke low, stroke high, cone 1,
+/// cone 2: the bit order of [`limb_check_near`]) and whether the [`NearTest`] flags it, from the
+/// limb's IK terms: d, c = |l_i0·d_i0|, the link direction and |n_ij·l_i0|.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn limb_slacks(
+    m: &Mechanism,
+    limb: &Limb,
+    disc: f64,
+    d: f64,
+    c: f64,
+    dir: &Vec3,
+    n: [f64; 2],
+    t: &NearTest,
+) -> [(f64, bool); 5] {
+    let low = d + m.half_stroke;
+    let high = m.half_stroke - d;
+    let cone = |j: usize| {
+        let g = m.sin_cone - n[j];
+        (g, t.cone_near(m, g, c, limb.cone_rail[j]))
+    };
+    [
+        (disc, t.reach_near(disc)),
+        (low, t.stroke_near(low, c, || *dir)),
+        (high, t.stroke_near(high, c, || *dir)),
+        cone(0),
+        cone(1),
+    ]
 }
 
 /// The [`NearTest`] of every constraint of one limb at p, without stopping at a failure: the
@@ -637,30 +655,21 @@ pub fn limb_near_all(m: &Mechanism, limb: &Limb, p: &Vec3, t: &NearTest) -> Opti
     if disc < t.curved {
         return Some(0b11111);
     }
-    let mut bits = u32::from(reach);
     let root = disc.sqrt();
     let d = along - limb.branch * root;
     let c = root * m.inv_link;
     let dir = (leg - d * limb.rail_dir) * m.inv_link;
-    let cones = [
-        m.sin_cone - limb.cone_normal1.dot(&dir).abs(),
-        m.sin_cone - limb.cone_normal2.dot(&dir).abs(),
+    let n = [
+        limb.cone_normal1.dot(&dir).abs(),
+        limb.cone_normal2.dot(&dir).abs(),
     ];
-    let tests = [
-        (
-            d + m.half_stroke,
-            t.stroke_near(d + m.half_stroke, c, || dir),
-        ),
-        (
-            m.half_stroke - d,
-            t.stroke_near(m.half_stroke - d, c, || dir),
-        ),
-        (cones[0], t.cone_near(m, cones[0], c, limb.cone_rail[0])),
-        (cones[1], t.cone_near(m, cones[1], c, limb.cone_rail[1])),
-    ];
-    for (k, (slack, near)) in tests.into_iter().enumerate() {
-        if near {
-            bits |= 2 << k;
+    let mut bits = 0;
+    for (k, (slack, hit)) in limb_slacks(m, limb, disc, d, c, &dir, n, t)
+        .into_iter()
+        .enumerate()
+    {
+        if hit {
+            bits |= 1 << k;
         } else if slack < 0.0 {
             return None;
         }

@@ -24,7 +24,7 @@ pub struct Sums {
     /// grid the workspace was seen, which a grid fitted to a thin workspace must cover.
     pub feasible_cells: Option<CellRange>,
     /// The sub-voxel sums of the error estimates (see [`Errors`]), over the voxels whose share f
-    /// of feasible sub-points ([`crate::kinematics::sub_voxel_fraction`]) differs from their
+    /// of feasible sub-points ([`crate::subvoxel::sub_voxel_fraction`]) differs from their
     /// count χ (1 feasible, 0 not): Σ(f − χ) ...
     pub fraction_excess: f64,
     /// ... Σ(f − χ)·w, with w the voxel's 1/κ at its centre (without constraints;
@@ -103,7 +103,7 @@ impl CellRange {
 /// "How far to trust the numbers"), absolute and relative to the value.
 ///
 /// The estimates come from the evaluation itself. Every voxel whose eight sub-points
-/// ([`crate::kinematics::sub_point`]) may not share its centre's feasibility gets its share f of
+/// ([`crate::subvoxel::sub_point`]) may not share its centre's feasibility gets its share f of
 /// feasible sub-points, so that N + Σ(f − χ) is the count of a lattice twice as fine and
 /// E_V = h³·Σ(f − χ) the change of V from refining once. With P such voxels (of N feasible),
 /// U_V = 1.5·|E_V| + 0.5·√P·h³ + 0.005·P·h³: 1.5 times the change (the finer lattice errs too,
@@ -224,7 +224,7 @@ pub struct Metrics {
     pub feasible_voxels: u64,
     /// How far to trust V, GDI and SUR (half-widths of ~95 % intervals).
     pub errors: Errors,
-    /// Too coarse to rank (see [`Trust`]; default thresholds until [`Metrics::judge`]).
+    /// Too coarse to rank (see [`Trust`] and [`Metrics::judge`]).
     pub under_resolved: bool,
     pub total_voxels: u64,
     pub voxel_size: f64,
@@ -323,7 +323,8 @@ impl Metrics {
                 .collect(),
             feasible_voxels: sums.feasible,
             errors,
-            under_resolved: Trust::default().under_resolved(sums.feasible, &errors),
+            // Set by [`Metrics::judge`], which also knows how the grid was fitted.
+            under_resolved: false,
             total_voxels: total,
             voxel_size,
             bbox_min: bounds.map_or([0.0; 3], |b| b.min),

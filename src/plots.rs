@@ -368,40 +368,35 @@ where
     ];
     for (panel, (name, unit, color, pts)) in panels.iter().zip(series) {
         let top = pts.iter().map(|p| p.1).fold(0.0, f64::max).max(1e-6) * 1.1;
-        let builder = |chart: &mut ChartBuilder<DB>| {
-            chart
-                .caption(name, ("sans-serif", 17).into_font().color(&color))
-                .margin(14)
-                .x_label_area_size(44)
-                .y_label_area_size(70);
-        };
+        // The same panel over either x coordinate: α in degrees (f64), or whole degrees (i32)
+        // with a tick at each value swept.
+        macro_rules! panel {
+            ($x:expr, $pts:expr) => {{
+                let mut chart = ChartBuilder::on(panel)
+                    .caption(name, ("sans-serif", 17).into_font().color(&color))
+                    .margin(14)
+                    .x_label_area_size(44)
+                    .y_label_area_size(70)
+                    .build_cartesian_2d($x, 0.0..top)?;
+                chart
+                    .configure_mesh()
+                    .x_desc("α (degrees)")
+                    .y_desc(unit)
+                    .label_style(("sans-serif", 14))
+                    .draw()?;
+                let pts = $pts;
+                chart.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?;
+                chart.draw_series(pts.iter().map(|p| Circle::new(*p, 4, color.filled())))?;
+            }};
+        }
         if ticks.is_empty() {
-            let mut b = ChartBuilder::on(panel);
-            builder(&mut b);
-            let mut chart = b.build_cartesian_2d(lo..hi, 0.0..top)?;
-            chart
-                .configure_mesh()
-                .x_desc("α (degrees)")
-                .y_desc(unit)
-                .label_style(("sans-serif", 14))
-                .draw()?;
-            chart.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?;
-            chart.draw_series(pts.iter().map(|p| Circle::new(*p, 4, color.filled())))?;
+            panel!(lo..hi, pts);
         } else {
-            let mut b = ChartBuilder::on(panel);
-            builder(&mut b);
             let (ilo, ihi) = (lo.floor() as i32, hi.ceil() as i32);
-            let mut chart =
-                b.build_cartesian_2d((ilo..ihi).with_key_points(ticks.clone()), 0.0..top)?;
-            chart
-                .configure_mesh()
-                .x_desc("α (degrees)")
-                .y_desc(unit)
-                .label_style(("sans-serif", 14))
-                .draw()?;
-            let ipts: Vec<(i32, f64)> = pts.iter().map(|&(a, v)| (a as i32, v)).collect();
-            chart.draw_series(LineSeries::new(ipts.clone(), color.stroke_width(2)))?;
-            chart.draw_series(ipts.iter().map(|p| Circle::new(*p, 4, color.filled())))?;
+            panel!(
+                (ilo..ihi).with_key_points(ticks.clone()),
+                pts.iter().map(|&(a, v)| (a as i32, v)).collect::<Vec<_>>()
+            );
         }
     }
     Ok(())

@@ -393,7 +393,7 @@ fn compose(
             .margin_bottom(16)
             .right_y_label_area_size(60)
             .caption(
-                format!("1/κ, {} .. {}", short(bar_lo), short(bar_hi)),
+                format!("1/κ, {bar_lo:.3} .. {bar_hi:.3}"),
                 ("sans-serif", 15),
             )
             .build_cartesian_2d(0.0..1.0, bar_lo..bar_hi)?;
@@ -434,11 +434,6 @@ fn compose(
         root.present()?;
     }
     save_png(path, width, height, buf)
-}
-
-/// A colour-bar end: three significant digits.
-fn short(v: f64) -> String {
-    format!("{v:.3}")
 }
 
 fn reason_label(r: FailReason) -> &'static str {

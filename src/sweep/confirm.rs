@@ -65,6 +65,31 @@ fn contest(scores: &BTreeMap<u64, Score>) -> Option<(u64, Score, BTreeSet<u64>)>
     Some((leader, best, rivals))
 }
 
+/// Where one weight stands at a resolution: its leader, with the designs out of contention
+/// dropped from `s` (they stay out as the intervals shrink), and whether it is still open (some
+/// rival within the leader's error, and that error above the tolerance).
+fn stand(
+    wd: f64,
+    s: &mut BTreeMap<u64, Score>,
+    resolution: u32,
+    tol: f64,
+) -> Option<(Confirmed, bool)> {
+    let (leader, best, rivals) = contest(s)?;
+    s.retain(|i, _| *i == leader || rivals.contains(i));
+    let open = !rivals.is_empty() && best.err > tol * best.mixed.abs();
+    let confirmed = Confirmed {
+        wd,
+        design: leader,
+        resolution,
+        mixed: best.mixed,
+        mixed_err: best.err,
+        separated: rivals.is_empty(),
+        contenders: rivals.len() + 1,
+        evaluations: 0,
+    };
+    Some((confirmed, open))
+}
+
 /// Confirms the optimum of every weight of `rows` from the grid pass's results at `resolution`.
 #[allow(clippy::too_many_arguments)]
 pub fn confirm_optima(
@@ -113,24 +138,11 @@ pub fn confirm_optima(
     let mut out: Vec<Option<Confirmed>> = vec![None; rows.weights.len()];
     let mut active: Vec<usize> = Vec::new();
     for (w, s) in scores.iter_mut().enumerate() {
-        let Some((leader, best, rivals)) = contest(s) else {
-            continue;
-        };
-        // Drop the designs out of contention: they stay out as the intervals shrink.
-        s.retain(|i, _| *i == leader || rivals.contains(i));
-        let done = rivals.is_empty() || best.err <= tol * best.mixed.abs();
-        out[w] = Some(Confirmed {
-            wd: rows.weights[w],
-            design: leader,
-            resolution,
-            mixed: best.mixed,
-            mixed_err: best.err,
-            separated: rivals.is_empty(),
-            contenders: rivals.len() + 1,
-            evaluations: 0,
-        });
-        if !done {
-            active.push(w);
+        if let Some((c, open)) = stand(rows.weights[w], s, resolution, tol) {
+            out[w] = Some(c);
+            if open {
+                active.push(w);
+            }
         }
     }
     let mut res = resolution;
@@ -154,34 +166,19 @@ pub fn confirm_optima(
         active.retain(|&w| {
             let wd = rows.weights[w];
             let s = &mut scores[w];
-            for (i, v) in s.iter_mut() {
+            // The new scores; a design that may no longer lead drops out.
+            s.retain(|i, v| {
                 let m = by_index[i];
-                *v = if m.volume > 0.0 && eligible(keep, m.sur, m.under_resolved) {
-                    score(wd, m.gdi, m.sur, m.errors.gdi, m.errors.sur)
-                } else {
-                    Score {
-                        mixed: f64::NEG_INFINITY,
-                        err: 0.0,
-                    }
-                };
-            }
-            s.retain(|_, v| v.mixed.is_finite());
-            let Some((leader, best, rivals)) = contest(s) else {
-                out[w] = None;
-                return false;
-            };
-            s.retain(|i, _| *i == leader || rivals.contains(i));
-            out[w] = Some(Confirmed {
-                wd,
-                design: leader,
-                resolution: res,
-                mixed: best.mixed,
-                mixed_err: best.err,
-                separated: rivals.is_empty(),
-                contenders: rivals.len() + 1,
-                evaluations: 0,
+                let ok = m.volume > 0.0 && eligible(keep, m.sur, m.under_resolved);
+                if ok {
+                    *v = score(wd, m.gdi, m.sur, m.errors.gdi, m.errors.sur);
+                }
+                ok
             });
-            !(rivals.is_empty() || best.err <= tol * best.mixed.abs())
+            let standing = stand(wd, s, res, tol);
+            let open = standing.as_ref().is_some_and(|(_, open)| *open);
+            out[w] = standing.map(|(c, _)| c);
+            open
         });
     }
     Ok(out
