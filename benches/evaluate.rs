@@ -97,7 +97,7 @@ fn bench(c: &mut Criterion) {
 
     // What the usable regions cost on the CPU: the plain evaluation (sums only) against the
     // evaluation with the region profile and the region search, paper-max-volume at res 128.
-    let m = dexmap::kinematics::Mechanism::new(&design[0]);
+    let m = dexmap::mechanism::Mechanism::new(&design[0]);
     let grid = dexmap::evaluate::design_grid(&m, 128).unwrap();
     let spec = RegionSpec::default();
     let mut group = c.benchmark_group("usable regions, cpu, res 128");

@@ -1,5 +1,5 @@
-// Field mode: 1/κ and the fail code at every point of a sample lattice, for one design. Prepended
-// with common.wgsl. Twin of cpu::field in src/cpu.rs.
+// Field mode: 1/κ and the fail code at every point of a sample lattice, for one design. Combined
+// with common.wgsl and a mechanism file. Twin of cpu::field in src/cpu.rs.
 
 // Mirrors GpuSampleGrid: point (i, j, k) = origin + i·step_x + j·step_y + k·step_z.
 struct SampleGrid {

@@ -1,5 +1,5 @@
-// Reduce mode: every voxel of every design in the batch, summed per workgroup. Prepended with
-// common.wgsl. Twin of cpu::reduce in src/cpu.rs.
+// Reduce mode: every voxel of every design in the batch, summed per workgroup. Combined with
+// common.wgsl and a mechanism file. Twin of cpu::reduce in src/cpu.rs.
 //
 // The dispatch is a flat list of workgroups; each belongs to exactly one design, found by a binary
 // search over the segments (runs of one design's workgroups). A design's voxels are numbered x
@@ -48,7 +48,7 @@ struct ReduceParams {
 @group(0) @binding(1) var<storage, read> segments: array<Segment>;
 @group(0) @binding(2) var<storage, read_write> partials: array<Partial>;
 @group(0) @binding(3) var<uniform> params: ReduceParams;
-// Every design's profile, from word des.profile.x on, nz = dims.z layers and nb = des.profile.y
+// Every design's profile, from word des.grid.profile.x on, nz = dims.z layers and nb = des.grid.profile.y
 // bins: [0, nz) nearest bad cylinder bin per layer, [nz, 2nz) nearest bad box bin, then nz·nb
 // words each of cylinder Σ1/κ, cylinder min 1/κ, box Σ1/κ, box min 1/κ (layer-major). Minima are
 // stored as their bitwise complement and combined with atomicMax, so that the zeroed buffer
@@ -82,10 +82,10 @@ fn bins_of(p: vec3<f32>, inv_delta: f32) -> vec2<u32> {
 
 // A good voxel's 1/κ into its layer's bins.
 fn profile_good(des: Design, k: u32, p: vec3<f32>, inv_cond: f32) {
-    let nb = des.profile.y;
-    let b = bins_of(p, des.region.y);
-    let layer = des.profile.x + 2u * des.dims.z + k * nb;
-    let plane = des.dims.z * nb;
+    let nb = des.grid.profile.y;
+    let b = bins_of(p, des.grid.region.y);
+    let layer = des.grid.profile.x + 2u * des.grid.dims.z + k * nb;
+    let plane = des.grid.dims.z * nb;
     let fixed = u32(inv_cond * SUM_SCALE + 0.5);
     let enc = ~bitcast<u32>(inv_cond);
     if (b.x < nb) {
@@ -100,8 +100,8 @@ fn profile_good(des: Design, k: u32, p: vec3<f32>, inv_cond: f32) {
 
 // The bins of a bad voxel (as in bins_of) into layer k's nearest bad bins of the profile.
 fn bad_to_profile(des: Design, k: u32, r2: f32, c: f32) {
-    atomicMax(&profile[des.profile.x + k], ~u32(sqrt(r2) * des.region.y + 0.5));
-    atomicMax(&profile[des.profile.x + des.dims.z + k], ~u32(c * des.region.y + 0.5));
+    atomicMax(&profile[des.grid.profile.x + k], ~u32(sqrt(r2) * des.grid.region.y + 0.5));
+    atomicMax(&profile[des.grid.profile.x + des.grid.dims.z + k], ~u32(c * des.grid.region.y + 0.5));
 }
 
 fn on_boundary(i: u32, j: u32, k: u32, dims: vec4<u32>) -> bool {
@@ -131,9 +131,9 @@ fn reduce(
     let seg = segments[lo];
     let des = designs[seg.design];
     let wg_in_design = w - seg.first_workgroup + seg.workgroup_offset;
-    let nx = des.dims.x;
-    let nxy = des.dims.x * des.dims.y;
-    let total = nxy * des.dims.z;
+    let nx = des.grid.dims.x;
+    let nxy = des.grid.dims.x * des.grid.dims.y;
+    let total = nxy * des.grid.dims.z;
 
     var feasible = 0u;
     var boundary = 0u;
@@ -159,7 +159,7 @@ fn reduce(
             let i = v % nx;
             let j = (v % nxy) / nx;
             let k = v / nxy;
-            let p = des.first_centre.xyz + vec3<f32>(f32(i), f32(j), f32(k)) * des.first_centre.w;
+            let p = des.grid.first_centre.xyz + vec3<f32>(f32(i), f32(j), f32(k)) * des.grid.first_centre.w;
             let res = evaluate_point(des, p);
             if (res.near != 0u && (res.near & FAR_FAILURE) == 0u) {
                 // Kept for after the loop, so that the loop stays lean.
@@ -174,10 +174,10 @@ fn reduce(
                 max_z = max(max_z, abs(p.z));
                 cells_lo = min(cells_lo, vec3<u32>(i, j, k));
                 cells_hi = max(cells_hi, vec3<u32>(i, j, k));
-                if (on_boundary(i, j, k, des.dims)) {
+                if (on_boundary(i, j, k, des.grid.dims)) {
                     boundary += 1u;
                 }
-                good = res.inv_cond >= des.region.x;
+                good = res.inv_cond >= des.grid.region.x;
             } else {
                 fails[res.reason - 1u] += 1u;
             }
@@ -199,7 +199,7 @@ fn reduce(
     // The sub-points of this thread's near voxels (Sums::add_refined in src/metrics.rs).
     for (var q = 0u; q < near_count; q++) {
         let v = near_voxels[q].x;
-        let p = des.first_centre.xyz + vec3<f32>(f32(v % nx), f32((v % nxy) / nx), f32(v / nxy)) * des.first_centre.w;
+        let p = des.grid.first_centre.xyz + vec3<f32>(f32(v % nx), f32((v % nxy) / nx), f32(v / nxy)) * des.grid.first_centre.w;
         let centre_feasible = near_voxels[q].y == 1u;
         let f = sub_voxel_fraction(des, p, near_masks[q], centre_feasible);
         let chi = select(0.0, 1.0, centre_feasible);
@@ -237,7 +237,7 @@ fn reduce(
         // The workgroup's nearest bad voxels of its first two layers, one atomic per layer and
         // shape.
         for (var q = 0u; q < 2u; q++) {
-            if (wg_bad_r2[0][q] < FAR && first_layer + q < des.dims.z) {
+            if (wg_bad_r2[0][q] < FAR && first_layer + q < des.grid.dims.z) {
                 bad_to_profile(des, first_layer + q, wg_bad_r2[0][q], wg_bad_c[0][q]);
             }
         }

@@ -4,7 +4,7 @@
 use crate::colormap::{colorize, ColorMode, ColorRange};
 use crate::cpu::{self, Field};
 use crate::gpu::{adapter, GpuError, GpuEvaluator};
-use crate::kinematics::Mechanism;
+use crate::mechanism::Mechanism;
 use crate::metrics::Sums;
 use crate::regions::{find_regions, RegionSpec, Regions};
 use crate::workspace::{SampleGrid, VoxelGrid};
@@ -128,7 +128,7 @@ impl Backend {
         range: ColorRange,
     ) -> Result<Vec<u8>, GpuError> {
         let field = match self {
-            _ if m.home.is_none() => Field::unreachable([grid.dims[0], grid.dims[1], 1]),
+            _ if !m.assembled() => Field::unreachable([grid.dims[0], grid.dims[1], 1]),
             Backend::Gpu(g) => return g.render(m, grid, through, mode == ColorMode::Reason, range),
             Backend::Cpu => match through {
                 Through::Slice => cpu::field(m, grid),
@@ -136,13 +136,13 @@ impl Backend {
                 Through::AllFeasible => cpu::field_min_z(m, grid),
             },
         };
-        Ok(colorize(&field, mode, range))
+        Ok(colorize(&field, m.kind(), mode, range))
     }
 
     /// 1/κ and the fail code at every point. A design whose home pose cannot be assembled has no
     /// workspace at all (docs/model.md §5): every point of its field is infeasible, coded NoIk.
     pub fn field(&self, m: &Mechanism, grid: &SampleGrid) -> Result<Field, GpuError> {
-        if m.home.is_none() {
+        if !m.assembled() {
             return Ok(Field::unreachable(grid.dims));
         }
         match self {

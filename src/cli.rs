@@ -6,8 +6,10 @@ use crate::evaluate::evaluate;
 use crate::gpu::adapter;
 use crate::kinematics::{
     cone_angles, evaluate_point, forward_kinematics, inverse_kinematics_all, FailReason,
-    ForwardSolutions, Mechanism, Vec3,
+    ForwardSolutions, Puu3, Vec3,
 };
+use crate::mechanism::rotary_delta::{self, RotaryDelta};
+use crate::mechanism::MechanismKind;
 use crate::metrics::{Metrics, DEFAULT_WEIGHTS};
 use crate::regions::{
     check_length, check_min_inv_cond, region_text, Fix, Objective, RegionError, RegionSpec,
@@ -17,6 +19,7 @@ use crate::workspace::RESOLUTION_RANGE;
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 use serde_json::json;
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 /// Workspace and dexterity maps of 3-PUU translational parallel manipulators.
@@ -298,33 +301,73 @@ pub struct MergeArgs {
 /// A design: a preset name or TOML file, optionally with fields overridden by flags.
 #[derive(Debug, Args, Clone)]
 pub struct DesignArgs {
-    /// Preset name (paper-max-volume, paper-max-sur, linear-delta) or path of a TOML design file.
-    /// Without it and without --a/--b/--l/--alpha/--stroke, paper-max-volume is used.
+    /// Preset name (paper-max-volume, paper-max-sur, linear-delta, rotary-delta) or path of a
+    /// TOML design file. Without it and without the required flags of the mechanism
+    /// (--a/--b/--l/--alpha/--stroke for the 3-PUU), that mechanism's default preset is used.
     pub design: Option<String>,
-    /// Base radius a (absolute, or a/Δd with --ratios).
-    #[arg(long, allow_hyphen_values = true)]
-    pub a: Option<f64>,
-    /// Platform radius b (absolute, or b/Δd with --ratios).
-    #[arg(long, allow_hyphen_values = true)]
-    pub b: Option<f64>,
-    /// Link length l (absolute, or l/Δd with --ratios).
-    #[arg(long, allow_hyphen_values = true)]
-    pub l: Option<f64>,
-    /// Actuator layout angle α in degrees.
-    #[arg(long, allow_hyphen_values = true)]
-    pub alpha: Option<f64>,
-    /// Twist angle θ in degrees (default 0).
-    #[arg(long, allow_hyphen_values = true)]
-    pub theta: Option<f64>,
-    /// Actuator stroke Δd (absolute).
-    #[arg(long, allow_hyphen_values = true)]
-    pub stroke: Option<f64>,
-    /// U-joint cone-angle limit η in degrees (default 20).
-    #[arg(long, allow_hyphen_values = true)]
-    pub cone: Option<f64>,
-    /// Read --a, --b and --l as multiples of the stroke.
+    /// The mechanism of a design given by flags (3-puu or rotary-delta; default: the file's, or
+    /// 3-puu).
+    #[arg(long, value_enum)]
+    pub mechanism: Option<MechanismKind>,
+    #[command(flatten)]
+    pub params: ParamFlags,
+    /// Read the length flags that allow it (--a, --b, --l; --base, --platform, --forearm) as
+    /// multiples of the mechanism's reference length (the stroke; the arm).
     #[arg(long)]
     pub ratios: bool,
+}
+
+/// One flag per parameter of every mechanism's table (`--a`, `--theta-min`, ...).
+#[derive(Debug, Clone, Default)]
+pub struct ParamFlags {
+    /// The values given, by parameter key.
+    pub values: BTreeMap<&'static str, f64>,
+}
+
+/// Every parameter key of every mechanism, once, with its help.
+fn all_params() -> Vec<&'static crate::mechanism::ParamSpec> {
+    let mut out: Vec<&'static crate::mechanism::ParamSpec> = Vec::new();
+    for kind in MechanismKind::ALL {
+        for p in kind.params() {
+            if !out.iter().any(|q| q.key == p.key) {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+impl clap::FromArgMatches for ParamFlags {
+    fn from_arg_matches(matches: &clap::ArgMatches) -> Result<Self, clap::Error> {
+        let mut values = BTreeMap::new();
+        for p in all_params() {
+            if let Some(v) = matches.get_one::<f64>(p.key) {
+                values.insert(p.key, *v);
+            }
+        }
+        Ok(ParamFlags { values })
+    }
+    fn update_from_arg_matches(&mut self, matches: &clap::ArgMatches) -> Result<(), clap::Error> {
+        *self = Self::from_arg_matches(matches)?;
+        Ok(())
+    }
+}
+
+impl Args for ParamFlags {
+    fn augment_args(cmd: clap::Command) -> clap::Command {
+        all_params().into_iter().fold(cmd, |cmd, p| {
+            cmd.arg(
+                clap::Arg::new(p.key)
+                    .long(p.flag)
+                    .value_parser(clap::value_parser!(f64))
+                    .allow_hyphen_values(true)
+                    .help(p.help),
+            )
+        })
+    }
+    fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+        Self::augment_args(cmd)
+    }
 }
 
 /// Usable-region settings shared by eval, sweep and render.
@@ -380,17 +423,23 @@ impl DesignArgs {
     /// The values the flags give (lengths as ratios with --ratios).
     pub fn flags(&self) -> DesignInput {
         DesignInput {
-            name: None,
-            unit: None,
-            a: self.a.map(|v| Located::length(v, self.ratios)),
-            b: self.b.map(|v| Located::length(v, self.ratios)),
-            l: self.l.map(|v| Located::length(v, self.ratios)),
-            alpha: self.alpha.map(Located::plain),
-            theta: self.theta.map(Located::plain),
-            stroke: self.stroke.map(Located::plain),
-            cone: self.cone.map(Located::plain),
-            regions: FileRegions::default(),
-            origin: None,
+            mechanism: self.mechanism.map(|k| (k, " (--mechanism)".to_string())),
+            values: self
+                .params
+                .values
+                .iter()
+                .map(|(&key, &value)| {
+                    (
+                        key.to_string(),
+                        Located {
+                            value,
+                            location: format!(" (--{})", key.replace('_', "-")),
+                            ratio: self.ratios,
+                        },
+                    )
+                })
+                .collect(),
+            ..DesignInput::default()
         }
     }
 
@@ -398,34 +447,28 @@ impl DesignArgs {
         self.input()?.validate()
     }
 
-    /// The design's values before validation: the preset or file (or the default preset), with
-    /// the flags over it.
+    /// The design's values before validation: the preset or file (or the mechanism's default
+    /// preset), with the flags over it.
     fn input(&self) -> Result<DesignInput, DesignError> {
         // A bad flag value is the error to report, before anything the flags leave missing.
-        for (field, v) in [
-            ("a", self.a),
-            ("b", self.b),
-            ("l", self.l),
-            ("alpha", self.alpha),
-            ("theta", self.theta),
-            ("stroke", self.stroke),
-            ("cone", self.cone),
-        ] {
-            if let Some(v) = v.filter(|v| !v.is_finite()) {
+        for (&field, &v) in &self.params.values {
+            if !v.is_finite() {
                 return Err(DesignError::OutOfRange {
                     field,
                     value: v,
                     range: "a finite number",
-                    location: format!(" (--{field})"),
+                    location: format!(" (--{})", field.replace('_', "-")),
                 });
             }
         }
-        let any_core_flag = [self.a, self.b, self.l, self.alpha, self.stroke]
+        let kind = self.mechanism.unwrap_or_default();
+        let any_core_flag = kind
+            .params()
             .iter()
-            .any(Option::is_some);
+            .any(|p| p.default.is_none() && self.params.values.contains_key(p.key));
         let base = match (&self.design, any_core_flag) {
             (Some(name), _) => DesignInput::load(name)?,
-            (None, false) => DesignInput::load(DEFAULT_PRESET)?,
+            (None, false) => DesignInput::load(default_preset(kind))?,
             (None, true) => DesignInput {
                 name: Some("custom".into()),
                 ..Default::default()
@@ -433,6 +476,14 @@ impl DesignArgs {
         };
         // --ratios applies to the flags; a file states its own `ratios` (each value keeps its scale).
         Ok(base.overridden_by(self.flags()))
+    }
+}
+
+/// The preset a command uses for a mechanism when given no design.
+fn default_preset(kind: MechanismKind) -> &'static str {
+    match kind {
+        MechanismKind::Puu3 => DEFAULT_PRESET,
+        MechanismKind::RotaryDelta => "rotary-delta",
     }
 }
 
@@ -572,9 +623,12 @@ pub struct IkArgs {
 pub struct FkArgs {
     #[command(flatten)]
     pub design: DesignArgs,
-    /// Slider displacements d1,d2,d3 (absolute units; the stroke is [-Δd/2, Δd/2]).
+    /// 3-PUU: slider displacements d1,d2,d3 (absolute units; the stroke is [-Δd/2, Δd/2]).
     #[arg(long, value_parser = parse_triple, allow_hyphen_values = true)]
-    pub d: [f64; 3],
+    pub d: Option<[f64; 3]>,
+    /// Rotary delta: arm angles θ1,θ2,θ3 in degrees (from the base plane, positive down).
+    #[arg(long, value_parser = parse_triple, allow_hyphen_values = true)]
+    pub angles: Option<[f64; 3]>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -789,6 +843,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
     let opts = SweepOptions {
         resolution: args.res.or(grid.res).unwrap_or(64),
         rows: sweep::RowSpec {
+            mechanism: MechanismKind::Puu3,
             weights: crate::metrics::unique_weights(
                 &args
                     .wd
@@ -938,9 +993,10 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
 
 /// The designs of an `eval --designs` input, each row over `base`; errors name the line.
 fn designs_of(text: &str, origin: &str, base: &DesignInput) -> Result<Vec<Design>> {
-    const KEYS: [&str; 10] = [
-        "name", "unit", "a", "b", "l", "alpha", "theta", "stroke", "cone", "ratios",
-    ];
+    let keys: Vec<&str> = ["name", "unit", "mechanism", "ratios"]
+        .into_iter()
+        .chain(all_params().into_iter().map(|p| p.key))
+        .collect();
     let bad = |line: usize, message: String| InputError(format!("{origin} line {line}: {message}"));
     // Rows as (line, key → text value).
     let mut rows: Vec<(usize, Vec<(String, String)>)> = Vec::new();
@@ -988,10 +1044,10 @@ fn designs_of(text: &str, origin: &str, base: &DesignInput) -> Result<Vec<Design
             .is_some_and(|(_, v)| v == "true" || v == "1");
         for (key, value) in &fields {
             let key = key.strip_suffix("_deg").unwrap_or(key);
-            if !KEYS.contains(&key) {
+            if !keys.contains(&key) {
                 return Err(bad(
                     line,
-                    format!("unknown key `{key}` (known: {})", KEYS.join(", ")),
+                    format!("unknown key `{key}` (known: {})", keys.join(", ")),
                 )
                 .into());
             }
@@ -1009,13 +1065,22 @@ fn designs_of(text: &str, origin: &str, base: &DesignInput) -> Result<Vec<Design
                 "name" => input.name = Some(value.clone()),
                 "unit" => input.unit = Some(value.clone()),
                 "ratios" => {}
-                "a" => input.a = Some(located(number()?, ratios)),
-                "b" => input.b = Some(located(number()?, ratios)),
-                "l" => input.l = Some(located(number()?, ratios)),
-                "alpha" => input.alpha = Some(located(number()?, false)),
-                "theta" => input.theta = Some(located(number()?, false)),
-                "stroke" => input.stroke = Some(located(number()?, false)),
-                _ => input.cone = Some(located(number()?, false)),
+                "mechanism" => {
+                    let kind = MechanismKind::parse(value).ok_or_else(|| {
+                        bad(
+                            line,
+                            format!(
+                                "mechanism = '{value}' is unknown: it must be one of {}",
+                                MechanismKind::names()
+                            ),
+                        )
+                    })?;
+                    input.mechanism = Some((kind, format!(" ({origin} line {line})")));
+                }
+                _ => {
+                    let v = located(number()?, ratios);
+                    input.values.insert(key.to_string(), v);
+                }
             }
         }
         if input.name.is_none() {
@@ -1051,7 +1116,19 @@ fn eval_many(args: &EvalArgs, source: &str) -> Result<()> {
     let designs = designs_of(&text, origin, &base)?;
     let spec = args.regions.spec(&base.regions)?;
     let backend = Backend::select(args.backend)?;
+    // One table needs one set of columns: one mechanism per run.
+    let mechanism = designs
+        .first()
+        .map_or(MechanismKind::default(), |d| d.mechanism);
+    if let Some(other) = designs.iter().find(|d| d.mechanism != mechanism) {
+        return Err(InputError(format!(
+            "{origin}: design {} is a {} but the first is a {mechanism}: one run takes designs of one mechanism",
+            other.name, other.mechanism
+        ))
+        .into());
+    }
     let rows = crate::sweep::RowSpec {
+        mechanism,
         weights: crate::metrics::unique_weights(&args.wd),
         regions: spec,
         objective: None,
@@ -1260,7 +1337,10 @@ pub fn metrics_table(m: &Metrics) -> String {
 
 fn ik(args: IkArgs) -> Result<()> {
     let design = args.design.resolve()?;
-    let m = Mechanism::new(&design);
+    if design.mechanism == MechanismKind::RotaryDelta {
+        return ik_rotary_delta(&args, &design);
+    }
+    let m = Puu3::new(&design);
     let p = Vec3::from(args.p);
     let poses = inverse_kinematics_all(&m, &p);
     let mut reasons: Vec<Vec<&str>> = Vec::new();
@@ -1337,8 +1417,18 @@ fn ik(args: IkArgs) -> Result<()> {
 
 fn fk(args: FkArgs) -> Result<()> {
     let design = args.design.resolve()?;
-    let m = Mechanism::new(&design);
-    let sol = forward_kinematics(&m, args.d);
+    if design.mechanism == MechanismKind::RotaryDelta {
+        return fk_rotary_delta(&args, &design);
+    }
+    let Some(d) = args.d else {
+        return Err(InputError(
+            "fk of a 3-PUU needs the slider displacements: --d d1,d2,d3 (--angles is for the rotary delta)"
+                .into(),
+        )
+        .into());
+    };
+    let m = Puu3::new(&design);
+    let sol = forward_kinematics(&m, d);
     let (working, solutions, reason) = match &sol {
         ForwardSolutions::None => (None, vec![], Some("the three spheres do not meet")),
         ForwardSolutions::Degenerate => (
@@ -1352,12 +1442,12 @@ fn fk(args: FkArgs) -> Result<()> {
             None,
         ),
     };
-    let in_stroke = args.d.iter().all(|d| d.abs() <= m.half_stroke);
+    let in_stroke = d.iter().all(|d| d.abs() <= m.half_stroke);
     let working_arr = working.map(|v| [v.x, v.y, v.z]);
     if args.json {
         let v = json!({
             "design": design,
-            "d": args.d,
+            "d": d,
             "p": working_arr,
             "reason": reason,
             "solutions": solutions,
@@ -1366,7 +1456,7 @@ fn fk(args: FkArgs) -> Result<()> {
         outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         outln!("design       {design}");
-        outln!("d            [{}, {}, {}]", args.d[0], args.d[1], args.d[2]);
+        outln!("d            [{}, {}, {}]", d[0], d[1], d[2]);
         match working_arr {
             Some(p) => outln!("p            [{:.9}, {:.9}, {:.9}]", p[0], p[1], p[2]),
             None => outln!("p            none: {}", reason.unwrap_or("")),
@@ -1386,6 +1476,151 @@ fn fk(args: FkArgs) -> Result<()> {
                 "note         some d_i is outside the stroke [-{0}, {0}]",
                 m.half_stroke
             );
+        }
+    }
+    Ok(())
+}
+
+/// `ik` of a rotary delta: each arm's angle on the working branch (elbow out), the forearm's
+/// out-of-plane angle asin(f_i·t_i), and the constraints each limb fails.
+fn ik_rotary_delta(args: &IkArgs, design: &Design) -> Result<()> {
+    let m = RotaryDelta::new(&rotary_delta::DeltaParams::of(design));
+    let p = Vec3::from(args.p);
+    let reasons_of = MechanismKind::RotaryDelta.reasons();
+    let key = |code: u8| reasons_of[usize::from(code) - 1].key;
+    let mut angles = Vec::new();
+    let mut out_of_plane = Vec::new();
+    let mut reasons: Vec<Vec<&str>> = Vec::new();
+    for limb in &m.limbs {
+        let mut r = Vec::new();
+        match rotary_delta::inverse_kinematics(&m, limb, &p) {
+            None => {
+                r.push(key(rotary_delta::NO_IK));
+                angles.push(None);
+                out_of_plane.push(None);
+            }
+            Some(pose) => {
+                if pose.pseudo < m.pseudo_min {
+                    r.push(key(rotary_delta::ANGLE_LOW));
+                }
+                if pose.pseudo > m.pseudo_max {
+                    r.push(key(rotary_delta::ANGLE_HIGH));
+                }
+                if p.dot(&limb.tangent).abs() > m.ball_reach {
+                    r.push(key(rotary_delta::BALL_JOINT));
+                }
+                angles.push(Some(pose.angle().to_degrees()));
+                let s = pose.forearm_dir.dot(&limb.tangent).clamp(-1.0, 1.0);
+                out_of_plane.push(Some(s.asin().to_degrees()));
+            }
+        }
+        reasons.push(r);
+    }
+    let assembled = m.reference.is_some();
+    let point = rotary_delta::evaluate_point(&m, &p);
+    let feasible = assembled && point.is_ok();
+    let inv_cond = point.ok().filter(|_| assembled);
+    if args.json {
+        let v = json!({
+            "design": design,
+            "p": args.p,
+            "angles_deg": angles,
+            "forearm_out_of_plane_deg": out_of_plane,
+            "feasible": feasible,
+            "assembled": assembled,
+            "reasons": reasons,
+            "reason": if !assembled { Some("not_assembled") } else { point.err().map(key) },
+            "inverse_condition": inv_cond,
+        });
+        outln!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        outln!("design       {design}");
+        outln!("p            [{}, {}, {}]", p.x, p.y, p.z);
+        for i in 0..3 {
+            let a = angles[i].map_or("unreachable".to_string(), |a| format!("{a:.9}°"));
+            let o = out_of_plane[i].map_or("-".to_string(), |o| format!("{o:.4}°"));
+            let r = if reasons[i].is_empty() {
+                "ok".to_string()
+            } else {
+                reasons[i].join(", ")
+            };
+            outln!(
+                "limb {}       θ = {a}   forearm out of plane {o}   {r}",
+                i + 1
+            );
+        }
+        if !assembled {
+            outln!("workspace    empty: the reference pose cannot be assembled");
+        }
+        outln!(
+            "feasible     {feasible}{}",
+            inv_cond.map_or(String::new(), |v| format!("   1/κ = {v:.6}"))
+        );
+    }
+    Ok(())
+}
+
+/// `fk` of a rotary delta: both solutions for the arm angles, the lower one marked working.
+fn fk_rotary_delta(args: &FkArgs, design: &Design) -> Result<()> {
+    let Some(angles) = args.angles else {
+        return Err(InputError(
+            "fk of a rotary delta needs the arm angles: --angles θ1,θ2,θ3 in degrees (--d is for the 3-PUU)"
+                .into(),
+        )
+        .into());
+    };
+    let m = RotaryDelta::new(&rotary_delta::DeltaParams::of(design));
+    let sol = rotary_delta::forward_kinematics(&m, angles.map(f64::to_radians));
+    let (working, solutions, reason) = match &sol {
+        ForwardSolutions::None => (None, vec![], Some("the three spheres do not meet")),
+        ForwardSolutions::Degenerate => (
+            None,
+            vec![],
+            Some("degenerate: the sphere centres are collinear, no isolated solution"),
+        ),
+        ForwardSolutions::Points(p) => (
+            sol.working(),
+            p.iter().map(|v| [v.x, v.y, v.z]).collect::<Vec<_>>(),
+            None,
+        ),
+    };
+    let (lo, hi) = (m.params.theta_min, m.params.theta_max);
+    let in_range = angles.iter().all(|a| (lo..=hi).contains(a));
+    let working_arr = working.map(|v| [v.x, v.y, v.z]);
+    if args.json {
+        let v = json!({
+            "design": design,
+            "angles_deg": angles,
+            "p": working_arr,
+            "reason": reason,
+            "solutions": solutions,
+            "within_limits": in_range,
+        });
+        outln!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        outln!("design       {design}");
+        outln!(
+            "angles       [{}°, {}°, {}°]",
+            angles[0],
+            angles[1],
+            angles[2]
+        );
+        match working_arr {
+            Some(p) => outln!("p            [{:.9}, {:.9}, {:.9}]", p[0], p[1], p[2]),
+            None => outln!("p            none: {}", reason.unwrap_or("")),
+        }
+        for (i, s) in solutions.iter().enumerate() {
+            outln!(
+                "solution {}   [{:.9}, {:.9}, {:.9}]{}",
+                i + 1,
+                s[0],
+                s[1],
+                s[2],
+                if i == 0 { "   (working: lower)" } else { "" }
+            );
+        }
+        if !in_range {
+            outln!("note         some θ_i is outside the limits [{lo}°, {hi}°]");
         }
     }
     Ok(())

@@ -2,7 +2,7 @@
 //! fail reason) and the CPU twin of `shaders/colorize.wgsl`.
 
 use crate::cpu::Field;
-use crate::kinematics::FailReason;
+use crate::mechanism::MechanismKind;
 use plotters::style::colors::colormaps::{ColorMap, ViridisRGB};
 
 /// How unreachable points are coloured.
@@ -18,15 +18,12 @@ pub enum ColorMode {
 /// The neutral colour of unreachable points.
 pub const NEUTRAL: [u8; 3] = [215, 215, 215];
 
-/// One colour per fail reason, distinct from viridis and from each other.
-pub fn reason_color(r: FailReason) -> [u8; 3] {
-    match r {
-        FailReason::NoIk => [60, 60, 60],
-        FailReason::StrokeLow => [232, 120, 40],
-        FailReason::StrokeHigh => [200, 30, 45],
-        FailReason::ConeAxis1 => [150, 110, 220],
-        FailReason::ConeAxis2 => [240, 130, 200],
-    }
+/// The colour of fail code `code` (1-based) of a mechanism (its `ReasonSpec`s: distinct from
+/// viridis and from each other), or NEUTRAL for a code it does not have.
+pub fn reason_color(kind: MechanismKind, code: u8) -> [u8; 3] {
+    kind.reasons()
+        .get(usize::from(code).wrapping_sub(1))
+        .map_or(NEUTRAL, |r| r.colour)
 }
 
 /// Viridis at a value in [0, 1].
@@ -35,16 +32,16 @@ pub fn viridis(v: f64) -> [u8; 3] {
     [c.0, c.1, c.2]
 }
 
-/// The palette uploaded to the GPU: 256 viridis entries, NEUTRAL, then the reasons 1..=5,
-/// each packed as r | g << 8 | b << 16 | 255 << 24.
-pub fn palette() -> Vec<u32> {
+/// The palette uploaded to the GPU: 256 viridis entries, NEUTRAL, then the mechanism's reasons
+/// 1..=FAIL_SLOTS (NEUTRAL past its last), each packed as r | g << 8 | b << 16 | 255 << 24.
+pub fn palette(kind: MechanismKind) -> Vec<u32> {
     let pack =
         |c: [u8; 3]| u32::from(c[0]) | u32::from(c[1]) << 8 | u32::from(c[2]) << 16 | 255 << 24;
     let mut p: Vec<u32> = (0..256)
         .map(|i| pack(viridis(f64::from(i) / 255.0)))
         .collect();
     p.push(pack(NEUTRAL));
-    p.extend(FailReason::ALL.iter().map(|&r| pack(reason_color(r))));
+    p.extend((1..=crate::mechanism::FAIL_SLOTS as u8).map(|code| pack(reason_color(kind, code))));
     p
 }
 
@@ -83,8 +80,8 @@ impl ColorRange {
 }
 
 /// RGB pixels of a 2-D field (dims[2] == 1), rows from +y (top) to -y, as `colorize.wgsl` writes.
-pub fn colorize(field: &Field, mode: ColorMode, range: ColorRange) -> Vec<u8> {
-    let pal = palette();
+pub fn colorize(field: &Field, kind: MechanismKind, mode: ColorMode, range: ColorRange) -> Vec<u8> {
+    let pal = palette(kind);
     let [nx, ny, _] = field.dims;
     let mut out = vec![0u8; (nx * ny * 3) as usize];
     for j in 0..ny {

@@ -1,18 +1,47 @@
-//! The CPU evaluator: the f64 oracle. It runs the per-point test of `kinematics.rs` over a voxel
-//! grid in parallel z-slabs (rayon) and keeps only sums and the usable-region profile (4 numbers
-//! per layer and radial bin, O(res²)), never a per-voxel field.
+//! The CPU evaluator: the f64 oracle. It runs a mechanism's per-point test over a voxel grid in
+//! parallel z-slabs (rayon) and keeps only sums and the usable-region profile (4 numbers per
+//! layer and radial bin, O(res²)), never a per-voxel field.
 //! Read it beside `shaders/reduce.wgsl` and `shaders/field.wgsl`.
+//!
+//! The voxel loop is generic over [`VoxelKernel`], which each mechanism implements beside its
+//! kinematics (`crate::kinematics` for the 3-PUU, `crate::mechanism::rotary_delta`).
 
-use crate::kinematics::{
-    evaluate_point, feasible_link_dirs_near, inverse_condition_many,
-    inverse_condition_unconstrained, leg_terms, scaled_jacobian_rows, Mechanism, NearTest, Vec3,
-    FAR_FAILURE,
-};
+use crate::kinematics::{inverse_condition_many, Vec3, FAR_FAILURE};
+use crate::mechanism::Mechanism;
 use crate::metrics::{CellRange, Sums};
 use crate::regions::{LayerProfile, Profile, ProfileLayout};
-use crate::subvoxel::sub_voxel_fraction;
 use crate::workspace::{SampleGrid, VoxelGrid};
 use rayon::prelude::*;
+
+/// What the voxel loop needs of a mechanism: the per-point test with its near test, the rows
+/// whose 1/κ is taken, and the sub-voxel share of the error estimates.
+pub trait VoxelKernel: Sync {
+    /// The near test's constants for a voxel edge.
+    type Near: Sync;
+    /// Terms computed for many voxels of a row at once, in a branch-free loop the compiler
+    /// vectorises (the 3-PUU's first-limb IK), before the branchy test.
+    type Lead: Copy + Default;
+    /// What a feasible point keeps until its row's 1/κ are taken.
+    type Rows: Copy;
+    fn near_test(&self, h: f64) -> Self::Near;
+    fn lead(&self, p: &Vec3) -> Self::Lead;
+    /// The constraints in order: the rows, or the first failing reason's code (1-based); with
+    /// `NEAR`, the near flags in `near` (and `FAR_FAILURE` when the failing constraint is beyond
+    /// the sub-points' reach).
+    fn check<const NEAR: bool>(
+        &self,
+        p: &Vec3,
+        lead: Self::Lead,
+        t: &Self::Near,
+        near: &mut u32,
+    ) -> Result<Self::Rows, u8>;
+    /// The rows of the scaled Jacobian, whose 1/κ is the point's.
+    fn scaled_rows(&self, rows: &Self::Rows) -> [Vec3; 3];
+    /// The share of the flagged voxel's sub-points that are feasible.
+    fn sub_voxel_fraction(&self, p: &Vec3, t: &Self::Near, near: u32, feasible: bool) -> f64;
+    /// 1/κ where every limb reaches p (constraints aside), else 0.
+    fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64;
+}
 
 /// Voxels of a row whose first limb is tested together (see [`reduce`]).
 const CHUNK: usize = 16;
@@ -20,7 +49,7 @@ const CHUNK: usize = 16;
 /// The counterpart of `reduce.wgsl`: sums over every voxel of `grid`, and the profile of the
 /// usable regions (see [`crate::regions`]) with good voxels those with 1/κ ≥ `min_inv_cond`.
 ///
-/// The arithmetic is that of [`evaluate_point`], voxel for voxel, in an order that keeps the
+/// The arithmetic is that of the mechanism's `evaluate_point`, voxel for voxel, in an order that keeps the
 /// cores busy: along a row, the first limb's IK (with its square root) is computed for 16
 /// voxels in a branch-free loop the compiler vectorises, and 1/κ of the feasible voxels is
 /// taken in runs rather than between the branchy limb tests. Each z layer is one task, so the
@@ -31,14 +60,20 @@ const CHUNK: usize = 16;
 /// The error estimates' sums ([`Sums::add_refined`]) come from the voxels that pass the cheap
 /// [`NearTest`] made inside the limb tests; only those get their eight sub-points tested.
 pub fn reduce(m: &Mechanism, grid: &VoxelGrid, min_inv_cond: f64) -> (Sums, Profile) {
-    reduce_with::<true, true>(m, grid, min_inv_cond)
+    match m {
+        Mechanism::Puu3(m) => reduce_with::<_, true, true>(m, grid, min_inv_cond),
+        Mechanism::RotaryDelta(m) => reduce_with::<_, true, true>(m, grid, min_inv_cond),
+    }
 }
 
 /// [`reduce`] without the usable-region profile (the profile comes back empty) and without the
 /// error estimates: the plain evaluation that the benchmarks compare against, to measure what
 /// the regions and the estimates cost.
 pub fn reduce_sums_only(m: &Mechanism, grid: &VoxelGrid) -> Sums {
-    reduce_with::<false, false>(m, grid, 0.0).0
+    match m {
+        Mechanism::Puu3(m) => reduce_with::<_, false, false>(m, grid, 0.0).0,
+        Mechanism::RotaryDelta(m) => reduce_with::<_, false, false>(m, grid, 0.0).0,
+    }
 }
 
 /// [`reduce`] without the error estimates, for the benchmark of what they cost.
@@ -47,18 +82,20 @@ pub fn reduce_without_estimates(
     grid: &VoxelGrid,
     min_inv_cond: f64,
 ) -> (Sums, Profile) {
-    reduce_with::<true, false>(m, grid, min_inv_cond)
+    match m {
+        Mechanism::Puu3(m) => reduce_with::<_, true, false>(m, grid, min_inv_cond),
+        Mechanism::RotaryDelta(m) => reduce_with::<_, true, false>(m, grid, min_inv_cond),
+    }
 }
 
-fn reduce_with<const PROFILE: bool, const ESTIMATE: bool>(
-    m: &Mechanism,
+fn reduce_with<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
+    m: &M,
     grid: &VoxelGrid,
     min_inv_cond: f64,
 ) -> (Sums, Profile) {
     let [nx, ny, nz] = grid.dims;
     let h = grid.voxel_size;
-    let first = &m.limbs[0];
-    let near_test = NearTest::new(m, h);
+    let near_test = m.near_test(h);
     let layout = ProfileLayout::of(grid);
     let empty = ProfileLayout { nbins: 0, ..layout };
     let partials: Vec<(Sums, LayerProfile)> = (0..nz)
@@ -66,7 +103,8 @@ fn reduce_with<const PROFILE: bool, const ESTIMATE: bool>(
         .map(|k| {
             let mut s = Sums::default();
             let mut layer = LayerProfile::new(if PROFILE { &layout } else { &empty });
-            let mut pending: Vec<[Vec3; 3]> = Vec::with_capacity(nx as usize);
+            let mut pending: Vec<M::Rows> = Vec::with_capacity(nx as usize);
+            let mut scaled: Vec<[Vec3; 3]> = Vec::with_capacity(nx as usize);
             // Indices along the row of the feasible voxels, and their 1/κ.
             let mut pending_i: Vec<u32> = Vec::with_capacity(nx as usize);
             let mut pending_v: Vec<f64> = Vec::with_capacity(nx as usize);
@@ -78,34 +116,27 @@ fn reduce_with<const PROFILE: bool, const ESTIMATE: bool>(
                 let mut row_cells: Option<(u32, u32)> = None;
                 for start in (0..nx).step_by(CHUNK) {
                     let n = CHUNK.min((nx - start) as usize);
-                    let mut terms = [(Vec3::zeros(), 0.0, 0.0, 0.0); CHUNK];
+                    let mut terms = [M::Lead::default(); CHUNK];
                     for (t, term) in terms.iter_mut().enumerate() {
                         let p = Vec3::new(row.x + f64::from(start + t as u32) * h, row.y, row.z);
-                        let (leg, along, disc) = leg_terms(m, first, &p);
-                        *term = (leg, along, disc, disc.max(0.0).sqrt());
+                        *term = m.lead(&p);
                     }
                     for (t, &first_terms) in terms[..n].iter().enumerate() {
                         let i = start + t as u32;
                         let p = Vec3::new(row.x + f64::from(i) * h, row.y, row.z);
                         let mut near = 0u32;
-                        let dirs = feasible_link_dirs_near::<ESTIMATE>(
-                            m,
-                            &p,
-                            first_terms,
-                            &near_test,
-                            &mut near,
-                        );
+                        let dirs = m.check::<ESTIMATE>(&p, first_terms, &near_test, &mut near);
                         // A voxel whose failing constraint is beyond reach has share 0, as
                         // its count says; the others the test flagged get their sub-points.
                         if ESTIMATE && near != 0 && near & FAR_FAILURE == 0 {
-                            let f = sub_voxel_fraction(m, &p, &near_test, near, dirs.is_ok());
+                            let f = m.sub_voxel_fraction(&p, &near_test, near, dirs.is_ok());
                             if dirs.is_ok() {
                                 // Its 1/κ comes with the row's (below).
                                 if f != 1.0 {
                                     refined_feasible.push((pending.len(), f - 1.0));
                                 }
                             } else {
-                                s.add_refined(f, false, || inverse_condition_unconstrained(m, &p));
+                                s.add_refined(f, false, || m.inverse_condition_unconstrained(&p));
                             }
                         }
                         match dirs {
@@ -124,17 +155,15 @@ fn reduce_with<const PROFILE: bool, const ESTIMATE: bool>(
                                     pending_i.push(i);
                                 }
                             }
-                            Err(reason) => s.fail_counts[reason.index()] += 1,
+                            Err(code) => s.fail_counts[usize::from(code) - 1] += 1,
                         }
                     }
                 }
                 // 1/κ of the row's feasible voxels, in order, several chains at a time.
-                for dirs in pending.iter_mut() {
-                    *dirs = scaled_jacobian_rows(m, dirs);
-                }
+                scaled.extend(pending.iter().map(|rows| m.scaled_rows(rows)));
                 let mut next_refined = refined_feasible.iter().peekable();
                 let mut index = 0;
-                inverse_condition_many(&pending, |v| {
+                inverse_condition_many(&scaled, |v| {
                     s.sum_inv_cond += v;
                     if PROFILE {
                         pending_v.push(v);
@@ -156,6 +185,7 @@ fn reduce_with<const PROFILE: bool, const ESTIMATE: bool>(
                     });
                 }
                 pending.clear();
+                scaled.clear();
                 pending_i.clear();
                 pending_v.clear();
             }
@@ -208,9 +238,9 @@ pub fn field(m: &Mechanism, grid: &SampleGrid) -> Field {
         .map(|row| {
             let (j, k) = (row % ny, row / ny);
             (0..nx)
-                .map(|i| match evaluate_point(m, &grid.point(i, j, k)) {
+                .map(|i| match m.evaluate_point(&grid.point(i, j, k)) {
                     Ok(v) => (v as f32, 0u8),
-                    Err(r) => (0.0, r as u8),
+                    Err(r) => (0.0, r),
                 })
                 .unzip()
         })
@@ -234,14 +264,14 @@ pub fn field_max_z(m: &Mechanism, grid: &SampleGrid) -> Field {
     through_z(grid, |i, j| {
         let mut best = (0.0f32, crate::kinematics::FailReason::NoIk as u8);
         for k in 0..grid.dims[2] {
-            match evaluate_point(m, &grid.point(i, j, k)) {
+            match m.evaluate_point(&grid.point(i, j, k)) {
                 Ok(v) => {
                     let v = v as f32;
                     if best.1 != 0 || v > best.0 {
                         best = (v, 0);
                     }
                 }
-                Err(r) if best.1 != 0 => best.1 = r as u8,
+                Err(r) if best.1 != 0 => best.1 = r,
                 Err(_) => {}
             }
         }
@@ -256,9 +286,9 @@ pub fn field_min_z(m: &Mechanism, grid: &SampleGrid) -> Field {
     through_z(grid, |i, j| {
         let mut worst = (1.0f32, 0u8);
         for k in 0..grid.dims[2] {
-            match evaluate_point(m, &grid.point(i, j, k)) {
+            match m.evaluate_point(&grid.point(i, j, k)) {
                 Ok(v) => worst.0 = worst.0.min(v as f32),
-                Err(r) => return (0.0, r as u8),
+                Err(r) => return (0.0, r),
             }
         }
         worst

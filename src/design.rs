@@ -1,8 +1,10 @@
-//! Design parameters of a general 3-PUU translational parallel manipulator (docs/model.md §1), their
-//! validation, and the three ways to give them: TOML files, presets shipped in `assets/designs/`, and
-//! command-line values.
+//! Designs of any mechanism (`crate::mechanism`): the values of its parameter table, their
+//! validation, and the three ways to give them: TOML files, presets shipped in `assets/designs/`,
+//! and command-line values.
 
-use serde::{Deserialize, Serialize};
+use crate::mechanism::{MechanismKind, ParamKind, ParamSpec};
+use serde::Serialize;
+use std::collections::BTreeMap;
 use std::fmt;
 use std::path::Path;
 use toml::Spanned;
@@ -20,6 +22,10 @@ const PRESETS: &[(&str, &str)] = &[
     (
         "linear-delta",
         include_str!("../assets/designs/linear-delta.toml"),
+    ),
+    (
+        "rotary-delta",
+        include_str!("../assets/designs/rotary-delta.toml"),
     ),
 ];
 
@@ -54,6 +60,14 @@ pub enum DesignError {
     /// The TOML text could not be parsed (the message names line and column).
     #[error("{path}: {message}")]
     Toml { path: String, message: String },
+    /// A parameter that the design's mechanism does not have.
+    #[error("`{field}`{location} is not a parameter of the {mechanism} (its parameters: {known}); set `mechanism` to use another")]
+    Foreign {
+        field: String,
+        mechanism: MechanismKind,
+        location: String,
+        known: String,
+    },
     /// A design file could not be read.
     #[error("cannot read design file {path}: {cause}")]
     Io {
@@ -66,28 +80,33 @@ pub enum DesignError {
     Unknown(String),
 }
 
-/// A validated design. Lengths are absolute (in the user's unit); angles are in degrees.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// A validated design: its mechanism and the values of that mechanism's parameter table
+/// (`crate::mechanism::ParamSpec`), lengths absolute (in the user's unit), angles in degrees.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Design {
     /// A label for tables and file names.
     pub name: String,
-    /// The length unit of a, b, l and the stroke, for axis labels ("mm"; "units" when not given).
-    #[serde(default = "default_unit")]
+    /// The length unit of the lengths, for axis labels ("mm"; "units" when not given).
     pub unit: String,
-    /// Radius of the circle through the rail points A_i on the base plane.
-    pub a: f64,
-    /// Radius of the circle through the platform points B_i.
-    pub b: f64,
-    /// Link length C_i B_i.
-    pub l: f64,
-    /// Actuator layout angle α from the base plane to the rails, degrees.
-    pub alpha_deg: f64,
-    /// Twist angle θ between PB_i and OA_i, degrees.
-    pub theta_deg: f64,
-    /// Actuator stroke Δd; slider travel is d_i ∈ [-Δd/2, Δd/2].
-    pub stroke: f64,
-    /// Cone-angle limit η of every U joint on each of its axes, degrees.
-    pub cone_deg: f64,
+    pub mechanism: MechanismKind,
+    /// One value per row of the mechanism's parameter table, in its order.
+    pub values: Vec<f64>,
+}
+
+impl Serialize for Design {
+    /// name, unit, mechanism, then each parameter under its column name.
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let params = self.mechanism.params();
+        let mut map = serializer.serialize_map(Some(3 + params.len()))?;
+        map.serialize_entry("name", &self.name)?;
+        map.serialize_entry("unit", &self.unit)?;
+        map.serialize_entry("mechanism", &self.mechanism)?;
+        for (p, v) in params.iter().zip(&self.values) {
+            map.serialize_entry(p.column, v)?;
+        }
+        map.end()
+    }
 }
 
 /// Design values before validation: what a file or the command line gave.
@@ -95,13 +114,10 @@ pub struct Design {
 pub struct DesignInput {
     pub name: Option<String>,
     pub unit: Option<String>,
-    pub a: Option<Located>,
-    pub b: Option<Located>,
-    pub l: Option<Located>,
-    pub alpha: Option<Located>,
-    pub theta: Option<Located>,
-    pub stroke: Option<Located>,
-    pub cone: Option<Located>,
+    /// The mechanism and where it was named (the 3-PUU when not given).
+    pub mechanism: Option<(MechanismKind, String)>,
+    /// Parameter values by key (`a`, `alpha`, `base`, ...).
+    pub values: BTreeMap<String, Located>,
     /// The file the values came from, for messages ("missing l in d.toml").
     pub origin: Option<String>,
     /// Usable-region settings a file may carry (`require = "cylinder=D,H"`, `min_inv_cond`).
@@ -143,25 +159,15 @@ impl Located {
     }
 }
 
-/// The TOML layout of a design file; every key is optional so that a file can be completed or
-/// overridden from the command line.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct DesignFile {
-    name: Option<String>,
-    unit: Option<String>,
-    #[serde(default)]
-    ratios: bool,
-    a: Option<Spanned<f64>>,
-    b: Option<Spanned<f64>>,
-    l: Option<Spanned<f64>>,
-    alpha: Option<Spanned<f64>>,
-    theta: Option<Spanned<f64>>,
-    stroke: Option<Spanned<f64>>,
-    cone: Option<Spanned<f64>>,
-    require: Option<Spanned<String>>,
-    min_inv_cond: Option<Spanned<f64>>,
-}
+/// The keys of a design file besides the parameters.
+const FILE_KEYS: [&str; 6] = [
+    "name",
+    "unit",
+    "mechanism",
+    "ratios",
+    "require",
+    "min_inv_cond",
+];
 
 /// Reads the `require` and `min_inv_cond` keys of a file; errors name the line and column.
 pub fn file_regions(
@@ -205,31 +211,115 @@ pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
 impl DesignInput {
     /// Parses the TOML text of a design file; `origin` names the file in messages.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, DesignError> {
-        let file: DesignFile = toml::from_str(text).map_err(|e| DesignError::Toml {
+        let toml_error = |message: String| DesignError::Toml {
             path: origin.to_string(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
-        let locate = |v: Option<Spanned<f64>>, ratio: bool| {
-            v.map(|s| {
-                let (line, column) = line_column(text, s.span().start);
+            message,
+        };
+        let table: toml::Table =
+            toml::from_str(text).map_err(|e| toml_error(e.to_string().trim_end().to_string()))?;
+        let spans: BTreeMap<String, Spanned<toml::Value>> =
+            toml::from_str(text).map_err(|e| toml_error(e.to_string().trim_end().to_string()))?;
+        let at = |key: &str| {
+            let start = spans.get(key).map_or(0, |v| v.span().start);
+            let (line, column) = line_column(text, start);
+            format!(" (line {line}, column {column} of {origin})")
+        };
+        let string = |key: &str| -> Result<Option<String>, DesignError> {
+            match table.get(key) {
+                None => Ok(None),
+                Some(toml::Value::String(s)) => Ok(Some(s.clone())),
+                Some(_) => Err(toml_error(format!("`{key}`{} must be a string", at(key)))),
+            }
+        };
+        let mechanism = match string("mechanism")? {
+            None => None,
+            Some(name) => Some((
+                MechanismKind::parse(&name).ok_or_else(|| {
+                    toml_error(format!(
+                        "mechanism = \"{name}\"{} is unknown: it must be one of {}",
+                        at("mechanism"),
+                        MechanismKind::names()
+                    ))
+                })?,
+                at("mechanism"),
+            )),
+        };
+        let kind = mechanism.as_ref().map_or(MechanismKind::default(), |m| m.0);
+        let ratios = match table.get("ratios") {
+            None => false,
+            Some(toml::Value::Boolean(b)) => *b,
+            Some(_) => {
+                return Err(toml_error(format!(
+                    "`ratios`{} must be true or false",
+                    at("ratios")
+                )))
+            }
+        };
+        let mut values = BTreeMap::new();
+        for (key, value) in &table {
+            if FILE_KEYS.contains(&key.as_str()) {
+                continue;
+            }
+            let Some(spec) = kind.params().iter().find(|p| p.key == key) else {
+                let known: Vec<&str> = kind
+                    .params()
+                    .iter()
+                    .map(|p| p.key)
+                    .chain(FILE_KEYS)
+                    .collect();
+                return Err(toml_error(format!(
+                    "unknown key `{key}`{} for the {kind} (known: {})",
+                    at(key),
+                    known.join(", ")
+                )));
+            };
+            let number = match value {
+                toml::Value::Float(f) => *f,
+                toml::Value::Integer(i) => *i as f64,
+                _ => {
+                    return Err(toml_error(format!("`{key}`{} must be a number", at(key))));
+                }
+            };
+            values.insert(
+                key.clone(),
                 Located {
-                    value: *s.get_ref(),
-                    location: format!(" (line {line}, column {column} of {origin})"),
-                    ratio,
+                    value: number,
+                    location: at(key),
+                    ratio: ratios && spec.ratio,
+                },
+            );
+        }
+        let require = spans
+            .get("require")
+            .map(|v| -> Result<Spanned<String>, DesignError> {
+                match v.get_ref() {
+                    toml::Value::String(s) => Ok(Spanned::new(v.span(), s.clone())),
+                    _ => Err(toml_error(format!(
+                        "`require`{} must be a string",
+                        at("require")
+                    ))),
                 }
             })
-        };
+            .transpose()?;
+        let min_inv_cond = spans
+            .get("min_inv_cond")
+            .map(|v| -> Result<Spanned<f64>, DesignError> {
+                match v.get_ref() {
+                    toml::Value::Float(f) => Ok(Spanned::new(v.span(), *f)),
+                    toml::Value::Integer(i) => Ok(Spanned::new(v.span(), *i as f64)),
+                    _ => Err(toml_error(format!(
+                        "`min_inv_cond`{} must be a number",
+                        at("min_inv_cond")
+                    ))),
+                }
+            })
+            .transpose()?;
         Ok(Self {
-            name: file.name,
-            unit: file.unit,
-            a: locate(file.a, file.ratios),
-            b: locate(file.b, file.ratios),
-            l: locate(file.l, file.ratios),
-            alpha: locate(file.alpha, false),
-            theta: locate(file.theta, false),
-            stroke: locate(file.stroke, false),
-            cone: locate(file.cone, false),
-            regions: file_regions(text, origin, file.require, file.min_inv_cond)?,
+            name: string("name")?,
+            unit: string("unit")?,
+            mechanism,
+            values,
+            regions: file_regions(text, origin, require, min_inv_cond)?,
             origin: Some(origin.to_string()),
         })
     }
@@ -254,120 +344,137 @@ impl DesignInput {
         Ok(input)
     }
 
-    /// Values given in `other` replace those of `self` (command-line flags over a file).
+    /// Values given in `other` replace those of `self` (command-line flags over a file). A
+    /// different mechanism in `other` starts from its values alone.
     pub fn overridden_by(mut self, other: DesignInput) -> Self {
-        macro_rules! take {
-            ($($f:ident),*) => { $( if other.$f.is_some() { self.$f = other.$f; } )* };
+        if let Some((kind, _)) = &other.mechanism {
+            if self.kind() != *kind {
+                self.values.clear();
+            }
+            self.mechanism = other.mechanism;
         }
-        take!(name, unit, a, b, l, alpha, theta, stroke, cone);
+        if other.name.is_some() {
+            self.name = other.name;
+        }
+        if other.unit.is_some() {
+            self.unit = other.unit;
+        }
+        self.values.extend(other.values);
         self.regions.require = other.regions.require.or(self.regions.require);
         self.regions.min_inv_cond = other.regions.min_inv_cond.or(self.regions.min_inv_cond);
         self
     }
 
+    /// The mechanism named, or the 3-PUU.
+    pub fn kind(&self) -> MechanismKind {
+        self.mechanism
+            .as_ref()
+            .map_or(MechanismKind::default(), |m| m.0)
+    }
+
     /// Validates every field and converts ratios to absolute lengths.
     pub fn validate(&self) -> Result<Design, DesignError> {
+        let kind = self.kind();
+        let params = kind.params();
+        let required: Vec<String> = params
+            .iter()
+            .filter(|p| p.default.is_none())
+            .map(|p| format!("--{}", p.key.replace('_', "-")))
+            .collect();
         let hint = |field: &str| match &self.origin {
             Some(origin) => {
                 format!("{origin} has no `{field}`: add `{field} = ...` to it, or pass --{field}")
             }
-            None => "give a preset or design file, or all of --a --b --l --alpha --stroke".into(),
+            None => format!(
+                "give a preset or design file, or all of {}",
+                required.join(" ")
+            ),
         };
-        let need = |v: &Option<Located>, field: &'static str| -> Result<Located, DesignError> {
-            v.clone().ok_or_else(|| DesignError::Missing {
-                field,
-                location: String::new(),
-                hint: hint(field),
-            })
-        };
-        let stroke = need(&self.stroke, "stroke")?;
-        check(
-            &stroke,
-            "stroke",
-            "a finite number, 1e-9 <= stroke <= 1e9",
-            |v| (MIN_LENGTH..=MAX_LENGTH).contains(&v),
-        )?;
-        // A length given as a ratio is named "a/stroke" in messages and multiplied by the stroke.
-        let length = |v: &Option<Located>,
-                      names: (&'static str, &'static str),
-                      range: &'static str,
-                      ok: fn(f64) -> bool|
-         -> Result<f64, DesignError> {
-            let name = |l: &Located| if l.ratio { names.1 } else { names.0 };
-            let l = v.clone().ok_or_else(|| DesignError::Missing {
-                field: names.0,
-                location: String::new(),
-                hint: hint(names.0),
-            })?;
-            check(&l, name(&l), range, ok)?;
-            Ok(if l.ratio {
-                l.value * stroke.value
-            } else {
-                l.value
-            })
-        };
-        let a = length(&self.a, ("a", "a/stroke"), "a finite number > 0", |v| {
-            v > 0.0
-        })?;
-        let b = length(&self.b, ("b", "b/stroke"), "a finite number >= 0", |v| {
-            v >= 0.0
-        })?;
-        let l = length(&self.l, ("l", "l/stroke"), "a finite number > 0", |v| {
-            v > 0.0
-        })?;
-        let alpha = need(&self.alpha, "alpha")?;
-        check(
-            &alpha,
-            "alpha",
-            "a finite angle in degrees, -180 <= alpha <= 180",
-            |v| (-180.0..=180.0).contains(&v),
-        )?;
-        let theta = self.theta.clone().unwrap_or(Located::plain(0.0));
-        check(
-            &theta,
-            "theta",
-            "a finite angle in degrees, -180 <= theta <= 180",
-            |v| (-180.0..=180.0).contains(&v),
-        )?;
-        let cone = self.cone.clone().unwrap_or(Located::plain(20.0));
-        check(
-            &cone,
-            "cone",
-            "a finite angle in degrees, 0 < cone < 90",
-            |v| v > 0.0 && v < 90.0,
-        )?;
-        let design = Design {
-            name: self.name.clone().unwrap_or_else(|| "custom".to_string()),
-            unit: self.unit.clone().unwrap_or_else(default_unit),
-            a,
-            b,
-            l,
-            alpha_deg: alpha.value,
-            theta_deg: theta.value,
-            stroke: stroke.value,
-            cone_deg: cone.value,
-        };
-        // Absolute lengths (after a ratio is multiplied out) within a range where voxel volumes
-        // neither overflow nor underflow: V/Δd³ is then the same at every scale.
-        for (field, v, min) in [
-            ("a", design.a, MIN_LENGTH),
-            ("b", design.b, 0.0),
-            ("l", design.l, MIN_LENGTH),
-        ] {
-            if !(v.is_finite() && v >= min && v <= MAX_LENGTH) {
-                return Err(DesignError::OutOfRange {
-                    field,
-                    value: v,
-                    range: if min > 0.0 {
-                        "an absolute length with 1e-9 <= a, l <= 1e9"
-                    } else {
-                        "an absolute length with 0 <= b <= 1e9"
-                    },
-                    location: String::new(),
+        for (key, v) in &self.values {
+            if kind.param_index(key).is_none() {
+                return Err(DesignError::Foreign {
+                    field: key.clone(),
+                    mechanism: kind,
+                    location: v.location.clone(),
+                    known: params.iter().map(|p| p.key).collect::<Vec<_>>().join(", "),
                 });
             }
         }
-        Ok(design)
+        let get = |spec: &ParamSpec| -> Result<Located, DesignError> {
+            match (self.values.get(spec.key), spec.default) {
+                (Some(v), _) => Ok(v.clone()),
+                (None, Some(d)) => Ok(Located::plain(d)),
+                (None, None) => Err(DesignError::Missing {
+                    field: spec.key,
+                    location: String::new(),
+                    hint: hint(spec.key),
+                }),
+            }
+        };
+        let reference_key = kind.reference_length();
+        let reference_spec = &params[kind.param_index(reference_key).expect("in the table")];
+        let reference = get(reference_spec)?;
+        check(
+            &reference,
+            reference_spec.key,
+            reference_spec.range,
+            reference_spec.ok,
+        )?;
+        let mut values = Vec::with_capacity(params.len());
+        for spec in params {
+            let v = get(spec)?;
+            // A length given as a ratio is named "a/stroke" in messages and multiplied by the
+            // reference length.
+            let ratio = v.ratio && spec.ratio;
+            let name: &'static str = if ratio { spec.ratio_name } else { spec.key };
+            check(&v, name, spec.range, spec.ok)?;
+            let value = if ratio {
+                v.value * reference.value
+            } else {
+                v.value
+            };
+            // Absolute lengths (after a ratio is multiplied out) within a range where voxel
+            // volumes neither overflow nor underflow: V/Δd³ is then the same at every scale.
+            if spec.kind == ParamKind::Length {
+                let min = if (spec.ok)(0.0) { 0.0 } else { MIN_LENGTH };
+                if !(value.is_finite() && value >= min && value <= MAX_LENGTH) {
+                    return Err(DesignError::OutOfRange {
+                        field: spec.key,
+                        value,
+                        range: absolute_range(spec.key, min > 0.0),
+                        location: String::new(),
+                    });
+                }
+            }
+            values.push(value);
+        }
+        if let Err((field, value, range)) = kind.check_values(&values) {
+            return Err(DesignError::OutOfRange {
+                field,
+                value,
+                range,
+                location: self
+                    .values
+                    .get(field)
+                    .map_or(String::new(), |v| v.location.clone()),
+            });
+        }
+        Ok(Design {
+            name: self.name.clone().unwrap_or_else(|| "custom".to_string()),
+            unit: self.unit.clone().unwrap_or_else(default_unit),
+            mechanism: kind,
+            values,
+        })
+    }
+}
+
+/// The message range of an absolute length.
+fn absolute_range(key: &str, positive: bool) -> &'static str {
+    match (key, positive) {
+        ("a" | "l", true) => "an absolute length with 1e-9 <= a, l <= 1e9",
+        ("b", false) => "an absolute length with 0 <= b <= 1e9",
+        (_, true) => "an absolute length with 1e-9 <= it <= 1e9",
+        (_, false) => "an absolute length with 0 <= it <= 1e9",
     }
 }
 
@@ -416,50 +523,135 @@ impl Design {
         stroke: f64,
         cone_deg: f64,
     ) -> Result<Design, DesignError> {
+        let mut values = BTreeMap::new();
+        for (key, value, ratio) in [
+            ("a", a_ratio, true),
+            ("b", b_ratio, true),
+            ("l", l_ratio, true),
+            ("alpha", alpha_deg, false),
+            ("theta", theta_deg, false),
+            ("stroke", stroke, false),
+            ("cone", cone_deg, false),
+        ] {
+            values.insert(key.to_string(), Located::length(value, ratio));
+        }
         DesignInput {
             name: Some(name.to_string()),
-            unit: None,
-            a: Some(Located::length(a_ratio, true)),
-            b: Some(Located::length(b_ratio, true)),
-            l: Some(Located::length(l_ratio, true)),
-            alpha: Some(Located::plain(alpha_deg)),
-            theta: Some(Located::plain(theta_deg)),
-            stroke: Some(Located::plain(stroke)),
-            cone: Some(Located::plain(cone_deg)),
-            regions: FileRegions::default(),
-            origin: None,
+            values,
+            ..DesignInput::default()
         }
         .validate()
     }
 
+    /// A rotary delta from absolute values (MODEL: R, r, L, ℓ, θ_min, θ_max, η; angles in
+    /// degrees), validated.
+    #[allow(clippy::too_many_arguments)]
+    pub fn rotary_delta(
+        name: &str,
+        base: f64,
+        platform: f64,
+        arm: f64,
+        forearm: f64,
+        theta_min: f64,
+        theta_max: f64,
+        ball: f64,
+    ) -> Result<Design, DesignError> {
+        let values = [
+            ("base", base),
+            ("platform", platform),
+            ("arm", arm),
+            ("forearm", forearm),
+            ("theta_min", theta_min),
+            ("theta_max", theta_max),
+            ("ball", ball),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), Located::plain(v)))
+        .collect();
+        DesignInput {
+            name: Some(name.to_string()),
+            mechanism: Some((MechanismKind::RotaryDelta, String::new())),
+            values,
+            ..DesignInput::default()
+        }
+        .validate()
+    }
+
+    /// The value of the parameter `key` of the design's mechanism.
+    ///
+    /// # Panics
+    /// When the mechanism has no such parameter (keys are the tables' constants).
+    pub fn value(&self, key: &str) -> f64 {
+        match self.mechanism.param_index(key) {
+            Some(i) => self.values[i],
+            None => panic!("the {} has no parameter {key}", self.mechanism),
+        }
+    }
+
+    /// Sets the parameter `key` (unchecked: for tests and searches that validate after).
+    pub fn set(&mut self, key: &str, value: f64) {
+        match self.mechanism.param_index(key) {
+            Some(i) => self.values[i] = value,
+            None => panic!("the {} has no parameter {key}", self.mechanism),
+        }
+    }
+
+    /// A length parameter over the mechanism's reference length (a/Δd for the 3-PUU).
+    pub fn ratio(&self, key: &str) -> f64 {
+        self.value(key) / self.value(self.mechanism.reference_length())
+    }
+
     pub fn a_ratio(&self) -> f64 {
-        self.a / self.stroke
+        self.ratio("a")
     }
     pub fn b_ratio(&self) -> f64 {
-        self.b / self.stroke
+        self.ratio("b")
     }
     pub fn l_ratio(&self) -> f64 {
-        self.l / self.stroke
+        self.ratio("l")
+    }
+
+    /// The design as the input that validates back to it (for searches that change values).
+    pub fn to_input(&self) -> DesignInput {
+        DesignInput {
+            name: Some(self.name.clone()),
+            unit: Some(self.unit.clone()),
+            mechanism: Some((self.mechanism, String::new())),
+            values: self
+                .mechanism
+                .params()
+                .iter()
+                .zip(&self.values)
+                .map(|(p, &v)| (p.key.to_string(), Located::plain(v)))
+                .collect(),
+            ..DesignInput::default()
+        }
     }
 }
 
 impl fmt::Display for Design {
+    /// "name: a=6 b=4 ... cone=20° (a/Δd=3.0000 ...)"; other mechanisms name themselves.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{}: a={} b={} l={} alpha={}° theta={}° stroke={} cone={}° (a/Δd={:.4} b/Δd={:.4} l/Δd={:.4})",
-            self.name,
-            self.a,
-            self.b,
-            self.l,
-            self.alpha_deg,
-            self.theta_deg,
-            self.stroke,
-            self.cone_deg,
-            self.a_ratio(),
-            self.b_ratio(),
-            self.l_ratio()
-        )
+        let params = self.mechanism.params();
+        write!(f, "{}", self.name)?;
+        if self.mechanism != MechanismKind::Puu3 {
+            write!(f, " ({})", self.mechanism)?;
+        }
+        write!(f, ":")?;
+        for (p, v) in params.iter().zip(&self.values) {
+            let degree = if p.kind == ParamKind::Angle { "°" } else { "" };
+            write!(f, " {}={v}{degree}", p.key)?;
+        }
+        let symbol = match self.mechanism {
+            MechanismKind::Puu3 => "Δd",
+            MechanismKind::RotaryDelta => "L",
+        };
+        let ratios: Vec<String> = params
+            .iter()
+            .filter(|p| p.ratio)
+            .map(|p| format!("{}/{symbol}={:.4}", p.key, self.ratio(p.key)))
+            .collect();
+        write!(f, " ({})", ratios.join(" "))
     }
 }
 
@@ -474,8 +666,8 @@ mod tests {
         }
         let d = preset("paper-max-volume").unwrap();
         assert_eq!(
-            (d.a, d.b, d.l, d.alpha_deg, d.stroke),
-            (6.0, 4.0, 8.0, 75.0, 2.0)
+            ["a", "b", "l", "alpha", "stroke"].map(|k| d.value(k)),
+            [6.0, 4.0, 8.0, 75.0, 2.0]
         );
     }
 

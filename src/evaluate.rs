@@ -4,10 +4,10 @@
 use crate::backend::Backend;
 use crate::design::Design;
 use crate::gpu::GpuError;
-use crate::kinematics::Mechanism;
+use crate::mechanism::Mechanism;
 use crate::metrics::{Metrics, Sums, Trust};
 use crate::regions::{RegionSpec, Regions, RequiredFit};
-use crate::workspace::{workspace_box, Aabb, SampleGrid, VoxelGrid};
+use crate::workspace::{Aabb, SampleGrid, VoxelGrid};
 use std::time::Instant;
 
 /// How often a grid may grow before dexmap gives up on an outer layer that stays non-empty.
@@ -15,7 +15,8 @@ const MAX_GROWTHS: u32 = 4;
 
 /// The voxel grid of a design at a resolution, or None when its workspace is empty for certain.
 pub fn design_grid(m: &Mechanism, resolution: u32) -> Option<VoxelGrid> {
-    workspace_box(m).map(|b| VoxelGrid::covering(&b, resolution))
+    m.workspace_box()
+        .map(|b| VoxelGrid::covering(&b, resolution))
 }
 
 /// What evaluating one mechanism gives: its grid (None when the workspace is empty for certain),
@@ -74,7 +75,7 @@ pub fn evaluate_mechanisms(
     let mut unfitted = Vec::new();
     for (i, (m, e)) in mechanisms.iter().zip(out.iter_mut()).enumerate() {
         let Some(g) = e.grid else { continue };
-        if m.home.is_none() || e.sums.feasible * THIN_FRACTION >= g.total() {
+        if m.home().is_none() || e.sums.feasible * THIN_FRACTION >= g.total() {
             continue;
         }
         let seen = e.sums.feasible_cells.map(|c| c.bounds(&g));
@@ -106,7 +107,7 @@ pub fn evaluate_mechanisms(
         let mut finer = Vec::new();
         for (i, (m, e)) in mechanisms.iter().zip(out.iter_mut()).enumerate() {
             let Some(g) = e.grid else { continue };
-            if m.home.is_none() || e.sums.feasible > 0 || e.resolution * 2 > finest {
+            if m.home().is_none() || e.sums.feasible > 0 || e.resolution * 2 > finest {
                 continue;
             }
             e.resolution *= 2;
@@ -149,7 +150,9 @@ fn fitted_grid(
     resolution: u32,
 ) -> Result<Option<(VoxelGrid, bool)>, GpuError> {
     let whole = grid.bounds();
-    let home = m.home.expect("only assembled designs are fitted");
+    let home = m
+        .home()
+        .expect("only designs with a feasible home pose are fitted");
     let mut probe_box = whole;
     // Over the whole box at 32 and then (where that finds nothing) 64 points per edge, then
     // zooming in on the home pose. Where the grid's own pass saw feasible voxels, their box is
@@ -262,7 +265,7 @@ pub fn metrics_of(
 ) -> Metrics {
     let mut metrics = Metrics::from_sums(
         design,
-        mechanism.home.is_some(),
+        mechanism.assembled(),
         e.grid.as_ref(),
         resolution,
         &e.sums,

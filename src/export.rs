@@ -5,7 +5,7 @@
 use crate::backend::Backend;
 use crate::design::Design;
 use crate::evaluate::design_grid;
-use crate::kinematics::Mechanism;
+use crate::mechanism::{Mechanism, MechanismKind};
 use crate::render::RenderError;
 use crate::sweep::write_atomic;
 use crate::workspace::{SampleGrid, VoxelGrid};
@@ -81,7 +81,7 @@ pub fn export(
     let field = backend.field(&m, &SampleGrid::from_voxels(&grid))?;
     let feasible = field.reason.iter().filter(|&&r| r == 0).count() as u64;
     let bytes = match format {
-        ExportFormat::Ply => ply(&grid, &field, all),
+        ExportFormat::Ply => ply(&grid, &field, design.mechanism, all),
         ExportFormat::Vti => vti(&grid, &field),
     };
     write_atomic(path, &bytes).map_err(|e| RenderError::Draw(e.to_string()))?;
@@ -98,17 +98,17 @@ pub fn export(
 
 /// The colour of a voxel in the renders' palette: viridis by 1/κ where feasible, the reason's
 /// colour where not.
-fn voxel_colour(inv_cond: f32, reason: u8) -> [u8; 3] {
-    match crate::kinematics::FailReason::from_code(u32::from(reason)) {
-        None => crate::colormap::viridis(f64::from(inv_cond)),
-        Some(r) => crate::colormap::reason_color(r),
+fn voxel_colour(kind: MechanismKind, inv_cond: f32, reason: u8) -> [u8; 3] {
+    match reason {
+        0 => crate::colormap::viridis(f64::from(inv_cond)),
+        code => crate::colormap::reason_color(kind, code),
     }
 }
 
 /// Binary little-endian PLY: per point x, y, z, the standard `quality` (1/κ) and `red`, `green`,
 /// `blue` (the renders' palette) that MeshLab and VTK's reader keep, and the named
 /// `inv_condition` and `fail_reason` for readers that take custom properties.
-fn ply(grid: &VoxelGrid, field: &crate::cpu::Field, all: bool) -> Vec<u8> {
+fn ply(grid: &VoxelGrid, field: &crate::cpu::Field, kind: MechanismKind, all: bool) -> Vec<u8> {
     let [nx, ny, nz] = grid.dims;
     let mut body = Vec::new();
     let mut count = 0u64;
@@ -124,7 +124,7 @@ fn ply(grid: &VoxelGrid, field: &crate::cpu::Field, all: bool) -> Vec<u8> {
                 for x in [p.x as f32, p.y as f32, p.z as f32, v] {
                     body.extend_from_slice(&x.to_le_bytes());
                 }
-                body.extend_from_slice(&voxel_colour(v, field.reason[s]));
+                body.extend_from_slice(&voxel_colour(kind, v, field.reason[s]));
                 body.extend_from_slice(&v.to_le_bytes());
                 body.push(field.reason[s]);
                 count += 1;

@@ -86,7 +86,7 @@ pub struct Limb {
 
 /// A design turned into the vectors of docs/model.md §1 and the cone planes of §5.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Mechanism {
+pub struct Puu3 {
     pub limbs: [Limb; 3],
     /// Link length l.
     pub link: f64,
@@ -110,10 +110,10 @@ pub struct LimbPose {
     pub link_dir: Vec3,
 }
 
-impl Mechanism {
-    pub fn new(design: &Design) -> Mechanism {
-        let alpha = design.alpha_deg.to_radians();
-        let theta = design.theta_deg.to_radians();
+impl Puu3 {
+    pub fn new(design: &Design) -> Puu3 {
+        let alpha = design.value("alpha").to_radians();
+        let theta = design.value("theta").to_radians();
         let mut limbs = [Limb {
             rail_offset: Vec3::zeros(),
             rail_dir: Vec3::zeros(),
@@ -130,10 +130,11 @@ impl Mechanism {
             let radial = Vec3::new(phi.cos(), phi.sin(), 0.0);
             // With θ = 0, a_i - b_i = (a - b)·radial, written so that designs with the same a - b
             // get bit-identical mechanisms (the sweep evaluates such a class once).
-            limb.rail_offset = if design.theta_deg == 0.0 {
-                (design.a - design.b) * radial
+            limb.rail_offset = if design.value("theta") == 0.0 {
+                (design.value("a") - design.value("b")) * radial
             } else {
-                design.a * radial - design.b * Vec3::new(beta.cos(), beta.sin(), 0.0)
+                design.value("a") * radial
+                    - design.value("b") * Vec3::new(beta.cos(), beta.sin(), 0.0)
             };
             limb.rail_dir = Vec3::new(
                 -alpha.cos() * phi.cos(),
@@ -146,11 +147,11 @@ impl Mechanism {
         // any θ), so the lower FK solution lies on the z-axis: p = (0, 0, -sqrt(l² - |a_1 - b_1|²)).
         // This closed form also covers a = b, θ = 0, where the spheres coincide and FK is degenerate.
         let r2 = limbs[0].rail_offset.norm_squared();
-        let home_z2 = design.l * design.l - r2;
+        let home_z2 = design.value("l") * design.value("l") - r2;
         let home = (home_z2 >= 0.0).then(|| Vec3::new(0.0, 0.0, -home_z2.sqrt()));
         for limb in &mut limbs {
             let h = match home {
-                Some(p) => (p - limb.rail_offset) / design.l,
+                Some(p) => (p - limb.rail_offset) / design.value("l"),
                 None => -Vec3::z(),
             };
             let n1 = Vec3::z().cross(&h);
@@ -174,12 +175,12 @@ impl Mechanism {
                 1.0
             };
         }
-        Mechanism {
+        Puu3 {
             limbs,
-            link: design.l,
-            inv_link: 1.0 / design.l,
-            half_stroke: design.stroke / 2.0,
-            sin_cone: design.cone_deg.to_radians().sin(),
+            link: design.value("l"),
+            inv_link: 1.0 / design.value("l"),
+            half_stroke: design.value("stroke") / 2.0,
+            sin_cone: design.value("cone").to_radians().sin(),
             home,
         }
     }
@@ -188,7 +189,7 @@ impl Mechanism {
 /// IK of one limb (docs/model.md §2): the root d = d_i0·L_i − σ_i √disc of
 /// d² - 2d(d_i0·L_i) + L_i·L_i - l² = 0 on the limb's working branch σ_i (the negative root for the
 /// paper's designs), or None when the discriminant is negative.
-pub fn inverse_kinematics(m: &Mechanism, limb: &Limb, p: &Vec3) -> Option<LimbPose> {
+pub fn inverse_kinematics(m: &Puu3, limb: &Limb, p: &Vec3) -> Option<LimbPose> {
     let (leg, along, disc) = leg_terms(m, limb, p);
     // A NaN (a point so far out that |L|² overflows) is refused too.
     if disc.is_nan() || disc < 0.0 {
@@ -202,7 +203,7 @@ pub fn inverse_kinematics(m: &Mechanism, limb: &Limb, p: &Vec3) -> Option<LimbPo
 }
 
 /// IK of all three limbs.
-pub fn inverse_kinematics_all(m: &Mechanism, p: &Vec3) -> [Option<LimbPose>; 3] {
+pub fn inverse_kinematics_all(m: &Puu3, p: &Vec3) -> [Option<LimbPose>; 3] {
     m.limbs.map(|limb| inverse_kinematics(m, &limb, p))
 }
 
@@ -229,8 +230,14 @@ impl ForwardSolutions {
 
 /// Forward kinematics in the robust form of docs/model.md §3.2: the line where the two radical planes
 /// meet, p = e_1 + x0 + s n with n = (e_2 - e_1) × (e_3 - e_1), intersected with the first sphere.
-pub fn forward_kinematics(m: &Mechanism, d: [f64; 3]) -> ForwardSolutions {
+pub fn forward_kinematics(m: &Puu3, d: [f64; 3]) -> ForwardSolutions {
     let e: [Vec3; 3] = std::array::from_fn(|i| m.limbs[i].rail_offset + d[i] * m.limbs[i].rail_dir);
+    trilaterate(&e, m.link)
+}
+
+/// The points at distance `radius` from each of three centres (sorted by increasing z), shared
+/// by the forward kinematics of every mechanism whose limbs end in a sphere about a point.
+pub fn trilaterate(e: &[Vec3; 3], radius: f64) -> ForwardSolutions {
     let u = e[1] - e[0];
     let v = e[2] - e[0];
     let n = u.cross(&v);
@@ -241,8 +248,8 @@ pub fn forward_kinematics(m: &Mechanism, d: [f64; 3]) -> ForwardSolutions {
     }
     // x0 is the point of both radical planes (x·u = |u|²/2, x·v = |v|²/2) in the plane of u and v.
     let x0 = (u.norm_squared() / 2.0 * v.cross(&n) + v.norm_squared() / 2.0 * n.cross(&u)) / n2;
-    let rest = m.link * m.link - x0.norm_squared();
-    if rest < -1e-12 * m.link * m.link {
+    let rest = radius * radius - x0.norm_squared();
+    if rest < -1e-12 * radius * radius {
         return ForwardSolutions::None;
     }
     let s = rest.max(0.0).sqrt();
@@ -257,7 +264,7 @@ pub fn forward_kinematics(m: &Mechanism, d: [f64; 3]) -> ForwardSolutions {
 }
 
 /// The Jacobian J = J_q⁻¹ J_x of docs/model.md §4 (q̇ = J ẋ); None where some l_i0·d_i0 = 0.
-pub fn jacobian(m: &Mechanism, poses: &[LimbPose; 3]) -> Option<Matrix3<f64>> {
+pub fn jacobian(m: &Puu3, poses: &[LimbPose; 3]) -> Option<Matrix3<f64>> {
     let mut j = Matrix3::zeros();
     for (i, (pose, limb)) in poses.iter().zip(&m.limbs).enumerate() {
         let c = pose.link_dir.dot(&limb.rail_dir);
@@ -271,7 +278,7 @@ pub fn jacobian(m: &Mechanism, poses: &[LimbPose; 3]) -> Option<Matrix3<f64>> {
 
 /// Rows of c1·c2·c3·J, where c_i = l_i0·d_i0: the same condition number as J (κ is scale free) but
 /// no division, so that c_i → 0 gives rank loss (1/κ → 0) instead of an infinity.
-pub fn scaled_jacobian_rows(m: &Mechanism, link_dirs: &[Vec3; 3]) -> [Vec3; 3] {
+pub fn scaled_jacobian_rows(m: &Puu3, link_dirs: &[Vec3; 3]) -> [Vec3; 3] {
     let c0 = link_dirs[0].dot(&m.limbs[0].rail_dir);
     let c1 = link_dirs[1].dot(&m.limbs[1].rail_dir);
     let c2 = link_dirs[2].dot(&m.limbs[2].rail_dir);
@@ -424,7 +431,7 @@ pub fn cone_angles(limb: &Limb, link_dir: &Vec3) -> [f64; 2] {
 /// the CPU's row kernel can take the square roots of many voxels at once (see `cpu::reduce`).
 #[inline(always)]
 pub fn limb_check(
-    m: &Mechanism,
+    m: &Puu3,
     limb: &Limb,
     leg: &Vec3,
     along: f64,
@@ -471,7 +478,7 @@ impl NearTest {
         curved: f64::NEG_INFINITY,
     };
 
-    pub fn new(m: &Mechanism, h: f64) -> NearTest {
+    pub fn new(m: &Puu3, h: f64) -> NearTest {
         let r = crate::subvoxel::SUB_POINT_REACH * h;
         NearTest {
             h,
@@ -513,7 +520,7 @@ impl NearTest {
 
     /// Whether a cone test with slack g (sin η − |n·l_i0|) may be within reach.
     #[inline(always)]
-    pub fn cone_near(&self, m: &Mechanism, g: f64, c: f64, cone_rail: f64) -> bool {
+    pub fn cone_near(&self, m: &Puu3, g: f64, c: f64, cone_rail: f64) -> bool {
         g.abs() * m.link * c < self.reach * (c + cone_rail)
     }
 }
@@ -531,7 +538,7 @@ impl NearTest {
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn limb_check_near<const NEAR: bool>(
-    m: &Mechanism,
+    m: &Puu3,
     limb: &Limb,
     leg: &Vec3,
     along: f64,
@@ -615,7 +622,7 @@ pub fn limb_check_near<const NEAR: bool>(
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn limb_slacks(
-    m: &Mechanism,
+    m: &Puu3,
     limb: &Limb,
     disc: f64,
     d: f64,
@@ -643,7 +650,7 @@ fn limb_slacks(
 /// bits (as in [`limb_check_near`], from bit 0) of the constraints that may be within reach, or
 /// None when one is violated beyond reach (then so is every sub-point). A limb that cannot reach
 /// p has only its reach bit: its other constraints are undefined there.
-pub fn limb_near_all(m: &Mechanism, limb: &Limb, p: &Vec3, t: &NearTest) -> Option<u32> {
+pub fn limb_near_all(m: &Puu3, limb: &Limb, p: &Vec3, t: &NearTest) -> Option<u32> {
     let (leg, along, disc) = leg_terms(m, limb, p);
     if disc.is_nan() {
         return None;
@@ -679,7 +686,7 @@ pub fn limb_near_all(m: &Mechanism, limb: &Limb, p: &Vec3, t: &NearTest) -> Opti
 
 /// The IK quantities of one limb at p: (L_i, d_i0·L_i, discriminant).
 #[inline(always)]
-pub fn leg_terms(m: &Mechanism, limb: &Limb, p: &Vec3) -> (Vec3, f64, f64) {
+pub fn leg_terms(m: &Puu3, limb: &Limb, p: &Vec3) -> (Vec3, f64, f64) {
     let leg = p - limb.rail_offset;
     let along = limb.rail_dir.dot(&leg);
     (leg, along, along * along - leg.dot(&leg) + m.link * m.link)
@@ -689,7 +696,7 @@ pub fn leg_terms(m: &Mechanism, limb: &Limb, p: &Vec3) -> (Vec3, f64, f64) {
 /// Limbs are tested in turn, each for reach, stroke, cone axis 1 and cone axis 2, and the first
 /// failure ends the test: most voxels of a box fail on the first limb, after one IK.
 #[inline(always)]
-pub fn feasible_link_dirs(m: &Mechanism, p: &Vec3) -> Result<[Vec3; 3], FailReason> {
+pub fn feasible_link_dirs(m: &Puu3, p: &Vec3) -> Result<[Vec3; 3], FailReason> {
     let (leg, along, disc) = leg_terms(m, &m.limbs[0], p);
     feasible_link_dirs_after_first(m, p, (leg, along, disc, disc.max(0.0).sqrt()))
 }
@@ -698,7 +705,7 @@ pub fn feasible_link_dirs(m: &Mechanism, p: &Vec3) -> Result<[Vec3; 3], FailReas
 /// already computed, as the CPU's row kernel computes them for many voxels at once.
 #[inline(always)]
 pub fn feasible_link_dirs_after_first(
-    m: &Mechanism,
+    m: &Puu3,
     p: &Vec3,
     first: (Vec3, f64, f64, f64),
 ) -> Result<[Vec3; 3], FailReason> {
@@ -709,7 +716,7 @@ pub fn feasible_link_dirs_after_first(
 /// (the bits of `near` as in [`limb_check_near`]).
 #[inline(always)]
 pub fn feasible_link_dirs_near<const NEAR: bool>(
-    m: &Mechanism,
+    m: &Puu3,
     p: &Vec3,
     (leg, along, disc, root): (Vec3, f64, f64, f64),
     t: &NearTest,
@@ -730,7 +737,7 @@ pub fn feasible_link_dirs_near<const NEAR: bool>(
 }
 
 /// The feasibility test of docs/model.md §5 and 1/κ at one point: Ok(1/κ) or the first failing reason.
-pub fn evaluate_point(m: &Mechanism, p: &Vec3) -> Result<f64, FailReason> {
+pub fn evaluate_point(m: &Puu3, p: &Vec3) -> Result<f64, FailReason> {
     let link_dirs = feasible_link_dirs(m, p)?;
     Ok(inverse_condition(&scaled_jacobian_rows(m, &link_dirs)))
 }
@@ -738,7 +745,7 @@ pub fn evaluate_point(m: &Mechanism, p: &Vec3) -> Result<f64, FailReason> {
 /// 1/κ at p wherever every limb has an IK solution (the constraints aside), else 0: the value a
 /// voxel cut by the boundary carries in the sub-voxel estimate of GDI. At the reach boundary
 /// l_i0·d_i0 → 0 and so does 1/κ, so 0 is its limit there.
-pub fn inverse_condition_unconstrained(m: &Mechanism, p: &Vec3) -> f64 {
+pub fn inverse_condition_unconstrained(m: &Puu3, p: &Vec3) -> f64 {
     let mut dirs = [Vec3::zeros(); 3];
     for (limb, dir) in m.limbs.iter().zip(&mut dirs) {
         match inverse_kinematics(m, limb, p) {
@@ -753,7 +760,7 @@ pub fn inverse_condition_unconstrained(m: &Mechanism, p: &Vec3) -> f64 {
 /// "within rounding of its limit" can be checked: positive is satisfied. Order: for each limb,
 /// reach (disc / l²), stroke low ((d + Δd/2)/l), stroke high ((Δd/2 - d)/l), cone 1, cone 2
 /// (sin η - |n·l_i0|). A limb that cannot be reached has only its reach margin (the rest NaN-free 0).
-pub fn constraint_margins(m: &Mechanism, p: &Vec3) -> [[f64; 5]; 3] {
+pub fn constraint_margins(m: &Puu3, p: &Vec3) -> [[f64; 5]; 3] {
     std::array::from_fn(|i| {
         let limb = &m.limbs[i];
         let leg = p - limb.rail_offset;
@@ -781,7 +788,7 @@ mod tests {
 
     #[test]
     fn home_pose_matches_fk_lower_solution() {
-        let m = Mechanism::new(&preset("paper-max-volume").unwrap());
+        let m = Puu3::new(&preset("paper-max-volume").unwrap());
         let home = m.home.unwrap();
         let fk = forward_kinematics(&m, [0.0; 3]).working().unwrap();
         assert_relative_eq!(home, fk, epsilon = 1e-12);
@@ -791,7 +798,7 @@ mod tests {
     #[test]
     fn cone_normals_are_orthonormal_to_home_dir() {
         let d = Design::from_ratios("t", 2.0, 0.7, 3.0, 40.0, 25.0, 2.0, 20.0).unwrap();
-        let m = Mechanism::new(&d);
+        let m = Puu3::new(&d);
         for limb in &m.limbs {
             assert_relative_eq!(limb.cone_normal1.norm(), 1.0, epsilon = 1e-12);
             assert_relative_eq!(limb.cone_normal2.norm(), 1.0, epsilon = 1e-12);
@@ -840,5 +847,42 @@ mod batch_tests {
         assert_eq!(many[203], 0.0);
         assert_eq!(many[204], 1.0);
         assert_eq!(many[205], 0.0);
+    }
+}
+
+/// The 3-PUU's voxel test for the CPU evaluator: the first limb's IK terms for a run of voxels at
+/// once, then [`feasible_link_dirs_near`]; the rows are the link directions.
+impl crate::cpu::VoxelKernel for Puu3 {
+    type Near = NearTest;
+    type Lead = (Vec3, f64, f64, f64);
+    type Rows = [Vec3; 3];
+
+    fn near_test(&self, h: f64) -> NearTest {
+        NearTest::new(self, h)
+    }
+    #[inline(always)]
+    fn lead(&self, p: &Vec3) -> Self::Lead {
+        let (leg, along, disc) = leg_terms(self, &self.limbs[0], p);
+        (leg, along, disc, disc.max(0.0).sqrt())
+    }
+    #[inline(always)]
+    fn check<const NEAR: bool>(
+        &self,
+        p: &Vec3,
+        lead: Self::Lead,
+        t: &NearTest,
+        near: &mut u32,
+    ) -> Result<[Vec3; 3], u8> {
+        feasible_link_dirs_near::<NEAR>(self, p, lead, t, near).map_err(|r| r as u8)
+    }
+    #[inline(always)]
+    fn scaled_rows(&self, rows: &[Vec3; 3]) -> [Vec3; 3] {
+        scaled_jacobian_rows(self, rows)
+    }
+    fn sub_voxel_fraction(&self, p: &Vec3, t: &NearTest, near: u32, feasible: bool) -> f64 {
+        crate::subvoxel::sub_voxel_fraction(self, p, t, near, feasible)
+    }
+    fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
+        inverse_condition_unconstrained(self, p)
     }
 }

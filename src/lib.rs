@@ -14,6 +14,7 @@ pub mod export;
 pub mod gpu;
 pub mod kinematics;
 pub mod lock;
+pub mod mechanism;
 pub mod metrics;
 pub mod plots;
 pub mod regions;

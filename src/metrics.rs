@@ -1,7 +1,7 @@
 //! Reduction results and the performance indices of docs/model.md §6.
 
 use crate::design::Design;
-use crate::kinematics::FailReason;
+use crate::mechanism::MechanismKind;
 use crate::regions::{Objective, Region, RegionSpec, Regions};
 use crate::workspace::VoxelGrid;
 use serde::{Deserialize, Serialize};
@@ -16,8 +16,9 @@ pub struct Sums {
     pub sum_inv_cond: f64,
     /// max |p_z| over the feasible voxel centres (0 when none).
     pub max_abs_z: f64,
-    /// Infeasible voxels by first failing reason, indexed by [`FailReason::index`].
-    pub fail_counts: [u64; 5],
+    /// Infeasible voxels by first failing reason, indexed by its code − 1 (the mechanism's
+    /// `ReasonSpec`s; unused slots stay 0).
+    pub fail_counts: [u64; crate::mechanism::FAIL_SLOTS],
     /// Feasible voxels in the outermost layer of the grid (must be 0: see `VoxelGrid::covering`).
     pub boundary_feasible: u64,
     /// The box of the feasible voxels' indices (i, j, k), None when there are none: where on the
@@ -300,7 +301,7 @@ impl Metrics {
         } else {
             0.0
         };
-        let robot_size = 3.0 * 3f64.sqrt() / 4.0 * design.a * design.a * max_abs_z;
+        let robot_size = crate::mechanism::robot_size(design, max_abs_z);
         let sur = if robot_size > 0.0 {
             volume / robot_size
         } else {
@@ -312,7 +313,7 @@ impl Metrics {
             design: design.clone(),
             assembled,
             volume,
-            volume_per_stroke3: volume / design.stroke.powi(3),
+            volume_per_stroke3: volume / design.value(design.mechanism.reference_length()).powi(3),
             gdi,
             robot_size,
             max_abs_z,
@@ -334,9 +335,12 @@ impl Metrics {
             box_growths,
             fitted_grid: false,
             fitted_locally: false,
-            fail_counts: FailReason::ALL
+            fail_counts: design
+                .mechanism
+                .reasons()
                 .iter()
-                .map(|r| (r.key(), sums.fail_counts[r.index()]))
+                .zip(sums.fail_counts)
+                .map(|(r, n)| (r.key, n))
                 .collect(),
             regions: *regions,
             backend: backend.to_string(),
@@ -454,21 +458,43 @@ fn region_columns(prefix: &str, width: &str, pick: fn(&Regions) -> Region) -> Ve
 
 /// The columns of a design's row, in order, for a run with these weights and region settings
 /// (the required-region columns only with a requirement, `objective` only with one).
-pub fn columns(weights: &[f64], spec: &RegionSpec, objective: Option<&Objective>) -> Vec<Column> {
+pub fn columns(
+    kind: MechanismKind,
+    weights: &[f64],
+    spec: &RegionSpec,
+    objective: Option<&Objective>,
+) -> Vec<Column> {
     let num = |f: fn(&Metrics) -> f64| move |m: &Metrics| Cell::Num(f(m));
     let int = |f: fn(&Metrics) -> u64| move |m: &Metrics| Cell::Int(f(m));
-    let mut c = vec![
-        col("name", Unit::Text, |m| Cell::Text(m.design.name.clone())),
-        col("a", Unit::Length, num(|m| m.design.a)),
-        col("b", Unit::Length, num(|m| m.design.b)),
-        col("l", Unit::Length, num(|m| m.design.l)),
-        col("a_ratio", Unit::Number, num(|m| m.design.a_ratio())),
-        col("b_ratio", Unit::Number, num(|m| m.design.b_ratio())),
-        col("l_ratio", Unit::Number, num(|m| m.design.l_ratio())),
-        col("alpha_deg", Unit::Angle, num(|m| m.design.alpha_deg)),
-        col("theta_deg", Unit::Angle, num(|m| m.design.theta_deg)),
-        col("stroke", Unit::Length, num(|m| m.design.stroke)),
-        col("cone_deg", Unit::Angle, num(|m| m.design.cone_deg)),
+    let mut c = vec![col("name", Unit::Text, |m| {
+        Cell::Text(m.design.name.clone())
+    })];
+    // The parameters from the mechanism's table: the ratio ones (which come first), their
+    // ratios, then the rest.
+    let params = kind.params();
+    let value = |i: usize| move |m: &Metrics| Cell::Num(m.design.values[i]);
+    let unit = |k: crate::mechanism::ParamKind| match k {
+        crate::mechanism::ParamKind::Length => Unit::Length,
+        crate::mechanism::ParamKind::Angle => Unit::Angle,
+    };
+    let ratios = params.iter().take_while(|p| p.ratio).count();
+    for (i, p) in params[..ratios].iter().enumerate() {
+        c.push(col(p.column, unit(p.kind), value(i)));
+    }
+    let reference = kind
+        .param_index(kind.reference_length())
+        .expect("in the table");
+    for (i, p) in params[..ratios].iter().enumerate() {
+        c.push(col(
+            &format!("{}_ratio", p.column),
+            Unit::Number,
+            move |m| Cell::Num(m.design.values[i] / m.design.values[reference]),
+        ));
+    }
+    for (i, p) in params.iter().enumerate().skip(ratios) {
+        c.push(col(p.column, unit(p.kind), value(i)));
+    }
+    c.extend([
         col("assembled", Unit::Flag, |m| Cell::Flag(m.assembled)),
         col("volume", Unit::Volume, num(|m| m.volume)),
         col(
@@ -492,7 +518,7 @@ pub fn columns(weights: &[f64], spec: &RegionSpec, objective: Option<&Objective>
         col("under_resolved", Unit::Flag, |m| {
             Cell::Flag(m.under_resolved)
         }),
-    ];
+    ]);
     for &w in weights {
         let key = weight_key(w);
         c.push(col(&format!("mixed_{key}"), Unit::Number, move |m| {
@@ -529,9 +555,9 @@ pub fn columns(weights: &[f64], spec: &RegionSpec, objective: Option<&Objective>
     c.push(col("fitted_grid", Unit::Flag, |m| {
         Cell::Flag(m.fitted_grid)
     }));
-    for r in FailReason::ALL {
-        c.push(col(&format!("fail_{}", r.key()), Unit::Count, move |m| {
-            Cell::Int(m.fail_counts[r.key()])
+    for r in kind.reasons() {
+        c.push(col(&format!("fail_{}", r.key), Unit::Count, move |m| {
+            Cell::Int(m.fail_counts.get(r.key).copied().unwrap_or(0))
         }));
     }
     c.push(col(

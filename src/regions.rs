@@ -826,7 +826,9 @@ impl Objective {
         match *self {
             Objective::RobotSize => m.robot_size,
             Objective::Lengths { a, b, l, stroke } => {
-                a * d.a + b * d.b + l * d.l + stroke * d.stroke
+                // The 3-PUU's lengths (a parameter the design's mechanism lacks counts 0).
+                let v = |key: &str| d.mechanism.param_index(key).map_or(0.0, |i| d.values[i]);
+                a * v("a") + b * v("b") + l * v("l") + stroke * v("stroke")
             }
         }
     }

@@ -5,11 +5,11 @@
 //! PNGs through a temporary name.
 
 use crate::backend::{Backend, Through};
-use crate::colormap::{reason_color, viridis, ColorMode, ColorRange, NEUTRAL};
+use crate::colormap::{viridis, ColorMode, ColorRange, NEUTRAL};
 use crate::design::Design;
 use crate::evaluate::design_grid;
 use crate::gpu::GpuError;
-use crate::kinematics::{FailReason, Mechanism};
+use crate::mechanism::Mechanism;
 use crate::plots::{ensure_font, save_png};
 use crate::regions::{RegionSpec, Regions, Shape};
 use crate::workspace::{Aabb, SampleGrid};
@@ -274,10 +274,21 @@ fn title(d: &Design, what: &str) -> String {
     } else {
         format!(" ({})", d.unit)
     };
-    format!(
-        "{}: a={} b={} l={} α={}° θ={}° Δd={} η={}°{unit} — {}",
-        d.name, d.a, d.b, d.l, d.alpha_deg, d.theta_deg, d.stroke, d.cone_deg, what
-    )
+    let values: Vec<String> = d
+        .mechanism
+        .params()
+        .iter()
+        .zip(&d.values)
+        .map(|(p, v)| {
+            let degree = if p.kind == crate::mechanism::ParamKind::Angle {
+                "°"
+            } else {
+                ""
+            };
+            format!("{}={v}{degree}", p.symbol)
+        })
+        .collect();
+    format!("{}: {}{unit} — {what}", d.name, values.join(" "))
 }
 
 /// A panel's pixels resized (nearest neighbour) to the plotting area it is drawn into.
@@ -417,9 +428,11 @@ fn compose(
         // Legend of what unreachable points look like.
         let entries: Vec<(String, [u8; 3])> = match color {
             ColorMode::Dexterity => vec![("unreachable".into(), NEUTRAL)],
-            ColorMode::Reason => FailReason::ALL
+            ColorMode::Reason => design
+                .mechanism
+                .reasons()
                 .iter()
-                .map(|&r| (reason_label(r).to_string(), reason_color(r)))
+                .map(|r| (r.label.to_string(), r.colour))
                 .collect(),
         };
         for (i, (label, c)) in entries.iter().enumerate() {
@@ -436,16 +449,6 @@ fn compose(
     save_png(path, width, height, buf)
 }
 
-fn reason_label(r: FailReason) -> &'static str {
-    match r {
-        FailReason::NoIk => "no IK solution",
-        FailReason::StrokeLow => "stroke low",
-        FailReason::StrokeHigh => "stroke high",
-        FailReason::ConeAxis1 => "cone axis 1",
-        FailReason::ConeAxis2 => "cone axis 2",
-    }
-}
-
 /// Writes `slices_<axis>.png` and `top.png` into `opts.out`; returns their paths.
 pub fn render(
     backend: &Backend,
@@ -453,9 +456,17 @@ pub fn render(
     opts: &RenderOptions,
 ) -> Result<Vec<PathBuf>, RenderError> {
     let m = Mechanism::new(design);
-    if m.home.is_none() {
+    if !m.assembled() {
+        let why = match design.mechanism {
+            crate::mechanism::MechanismKind::Puu3 => {
+                "the home pose cannot be assembled (l < |a_1 - b_1|)"
+            }
+            crate::mechanism::MechanismKind::RotaryDelta => {
+                "the reference pose (every arm at the middle of its range) cannot be assembled"
+            }
+        };
         return Err(RenderError::Empty(format!(
-            "{}: the home pose cannot be assembled (l < |a_1 - b_1|), so the workspace is empty and there is nothing to render",
+            "{}: {why}, so the workspace is empty and there is nothing to render",
             design.name
         )));
     }

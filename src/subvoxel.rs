@@ -7,7 +7,7 @@
 //! the sub-points within a margin of a surface are tested exactly. So a voxel costs about one
 //! plain test more, not eight.
 
-use crate::kinematics::{feasible_link_dirs, leg_terms, limb_near_all, Mechanism, NearTest, Vec3};
+use crate::kinematics::{feasible_link_dirs, leg_terms, limb_near_all, NearTest, Puu3, Vec3};
 
 /// The sub-points' shift from the centres of the voxel's 2 × 2 × 2 sub-voxels (±1/4 of a voxel
 /// edge): (±0.071, 0.125, ±0.029), the x and z shifts + for the four sub-points of even parity
@@ -91,7 +91,7 @@ pub struct NearSurfaces {
     pub complete: bool,
 }
 
-pub fn flagged_surfaces(m: &Mechanism, p: &Vec3, near: u32, h: f64) -> NearSurfaces {
+pub fn flagged_surfaces(m: &Puu3, p: &Vec3, near: u32, h: f64) -> NearSurfaces {
     let mut out = NearSurfaces {
         surfaces: [Surface {
             distance: 0.0,
@@ -170,7 +170,7 @@ pub fn flagged_surfaces(m: &Mechanism, p: &Vec3, near: u32, h: f64) -> NearSurfa
 /// flagged surface is feasible, one clearly beyond any is not, and only the rest (within
 /// [`SUB_POINT_MARGIN`] of a plane, where its curvature could mislead) are tested exactly.
 pub fn sub_voxel_fraction(
-    m: &Mechanism,
+    m: &Puu3,
     p: &Vec3,
     t: &NearTest,
     near: u32,
@@ -208,8 +208,14 @@ pub fn sub_voxel_fraction(
     feasible as f64 / 8.0
 }
 
+/// The share of the eight sub-points of the voxel of edge h at p that pass `feasible`: the
+/// exact share, for any mechanism.
+pub fn sub_voxel_fraction_exact_by(p: &Vec3, h: f64, feasible: impl Fn(&Vec3) -> bool) -> f64 {
+    (0..8).filter(|&c| feasible(&sub_point(p, h, c))).count() as f64 / 8.0
+}
+
 /// [`sub_voxel_fraction`] with every sub-point tested: the reference it must agree with.
-pub fn sub_voxel_fraction_exact(m: &Mechanism, p: &Vec3, h: f64) -> f64 {
+pub fn sub_voxel_fraction_exact(m: &Puu3, p: &Vec3, h: f64) -> f64 {
     let feasible = (0..8)
         .filter(|&c| feasible_link_dirs(m, &sub_point(p, h, c)).is_ok())
         .count();

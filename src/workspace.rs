@@ -9,7 +9,7 @@
 //! [`cone_support`]), so the box is tight up to how the three limbs' sets intersect; above 45° the
 //! corner candidates are not unit vectors and it is an upper bound, still valid but looser.
 
-use crate::kinematics::{Limb, Mechanism, Vec3};
+use crate::kinematics::{Limb, Puu3, Vec3};
 use serde::Serialize;
 
 /// An axis-aligned box.
@@ -68,7 +68,7 @@ pub fn cone_support(limb: &Limb, sin_cone: f64, dir: &Vec3) -> f64 {
 
 /// The provable workspace box of a design, or None when the workspace is empty for certain (home
 /// pose not assembled, or the limbs' boxes do not intersect).
-pub fn workspace_box(m: &Mechanism) -> Option<Aabb> {
+pub fn workspace_box(m: &Puu3) -> Option<Aabb> {
     m.home?;
     let mut b = Aabb {
         min: [f64::NEG_INFINITY; 3],

@@ -5,9 +5,10 @@ use dexmap::backend::Backend;
 use dexmap::design::{preset, Design};
 use dexmap::evaluate::{evaluate, evaluate_mechanisms};
 use dexmap::kinematics::{
-    feasible_link_dirs_after_first, feasible_link_dirs_near, leg_terms, Mechanism, NearTest, Vec3,
+    feasible_link_dirs_after_first, feasible_link_dirs_near, leg_terms, NearTest, Puu3, Vec3,
     FAR_FAILURE,
 };
+use dexmap::mechanism::Mechanism;
 use dexmap::metrics::{Metrics, Trust};
 use dexmap::regions::RegionSpec;
 use dexmap::subvoxel::{sub_voxel_fraction, sub_voxel_fraction_exact};
@@ -32,7 +33,7 @@ fn calibration_designs(count: usize) -> Vec<Design> {
         };
         let name = format!("c{}", out.len());
         let d = Design::from_ratios(&name, a, b, l, alpha, theta, 2.0, 20.0).unwrap();
-        if Mechanism::new(&d).home.is_some() {
+        if Puu3::new(&d).home.is_some() {
             out.push(d);
         }
     }
@@ -83,7 +84,7 @@ fn references(designs: &[Design]) -> Vec<Reference> {
                 count += s.feasible;
                 max_z = max_z.max(s.max_abs_z);
             }
-            let robot_size = 3.0 * 3f64.sqrt() / 4.0 * d.a * d.a * max_z;
+            let robot_size = 3.0 * 3f64.sqrt() / 4.0 * d.value("a") * d.value("a") * max_z;
             Reference {
                 volume,
                 gdi: sum / count as f64,
@@ -217,10 +218,10 @@ fn estimates_shrink_with_resolution_and_scale_with_the_design() {
     // A design scaled by 10 has the same grid scaled: relative errors are the same, absolute
     // volume errors 1000 times larger.
     let mut big = d.clone();
-    big.a *= 10.0;
-    big.b *= 10.0;
-    big.l *= 10.0;
-    big.stroke *= 10.0;
+    big.set("a", big.value("a") * 10.0);
+    big.set("b", big.value("b") * 10.0);
+    big.set("l", big.value("l") * 10.0);
+    big.set("stroke", big.value("stroke") * 10.0);
     let b64 = at(&big, 64);
     approx::assert_relative_eq!(
         b64.errors.volume_rel,
@@ -244,11 +245,11 @@ fn near_test_and_sub_voxel_share_agree_with_testing_every_sub_point() {
     let mut rng = Rng(7);
     for name in ["paper-max-volume", "paper-max-sur", "linear-delta"] {
         let d = preset(name).unwrap();
-        let m = Mechanism::new(&d);
+        let m = Puu3::new(&d);
         let home = m.home.unwrap();
         let (mut cut, mut flagged, mut differ) = (0, 0, 0);
         for (h, coarse) in
-            [(0.01, false), (0.05, false), (0.2, true)].map(|(f, c)| (f * d.stroke, c))
+            [(0.01, false), (0.05, false), (0.2, true)].map(|(f, c)| (f * d.value("stroke"), c))
         {
             let test = NearTest::new(&m, h);
             for _ in 0..20000 {
@@ -257,7 +258,7 @@ fn near_test_and_sub_voxel_share_agree_with_testing_every_sub_point() {
                         rng.range(-1.0, 1.0),
                         rng.range(-1.0, 1.0),
                         rng.range(-1.0, 1.0),
-                    ) * (1.5 * d.stroke);
+                    ) * (1.5 * d.value("stroke"));
                 let (leg, along, disc) = leg_terms(&m, &m.limbs[0], &p);
                 let first = (leg, along, disc, disc.max(0.0).sqrt());
                 let mut near = 0;

@@ -8,7 +8,7 @@ use dexmap::cpu;
 use dexmap::design::{preset, Design};
 use dexmap::evaluate::{design_grid, evaluate};
 use dexmap::gpu::GpuEvaluator;
-use dexmap::kinematics::{constraint_margins, Mechanism};
+use dexmap::mechanism::Mechanism;
 use dexmap::metrics::Sums;
 use dexmap::regions::RegionSpec;
 use dexmap::workspace::SampleGrid;
@@ -76,7 +76,7 @@ fn near_limit(m: &Mechanism, grid: &SampleGrid, index: usize) -> bool {
         (index as u32 / nx) % ny,
         index as u32 / (nx * ny),
     );
-    constraint_margins(m, &grid.point(i, j, k))
+    m.constraint_margins(&grid.point(i, j, k))
         .iter()
         .flatten()
         .any(|v| v.abs() < ROUNDING_MARGIN)
@@ -298,7 +298,7 @@ fn field_mode_matches_cpu_on_a_slice() {
     let Some(gpu) = gpu() else { return };
     let d = Design::from_ratios("twisted", 2.0, 1.0, 3.0, 50.0, 20.0, 2.0, 20.0).unwrap();
     let m = Mechanism::new(&d);
-    let home = m.home.unwrap();
+    let home = m.home().unwrap();
     let px = 200;
     let h = 4.0 / f64::from(px);
     let grid = SampleGrid {

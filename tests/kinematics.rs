@@ -5,7 +5,7 @@ use approx::assert_relative_eq;
 use dexmap::design::Design;
 use dexmap::kinematics::{
     cone_angles, evaluate_point, forward_kinematics, inverse_condition, inverse_kinematics_all,
-    jacobian, scaled_jacobian_rows, FailReason, ForwardSolutions, LimbPose, Mechanism, Vec3,
+    jacobian, scaled_jacobian_rows, FailReason, ForwardSolutions, LimbPose, Puu3, Vec3,
 };
 use nalgebra::{DMatrix, Matrix3};
 use proptest::prelude::*;
@@ -43,11 +43,11 @@ fn design_b_below_a() -> impl Strategy<Value = Design> {
 
 /// The length scale of a design for absolute tolerances.
 fn scale(d: &Design) -> f64 {
-    d.l.max(d.a)
+    d.value("l").max(d.value("a"))
 }
 
 /// The three IK solutions at p, or None when some limb cannot reach p.
-fn ik_all(m: &Mechanism, p: &Vec3) -> Option<[LimbPose; 3]> {
+fn ik_all(m: &Puu3, p: &Vec3) -> Option<[LimbPose; 3]> {
     let poses = inverse_kinematics_all(m, p);
     if poses.iter().any(Option::is_none) {
         return None;
@@ -56,12 +56,12 @@ fn ik_all(m: &Mechanism, p: &Vec3) -> Option<[LimbPose; 3]> {
 }
 
 /// The sphere centres e_i = a_i - b_i + d_i d_i0 of the forward kinematics.
-fn sphere_centres(m: &Mechanism, d: [f64; 3]) -> [Vec3; 3] {
+fn sphere_centres(m: &Puu3, d: [f64; 3]) -> [Vec3; 3] {
     std::array::from_fn(|i| m.limbs[i].rail_offset + d[i] * m.limbs[i].rail_dir)
 }
 
 /// c_i = l_i0 · d_i0 for each limb; σ_i c_i ≥ 0 on the IK branch, 0 at a singularity of J_q.
-fn rail_cosines(m: &Mechanism, poses: &[LimbPose; 3]) -> [f64; 3] {
+fn rail_cosines(m: &Puu3, poses: &[LimbPose; 3]) -> [f64; 3] {
     std::array::from_fn(|i| poses[i].link_dir.dot(&m.limbs[i].rail_dir))
 }
 
@@ -94,9 +94,9 @@ proptest! {
         design in any_design(),
         offset in (-0.6f64..0.6, -0.6f64..0.6, -0.6f64..0.6),
     ) {
-        let m = Mechanism::new(&design);
+        let m = Puu3::new(&design);
         prop_assume!(m.home.is_some());
-        let p = m.home.unwrap() + design.stroke * Vec3::new(offset.0, offset.1, offset.2);
+        let p = m.home.unwrap() + design.value("stroke") * Vec3::new(offset.0, offset.1, offset.2);
         let poses = ik_all(&m, &p);
         prop_assume!(poses.is_some());
         let poses = poses.unwrap();
@@ -109,7 +109,7 @@ proptest! {
             }
         };
         // Skip near-tangent configurations, where the FK root is ill-conditioned.
-        prop_assume!(sols.len() == 2 && (sols[1] - sols[0]).norm() > 1e-3 * design.l);
+        prop_assume!(sols.len() == 2 && (sols[1] - sols[0]).norm() > 1e-3 * design.value("l"));
         prop_assert!(sols[0].z <= sols[1].z, "solutions not sorted by z: {sols:?}");
         let nearest = sols.iter().map(|s| (s - p).norm()).fold(f64::INFINITY, f64::min);
         prop_assert!(nearest <= tol, "p = {p:?} not among FK solutions {sols:?} (off by {nearest:e})");
@@ -121,7 +121,7 @@ proptest! {
             n = -n;
         }
         let height = (p - e[0]).dot(&n) * n.z; // sign of (p_z − mirror_z) / 2
-        prop_assume!(height.abs() > 1e-6 * design.l);
+        prop_assume!(height.abs() > 1e-6 * design.value("l"));
         let expected = if height < 0.0 { sols[0] } else { sols[1] };
         prop_assert!((expected - p).norm() <= tol,
             "p = {p:?} (height {height:e}) should be solution {} of {sols:?}",
@@ -140,25 +140,25 @@ proptest! {
         design in design_b_below_a(),
         u in (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0),
     ) {
-        let m = Mechanism::new(&design);
+        let m = Puu3::new(&design);
         prop_assume!(m.home.is_some());
         let d = [u.0 * m.half_stroke, u.1 * m.half_stroke, u.2 * m.half_stroke];
         let sols = match forward_kinematics(&m, d) {
             ForwardSolutions::Points(v) => v,
             _ => return Err(TestCaseError::reject("FK has no isolated solution")),
         };
-        prop_assume!(sols.len() == 2 && (sols[1] - sols[0]).norm() > 1e-3 * design.l);
+        prop_assume!(sols.len() == 2 && (sols[1] - sols[0]).norm() > 1e-3 * design.value("l"));
         let w = sols[0];
         // The working solution must lie on all three spheres.
         for (i, e) in sphere_centres(&m, d).iter().enumerate() {
             let r = (w - e).norm();
-            prop_assert!((r - design.l).abs() <= 1e-12 * scale(&design) * 10.0,
-                "limb {i}: |p - e_i| = {r} != l = {}", design.l);
+            prop_assert!((r - design.value("l")).abs() <= 1e-12 * scale(&design) * 10.0,
+                "limb {i}: |p - e_i| = {r} != l = {}", design.value("l"));
         }
         // On the IK branch only where every link points to its branch's side of the rail.
         let on_branch = (0..3).all(|i| {
             m.limbs[i].branch * (w - sphere_centres(&m, d)[i]).dot(&m.limbs[i].rail_dir)
-                > 1e-3 * design.l
+                > 1e-3 * design.value("l")
         });
         prop_assume!(on_branch);
         let poses = ik_all(&m, &w);
@@ -180,9 +180,9 @@ proptest! {
         design in any_design(),
         offset in (-0.6f64..0.6, -0.6f64..0.6, -0.6f64..0.6),
     ) {
-        let m = Mechanism::new(&design);
+        let m = Puu3::new(&design);
         prop_assume!(m.home.is_some());
-        let p = m.home.unwrap() + design.stroke * Vec3::new(offset.0, offset.1, offset.2);
+        let p = m.home.unwrap() + design.value("stroke") * Vec3::new(offset.0, offset.1, offset.2);
         let poses = ik_all(&m, &p);
         prop_assume!(poses.is_some());
         let poses = poses.unwrap();
@@ -191,7 +191,7 @@ proptest! {
         let j = jacobian(&m, &poses);
         prop_assert!(j.is_some());
         let j = j.unwrap();
-        let h = 1e-6 * design.l;
+        let h = 1e-6 * design.value("l");
         let mut fd = Matrix3::zeros();
         for k in 0..3 {
             let mut step = Vec3::zeros();
@@ -221,9 +221,9 @@ proptest! {
         design in any_design(),
         offset in (-0.6f64..0.6, -0.6f64..0.6, -0.6f64..0.6),
     ) {
-        let m = Mechanism::new(&design);
+        let m = Puu3::new(&design);
         prop_assume!(m.home.is_some());
-        let p = m.home.unwrap() + design.stroke * Vec3::new(offset.0, offset.1, offset.2);
+        let p = m.home.unwrap() + design.value("stroke") * Vec3::new(offset.0, offset.1, offset.2);
         let poses = ik_all(&m, &p);
         prop_assume!(poses.is_some());
         let poses = poses.unwrap();
@@ -246,14 +246,14 @@ proptest! {
     /// home pose is feasible.
     #[test]
     fn cone_angles_vanish_at_home(design in any_design()) {
-        let m = Mechanism::new(&design);
+        let m = Puu3::new(&design);
         prop_assume!(m.home.is_some());
         let home = m.home.unwrap();
         for limb in &m.limbs {
             let g = cone_angles(limb, &limb.home_dir);
             prop_assert!(g[0].abs() < 1e-12 && g[1].abs() < 1e-12, "cone angles at h: {g:?}");
             // h_i really is the unit link direction at the home pose with d_i = 0.
-            let h = (home - limb.rail_offset) / design.l;
+            let h = (home - limb.rail_offset) / design.value("l");
             prop_assert!((h - limb.home_dir).norm() < 1e-12);
             prop_assert!((h.norm() - 1.0).abs() < 1e-12);
         }
@@ -307,7 +307,7 @@ proptest! {
 }
 
 /// What docs/model.md §2 and §5 say about a point, computed from the design parameters alone (not
-/// from the fields of `Mechanism`): the slider displacements, and feasibility with the first
+/// from the fields of `Puu3`): the slider displacements, and feasibility with the first
 /// failing check in the documented order of `FailReason` (limb by limb: reach, stroke, cone axis
 /// 1, cone axis 2), plus the smallest distance of any deciding quantity from its limit.
 struct Oracle {
@@ -317,10 +317,13 @@ struct Oracle {
 }
 
 fn oracle(design: &Design, p: &Vec3) -> Oracle {
-    let (alpha, theta) = (design.alpha_deg.to_radians(), design.theta_deg.to_radians());
-    let eta = design.cone_deg.to_radians();
-    let half = design.stroke / 2.0;
-    let l = design.l;
+    let (alpha, theta) = (
+        design.value("alpha").to_radians(),
+        design.value("theta").to_radians(),
+    );
+    let eta = design.value("cone").to_radians();
+    let half = design.value("stroke") / 2.0;
+    let l = design.value("l");
     let mut out = Oracle {
         d: [None; 3],
         reason: None,
@@ -328,8 +331,8 @@ fn oracle(design: &Design, p: &Vec3) -> Oracle {
     };
     let limb = |i: usize| {
         let phi = (i as f64 * 120.0).to_radians();
-        let a_i = design.a * Vec3::new(phi.cos(), phi.sin(), 0.0);
-        let b_i = design.b * Vec3::new((theta + phi).cos(), (theta + phi).sin(), 0.0);
+        let a_i = design.value("a") * Vec3::new(phi.cos(), phi.sin(), 0.0);
+        let b_i = design.value("b") * Vec3::new((theta + phi).cos(), (theta + phi).sin(), 0.0);
         let d_i0 = Vec3::new(
             -alpha.cos() * phi.cos(),
             -alpha.cos() * phi.sin(),
@@ -406,9 +409,9 @@ proptest! {
         design in design_b_below_a(),
         offset in (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0),
     ) {
-        let m = Mechanism::new(&design);
+        let m = Puu3::new(&design);
         prop_assume!(m.home.is_some());
-        let p = m.home.unwrap() + design.stroke * Vec3::new(offset.0, offset.1, offset.2);
+        let p = m.home.unwrap() + design.value("stroke") * Vec3::new(offset.0, offset.1, offset.2);
         let want = oracle(&design, &p);
         prop_assume!(want.slack > 1e-9);
         let poses = inverse_kinematics_all(&m, &p);
@@ -430,7 +433,7 @@ proptest! {
 #[test]
 fn home_pose_of_paper_design() {
     let design = dexmap::design::preset("paper-max-volume").unwrap();
-    let m = Mechanism::new(&design);
+    let m = Puu3::new(&design);
     let home = m.home.unwrap();
     assert_relative_eq!(home, Vec3::new(0.0, 0.0, -(60f64).sqrt()), epsilon = 1e-12);
     match forward_kinematics(&m, [0.0; 3]) {
@@ -449,7 +452,7 @@ fn home_pose_of_paper_design() {
 fn fk_without_real_solution_is_none() {
     // |a_1 - b_1| = 7 > l = 2 (absolute): the spheres at mid-stroke are too far apart to meet.
     let design = Design::from_ratios("t", 4.0, 0.5, 1.0, 45.0, 0.0, 2.0, 20.0).unwrap();
-    let m = Mechanism::new(&design);
+    let m = Puu3::new(&design);
     assert!(m.home.is_none());
     assert_eq!(forward_kinematics(&m, [0.0; 3]), ForwardSolutions::None);
 }
@@ -557,11 +560,11 @@ proptest! {
         design in any_accepted_design(),
         offset in (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0),
     ) {
-        let m = Mechanism::new(&design);
+        let m = Puu3::new(&design);
         prop_assume!(m.home.is_some());
         let home = m.home.unwrap();
         // Skip designs whose links lie (nearly) in the base plane at home: FK degenerates there.
-        prop_assume!(home.z < -1e-3 * design.l);
+        prop_assume!(home.z < -1e-3 * design.value("l"));
         let tol = 1e-9 * scale(&design);
         let at_home = ik_all(&m, &home).expect("the home pose is reachable");
         for q in &at_home {
@@ -569,7 +572,7 @@ proptest! {
         }
         prop_assert!(evaluate_point(&m, &home).is_ok(), "home pose infeasible for {design}");
         // A point near home: FK of its IK has it among the solutions.
-        let p = home + 1e-3 * design.l * Vec3::new(offset.0, offset.1, offset.2);
+        let p = home + 1e-3 * design.value("l") * Vec3::new(offset.0, offset.1, offset.2);
         let poses = ik_all(&m, &p);
         prop_assume!(poses.is_some());
         let d = poses.unwrap().map(|q| q.d);

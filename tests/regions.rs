@@ -9,7 +9,7 @@ use dexmap::backend::Backend;
 use dexmap::design::{preset, Design};
 use dexmap::evaluate::evaluate;
 use dexmap::gpu::GpuEvaluator;
-use dexmap::kinematics::{evaluate_point, Mechanism, Vec3};
+use dexmap::kinematics::{evaluate_point, Puu3, Vec3};
 use dexmap::metrics::Metrics;
 use dexmap::regions::{
     find_regions, Fix, LayerProfile, Profile, ProfileLayout, Region, RegionSpec, Requirement, Shape,
@@ -267,7 +267,7 @@ fn regions_are_conservative_to_within_a_voxel() {
     let mut rng = Rng(42);
     let mut checked = 0;
     for d in designs() {
-        let m = Mechanism::new(&d);
+        let m = Puu3::new(&d);
         for k in [0.0, 0.25] {
             let spec = RegionSpec {
                 min_inv_cond: k,

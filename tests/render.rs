@@ -6,6 +6,8 @@ use dexmap::colormap::{self, ColorMode};
 use dexmap::design::{preset, Design};
 use dexmap::export::{export, ExportFormat};
 use dexmap::gpu::GpuEvaluator;
+use dexmap::mechanism::Mechanism;
+use dexmap::mechanism::MechanismKind;
 use dexmap::regions::RegionSpec;
 use dexmap::render::{render, Axis, Outline, RenderOptions, TopView};
 use std::path::Path;
@@ -111,7 +113,10 @@ fn reason_mode_uses_reason_colours() {
             .filter(|p| p.0 == rgb)
             .count()
     };
-    let stroke_high = colormap::reason_color(dexmap::kinematics::FailReason::StrokeHigh);
+    let stroke_high = colormap::reason_color(
+        MechanismKind::Puu3,
+        dexmap::kinematics::FailReason::StrokeHigh as u8,
+    );
     // Beyond the legend swatch, many panel pixels are stroke-high in reason mode, none otherwise.
     assert!(count(ColorMode::Reason, stroke_high) > 1000);
     assert!(count(ColorMode::Dexterity, stroke_high) < 400);
@@ -120,7 +125,7 @@ fn reason_mode_uses_reason_colours() {
 
 #[test]
 fn palette_matches_between_cpu_twin_and_gpu_upload() {
-    let p = colormap::palette();
+    let p = colormap::palette(MechanismKind::Puu3);
     assert_eq!(p.len(), 256 + 1 + 5);
     assert_eq!(p[0].to_le_bytes()[..3], colormap::viridis(0.0));
     assert_eq!(p[255].to_le_bytes()[..3], colormap::viridis(1.0));
@@ -447,11 +452,13 @@ fn outlines_and_build_view() {
 #[test]
 fn colour_bar_spans_the_workspace_range_by_default() {
     use dexmap::colormap::ColorRange;
-    use dexmap::kinematics::Mechanism;
+    use dexmap::kinematics::Puu3;
     use dexmap::render::feasible_extent;
     let design = preset("paper-max-volume").unwrap();
-    let m = Mechanism::new(&design);
-    let (extent, [lo, hi]) = feasible_extent(&Backend::Cpu, &m).unwrap().unwrap();
+    let m = Puu3::new(&design);
+    let (extent, [lo, hi]) = feasible_extent(&Backend::Cpu, &Mechanism::Puu3(m.clone()))
+        .unwrap()
+        .unwrap();
     assert!(0.1 < lo && lo < hi && hi < 0.3, "{lo} {hi}");
     let auto = ColorRange::around(lo, hi);
     assert!(f64::from(auto.lo) <= lo && f64::from(auto.hi) >= hi);
@@ -469,7 +476,7 @@ fn colour_bar_spans_the_workspace_range_by_default() {
     let colours = |b: &Backend, r: ColorRange| {
         let rgb = b
             .render(
-                &m,
+                &Mechanism::Puu3(m.clone()),
                 &grid,
                 dexmap::backend::Through::Slice,
                 ColorMode::Dexterity,

@@ -1,10 +1,12 @@
 //! The shaders checked without a GPU: every WGSL module the GPU path compiles (generated prelude,
-//! common.wgsl and its own file) parses and validates with naga, the validator wgpu itself uses,
+//! common.wgsl, the mechanism's file and its own), for every mechanism, parses and validates
+//! with naga, the validator wgpu itself uses,
 //! and every struct that crosses to the GPU has the size and member offsets of its host mirror
 //! (`src/gpu/types.rs`). A machine with no adapter, CI's included, catches a shader error here.
 
-use dexmap::gpu::shaders::{modules, prelude, VOXELS_PER_THREAD, WORKGROUP_SIZE};
+use dexmap::gpu::shaders::{module, modules, prelude, VOXELS_PER_THREAD, WORKGROUP_SIZE};
 use dexmap::gpu::types::*;
+use dexmap::mechanism::MechanismKind;
 use std::mem::{offset_of, size_of};
 
 fn parsed(name: &str, source: &str) -> naga::Module {
@@ -22,9 +24,9 @@ fn parsed(name: &str, source: &str) -> naga::Module {
 #[test]
 fn every_module_parses_and_validates() {
     let all = modules();
-    assert_eq!(all.len(), 3);
-    for (name, source) in &all {
-        let module = parsed(name, source);
+    assert_eq!(all.len(), 3 * MechanismKind::ALL.len());
+    for (kind, name, source) in &all {
+        let module = parsed(&format!("{kind}/{name}"), source);
         let entries: Vec<&str> = module
             .entry_points
             .iter()
@@ -83,9 +85,11 @@ macro_rules! members {
 
 #[test]
 fn structs_match_their_host_mirrors() {
-    let all = modules();
-    let module = |n: &str| parsed(n, &all.iter().find(|(m, _)| *m == n).unwrap().1);
-    let reduce = module("reduce");
+    let module = |kind: MechanismKind, n: &str| parsed(n, &module(kind, n));
+    let reduce = module(MechanismKind::Puu3, "reduce");
+    let grid = members!(GpuGrid; "first_centre" => first_centre, "dims" => dims,
+        "region" => region, "profile" => profile);
+    check_struct(&reduce, "Grid", size_of::<GpuGrid>(), grid.clone());
     check_struct(
         &reduce,
         "Limb",
@@ -96,10 +100,35 @@ fn structs_match_their_host_mirrors() {
     check_struct(
         &reduce,
         "Design",
-        size_of::<GpuDesign>(),
-        members!(GpuDesign; "limbs" => limbs, "first_centre" => first_centre, "dims" => dims,
-            "link" => link, "inv_link" => inv_link, "half_stroke" => half_stroke,
-            "sin_cone" => sin_cone, "region" => region, "profile" => profile),
+        size_of::<GpuPuu3Design>(),
+        members!(GpuPuu3Design; "grid" => grid, "limbs" => limbs, "link" => link,
+            "inv_link" => inv_link, "half_stroke" => half_stroke, "sin_cone" => sin_cone),
+    );
+    let delta = module(MechanismKind::RotaryDelta, "reduce");
+    check_struct(&delta, "Grid", size_of::<GpuGrid>(), grid);
+    check_struct(
+        &delta,
+        "DeltaLimb",
+        size_of::<GpuDeltaLimb>(),
+        members!(GpuDeltaLimb; "radial" => radial, "tangent" => tangent, "offset" => offset,
+            "limit_low" => limit_low, "limit_high" => limit_high),
+    );
+    check_struct(
+        &delta,
+        "Design",
+        size_of::<GpuDeltaDesign>(),
+        members!(GpuDeltaDesign; "grid" => grid, "limbs" => limbs, "arm" => arm,
+            "forearm" => forearm, "arm2_minus_forearm2" => arm2_minus_forearm2,
+            "inv_two_arm" => inv_two_arm, "angle_min" => angle_min, "angle_max" => angle_max,
+            "pseudo_min" => pseudo_min, "pseudo_max" => pseudo_max, "ball_reach" => ball_reach)
+        .into_iter()
+        .chain((0..3).map(|k| {
+            (
+                ["_pad0", "_pad1", "_pad2"][k],
+                offset_of!(GpuDeltaDesign, _pad) + 4 * k,
+            )
+        }))
+        .collect(),
     );
     check_struct(
         &reduce,
@@ -133,7 +162,7 @@ fn structs_match_their_host_mirrors() {
             ("_pad1", offset_of!(GpuReduceParams, _pad) + 4),
         ],
     );
-    let field = module("field");
+    let field = module(MechanismKind::Puu3, "field");
     check_struct(
         &field,
         "SampleGrid",
@@ -147,7 +176,7 @@ fn structs_match_their_host_mirrors() {
         size_of::<GpuSample>(),
         members!(GpuSample; "inv_cond" => inv_cond, "reason" => reason),
     );
-    let colorize = module("colorize");
+    let colorize = module(MechanismKind::Puu3, "colorize");
     check_struct(
         &colorize,
         "ColorizeParams",
@@ -161,18 +190,26 @@ fn structs_match_their_host_mirrors() {
 fn shared_constants_come_from_the_prelude_alone() {
     let files = [
         include_str!("../shaders/common.wgsl"),
+        include_str!("../shaders/puu3.wgsl"),
+        include_str!("../shaders/rotary_delta.wgsl"),
         include_str!("../shaders/reduce.wgsl"),
         include_str!("../shaders/field.wgsl"),
         include_str!("../shaders/colorize.wgsl"),
     ];
-    let pre = prelude();
+    for kind in MechanismKind::ALL {
+        check_prelude(kind, &files);
+    }
+}
+
+fn check_prelude(kind: MechanismKind, files: &[&str]) {
+    let pre = prelude(kind);
     let names: Vec<&str> = pre
         .lines()
         .filter_map(|l| l.strip_prefix("const ")?.split(':').next())
         .collect();
     assert!(names.len() >= 14, "{names:?}");
     for name in &names {
-        for f in &files {
+        for f in files {
             assert!(
                 !f.contains(&format!("const {name}:")),
                 "{name} is defined in a shader file as well as in the prelude"
@@ -182,11 +219,17 @@ fn shared_constants_come_from_the_prelude_alone() {
     assert!(pre.contains(&format!(
         "const VOXELS_PER_THREAD: u32 = {VOXELS_PER_THREAD}u;"
     )));
-    for r in dexmap::kinematics::FailReason::ALL {
+    for (i, r) in kind.reasons().iter().enumerate() {
         assert!(pre.contains(&format!(
             "const {}: u32 = {}u;",
-            r.key().to_uppercase(),
-            r as u32
+            r.key.to_uppercase(),
+            i + 1
         )));
+    }
+    // The 3-PUU's reason table is its FailReason enum, code for code.
+    if kind == MechanismKind::Puu3 {
+        for r in dexmap::kinematics::FailReason::ALL {
+            assert_eq!(kind.reasons()[r.index()].key, r.key());
+        }
     }
 }

@@ -6,8 +6,9 @@ use dexmap::cpu;
 use dexmap::design::{preset, Design};
 use dexmap::evaluate::{design_grid, evaluate};
 use dexmap::kinematics::{
-    constraint_margins, evaluate_point, forward_kinematics, inverse_kinematics_all, Mechanism, Vec3,
+    constraint_margins, evaluate_point, forward_kinematics, inverse_kinematics_all, Puu3, Vec3,
 };
+use dexmap::mechanism::Mechanism;
 use dexmap::metrics::Metrics;
 use dexmap::regions::RegionSpec;
 use dexmap::workspace::{workspace_box, VoxelGrid};
@@ -60,7 +61,7 @@ fn continuous_design(rng: &mut Rng) -> Design {
 
 /// Whether some constraint that decides feasibility at p is within rounding of its limit. For a
 /// limb that cannot reach p only its reach margin counts (the others are reported as 0).
-fn on_boundary(m: &Mechanism, p: &Vec3) -> bool {
+fn on_boundary(m: &Puu3, p: &Vec3) -> bool {
     constraint_margins(m, p).iter().any(|limb| {
         if limb[0] < 0.0 {
             limb[0].abs() < TINY
@@ -70,7 +71,7 @@ fn on_boundary(m: &Mechanism, p: &Vec3) -> bool {
     })
 }
 
-fn feasible(m: &Mechanism, p: &Vec3) -> bool {
+fn feasible(m: &Puu3, p: &Vec3) -> bool {
     evaluate_point(m, p).is_ok()
 }
 
@@ -101,8 +102,8 @@ fn centres(g: &VoxelGrid) -> Vec<Vec3> {
 /// `m_image` at the image. Returns (feasible points, feasible images, mismatches that are not
 /// boundary rounding); prints the first few of the latter.
 fn compare_under(
-    m: &Mechanism,
-    m_image: &Mechanism,
+    m: &Puu3,
+    m_image: &Puu3,
     points: &[Vec3],
     map: impl Fn(&Vec3) -> Vec3,
 ) -> (usize, usize, usize) {
@@ -137,9 +138,9 @@ fn symmetric_designs() -> Vec<Design> {
     let mut rng = Rng(7);
     while v.len() < 6 {
         let d = sweep_design(&mut rng);
-        let m = Mechanism::new(&d);
-        if let Some(g) = design_grid(&m, 32) {
-            if cpu::reduce(&m, &g, 0.0).0.feasible > 50 {
+        let m = Puu3::new(&d);
+        if let Some(g) = design_grid(&Mechanism::Puu3(m.clone()), 32) {
+            if cpu::reduce(&Mechanism::Puu3(m.clone()), &g, 0.0).0.feasible > 50 {
                 v.push(d);
             }
         }
@@ -154,8 +155,8 @@ fn symmetric_designs() -> Vec<Design> {
 #[test]
 fn theta_zero_workspace_has_rotation_and_mirror_symmetry() {
     for design in symmetric_designs() {
-        let m = Mechanism::new(&design);
-        let grid = design_grid(&m, 48).expect("non-empty design");
+        let m = Puu3::new(&design);
+        let grid = design_grid(&Mechanism::Puu3(m.clone()), 48).expect("non-empty design");
         let points = centres(&grid);
         for (what, map) in [
             (
@@ -185,9 +186,9 @@ fn theta_zero_workspace_has_rotation_and_mirror_symmetry() {
 fn twisted_workspace_mirrors_to_negative_theta() {
     let d = Design::from_ratios("tw", 2.0, 1.0, 3.0, 60.0, 25.0, 2.0, 20.0).unwrap();
     let mut d_neg = d.clone();
-    d_neg.theta_deg = -25.0;
-    let (m, m_neg) = (Mechanism::new(&d), Mechanism::new(&d_neg));
-    let points = centres(&design_grid(&m, 48).unwrap());
+    d_neg.set("theta", -25.0);
+    let (m, m_neg) = (Puu3::new(&d), Puu3::new(&d_neg));
+    let points = centres(&design_grid(&Mechanism::Puu3(m.clone()), 48).unwrap());
     let (n, _, bad) = compare_under(&m, &m, &points, |p| rotate(p, 120.0));
     assert!(n > 100);
     assert_eq!(bad, 0, "θ = 25°: 120° rotation symmetry broken");
@@ -218,21 +219,23 @@ fn theta_zero_depends_on_a_minus_b_only() {
             d.a_ratio() + shift,
             d.b_ratio() + shift,
             d.l_ratio(),
-            d.alpha_deg,
+            d.value("alpha"),
             0.0,
-            d.stroke,
+            d.value("stroke"),
             20.0,
         )
         .unwrap();
-        let m = Mechanism::new(&d);
-        if design_grid(&m, 32).is_some_and(|g| cpu::reduce(&m, &g, 0.0).0.feasible > 50) {
+        let m = Puu3::new(&d);
+        if design_grid(&Mechanism::Puu3(m.clone()), 32)
+            .is_some_and(|g| cpu::reduce(&Mechanism::Puu3(m.clone()), &g, 0.0).0.feasible > 50)
+        {
             pairs.push((d, e));
         }
     }
     for (d1, d2) in &pairs {
-        let (m1, m2) = (Mechanism::new(d1), Mechanism::new(d2));
-        let tol = 1e-12 * d1.l.max(d1.a.max(d2.a)) * 10.0;
-        let grid = design_grid(&m1, 40).unwrap();
+        let (m1, m2) = (Puu3::new(d1), Puu3::new(d2));
+        let tol = 1e-12 * d1.value("l").max(d1.value("a").max(d2.value("a"))) * 10.0;
+        let grid = design_grid(&Mechanism::Puu3(m1.clone()), 40).unwrap();
         let mut feasible_count = 0;
         for p in centres(&grid) {
             let (q1, q2) = (
@@ -287,7 +290,10 @@ fn theta_zero_depends_on_a_minus_b_only() {
         );
         assert!((v1.max_abs_z - v2.max_abs_z).abs() <= 1e-9 * v1.max_abs_z);
         // a enters only V* = (3√3/4) a² max|p_z|.
-        let (s1, s2) = (v1.sur * d1.a * d1.a, v2.sur * d2.a * d2.a);
+        let (s1, s2) = (
+            v1.sur * d1.value("a") * d1.value("a"),
+            v2.sur * d2.value("a") * d2.value("a"),
+        );
         assert!((s1 - s2).abs() <= 1e-9 * s1, "SUR·a² {s1} vs {s2}");
     }
 }
@@ -358,7 +364,7 @@ fn assert_all_finite(m: &Metrics) {
 #[test]
 fn unassemblable_design_has_empty_workspace() {
     let d = Design::from_ratios("empty", 4.0, 0.5, 1.0, 45.0, 0.0, 2.0, 20.0).unwrap();
-    let mech = Mechanism::new(&d);
+    let mech = Puu3::new(&d);
     assert!(mech.home.is_none());
     assert!(workspace_box(&mech).is_none());
     let m = &evaluate(
@@ -395,7 +401,7 @@ fn outer_voxel_layer_is_empty() {
     .unwrap();
     let mut non_empty = 0;
     for (d, met) in designs.iter().zip(&metrics) {
-        let m = Mechanism::new(d);
+        let m = Puu3::new(d);
         // A thin workspace's grid is fitted to it (tested in thin_workspace_gets_a_fitted_grid);
         // the provable box's grid is what this test is about.
         if met.fitted_grid {
@@ -404,8 +410,8 @@ fn outer_voxel_layer_is_empty() {
             continue;
         }
         assert_eq!(met.box_growths, 0, "{d}: grid had to grow");
-        if let Some(grid) = design_grid(&m, 32) {
-            let s = cpu::reduce(&m, &grid, 0.0).0;
+        if let Some(grid) = design_grid(&Mechanism::Puu3(m.clone()), 32) {
+            let s = cpu::reduce(&Mechanism::Puu3(m.clone()), &grid, 0.0).0;
             assert_eq!(
                 s.boundary_feasible, 0,
                 "{d}: feasible voxels on the outer layer"
@@ -429,7 +435,7 @@ fn feasible_fk_points_lie_in_the_box() {
     let mut checked = 0;
     for _ in 0..30 {
         let d = continuous_design(&mut rng);
-        let m = Mechanism::new(&d);
+        let m = Puu3::new(&d);
         let Some(b) = workspace_box(&m) else { continue };
         for _ in 0..2000 {
             let q = [0, 1, 2].map(|_| rng.range(-m.half_stroke, m.half_stroke));
@@ -441,7 +447,7 @@ fn feasible_fk_points_lie_in_the_box() {
             }
             checked += 1;
             for k in 0..3 {
-                let slack = 1e-9 * d.l;
+                let slack = 1e-9 * d.value("l");
                 assert!(
                     p[k] >= b.min[k] - slack && p[k] <= b.max[k] + slack,
                     "{d}: feasible FK point {p:?} outside box {b:?}"
@@ -457,9 +463,9 @@ fn feasible_fk_points_lie_in_the_box() {
 #[test]
 fn reduce_matches_pointwise_evaluation() {
     let d = preset("paper-max-sur").unwrap();
-    let m = Mechanism::new(&d);
-    let grid = design_grid(&m, 48).unwrap();
-    let s = cpu::reduce(&m, &grid, 0.0).0;
+    let m = Puu3::new(&d);
+    let grid = design_grid(&Mechanism::Puu3(m.clone()), 48).unwrap();
+    let s = cpu::reduce(&Mechanism::Puu3(m.clone()), &grid, 0.0).0;
     let (mut n, mut sum, mut zmax, mut boundary) = (0u64, 0.0, 0.0f64, 0u64);
     for p in centres(&grid) {
         if let Ok(k) = evaluate_point(&m, &p) {
@@ -486,7 +492,7 @@ fn reduce_matches_pointwise_evaluation() {
     assert_eq!(s.feasible + s.fail_counts.iter().sum::<u64>(), grid.total());
     assert_eq!(
         s,
-        cpu::reduce(&m, &grid, 0.0).0,
+        cpu::reduce(&Mechanism::Puu3(m.clone()), &grid, 0.0).0,
         "reduce is not deterministic"
     );
 
@@ -500,7 +506,7 @@ fn reduce_matches_pointwise_evaluation() {
     .unwrap()[0];
     assert_eq!(met.feasible_voxels, s.feasible);
     assert!((met.volume - s.feasible as f64 * grid.voxel_size.powi(3)).abs() <= 1e-12 * met.volume);
-    let v_star = 3.0 * 3f64.sqrt() / 4.0 * d.a * d.a * met.max_abs_z;
+    let v_star = 3.0 * 3f64.sqrt() / 4.0 * d.value("a") * d.value("a") * met.max_abs_z;
     assert!((met.sur - met.volume / v_star).abs() <= 1e-12);
     assert!((met.gdi - s.sum_inv_cond / s.feasible as f64).abs() <= 1e-12);
     assert!(met.gdi > 0.0 && met.gdi <= 1.0 && met.sur > 0.0);
@@ -513,14 +519,14 @@ fn reduce_matches_pointwise_evaluation() {
 #[test]
 fn too_small_grid_has_feasible_boundary_voxels() {
     let d = preset("paper-max-volume").unwrap();
-    let m = Mechanism::new(&d);
+    let m = Puu3::new(&d);
     let b = workspace_box(&m).unwrap();
     let half = dexmap::workspace::Aabb {
         min: std::array::from_fn(|k| 0.75 * b.min[k] + 0.25 * b.max[k]),
         max: std::array::from_fn(|k| 0.25 * b.min[k] + 0.75 * b.max[k]),
     };
     let grid = VoxelGrid::covering(&half, 32);
-    let s = cpu::reduce(&m, &grid, 0.0).0;
+    let s = cpu::reduce(&Mechanism::Puu3(m.clone()), &grid, 0.0).0;
     let [nx, ny, nz] = grid.dims;
     let mut expected = 0;
     for k in 0..nz {
@@ -535,8 +541,18 @@ fn too_small_grid_has_feasible_boundary_voxels() {
     assert!(expected > 0, "half-size box should cut the workspace");
     assert_eq!(s.boundary_feasible, expected);
     let grown = grid.grown(nx.max(ny).max(nz));
-    assert_eq!(cpu::reduce(&m, &grown, 0.0).0.boundary_feasible, 0);
-    assert!(cpu::reduce(&m, &grown, 0.0).0.feasible > s.feasible);
+    assert_eq!(
+        cpu::reduce(&Mechanism::Puu3(m.clone()), &grown, 0.0)
+            .0
+            .boundary_feasible,
+        0
+    );
+    assert!(
+        cpu::reduce(&Mechanism::Puu3(m.clone()), &grown, 0.0)
+            .0
+            .feasible
+            > s.feasible
+    );
 }
 
 /// Regression (issue: thin workspaces): a design whose workspace is far smaller than its provable

@@ -7,7 +7,7 @@ pub mod types;
 
 use crate::backend::Through;
 use crate::cpu::Field;
-use crate::kinematics::Mechanism;
+use crate::mechanism::{Mechanism, MechanismKind};
 use crate::metrics::{CellRange, Sums};
 use crate::regions::{
     find_regions, Profile, ProfileLayout, RegionSpec, Regions, ShapeProfile, GPU_SUM_SCALE,
@@ -78,22 +78,51 @@ impl From<wgpu::Error> for GpuError {
     }
 }
 
-/// A device with the two compute pipelines.
+/// The compute pipelines of one mechanism.
+struct MechanismPipelines {
+    reduce: wgpu::ComputePipeline,
+    field: wgpu::ComputePipeline,
+    field_max_z: wgpu::ComputePipeline,
+    field_min_z: wgpu::ComputePipeline,
+}
+
+/// A device with its compute pipelines: the colorize kernel, and each mechanism's kernels,
+/// compiled the first time a design of that mechanism comes.
 pub struct GpuEvaluator {
     device: wgpu::Device,
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
     limits: wgpu::Limits,
-    reduce_pipeline: wgpu::ComputePipeline,
-    field_pipeline: wgpu::ComputePipeline,
-    field_max_z_pipeline: wgpu::ComputePipeline,
-    field_min_z_pipeline: wgpu::ComputePipeline,
+    mechanisms: [std::sync::OnceLock<MechanismPipelines>; MechanismKind::ALL.len()],
     colorize_pipeline: wgpu::ComputePipeline,
     /// Set by the device-lost callback and by errors outside any error scope.
     fault: Arc<Mutex<Option<String>>>,
     timeout: Duration,
     /// Set when a submission did not finish in time: the device is then not waited for on drop.
     timed_out: std::sync::atomic::AtomicBool,
+}
+
+/// One entry point of a mechanism's module, compiled in an error scope.
+fn compile(
+    device: &wgpu::Device,
+    kind: MechanismKind,
+    module_name: &str,
+    entry: &str,
+) -> Result<wgpu::ComputePipeline, GpuError> {
+    scoped(device, || {
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(entry),
+            source: wgpu::ShaderSource::Wgsl(shaders::module(kind, module_name).into()),
+        });
+        device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(entry),
+            layout: None,
+            module: &module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            cache: None,
+        })
+    })
 }
 
 /// How long to wait for the GPU: `DEXMAP_GPU_TIMEOUT` seconds (fractions honoured), 600 when
@@ -163,37 +192,14 @@ impl GpuEvaluator {
                 fault.lock().unwrap().get_or_insert(e.to_string());
             }));
         }
-        let pipeline = |module_name: &str, entry: &str| {
-            scoped(&device, || {
-                let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                    label: Some(entry),
-                    source: wgpu::ShaderSource::Wgsl(shaders::module(module_name).into()),
-                });
-                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(entry),
-                    layout: None,
-                    module: &module,
-                    entry_point: Some(entry),
-                    compilation_options: Default::default(),
-                    cache: None,
-                })
-            })
-        };
-        let reduce_pipeline = pipeline("reduce", "reduce")?;
-        let field_pipeline = pipeline("field", "field")?;
-        let field_max_z_pipeline = pipeline("field", "field_max_z")?;
-        let field_min_z_pipeline = pipeline("field", "field_min_z")?;
-        let colorize_pipeline = pipeline("colorize", "colorize")?;
+        let colorize_pipeline = compile(&device, MechanismKind::default(), "colorize", "colorize")?;
         let timeout = gpu_timeout()?;
         Ok(GpuEvaluator {
             device,
             queue,
             info,
             limits,
-            reduce_pipeline,
-            field_pipeline,
-            field_max_z_pipeline,
-            field_min_z_pipeline,
+            mechanisms: Default::default(),
             colorize_pipeline,
             fault,
             timeout,
@@ -202,6 +208,22 @@ impl GpuEvaluator {
     }
 
     /// Whether some submission ran past the timeout (its work may still be running).
+    /// The pipelines of a mechanism, compiled on first use.
+    fn pipelines(&self, kind: MechanismKind) -> Result<&MechanismPipelines, GpuError> {
+        let slot = &self.mechanisms[kind as usize];
+        if let Some(p) = slot.get() {
+            return Ok(p);
+        }
+        let compiled = MechanismPipelines {
+            reduce: compile(&self.device, kind, "reduce", "reduce")?,
+            field: compile(&self.device, kind, "field", "field")?,
+            field_max_z: compile(&self.device, kind, "field", "field_max_z")?,
+            field_min_z: compile(&self.device, kind, "field", "field_min_z")?,
+        };
+        // Another thread may have compiled them meanwhile: either copy serves.
+        Ok(slot.get_or_init(|| compiled))
+    }
+
     pub fn timed_out(&self) -> bool {
         self.timed_out.load(std::sync::atomic::Ordering::SeqCst)
     }
@@ -249,10 +271,14 @@ impl GpuEvaluator {
         spec: &RegionSpec,
         max_workgroups: u64,
     ) -> Result<Vec<(Sums, Regions)>, GpuError> {
-        let max_designs = MAX_DESIGNS_PER_DISPATCH.min(
-            (self.limits.max_storage_buffer_binding_size / std::mem::size_of::<GpuDesign>() as u64)
-                as usize,
-        );
+        let record_size = |kind: MechanismKind| match kind {
+            MechanismKind::Puu3 => std::mem::size_of::<GpuPuu3Design>(),
+            MechanismKind::RotaryDelta => std::mem::size_of::<GpuDeltaDesign>(),
+        } as u64;
+        let max_designs = |kind: MechanismKind| {
+            MAX_DESIGNS_PER_DISPATCH
+                .min((self.limits.max_storage_buffer_binding_size / record_size(kind)) as usize)
+        };
         let max_words = MAX_PROFILE_WORDS.min(self.limits.max_storage_buffer_binding_size / 4);
         let mut out = Output {
             sums: vec![Sums::default(); jobs.len()],
@@ -271,8 +297,10 @@ impl GpuEvaluator {
             let total_wg = grid.total().div_ceil(VOXELS_PER_WORKGROUP);
             let mut done = 0u64;
             while done < total_wg {
+                // One mechanism per dispatch: its kernel is compiled for its Design struct.
                 let full = batch.workgroups == max_workgroups
-                    || batch.designs.len() == max_designs
+                    || batch.kind.is_some_and(|k| k != m.kind())
+                    || batch.headers.len() == max_designs(m.kind())
                     || (batch.job_of.last() != Some(&index)
                         && batch.profile_words + words > max_words);
                 if full {
@@ -281,19 +309,20 @@ impl GpuEvaluator {
                 }
                 let take = (total_wg - done).min(max_workgroups - batch.workgroups);
                 if batch.job_of.last() != Some(&index) {
-                    batch
-                        .designs
-                        .push(GpuDesign::new(m, Some(grid)).with_profile(
-                            &layout,
-                            spec.min_inv_cond,
-                            batch.profile_words as u32,
-                        ));
+                    let header = GpuGrid::new(grid).with_profile(
+                        &layout,
+                        spec.min_inv_cond,
+                        batch.profile_words as u32,
+                    );
+                    batch.records.extend(design_record(m, header));
+                    batch.headers.push(header);
+                    batch.kind = Some(m.kind());
                     batch.job_of.push(index);
                     batch.completes.push(false);
                     batch.profile_words += words;
                 }
                 batch.segments.push(GpuSegment {
-                    design: (batch.designs.len() - 1) as u32,
+                    design: (batch.headers.len() - 1) as u32,
                     first_workgroup: batch.workgroups as u32,
                     workgroup_offset: done as u32,
                     _pad: 0,
@@ -322,11 +351,12 @@ impl GpuEvaluator {
         spec: &RegionSpec,
         out: &mut Output,
     ) -> Result<(), GpuError> {
+        let reduce_pipeline = &self.pipelines(batch.kind.unwrap_or_default())?.reduce;
         let partial_bytes = batch.workgroups * std::mem::size_of::<GpuPartial>() as u64;
         // At least one word: wgpu refuses empty bindings.
         let profile_bytes = 4 * batch.profile_words.max(1);
         let (staging, profile_staging, submission) = scoped(&self.device, || {
-            let designs = self.storage("designs", bytemuck::cast_slice(&batch.designs));
+            let designs = self.storage("designs", &batch.records);
             let segments = self.storage("segments", bytemuck::cast_slice(&batch.segments));
             let params = self.uniform(
                 "reduce params",
@@ -349,7 +379,7 @@ impl GpuEvaluator {
                     | wgpu::BufferUsages::COPY_DST,
             );
             let bind = self.bind_group(
-                &self.reduce_pipeline,
+                reduce_pipeline,
                 &[&designs, &segments, &partials, &params, &profile],
             );
             let staging = self.buffer(
@@ -369,7 +399,7 @@ impl GpuEvaluator {
             encoder.clear_buffer(&profile, 0, None);
             {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&self.reduce_pipeline);
+                pass.set_pipeline(reduce_pipeline);
                 pass.set_bind_group(0, &bind, &[]);
                 let (x, y) = self.dispatch_size(batch.workgroups);
                 pass.dispatch_workgroups(x, y, 1);
@@ -406,7 +436,7 @@ impl GpuEvaluator {
                 });
             }
         }
-        for (d, des) in batch.designs.iter().enumerate() {
+        for (d, des) in batch.headers.iter().enumerate() {
             let job = batch.job_of[d];
             let grid = &jobs[job].1;
             let layout = ProfileLayout::of(grid);
@@ -430,6 +460,7 @@ impl GpuEvaluator {
 
     /// 1/κ and the fail code at every point of `grid`, for one design.
     pub fn field(&self, m: &Mechanism, grid: &SampleGrid) -> Result<Field, GpuError> {
+        let pipelines = self.pipelines(m.kind())?;
         let total = grid.total();
         let mut field = Field {
             dims: grid.dims,
@@ -450,9 +481,9 @@ impl GpuEvaluator {
                     bytes,
                     wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
                 );
-                let bind = self.bind_group(&self.field_pipeline, &[&designs, &uniform, &samples]);
+                let bind = self.bind_group(&pipelines.field, &[&designs, &uniform, &samples]);
                 let (x, y) = self.dispatch_size(count.div_ceil(u64::from(WORKGROUP_SIZE)));
-                self.submit(&self.field_pipeline, &bind, (x, y), &samples, bytes)
+                self.submit(&pipelines.field, &bind, (x, y), &samples, bytes)
             })?;
             let data = self.read(&staging, submission)?;
             for s in bytemuck::cast_slice::<u8, GpuSample>(&data) {
@@ -483,6 +514,7 @@ impl GpuEvaluator {
         by_reason: bool,
         range: crate::colormap::ColorRange,
     ) -> Result<Vec<u8>, GpuError> {
+        let pipelines = self.pipelines(m.kind())?;
         let (nx, ny) = (grid.dims[0], grid.dims[1]);
         if nx.max(ny) > self.max_image_side() {
             return Err(GpuError::Validation(format!(
@@ -501,8 +533,10 @@ impl GpuEvaluator {
                 count * std::mem::size_of::<GpuSample>() as u64,
                 wgpu::BufferUsages::STORAGE,
             );
-            let palette =
-                self.storage("palette", bytemuck::cast_slice(&crate::colormap::palette()));
+            let palette = self.storage(
+                "palette",
+                bytemuck::cast_slice(&crate::colormap::palette(m.kind())),
+            );
             let params = self.uniform(
                 "colorize params",
                 bytemuck::bytes_of(&GpuColorizeParams {
@@ -526,9 +560,9 @@ impl GpuEvaluator {
             });
             let view = texture.create_view(&Default::default());
             let field_pipeline = match through {
-                Through::Slice => &self.field_pipeline,
-                Through::Best => &self.field_max_z_pipeline,
-                Through::AllFeasible => &self.field_min_z_pipeline,
+                Through::Slice => &pipelines.field,
+                Through::Best => &pipelines.field_max_z,
+                Through::AllFeasible => &pipelines.field_min_z,
             };
             let field_bind = self.bind_group(field_pipeline, &[&designs, &uniform, &samples]);
             let colorize_bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -632,7 +666,7 @@ impl GpuEvaluator {
         count: u32,
     ) -> (wgpu::Buffer, wgpu::Buffer) {
         (
-            self.storage("field design", bytemuck::bytes_of(&GpuDesign::new(m, None))),
+            self.storage("field design", &design_record(m, GpuGrid::default())),
             self.uniform(
                 "sample grid",
                 bytemuck::bytes_of(&GpuSampleGrid::new(grid, first, count)),
@@ -741,7 +775,11 @@ impl GpuEvaluator {
 /// One dispatch's worth of designs and segments.
 #[derive(Default)]
 struct Batch {
-    designs: Vec<GpuDesign>,
+    /// The mechanism of every design of the batch.
+    kind: Option<MechanismKind>,
+    /// The designs' records, back to back, and their grid headers.
+    records: Vec<u8>,
+    headers: Vec<GpuGrid>,
     /// The job each design of the batch belongs to.
     job_of: Vec<usize>,
     /// Whether the design's last workgroup is in this dispatch.

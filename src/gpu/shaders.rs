@@ -1,14 +1,16 @@
-//! The WGSL modules, each made of a generated prelude, `shaders/common.wgsl` and its own file.
+//! The WGSL modules, each made of a generated prelude, `shaders/common.wgsl`, the mechanism's
+//! file and its own.
 //!
 //! The prelude holds every constant that Rust and WGSL share, written from the Rust values, so
 //! that there is one place for each: the workgroup size and voxels per thread of `reduce.wgsl`,
-//! the fail codes of [`FailReason`], the sub-points of the error estimates
+//! the fail codes of the mechanism (`crate::mechanism::ReasonSpec`), the sub-points of the error estimates
 //! ([`crate::subvoxel`]) and the far-failure bit of the near test, and the fixed-point scale of
 //! the usable-region sums. `tests/shaders.rs` parses and validates every module with naga (the
 //! validator wgpu uses) and checks the struct layouts against the host mirrors, so a machine
 //! with no adapter still catches a shader error.
 
-use crate::kinematics::{FailReason, FAR_FAILURE};
+use crate::kinematics::FAR_FAILURE;
+use crate::mechanism::{MechanismKind, FAIL_SLOTS};
 use crate::subvoxel::{CURVED_REACH, SUB_POINT_MARGIN, SUB_POINT_REACH, SUB_POINT_SHIFT};
 
 /// Threads per workgroup of the reduce and field kernels, and voxels per thread of `reduce.wgsl`.
@@ -16,6 +18,8 @@ pub const WORKGROUP_SIZE: u32 = 256;
 pub const VOXELS_PER_THREAD: u32 = 8;
 
 const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
+const PUU3_WGSL: &str = include_str!("../../shaders/puu3.wgsl");
+const ROTARY_DELTA_WGSL: &str = include_str!("../../shaders/rotary_delta.wgsl");
 const REDUCE_WGSL: &str = include_str!("../../shaders/reduce.wgsl");
 const FIELD_WGSL: &str = include_str!("../../shaders/field.wgsl");
 const COLORIZE_WGSL: &str = include_str!("../../shaders/colorize.wgsl");
@@ -25,25 +29,30 @@ fn f32_literal(v: f64) -> String {
     format!("{:?}", v as f32)
 }
 
-/// The generated constants, in WGSL.
-pub fn prelude() -> String {
+/// The WGSL file of a mechanism: its `Design` struct and per-point test.
+pub fn mechanism_source(kind: MechanismKind) -> &'static str {
+    match kind {
+        MechanismKind::Puu3 => PUU3_WGSL,
+        MechanismKind::RotaryDelta => ROTARY_DELTA_WGSL,
+    }
+}
+
+/// The generated constants of a mechanism's modules, in WGSL.
+pub fn prelude(kind: MechanismKind) -> String {
     let mut s = String::from("// Generated from the Rust constants by src/gpu/shaders.rs.\n");
     s.push_str(&format!("const WORKGROUP_SIZE: u32 = {WORKGROUP_SIZE}u;\n"));
     s.push_str(&format!(
         "const VOXELS_PER_THREAD: u32 = {VOXELS_PER_THREAD}u;\n"
     ));
     s.push_str("const FEASIBLE: u32 = 0u;\n");
-    for r in FailReason::ALL {
+    for (i, r) in kind.reasons().iter().enumerate() {
         s.push_str(&format!(
             "const {}: u32 = {}u;\n",
-            r.key().to_uppercase(),
-            r as u32
+            r.key.to_uppercase(),
+            i + 1
         ));
     }
-    s.push_str(&format!(
-        "const FAIL_REASONS: u32 = {}u;\n",
-        FailReason::ALL.len()
-    ));
+    s.push_str(&format!("const FAIL_REASONS: u32 = {FAIL_SLOTS}u;\n"));
     s.push_str(&format!("const FAR_FAILURE: u32 = {FAR_FAILURE:#x}u;\n"));
     let [x, y, z] = SUB_POINT_SHIFT.map(f32_literal);
     s.push_str(&format!(
@@ -68,26 +77,35 @@ pub fn prelude() -> String {
     s
 }
 
-/// The source of one module: the prelude, `common.wgsl`, then the entry file.
-fn combined(entry: &str) -> String {
-    format!("{}\n{COMMON_WGSL}\n{entry}", prelude())
+/// The source of one module: the prelude, `common.wgsl`, the mechanism's file, then the entry
+/// file.
+fn combined(kind: MechanismKind, entry: &str) -> String {
+    format!(
+        "{}\n{COMMON_WGSL}\n{}\n{entry}",
+        prelude(kind),
+        mechanism_source(kind)
+    )
 }
 
-/// Every module the GPU path compiles: (name, source). `reduce` holds the kernel of that name,
-/// `field` the kernels `field`, `field_max_z` and `field_min_z`, `colorize` the image kernel.
-pub fn modules() -> Vec<(&'static str, String)> {
-    vec![
-        ("reduce", combined(REDUCE_WGSL)),
-        ("field", combined(FIELD_WGSL)),
-        ("colorize", combined(COLORIZE_WGSL)),
-    ]
-}
+/// The kernels' modules: `reduce` holds the kernel of that name, `field` the kernels `field`,
+/// `field_max_z` and `field_min_z`, `colorize` the image kernel (the same for every mechanism).
+pub const MODULE_NAMES: [&str; 3] = ["reduce", "field", "colorize"];
 
-/// The source of the module named `name` (one of [`modules`]).
-pub fn module(name: &str) -> String {
-    modules()
+/// Every module the GPU path compiles: (mechanism, name, source).
+pub fn modules() -> Vec<(MechanismKind, &'static str, String)> {
+    MechanismKind::ALL
         .into_iter()
-        .find(|(n, _)| *n == name)
-        .map(|(_, s)| s)
-        .unwrap_or_else(|| panic!("no shader module {name}"))
+        .flat_map(|kind| MODULE_NAMES.map(|name| (kind, name, module(kind, name))))
+        .collect()
+}
+
+/// The source of the module named `name` (one of [`MODULE_NAMES`]) for a mechanism.
+pub fn module(kind: MechanismKind, name: &str) -> String {
+    let entry = match name {
+        "reduce" => REDUCE_WGSL,
+        "field" => FIELD_WGSL,
+        "colorize" => COLORIZE_WGSL,
+        _ => panic!("no shader module {name}"),
+    };
+    combined(kind, entry)
 }

@@ -2,7 +2,9 @@
 //! WGSL lays a `vec4<f32>` on 16 bytes; every padding field is explicit and every size is checked
 //! at compile time.
 
-use crate::kinematics::{Limb, Mechanism};
+use crate::kinematics::{Limb, Puu3};
+use crate::mechanism::rotary_delta::{DeltaLimb, RotaryDelta};
+use crate::mechanism::Mechanism;
 use crate::regions::ProfileLayout;
 use crate::workspace::{SampleGrid, VoxelGrid};
 use bytemuck::{Pod, Zeroable};
@@ -21,23 +23,60 @@ pub struct GpuLimb {
     pub cone_normal2: [f32; 4],
 }
 
-/// Mirrors `Design` in `common.wgsl`: one design and its voxel grid.
+/// Mirrors `Grid` in `common.wgsl`: a design's voxel grid and usable-region settings, the
+/// first member of every mechanism's record.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-pub struct GpuDesign {
-    pub limbs: [GpuLimb; 3],
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct GpuGrid {
     /// xyz: centre of voxel (0, 0, 0); w: voxel edge.
     pub first_centre: [f32; 4],
     /// Voxels along x, y, z; w: padding (0).
     pub dims: [u32; 4],
-    pub link: f32,
-    pub inv_link: f32,
-    pub half_stroke: f32,
-    pub sin_cone: f32,
     /// x: min_inv_cond k; y: 1/Δ of the usable-region bins; zw: padding (0).
     pub region: [f32; 4],
     /// x: first word of the design's profile; y: bins per layer; zw: padding (0).
     pub profile: [u32; 4],
+}
+
+/// Mirrors `Design` in `puu3.wgsl`: one 3-PUU design and its voxel grid.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuPuu3Design {
+    pub grid: GpuGrid,
+    pub limbs: [GpuLimb; 3],
+    pub link: f32,
+    pub inv_link: f32,
+    pub half_stroke: f32,
+    pub sin_cone: f32,
+}
+
+/// Mirrors `DeltaLimb` in `rotary_delta.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuDeltaLimb {
+    pub radial: [f32; 4],
+    pub tangent: [f32; 4],
+    pub offset: [f32; 4],
+    pub limit_low: [f32; 4],
+    pub limit_high: [f32; 4],
+}
+
+/// Mirrors `Design` in `rotary_delta.wgsl`: one rotary-delta design and its voxel grid.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuDeltaDesign {
+    pub grid: GpuGrid,
+    pub limbs: [GpuDeltaLimb; 3],
+    pub arm: f32,
+    pub forearm: f32,
+    pub arm2_minus_forearm2: f32,
+    pub inv_two_arm: f32,
+    pub angle_min: f32,
+    pub angle_max: f32,
+    pub pseudo_min: f32,
+    pub pseudo_max: f32,
+    pub ball_reach: f32,
+    pub _pad: [f32; 3],
 }
 
 /// Mirrors `Segment` in `reduce.wgsl`: a run of one design's workgroups in a dispatch.
@@ -110,7 +149,10 @@ pub struct GpuColorizeParams {
 
 const _: () = assert!(std::mem::size_of::<GpuColorizeParams>() == 32);
 const _: () = assert!(std::mem::size_of::<GpuLimb>() == 64);
-const _: () = assert!(std::mem::size_of::<GpuDesign>() == 272);
+const _: () = assert!(std::mem::size_of::<GpuGrid>() == 64);
+const _: () = assert!(std::mem::size_of::<GpuPuu3Design>() == 272);
+const _: () = assert!(std::mem::size_of::<GpuDeltaLimb>() == 80);
+const _: () = assert!(std::mem::size_of::<GpuDeltaDesign>() == 352);
 const _: () = assert!(std::mem::size_of::<GpuSegment>() == 16);
 const _: () = assert!(std::mem::size_of::<GpuPartial>() == 72);
 const _: () = assert!(std::mem::size_of::<GpuReduceParams>() == 16);
@@ -142,43 +184,81 @@ impl GpuLimb {
     }
 }
 
-impl GpuDesign {
-    /// A design with its grid; for field mode the grid fields are unused (pass None). The region
-    /// fields are set by [`Self::with_profile`].
-    pub fn new(m: &Mechanism, grid: Option<&VoxelGrid>) -> Self {
-        let (first_centre, dims) = match grid {
-            Some(g) => {
-                let h = g.voxel_size;
-                (
-                    [
-                        (g.origin[0] + 0.5 * h) as f32,
-                        (g.origin[1] + 0.5 * h) as f32,
-                        (g.origin[2] + 0.5 * h) as f32,
-                        h as f32,
-                    ],
-                    [g.dims[0], g.dims[1], g.dims[2], 0],
-                )
-            }
-            None => ([0.0; 4], [0; 4]),
-        };
-        GpuDesign {
-            limbs: m.limbs.each_ref().map(GpuLimb::new),
-            first_centre,
-            dims,
-            link: m.link as f32,
-            inv_link: m.inv_link as f32,
-            half_stroke: m.half_stroke as f32,
-            sin_cone: m.sin_cone as f32,
+impl GpuGrid {
+    /// The header of a design evaluated on `grid`; for field mode the grid fields are unused
+    /// (use the default). The region fields are set by [`Self::with_profile`].
+    pub fn new(grid: &VoxelGrid) -> Self {
+        let h = grid.voxel_size;
+        GpuGrid {
+            first_centre: [
+                (grid.origin[0] + 0.5 * h) as f32,
+                (grid.origin[1] + 0.5 * h) as f32,
+                (grid.origin[2] + 0.5 * h) as f32,
+                h as f32,
+            ],
+            dims: [grid.dims[0], grid.dims[1], grid.dims[2], 0],
             region: [0.0; 4],
             profile: [0; 4],
         }
     }
 
-    /// The design with its usable-region profile at word `offset`.
+    /// The header with the usable-region profile at word `offset`.
     pub fn with_profile(mut self, layout: &ProfileLayout, min_inv_cond: f64, offset: u32) -> Self {
         self.region = [min_inv_cond as f32, layout.inv_delta as f32, 0.0, 0.0];
         self.profile = [offset, layout.nbins, 0, 0];
         self
+    }
+}
+
+impl GpuPuu3Design {
+    pub fn new(m: &Puu3, grid: GpuGrid) -> Self {
+        GpuPuu3Design {
+            grid,
+            limbs: m.limbs.each_ref().map(GpuLimb::new),
+            link: m.link as f32,
+            inv_link: m.inv_link as f32,
+            half_stroke: m.half_stroke as f32,
+            sin_cone: m.sin_cone as f32,
+        }
+    }
+}
+
+impl GpuDeltaLimb {
+    fn new(limb: &DeltaLimb) -> Self {
+        GpuDeltaLimb {
+            radial: vec4(&limb.radial),
+            tangent: vec4(&limb.tangent),
+            offset: vec4(&limb.offset),
+            limit_low: vec4(&limb.limit_centres[0]),
+            limit_high: vec4(&limb.limit_centres[1]),
+        }
+    }
+}
+
+impl GpuDeltaDesign {
+    pub fn new(m: &RotaryDelta, grid: GpuGrid) -> Self {
+        GpuDeltaDesign {
+            grid,
+            limbs: m.limbs.each_ref().map(GpuDeltaLimb::new),
+            arm: m.arm as f32,
+            forearm: m.forearm as f32,
+            arm2_minus_forearm2: m.arm2_minus_forearm2 as f32,
+            inv_two_arm: m.inv_two_arm as f32,
+            angle_min: m.angle_min as f32,
+            angle_max: m.angle_max as f32,
+            pseudo_min: m.pseudo_min as f32,
+            pseudo_max: m.pseudo_max as f32,
+            ball_reach: m.ball_reach as f32,
+            _pad: [0.0; 3],
+        }
+    }
+}
+
+/// The bytes of a design's record (the `Design` struct of its mechanism's WGSL) with its grid.
+pub fn design_record(m: &Mechanism, grid: GpuGrid) -> Vec<u8> {
+    match m {
+        Mechanism::Puu3(m) => bytemuck::bytes_of(&GpuPuu3Design::new(m, grid)).to_vec(),
+        Mechanism::RotaryDelta(m) => bytemuck::bytes_of(&GpuDeltaDesign::new(m, grid)).to_vec(),
     }
 }
 

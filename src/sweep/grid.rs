@@ -378,16 +378,15 @@ impl SweepGrid {
     ) -> Result<Design, crate::design::DesignError> {
         DesignInput {
             name: Some(name.to_string()),
-            unit: None,
-            a: Some(Located::length(v[0], self.ratios)),
-            b: Some(Located::length(v[1], self.ratios)),
-            l: Some(Located::length(v[2], self.ratios)),
-            alpha: Some(Located::plain(v[3])),
-            theta: Some(Located::plain(v[4])),
-            stroke: Some(Located::plain(v[5])),
-            cone: Some(Located::plain(v[6])),
-            regions: Default::default(),
-            origin: None,
+            values: VARIABLES
+                .iter()
+                .zip(v)
+                .map(|(key, &value)| {
+                    let ratio = self.ratios && matches!(*key, "a" | "b" | "l");
+                    (key.to_string(), Located::length(value, ratio))
+                })
+                .collect(),
+            ..DesignInput::default()
         }
         .validate()
         .map(|mut d| {

@@ -11,7 +11,7 @@ pub mod summary;
 use crate::backend::Backend;
 use crate::design::Design;
 use crate::evaluate::{evaluate_mechanisms, metrics_of};
-use crate::kinematics::Mechanism;
+use crate::mechanism::{Mechanism, MechanismKind};
 use crate::metrics::{Column, Metrics, Trust, Unit};
 use crate::regions::{Objective, RegionSpec};
 use grid::SweepGrid;
@@ -224,6 +224,9 @@ pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 /// objective. The CSV columns come from [`crate::metrics::columns`], the one list of metrics.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct RowSpec {
+    /// The mechanism of every design of the run (its parameter and reason columns).
+    #[serde(default)]
+    pub mechanism: MechanismKind,
     pub weights: Vec<f64>,
     #[serde(default)]
     pub regions: RegionSpec,
@@ -237,7 +240,12 @@ pub struct RowSpec {
 impl RowSpec {
     /// The metric columns of a row (without `index`).
     pub fn columns(&self) -> Vec<Column> {
-        crate::metrics::columns(&self.weights, &self.regions, self.objective.as_ref())
+        crate::metrics::columns(
+            self.mechanism,
+            &self.weights,
+            &self.regions,
+            self.objective.as_ref(),
+        )
     }
 }
 
@@ -284,9 +292,11 @@ const BATCH_SECONDS: f64 = 0.5;
 /// Classes a cache holds before it starts over (each a few hundred bytes).
 const CLASS_CACHE_LIMIT: usize = 1 << 16;
 
+/// The 3-PUU's exact class sharing (the rotary delta has none).
 fn class_key(d: &Design) -> Option<[u64; 5]> {
-    (d.theta_deg == 0.0)
-        .then(|| [d.a - d.b, d.l, d.alpha_deg, d.stroke, d.cone_deg].map(f64::to_bits))
+    let v = |key: &str| d.value(key);
+    (d.mechanism == MechanismKind::Puu3 && v("theta") == 0.0)
+        .then(|| [v("a") - v("b"), v("l"), v("alpha"), v("stroke"), v("cone")].map(f64::to_bits))
 }
 
 /// Evaluates a batch of designs. With `share_classes`, designs with θ = 0 and the same

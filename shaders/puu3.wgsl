@@ -1,0 +1,344 @@
+// The 3-PUU's kinematics and per-point test, combined with common.wgsl and an entry file (see
+// src/gpu/shaders.rs). Twin of src/kinematics.rs and src/subvoxel.rs (f64): the functions below
+// have the same names and do the same operations in the same order, in f32. The structs mirror
+// src/gpu/types.rs.
+//
+// What every mechanism's file defines for the generic kernels: struct Design (its first member
+// `grid: Grid`), evaluate_point, sub_voxel_fraction and inverse_condition_unconstrained. The
+// prelude adds this mechanism's fail codes: NO_IK, STROKE_LOW, STROKE_HIGH, CONE_AXIS1,
+// CONE_AXIS2 (FailReason in src/kinematics.rs).
+
+// Mirrors GpuLimb. Every vec4 uses xyz; w is padding.
+struct Limb {
+    rail_offset: vec4<f32>,   // a_i - b_i
+    rail_dir: vec4<f32>,      // xyz: d_i0; w: σ_i, the IK branch of the home pose (±1)
+    cone_normal1: vec4<f32>,  // xyz: n_i1; w: |n_i1·d_i0|
+    cone_normal2: vec4<f32>,  // xyz: n_i2; w: |n_i2·d_i0|
+}
+
+// Mirrors GpuPuu3Design: one design and its voxel grid.
+struct Design {
+    grid: Grid,
+    limbs: array<Limb, 3>,
+    link: f32,
+    inv_link: f32,
+    half_stroke: f32,
+    sin_cone: f32,
+}
+
+struct LimbPose {
+    d: f32,
+    link_dir: vec3<f32>,
+    reached: bool,
+}
+
+// IK of one limb: the root d = d_i0·L_i - σ_i sqrt(disc) of d² - 2d(d_i0·L_i) + L_i·L_i - l² = 0 on
+// the limb's working branch σ_i (see inverse_kinematics in src/kinematics.rs).
+fn inverse_kinematics(des: Design, limb: Limb, p: vec3<f32>) -> LimbPose {
+    let leg = p - limb.rail_offset.xyz;
+    let along = dot(limb.rail_dir.xyz, leg);
+    let disc = along * along - dot(leg, leg) + des.link * des.link;
+    if (!(disc >= 0.0)) {
+        return LimbPose(0.0, vec3<f32>(0.0), false);
+    }
+    let d = along - limb.rail_dir.w * sqrt(disc);
+    return LimbPose(d, (leg - d * limb.rail_dir.xyz) * des.inv_link, true);
+}
+
+// Rows of c1·c2·c3·J with c_i = l_i0·d_i0: the condition number of J without dividing by c_i.
+fn scaled_jacobian_rows(des: Design, link_dirs: array<vec3<f32>, 3>) -> array<vec3<f32>, 3> {
+    let c0 = dot(link_dirs[0], des.limbs[0].rail_dir.xyz);
+    let c1 = dot(link_dirs[1], des.limbs[1].rail_dir.xyz);
+    let c2 = dot(link_dirs[2], des.limbs[2].rail_dir.xyz);
+    return array<vec3<f32>, 3>(link_dirs[0] * (c1 * c2), link_dirs[1] * (c0 * c2), link_dirs[2] * (c0 * c1));
+}
+
+// The near test's reach (NearTest in src/kinematics.rs) at voxel edge h.
+struct NearTest {
+    h: f32,
+    reach: f32,
+    reach_inside: f32,
+    reach_outside: f32,
+    curved: f32,
+}
+
+fn near_test(des: Design, h: f32) -> NearTest {
+    let reach = SUB_POINT_REACH * h;
+    var reach_inside = 3.0e38;
+    if (reach < des.link) {
+        reach_inside = reach * (2.0 * des.link - reach);
+    }
+    return NearTest(h, reach, reach_inside, reach * (2.0 * des.link + reach), CURVED_REACH * h * des.link);
+}
+
+fn reach_near(t: NearTest, disc: f32) -> bool {
+    return select(disc < t.reach_inside, -disc < t.reach_outside, disc < 0.0);
+}
+
+fn stroke_near(t: NearTest, slack: f32, c: f32, dir: vec3<f32>) -> bool {
+    let distance = abs(slack) * c;
+    return distance < t.reach && distance < t.h * reach_along(dir);
+}
+
+fn cone_near(des: Design, t: NearTest, g: f32, c: f32, cone_rail: f32) -> bool {
+    return abs(g) * des.link * c < t.reach * (c + cone_rail);
+}
+
+// Bit 31 of a near mask, FAR_FAILURE (prelude): the failing constraint is beyond reach.
+
+// Each constraint's slack (reach, stroke low, stroke high, cone 1, cone 2) of a limb that reaches
+// the point, and whether the near test flags it (limb_slacks in src/kinematics.rs).
+struct LimbSlacks {
+    slack: array<f32, 5>,
+    near: array<bool, 5>,
+}
+
+fn limb_slacks(des: Design, t: NearTest, limb: Limb, disc: f32, d: f32, c: f32, dir: vec3<f32>, n1: f32, n2: f32) -> LimbSlacks {
+    let slack = array<f32, 5>(disc, d + des.half_stroke, des.half_stroke - d, des.sin_cone - n1, des.sin_cone - n2);
+    return LimbSlacks(slack, array<bool, 5>(reach_near(t, disc), stroke_near(t, slack[1], c, dir),
+        stroke_near(t, slack[2], c, dir), cone_near(des, t, slack[3], c, limb.cone_normal1.w),
+        cone_near(des, t, slack[4], c, limb.cone_normal2.w)));
+}
+
+// The bits (from bit 0) of the flagged constraints.
+fn flagged_bits(s: LimbSlacks) -> u32 {
+    var bits = 0u;
+    for (var k = 0u; k < 5u; k++) {
+        bits |= select(0u, 1u << k, s.near[k]);
+    }
+    return bits;
+}
+
+struct LimbsResult {
+    reason: u32,
+    link_dirs: array<vec3<f32>, 3>,
+    // The near test's mask (limb_check_near in src/kinematics.rs): bit 5·limb + c for each
+    // constraint c (0 reach, 1 stroke low, 2 stroke high, 3 cone 1, 4 cone 2) whose surface may
+    // lie within a sub-point's reach, FAR_FAILURE when the failing one is beyond reach. Nothing
+    // is near in field mode (h = 0).
+    near: u32,
+}
+
+fn fail_flag(hit: bool, bit: u32) -> u32 {
+    return select(FAR_FAILURE, 1u << bit, hit);
+}
+
+// The limb tests at one point: limb by limb, reach, stroke, cone 1, cone 2; the first failure
+// ends them (see limb_check_near and feasible_link_dirs_near in src/kinematics.rs).
+fn check_limbs(des: Design, p: vec3<f32>) -> LimbsResult {
+    let t = near_test(des, des.grid.first_centre.w);
+    var out: LimbsResult;
+    out.reason = FEASIBLE;
+    out.near = 0u;
+    for (var i = 0u; i < 3u; i++) {
+        let limb = des.limbs[i];
+        let bit = 5u * i;
+        let leg = p - limb.rail_offset.xyz;
+        let along = dot(limb.rail_dir.xyz, leg);
+        let disc = along * along - dot(leg, leg) + des.link * des.link;
+        if (!(disc >= 0.0)) {
+            out.reason = NO_IK;
+            out.near |= fail_flag(reach_near(t, disc), bit);
+            return out;
+        }
+        let root = sqrt(disc);
+        let d = along - limb.rail_dir.w * root;
+        let c = root * des.inv_link;
+        let dir = (leg - d * limb.rail_dir.xyz) * des.inv_link;
+        // Close to the reach cylinder the other surfaces bend too much to judge: flag them all.
+        let curved = disc < t.curved;
+        if (d < -des.half_stroke) {
+            out.reason = STROKE_LOW;
+            out.near |= fail_flag(curved || stroke_near(t, d + des.half_stroke, c, dir), bit + 1u);
+            return out;
+        }
+        if (d > des.half_stroke) {
+            out.reason = STROKE_HIGH;
+            out.near |= fail_flag(curved || stroke_near(t, des.half_stroke - d, c, dir), bit + 2u);
+            return out;
+        }
+        let n1 = abs(dot(limb.cone_normal1.xyz, dir));
+        if (n1 > des.sin_cone) {
+            out.reason = CONE_AXIS1;
+            out.near |= fail_flag(curved || cone_near(des, t, des.sin_cone - n1, c, limb.cone_normal1.w), bit + 3u);
+            return out;
+        }
+        let n2 = abs(dot(limb.cone_normal2.xyz, dir));
+        if (n2 > des.sin_cone) {
+            out.reason = CONE_AXIS2;
+            out.near |= fail_flag(curved || cone_near(des, t, des.sin_cone - n2, c, limb.cone_normal2.w), bit + 4u);
+            return out;
+        }
+        out.near |= select(flagged_bits(limb_slacks(des, t, limb, disc, d, c, dir, n1, n2)), 31u, curved) << bit;
+        out.link_dirs[i] = dir;
+    }
+    return out;
+}
+
+// The feasibility test and 1/κ at one point (see evaluate_point in src/kinematics.rs).
+fn evaluate_point(des: Design, p: vec3<f32>) -> PointResult {
+    let limbs = check_limbs(des, p);
+    if (limbs.reason != FEASIBLE) {
+        return PointResult(limbs.reason, 0.0, limbs.near);
+    }
+    let rows = scaled_jacobian_rows(des, limbs.link_dirs);
+    return PointResult(FEASIBLE, inverse_condition(rows[0], rows[1], rows[2]), limbs.near);
+}
+
+// The near test of every constraint of one limb, without stopping at a failure (limb_near_all in
+// src/kinematics.rs): the bits from bit 0, or FAR_FAILURE when one is violated beyond reach.
+fn limb_near_all(des: Design, limb: Limb, p: vec3<f32>, t: NearTest) -> u32 {
+    let leg = p - limb.rail_offset.xyz;
+    let along = dot(limb.rail_dir.xyz, leg);
+    let disc = along * along - dot(leg, leg) + des.link * des.link;
+    let reach = reach_near(t, disc);
+    // A NaN is refused (reach_near(NaN) is false).
+    if (!(disc >= 0.0)) {
+        return select(FAR_FAILURE, 1u, reach);
+    }
+    if (disc < t.curved) {
+        return 31u;
+    }
+    let root = sqrt(disc);
+    let d = along - limb.rail_dir.w * root;
+    let c = root * des.inv_link;
+    let dir = (leg - d * limb.rail_dir.xyz) * des.inv_link;
+    let s = limb_slacks(des, t, limb, disc, d, c, dir,
+                        abs(dot(limb.cone_normal1.xyz, dir)), abs(dot(limb.cone_normal2.xyz, dir)));
+    for (var k = 0u; k < 5u; k++) {
+        if (!s.near[k] && s.slack[k] < 0.0) {
+            return FAR_FAILURE;
+        }
+    }
+    return flagged_bits(s);
+}
+
+// The flagged constraints' surfaces as planes (flagged_surfaces in src/subvoxel.rs): xyz the
+// unit normal toward the feasible side, w the centre's signed distance.
+struct NearSurfaces {
+    planes: array<vec4<f32>, 15>,
+    count: u32,
+    complete: bool,
+}
+
+fn flagged_surfaces(des: Design, p: vec3<f32>, near: u32) -> NearSurfaces {
+    var out: NearSurfaces;
+    out.count = 0u;
+    out.complete = true;
+    let curved = CURVED_REACH * des.grid.first_centre.w * des.link;
+    for (var i = 0u; i < 3u; i++) {
+        let bits = (near >> (5u * i)) & 31u;
+        if (bits == 0u) {
+            continue;
+        }
+        let limb = des.limbs[i];
+        let e = limb.rail_dir.xyz;
+        let leg = p - limb.rail_offset.xyz;
+        let along = dot(e, leg);
+        let disc = along * along - dot(leg, leg) + des.link * des.link;
+        // Where the surfaces bend too much for their planes, every sub-point is tested.
+        if (disc < curved) {
+            out.count = 0u;
+            out.complete = false;
+            return out;
+        }
+        if ((bits & 1u) != 0u) {
+            let perp = leg - along * e;
+            let norm = length(perp);
+            if (norm > 0.0) {
+                out.planes[out.count] = vec4<f32>(-perp / norm, des.link - norm);
+                out.count += 1u;
+            }
+        }
+        if (!(disc > 0.0)) {
+            out.complete = false;
+            continue;
+        }
+        if ((bits & ~1u) == 0u) {
+            continue;
+        }
+        let root = sqrt(disc);
+        let d = along - limb.rail_dir.w * root;
+        let c = root * des.inv_link;
+        let dir = (leg - d * e) * des.inv_link;
+        let c_signed = limb.rail_dir.w * c;
+        let toward_d = dir * limb.rail_dir.w;
+        if ((bits & 2u) != 0u) {
+            out.planes[out.count] = vec4<f32>(toward_d, (d + des.half_stroke) * c);
+            out.count += 1u;
+        }
+        if ((bits & 4u) != 0u) {
+            out.planes[out.count] = vec4<f32>(-toward_d, (des.half_stroke - d) * c);
+            out.count += 1u;
+        }
+        for (var j = 0u; j < 2u; j++) {
+            if ((bits & (8u << j)) == 0u) {
+                continue;
+            }
+            let n = select(limb.cone_normal1.xyz, limb.cone_normal2.xyz, j == 1u);
+            let nd = dot(n, dir);
+            let k = dot(n, e) / c_signed;
+            let grad = n - k * dir;
+            let norm = length(grad);
+            if (norm > 0.0) {
+                let g = des.sin_cone - abs(nd);
+                out.planes[out.count] = vec4<f32>(-sign(nd) * grad / norm, g * des.link / norm);
+                out.count += 1u;
+            } else {
+                out.complete = false;
+            }
+        }
+    }
+    return out;
+}
+
+// The share of feasible sub-points of the voxel of edge h at p (sub_voxel_fraction in
+// src/subvoxel.rs): those clearly on the feasible side of every flagged plane are feasible, those
+// clearly beyond one are not, the rest are tested.
+fn sub_voxel_fraction(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool) -> f32 {
+    let h = des.grid.first_centre.w;
+    var near = near_mask;
+    if (!centre_feasible) {
+        let t = near_test(des, h);
+        near = 0u;
+        for (var i = 0u; i < 3u; i++) {
+            let bits = limb_near_all(des, des.limbs[i], p, t);
+            if (bits == FAR_FAILURE) {
+                return 0.0;
+            }
+            near |= bits << (5u * i);
+        }
+    }
+    let planes = flagged_surfaces(des, p, near);
+    let margin = SUB_POINT_MARGIN * h;
+    var feasible = 0u;
+    for (var c = 0u; c < 8u; c++) {
+        let offset = sub_offset(c) * h;
+        var clear = true;
+        var out = false;
+        for (var s = 0u; s < planes.count; s++) {
+            let v = planes.planes[s].w + dot(planes.planes[s].xyz, offset);
+            out = out || v < -margin;
+            clear = clear && v > margin;
+        }
+        if (!out && ((clear && planes.complete) || check_limbs(des, p + offset).reason == FEASIBLE)) {
+            feasible += 1u;
+        }
+    }
+    return f32(feasible) / 8.0;
+}
+
+// 1/κ where every limb has an IK solution, else 0 (see inverse_condition_unconstrained).
+fn inverse_condition_unconstrained(des: Design, p: vec3<f32>) -> f32 {
+    var link_dirs: array<vec3<f32>, 3>;
+    for (var i = 0u; i < 3u; i++) {
+        let pose = inverse_kinematics(des, des.limbs[i], p);
+        if (!pose.reached) {
+            return 0.0;
+        }
+        link_dirs[i] = pose.link_dir;
+    }
+    let rows = scaled_jacobian_rows(des, link_dirs);
+    return inverse_condition(rows[0], rows[1], rows[2]);
+}
+

@@ -1,0 +1,499 @@
+//! The mechanisms dexmap maps, each in one module that supplies its parameter table, its fail
+//! reasons, its kinematics and per-point test (f64), its provable box, its robot size for SUR
+//! and its GPU record; the rest of dexmap (design files and flags, CSV columns, the evaluators,
+//! the usable regions and error estimates, renders and exports) is driven by these tables and
+//! by the [`Mechanism`] enum.
+//!
+//! - [`MechanismKind::Puu3`]: the general 3-PUU (`crate::kinematics`, `crate::subvoxel`, the box
+//!   in `crate::workspace`; WGSL `shaders/puu3.wgsl`);
+//! - [`MechanismKind::RotaryDelta`]: the rotary delta ([`rotary_delta`]; WGSL
+//!   `shaders/rotary_delta.wgsl`).
+//!
+//! A third mechanism is a new variant here, a module beside `rotary_delta.rs` and a WGSL file
+//! that defines its `Design` struct, `evaluate_point`, `sub_voxel_fraction` and
+//! `inverse_condition_unconstrained` (see `shaders/common.wgsl`).
+
+pub mod rotary_delta;
+
+use crate::kinematics::{Puu3, Vec3};
+use crate::workspace::Aabb;
+use rotary_delta::RotaryDelta;
+use serde::Serialize;
+
+/// Which mechanism a design is.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    Default,
+    Serialize,
+    serde::Deserialize,
+    PartialOrd,
+    Ord,
+    clap::ValueEnum,
+)]
+pub enum MechanismKind {
+    /// The general 3-PUU translational parallel manipulator (the default).
+    #[default]
+    #[serde(rename = "3-puu")]
+    #[value(name = "3-puu")]
+    Puu3,
+    /// The rotary delta (Clavel's Delta).
+    #[serde(rename = "rotary-delta")]
+    #[value(name = "rotary-delta")]
+    RotaryDelta,
+}
+
+/// Whether a parameter is a length (in the design's unit, possibly a ratio) or an angle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParamKind {
+    Length,
+    Angle,
+}
+
+/// One row of a mechanism's parameter table.
+#[derive(Debug, Clone, Copy)]
+pub struct ParamSpec {
+    /// The key in design files ...
+    pub key: &'static str,
+    /// ... and its flag (`--theta-min` for `theta_min`).
+    pub flag: &'static str,
+    /// Its symbol in titles (`α`, `Δd`).
+    pub symbol: &'static str,
+    /// The CSV column and JSON key of the value.
+    pub column: &'static str,
+    pub kind: ParamKind,
+    /// For `--help`.
+    pub help: &'static str,
+    /// The allowed range, as messages state it.
+    pub range: &'static str,
+    pub ok: fn(f64) -> bool,
+    /// The value when none is given (None: the parameter is required).
+    pub default: Option<f64>,
+    /// Whether it may be given as a multiple of the mechanism's reference length (`ratios`) ...
+    pub ratio: bool,
+    /// ... and its name then, in messages and CSV columns (`a/stroke`, column `a_ratio`).
+    pub ratio_name: &'static str,
+}
+
+/// One fail reason of a mechanism: its code is its index + 1 (0 means feasible).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReasonSpec {
+    /// Snake case, for JSON keys, CSV columns (`fail_KEY`) and WGSL constants (upper case).
+    pub key: &'static str,
+    /// For legends.
+    pub label: &'static str,
+    /// Its colour in reason renders.
+    pub colour: [u8; 3],
+}
+
+/// The most fail reasons any mechanism has: the size of the per-reason count arrays on both
+/// backends.
+pub const FAIL_SLOTS: usize = 5;
+
+fn positive(v: f64) -> bool {
+    v > 0.0
+}
+fn non_negative(v: f64) -> bool {
+    v >= 0.0
+}
+
+const PUU3_PARAMS: &[ParamSpec] = &[
+    ParamSpec {
+        key: "a",
+        flag: "a",
+        symbol: "a",
+        column: "a",
+        kind: ParamKind::Length,
+        help: "Base radius a (absolute, or a/Δd with --ratios).",
+        range: "a finite number > 0",
+        ok: positive,
+        default: None,
+        ratio: true,
+        ratio_name: "a/stroke",
+    },
+    ParamSpec {
+        key: "b",
+        flag: "b",
+        symbol: "b",
+        column: "b",
+        kind: ParamKind::Length,
+        help: "Platform radius b (absolute, or b/Δd with --ratios).",
+        range: "a finite number >= 0",
+        ok: non_negative,
+        default: None,
+        ratio: true,
+        ratio_name: "b/stroke",
+    },
+    ParamSpec {
+        key: "l",
+        flag: "l",
+        symbol: "l",
+        column: "l",
+        kind: ParamKind::Length,
+        help: "Link length l (absolute, or l/Δd with --ratios).",
+        range: "a finite number > 0",
+        ok: positive,
+        default: None,
+        ratio: true,
+        ratio_name: "l/stroke",
+    },
+    ParamSpec {
+        key: "alpha",
+        flag: "alpha",
+        symbol: "α",
+        column: "alpha_deg",
+        kind: ParamKind::Angle,
+        help: "Actuator layout angle α in degrees.",
+        range: "a finite angle in degrees, -180 <= alpha <= 180",
+        ok: |v| (-180.0..=180.0).contains(&v),
+        default: None,
+        ratio: false,
+        ratio_name: "",
+    },
+    ParamSpec {
+        key: "theta",
+        flag: "theta",
+        symbol: "θ",
+        column: "theta_deg",
+        kind: ParamKind::Angle,
+        help: "Twist angle θ in degrees (default 0).",
+        range: "a finite angle in degrees, -180 <= theta <= 180",
+        ok: |v| (-180.0..=180.0).contains(&v),
+        default: Some(0.0),
+        ratio: false,
+        ratio_name: "",
+    },
+    ParamSpec {
+        key: "stroke",
+        flag: "stroke",
+        symbol: "Δd",
+        column: "stroke",
+        kind: ParamKind::Length,
+        help: "Actuator stroke Δd (absolute).",
+        range: "a finite number, 1e-9 <= stroke <= 1e9",
+        ok: |v| (crate::design::MIN_LENGTH..=crate::design::MAX_LENGTH).contains(&v),
+        default: None,
+        ratio: false,
+        ratio_name: "",
+    },
+    ParamSpec {
+        key: "cone",
+        flag: "cone",
+        symbol: "η",
+        column: "cone_deg",
+        kind: ParamKind::Angle,
+        help: "U-joint cone-angle limit η in degrees (default 20).",
+        range: "a finite angle in degrees, 0 < cone < 90",
+        ok: |v| v > 0.0 && v < 90.0,
+        default: Some(20.0),
+        ratio: false,
+        ratio_name: "",
+    },
+];
+
+const DELTA_PARAMS: &[ParamSpec] = &[
+    ParamSpec {
+        key: "base",
+        flag: "base",
+        symbol: "R",
+        column: "base",
+        kind: ParamKind::Length,
+        help: "Rotary delta: base radius R, centre to each shoulder axis (or R/L with --ratios).",
+        range: "a finite number > 0",
+        ok: positive,
+        default: None,
+        ratio: true,
+        ratio_name: "base/arm",
+    },
+    ParamSpec {
+        key: "platform",
+        flag: "platform",
+        symbol: "r",
+        column: "platform",
+        kind: ParamKind::Length,
+        help: "Rotary delta: platform radius r (or r/L with --ratios).",
+        range: "a finite number >= 0",
+        ok: non_negative,
+        default: None,
+        ratio: true,
+        ratio_name: "platform/arm",
+    },
+    ParamSpec {
+        key: "forearm",
+        flag: "forearm",
+        symbol: "ℓ",
+        column: "forearm",
+        kind: ParamKind::Length,
+        help: "Rotary delta: forearm length ℓ, elbow to platform joint (or ℓ/L with --ratios).",
+        range: "a finite number > 0",
+        ok: positive,
+        default: None,
+        ratio: true,
+        ratio_name: "forearm/arm",
+    },
+    ParamSpec {
+        key: "arm",
+        flag: "arm",
+        symbol: "L",
+        column: "arm",
+        kind: ParamKind::Length,
+        help: "Rotary delta: upper-arm length L, shoulder axis to elbow (absolute).",
+        range: "a finite number, 1e-9 <= arm <= 1e9",
+        ok: |v| (crate::design::MIN_LENGTH..=crate::design::MAX_LENGTH).contains(&v),
+        default: None,
+        ratio: false,
+        ratio_name: "",
+    },
+    ParamSpec {
+        key: "theta_min",
+        flag: "theta-min",
+        symbol: "θmin",
+        column: "theta_min_deg",
+        kind: ParamKind::Angle,
+        help: "Rotary delta: lowest actuated angle θ_min in degrees from the base plane, positive down.",
+        range: "a finite angle in degrees, -90 <= theta_min < theta_max",
+        ok: |v| (-90.0..135.0).contains(&v),
+        default: None,
+        ratio: false,
+        ratio_name: "",
+    },
+    ParamSpec {
+        key: "theta_max",
+        flag: "theta-max",
+        symbol: "θmax",
+        column: "theta_max_deg",
+        kind: ParamKind::Angle,
+        help: "Rotary delta: highest actuated angle θ_max in degrees.",
+        range: "a finite angle in degrees, theta_min < theta_max <= 135",
+        ok: |v| v > -90.0 && v <= 135.0,
+        default: None,
+        ratio: false,
+        ratio_name: "",
+    },
+    ParamSpec {
+        key: "ball",
+        flag: "ball",
+        symbol: "η",
+        column: "ball_deg",
+        kind: ParamKind::Angle,
+        help: "Rotary delta: ball-joint limit η, the largest out-of-plane angle of a forearm, degrees (default 30).",
+        range: "a finite angle in degrees, 0 < ball < 90",
+        ok: |v| v > 0.0 && v < 90.0,
+        default: Some(30.0),
+        ratio: false,
+        ratio_name: "",
+    },
+];
+
+const PUU3_REASONS: &[ReasonSpec] = &[
+    ReasonSpec {
+        key: "no_ik",
+        label: "no IK solution",
+        colour: [60, 60, 60],
+    },
+    ReasonSpec {
+        key: "stroke_low",
+        label: "stroke low",
+        colour: [232, 120, 40],
+    },
+    ReasonSpec {
+        key: "stroke_high",
+        label: "stroke high",
+        colour: [200, 30, 45],
+    },
+    ReasonSpec {
+        key: "cone_axis1",
+        label: "cone axis 1",
+        colour: [150, 110, 220],
+    },
+    ReasonSpec {
+        key: "cone_axis2",
+        label: "cone axis 2",
+        colour: [240, 130, 200],
+    },
+];
+
+const DELTA_REASONS: &[ReasonSpec] = &[
+    ReasonSpec {
+        key: "no_ik",
+        label: "no IK solution",
+        colour: [60, 60, 60],
+    },
+    ReasonSpec {
+        key: "angle_low",
+        label: "arm angle low",
+        colour: [232, 120, 40],
+    },
+    ReasonSpec {
+        key: "angle_high",
+        label: "arm angle high",
+        colour: [200, 30, 45],
+    },
+    ReasonSpec {
+        key: "ball_joint",
+        label: "ball joint",
+        colour: [150, 110, 220],
+    },
+];
+
+impl MechanismKind {
+    pub const ALL: [MechanismKind; 2] = [MechanismKind::Puu3, MechanismKind::RotaryDelta];
+
+    /// The name in design files and on the command line.
+    pub fn key(self) -> &'static str {
+        match self {
+            MechanismKind::Puu3 => "3-puu",
+            MechanismKind::RotaryDelta => "rotary-delta",
+        }
+    }
+
+    /// The mechanism of a name ("3-puu", "rotary-delta").
+    pub fn parse(name: &str) -> Option<MechanismKind> {
+        MechanismKind::ALL.into_iter().find(|k| k.key() == name)
+    }
+
+    /// The names, for messages.
+    pub fn names() -> String {
+        MechanismKind::ALL.map(|k| k.key()).join(", ")
+    }
+
+    /// The parameter table, in the order of the CSV columns (the ratio parameters first).
+    pub fn params(self) -> &'static [ParamSpec] {
+        match self {
+            MechanismKind::Puu3 => PUU3_PARAMS,
+            MechanismKind::RotaryDelta => DELTA_PARAMS,
+        }
+    }
+
+    /// The fail reasons, code = index + 1.
+    pub fn reasons(self) -> &'static [ReasonSpec] {
+        match self {
+            MechanismKind::Puu3 => PUU3_REASONS,
+            MechanismKind::RotaryDelta => DELTA_REASONS,
+        }
+    }
+
+    /// The key of the length the `ratios` parameters are multiples of (and V is reported per
+    /// the cube of: `volume_per_stroke3`).
+    pub fn reference_length(self) -> &'static str {
+        match self {
+            MechanismKind::Puu3 => "stroke",
+            MechanismKind::RotaryDelta => "arm",
+        }
+    }
+
+    /// The index of a parameter in the table.
+    pub fn param_index(self, key: &str) -> Option<usize> {
+        self.params().iter().position(|p| p.key == key)
+    }
+
+    /// Checks between parameters that a table row cannot state alone; the message names the
+    /// field and the allowed range.
+    pub fn check_values(self, values: &[f64]) -> Result<(), (&'static str, f64, &'static str)> {
+        match self {
+            MechanismKind::Puu3 => Ok(()),
+            MechanismKind::RotaryDelta => {
+                let (lo, hi) = (values[4], values[5]);
+                if lo < hi {
+                    Ok(())
+                } else {
+                    Err(("theta_max", hi, "greater than theta_min"))
+                }
+            }
+        }
+    }
+}
+
+/// The robot size V* of SUR, (3√3/4) a² max|p_z| with a the radius of the base's actuator
+/// triangle (a for the 3-PUU, R for the rotary delta): the prism over that triangle.
+pub fn robot_size(design: &crate::design::Design, max_abs_z: f64) -> f64 {
+    let a = match design.mechanism {
+        MechanismKind::Puu3 => design.value("a"),
+        MechanismKind::RotaryDelta => design.value("base"),
+    };
+    3.0 * 3f64.sqrt() / 4.0 * a * a * max_abs_z
+}
+
+impl std::fmt::Display for MechanismKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.key())
+    }
+}
+
+/// A design turned into its mechanism's kinematic model: what every evaluator takes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Mechanism {
+    Puu3(Puu3),
+    RotaryDelta(RotaryDelta),
+}
+
+impl Mechanism {
+    pub fn new(design: &crate::design::Design) -> Mechanism {
+        match design.mechanism {
+            MechanismKind::Puu3 => Mechanism::Puu3(Puu3::new(design)),
+            MechanismKind::RotaryDelta => {
+                Mechanism::RotaryDelta(RotaryDelta::new(&rotary_delta::DeltaParams::of(design)))
+            }
+        }
+    }
+
+    pub fn kind(&self) -> MechanismKind {
+        match self {
+            Mechanism::Puu3(_) => MechanismKind::Puu3,
+            Mechanism::RotaryDelta(_) => MechanismKind::RotaryDelta,
+        }
+    }
+
+    /// Whether the reference pose can be assembled; when not, the workspace is empty.
+    pub fn assembled(&self) -> bool {
+        match self {
+            Mechanism::Puu3(m) => m.home.is_some(),
+            Mechanism::RotaryDelta(m) => m.reference.is_some(),
+        }
+    }
+
+    /// A pose known to be feasible (the home pose), where there is one.
+    pub fn home(&self) -> Option<Vec3> {
+        match self {
+            Mechanism::Puu3(m) => m.home,
+            Mechanism::RotaryDelta(m) => m.home,
+        }
+    }
+
+    /// The provable box of the workspace, or None when it is empty for certain.
+    pub fn workspace_box(&self) -> Option<Aabb> {
+        match self {
+            Mechanism::Puu3(m) => crate::workspace::workspace_box(m),
+            Mechanism::RotaryDelta(m) => rotary_delta::workspace_box(m),
+        }
+    }
+
+    /// The feasibility test and 1/κ at one point: Ok(1/κ) or the failing reason's code.
+    pub fn evaluate_point(&self, p: &Vec3) -> Result<f64, u8> {
+        match self {
+            Mechanism::Puu3(m) => crate::kinematics::evaluate_point(m, p).map_err(|r| r as u8),
+            Mechanism::RotaryDelta(m) => rotary_delta::evaluate_point(m, p),
+        }
+    }
+
+    /// Signed, dimensionless margins of every constraint of every limb at p (positive is
+    /// satisfied), for telling a voxel within rounding of a limit.
+    pub fn constraint_margins(&self, p: &Vec3) -> [[f64; 5]; 3] {
+        match self {
+            Mechanism::Puu3(m) => crate::kinematics::constraint_margins(m, p),
+            Mechanism::RotaryDelta(m) => rotary_delta::constraint_margins(m, p),
+        }
+    }
+
+    /// The 3-PUU model, for the code that only it has (sweep class sharing).
+    pub fn as_puu3(&self) -> Option<&Puu3> {
+        match self {
+            Mechanism::Puu3(m) => Some(m),
+            Mechanism::RotaryDelta(_) => None,
+        }
+    }
+}

@@ -1,0 +1,711 @@
+//! The rotary delta (Clavel's Delta): three revolute actuators on the base, each driving an upper
+//! arm, and parallelogram forearms with ball joints to the platform. Its f64 reference: inverse
+//! and forward kinematics, the Jacobian rows, the constraints in order, the provable box and the
+//! near test of the error estimates (the model is in the README, "The rotary delta").
+//!
+//! Read it beside `shaders/rotary_delta.wgsl`: the functions there have the same names and do
+//! the same operations in the same order, in f32.
+//!
+//! Frames: O at the centre of the base, z up, the platform below (p_z < 0). Limb i at
+//! φ_i = (i − 1)·120° has u_i (radial), t_i (tangential, the shoulder axis) and its shoulder at
+//! R u_i. The actuated angle θ_i is measured from the base plane, positive downward; the arm is
+//! a_i(θ) = cos θ u_i − sin θ ẑ, the elbow E_i = R u_i + L a_i, and the forearm closes the loop
+//! |p + r u_i − E_i| = ℓ.
+
+use crate::kinematics::{inverse_condition, trilaterate, ForwardSolutions, Vec3};
+use crate::subvoxel::{reach_along, sub_point, SUB_POINT_REACH};
+use serde::Serialize;
+
+/// Why a point is not in a rotary delta's workspace, as codes (0 means feasible): the first
+/// failing constraint, limb by limb, in the order reach, angle low, angle high, ball joint.
+pub const NO_IK: u8 = 1;
+/// θ_i < θ_min.
+pub const ANGLE_LOW: u8 = 2;
+/// θ_i > θ_max.
+pub const ANGLE_HIGH: u8 = 3;
+/// The forearm leaves the plane of its upper arm by more than η: |f_i·t_i| > sin η.
+pub const BALL_JOINT: u8 = 4;
+
+/// The design values of a rotary delta, absolute lengths and angles in degrees.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DeltaParams {
+    /// R: centre to each shoulder axis.
+    pub base: f64,
+    /// r: platform centre to the midpoint of each forearm's platform joints.
+    pub platform: f64,
+    /// L: shoulder axis to the elbow.
+    pub arm: f64,
+    /// ℓ: elbow to platform joint (the parallelogram's long side).
+    pub forearm: f64,
+    /// θ_min, θ_max: the actuated-angle limits, degrees from the base plane, positive downward.
+    pub theta_min: f64,
+    pub theta_max: f64,
+    /// η: the ball joints' largest out-of-plane angle of a forearm, degrees.
+    pub ball: f64,
+}
+
+impl DeltaParams {
+    /// The values of a rotary-delta design.
+    pub fn of(design: &crate::design::Design) -> DeltaParams {
+        DeltaParams {
+            base: design.value("base"),
+            platform: design.value("platform"),
+            arm: design.value("arm"),
+            forearm: design.value("forearm"),
+            theta_min: design.value("theta_min"),
+            theta_max: design.value("theta_max"),
+            ball: design.value("ball"),
+        }
+    }
+}
+
+/// One limb's fixed geometry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeltaLimb {
+    /// u_i: the radial unit vector.
+    pub radial: Vec3,
+    /// t_i: the tangential unit vector, the direction of the shoulder axis.
+    pub tangent: Vec3,
+    /// (r − R) u_i, so that w_i = p + offset is the platform joint seen from the shoulder.
+    pub offset: Vec3,
+    /// Q_i(θ_min) and Q_i(θ_max), with Q_i(θ) = (R − r) u_i + L a_i(θ): the angle limit is met
+    /// where |p − Q_i| = ℓ (the near test's spheres).
+    pub limit_centres: [Vec3; 2],
+}
+
+/// A rotary delta turned into the vectors of its model, with its reference pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RotaryDelta {
+    pub params: DeltaParams,
+    pub limbs: [DeltaLimb; 3],
+    /// L and ℓ.
+    pub arm: f64,
+    pub forearm: f64,
+    /// (L² − ℓ²) and 1/(2L), for the IK's C = (|w|² + L² − ℓ²)/(2L).
+    pub arm2_minus_forearm2: f64,
+    pub inv_two_arm: f64,
+    /// θ_min, θ_max in radians, and their [`pseudo_angle`]s.
+    pub angle_min: f64,
+    pub angle_max: f64,
+    pub pseudo_min: f64,
+    pub pseudo_max: f64,
+    /// ℓ sin η: the ball-joint test is |p·t_i| ≤ this (f_i·t_i = w_i·t_i/ℓ = p·t_i/ℓ).
+    pub ball_reach: f64,
+    /// The reference pose: every θ_i at (θ_min + θ_max)/2, the lower FK solution; None when the
+    /// three spheres do not meet there (the design is not assembled and has no workspace).
+    pub reference: Option<Vec3>,
+    /// The reference pose when the IK's working branch returns the mid angle there, as it does
+    /// for every usual design: then it is feasible, which the thin-workspace search relies on.
+    pub home: Option<Vec3>,
+}
+
+/// The solution of one limb's inverse kinematics at a point, on the working branch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeltaPose {
+    /// cos θ_i and sin θ_i.
+    pub cos: f64,
+    pub sin: f64,
+    /// [`pseudo_angle`] of θ_i: what the limit tests compare, without an atan2.
+    pub pseudo: f64,
+    /// f_i: the unit forearm direction, elbow to platform joint.
+    pub forearm_dir: Vec3,
+    /// c_i = L f_i·[−sin θ_i u_i − cos θ_i ẑ]: f_i·ṗ = c_i θ̇_i.
+    pub c: f64,
+}
+
+impl RotaryDelta {
+    pub fn new(params: &DeltaParams) -> RotaryDelta {
+        let (big_r, r, arm, forearm) = (params.base, params.platform, params.arm, params.forearm);
+        let angle_min = params.theta_min.to_radians();
+        let angle_max = params.theta_max.to_radians();
+        let limbs = std::array::from_fn(|i| {
+            let phi = (i as f64 * 120.0).to_radians();
+            let radial = Vec3::new(phi.cos(), phi.sin(), 0.0);
+            let centre = |angle: f64| {
+                (big_r - r) * radial + arm * (angle.cos() * radial - angle.sin() * Vec3::z())
+            };
+            DeltaLimb {
+                radial,
+                tangent: Vec3::new(-phi.sin(), phi.cos(), 0.0),
+                offset: (r - big_r) * radial,
+                limit_centres: [centre(angle_min), centre(angle_max)],
+            }
+        });
+        let mut m = RotaryDelta {
+            params: *params,
+            limbs,
+            arm,
+            forearm,
+            arm2_minus_forearm2: arm * arm - forearm * forearm,
+            inv_two_arm: 0.5 / arm,
+            angle_min,
+            angle_max,
+            pseudo_min: pseudo_angle(angle_min.cos(), angle_min.sin()),
+            pseudo_max: pseudo_angle(angle_max.cos(), angle_max.sin()),
+            ball_reach: forearm * params.ball.to_radians().sin(),
+            reference: None,
+            home: None,
+        };
+        let mid = 0.5 * (angle_min + angle_max);
+        m.reference = forward_kinematics(&m, [mid; 3]).working();
+        m.home = m.reference.filter(|p| {
+            m.limbs.iter().all(|limb| {
+                inverse_kinematics(&m, limb, p)
+                    .is_some_and(|pose| (pose.angle() - mid).abs() <= 1e-9 * (1.0 + mid.abs()))
+            })
+        });
+        m
+    }
+}
+
+/// The IK terms of one limb at p: (w_i, A, B, C, ρ² − C²), for A cos θ + B sin θ = C.
+#[inline(always)]
+pub fn loop_terms(m: &RotaryDelta, limb: &DeltaLimb, p: &Vec3) -> (Vec3, f64, f64, f64, f64) {
+    let w = p + limb.offset;
+    let a = w.dot(&limb.radial);
+    let b = -w.z;
+    let c = (w.dot(&w) + m.arm2_minus_forearm2) * m.inv_two_arm;
+    (w, a, b, c, a * a + b * b - c * c)
+}
+
+/// IK of one limb: of the two roots θ = atan2(B, A) ± acos(C/ρ), the working branch (elbow out:
+/// the larger cos θ), or None when |C| > ρ. In closed form, with s = √(ρ² − C²),
+/// cos θ = (AC + |B|s)/ρ² and sin θ = (BC − sgn(B)·As)/ρ² (sgn(0) = +1).
+pub fn inverse_kinematics(m: &RotaryDelta, limb: &DeltaLimb, p: &Vec3) -> Option<DeltaPose> {
+    let (w, a, b, c, disc) = loop_terms(m, limb, p);
+    // A NaN (a point so far out that |w|² overflows) is refused too; ρ = 0 (w on the shoulder
+    // axis) leaves θ undefined.
+    if disc.is_nan() || disc < 0.0 || a * a + b * b == 0.0 {
+        return None;
+    }
+    Some(limb_pose(m, limb, &w, a, b, c, disc))
+}
+
+/// The working-branch pose from a limb's loop terms (disc ≥ 0, ρ > 0).
+#[inline(always)]
+pub fn limb_pose(
+    m: &RotaryDelta,
+    limb: &DeltaLimb,
+    w: &Vec3,
+    a: f64,
+    b: f64,
+    c: f64,
+    disc: f64,
+) -> DeltaPose {
+    let s = disc.sqrt();
+    let inv_rho2 = 1.0 / (a * a + b * b);
+    let sign = if b >= 0.0 { 1.0 } else { -1.0 };
+    let cos = (a * c + b.abs() * s) * inv_rho2;
+    let sin = (b * c - sign * a * s) * inv_rho2;
+    let arm_dir = cos * limb.radial - sin * Vec3::z();
+    let forearm_dir = (w - m.arm * arm_dir) / m.forearm;
+    let c_i = m.arm * forearm_dir.dot(&(-sin * limb.radial - cos * Vec3::z()));
+    DeltaPose {
+        cos,
+        sin,
+        pseudo: pseudo_angle(cos, sin),
+        forearm_dir,
+        c: c_i,
+    }
+}
+
+impl DeltaPose {
+    /// θ_i in radians, in (−π, π].
+    pub fn angle(&self) -> f64 {
+        self.sin.atan2(self.cos)
+    }
+}
+
+/// A strictly increasing function of θ ∈ (−π, π] from (cos θ, sin θ), in (−2, 2], with no
+/// trigonometric call (the "diamond angle": the position on the unit diamond |x| + |y| = 1 of
+/// the ray at θ). The kernel compares it with the limits' own, so that the angle tests cost a
+/// division instead of an atan2; its slope in θ lies in [1/2, 1], so a difference of pseudo
+/// angles is a lower bound of the difference of angles.
+#[inline(always)]
+pub fn pseudo_angle(cos: f64, sin: f64) -> f64 {
+    let d = cos.abs() + sin.abs();
+    if d == 0.0 {
+        return 0.0;
+    }
+    let (x, y) = (cos / d, sin / d);
+    // On the diamond: quadrant by quadrant, 0 at θ = 0, ±1 at ±90°, 2 at 180°.
+    if y >= 0.0 {
+        1.0 - x
+    } else {
+        x - 1.0
+    }
+}
+
+/// IK of every limb.
+pub fn inverse_kinematics_all(m: &RotaryDelta, p: &Vec3) -> [Option<DeltaPose>; 3] {
+    m.limbs.map(|limb| inverse_kinematics(m, &limb, p))
+}
+
+/// FK: p at distance ℓ from each Q_i = E_i − r u_i = (R − r)u_i + L a_i(θ_i) (trilateration);
+/// the working solution is the lower one. Angles in radians.
+pub fn forward_kinematics(m: &RotaryDelta, angles: [f64; 3]) -> ForwardSolutions {
+    let centres: [Vec3; 3] = std::array::from_fn(|i| {
+        let limb = &m.limbs[i];
+        let t = angles[i];
+        -limb.offset + m.arm * (t.cos() * limb.radial - t.sin() * Vec3::z())
+    });
+    trilaterate(&centres, m.forearm)
+}
+
+/// The Jacobian J = J_q⁻¹ J_x (θ̇ = J ṗ), rows f_i/c_i; None where some c_i = 0.
+pub fn jacobian(poses: &[DeltaPose; 3]) -> Option<nalgebra::Matrix3<f64>> {
+    let mut j = nalgebra::Matrix3::zeros();
+    for (i, pose) in poses.iter().enumerate() {
+        if pose.c == 0.0 {
+            return None;
+        }
+        j.set_row(i, &(pose.forearm_dir / pose.c).transpose());
+    }
+    Some(j)
+}
+
+/// Rows of c_1 c_2 c_3 J: f_i·Π_{j≠i} c_j, the same κ without division (as for the 3-PUU).
+pub fn scaled_jacobian_rows(poses: &[(Vec3, f64); 3]) -> [Vec3; 3] {
+    let [(f0, c0), (f1, c1), (f2, c2)] = *poses;
+    [f0 * (c1 * c2), f1 * (c0 * c2), f2 * (c0 * c1)]
+}
+
+/// The near test of the error estimates for a rotary delta. Its constraint surfaces are tori,
+/// spheres and planes whose distance from a point has a closed form, so most of the test is
+/// exact; a voxel is flagged when some surface passes within the sub-points' reach (the
+/// farthest, r = [`SUB_POINT_REACH`]·h, or along the surface's normal where it has one):
+/// - reach: d_min = √((ρ − L)² + (w·t)²) ≤ ℓ ≤ d_max = √((ρ + L)² + (w·t)²) (the distances from
+///   w to the elbow circle), so its surfaces are the tori d_min = ℓ and d_max = ℓ; from outside
+///   (no IK at the centre) a torus counts only where the arm angle at which the roots merge is
+///   near the limits, since the sub-points that reach have about that angle;
+/// - an angle limit holds with equality only on the sphere |p − Q_i(θ_lim)| = ℓ, and only where
+///   the working angle is near the limit to first order (|θ − θ_lim|·|c| < 2r): a point farther
+///   from that sphere has the same side of the limit at every sub-point, as long as the root
+///   does not switch to its mirror image, which happens only on the plane w_z = 0 (tested too,
+///   where the mirrored angle could change the verdict);
+/// - the ball joints: the planes p·t_i = ±ℓ sin η.
+///
+/// A failing voxel is tested for its failing constraint only: beyond reach, every sub-point
+/// fails it too.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeltaNear {
+    pub h: f64,
+    /// r, and the squared bounds (ℓ − r)², (ℓ + r)² of a distance within r of ℓ.
+    pub reach: f64,
+    pub inner2: f64,
+    pub outer2: f64,
+}
+
+impl DeltaNear {
+    pub fn new(m: &RotaryDelta, h: f64) -> DeltaNear {
+        let r = SUB_POINT_REACH * h;
+        DeltaNear {
+            h,
+            reach: r,
+            inner2: if r < m.forearm {
+                (m.forearm - r) * (m.forearm - r)
+            } else {
+                -1.0
+            },
+            outer2: (m.forearm + r) * (m.forearm + r),
+        }
+    }
+
+    /// Whether a squared distance d² has |d − ℓ| < r.
+    #[inline(always)]
+    fn shell(&self, d2: f64) -> bool {
+        d2 > self.inner2 && d2 < self.outer2
+    }
+}
+
+/// The near flags of one limb at p among the `wanted` bits, from its loop terms and (where the
+/// limb reaches p) its pseudo angle and c_i: bit c for constraint c (0 reach, 1 angle low,
+/// 2 angle high, 3 ball joint), the reach bit also for the branch plane. A failing voxel wants
+/// only its failing constraint's, so that most voxels pay for one test.
+#[inline(always)]
+fn limb_near_bits(
+    m: &RotaryDelta,
+    limb: &DeltaLimb,
+    p: &Vec3,
+    (w, a, b): (&Vec3, f64, f64),
+    angle: Option<(f64, f64)>,
+    t: &DeltaNear,
+    wanted: u32,
+) -> u32 {
+    let mut bits = 0;
+    if wanted & 1 != 0 && reach_near(m, (w, a, b), angle.is_some(), t) {
+        bits |= 1;
+    }
+    if let (true, Some((pseudo, c))) = (wanted & 0b10000 != 0, angle) {
+        if branch_near(m, b, pseudo, c, t) {
+            bits |= 0b10000;
+        }
+    }
+    // On the sphere of a limit that the working angle is far from, the other root meets the
+    // limit, not this one: a first-order bound |θ − θ_lim|·|c| on the distance (with a factor 2
+    // for the bending) sets such voxels aside (in pseudo angles, whose differences bound those
+    // of angles from below).
+    let angle_far = |limit: f64| match angle {
+        Some((pseudo, c)) => (pseudo - limit).abs() * c.abs() > 2.0 * t.reach,
+        None => false,
+    };
+    if wanted & 0b10 != 0
+        && !angle_far(m.pseudo_min)
+        && sphere_near(m, p, &limb.limit_centres[0], t)
+    {
+        bits |= 0b10;
+    }
+    if wanted & 0b100 != 0
+        && !angle_far(m.pseudo_max)
+        && sphere_near(m, p, &limb.limit_centres[1], t)
+    {
+        bits |= 0b100;
+    }
+    // The ball joints' planes p·t_i = ±ℓ sin η: the sub-points reach along t_i by reach_along.
+    if wanted & 0b1000 != 0
+        && (m.ball_reach - p.dot(&limb.tangent).abs()).abs() < t.h * reach_along(&limb.tangent)
+    {
+        bits |= 0b1000;
+    }
+    bits
+}
+
+/// Whether the sphere |p − q| = ℓ passes within the sub-points' reach along its normal (its
+/// radius ℓ is many voxels, so that it bends within the margin over a voxel).
+#[inline(always)]
+fn sphere_near(m: &RotaryDelta, p: &Vec3, q: &Vec3, t: &DeltaNear) -> bool {
+    let d2 = (p - q).norm_squared();
+    if !t.shell(d2) {
+        return false;
+    }
+    let d = d2.sqrt();
+    d == 0.0 || (d - m.forearm).abs() < t.h * reach_along(&((p - q) / d))
+}
+
+/// Whether the branch plane w_z = 0 (where the working root switches to its mirror image, of
+/// pseudo angle −pseudo) is within reach and the switch could change the limb's verdict: the
+/// mirrored angle within 2r/|c| of a limit, or on the other side of the limits.
+#[inline(always)]
+fn branch_near(m: &RotaryDelta, b: f64, pseudo: f64, c: f64, t: &DeltaNear) -> bool {
+    if b.abs() >= t.reach {
+        return false;
+    }
+    let margin = 2.0 * t.reach / c.abs();
+    let inside = |v: f64| v >= m.pseudo_min && v <= m.pseudo_max;
+    let mirror = -pseudo;
+    inside(mirror) != inside(pseudo)
+        || (mirror - m.pseudo_min).abs() < margin
+        || (mirror - m.pseudo_max).abs() < margin
+}
+
+/// Whether a reach surface passes within reach of p.
+#[inline(always)]
+fn reach_near(m: &RotaryDelta, (w, a, b): (&Vec3, f64, f64), reached: bool, t: &DeltaNear) -> bool {
+    // d_min² = |w|² + L² − 2Lρ and d_max² = |w|² + L² + 2Lρ: each is within the shell when
+    // 2Lρ lies between two bounds, compared squared so that no square root is taken.
+    let rho2 = a * a + b * b;
+    let base2 = w.dot(w) + m.arm * m.arm;
+    let two_l_rho2 = 4.0 * m.arm * m.arm * rho2;
+    let below = |x: f64| x < 0.0 || x * x < two_l_rho2; // x < 2Lρ
+    let above = |x: f64| x > 0.0 && x * x > two_l_rho2; // x > 2Lρ
+    let inner2 = t.inner2.max(0.0);
+    let outer = below(base2 - t.outer2) && above(base2 - inner2);
+    let inner = below(inner2 - base2) && above(t.outer2 - base2);
+    if reached {
+        return outer || inner;
+    }
+    // Where the limb cannot reach p, a sub-point across a reach surface reaches with its arm
+    // near the angle where the two roots merge: atan2(B, A) on the outer torus (C = ρ),
+    // atan2(−B, −A) on the inner (C = −ρ), within β ≈ √(2ℓδ/(Lρ)) for a depth δ ≤ 2r, and the
+    // merge angle itself moves by at most 2r/ρ. A merge angle that far beyond the limits makes
+    // every such sub-point fail an angle limit: the surface does not count.
+    if !(outer || inner) {
+        return false;
+    }
+    let rho = rho2.sqrt();
+    let margin = (4.0 * m.forearm * t.reach / (m.arm * rho)).sqrt() + 2.0 * t.reach / rho;
+    let within = |merge: f64| {
+        [
+            merge,
+            merge - std::f64::consts::TAU,
+            merge + std::f64::consts::TAU,
+        ]
+        .iter()
+        .any(|&v| v >= m.angle_min - margin && v <= m.angle_max + margin)
+    };
+    (outer && within(b.atan2(a))) || (inner && within((-b).atan2(-a)))
+}
+
+/// One limb's constraints in order, and with `NEAR` its near flags: bits 5·limb + c of `near`
+/// (c: 0 reach, 1 angle low, 2 angle high, 3 ball joint, 4 branch plane), or [`crate::kinematics::FAR_FAILURE`] when the constraint that fails is
+/// beyond reach. Ok((f_i, c_i)) when the limb passes.
+#[inline(always)]
+pub fn limb_check_near<const NEAR: bool>(
+    m: &RotaryDelta,
+    limb: &DeltaLimb,
+    p: &Vec3,
+    t: &DeltaNear,
+    bit: u32,
+    near: &mut u32,
+) -> Result<(Vec3, f64), u8> {
+    let (w, a, b, c, disc) = loop_terms(m, limb, p);
+    let bits = |near: &mut u32, code: u8, angle: Option<(f64, f64)>| {
+        // The failing constraint's own flags (the branch plane and the reach go with the
+        // angles: across them the angle is another).
+        let own = match code {
+            NO_IK => 1,
+            ANGLE_LOW => 0b10010,
+            ANGLE_HIGH => 0b10100,
+            _ => 0b1000,
+        };
+        *near |= match limb_near_bits(m, limb, p, (&w, a, b), angle, t, own) {
+            0 => crate::kinematics::FAR_FAILURE,
+            flags => flags << bit,
+        };
+    };
+    if disc.is_nan() || disc < 0.0 || a * a + b * b == 0.0 {
+        if NEAR {
+            bits(near, NO_IK, None);
+        }
+        return Err(NO_IK);
+    }
+    let pose = limb_pose(m, limb, &w, a, b, c, disc);
+    let fail = if pose.pseudo < m.pseudo_min {
+        ANGLE_LOW
+    } else if pose.pseudo > m.pseudo_max {
+        ANGLE_HIGH
+    } else if p.dot(&limb.tangent).abs() > m.ball_reach {
+        BALL_JOINT
+    } else {
+        0
+    };
+    if NEAR {
+        let angle = Some((pose.pseudo, pose.c));
+        if fail != 0 {
+            bits(near, fail, angle);
+        } else {
+            *near |= limb_near_bits(m, limb, p, (&w, a, b), angle, t, 0b11111) << bit;
+        }
+    }
+    if fail != 0 {
+        return Err(fail);
+    }
+    Ok((pose.forearm_dir, pose.c))
+}
+
+/// Every limb's (f_i, c_i) when p passes every constraint, else the first failing reason's code;
+/// with `NEAR`, the near flags as in [`limb_check_near`].
+#[inline(always)]
+pub fn feasible_forearms_near<const NEAR: bool>(
+    m: &RotaryDelta,
+    p: &Vec3,
+    t: &DeltaNear,
+    near: &mut u32,
+) -> Result<[(Vec3, f64); 3], u8> {
+    Ok([
+        limb_check_near::<NEAR>(m, &m.limbs[0], p, t, 0, near)?,
+        limb_check_near::<NEAR>(m, &m.limbs[1], p, t, 5, near)?,
+        limb_check_near::<NEAR>(m, &m.limbs[2], p, t, 10, near)?,
+    ])
+}
+
+/// [`feasible_forearms_near`] without the near test.
+pub fn feasible_forearms(m: &RotaryDelta, p: &Vec3) -> Result<[(Vec3, f64); 3], u8> {
+    let t = DeltaNear {
+        h: 0.0,
+        reach: 0.0,
+        inner2: 0.0,
+        outer2: 0.0,
+    };
+    feasible_forearms_near::<false>(m, p, &t, &mut 0)
+}
+
+/// The feasibility test and 1/κ at one point: Ok(1/κ) or the first failing reason's code.
+pub fn evaluate_point(m: &RotaryDelta, p: &Vec3) -> Result<f64, u8> {
+    let poses = feasible_forearms(m, p)?;
+    Ok(inverse_condition(&scaled_jacobian_rows(&poses)))
+}
+
+/// 1/κ at p wherever every limb has an IK solution (the constraints aside), else 0 (its limit
+/// at the reach boundary, where c_i → 0).
+pub fn inverse_condition_unconstrained(m: &RotaryDelta, p: &Vec3) -> f64 {
+    let mut poses = [(Vec3::zeros(), 0.0); 3];
+    for (limb, pose) in m.limbs.iter().zip(&mut poses) {
+        match inverse_kinematics(m, limb, p) {
+            Some(q) => *pose = (q.forearm_dir, q.c),
+            None => return 0.0,
+        }
+    }
+    inverse_condition(&scaled_jacobian_rows(&poses))
+}
+
+/// The ball-joint bits of every limb in a near mask.
+const BALL_BITS: u32 = 0b1000 | 0b1000 << 5 | 0b1000 << 10;
+
+/// Whether some constraint of some limb is violated at p beyond the sub-points' reach (then
+/// every sub-point violates it too), whatever the order: the quick answer for most flagged
+/// voxels outside the workspace, which fail one limb near its surface and another far from
+/// its own.
+pub fn violated_beyond_reach(m: &RotaryDelta, p: &Vec3, t: &DeltaNear) -> bool {
+    m.limbs.iter().any(|limb| {
+        let (w, a, b, c, disc) = loop_terms(m, limb, p);
+        if disc.is_nan() || disc < 0.0 || a * a + b * b == 0.0 {
+            return limb_near_bits(m, limb, p, (&w, a, b), None, t, 1) == 0;
+        }
+        let pose = limb_pose(m, limb, &w, a, b, c, disc);
+        let bits = limb_near_bits(
+            m,
+            limb,
+            p,
+            (&w, a, b),
+            Some((pose.pseudo, pose.c)),
+            t,
+            0b11111,
+        );
+        // An angle limit's flags include the branch plane's.
+        (pose.pseudo < m.pseudo_min && bits & 0b10010 == 0)
+            || (pose.pseudo > m.pseudo_max && bits & 0b10100 == 0)
+            || (p.dot(&limb.tangent).abs() > m.ball_reach && bits & 0b1000 == 0)
+    })
+}
+
+/// The share of a flagged voxel's eight sub-points that are feasible. The surfaces are not
+/// planes, so every sub-point is tested (a flagged voxel costs eight tests), after the quick
+/// test of an infeasible centre for a constraint violated beyond reach.
+pub fn sub_voxel_fraction(
+    m: &RotaryDelta,
+    p: &Vec3,
+    t: &DeltaNear,
+    near: u32,
+    centre_feasible: bool,
+) -> f64 {
+    if !centre_feasible && violated_beyond_reach(m, p, t) {
+        return 0.0;
+    }
+    let h = t.h;
+    // A feasible voxel near the ball joints' planes only: they are exact planes (p·t_i), so
+    // they decide every sub-point.
+    if centre_feasible && near & !BALL_BITS == 0 {
+        let inside = (0..8)
+            .filter(|&c| {
+                let q = sub_point(p, h, c);
+                m.limbs
+                    .iter()
+                    .all(|l| q.dot(&l.tangent).abs() <= m.ball_reach)
+            })
+            .count();
+        return inside as f64 / 8.0;
+    }
+    let feasible = (0..8)
+        .filter(|&c| feasible_forearms(m, &sub_point(p, h, c)).is_ok())
+        .count();
+    feasible as f64 / 8.0
+}
+
+/// max over θ in [θ_lo, θ_hi] of A cos θ + B sin θ: at an end, or at the peak atan2(B, A).
+fn sinusoid_max(a: f64, b: f64, lo: f64, hi: f64) -> f64 {
+    let mut best = (a * lo.cos() + b * lo.sin()).max(a * hi.cos() + b * hi.sin());
+    let rho = (a * a + b * b).sqrt();
+    if rho > 0.0 {
+        let peak = b.atan2(a);
+        for k in -2..=2 {
+            let t = peak + f64::from(k) * std::f64::consts::TAU;
+            if (lo..=hi).contains(&t) {
+                best = best.max(rho);
+            }
+        }
+    }
+    best
+}
+
+/// The provable box of a rotary delta's workspace (None when not assembled): every feasible
+/// point is p = (R − r)u_i + L a_i(θ_i) + ℓ f_i with θ_i within its limits and |f_i·t_i| ≤ sin η,
+/// whose support along e is (R − r)u_i·e + L max_θ(cos θ u_i·e − sin θ e_z) + ℓ max_f f·e, the
+/// last |e| when |e·t_i| ≤ sin η, else sin η |e·t_i| + cos η |e − (e·t_i)t_i|. The box is the
+/// intersection of the three limbs' boxes along ±x, ±y, ±z.
+pub fn workspace_box(m: &RotaryDelta) -> Option<crate::workspace::Aabb> {
+    m.reference?;
+    let eta = m.params.ball.to_radians();
+    let (sin_eta, cos_eta) = (eta.sin(), eta.cos());
+    let mut bbox = crate::workspace::Aabb {
+        min: [f64::NEG_INFINITY; 3],
+        max: [f64::INFINITY; 3],
+    };
+    let support = |limb: &DeltaLimb, e: &Vec3| {
+        let along_t = e.dot(&limb.tangent);
+        let forearm = if along_t.abs() <= sin_eta {
+            1.0
+        } else {
+            sin_eta * along_t.abs() + cos_eta * (e - along_t * limb.tangent).norm()
+        };
+        -limb.offset.dot(e)
+            + m.arm * sinusoid_max(limb.radial.dot(e), -e.z, m.angle_min, m.angle_max)
+            + m.forearm * forearm
+    };
+    for limb in &m.limbs {
+        for k in 0..3 {
+            let mut axis = Vec3::zeros();
+            axis[k] = 1.0;
+            bbox.max[k] = bbox.max[k].min(support(limb, &axis));
+            bbox.min[k] = bbox.min[k].max(-support(limb, &-axis));
+        }
+    }
+    (!bbox.is_empty()).then_some(bbox)
+}
+
+/// The rotary delta's voxel test for the CPU evaluator; the rows are (f_i, c_i).
+impl crate::cpu::VoxelKernel for RotaryDelta {
+    type Near = DeltaNear;
+    type Lead = ();
+    type Rows = [(Vec3, f64); 3];
+
+    fn near_test(&self, h: f64) -> DeltaNear {
+        DeltaNear::new(self, h)
+    }
+    #[inline(always)]
+    fn lead(&self, _p: &Vec3) {}
+    #[inline(always)]
+    fn check<const NEAR: bool>(
+        &self,
+        p: &Vec3,
+        _lead: (),
+        t: &DeltaNear,
+        near: &mut u32,
+    ) -> Result<[(Vec3, f64); 3], u8> {
+        feasible_forearms_near::<NEAR>(self, p, t, near)
+    }
+    #[inline(always)]
+    fn scaled_rows(&self, rows: &[(Vec3, f64); 3]) -> [Vec3; 3] {
+        scaled_jacobian_rows(rows)
+    }
+    fn sub_voxel_fraction(&self, p: &Vec3, t: &DeltaNear, near: u32, feasible: bool) -> f64 {
+        sub_voxel_fraction(self, p, t, near, feasible)
+    }
+    fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
+        inverse_condition_unconstrained(self, p)
+    }
+}
+
+/// Signed margins of every constraint at a point, dimensionless, so that "within rounding of
+/// its limit" can be checked (positive is satisfied). For each limb: reach (ρ² − C²)/L²,
+/// angle low and high (radians), the ball joint (ℓ sin η − |p·t_i|)/ℓ, and the branch plane
+/// w_z/ℓ (where the working branch switches). A limb that cannot be reached has only its reach
+/// margin (the rest 0).
+pub fn constraint_margins(m: &RotaryDelta, p: &Vec3) -> [[f64; 5]; 3] {
+    std::array::from_fn(|i| {
+        let limb = &m.limbs[i];
+        let (w, a, b, c, disc) = loop_terms(m, limb, p);
+        let reach = disc / (m.arm * m.arm);
+        if disc.is_nan() || disc < 0.0 || a * a + b * b == 0.0 {
+            return [reach, 0.0, 0.0, 0.0, 0.0];
+        }
+        let pose = limb_pose(m, limb, &w, a, b, c, disc);
+        [
+            reach,
+            pose.angle() - m.angle_min,
+            m.angle_max - pose.angle(),
+            (m.ball_reach - p.dot(&limb.tangent).abs()) / m.forearm,
+            w.z / m.forearm,
+        ]
+    })
+}

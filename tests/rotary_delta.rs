@@ -1,0 +1,371 @@
+//! The rotary delta's f64 reference: IK/FK round trips on the working branch, the Jacobian
+//! against central differences of the IK, 1/κ against an SVD, the 120° and mirror symmetries of
+//! the workspace, the provable box against dense random sampling, the near test of the error
+//! estimates against testing every sub-point, and the model's worked numbers.
+
+use approx::assert_relative_eq;
+use dexmap::design::{preset, Design};
+use dexmap::evaluate::evaluate;
+use dexmap::kinematics::{inverse_condition, ForwardSolutions, Vec3, FAR_FAILURE};
+use dexmap::mechanism::rotary_delta::{
+    evaluate_point, feasible_forearms_near, forward_kinematics, inverse_kinematics,
+    inverse_kinematics_all, jacobian, scaled_jacobian_rows, sub_voxel_fraction,
+    violated_beyond_reach, workspace_box, DeltaNear, DeltaParams, RotaryDelta, ANGLE_HIGH,
+    ANGLE_LOW, BALL_JOINT, NO_IK,
+};
+use dexmap::regions::RegionSpec;
+use nalgebra::{DMatrix, Matrix3};
+use proptest::prelude::*;
+
+mod common;
+use common::Rng;
+
+/// A rotary delta over wide ranges around the preset: R ∈ [100, 300], r ∈ [0, 100],
+/// L ∈ [150, 400], ℓ ∈ [1.5, 3.5]·L, θ_min ∈ [−60, 0]°, θ_max ∈ [45, 110]°, η ∈ [15, 45]°.
+fn random_delta(rng: &mut Rng) -> Design {
+    let arm = rng.range(150.0, 400.0);
+    Design::rotary_delta(
+        "random",
+        rng.range(100.0, 300.0),
+        rng.range(0.0, 100.0),
+        arm,
+        rng.range(1.5, 3.5) * arm,
+        rng.range(-60.0, 0.0),
+        rng.range(45.0, 110.0),
+        rng.range(15.0, 45.0),
+    )
+    .unwrap()
+}
+
+fn model(d: &Design) -> RotaryDelta {
+    RotaryDelta::new(&DeltaParams::of(d))
+}
+
+fn any_delta() -> impl Strategy<Value = Design> {
+    any::<u64>().prop_map(|seed| random_delta(&mut Rng(seed)))
+}
+
+/// A point around the reference pose, within ±(0.6 L, 0.6 L, 0.4 L).
+fn near_reference(m: &RotaryDelta, offset: (f64, f64, f64)) -> Option<Vec3> {
+    let home = m.home?;
+    Some(home + m.arm * Vec3::new(0.6 * offset.0, 0.6 * offset.1, 0.4 * offset.2))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// FK(IK(p)) = p and IK(FK(θ)) = θ on the working branch, below the base.
+    #[test]
+    fn fk_of_ik_is_the_identity(d in any_delta(), o in (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)) {
+        let m = model(&d);
+        let Some(p) = near_reference(&m, o) else { return Ok(()) };
+        let poses = inverse_kinematics_all(&m, &p);
+        prop_assume!(poses.iter().all(Option::is_some));
+        let angles = poses.map(|q| q.unwrap().angle());
+        let sols = match forward_kinematics(&m, angles) {
+            ForwardSolutions::Points(s) => s,
+            other => return Err(TestCaseError::fail(format!("FK found {other:?}"))),
+        };
+        let closest = sols.iter().map(|s| (s - p).norm()).fold(f64::INFINITY, f64::min);
+        prop_assert!(closest <= 1e-9 * m.forearm, "p {p:?} not among {sols:?}");
+        // Below the three sphere centres the point is the lower solution: the working one.
+        let lowest_centre = m.limbs.iter().zip(angles)
+            .map(|(l, t)| (-l.offset + m.arm * (t.cos() * l.radial - t.sin() * Vec3::z())).z)
+            .fold(f64::INFINITY, f64::min);
+        if p.z < lowest_centre - 1e-6 * m.forearm {
+            let w = sols[0];
+            prop_assert!((w - p).norm() <= 1e-9 * m.forearm);
+            let back = inverse_kinematics_all(&m, &w).map(|q| q.unwrap().angle());
+            for i in 0..3 {
+                prop_assert!((back[i] - angles[i]).abs() <= 1e-9, "limb {i}: {} vs {}", back[i], angles[i]);
+            }
+        }
+    }
+
+    /// The rows f_i/c_i of J are the gradients of θ_i(p) (central differences of the IK).
+    #[test]
+    fn jacobian_matches_central_differences(d in any_delta(), o in (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)) {
+        let m = model(&d);
+        let Some(p) = near_reference(&m, o) else { return Ok(()) };
+        let poses = inverse_kinematics_all(&m, &p);
+        prop_assume!(poses.iter().all(Option::is_some));
+        let poses = poses.map(Option::unwrap);
+        prop_assume!(poses.iter().all(|q| q.c.abs() > 1e-2 * m.arm));
+        prop_assume!(p.z.abs() > 1e-3 * m.arm + 0.0 && (p + m.limbs[0].offset).z.abs() > 1e-3 * m.arm);
+        let j = jacobian(&poses).unwrap();
+        let h = 1e-6 * m.arm;
+        for k in 0..3 {
+            let mut e = Vec3::zeros();
+            e[k] = h;
+            let plus = inverse_kinematics_all(&m, &(p + e));
+            let minus = inverse_kinematics_all(&m, &(p - e));
+            prop_assume!(plus.iter().chain(&minus).all(Option::is_some));
+            for i in 0..3 {
+                let fd = (plus[i].unwrap().angle() - minus[i].unwrap().angle()) / (2.0 * h);
+                let tol = 1e-5 * j.row(i).norm() + 1e-9;
+                prop_assert!((fd - j[(i, k)]).abs() <= tol, "J[{i},{k}] = {} vs {fd}", j[(i, k)]);
+            }
+        }
+    }
+
+    /// 1/κ from the scaled rows equals σ_min/σ_max of J from an SVD.
+    #[test]
+    fn inverse_condition_matches_svd(d in any_delta(), o in (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)) {
+        let m = model(&d);
+        let Some(p) = near_reference(&m, o) else { return Ok(()) };
+        let poses = inverse_kinematics_all(&m, &p);
+        prop_assume!(poses.iter().all(Option::is_some));
+        let poses = poses.map(Option::unwrap);
+        prop_assume!(poses.iter().all(|q| q.c != 0.0));
+        let rows = scaled_jacobian_rows(&poses.map(|q| (q.forearm_dir, q.c)));
+        let j: Matrix3<f64> = jacobian(&poses).unwrap();
+        let sv = DMatrix::from_iterator(3, 3, j.iter().cloned()).singular_values();
+        let expected = sv.min() / sv.max();
+        prop_assert!((inverse_condition(&rows) - expected).abs() <= 1e-9, "{} vs {expected}", inverse_condition(&rows));
+    }
+}
+
+/// The model's worked case: the preset's reference pose is on the z axis, every arm at 22.5°,
+/// every forearm in its arm's plane, and feasible.
+#[test]
+fn the_preset_reference_pose_is_feasible_and_central() {
+    let m = model(&preset("rotary-delta").unwrap());
+    let home = m
+        .home
+        .expect("the preset is assembled on the working branch");
+    assert_relative_eq!(home.x, 0.0, epsilon = 1e-9);
+    assert_relative_eq!(home.y, 0.0, epsilon = 1e-9);
+    // |(R − r) − L cos 22.5°, L sin 22.5° + z| = ℓ in the arm's plane.
+    let t = 22.5f64.to_radians();
+    let radial = 150.0 + 300.0 * t.cos();
+    let expected_z = -(300.0 * t.sin()) - (800.0f64 * 800.0 - radial * radial).sqrt();
+    assert_relative_eq!(home.z, expected_z, epsilon = 1e-9);
+    for limb in &m.limbs {
+        let pose = inverse_kinematics(&m, limb, &home).unwrap();
+        assert_relative_eq!(pose.angle(), t, epsilon = 1e-12);
+        assert_relative_eq!(pose.forearm_dir.dot(&limb.tangent), 0.0, epsilon = 1e-12);
+    }
+    assert!(evaluate_point(&m, &home).is_ok());
+}
+
+/// Each reason is what the point breaks: far away nothing reaches, an arm pushed past its
+/// limits fails low or high, and a point far to the side fails the ball joints.
+#[test]
+fn reasons_name_the_constraint_that_fails() {
+    let m = model(&preset("rotary-delta").unwrap());
+    let home = m.home.unwrap();
+    assert_eq!(
+        evaluate_point(&m, &Vec3::new(0.0, 0.0, -5000.0)),
+        Err(NO_IK)
+    );
+    // Straight up from home the arms must rise: past θ_min = −45°.
+    let mut low = None;
+    let mut high = None;
+    for k in 1..400 {
+        let z = f64::from(k) * 5.0;
+        if low.is_none() && evaluate_point(&m, &(home + Vec3::new(0.0, 0.0, z))) == Err(ANGLE_LOW) {
+            low = Some(z);
+        }
+        if high.is_none() && evaluate_point(&m, &(home - Vec3::new(0.0, 0.0, z))) == Err(ANGLE_HIGH)
+        {
+            high = Some(z);
+        }
+    }
+    assert!(low.is_some() && high.is_some(), "{low:?} {high:?}");
+    // Sideways along limb 1's shoulder axis (y): |p·t_1| grows until the ball joints stop it,
+    // unless another limb's reach or angle goes first.
+    let reasons: Vec<u8> = (1..400)
+        .filter_map(|k| evaluate_point(&m, &(home + Vec3::new(0.0, f64::from(k) * 5.0, 0.0))).err())
+        .collect();
+    assert!(reasons.contains(&BALL_JOINT), "{reasons:?}");
+}
+
+/// The workspace is symmetric under rotations of 120° about z (the limbs trade places) and
+/// under y → −y (limbs 2 and 3 trade places): the same points are feasible, with the same 1/κ.
+#[test]
+fn workspace_has_the_120_degree_and_mirror_symmetries() {
+    let mut rng = Rng(0xde17a);
+    let rot = nalgebra::Rotation3::from_axis_angle(&Vec3::z_axis(), 120f64.to_radians());
+    for _ in 0..8 {
+        let d = random_delta(&mut rng);
+        let m = model(&d);
+        let Some(b) = workspace_box(&m) else { continue };
+        let mut feasible = 0;
+        for _ in 0..3000 {
+            let p = Vec3::new(
+                rng.range(b.min[0], b.max[0]),
+                rng.range(b.min[1], b.max[1]),
+                rng.range(b.min[2], b.max[2]),
+            );
+            let here = evaluate_point(&m, &p);
+            let margins_ok = |q: &Vec3| {
+                dexmap::mechanism::rotary_delta::constraint_margins(&m, q)
+                    .iter()
+                    .flatten()
+                    .all(|v| v.abs() > 1e-9)
+            };
+            if !margins_ok(&p) {
+                continue;
+            }
+            for image in [rot * p, Vec3::new(p.x, -p.y, p.z)] {
+                if !margins_ok(&image) {
+                    continue;
+                }
+                let there = evaluate_point(&m, &image);
+                assert_eq!(here.is_ok(), there.is_ok(), "{p:?} vs {image:?}");
+                if let (Ok(a), Ok(b)) = (here, there) {
+                    assert!((a - b).abs() < 1e-9, "1/κ {a} vs {b}");
+                }
+            }
+            feasible += usize::from(here.is_ok());
+        }
+        assert!(feasible > 0 || m.home.is_none(), "{d}: no feasible sample");
+    }
+}
+
+/// Every feasible point of dense random sampling (over a region three times the box) lies in
+/// the provable box.
+#[test]
+fn box_holds_every_feasible_point_sampled() {
+    let mut rng = Rng(0xb0c5);
+    for _ in 0..12 {
+        let d = random_delta(&mut rng);
+        let m = model(&d);
+        let Some(b) = workspace_box(&m) else { continue };
+        let ext = b.extent();
+        let mut inside = 0;
+        for _ in 0..40_000 {
+            let p = Vec3::from_fn(|k, _| rng.range(b.min[k] - ext[k], b.max[k] + ext[k]));
+            if evaluate_point(&m, &p).is_ok() {
+                inside += 1;
+                for k in 0..3 {
+                    assert!(
+                        p[k] >= b.min[k] - 1e-9 * ext[k] && p[k] <= b.max[k] + 1e-9 * ext[k],
+                        "{d}: feasible {p:?} outside {b:?}"
+                    );
+                }
+            }
+        }
+        assert!(inside > 0, "{d}: nothing feasible sampled");
+    }
+}
+
+/// The near test never misses: a voxel it does not flag has all eight sub-points on the centre's
+/// side, one whose failure it judges beyond reach has none feasible, and the share the kernel
+/// takes for a flagged voxel is the exact one; few voxels cost the eight sub-point tests.
+#[test]
+fn near_test_flags_every_voxel_the_boundary_cuts() {
+    let mut rng = Rng(0x5ab);
+    let mut tested = 0;
+    let mut cut = 0;
+    for _ in 0..6 {
+        let d = random_delta(&mut rng);
+        let m = model(&d);
+        let Some(b) = workspace_box(&m) else { continue };
+        let h = b.extent().iter().cloned().fold(0.0, f64::max) / 40.0;
+        let t = DeltaNear::new(&m, h);
+        for _ in 0..20_000 {
+            let p = Vec3::from_fn(|k, _| rng.range(b.min[k], b.max[k]));
+            let mut near = 0;
+            let feasible = feasible_forearms_near::<true>(&m, &p, &t, &mut near).is_ok();
+            let exact = dexmap::subvoxel::sub_voxel_fraction_exact_by(&p, h, |q| {
+                evaluate_point(&m, q).is_ok()
+            });
+            let chi = if feasible { 1.0 } else { 0.0 };
+            let flagged = near != 0 && near & FAR_FAILURE == 0;
+            if exact != chi {
+                cut += 1;
+                assert!(
+                    flagged,
+                    "{d}: voxel at {p:?} is cut (share {exact}) but not flagged ({near:#x})"
+                );
+            }
+            if flagged {
+                assert_eq!(
+                    sub_voxel_fraction(&m, &p, &t, near, feasible),
+                    exact,
+                    "{d}: {p:?}"
+                );
+                tested += usize::from(feasible || !violated_beyond_reach(&m, &p, &t));
+            }
+        }
+    }
+    assert!(cut > 50, "only {cut} cut voxels sampled");
+    assert!(
+        tested < 3 * cut + 500,
+        "{tested} voxels get sub-point tests for {cut} cut"
+    );
+}
+
+/// The evaluation of the preset: a workspace with usable regions, error bars that are small at
+/// res 64, and the fail counts of the delta's own reasons.
+#[test]
+fn the_preset_evaluates_end_to_end() {
+    let d = preset("rotary-delta").unwrap();
+    let m = &evaluate(
+        &dexmap::backend::Backend::Cpu,
+        std::slice::from_ref(&d),
+        64,
+        &[0.5],
+        &RegionSpec::default(),
+    )
+    .unwrap()[0];
+    assert!(
+        m.assembled && m.feasible_voxels > 5000,
+        "{}",
+        m.feasible_voxels
+    );
+    assert!(m.gdi > 0.2 && m.gdi < 1.0);
+    assert!(m.errors.volume_rel < 0.02 && !m.under_resolved);
+    assert!(m.regions.cylinder.volume > 0.0 && m.regions.cylinder.voxels > 0);
+    let keys: Vec<&str> = m.fail_counts.keys().copied().collect();
+    assert_eq!(keys, ["angle_high", "angle_low", "ball_joint", "no_ik"]);
+    // V* is the prism over the shoulders' triangle.
+    assert_relative_eq!(
+        m.robot_size,
+        3.0 * 3f64.sqrt() / 4.0 * 200.0 * 200.0 * m.max_abs_z,
+        max_relative = 1e-12
+    );
+}
+
+/// The error estimates hold for the rotary delta too: at res 48 the res-160 volume and GDI lie
+/// within the stated intervals for at least 90 % (V) and 85 % (GDI) of random designs (the
+/// 3-PUU's calibration, at a smaller scale: tests/errors.rs).
+#[test]
+fn error_estimates_cover_a_finer_grid() {
+    let mut rng = Rng(0xca11b);
+    let designs: Vec<Design> = (0..24).map(|_| random_delta(&mut rng)).collect();
+    let at = |res: u32| {
+        evaluate(
+            &dexmap::backend::Backend::Cpu,
+            &designs,
+            res,
+            &[0.5],
+            &RegionSpec::default(),
+        )
+        .unwrap()
+    };
+    let (coarse, fine) = (at(48), at(160));
+    let (mut judged, mut covered_v, mut covered_g) = (0, 0, 0);
+    for (c, f) in coarse.iter().zip(&fine) {
+        if c.under_resolved || f.feasible_voxels == 0 {
+            continue;
+        }
+        judged += 1;
+        // The fine value has its own error: the coarse interval covers the truth if it holds
+        // the fine value within the fine error.
+        covered_v += usize::from((c.volume - f.volume).abs() <= c.errors.volume + f.errors.volume);
+        covered_g += usize::from((c.gdi - f.gdi).abs() <= c.errors.gdi + f.errors.gdi);
+    }
+    assert!(judged >= 12, "only {judged} designs resolved at res 48");
+    assert!(
+        covered_v * 10 >= judged * 9,
+        "V covered for {covered_v} of {judged}"
+    );
+    // GDI's interval is the 3-PUU's calibration: for the delta it holds less often (14 of 16
+    // here, where two designs have a feature at res 48 whose 1/κ differs from the rest).
+    assert!(
+        covered_g * 100 >= judged * 85,
+        "GDI covered for {covered_g} of {judged}"
+    );
+}
