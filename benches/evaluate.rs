@@ -62,6 +62,27 @@ fn bench(c: &mut Criterion) {
     }
     group.finish();
 
+    // The two mechanisms' presets on the CPU, the full evaluation (regions and error
+    // estimates): the rotary delta is to stay within 1.5 times the 3-PUU's cost per voxel.
+    let mut group = c.benchmark_group("mechanisms, cpu, res 128");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(5));
+    for name in ["paper-max-volume", "rotary-delta"] {
+        let design = vec![preset(name).unwrap()];
+        group.throughput(Throughput::Elements(total_voxels(
+            &Backend::Cpu,
+            &design,
+            128,
+        )));
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                evaluate(&Backend::Cpu, &design, 128, &[0.5], &RegionSpec::default()).unwrap()
+            })
+        });
+    }
+    group.finish();
+
     let designs = sweep_designs();
     let mut group = c.benchmark_group("256 designs, res 64");
     group

@@ -212,9 +212,13 @@ pub struct ExportArgs {
 
 #[derive(Debug, Args)]
 pub struct SweepArgs {
-    /// A TOML grid file (each of a, b, l, alpha, theta, stroke, cone as a value, a list, or
-    /// { from, to, step }; filters = ["b < a"]; ratios = true). Without it: docs/model.md §7's grid.
+    /// A TOML grid file (mechanism = "3-puu" or "rotary-delta"; each of the mechanism's
+    /// parameters as a value, a list, or { from, to, step }; filters = ["b < a"]; ratios = true).
+    /// Without it: the mechanism's default grid (the paper's 1568 designs for the 3-PUU).
     pub grid: Option<String>,
+    /// The mechanism of the default grid when no grid file is given (3-puu or rotary-delta).
+    #[arg(long, value_enum, conflicts_with = "grid")]
+    pub mechanism: Option<MechanismKind>,
     /// Output folder.
     #[arg(long, default_value = "sweep-out")]
     pub out: std::path::PathBuf,
@@ -250,11 +254,13 @@ pub struct SweepArgs {
     #[arg(long, requires = "resume")]
     pub mixed_backends: bool,
     /// Keep designs with SUR > 1 (the workspace leaves the base prism, so V* no longer bounds
-    /// it) in the optima, the Pareto front and --refine; by default they are left out.
+    /// it) in the optima, the Pareto front and --refine; by default they are left out (kept
+    /// always for the rotary delta, whose workspace leaves its shoulders' prism as a rule).
     #[arg(long = "keep-sur-above-1")]
     pub keep_sur_above_one: bool,
     /// Keep under-resolved designs (see --min-voxels and --max-rel-error) in the optima, the
-    /// Pareto front, the best per α and --refine; by default they are left out.
+    /// Pareto front, the best per α (ℓ/L for the rotary delta) and --refine; by default they
+    /// are left out.
     #[arg(long)]
     pub keep_under_resolved: bool,
     /// Confirm each optimum at the resolution it needs: the designs whose interval of η overlaps
@@ -817,7 +823,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
     use crate::sweep::{self, grid::SweepGrid, SweepError, SweepOptions};
     let grid = match &args.grid {
         Some(path) => SweepGrid::load(path).map_err(|e| InputError(e.to_string()))?,
-        None => SweepGrid::paper(),
+        None => SweepGrid::default_for(args.mechanism.unwrap_or_default()),
     };
     // The plots need the font: find out now, not after the sweep.
     crate::plots::ensure_font().map_err(anyhow::Error::msg)?;
@@ -840,10 +846,11 @@ fn sweep(args: SweepArgs) -> Result<()> {
         .require
         .map(|_| objective.unwrap_or(Objective::RobotSize));
     let backend = Backend::select(args.backend)?;
+    let delta = grid.mechanism == MechanismKind::RotaryDelta;
     let opts = SweepOptions {
         resolution: args.res.or(grid.res).unwrap_or(64),
         rows: sweep::RowSpec {
-            mechanism: MechanismKind::Puu3,
+            mechanism: grid.mechanism,
             weights: crate::metrics::unique_weights(
                 &args
                     .wd
@@ -867,7 +874,9 @@ fn sweep(args: SweepArgs) -> Result<()> {
         max_res: args.max_res,
         mixed_backends: args.mixed_backends,
         adaptive_batches: true,
-        keep_sur_above_one: args.keep_sur_above_one,
+        // A rotary delta's workspace reaches beyond its shoulders' prism as a rule (the preset's
+        // SUR is 6.6): V* measures its size there rather than bounding it, so none is left out.
+        keep_sur_above_one: args.keep_sur_above_one || delta,
         keep_under_resolved: args.keep_under_resolved,
         plot_format: args.format,
         stop_after: None,
@@ -1077,6 +1086,9 @@ fn designs_of(text: &str, origin: &str, base: &DesignInput) -> Result<Vec<Design
                     })?;
                     input.mechanism = Some((kind, format!(" ({origin} line {line})")));
                 }
+                // An empty cell gives no value (a table of several mechanisms' designs leaves
+                // the others' columns empty).
+                _ if value.is_empty() => {}
                 _ => {
                     let v = located(number()?, ratios);
                     input.values.insert(key.to_string(), v);

@@ -305,11 +305,17 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
+    let kind = summary.mechanism;
+    let (_, x_label) = kind.group_column();
+    let what = match kind {
+        crate::mechanism::MechanismKind::Puu3 => "the actuator layout angle α".to_string(),
+        crate::mechanism::MechanismKind::RotaryDelta => "the forearm ratio ℓ/L".to_string(),
+    };
+    let cube = format!("V/{}³", kind.reference_symbol());
+    let cube_axis = format!("V / {}³ (dimensionless)", kind.reference_symbol());
+    let largest = format!("largest {cube}");
     let root = root.titled(
-        &format!(
-            "Best indices against the actuator layout angle α ({} designs)",
-            summary.designs
-        ),
+        &format!("Best indices against {what} ({} designs)", summary.designs),
         ("sans-serif", 22),
     )?;
     let panels = root.split_evenly((3, 1));
@@ -356,8 +362,8 @@ where
                 .collect(),
         ),
         (
-            "largest V/Δd³",
-            "V / Δd³ (dimensionless)",
+            largest.as_str(),
+            cube_axis.as_str(),
             RGBColor(44, 160, 44),
             summary
                 .by_alpha
@@ -380,7 +386,7 @@ where
                     .build_cartesian_2d($x, 0.0..top)?;
                 chart
                     .configure_mesh()
-                    .x_desc("α (degrees)")
+                    .x_desc(x_label)
                     .y_desc(unit)
                     .label_style(("sans-serif", 14))
                     .draw()?;

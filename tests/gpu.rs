@@ -85,13 +85,30 @@ fn near_limit(m: &Mechanism, grid: &SampleGrid, index: usize) -> bool {
 #[test]
 fn gpu_matches_cpu_over_random_designs() {
     let Some(gpu) = gpu() else { return };
-    let designs = test_designs();
-    let res = 40;
+    let checked = gpu_matches_cpu(gpu, &test_designs(), 40);
+    assert!(checked >= 50, "only {checked} designs had a workspace");
+}
+
+/// The rotary delta on both backends, to the 3-PUU's tolerances: random designs over wide
+/// ranges and the preset.
+#[test]
+fn gpu_matches_cpu_for_the_rotary_delta() {
+    let Some(gpu) = gpu() else { return };
+    let mut rng = Rng(0xd31a);
+    let mut designs: Vec<Design> = (0..24).map(|_| common::random_delta(&mut rng)).collect();
+    designs.push(preset("rotary-delta").unwrap());
+    let checked = gpu_matches_cpu(gpu, &designs, 40);
+    assert!(checked >= 18, "only {checked} designs had a workspace");
+}
+
+/// Compares every design's metrics and field on the GPU with the CPU's; returns how many had
+/// a workspace.
+fn gpu_matches_cpu(gpu: &Backend, designs: &[Design], res: u32) -> usize {
     let weights = [0.0, 0.5, 1.0];
-    let on_gpu = evaluate(gpu, &designs, res, &weights, &RegionSpec::default()).unwrap();
+    let on_gpu = evaluate(gpu, designs, res, &weights, &RegionSpec::default()).unwrap();
     let on_cpu = evaluate(
         &Backend::Cpu,
-        &designs,
+        designs,
         res,
         &weights,
         &RegionSpec::default(),
@@ -178,7 +195,7 @@ fn gpu_matches_cpu_over_random_designs() {
             assert_eq!(g.under_resolved, c.under_resolved, "{name}");
         }
     }
-    assert!(checked >= 50, "only {checked} designs had a workspace");
+    checked
 }
 
 #[test]
@@ -325,5 +342,35 @@ fn field_mode_matches_cpu_on_a_slice() {
         } else if fc.reason[idx] == 0 {
             assert!((fg.inv_cond[idx] - fc.inv_cond[idx]).abs() < 1e-3);
         }
+    }
+}
+
+/// A batch that mixes mechanisms is split into one dispatch per mechanism, and gives each
+/// design what it gets alone.
+#[test]
+fn a_batch_of_both_mechanisms_equals_single_runs() {
+    let Some(gpu) = gpu() else { return };
+    let designs = [
+        preset("paper-max-volume").unwrap(),
+        preset("rotary-delta").unwrap(),
+        preset("linear-delta").unwrap(),
+        preset("rotary-delta").unwrap(),
+    ];
+    let together = evaluate(gpu, &designs, 32, &[0.5], &RegionSpec::default()).unwrap();
+    for (d, t) in designs.iter().zip(&together) {
+        let alone = &evaluate(
+            gpu,
+            std::slice::from_ref(d),
+            32,
+            &[0.5],
+            &RegionSpec::default(),
+        )
+        .unwrap()[0];
+        assert_eq!(
+            (alone.feasible_voxels, alone.gdi, alone.fail_counts.clone()),
+            (t.feasible_voxels, t.gdi, t.fail_counts.clone()),
+            "{}",
+            d.name
+        );
     }
 }

@@ -862,3 +862,47 @@ fn tol_confirms_the_optima_of_a_res_256_sweep() {
     // Where the grid pass's leader was not clear, a finer resolution settled it.
     assert!(summary.confirmed.iter().any(|c| c.resolution > 32));
 }
+
+/// The 3-PUU's results are those it gave before the mechanism architecture (issue 12), bit for
+/// bit: the default sweep at res 24 on the CPU hashes (FNV-1a over results.csv without the run
+/// columns) to the value the binary of commit ffbee7e gave. If a change moves it on purpose,
+/// say why in the commit and pin the new value; if not, the change altered the 3-PUU's numbers.
+#[test]
+fn the_3puu_results_are_unchanged_by_the_mechanism_architecture() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    Command::cargo_bin("dexmap")
+        .unwrap()
+        .args([
+            "sweep",
+            "--backend",
+            "cpu",
+            "--res",
+            "24",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .assert()
+        .success();
+    let mut rdr = csv::Reader::from_path(out.join(sweep::RESULTS)).unwrap();
+    let head = rdr.headers().unwrap().clone();
+    let keep: Vec<usize> = (0..head.len())
+        .filter(|&i| !RUN_COLUMNS.contains(&&head[i]))
+        .collect();
+    let mut text = String::new();
+    let mut line = |cells: Vec<&str>| {
+        text.push_str(&cells.join(","));
+        text.push('\n');
+    };
+    line(keep.iter().map(|&i| &head[i]).collect());
+    for r in rdr.records() {
+        let r = r.unwrap();
+        line(keep.iter().map(|&i| &r[i]).collect());
+    }
+    let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    assert_eq!(text.len(), 1_327_718);
+    assert_eq!(hash, 0x5a79_40eb_7969_868a, "results.csv changed");
+}

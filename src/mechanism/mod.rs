@@ -386,6 +386,64 @@ impl MechanismKind {
         }
     }
 
+    /// The symbol of the reference length in labels ("Δd", "L").
+    pub fn reference_symbol(self) -> &'static str {
+        match self {
+            MechanismKind::Puu3 => "Δd",
+            MechanismKind::RotaryDelta => "L",
+        }
+    }
+
+    /// The column a sweep's "best per value" groups its designs by, and its label: the layout
+    /// angle α for the 3-PUU, the forearm ratio ℓ/L for the rotary delta.
+    pub fn group_column(self) -> (&'static str, &'static str) {
+        match self {
+            MechanismKind::Puu3 => ("alpha_deg", "α (degrees)"),
+            MechanismKind::RotaryDelta => ("forearm_ratio", "ℓ/L"),
+        }
+    }
+
+    /// The design columns of a sweep's summary table: (header, CSV column, decimals).
+    pub fn summary_columns(self) -> &'static [(&'static str, &'static str, usize)] {
+        match self {
+            MechanismKind::Puu3 => &[
+                ("a/Δd", "a_ratio", 3),
+                ("b/Δd", "b_ratio", 3),
+                ("l/Δd", "l_ratio", 3),
+                ("α°", "alpha_deg", 1),
+                ("θ°", "theta_deg", 1),
+            ],
+            MechanismKind::RotaryDelta => &[
+                ("R/L", "base_ratio", 3),
+                ("r/L", "platform_ratio", 3),
+                ("ℓ/L", "forearm_ratio", 3),
+                ("θmin°", "theta_min_deg", 1),
+                ("θmax°", "theta_max_deg", 1),
+            ],
+        }
+    }
+
+    /// The absolute values a ranking of compact designs lists: (label, CSV column).
+    pub fn ranking_columns(self) -> &'static [(&'static str, &'static str)] {
+        match self {
+            MechanismKind::Puu3 => &[
+                ("a", "a"),
+                ("b", "b"),
+                ("l", "l"),
+                ("α", "alpha_deg"),
+                ("stroke", "stroke"),
+            ],
+            MechanismKind::RotaryDelta => &[
+                ("R", "base"),
+                ("r", "platform"),
+                ("L", "arm"),
+                ("ℓ", "forearm"),
+                ("θmin", "theta_min_deg"),
+                ("θmax", "theta_max_deg"),
+            ],
+        }
+    }
+
     /// The index of a parameter in the table.
     pub fn param_index(self, key: &str) -> Option<usize> {
         self.params().iter().position(|p| p.key == key)

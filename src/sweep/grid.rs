@@ -1,7 +1,9 @@
-//! Sweep grids: a TOML file that gives each design variable as a value, a list, or a range with a
-//! step, plus filters such as `b < a`; and the lazy, numbered enumeration of the designs it spans.
+//! Sweep grids: a TOML file that gives each parameter of a mechanism (`mechanism = "..."`, the
+//! 3-PUU by default) as a value, a list, or a range with a step, plus filters such as `b < a`;
+//! and the lazy, numbered enumeration of the designs it spans.
 
 use crate::design::{line_column, Design, DesignInput, Located};
+use crate::mechanism::MechanismKind;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use toml::Spanned;
@@ -56,29 +58,38 @@ struct RangeSpec {
     step: f64,
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct GridFile {
-    #[serde(default)]
-    ratios: Option<bool>,
-    a: Option<Spanned<Axis>>,
-    b: Option<Spanned<Axis>>,
-    l: Option<Spanned<Axis>>,
-    alpha: Option<Spanned<Axis>>,
-    theta: Option<Spanned<Axis>>,
-    stroke: Option<Spanned<Axis>>,
-    cone: Option<Spanned<Axis>>,
-    filters: Option<Vec<Spanned<String>>>,
-    res: Option<Spanned<u32>>,
-    wd: Option<Spanned<Vec<f64>>>,
-    unit: Option<String>,
-    require: Option<Spanned<String>>,
-    min_inv_cond: Option<Spanned<f64>>,
-    minimize: Option<Spanned<String>>,
-}
+/// The keys of a grid file besides the mechanism's parameters.
+const GRID_KEYS: [&str; 9] = [
+    "mechanism",
+    "ratios",
+    "filters",
+    "res",
+    "wd",
+    "unit",
+    "require",
+    "min_inv_cond",
+    "minimize",
+];
 
-/// The names of the grid variables, in enumeration order (the last varies fastest).
-pub const VARIABLES: [&str; 7] = ["a", "b", "l", "alpha", "theta", "stroke", "cone"];
+/// The most parameters a mechanism has: the size of a combination's value array.
+pub const MAX_VARIABLES: usize = 8;
+
+/// The values of one combination, in the order of the mechanism's parameter table (the first
+/// `n` of them used).
+pub type Values = [f64; MAX_VARIABLES];
+
+/// The keys of every mechanism's parameters (what a filter may name).
+fn all_variables() -> Vec<&'static str> {
+    let mut out: Vec<&'static str> = Vec::new();
+    for kind in MechanismKind::ALL {
+        for p in kind.params() {
+            if !out.contains(&p.key) {
+                out.push(p.key);
+            }
+        }
+    }
+    out
+}
 
 /// A comparison between two variables or a variable and a number, such as `b < a`. In
 /// sweep.json it is written as the user wrote it.
@@ -104,13 +115,14 @@ impl TryFrom<String> for Filter {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum Operand {
-    Var(usize),
+    /// A parameter's key (of some mechanism's table; the grid checks it is of its own).
+    Var(&'static str),
     Num(f64),
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum Op {
     Lt,
     Le,
@@ -138,15 +150,16 @@ impl Filter {
             .ok_or_else(|| format!("filter '{text}' has no comparison (< <= > >= == !=)"))?;
         let operand = |s: &str| -> Result<Operand, String> {
             let s = s.trim();
-            if let Some(i) = VARIABLES.iter().position(|v| *v == s) {
-                Ok(Operand::Var(i))
+            let variables = all_variables();
+            if let Some(key) = variables.iter().find(|v| **v == s) {
+                Ok(Operand::Var(key))
             } else if s.parse::<f64>().is_ok_and(|v| !v.is_finite()) {
                 Err(format!("filter '{text}': '{s}' is not a finite number"))
             } else {
                 s.parse::<f64>().map(Operand::Num).map_err(|_| {
                     format!(
                         "filter '{text}': '{s}' is neither a number nor a variable ({})",
-                        VARIABLES.join(", ")
+                        variables.join(", ")
                     )
                 })
             }
@@ -159,10 +172,20 @@ impl Filter {
         })
     }
 
-    /// Whether the filter holds for values in the order of [`VARIABLES`].
-    pub fn holds(&self, values: &[f64; 7]) -> bool {
+    /// The variables the filter names.
+    fn variables(&self) -> impl Iterator<Item = &'static str> {
+        [self.lhs, self.rhs].into_iter().filter_map(|o| match o {
+            Operand::Var(k) => Some(k),
+            Operand::Num(_) => None,
+        })
+    }
+
+    /// Whether the filter holds for values in the order of `kind`'s parameter table (a
+    /// variable the mechanism lacks reads as NaN, for which no comparison holds: the grid
+    /// refuses such filters when it is read).
+    pub fn holds(&self, kind: MechanismKind, values: &[f64]) -> bool {
         let get = |o: Operand| match o {
-            Operand::Var(i) => values[i],
+            Operand::Var(k) => kind.param_index(k).map_or(f64::NAN, |i| values[i]),
             Operand::Num(v) => v,
         };
         let (l, r) = (get(self.lhs), get(self.rhs));
@@ -180,11 +203,16 @@ impl Filter {
 /// A validated sweep grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepGrid {
-    /// When true, a, b and l are multiples of the stroke (in the grid and in filters).
+    /// The mechanism of every design of the grid.
+    #[serde(default)]
+    pub mechanism: MechanismKind,
+    /// When true, the parameters that allow it (a, b, l; base, platform, forearm) are
+    /// multiples of the mechanism's reference length (in the grid and in filters).
     pub ratios: bool,
-    /// The values of each variable, in the order of [`VARIABLES`] (by name in sweep.json).
+    /// The values of each variable, in the order of the mechanism's parameter table (by name
+    /// in sweep.json).
     #[serde(with = "axes_by_name")]
-    pub axes: Vec<Vec<f64>>,
+    pub axes: Vec<(String, Vec<f64>)>,
     pub filters: Vec<Filter>,
     /// Resolution and weights given in the file (the command line overrides them).
     pub res: Option<u32>,
@@ -210,9 +238,9 @@ impl SweepGrid {
     /// 15°, θ = 0, η = 20°, Δd = 2, b < a: 1568 designs.
     pub fn paper() -> SweepGrid {
         let steps = |from: f64, to: f64, step: f64| range_values(from, to, step).unwrap();
-        SweepGrid {
-            ratios: true,
-            axes: vec![
+        SweepGrid::with_axes(
+            MechanismKind::Puu3,
+            vec![
                 steps(0.5, 4.0, 0.5),
                 steps(0.5, 4.0, 0.5),
                 steps(1.0, 4.0, 0.5),
@@ -221,7 +249,49 @@ impl SweepGrid {
                 vec![2.0],
                 vec![20.0],
             ],
-            filters: vec![Filter::parse("b < a").unwrap()],
+            vec![Filter::parse("b < a").unwrap()],
+        )
+    }
+
+    /// The rotary delta's default grid, lengths as multiples of the arm L = 300: R/L 0.4..1 and
+    /// r/L 0.1..0.3 (r < R), ℓ/L 1.5..3.5, θ_min −60..−30°, θ_max 60..90°, η = 30°: 540 designs.
+    pub fn rotary_delta() -> SweepGrid {
+        let steps = |from: f64, to: f64, step: f64| range_values(from, to, step).unwrap();
+        SweepGrid::with_axes(
+            MechanismKind::RotaryDelta,
+            vec![
+                steps(0.4, 1.0, 0.2),
+                steps(0.1, 0.3, 0.1),
+                steps(1.5, 3.5, 0.5),
+                vec![300.0],
+                steps(-60.0, -30.0, 15.0),
+                steps(60.0, 90.0, 15.0),
+                vec![30.0],
+            ],
+            vec![Filter::parse("platform < base").unwrap()],
+        )
+    }
+
+    /// The default grid of a mechanism (what `sweep` runs without a grid file, and what a grid
+    /// file's missing variables take).
+    pub fn default_for(kind: MechanismKind) -> SweepGrid {
+        match kind {
+            MechanismKind::Puu3 => SweepGrid::paper(),
+            MechanismKind::RotaryDelta => SweepGrid::rotary_delta(),
+        }
+    }
+
+    fn with_axes(kind: MechanismKind, values: Vec<Vec<f64>>, filters: Vec<Filter>) -> SweepGrid {
+        SweepGrid {
+            mechanism: kind,
+            ratios: true,
+            axes: kind
+                .params()
+                .iter()
+                .map(|p| p.key.to_string())
+                .zip(values)
+                .collect(),
+            filters,
             res: None,
             wd: None,
             unit: default_unit(),
@@ -231,13 +301,20 @@ impl SweepGrid {
         }
     }
 
-    /// Parses a grid file; `origin` names it in messages. Missing variables take the paper
-    /// grid's values.
+    /// The keys of the grid's variables, in enumeration order (the last varies fastest).
+    pub fn variables(&self) -> Vec<&'static str> {
+        self.mechanism.params().iter().map(|p| p.key).collect()
+    }
+
+    /// Parses a grid file; `origin` names it in messages. Missing variables take the values of
+    /// the mechanism's default grid.
     pub fn from_toml(text: &str, origin: &str) -> Result<SweepGrid, GridError> {
-        let file: GridFile = toml::from_str(text).map_err(|e| GridError::Toml {
+        let toml_error = |e: toml::de::Error| GridError::Toml {
             origin: origin.to_string(),
             message: e.to_string().trim_end().to_string(),
-        })?;
+        };
+        let file: BTreeMap<String, Spanned<toml::Value>> =
+            toml::from_str(text).map_err(toml_error)?;
         let key_error = |key: &str, span: std::ops::Range<usize>, message: String| {
             let (line, column) = line_column(text, span.start);
             GridError::Key {
@@ -248,55 +325,141 @@ impl SweepGrid {
                 message,
             }
         };
-        let mut grid = SweepGrid::paper();
-        grid.ratios = file.ratios.unwrap_or(true);
-        let given = [
-            file.a,
-            file.b,
-            file.l,
-            file.alpha,
-            file.theta,
-            file.stroke,
-            file.cone,
-        ];
-        let mut spans: [Option<std::ops::Range<usize>>; 7] = Default::default();
-        for (k, axis) in given.into_iter().enumerate() {
-            let Some(axis) = axis else { continue };
-            let span = axis.span();
+        // One key's value as a type (the span names it in messages).
+        fn typed<T: serde::de::DeserializeOwned>(
+            v: &Spanned<toml::Value>,
+        ) -> Result<Spanned<T>, String> {
+            T::deserialize(v.get_ref().clone())
+                .map(|t| Spanned::new(v.span(), t))
+                .map_err(|e| e.to_string().trim_end().to_string())
+        }
+        let get = |key: &str| -> Result<Option<Spanned<toml::Value>>, GridError> {
+            Ok(file.get(key).cloned())
+        };
+        let kind = match get("mechanism")? {
+            None => MechanismKind::default(),
+            Some(v) => {
+                let name: Spanned<String> =
+                    typed(&v).map_err(|m| key_error("mechanism", v.span(), m))?;
+                MechanismKind::parse(name.get_ref()).ok_or_else(|| {
+                    key_error(
+                        "mechanism",
+                        v.span(),
+                        format!(
+                            "'{}' is unknown: it must be one of {} (one mechanism per sweep)",
+                            name.get_ref(),
+                            MechanismKind::names()
+                        ),
+                    )
+                })?
+            }
+        };
+        let variables: Vec<&'static str> = kind.params().iter().map(|p| p.key).collect();
+        for (key, v) in &file {
+            if !GRID_KEYS.contains(&key.as_str()) && !variables.contains(&key.as_str()) {
+                let known: Vec<&str> = variables.iter().copied().chain(GRID_KEYS).collect();
+                return Err(key_error(
+                    key,
+                    v.span(),
+                    format!(
+                        "unknown key for a {kind} grid (known: {}); a grid sweeps one mechanism",
+                        known.join(", ")
+                    ),
+                ));
+            }
+        }
+        let typed_key = |key: &str| -> Result<Option<Spanned<toml::Value>>, GridError> { get(key) };
+        let mut grid = SweepGrid::default_for(kind);
+        grid.ratios = match typed_key("ratios")? {
+            None => true,
+            Some(v) => *typed::<bool>(&v)
+                .map_err(|m| key_error("ratios", v.span(), m))?
+                .get_ref(),
+        };
+        let mut spans: Vec<Option<std::ops::Range<usize>>> = vec![None; variables.len()];
+        for (k, key) in variables.iter().enumerate() {
+            let Some(v) = get(key)? else { continue };
+            let span = v.span();
             spans[k] = Some(span.clone());
-            let values = match axis.into_inner() {
+            let axis: Axis = Axis::deserialize(v.get_ref().clone())
+                .map_err(|e| key_error(key, span.clone(), e.to_string()))?;
+            let values = match axis {
                 Axis::One(v) => vec![v],
                 Axis::List(v) => v,
                 Axis::Range(RangeSpec { from, to, step }) => range_values(from, to, step)
-                    .map_err(|m| key_error(VARIABLES[k], span.clone(), m))?,
+                    .map_err(|m| key_error(key, span.clone(), m))?,
                 Axis::Other(v) => {
                     return Err(key_error(
-                        VARIABLES[k],
+                        key,
                         span,
                         format!("{v} is not a number, a list of numbers, or a table with exactly the keys from, to and step"),
                     ))
                 }
             };
             if values.is_empty() {
-                return Err(key_error(VARIABLES[k], span, "no values".into()));
+                return Err(key_error(key, span, "no values".into()));
             }
             for &v in &values {
                 if !v.is_finite() {
-                    return Err(key_error(VARIABLES[k], span, format!("{v} is not finite")));
+                    return Err(key_error(key, span, format!("{v} is not finite")));
                 }
             }
-            grid.axes[k] = values;
+            grid.axes[k].1 = values;
         }
-        // Without a `filters` key the §7 filter b < a stays; `filters = []` removes it.
-        if let Some(filters) = file.filters {
+        let spanned = |key: &str| -> Result<Option<Spanned<toml::Value>>, GridError> { get(key) };
+        let filters: Option<Vec<Spanned<String>>> = match spanned("filters")? {
+            None => None,
+            Some(v) => Some(
+                typed::<Vec<String>>(&v)
+                    .map_err(|m| key_error("filters", v.span(), m))?
+                    .into_inner()
+                    .into_iter()
+                    .map(|f| Spanned::new(v.span(), f))
+                    .collect(),
+            ),
+        };
+        let res: Option<Spanned<u32>> = spanned("res")?
+            .map(|v| typed(&v).map_err(|m| key_error("res", v.span(), m)))
+            .transpose()?;
+        let wd: Option<Spanned<Vec<f64>>> = spanned("wd")?
+            .map(|v| typed(&v).map_err(|m| key_error("wd", v.span(), m)))
+            .transpose()?;
+        let unit: Option<String> = spanned("unit")?
+            .map(|v| typed::<String>(&v).map_err(|m| key_error("unit", v.span(), m)))
+            .transpose()?
+            .map(Spanned::into_inner);
+        let require: Option<Spanned<String>> = spanned("require")?
+            .map(|v| typed(&v).map_err(|m| key_error("require", v.span(), m)))
+            .transpose()?;
+        let min_inv_cond: Option<Spanned<f64>> = spanned("min_inv_cond")?
+            .map(|v| typed(&v).map_err(|m| key_error("min_inv_cond", v.span(), m)))
+            .transpose()?;
+        let minimize: Option<Spanned<String>> = spanned("minimize")?
+            .map(|v| typed(&v).map_err(|m| key_error("minimize", v.span(), m)))
+            .transpose()?;
+        // Without a `filters` key the default grid's filter (b < a) stays; `filters = []`
+        // removes it.
+        if let Some(filters) = filters {
             grid.filters.clear();
             for f in filters {
                 let span = f.span();
-                grid.filters
-                    .push(Filter::parse(f.get_ref()).map_err(|m| key_error("filters", span, m))?);
+                let filter = Filter::parse(f.get_ref())
+                    .map_err(|m| key_error("filters", span.clone(), m))?;
+                if let Some(v) = filter.variables().find(|v| !variables.contains(v)) {
+                    return Err(key_error(
+                        "filters",
+                        span,
+                        format!(
+                            "filter '{}' names {v}, which the {kind} has not (its variables: {})",
+                            filter.text,
+                            variables.join(", ")
+                        ),
+                    ));
+                }
+                grid.filters.push(filter);
             }
         }
-        if let Some(res) = file.res {
+        if let Some(res) = res {
             let span = res.span();
             let v = res.into_inner();
             if !crate::workspace::RESOLUTION_RANGE.contains(&v) {
@@ -308,7 +471,7 @@ impl SweepGrid {
             }
             grid.res = Some(v);
         }
-        if let Some(wd) = file.wd {
+        if let Some(wd) = wd {
             let span = wd.span();
             let v = wd.into_inner();
             if v.is_empty() {
@@ -327,29 +490,34 @@ impl SweepGrid {
             }
             grid.wd = Some(v);
         }
-        if let Some(unit) = file.unit {
+        if let Some(unit) = unit {
             grid.unit = unit;
         }
-        let regions = crate::design::file_regions(text, origin, file.require, file.min_inv_cond)
+        let regions = crate::design::file_regions(text, origin, require, min_inv_cond)
             .map_err(|e| GridError::Region(e.to_string()))?;
         grid.require = regions.require;
         grid.min_inv_cond = regions.min_inv_cond;
-        if let Some(m) = file.minimize {
+        if let Some(m) = minimize {
             let span = m.span();
             grid.minimize = Some(
                 crate::regions::Objective::parse(m.get_ref())
                     .map_err(|e| key_error("minimize", span, e.to_string()))?,
             );
         }
-        // Every value through the design rules, the other variables at harmless values.
-        let base = [2.0, 1.0, 2.0, 45.0, 0.0, 2.0, 20.0];
-        for (k, values) in grid.axes.iter().enumerate() {
+        // Every value through the design rules, the other variables at harmless values
+        // (between parameters, such as θ_min < θ_max, the combinations that break a rule are
+        // left out, as a filter would).
+        let base: Vec<f64> = match kind {
+            MechanismKind::Puu3 => vec![2.0, 1.0, 2.0, 45.0, 0.0, 2.0, 20.0],
+            MechanismKind::RotaryDelta => vec![0.6, 0.2, 2.5, 300.0, -90.0, 135.0, 30.0],
+        };
+        for (k, (key, values)) in grid.axes.iter().enumerate() {
             for &v in values {
-                let mut probe = base;
+                let mut probe = base.clone();
                 probe[k] = v;
                 if let Err(e) = grid.design_from(&probe, "probe") {
                     return Err(key_error(
-                        VARIABLES[k],
+                        key,
                         spans[k].clone().unwrap_or(0..0),
                         e.to_string(),
                     ));
@@ -370,20 +538,19 @@ impl SweepGrid {
         SweepGrid::from_toml(&text, path)
     }
 
-    /// The design of one combination of values (in the order of [`VARIABLES`]).
-    pub fn design_from(
-        &self,
-        v: &[f64; 7],
-        name: &str,
-    ) -> Result<Design, crate::design::DesignError> {
+    /// The design of one combination of values (in the order of the parameter table).
+    pub fn design_from(&self, v: &[f64], name: &str) -> Result<Design, crate::design::DesignError> {
         DesignInput {
             name: Some(name.to_string()),
-            values: VARIABLES
+            mechanism: Some((self.mechanism, String::new())),
+            values: self
+                .mechanism
+                .params()
                 .iter()
                 .zip(v)
-                .map(|(key, &value)| {
-                    let ratio = self.ratios && matches!(*key, "a" | "b" | "l");
-                    (key.to_string(), Located::length(value, ratio))
+                .map(|(p, &value)| {
+                    let ratio = self.ratios && p.ratio;
+                    (p.key.to_string(), Located::length(value, ratio))
                 })
                 .collect(),
             ..DesignInput::default()
@@ -397,25 +564,38 @@ impl SweepGrid {
 
     /// The value combinations that pass the filters, in enumeration order (the last variable
     /// fastest), without building designs.
-    fn combinations(&self) -> impl Iterator<Item = [f64; 7]> + '_ {
-        let total: u64 = self.axes.iter().map(|a| a.len() as u64).product();
+    fn combinations(&self) -> impl Iterator<Item = Values> + '_ {
+        let total: u64 = self.axes.iter().map(|a| a.1.len() as u64).product();
+        let n = self.axes.len();
         (0..total).filter_map(move |mut flat| {
-            let mut v = [0.0; 7];
-            for k in (0..7).rev() {
-                let n = self.axes[k].len() as u64;
-                v[k] = self.axes[k][(flat % n) as usize];
-                flat /= n;
+            let mut v = [0.0; MAX_VARIABLES];
+            for k in (0..n).rev() {
+                let len = self.axes[k].1.len() as u64;
+                v[k] = self.axes[k].1[(flat % len) as usize];
+                flat /= len;
             }
-            self.filters.iter().all(|f| f.holds(&v)).then_some(v)
+            self.admits(&v[..n]).then_some(v)
         })
+    }
+
+    /// Whether a combination passes the filters and the mechanism's rules between parameters.
+    pub fn admits(&self, v: &[f64]) -> bool {
+        let kind = self.mechanism;
+        self.filters.iter().all(|f| f.holds(kind, v)) && self.within_rules(v)
+    }
+
+    /// The mechanism's rules between parameters (θ_min < θ_max), on the values as given.
+    fn within_rules(&self, v: &[f64]) -> bool {
+        self.mechanism.check_values(v).is_ok()
     }
 
     /// Every combination that passes the filters, numbered from 0 in enumeration order (the last
     /// variable fastest). Lazy: nothing is stored per design.
     pub fn designs(&self) -> impl Iterator<Item = (u64, Design)> + '_ {
-        self.combinations().enumerate().map(|(i, v)| {
+        let n = self.axes.len();
+        self.combinations().enumerate().map(move |(i, v)| {
             let d = self
-                .design_from(&v, &format!("d{i}"))
+                .design_from(&v[..n], &format!("d{i}"))
                 .expect("grid values were validated");
             (i as u64, d)
         })
@@ -425,7 +605,7 @@ impl SweepGrid {
     pub fn combinations_total(&self) -> u64 {
         self.axes
             .iter()
-            .map(|a| a.len() as u64)
+            .map(|a| a.1.len() as u64)
             .fold(1u64, u64::saturating_mul)
     }
 
@@ -437,41 +617,51 @@ impl SweepGrid {
 
     /// The bounds of each variable (for the local search of `--refine`).
     pub fn bounds(&self) -> BTreeMap<&'static str, (f64, f64)> {
-        VARIABLES
-            .iter()
-            .zip(&self.axes)
+        self.variables()
+            .into_iter()
+            .zip(self.axes.iter().map(|a| &a.1))
             .map(|(k, a)| {
                 let lo = a.iter().cloned().fold(f64::INFINITY, f64::min);
                 let hi = a.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-                (*k, (lo, hi))
+                (k, (lo, hi))
             })
             .collect()
     }
 }
 
 /// The grid's axes in sweep.json: a table from variable name to its values, in the order of
-/// [`VARIABLES`], rather than an anonymous list of lists.
+/// the parameter table, rather than an anonymous list of lists (read back in the file's order).
 mod axes_by_name {
-    use super::VARIABLES;
-    use serde::de::Error;
+    use serde::de::{MapAccess, Visitor};
     use serde::ser::SerializeMap;
-    use serde::{Deserialize, Deserializer, Serializer};
-    use std::collections::BTreeMap;
+    use serde::{Deserializer, Serializer};
 
-    pub fn serialize<S: Serializer>(axes: &[Vec<f64>], s: S) -> Result<S::Ok, S::Error> {
+    pub fn serialize<S: Serializer>(axes: &[(String, Vec<f64>)], s: S) -> Result<S::Ok, S::Error> {
         let mut m = s.serialize_map(Some(axes.len()))?;
-        for (name, values) in VARIABLES.iter().zip(axes) {
+        for (name, values) in axes {
             m.serialize_entry(name, values)?;
         }
         m.end()
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Vec<f64>>, D::Error> {
-        let mut m = BTreeMap::<String, Vec<f64>>::deserialize(d)?;
-        VARIABLES
-            .iter()
-            .map(|name| m.remove(*name).ok_or_else(|| D::Error::missing_field(name)))
-            .collect()
+    pub fn deserialize<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<Vec<(String, Vec<f64>)>, D::Error> {
+        struct InOrder;
+        impl<'de> Visitor<'de> for InOrder {
+            type Value = Vec<(String, Vec<f64>)>;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a table from variable name to its values")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+                let mut out = Vec::new();
+                while let Some(entry) = map.next_entry()? {
+                    out.push(entry);
+                }
+                Ok(out)
+            }
+        }
+        d.deserialize_map(InOrder)
     }
 }
 
@@ -511,13 +701,23 @@ mod tests {
     }
 
     #[test]
+    fn rotary_delta_grid_has_540_designs() {
+        let g = SweepGrid::rotary_delta();
+        assert_eq!(g.count(), 540);
+        let (_, d) = g.designs().next().unwrap();
+        assert_eq!(d.mechanism, MechanismKind::RotaryDelta);
+        assert_eq!(d.value("base"), 0.4 * 300.0);
+    }
+
+    #[test]
     fn filters_parse() {
+        let k = MechanismKind::Puu3;
         let f = Filter::parse("b < a").unwrap();
-        assert!(f.holds(&[2.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]));
-        assert!(!f.holds(&[1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]));
+        assert!(f.holds(k, &[2.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]));
+        assert!(!f.holds(k, &[1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]));
         assert!(Filter::parse("l >= 2.5")
             .unwrap()
-            .holds(&[0.0, 0.0, 2.5, 0.0, 0.0, 0.0, 0.0]));
+            .holds(k, &[0.0, 0.0, 2.5, 0.0, 0.0, 0.0, 0.0]));
         assert!(Filter::parse("c < a").is_err());
         assert!(Filter::parse("a b").is_err());
     }

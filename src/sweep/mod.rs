@@ -454,9 +454,13 @@ pub fn candidate(header: &csv::StringRecord, rec: &csv::StringRecord) -> Option<
         values.insert(h.to_string(), x);
     }
     // The summary ranks by these: a row without them is not a design's row.
-    for need in ["gdi", "sur", "volume", "alpha_deg"] {
+    for need in ["gdi", "sur", "volume"] {
         values.get(need)?;
     }
+    // ... and by the mechanism's group column (α for the 3-PUU).
+    MechanismKind::ALL
+        .iter()
+        .find(|k| values.contains_key(k.group_column().0))?;
     Some(Candidate { index, values })
 }
 

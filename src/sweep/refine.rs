@@ -3,7 +3,7 @@
 //! from the most compact design that holds it (the objective made smaller, the requirement kept
 //! as a constraint).
 
-use super::grid::{SweepGrid, VARIABLES};
+use super::grid::{SweepGrid, Values, MAX_VARIABLES};
 use super::summary::{Candidate, Refined, RefinedRequired, Summary};
 use super::{candidate_of, evaluate_batch, RowSpec, SweepError, INTERRUPTED};
 use crate::backend::Backend;
@@ -15,21 +15,17 @@ use std::sync::atomic::Ordering;
 const HALVINGS: u32 = 4;
 const MAX_EVALUATIONS: u64 = 240;
 
-fn values_of(grid: &SweepGrid, c: &Candidate) -> [f64; 7] {
-    let (a, b, l) = if grid.ratios {
-        (c.get("a_ratio"), c.get("b_ratio"), c.get("l_ratio"))
-    } else {
-        (c.get("a"), c.get("b"), c.get("l"))
-    };
-    [
-        a,
-        b,
-        l,
-        c.alpha_deg(),
-        c.get("theta_deg"),
-        c.get("stroke"),
-        c.get("cone_deg"),
-    ]
+/// A candidate's values of the grid's variables (the ratios where the grid gives ratios).
+fn values_of(grid: &SweepGrid, c: &Candidate) -> Values {
+    let mut v = [0.0; MAX_VARIABLES];
+    for (x, p) in v.iter_mut().zip(grid.mechanism.params()) {
+        *x = if grid.ratios && p.ratio {
+            c.get(&format!("{}_ratio", p.column))
+        } else {
+            c.get(p.column)
+        };
+    }
+    v
 }
 
 /// The best point a search found: its score, candidate, and the evaluations it took.
@@ -63,9 +59,13 @@ fn search(
         ref rows,
         done,
     } = *cx;
-    // Variables that the grid varies (the stroke only scales the results when a, b, l are ratios).
-    let free: Vec<usize> = (0..7)
-        .filter(|&k| grid.axes[k].len() > 1 && !(grid.ratios && VARIABLES[k] == "stroke"))
+    // Variables that the grid varies (the reference length only scales the results when the
+    // others are ratios of it).
+    let reference = grid.mechanism.reference_length();
+    let variables = grid.variables();
+    let n = variables.len();
+    let free: Vec<usize> = (0..n)
+        .filter(|&k| grid.axes[k].1.len() > 1 && !(grid.ratios && variables[k] == reference))
         .collect();
     let bounds = grid.bounds();
     let columns = rows.columns();
@@ -78,8 +78,8 @@ fn search(
     let mut step: Vec<f64> = free
         .iter()
         .map(|&k| {
-            let (lo, hi) = bounds[VARIABLES[k]];
-            (hi - lo) / (grid.axes[k].len() - 1) as f64 / 2.0
+            let (lo, hi) = bounds[variables[k]];
+            (hi - lo) / (grid.axes[k].1.len() - 1) as f64 / 2.0
         })
         .collect();
     let mut halvings = 0;
@@ -89,14 +89,14 @@ fn search(
         }
         let mut trial: Vec<Design> = Vec::new();
         for (f, &k) in free.iter().enumerate() {
-            let (lo, hi) = bounds[VARIABLES[k]];
+            let (lo, hi) = bounds[variables[k]];
             for sign in [-1.0, 1.0] {
                 let mut y = x;
                 y[k] = (x[k] + sign * step[f]).clamp(lo, hi);
-                if y[k] == x[k] || !grid.filters.iter().all(|flt| flt.holds(&y)) {
+                if y[k] == x[k] || !grid.admits(&y[..n]) {
                     continue;
                 }
-                if let Ok(d) = grid.design_from(&y, "refined") {
+                if let Ok(d) = grid.design_from(&y[..n], "refined") {
                     trial.push(d);
                 }
             }

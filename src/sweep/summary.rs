@@ -3,6 +3,7 @@
 //! `results.csv`, so it needs memory for the answers only, not for every design.
 
 use super::RowSpec;
+use crate::mechanism::MechanismKind;
 use crate::metrics::{mixed_index, weight_key};
 use crate::regions::Requirement;
 use serde::{Deserialize, Serialize};
@@ -37,6 +38,15 @@ impl Candidate {
     pub fn alpha_deg(&self) -> f64 {
         self.get("alpha_deg")
     }
+    /// The value of the mechanism's group column (α for the 3-PUU; see
+    /// `MechanismKind::group_column`).
+    pub fn group_value(&self, kind: MechanismKind) -> f64 {
+        self.get(kind.group_column().0)
+    }
+}
+
+fn is_default_mechanism(k: &MechanismKind) -> bool {
+    *k == MechanismKind::default()
 }
 
 /// How many designs a requirement's summary lists, most compact first.
@@ -63,7 +73,8 @@ pub struct Optimum {
     pub design: Candidate,
 }
 
-/// Best values among the designs with one α.
+/// Best values among the designs with one value of the mechanism's group column (α for the
+/// 3-PUU, ℓ/L for the rotary delta; the field keeps α's name).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AlphaBest {
     pub alpha_deg: f64,
@@ -105,6 +116,9 @@ pub struct RefinedRequired {
 /// `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
+    /// The mechanism of the designs (absent for the 3-PUU).
+    #[serde(default, skip_serializing_if = "is_default_mechanism")]
+    pub mechanism: MechanismKind,
     /// Whether the results are a merge of only some of the shards (`merge --allow-partial`).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub partial: bool,
@@ -252,9 +266,9 @@ impl SummaryBuilder {
         self.add_outside_optima(c.clone(), true);
         let entry = self
             .by_alpha
-            .entry(Ordered(c.alpha_deg()))
+            .entry(Ordered(c.group_value(self.spec.mechanism)))
             .or_insert(AlphaBest {
-                alpha_deg: c.alpha_deg(),
+                alpha_deg: c.group_value(self.spec.mechanism),
                 best_gdi: 0.0,
                 best_sur: 0.0,
                 max_volume_per_stroke3: 0.0,
@@ -354,6 +368,7 @@ impl SummaryBuilder {
                 ranking: self.ranking,
             });
         Summary {
+            mechanism: self.spec.mechanism,
             partial: false,
             designs: self.designs,
             sur_above_one: self.sur_above_one,
@@ -398,37 +413,37 @@ impl Summary {
     /// The table printed at the end of a sweep: the optimum of each w_d, the largest workspace,
     /// usable cylinder and box, and with a requirement the most compact designs that hold it.
     pub fn table(&self) -> String {
-        let mut s = format!(
-            "{:>5}  {:>6} {:>6} {:>6} {:>6} {:>6}  {:>9} {:>8} {:>8} {:>8}  {:>10} {:>10}  {}\n",
-            "w_d",
-            "a/Δd",
-            "b/Δd",
-            "l/Δd",
-            "α°",
-            "θ°",
-            "V/Δd³",
+        let kind = self.mechanism;
+        let columns = kind.summary_columns();
+        let reference = kind.reference_length();
+        let cube = format!("V/{}³", kind.reference_symbol());
+        let mut s = format!("{:>5}  ", "w_d");
+        for (header, _, _) in columns {
+            s.push_str(&format!("{header:>6} "));
+        }
+        s.push_str(&format!(
+            " {:>9} {:>8} {:>8} {:>8}  {:>10} {:>10}  {}\n",
+            cube,
             "GDI",
             "SUR",
             "mixed",
-            "cylV/Δd³",
-            "boxV/Δd³",
+            format!("cyl{cube}"),
+            format!("box{cube}"),
             "design"
-        );
+        ));
         let mut row = |label: String, mixed: Option<f64>, c: &Candidate| {
+            s.push_str(&format!("{label:>5}  "));
+            for (_, column, decimals) in columns {
+                s.push_str(&format!("{:>6.*} ", *decimals, c.get(column)));
+            }
             s.push_str(&format!(
-                "{:>5}  {:>6.3} {:>6.3} {:>6.3} {:>6.1} {:>6.1}  {:>9.4} {:>8.5} {:>8.5} {:>8}  {:>10.4} {:>10.4}  d{}\n",
-                label,
-                c.get("a_ratio"),
-                c.get("b_ratio"),
-                c.get("l_ratio"),
-                c.alpha_deg(),
-                c.get("theta_deg"),
+                " {:>9.4} {:>8.5} {:>8.5} {:>8}  {:>10.4} {:>10.4}  d{}\n",
                 c.volume_per_stroke3(),
                 c.gdi(),
                 c.sur(),
                 mixed.map_or("-".to_string(), |m| format!("{m:.5}")),
-                c.get("cyl_volume") / c.get("stroke").powi(3),
-                c.get("box_volume") / c.get("stroke").powi(3),
+                c.get("cyl_volume") / c.get(reference).powi(3),
+                c.get("box_volume") / c.get(reference).powi(3),
                 c.index
             ));
         };
@@ -477,8 +492,12 @@ impl Summary {
         }
         if self.under_resolved_excluded && self.under_resolved > 0 {
             s.push_str(&format!(
-                "{} under-resolved designs (too few feasible voxels or too large an error at this resolution; see under_resolved in results.csv) are left out of the optima, the Pareto front and the best per α (--keep-under-resolved keeps them; a finer --res resolves them)\n",
-                self.under_resolved
+                "{} under-resolved designs (too few feasible voxels or too large an error at this resolution; see under_resolved in results.csv) are left out of the optima, the Pareto front and the best per {} (--keep-under-resolved keeps them; a finer --res resolves them)\n",
+                self.under_resolved,
+                match kind {
+                    MechanismKind::Puu3 => "α",
+                    MechanismKind::RotaryDelta => "ℓ/L",
+                }
             ));
         }
         if self.sur_above_one_excluded && self.sur_above_one > 0 {
@@ -494,17 +513,24 @@ impl Summary {
             ));
             let width = format!("req_{}_margin", req.requirement.shape.width_name());
             for (rank, c) in req.ranking.iter().enumerate() {
+                let values: String = kind
+                    .ranking_columns()
+                    .iter()
+                    .map(|(label, column)| {
+                        let v = c.get(column);
+                        if column.ends_with("_deg") {
+                            format!("{label} = {v:<5.1} ")
+                        } else {
+                            format!("{label} = {v:<9.4} ")
+                        }
+                    })
+                    .collect();
                 s.push_str(&format!(
-                    "  {:>2}. d{:<6} {} = {:<12.6} a = {:<9.4} b = {:<9.4} l = {:<9.4} α = {:<5.1} stroke = {:<9.4} margins: {} {:+.4}, height {:+.4}\n",
+                    "  {:>2}. d{:<6} {} = {:<12.6} {values}margins: {} {:+.4}, height {:+.4}\n",
                     rank + 1,
                     c.index,
                     req.minimize,
                     c.get("objective"),
-                    c.get("a"),
-                    c.get("b"),
-                    c.get("l"),
-                    c.alpha_deg(),
-                    c.get("stroke"),
                     req.requirement.shape.width_name(),
                     c.get(&width),
                     c.get("req_height_margin"),

@@ -22,3 +22,21 @@ impl Rng {
         lo + (hi - lo) * self.next()
     }
 }
+
+/// A rotary delta over wide ranges around the preset: R ∈ [100, 300], r ∈ [0, 100],
+/// L ∈ [150, 400], ℓ ∈ [1.5, 3.5]·L, θ_min ∈ [−60, 0]°, θ_max ∈ [45, 110]°, η ∈ [15, 45]°.
+#[allow(dead_code)]
+pub fn random_delta(rng: &mut Rng) -> dexmap::design::Design {
+    let arm = rng.range(150.0, 400.0);
+    dexmap::design::Design::rotary_delta(
+        "random",
+        rng.range(100.0, 300.0),
+        rng.range(0.0, 100.0),
+        arm,
+        rng.range(1.5, 3.5) * arm,
+        rng.range(-60.0, 0.0),
+        rng.range(45.0, 110.0),
+        rng.range(15.0, 45.0),
+    )
+    .unwrap()
+}
