@@ -835,6 +835,9 @@ fn sweep(args: SweepArgs) -> Result<()> {
         Some(text) => Some(Objective::parse(text)?),
         None => grid.minimize.clone(),
     };
+    if let Some(o) = &objective {
+        o.check(grid.mechanism)?;
+    }
     if objective.is_some() && regions.require.is_none() {
         return Err(InputError(
             "--minimize ranks the designs that hold a required region: give --require cylinder=D,H or box=W,H (or require in the grid file)".into(),

@@ -1,7 +1,7 @@
 //! The f64 reference kinematics of docs/model.md §2–§5: inverse and forward kinematics, the Jacobian and
 //! its inverse condition number 1/κ, the U-joint cone angles, and the per-point feasibility test.
 //!
-//! Read it beside `shaders/common.wgsl`: the functions there have the same names and do the same
+//! Read it beside `shaders/puu3.wgsl`: the functions there have the same names and do the same
 //! operations in the same order, in f32.
 
 use crate::design::Design;
@@ -184,6 +184,14 @@ impl Puu3 {
             home,
         }
     }
+}
+
+/// The 3-PUU's exact class of a design: with θ = 0, `Puu3::new` gives bit-identical models to
+/// the designs with the same (a − b, l, α, Δd, η).
+pub fn class_key(design: &Design) -> Option<[u64; 5]> {
+    let v = |key: &str| design.value(key);
+    (v("theta") == 0.0)
+        .then(|| [v("a") - v("b"), v("l"), v("alpha"), v("stroke"), v("cone")].map(f64::to_bits))
 }
 
 /// IK of one limb (docs/model.md §2): the root d = d_i0·L_i − σ_i √disc of

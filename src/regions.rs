@@ -71,7 +71,7 @@ pub enum RegionError {
         message: String,
     },
     /// `--minimize` is not one of the objectives.
-    #[error("minimize = '{text}': {message}; write robot_size, a, l, stroke, or a weighted sum of a, b, l and stroke such as 2*a + l")]
+    #[error("minimize = '{text}': {message}; write robot_size, a length parameter, or a weighted sum of lengths such as 2*a + l (3-PUU) or 2*base + forearm (rotary delta)")]
     Minimize { text: String, message: String },
     /// A length or threshold outside its range.
     #[error("{field} = {shown}{location} is out of range: {field} must be {range}", shown = crate::design::show_number(*value))]
@@ -770,16 +770,17 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Objective {
-    /// The overall size V* = (3√3/4) a² max|p_z| (`robot_size`).
+    /// The overall size V* = (3√3/4) a² max|p_z| (`robot_size`; R for the rotary delta).
     RobotSize,
-    /// A weighted sum of lengths, w_a·a + w_b·b + w_l·l + w_s·Δd (`a`, `l`, `stroke` are its
-    /// one-term cases).
-    Lengths { a: f64, b: f64, l: f64, stroke: f64 },
+    /// A weighted sum of length parameters, such as w_a·a + w_l·l + w_s·Δd or 2·base + forearm
+    /// (one term per parameter, in the order written).
+    Lengths(Vec<(String, f64)>),
 }
 
 impl Objective {
-    /// Parses `robot_size`, `a`, `l`, `stroke`, or a weighted sum such as `2*a + l + 0.5*stroke`
-    /// (terms of a, b, l, stroke with non-negative weights).
+    /// Parses `robot_size`, a length parameter's key (`a`, `stroke`, `forearm`), or a weighted
+    /// sum such as `2*a + l + 0.5*stroke` (non-negative weights). Which keys a design has is
+    /// checked by [`Objective::check`] against its mechanism.
     pub fn parse(text: &str) -> Result<Objective, RegionError> {
         let err = |message: String| RegionError::Minimize {
             text: text.to_string(),
@@ -789,7 +790,13 @@ impl Objective {
         if t == "robot_size" {
             return Ok(Objective::RobotSize);
         }
-        let mut w = [0.0; 4];
+        let lengths: Vec<&'static str> = crate::mechanism::MechanismKind::ALL
+            .iter()
+            .flat_map(|k| k.params())
+            .filter(|p| p.kind == crate::mechanism::ParamKind::Length)
+            .map(|p| p.key)
+            .collect();
+        let mut terms: Vec<(String, f64)> = Vec::new();
         for term in t.split('+').map(str::trim) {
             let (weight, name) = match term.split_once('*') {
                 Some((x, n)) => (
@@ -803,46 +810,68 @@ impl Objective {
             if !(weight.is_finite() && weight >= 0.0) {
                 return Err(err(format!("weight {weight} must be finite and >= 0")));
             }
-            let slot = ["a", "b", "l", "stroke"]
-                .iter()
-                .position(|n| *n == name)
-                .ok_or_else(|| err(format!("'{name}' is not a, b, l or stroke")))?;
-            w[slot] += weight;
+            if !lengths.contains(&name) {
+                return Err(err(format!(
+                    "'{name}' is not a length parameter ({})",
+                    lengths.join(", ")
+                )));
+            }
+            match terms.iter_mut().find(|(n, _)| n == name) {
+                Some((_, w)) => *w += weight,
+                None => terms.push((name.to_string(), weight)),
+            }
         }
-        if w.iter().all(|&x| x == 0.0) {
+        if terms.iter().all(|(_, w)| *w == 0.0) {
             return Err(err("all weights are 0".into()));
         }
-        Ok(Objective::Lengths {
-            a: w[0],
-            b: w[1],
-            l: w[2],
-            stroke: w[3],
-        })
+        Ok(Objective::Lengths(terms))
+    }
+
+    /// Checks that a mechanism has every length the objective names.
+    pub fn check(&self, kind: crate::mechanism::MechanismKind) -> Result<(), RegionError> {
+        if let Objective::Lengths(terms) = self {
+            if let Some((name, _)) = terms.iter().find(|(n, _)| kind.param_index(n).is_none()) {
+                let own: Vec<&str> = kind
+                    .params()
+                    .iter()
+                    .filter(|p| p.kind == crate::mechanism::ParamKind::Length)
+                    .map(|p| p.key)
+                    .collect();
+                return Err(RegionError::Minimize {
+                    text: self.to_string(),
+                    message: format!(
+                        "the {kind} has no length '{name}' (its lengths: {})",
+                        own.join(", ")
+                    ),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// The objective of a design (smaller is more compact).
     pub fn value(&self, m: &crate::metrics::Metrics) -> f64 {
         let d = &m.design;
-        match *self {
+        match self {
             Objective::RobotSize => m.robot_size,
-            Objective::Lengths { a, b, l, stroke } => {
-                // The 3-PUU's lengths (a parameter the design's mechanism lacks counts 0).
-                let v = |key: &str| d.mechanism.param_index(key).map_or(0.0, |i| d.values[i]);
-                a * v("a") + b * v("b") + l * v("l") + stroke * v("stroke")
-            }
+            Objective::Lengths(terms) => terms
+                .iter()
+                // Checked against the mechanism when the run was set up (0 otherwise).
+                .map(|(key, w)| w * d.mechanism.param_index(key).map_or(0.0, |i| d.values[i]))
+                .sum(),
         }
     }
 }
 
 impl std::fmt::Display for Objective {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match *self {
+        match self {
             Objective::RobotSize => write!(f, "robot_size"),
-            Objective::Lengths { a, b, l, stroke } => {
-                let terms: Vec<String> = [(a, "a"), (b, "b"), (l, "l"), (stroke, "stroke")]
+            Objective::Lengths(terms) => {
+                let terms: Vec<String> = terms
                     .iter()
-                    .filter(|(w, _)| *w != 0.0)
-                    .map(|(w, n)| {
+                    .filter(|(_, w)| *w != 0.0)
+                    .map(|(n, w)| {
                         if *w == 1.0 {
                             n.to_string()
                         } else {
@@ -972,14 +1001,23 @@ mod tests {
         );
         assert_eq!(
             Objective::parse("2*a + l + 0.5 * stroke").unwrap(),
-            Objective::Lengths {
-                a: 2.0,
-                b: 0.0,
-                l: 1.0,
-                stroke: 0.5
-            }
+            Objective::Lengths(vec![
+                ("a".into(), 2.0),
+                ("l".into(), 1.0),
+                ("stroke".into(), 0.5)
+            ])
         );
         assert_eq!(Objective::parse("a").unwrap().to_string(), "a");
+        // Any mechanism's lengths parse; the mechanism of the run decides which it has.
+        let delta = Objective::parse("2*base + forearm").unwrap();
+        assert!(delta
+            .check(crate::mechanism::MechanismKind::RotaryDelta)
+            .is_ok());
+        let e = delta
+            .check(crate::mechanism::MechanismKind::Puu3)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no length 'base'"), "{e}");
         for bad in ["volume", "x*a", "-1*a", "0*a", ""] {
             let e = Objective::parse(bad).unwrap_err().to_string();
             assert!(e.contains("minimize"), "{bad}: {e}");

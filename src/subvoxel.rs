@@ -1,6 +1,6 @@
 //! The sub-voxel test behind the error estimates (`metrics::Errors`): for a voxel that the near
 //! test of the limb checks flags ([`NearTest`]), how many of its eight sub-points are feasible.
-//! Read it beside `sub_voxel_fraction` in `shaders/common.wgsl`, its f32 twin.
+//! Read it beside `sub_voxel_fraction` in `shaders/puu3.wgsl`, its f32 twin.
 //!
 //! A flagged voxel gets the flagged constraints' surfaces as planes (first-order distance and
 //! normal at the centre); a sub-point clearly on one side of each is decided by them, and only

@@ -13,7 +13,7 @@ fn vec4(v: &crate::kinematics::Vec3) -> [f32; 4] {
     [v.x as f32, v.y as f32, v.z as f32, 0.0]
 }
 
-/// Mirrors `Limb` in `common.wgsl`.
+/// Mirrors `Limb` in `puu3.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 pub struct GpuLimb {

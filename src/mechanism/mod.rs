@@ -476,6 +476,17 @@ pub fn robot_size(design: &crate::design::Design, max_abs_z: f64) -> f64 {
     3.0 * 3f64.sqrt() / 4.0 * a * a * max_abs_z
 }
 
+/// The key of a design's exact class: designs with the same key have bit-identical models, so
+/// a sweep evaluates one of them for all (their V*, SUR and mixed index still differ). The
+/// 3-PUU's θ = 0 designs with the same (a − b, l, α, Δd, η) share one (see `Puu3::new`); the
+/// rotary delta has none.
+pub fn class_key(design: &crate::design::Design) -> Option<[u64; 5]> {
+    match design.mechanism {
+        MechanismKind::Puu3 => crate::kinematics::class_key(design),
+        MechanismKind::RotaryDelta => None,
+    }
+}
+
 impl std::fmt::Display for MechanismKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.key())

@@ -499,10 +499,10 @@ impl SweepGrid {
         grid.min_inv_cond = regions.min_inv_cond;
         if let Some(m) = minimize {
             let span = m.span();
-            grid.minimize = Some(
-                crate::regions::Objective::parse(m.get_ref())
-                    .map_err(|e| key_error("minimize", span, e.to_string()))?,
-            );
+            let objective = crate::regions::Objective::parse(m.get_ref())
+                .and_then(|o| o.check(kind).map(|()| o))
+                .map_err(|e| key_error("minimize", span, e.to_string()))?;
+            grid.minimize = Some(objective);
         }
         // Every value through the design rules, the other variables at harmless values
         // (between parameters, such as θ_min < θ_max, the combinations that break a rule are

@@ -292,15 +292,13 @@ const BATCH_SECONDS: f64 = 0.5;
 /// Classes a cache holds before it starts over (each a few hundred bytes).
 const CLASS_CACHE_LIMIT: usize = 1 << 16;
 
-/// The 3-PUU's exact class sharing (the rotary delta has none).
+/// The mechanism's exact class sharing, where it has one (`crate::mechanism::class_key`).
 fn class_key(d: &Design) -> Option<[u64; 5]> {
-    let v = |key: &str| d.value(key);
-    (d.mechanism == MechanismKind::Puu3 && v("theta") == 0.0)
-        .then(|| [v("a") - v("b"), v("l"), v("alpha"), v("stroke"), v("cone")].map(f64::to_bits))
+    crate::mechanism::class_key(d)
 }
 
-/// Evaluates a batch of designs. With `share_classes`, designs with θ = 0 and the same
-/// (a - b, l, α, Δd, η) have bit-identical mechanisms (see `Mechanism::new`), so one evaluation
+/// Evaluates a batch of designs. With `share_classes`, designs of one exact class (for the
+/// 3-PUU: θ = 0 and the same (a - b, l, α, Δd, η)) have bit-identical models, so one evaluation
 /// serves the whole class; V*, SUR and the mixed index are then computed per design.
 pub fn evaluate_batch(
     backend: &Backend,
