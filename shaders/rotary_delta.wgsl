@@ -66,7 +66,8 @@ fn limb_pose(des: Design, limb: DeltaLimb, t: LoopTerms) -> DeltaPose {
     let up = vec3<f32>(0.0, 0.0, 1.0);
     let arm_dir = cs * limb.radial.xyz - sn * up;
     let forearm_dir = (t.w - des.arm * arm_dir) / des.forearm;
-    let c = des.arm * dot(forearm_dir, -sn * limb.radial.xyz - cs * up);
+    // Without L: the scaled rows f_i·c_j·c_k stay free of units (and within f32) at any scale.
+    let c = dot(forearm_dir, -sn * limb.radial.xyz - cs * up);
     return DeltaPose(pseudo_angle(cs, sn), forearm_dir, c);
 }
 
@@ -103,6 +104,15 @@ fn shell(n: DeltaNear, d2: f32) -> bool {
     return d2 > n.inner2 && d2 < n.outer2;
 }
 
+// x < 2Lρ and x > 2Lρ, given (2Lρ)² (reach_near in rotary_delta.rs).
+fn below(x: f32, two_l_rho2: f32) -> bool {
+    return x < 0.0 || x * x < two_l_rho2;
+}
+
+fn above(x: f32, two_l_rho2: f32) -> bool {
+    return x > 0.0 && x * x > two_l_rho2;
+}
+
 // Whether an angle (or it ± 2π) lies within the limits widened by margin.
 fn merge_within(des: Design, merge: f32, margin: f32) -> bool {
     let tau = 6.2831855;
@@ -131,7 +141,7 @@ fn branch_near(des: Design, b: f32, pseudo: f32, c: f32, n: DeltaNear) -> bool {
     if (abs(b) >= n.reach) {
         return false;
     }
-    let margin = 2.0 * n.reach / abs(c);
+    let margin = 2.0 * n.reach / (des.arm * abs(c));
     let mirror = -pseudo;
     let inside_mirror = mirror >= des.pseudo_min && mirror <= des.pseudo_max;
     let inside = pseudo >= des.pseudo_min && pseudo <= des.pseudo_max;
@@ -143,16 +153,17 @@ fn branch_near(des: Design, b: f32, pseudo: f32, c: f32, n: DeltaNear) -> bool {
 fn limb_near_bits(des: Design, limb: DeltaLimb, p: vec3<f32>, t: LoopTerms, reached: bool, pose: DeltaPose, n: DeltaNear, wanted: u32) -> u32 {
     var bits = 0u;
     if ((wanted & 1u) != 0u) {
-        // d_min² = |w|² + L² − 2Lρ, d_max² = |w|² + L² + 2Lρ (reach_near in rotary_delta.rs).
+        // d_min² = |w|² + L² − 2Lρ, d_max² = |w|² + L² + 2Lρ, each within the shell when 2Lρ
+        // lies between two bounds, compared squared (reach_near in rotary_delta.rs).
         let rho2 = t.a * t.a + t.b * t.b;
-        let rho = sqrt(rho2);
         let base2 = dot(t.w, t.w) + des.arm * des.arm;
-        let d_min2 = base2 - 2.0 * des.arm * rho;
-        let d_max2 = base2 + 2.0 * des.arm * rho;
-        let outer = shell(n, d_min2);
-        let inner = shell(n, d_max2);
+        let two_l_rho2 = 4.0 * des.arm * des.arm * rho2;
+        let inner2 = max(n.inner2, 0.0);
+        let outer = below(base2 - n.outer2, two_l_rho2) && above(base2 - inner2, two_l_rho2);
+        let inner = below(inner2 - base2, two_l_rho2) && above(n.outer2 - base2, two_l_rho2);
         var reach = outer || inner;
         if (!reached && reach) {
+            let rho = sqrt(rho2);
             // Sub-points across a reach surface reach with the arm near the merge angle.
             let margin = sqrt(4.0 * des.forearm * n.reach / (des.arm * rho)) + 2.0 * n.reach / rho;
             reach = (outer && merge_within(des, atan2(t.b, t.a), margin))
@@ -165,8 +176,8 @@ fn limb_near_bits(des: Design, limb: DeltaLimb, p: vec3<f32>, t: LoopTerms, reac
     }
     // A limit the working angle is far from (first order, with a factor 2) is met by the other
     // root on its sphere, not by this one.
-    let far_low = reached && abs(pose.pseudo - des.pseudo_min) * abs(pose.c) > 2.0 * n.reach;
-    let far_high = reached && abs(pose.pseudo - des.pseudo_max) * abs(pose.c) > 2.0 * n.reach;
+    let far_low = reached && abs(pose.pseudo - des.pseudo_min) * des.arm * abs(pose.c) > 2.0 * n.reach;
+    let far_high = reached && abs(pose.pseudo - des.pseudo_max) * des.arm * abs(pose.c) > 2.0 * n.reach;
     if ((wanted & 2u) != 0u && !far_low && sphere_near(des, p, limb.limit_low.xyz, n)) {
         bits |= 2u;
     }

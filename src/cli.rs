@@ -22,7 +22,7 @@ use serde_json::json;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-/// Workspace and dexterity maps of 3-PUU translational parallel manipulators.
+/// Workspace and dexterity maps of translational parallel manipulators (the 3-PUU, the rotary delta).
 #[derive(Debug, Parser)]
 #[command(name = "dexmap", version, about, long_about = None)]
 pub struct Cli {
@@ -34,6 +34,11 @@ pub struct Cli {
     /// CPU threads for the evaluation (default: one per core).
     #[arg(short = 'j', long, global = true, value_parser = clap::value_parser!(u16).range(1..=4096))]
     pub threads: Option<u16>,
+    /// Evaluate every voxel, also where the design is mirror symmetric in y (by default such a
+    /// design's grid is evaluated by halves: the same V, GDI and regions, fail counts by reason
+    /// approximate).
+    #[arg(long, global = true)]
+    pub no_symmetry: bool,
 }
 
 /// Writes to standard output; a write that fails (a full disk, `> /dev/full`) is an error with a
@@ -676,6 +681,7 @@ pub struct InputError(pub String);
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     crate::QUIET.store(cli.quiet, std::sync::atomic::Ordering::Relaxed);
+    crate::symmetry::set_enabled(!cli.no_symmetry);
     if let Some(n) = cli.threads {
         rayon::ThreadPoolBuilder::new()
             .num_threads(usize::from(n))
@@ -1230,7 +1236,13 @@ pub fn metrics_table(m: &Metrics) -> String {
     if !m.assembled {
         line(
             "workspace",
-            "empty: the home pose cannot be assembled (l < |a_1 - b_1|)".into(),
+            match m.design.mechanism {
+                MechanismKind::Puu3 => "empty: the home pose cannot be assembled (l < |a_1 - b_1|)",
+                MechanismKind::RotaryDelta => {
+                    "empty: the reference pose (every arm mid-range) cannot be assembled"
+                }
+            }
+            .into(),
         );
     }
     line(
@@ -1261,9 +1273,10 @@ pub fn metrics_table(m: &Metrics) -> String {
     line(
         "volume",
         format!(
-            "V = {:.6}{}   V/Δd³ = {:.6}",
+            "V = {:.6}{}   V/{}³ = {:.6}",
             m.volume,
             pm(e.volume, e.volume_rel),
+            m.design.mechanism.reference_symbol(),
             m.volume_per_stroke3
         ),
     );

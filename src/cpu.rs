@@ -37,8 +37,16 @@ pub trait VoxelKernel: Sync {
     ) -> Result<Self::Rows, u8>;
     /// The rows of the scaled Jacobian, whose 1/κ is the point's.
     fn scaled_rows(&self, rows: &Self::Rows) -> [Vec3; 3];
-    /// The share of the flagged voxel's sub-points that are feasible.
-    fn sub_voxel_fraction(&self, p: &Vec3, t: &Self::Near, near: u32, feasible: bool) -> f64;
+    /// The share of the flagged voxel's sub-points that are feasible (with `mirror`, of its
+    /// mirror twin's, brought back: `crate::subvoxel::sub_offset_mirrored`).
+    fn sub_voxel_fraction(
+        &self,
+        p: &Vec3,
+        t: &Self::Near,
+        near: u32,
+        feasible: bool,
+        mirror: bool,
+    ) -> f64;
     /// 1/κ where every limb reaches p (constraints aside), else 0.
     fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64;
 }
@@ -60,9 +68,21 @@ const CHUNK: usize = 16;
 /// The error estimates' sums ([`Sums::add_refined`]) come from the voxels that pass the cheap
 /// [`NearTest`] made inside the limb tests; only those get their eight sub-points tested.
 pub fn reduce(m: &Mechanism, grid: &VoxelGrid, min_inv_cond: f64) -> (Sums, Profile) {
+    reduce_with_symmetry(m, grid, min_inv_cond, crate::symmetry::enabled())
+}
+
+/// [`reduce`], evaluating only half the grid where the mechanism and the grid are mirror
+/// symmetric in y and `symmetry` allows it (see [`crate::symmetry`]), or every voxel.
+pub fn reduce_with_symmetry(
+    m: &Mechanism,
+    grid: &VoxelGrid,
+    min_inv_cond: f64,
+    symmetry: bool,
+) -> (Sums, Profile) {
+    let half = symmetry && crate::symmetry::mirrored(m, grid);
     match m {
-        Mechanism::Puu3(m) => reduce_with::<_, true, true>(m, grid, min_inv_cond),
-        Mechanism::RotaryDelta(m) => reduce_with::<_, true, true>(m, grid, min_inv_cond),
+        Mechanism::Puu3(m) => reduce_with::<_, true, true>(m, grid, min_inv_cond, half),
+        Mechanism::RotaryDelta(m) => reduce_with::<_, true, true>(m, grid, min_inv_cond, half),
     }
 }
 
@@ -71,8 +91,8 @@ pub fn reduce(m: &Mechanism, grid: &VoxelGrid, min_inv_cond: f64) -> (Sums, Prof
 /// the regions and the estimates cost.
 pub fn reduce_sums_only(m: &Mechanism, grid: &VoxelGrid) -> Sums {
     match m {
-        Mechanism::Puu3(m) => reduce_with::<_, false, false>(m, grid, 0.0).0,
-        Mechanism::RotaryDelta(m) => reduce_with::<_, false, false>(m, grid, 0.0).0,
+        Mechanism::Puu3(m) => reduce_with::<_, false, false>(m, grid, 0.0, false).0,
+        Mechanism::RotaryDelta(m) => reduce_with::<_, false, false>(m, grid, 0.0, false).0,
     }
 }
 
@@ -83,17 +103,21 @@ pub fn reduce_without_estimates(
     min_inv_cond: f64,
 ) -> (Sums, Profile) {
     match m {
-        Mechanism::Puu3(m) => reduce_with::<_, true, false>(m, grid, min_inv_cond),
-        Mechanism::RotaryDelta(m) => reduce_with::<_, true, false>(m, grid, min_inv_cond),
+        Mechanism::Puu3(m) => reduce_with::<_, true, false>(m, grid, min_inv_cond, false),
+        Mechanism::RotaryDelta(m) => reduce_with::<_, true, false>(m, grid, min_inv_cond, false),
     }
 }
 
+/// The voxel loop. With `half`, only the rows j ≤ (ny − 1)/2 are evaluated and each row but the
+/// middle one counts twice: for itself and for its mirror image ny − 1 − j.
 fn reduce_with<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
     m: &M,
     grid: &VoxelGrid,
     min_inv_cond: f64,
+    half: bool,
 ) -> (Sums, Profile) {
     let [nx, ny, nz] = grid.dims;
+    let rows = if half { ny.div_ceil(2) } else { ny };
     let h = grid.voxel_size;
     let near_test = m.near_test(h);
     let layout = ProfileLayout::of(grid);
@@ -109,9 +133,14 @@ fn reduce_with<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
             let mut pending_i: Vec<u32> = Vec::with_capacity(nx as usize);
             let mut pending_v: Vec<f64> = Vec::with_capacity(nx as usize);
             // Feasible voxels of the row whose share is not 1: (index in `pending`, share − 1).
-            let mut refined_feasible: Vec<(usize, f64)> = Vec::new();
-            for j in 0..ny {
+            // (with `half`, the mirror twin's share − 1 too: its sub-points are not the mirror
+            // images of this voxel's).
+            let mut refined_feasible: Vec<(usize, f64, f64)> = Vec::new();
+            for j in 0..rows {
                 let row = grid.centre(0, j, k);
+                // The mirror row, counted with this one (or this row itself, once).
+                let mirror = ny - 1 - j;
+                let w = if half && mirror != j { 2 } else { 1 };
                 // The first and last feasible i of the row.
                 let mut row_cells: Option<(u32, u32)> = None;
                 for start in (0..nx).step_by(CHUNK) {
@@ -129,33 +158,47 @@ fn reduce_with<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
                         // A voxel whose failing constraint is beyond reach has share 0, as
                         // its count says; the others the test flagged get their sub-points.
                         if ESTIMATE && near != 0 && near & FAR_FAILURE == 0 {
-                            let f = m.sub_voxel_fraction(&p, &near_test, near, dirs.is_ok());
-                            if dirs.is_ok() {
+                            let ok = dirs.is_ok();
+                            let f = m.sub_voxel_fraction(&p, &near_test, near, ok, false);
+                            let twin = if w == 2 {
+                                m.sub_voxel_fraction(&p, &near_test, near, ok, true)
+                            } else {
+                                f64::from(u8::from(ok))
+                            };
+                            if ok {
                                 // Its 1/κ comes with the row's (below).
-                                if f != 1.0 {
-                                    refined_feasible.push((pending.len(), f - 1.0));
+                                if f != 1.0 || twin != 1.0 {
+                                    refined_feasible.push((pending.len(), f - 1.0, twin - 1.0));
                                 }
                             } else {
-                                s.add_refined(f, false, || m.inverse_condition_unconstrained(&p));
+                                // The twin's centre has the same 1/κ, by the symmetry.
+                                let mut w_centre = None;
+                                let mut centre = || {
+                                    *w_centre.get_or_insert_with(|| {
+                                        m.inverse_condition_unconstrained(&p)
+                                    })
+                                };
+                                s.add_refined(f, false, &mut centre);
+                                s.add_refined(twin, false, &mut centre);
                             }
                         }
                         match dirs {
                             Ok(dirs) => {
-                                s.feasible += 1;
+                                s.feasible += w;
                                 row_cells = Some(match row_cells {
                                     Some((lo, hi)) => (lo.min(i), hi.max(i)),
                                     None => (i, i),
                                 });
                                 s.max_abs_z = s.max_abs_z.max(p.z.abs());
                                 if grid.on_boundary(i, j, k) {
-                                    s.boundary_feasible += 1;
+                                    s.boundary_feasible += w;
                                 }
                                 pending.push(dirs);
                                 if PROFILE {
                                     pending_i.push(i);
                                 }
                             }
-                            Err(code) => s.fail_counts[usize::from(code) - 1] += 1,
+                            Err(code) => s.fail_counts[usize::from(code) - 1] += w,
                         }
                     }
                 }
@@ -164,21 +207,27 @@ fn reduce_with<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
                 let mut next_refined = refined_feasible.iter().peekable();
                 let mut index = 0;
                 inverse_condition_many(&scaled, |v| {
-                    s.sum_inv_cond += v;
+                    s.sum_inv_cond += if w == 2 { v + v } else { v };
                     if PROFILE {
                         pending_v.push(v);
                     }
-                    if let Some(&(_, excess)) = next_refined.next_if(|r| r.0 == index) {
+                    if let Some(&(_, excess, twin)) = next_refined.next_if(|r| r.0 == index) {
                         s.add_refined(1.0 + excess, true, || v);
+                        s.add_refined(1.0 + twin, true, || v);
                     }
                     index += 1;
                 });
                 refined_feasible.clear();
                 if PROFILE {
                     layer.row(row.y, (row.x, h, nx), &pending_i, &pending_v, min_inv_cond);
+                    if w == 2 {
+                        let y = grid.centre(0, mirror, k).y;
+                        layer.row(y, (row.x, h, nx), &pending_i, &pending_v, min_inv_cond);
+                    }
                 }
                 if let Some((lo, hi)) = row_cells {
-                    let cells = CellRange::of(lo, j, k).union(&CellRange::of(hi, j, k));
+                    let top = if half { mirror } else { j };
+                    let cells = CellRange::of(lo, j, k).union(&CellRange::of(hi, top, k));
                     s.feasible_cells = Some(match s.feasible_cells {
                         Some(c) => c.union(&cells),
                         None => cells,

@@ -383,7 +383,10 @@ impl DesignInput {
             .collect();
         let hint = |field: &str| match &self.origin {
             Some(origin) => {
-                format!("{origin} has no `{field}`: add `{field} = ...` to it, or pass --{field}")
+                format!(
+                    "{origin} has no `{field}`: add `{field} = ...` to it, or pass --{}",
+                    field.replace('_', "-")
+                )
             }
             None => format!(
                 "give a preset or design file, or all of {}",

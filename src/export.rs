@@ -131,8 +131,15 @@ fn ply(grid: &VoxelGrid, field: &crate::cpu::Field, kind: MechanismKind, all: bo
             }
         }
     }
+    let reasons: Vec<String> = kind
+        .reasons()
+        .iter()
+        .enumerate()
+        .map(|(i, r)| format!("{} {}", i + 1, r.key))
+        .collect();
+    let reasons = reasons.join(", ");
     let header = format!(
-        "ply\nformat binary_little_endian 1.0\ncomment dexmap workspace voxels; quality = inv_condition = 1/kappa; fail_reason 0 = feasible, 1 no_ik, 2 stroke_low, 3 stroke_high, 4 cone_axis1, 5 cone_axis2\nelement vertex {count}\nproperty float x\nproperty float y\nproperty float z\nproperty float quality\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nproperty float inv_condition\nproperty uchar fail_reason\nend_header\n"
+        "ply\nformat binary_little_endian 1.0\ncomment dexmap {kind} workspace voxels; quality = inv_condition = 1/kappa; fail_reason 0 = feasible, {reasons}\nelement vertex {count}\nproperty float x\nproperty float y\nproperty float z\nproperty float quality\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nproperty float inv_condition\nproperty uchar fail_reason\nend_header\n"
     );
     let mut out = header.into_bytes();
     out.extend(body);

@@ -99,6 +99,8 @@ pub struct Puu3 {
     /// The home pose (platform on the z-axis, every slider at d = 0, lower FK solution), or None
     /// when it cannot be assembled; such a design has an empty workspace.
     pub home: Option<Vec3>,
+    /// Whether the model is mirror symmetric under y → −y (θ = 0: limbs 2 and 3 trade places).
+    pub mirror_y: bool,
 }
 
 /// The solution of one limb's inverse kinematics at a point.
@@ -182,6 +184,7 @@ impl Puu3 {
             half_stroke: design.value("stroke") / 2.0,
             sin_cone: design.value("cone").to_radians().sin(),
             home,
+            mirror_y: design.value("theta") == 0.0,
         }
     }
 }
@@ -887,8 +890,15 @@ impl crate::cpu::VoxelKernel for Puu3 {
     fn scaled_rows(&self, rows: &[Vec3; 3]) -> [Vec3; 3] {
         scaled_jacobian_rows(self, rows)
     }
-    fn sub_voxel_fraction(&self, p: &Vec3, t: &NearTest, near: u32, feasible: bool) -> f64 {
-        crate::subvoxel::sub_voxel_fraction(self, p, t, near, feasible)
+    fn sub_voxel_fraction(
+        &self,
+        p: &Vec3,
+        t: &NearTest,
+        near: u32,
+        feasible: bool,
+        mirror: bool,
+    ) -> f64 {
+        crate::subvoxel::sub_voxel_fraction(self, p, t, near, feasible, mirror)
     }
     fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
         inverse_condition_unconstrained(self, p)

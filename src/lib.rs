@@ -21,6 +21,7 @@ pub mod regions;
 pub mod render;
 pub mod subvoxel;
 pub mod sweep;
+pub mod symmetry;
 pub mod workspace;
 
 /// Set by `--quiet`: no notices and no progress bars.

@@ -59,6 +59,19 @@ pub fn sub_point(p: &Vec3, h: f64, c: usize) -> Vec3 {
     p + sub_offset(c) * h
 }
 
+/// The offset of sub-point `c`, or with `mirror` that of the mirror voxel's sub-point `c`
+/// brought back by y → −y (the y component negated): what a voxel evaluated for itself and its
+/// mirror twin (`crate::symmetry`) tests for the twin, whose sub-points are not the mirror
+/// images of its own (the y shift is there to break that symmetry).
+#[inline]
+pub fn sub_offset_mirrored(c: usize, mirror: bool) -> Vec3 {
+    let mut o = sub_offset(c);
+    if mirror {
+        o.y = -o.y;
+    }
+    o
+}
+
 /// A bound on how far the sub-points reach along a unit normal n (in voxel edges), with the
 /// margin: max over c of |n·offset(c)| ≤ |n|₁/4 + Σ shift_k |n_k|.
 #[inline(always)]
@@ -175,6 +188,7 @@ pub fn sub_voxel_fraction(
     t: &NearTest,
     near: u32,
     centre_feasible: bool,
+    mirror: bool,
 ) -> f64 {
     let near = if centre_feasible {
         near
@@ -193,7 +207,7 @@ pub fn sub_voxel_fraction(
     let margin = SUB_POINT_MARGIN * h;
     let feasible = (0..8)
         .filter(|&c| {
-            let offset = sub_offset(c) * h;
+            let offset = sub_offset_mirrored(c, mirror) * h;
             let mut clear = true;
             for s in &planes.surfaces[..planes.count] {
                 let v = s.distance + s.normal.dot(&offset);

@@ -273,7 +273,7 @@ fn near_test_and_sub_voxel_share_agree_with_testing_every_sub_point() {
                 let chi = if centre.is_ok() { 1.0 } else { 0.0 };
                 let counted = if near != 0 && near & FAR_FAILURE == 0 {
                     flagged += 1;
-                    sub_voxel_fraction(&m, &p, &test, near, centre.is_ok())
+                    sub_voxel_fraction(&m, &p, &test, near, centre.is_ok(), false)
                 } else {
                     chi
                 };

@@ -374,3 +374,39 @@ fn a_batch_of_both_mechanisms_equals_single_runs() {
         );
     }
 }
+
+/// The rotary delta at any scale: its scaled Jacobian rows carry no unit, so 1/κ stays within
+/// f32 on the GPU for a preset in micrometres (L = 3·10⁵) and in metres (L = 0.3).
+#[test]
+fn the_rotary_delta_agrees_at_any_scale() {
+    let Some(gpu) = gpu() else { return };
+    for scale in [1e3, 1e-3] {
+        let mut d = preset("rotary-delta").unwrap();
+        for key in ["base", "platform", "arm", "forearm"] {
+            d.set(key, d.value(key) * scale);
+        }
+        let g = &evaluate(
+            gpu,
+            std::slice::from_ref(&d),
+            48,
+            &[0.5],
+            &RegionSpec::default(),
+        )
+        .unwrap()[0];
+        let c = &evaluate(
+            &Backend::Cpu,
+            std::slice::from_ref(&d),
+            48,
+            &[0.5],
+            &RegionSpec::default(),
+        )
+        .unwrap()[0];
+        assert!(
+            g.gdi.is_finite() && (g.gdi - c.gdi).abs() <= 1e-4,
+            "×{scale}: GDI {} vs {}",
+            g.gdi,
+            c.gdi
+        );
+        assert!((g.volume - c.volume).abs() <= 2e-3 * c.volume, "×{scale}");
+    }
+}

@@ -239,8 +239,20 @@ fn ply_export_parses_to_the_feasible_voxels() {
     assert_eq!(rows.len() as u64, metrics.total_voxels);
     assert_eq!(s.points, metrics.total_voxels);
     let by_reason = |r: f64| rows.iter().filter(|x| x[reason] == r).count() as u64;
-    assert_eq!(by_reason(3.0), metrics.fail_counts["stroke_high"]);
-    assert_eq!(by_reason(1.0), metrics.fail_counts["no_ik"]);
+    // The evaluation counts a θ = 0 design's mirror half from the evaluated one
+    // (dexmap::symmetry): the infeasible total is exact, its split by reason approximate.
+    let infeasible: u64 = metrics.fail_counts.values().sum();
+    assert_eq!(
+        (1..=5).map(|r| by_reason(f64::from(r))).sum::<u64>(),
+        infeasible
+    );
+    for (code, key) in [(3.0, "stroke_high"), (1.0, "no_ik"), (2.0, "stroke_low")] {
+        let (file, counted) = (by_reason(code), metrics.fail_counts[key]);
+        assert!(
+            file.abs_diff(counted) <= file / 20 + 50,
+            "{key}: {file} in the file, {counted} counted"
+        );
+    }
 }
 
 /// A VTK XML ImageData reader written from the VTK file-format description (WholeExtent counts

@@ -75,9 +75,9 @@ proptest! {
         let poses = inverse_kinematics_all(&m, &p);
         prop_assume!(poses.iter().all(Option::is_some));
         let poses = poses.map(Option::unwrap);
-        prop_assume!(poses.iter().all(|q| q.c.abs() > 1e-2 * m.arm));
+        prop_assume!(poses.iter().all(|q| q.c.abs() > 1e-2));
         prop_assume!(p.z.abs() > 1e-3 * m.arm + 0.0 && (p + m.limbs[0].offset).z.abs() > 1e-3 * m.arm);
-        let j = jacobian(&poses).unwrap();
+        let j = jacobian(&m, &poses).unwrap();
         let h = 1e-6 * m.arm;
         for k in 0..3 {
             let mut e = Vec3::zeros();
@@ -103,7 +103,7 @@ proptest! {
         let poses = poses.map(Option::unwrap);
         prop_assume!(poses.iter().all(|q| q.c != 0.0));
         let rows = scaled_jacobian_rows(&poses.map(|q| (q.forearm_dir, q.c)));
-        let j: Matrix3<f64> = jacobian(&poses).unwrap();
+        let j: Matrix3<f64> = jacobian(&m, &poses).unwrap();
         let sv = DMatrix::from_iterator(3, 3, j.iter().cloned()).singular_values();
         let expected = sv.min() / sv.max();
         prop_assert!((inverse_condition(&rows) - expected).abs() <= 1e-9, "{} vs {expected}", inverse_condition(&rows));
@@ -267,7 +267,7 @@ fn near_test_flags_every_voxel_the_boundary_cuts() {
             }
             if flagged {
                 assert_eq!(
-                    sub_voxel_fraction(&m, &p, &t, near, feasible),
+                    sub_voxel_fraction(&m, &p, &t, near, feasible, false),
                     exact,
                     "{d}: {p:?}"
                 );

@@ -864,7 +864,7 @@ fn tol_confirms_the_optima_of_a_res_256_sweep() {
 }
 
 /// The 3-PUU's results are those it gave before the mechanism architecture (issue 12), bit for
-/// bit: the default sweep at res 24 on the CPU hashes (FNV-1a over results.csv without the run
+/// bit: the default sweep at res 24 on the CPU, every voxel evaluated (`--no-symmetry`), hashes (FNV-1a over results.csv without the run
 /// columns) to the value the binary of commit ffbee7e gave. If a change moves it on purpose,
 /// say why in the commit and pin the new value; if not, the change altered the 3-PUU's numbers.
 #[test]
@@ -880,6 +880,7 @@ fn the_3puu_results_are_unchanged_by_the_mechanism_architecture() {
             "--res",
             "24",
             "--quiet",
+            "--no-symmetry",
             "--out",
         ])
         .arg(&out)

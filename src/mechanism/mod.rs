@@ -533,6 +533,15 @@ impl Mechanism {
         }
     }
 
+    /// Whether the workspace is mirror symmetric under y → −y, limb 1 lying in the plane y = 0
+    /// and limbs 2 and 3 trading places: the 3-PUU with θ = 0, the rotary delta always.
+    pub fn mirror_y(&self) -> bool {
+        match self {
+            Mechanism::Puu3(m) => m.mirror_y,
+            Mechanism::RotaryDelta(_) => true,
+        }
+    }
+
     /// The provable box of the workspace, or None when it is empty for certain.
     pub fn workspace_box(&self) -> Option<Aabb> {
         match self {

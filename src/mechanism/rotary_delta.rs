@@ -13,7 +13,7 @@
 //! |p + r u_i − E_i| = ℓ.
 
 use crate::kinematics::{inverse_condition, trilaterate, ForwardSolutions, Vec3};
-use crate::subvoxel::{reach_along, sub_point, SUB_POINT_REACH};
+use crate::subvoxel::{reach_along, sub_offset_mirrored, SUB_POINT_REACH};
 use serde::Serialize;
 
 /// Why a point is not in a rotary delta's workspace, as codes (0 means feasible): the first
@@ -109,7 +109,9 @@ pub struct DeltaPose {
     pub pseudo: f64,
     /// f_i: the unit forearm direction, elbow to platform joint.
     pub forearm_dir: Vec3,
-    /// c_i = L f_i·[−sin θ_i u_i − cos θ_i ẑ]: f_i·ṗ = c_i θ̇_i.
+    /// c_i = f_i·[−sin θ_i u_i − cos θ_i ẑ], without unit: f_i·ṗ = L c_i θ̇_i. (Keeping L out
+    /// keeps the scaled Jacobian rows f_i Π c_j free of units, so that their Gram invariants
+    /// stay within f32 on the GPU at any scale of the design.)
     pub c: f64,
 }
 
@@ -199,7 +201,7 @@ pub fn limb_pose(
     let sin = (b * c - sign * a * s) * inv_rho2;
     let arm_dir = cos * limb.radial - sin * Vec3::z();
     let forearm_dir = (w - m.arm * arm_dir) / m.forearm;
-    let c_i = m.arm * forearm_dir.dot(&(-sin * limb.radial - cos * Vec3::z()));
+    let c_i = forearm_dir.dot(&(-sin * limb.radial - cos * Vec3::z()));
     DeltaPose {
         cos,
         sin,
@@ -252,14 +254,14 @@ pub fn forward_kinematics(m: &RotaryDelta, angles: [f64; 3]) -> ForwardSolutions
     trilaterate(&centres, m.forearm)
 }
 
-/// The Jacobian J = J_q⁻¹ J_x (θ̇ = J ṗ), rows f_i/c_i; None where some c_i = 0.
-pub fn jacobian(poses: &[DeltaPose; 3]) -> Option<nalgebra::Matrix3<f64>> {
+/// The Jacobian J = J_q⁻¹ J_x (θ̇ = J ṗ), rows f_i/(L c_i); None where some c_i = 0.
+pub fn jacobian(m: &RotaryDelta, poses: &[DeltaPose; 3]) -> Option<nalgebra::Matrix3<f64>> {
     let mut j = nalgebra::Matrix3::zeros();
     for (i, pose) in poses.iter().enumerate() {
         if pose.c == 0.0 {
             return None;
         }
-        j.set_row(i, &(pose.forearm_dir / pose.c).transpose());
+        j.set_row(i, &(pose.forearm_dir / (m.arm * pose.c)).transpose());
     }
     Some(j)
 }
@@ -346,7 +348,7 @@ fn limb_near_bits(
     // for the bending) sets such voxels aside (in pseudo angles, whose differences bound those
     // of angles from below).
     let angle_far = |limit: f64| match angle {
-        Some((pseudo, c)) => (pseudo - limit).abs() * c.abs() > 2.0 * t.reach,
+        Some((pseudo, c)) => (pseudo - limit).abs() * m.arm * c.abs() > 2.0 * t.reach,
         None => false,
     };
     if wanted & 0b10 != 0
@@ -390,7 +392,7 @@ fn branch_near(m: &RotaryDelta, b: f64, pseudo: f64, c: f64, t: &DeltaNear) -> b
     if b.abs() >= t.reach {
         return false;
     }
-    let margin = 2.0 * t.reach / c.abs();
+    let margin = 2.0 * t.reach / (m.arm * c.abs());
     let inside = |v: f64| v >= m.pseudo_min && v <= m.pseudo_max;
     let mirror = -pseudo;
     inside(mirror) != inside(pseudo)
@@ -578,6 +580,7 @@ pub fn sub_voxel_fraction(
     t: &DeltaNear,
     near: u32,
     centre_feasible: bool,
+    mirror: bool,
 ) -> f64 {
     if !centre_feasible && violated_beyond_reach(m, p, t) {
         return 0.0;
@@ -588,7 +591,7 @@ pub fn sub_voxel_fraction(
     if centre_feasible && near & !BALL_BITS == 0 {
         let inside = (0..8)
             .filter(|&c| {
-                let q = sub_point(p, h, c);
+                let q = p + sub_offset_mirrored(c, mirror) * h;
                 m.limbs
                     .iter()
                     .all(|l| q.dot(&l.tangent).abs() <= m.ball_reach)
@@ -597,7 +600,7 @@ pub fn sub_voxel_fraction(
         return inside as f64 / 8.0;
     }
     let feasible = (0..8)
-        .filter(|&c| feasible_forearms(m, &sub_point(p, h, c)).is_ok())
+        .filter(|&c| feasible_forearms(m, &(p + sub_offset_mirrored(c, mirror) * h)).is_ok())
         .count();
     feasible as f64 / 8.0
 }
@@ -678,8 +681,15 @@ impl crate::cpu::VoxelKernel for RotaryDelta {
     fn scaled_rows(&self, rows: &[(Vec3, f64); 3]) -> [Vec3; 3] {
         scaled_jacobian_rows(rows)
     }
-    fn sub_voxel_fraction(&self, p: &Vec3, t: &DeltaNear, near: u32, feasible: bool) -> f64 {
-        sub_voxel_fraction(self, p, t, near, feasible)
+    fn sub_voxel_fraction(
+        &self,
+        p: &Vec3,
+        t: &DeltaNear,
+        near: u32,
+        feasible: bool,
+        mirror: bool,
+    ) -> f64 {
+        sub_voxel_fraction(self, p, t, near, feasible, mirror)
     }
     fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
         inverse_condition_unconstrained(self, p)

@@ -1,0 +1,133 @@
+//! Half the work by symmetry (`dexmap::symmetry`): a design mirror symmetric in y evaluated by
+//! halves gives what every voxel gives, up to rounding: the feasible count, Σ1/κ, max|p_z|, the
+//! boundary and error-estimate sums, the usable regions; the fail counts' total (their split by
+//! reason is approximate). Designs that are not symmetric are evaluated whole.
+
+use dexmap::cpu::reduce_with_symmetry;
+use dexmap::design::{preset, Design};
+use dexmap::evaluate::design_grid;
+use dexmap::mechanism::Mechanism;
+use dexmap::regions::{find_regions, RegionSpec};
+
+mod common;
+use common::Rng;
+
+fn designs() -> Vec<Design> {
+    let mut rng = Rng(0x5e11);
+    let mut out: Vec<Design> = (0..12)
+        .map(|i| {
+            let a = rng.range(1.0, 4.0);
+            Design::from_ratios(
+                &format!("p{i}"),
+                a,
+                rng.range(0.5, a),
+                rng.range(1.5, 4.0),
+                rng.range(0.0, 105.0),
+                0.0,
+                2.0,
+                20.0,
+            )
+            .unwrap()
+        })
+        .collect();
+    out.extend((0..8).map(|_| common::random_delta(&mut rng)));
+    out.push(preset("paper-max-volume").unwrap());
+    out.push(preset("rotary-delta").unwrap());
+    out
+}
+
+#[test]
+fn halves_give_what_every_voxel_gives() {
+    let spec = RegionSpec {
+        min_inv_cond: 0.2,
+        ..RegionSpec::default()
+    };
+    let mut checked = 0;
+    for d in designs() {
+        let m = Mechanism::new(&d);
+        let Some(grid) = design_grid(&m, 40) else {
+            continue;
+        };
+        assert!(
+            dexmap::symmetry::mirrored(&m, &grid),
+            "{d}: grid not centred"
+        );
+        let (half, hp) = reduce_with_symmetry(&m, &grid, spec.min_inv_cond, true);
+        let (full, fp) = reduce_with_symmetry(&m, &grid, spec.min_inv_cond, false);
+        if full.feasible == 0 {
+            assert_eq!(half.feasible, 0);
+            continue;
+        }
+        checked += 1;
+        let name = &d.name;
+        assert_eq!(half.feasible, full.feasible, "{name}");
+        assert_eq!(half.boundary_feasible, full.boundary_feasible, "{name}");
+        assert_eq!(half.max_abs_z, full.max_abs_z, "{name}");
+        let rel = (half.sum_inv_cond - full.sum_inv_cond).abs() / full.sum_inv_cond;
+        assert!(
+            rel < 1e-9,
+            "{name}: Σ1/κ {} vs {}",
+            half.sum_inv_cond,
+            full.sum_inv_cond
+        );
+        assert_eq!(half.refined_voxels, full.refined_voxels, "{name}");
+        assert!(
+            (half.fraction_excess - full.fraction_excess).abs() < 1e-9,
+            "{name}"
+        );
+        assert_eq!(
+            half.fail_counts.iter().sum::<u64>(),
+            full.fail_counts.iter().sum::<u64>(),
+            "{name}"
+        );
+        assert_eq!(half.feasible_cells, full.feasible_cells, "{name}");
+        let (hr, fr) = (
+            find_regions(&hp, &grid, &spec),
+            find_regions(&fp, &grid, &spec),
+        );
+        assert_eq!(hr.cylinder.voxels, fr.cylinder.voxels, "{name}");
+        assert_eq!(hr.cuboid.width, fr.cuboid.width, "{name}");
+        assert!((hr.cylinder.mean_inv_cond - fr.cylinder.mean_inv_cond).abs() < 1e-9);
+    }
+    assert!(checked >= 16, "only {checked} designs with a workspace");
+}
+
+#[test]
+fn a_twisted_3puu_is_evaluated_whole() {
+    let d = Design::from_ratios("twisted", 3.0, 2.0, 4.0, 75.0, 10.0, 2.0, 20.0).unwrap();
+    let m = Mechanism::new(&d);
+    let grid = design_grid(&m, 32).unwrap();
+    assert!(!dexmap::symmetry::mirrored(&m, &grid));
+    assert_eq!(
+        reduce_with_symmetry(&m, &grid, 0.0, true).0,
+        reduce_with_symmetry(&m, &grid, 0.0, false).0
+    );
+}
+
+#[test]
+fn no_symmetry_gives_the_same_numbers_through_the_binary() {
+    let eval = |extra: &[&str]| {
+        let mut cmd = assert_cmd::Command::cargo_bin("dexmap").unwrap();
+        cmd.env_remove("CI");
+        let out = cmd
+            .args([
+                "eval",
+                "rotary-delta",
+                "--backend",
+                "cpu",
+                "--res",
+                "48",
+                "--json",
+            ])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        (v["volume"].as_f64().unwrap(), v["gdi"].as_f64().unwrap())
+    };
+    let (v, g) = eval(&[]);
+    let (v0, g0) = eval(&["--no-symmetry"]);
+    assert_eq!(v, v0);
+    assert!((g - g0).abs() < 1e-12, "{g} vs {g0}");
+}
