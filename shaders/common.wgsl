@@ -13,7 +13,7 @@
 struct Grid {
     // xyz: centre of voxel (0, 0, 0); w: voxel edge length.
     first_centre: vec4<f32>,
-    // x, y, z: voxels along each axis; w: padding.
+    // x, y, z: voxels along each axis; w: 1 when evaluated by halves (src/symmetry.rs).
     dims: vec4<u32>,
     // x: min_inv_cond k (a good voxel has 1/κ >= k); y: 1/Δ, the inverse bin width of the
     // usable-region profile; zw: padding.
@@ -91,6 +91,12 @@ fn sub_offset(c: u32) -> vec3<f32> {
     let parity = select(-1.0, 1.0, ((c ^ (c >> 1u) ^ (c >> 2u)) & 1u) == 0u);
     let quarter = select(vec3<f32>(-0.25), vec3<f32>(0.25), vec3<bool>((c & 1u) != 0u, (c & 2u) != 0u, (c & 4u) != 0u));
     return quarter + vec3<f32>(parity, 1.0, parity) * SUB_POINT_SHIFT;
+}
+
+// The offset of sub-point c, or with mirror that of the mirror twin's sub-point c brought back
+// by y → −y (sub_offset_mirrored in src/subvoxel.rs).
+fn sub_offset_mirrored(c: u32, mirror: bool) -> vec3<f32> {
+    return sub_offset(c) * vec3<f32>(1.0, select(1.0, -1.0, mirror), 1.0);
 }
 
 // How far the sub-points reach along a unit normal, with the margin (reach_along in

@@ -295,7 +295,7 @@ fn flagged_surfaces(des: Design, p: vec3<f32>, near: u32) -> NearSurfaces {
 // The share of feasible sub-points of the voxel of edge h at p (sub_voxel_fraction in
 // src/subvoxel.rs): those clearly on the feasible side of every flagged plane are feasible, those
 // clearly beyond one are not, the rest are tested.
-fn sub_voxel_fraction(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool) -> f32 {
+fn sub_voxel_fraction(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, mirror: bool) -> f32 {
     let h = des.grid.first_centre.w;
     var near = near_mask;
     if (!centre_feasible) {
@@ -313,7 +313,7 @@ fn sub_voxel_fraction(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible
     let margin = SUB_POINT_MARGIN * h;
     var feasible = 0u;
     for (var c = 0u; c < 8u; c++) {
-        let offset = sub_offset(c) * h;
+        let offset = sub_offset_mirrored(c, mirror) * h;
         var clear = true;
         var out = false;
         for (var s = 0u; s < planes.count; s++) {

@@ -80,13 +80,14 @@ fn bins_of(p: vec3<f32>, inv_delta: f32) -> vec2<u32> {
     return vec2<u32>(u32(r * inv_delta + 0.5), u32(c * inv_delta + 0.5));
 }
 
-// A good voxel's 1/κ into its layer's bins.
-fn profile_good(des: Design, k: u32, p: vec3<f32>, inv_cond: f32) {
+// A good voxel's 1/κ into its layer's bins, w times (2 for a voxel that stands for its mirror
+// twin too).
+fn profile_good(des: Design, k: u32, p: vec3<f32>, inv_cond: f32, w: u32) {
     let nb = des.grid.profile.y;
     let b = bins_of(p, des.grid.region.y);
     let layer = des.grid.profile.x + 2u * des.grid.dims.z + k * nb;
     let plane = des.grid.dims.z * nb;
-    let fixed = u32(inv_cond * SUM_SCALE + 0.5);
+    let fixed = u32(inv_cond * SUM_SCALE + 0.5) * w;
     let enc = ~bitcast<u32>(inv_cond);
     if (b.x < nb) {
         atomicAdd(&profile[layer + b.x], fixed);
@@ -132,7 +133,11 @@ fn reduce(
     let des = designs[seg.design];
     let wg_in_design = w - seg.first_workgroup + seg.workgroup_offset;
     let nx = des.grid.dims.x;
-    let nxy = des.grid.dims.x * des.grid.dims.y;
+    // With symmetry (dims.w = 1: see src/symmetry.rs) only the rows j <= (ny - 1)/2 are
+    // evaluated, each but the middle one standing for its mirror row ny - 1 - j too.
+    let half = des.grid.dims.w == 1u;
+    let rows = select(des.grid.dims.y, (des.grid.dims.y + 1u) / 2u, half);
+    let nxy = nx * rows;
     let total = nxy * des.grid.dims.z;
 
     var feasible = 0u;
@@ -160,6 +165,7 @@ fn reduce(
             let j = (v % nxy) / nx;
             let k = v / nxy;
             let p = des.grid.first_centre.xyz + vec3<f32>(f32(i), f32(j), f32(k)) * des.grid.first_centre.w;
+            let w = select(1u, 2u, half && 2u * j + 1u != des.grid.dims.y);
             let res = evaluate_point(des, p);
             if (res.near != 0u && (res.near & FAR_FAILURE) == 0u) {
                 // Kept for after the loop, so that the loop stays lean.
@@ -169,20 +175,20 @@ fn reduce(
             }
             var good = false;
             if (res.reason == FEASIBLE) {
-                feasible += 1u;
-                sum += res.inv_cond;
+                feasible += w;
+                sum += f32(w) * res.inv_cond;
                 max_z = max(max_z, abs(p.z));
                 cells_lo = min(cells_lo, vec3<u32>(i, j, k));
                 cells_hi = max(cells_hi, vec3<u32>(i, j, k));
                 if (on_boundary(i, j, k, des.grid.dims)) {
-                    boundary += 1u;
+                    boundary += w;
                 }
                 good = res.inv_cond >= des.grid.region.x;
             } else {
-                fails[res.reason - 1u] += 1u;
+                fails[res.reason - 1u] += w;
             }
             if (good) {
-                profile_good(des, k, p, res.inv_cond);
+                profile_good(des, k, p, res.inv_cond, w);
             } else {
                 let r2 = p.x * p.x + p.y * p.y;
                 let c = max(abs(p.x), abs(p.y));
@@ -199,13 +205,25 @@ fn reduce(
     // The sub-points of this thread's near voxels (Sums::add_refined in src/metrics.rs).
     for (var q = 0u; q < near_count; q++) {
         let v = near_voxels[q].x;
-        let p = des.grid.first_centre.xyz + vec3<f32>(f32(v % nx), f32((v % nxy) / nx), f32(v / nxy)) * des.grid.first_centre.w;
+        let j = (v % nxy) / nx;
+        let p = des.grid.first_centre.xyz + vec3<f32>(f32(v % nx), f32(j), f32(v / nxy)) * des.grid.first_centre.w;
         let centre_feasible = near_voxels[q].y == 1u;
-        let f = sub_voxel_fraction(des, p, near_masks[q], centre_feasible);
         let chi = select(0.0, 1.0, centre_feasible);
-        if (f != chi) {
+        // The voxel's own sub-points, and where it stands for its mirror twin the twin's
+        // (brought back by y → −y: not the mirror images of its own).
+        let f = sub_voxel_fraction(des, p, near_masks[q], centre_feasible, false);
+        var twin = chi;
+        if (half && 2u * j + 1u != des.grid.dims.y) {
+            twin = sub_voxel_fraction(des, p, near_masks[q], centre_feasible, true);
+        }
+        if (f != chi || twin != chi) {
             let w = inverse_condition_unconstrained(des, p);
-            refined += vec3<f32>(f - chi, (f - chi) * w, 1.0);
+            if (f != chi) {
+                refined += vec3<f32>(f - chi, (f - chi) * w, 1.0);
+            }
+            if (twin != chi) {
+                refined += vec3<f32>(twin - chi, (twin - chi) * w, 1.0);
+            }
         }
     }
     wg_feasible[t] = feasible | (boundary << 16u);

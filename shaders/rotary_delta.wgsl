@@ -286,7 +286,7 @@ fn violated_beyond_reach(des: Design, p: vec3<f32>, n: DeltaNear) -> bool {
 // The share of a flagged voxel's feasible sub-points: every sub-point is tested, the surfaces
 // not being planes, after the quick test of an infeasible centre (sub_voxel_fraction in
 // rotary_delta.rs).
-fn sub_voxel_fraction(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool) -> f32 {
+fn sub_voxel_fraction(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, mirror: bool) -> f32 {
     let h = des.grid.first_centre.w;
     if (!centre_feasible && violated_beyond_reach(des, p, delta_near(des, h))) {
         return 0.0;
@@ -296,7 +296,7 @@ fn sub_voxel_fraction(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible
     if (centre_feasible && (near_mask & ~ball_bits) == 0u) {
         var inside = 0u;
         for (var c = 0u; c < 8u; c++) {
-            let q = p + sub_offset(c) * h;
+            let q = p + sub_offset_mirrored(c, mirror) * h;
             var ok = true;
             for (var i = 0u; i < 3u; i++) {
                 ok = ok && abs(dot(q, des.limbs[i].tangent.xyz)) <= des.ball_reach;
@@ -307,7 +307,7 @@ fn sub_voxel_fraction(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible
     }
     var feasible = 0u;
     for (var c = 0u; c < 8u; c++) {
-        if (check_limbs(des, p + sub_offset(c) * h).reason == FEASIBLE) {
+        if (check_limbs(des, p + sub_offset_mirrored(c, mirror) * h).reason == FEASIBLE) {
             feasible += 1u;
         }
     }

@@ -131,3 +131,61 @@ fn no_symmetry_gives_the_same_numbers_through_the_binary() {
     assert_eq!(v, v0);
     assert!((g - g0).abs() < 1e-12, "{g} vs {g0}");
 }
+
+/// The GPU's halves agree with its whole grids as the CPU's do (lavapipe in CI, failing there
+/// rather than skipping when no adapter exists).
+#[test]
+fn gpu_halves_give_what_every_voxel_gives() {
+    let gpu = match dexmap::gpu::GpuEvaluator::new() {
+        Ok(g) => g,
+        Err(e) if dexmap::backend::in_ci() => panic!("CI=true but no GPU adapter: {e}"),
+        Err(e) => {
+            eprintln!("no GPU adapter ({e}): GPU symmetry test not run");
+            return;
+        }
+    };
+    let spec = RegionSpec {
+        min_inv_cond: 0.2,
+        ..RegionSpec::default()
+    };
+    let mechanisms: Vec<Mechanism> = designs().iter().map(Mechanism::new).collect();
+    let jobs: Vec<(&Mechanism, dexmap::workspace::VoxelGrid)> = mechanisms
+        .iter()
+        .filter_map(|m| Some((m, design_grid(m, 40)?)))
+        .collect();
+    let limit = gpu.max_workgroups_per_dispatch();
+    let half = gpu.reduce_with(&jobs, &spec, limit, true).unwrap();
+    let full = gpu.reduce_with(&jobs, &spec, limit, false).unwrap();
+    for (((h, hr), (f, fr)), (m, grid)) in half.iter().zip(&full).zip(&jobs) {
+        let name = format!("{:?} {:?}", m.kind(), grid.dims);
+        // f32 on both sides: a voxel within rounding of a limit may differ from its twin.
+        assert!(
+            h.feasible.abs_diff(f.feasible) <= 2 + f.feasible / 2000,
+            "{name}: {} vs {}",
+            h.feasible,
+            f.feasible
+        );
+        if f.feasible > 0 {
+            let (hg, fg) = (
+                h.sum_inv_cond / h.feasible as f64,
+                f.sum_inv_cond / f.feasible as f64,
+            );
+            assert!((hg - fg).abs() < 1e-4, "{name}: GDI {hg} vs {fg}");
+            assert_eq!(h.max_abs_z, f.max_abs_z, "{name}");
+            assert_eq!(h.feasible_cells, f.feasible_cells, "{name}");
+            assert!(
+                h.refined_voxels.abs_diff(f.refined_voxels) <= 4 + f.refined_voxels / 50,
+                "{name}"
+            );
+            assert!(
+                hr.cylinder.voxels.abs_diff(fr.cylinder.voxels) <= 2 + fr.cylinder.voxels / 100,
+                "{name}"
+            );
+        }
+        assert_eq!(
+            h.fail_counts.iter().sum::<u64>() + h.feasible,
+            f.fail_counts.iter().sum::<u64>() + f.feasible,
+            "{name}"
+        );
+    }
+}

@@ -261,7 +261,8 @@ impl GpuEvaluator {
         jobs: &[(&Mechanism, VoxelGrid)],
         spec: &RegionSpec,
     ) -> Result<Vec<(Sums, Regions)>, GpuError> {
-        self.reduce_with_limit(jobs, spec, self.max_workgroups_per_dispatch())
+        let symmetry = crate::symmetry::enabled();
+        self.reduce_with(jobs, spec, self.max_workgroups_per_dispatch(), symmetry)
     }
 
     /// [`Self::reduce`] with a smaller dispatch size, so that tests can force the splitting.
@@ -270,6 +271,18 @@ impl GpuEvaluator {
         jobs: &[(&Mechanism, VoxelGrid)],
         spec: &RegionSpec,
         max_workgroups: u64,
+    ) -> Result<Vec<(Sums, Regions)>, GpuError> {
+        self.reduce_with(jobs, spec, max_workgroups, crate::symmetry::enabled())
+    }
+
+    /// [`Self::reduce`] with a dispatch size and with symmetry on or off (`crate::symmetry`),
+    /// so that tests can compare the halves with every voxel.
+    pub fn reduce_with(
+        &self,
+        jobs: &[(&Mechanism, VoxelGrid)],
+        spec: &RegionSpec,
+        max_workgroups: u64,
+        symmetry: bool,
     ) -> Result<Vec<(Sums, Regions)>, GpuError> {
         let record_size = |kind: MechanismKind| match kind {
             MechanismKind::Puu3 => std::mem::size_of::<GpuPuu3Design>(),
@@ -294,7 +307,15 @@ impl GpuEvaluator {
                     "a usable-region profile of {words} words exceeds this adapter's {max_words}"
                 )));
             }
-            let total_wg = grid.total().div_ceil(VOXELS_PER_WORKGROUP);
+            // By halves where the design and its grid are mirror symmetric (src/symmetry.rs).
+            let half = symmetry && crate::symmetry::mirrored(m, grid);
+            let [nx, ny, nz] = grid.dims.map(u64::from);
+            let evaluated = if half {
+                nx * ny.div_ceil(2) * nz
+            } else {
+                nx * ny * nz
+            };
+            let total_wg = evaluated.div_ceil(VOXELS_PER_WORKGROUP);
             let mut done = 0u64;
             while done < total_wg {
                 // One mechanism per dispatch: its kernel is compiled for its Design struct.
@@ -309,11 +330,12 @@ impl GpuEvaluator {
                 }
                 let take = (total_wg - done).min(max_workgroups - batch.workgroups);
                 if batch.job_of.last() != Some(&index) {
-                    let header = GpuGrid::new(grid).with_profile(
+                    let mut header = GpuGrid::new(grid).with_profile(
                         &layout,
                         spec.min_inv_cond,
                         batch.profile_words as u32,
                     );
+                    header.dims[3] = u32::from(half);
                     batch.records.extend(design_record(m, header));
                     batch.headers.push(header);
                     batch.kind = Some(m.kind());
@@ -419,6 +441,19 @@ impl GpuEvaluator {
                 .get(s + 1)
                 .map_or(batch.workgroups as usize, |n| n.first_workgroup as usize);
             let sums = &mut out.sums[batch.job_of[seg.design as usize]];
+            // A grid evaluated by halves: the feasible cells' box holds the mirror rows too.
+            let header = &batch.headers[seg.design as usize];
+            let mirror = |c: CellRange| {
+                if header.dims[3] == 1 {
+                    let ny = header.dims[1];
+                    CellRange {
+                        lo: [c.lo[0], c.lo[1].min(ny - 1 - c.hi[1]), c.lo[2]],
+                        hi: [c.hi[0], c.hi[1].max(ny - 1 - c.lo[1]), c.hi[2]],
+                    }
+                } else {
+                    c
+                }
+            };
             for p in &partials[seg.first_workgroup as usize..end] {
                 sums.merge(&Sums {
                     feasible: u64::from(p.feasible),
@@ -429,9 +464,11 @@ impl GpuEvaluator {
                     fraction_excess: f64::from(p.fraction_excess),
                     fraction_excess_inv_cond: f64::from(p.fraction_excess_inv_cond),
                     refined_voxels: u64::from(p.refined_voxels),
-                    feasible_cells: (p.feasible > 0).then_some(CellRange {
-                        lo: p.cells_lo,
-                        hi: p.cells_hi,
+                    feasible_cells: (p.feasible > 0).then(|| {
+                        mirror(CellRange {
+                            lo: p.cells_lo,
+                            hi: p.cells_hi,
+                        })
                     }),
                 });
             }

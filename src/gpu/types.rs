@@ -30,7 +30,7 @@ pub struct GpuLimb {
 pub struct GpuGrid {
     /// xyz: centre of voxel (0, 0, 0); w: voxel edge.
     pub first_centre: [f32; 4],
-    /// Voxels along x, y, z; w: padding (0).
+    /// Voxels along x, y, z; w: 1 when the grid is evaluated by halves (`crate::symmetry`).
     pub dims: [u32; 4],
     /// x: min_inv_cond k; y: 1/Δ of the usable-region bins; zw: padding (0).
     pub region: [f32; 4],
