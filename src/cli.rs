@@ -1443,6 +1443,46 @@ fn ik(args: IkArgs) -> Result<()> {
     Ok(())
 }
 
+/// FK's working point, every real solution, and why there is none, for both mechanisms.
+fn fk_points(sol: &ForwardSolutions) -> (Option<Vec3>, Vec<[f64; 3]>, Option<&'static str>) {
+    match sol {
+        ForwardSolutions::None => (None, vec![], Some("the three spheres do not meet")),
+        ForwardSolutions::Degenerate => (
+            None,
+            vec![],
+            Some("degenerate: the sphere centres are collinear, no isolated solution"),
+        ),
+        ForwardSolutions::Points(p) => (
+            sol.working(),
+            p.iter().map(|v| [v.x, v.y, v.z]).collect(),
+            None,
+        ),
+    }
+}
+
+/// The text lines of FK's working point and solutions.
+fn print_fk_points(
+    working: Option<[f64; 3]>,
+    solutions: &[[f64; 3]],
+    reason: Option<&str>,
+) -> Result<()> {
+    match working {
+        Some(p) => outln!("p            [{:.9}, {:.9}, {:.9}]", p[0], p[1], p[2]),
+        None => outln!("p            none: {}", reason.unwrap_or("")),
+    }
+    for (i, s) in solutions.iter().enumerate() {
+        outln!(
+            "solution {}   [{:.9}, {:.9}, {:.9}]{}",
+            i + 1,
+            s[0],
+            s[1],
+            s[2],
+            if i == 0 { "   (working: lower)" } else { "" }
+        );
+    }
+    Ok(())
+}
+
 fn fk(args: FkArgs) -> Result<()> {
     let design = args.design.resolve()?;
     if design.mechanism == MechanismKind::RotaryDelta {
@@ -1457,19 +1497,7 @@ fn fk(args: FkArgs) -> Result<()> {
     };
     let m = Puu3::new(&design);
     let sol = forward_kinematics(&m, d);
-    let (working, solutions, reason) = match &sol {
-        ForwardSolutions::None => (None, vec![], Some("the three spheres do not meet")),
-        ForwardSolutions::Degenerate => (
-            None,
-            vec![],
-            Some("degenerate: the sphere centres are collinear, no isolated solution"),
-        ),
-        ForwardSolutions::Points(p) => (
-            sol.working(),
-            p.iter().map(|v| [v.x, v.y, v.z]).collect::<Vec<_>>(),
-            None,
-        ),
-    };
+    let (working, solutions, reason) = fk_points(&sol);
     let in_stroke = d.iter().all(|d| d.abs() <= m.half_stroke);
     let working_arr = working.map(|v| [v.x, v.y, v.z]);
     if args.json {
@@ -1485,20 +1513,7 @@ fn fk(args: FkArgs) -> Result<()> {
     } else {
         outln!("design       {design}");
         outln!("d            [{}, {}, {}]", d[0], d[1], d[2]);
-        match working_arr {
-            Some(p) => outln!("p            [{:.9}, {:.9}, {:.9}]", p[0], p[1], p[2]),
-            None => outln!("p            none: {}", reason.unwrap_or("")),
-        }
-        for (i, s) in solutions.iter().enumerate() {
-            outln!(
-                "solution {}   [{:.9}, {:.9}, {:.9}]{}",
-                i + 1,
-                s[0],
-                s[1],
-                s[2],
-                if i == 0 { "   (working: lower)" } else { "" }
-            );
-        }
+        print_fk_points(working_arr, &solutions, reason)?;
         if !in_stroke {
             outln!(
                 "note         some d_i is outside the stroke [-{0}, {0}]",
@@ -1599,19 +1614,7 @@ fn fk_rotary_delta(args: &FkArgs, design: &Design) -> Result<()> {
     };
     let m = RotaryDelta::new(&rotary_delta::DeltaParams::of(design));
     let sol = rotary_delta::forward_kinematics(&m, angles.map(f64::to_radians));
-    let (working, solutions, reason) = match &sol {
-        ForwardSolutions::None => (None, vec![], Some("the three spheres do not meet")),
-        ForwardSolutions::Degenerate => (
-            None,
-            vec![],
-            Some("degenerate: the sphere centres are collinear, no isolated solution"),
-        ),
-        ForwardSolutions::Points(p) => (
-            sol.working(),
-            p.iter().map(|v| [v.x, v.y, v.z]).collect::<Vec<_>>(),
-            None,
-        ),
-    };
+    let (working, solutions, reason) = fk_points(&sol);
     let (lo, hi) = (m.params.theta_min, m.params.theta_max);
     let in_range = angles.iter().all(|a| (lo..=hi).contains(a));
     let working_arr = working.map(|v| [v.x, v.y, v.z]);
@@ -1633,20 +1636,7 @@ fn fk_rotary_delta(args: &FkArgs, design: &Design) -> Result<()> {
             angles[1],
             angles[2]
         );
-        match working_arr {
-            Some(p) => outln!("p            [{:.9}, {:.9}, {:.9}]", p[0], p[1], p[2]),
-            None => outln!("p            none: {}", reason.unwrap_or("")),
-        }
-        for (i, s) in solutions.iter().enumerate() {
-            outln!(
-                "solution {}   [{:.9}, {:.9}, {:.9}]{}",
-                i + 1,
-                s[0],
-                s[1],
-                s[2],
-                if i == 0 { "   (working: lower)" } else { "" }
-            );
-        }
+        print_fk_points(working_arr, &solutions, reason)?;
         if !in_range {
             outln!("note         some θ_i is outside the limits [{lo}°, {hi}°]");
         }
