@@ -115,6 +115,25 @@ pub fn sweep_plots(
     Ok(paths)
 }
 
+/// The weights of the optima at places `won` in the summary's list, neighbours in the list
+/// written as one run ("0–0.5, 0.7"), so that the key stays short for many weights.
+fn weight_runs(summary: &Summary, won: &[usize]) -> String {
+    let key = |n: usize| crate::metrics::weight_key(summary.optima[n].wd);
+    let mut runs: Vec<String> = Vec::new();
+    let mut start = 0;
+    for i in 0..won.len() {
+        if i + 1 == won.len() || won[i + 1] != won[i] + 1 {
+            runs.push(if i > start {
+                format!("{}–{}", key(won[start]), key(won[i]))
+            } else {
+                key(won[i])
+            });
+            start = i + 1;
+        }
+    }
+    runs.join(", ")
+}
+
 /// Letters that tag the distinct optima on the plot, keyed in a box beside the legend.
 const TAGS: &str = "ABCDEFGHIJKLMNOPQRSTUVWXYZ";
 
@@ -225,12 +244,12 @@ where
     // Each distinct optimum gets a letter beside its marker (below it when it sits in the upper
     // half, where the front runs above), and the key lists the weights it wins: labels never
     // collide with each other or run along the front.
-    let mut tagged: Vec<(u64, Vec<String>, (f64, f64))> = Vec::new();
-    for o in &summary.optima {
-        let key = crate::metrics::weight_key(o.wd);
+    // (design, the optima it wins by their place in the list, its point)
+    let mut tagged: Vec<(u64, Vec<usize>, (f64, f64))> = Vec::new();
+    for (n, o) in summary.optima.iter().enumerate() {
         match tagged.iter_mut().find(|l| l.0 == o.design.index) {
-            Some(l) => l.1.push(key),
-            None => tagged.push((o.design.index, vec![key], (o.design.sur(), o.design.gdi()))),
+            Some(l) => l.1.push(n),
+            None => tagged.push((o.design.index, vec![n], (o.design.sur(), o.design.gdi()))),
         }
     }
     // Each tag goes to the first spot around its marker that covers no optimum's marker and no
@@ -276,7 +295,7 @@ where
     let lines: Vec<String> = tagged
         .iter()
         .zip(TAGS.chars())
-        .map(|((index, ws, _), tag)| format!("{tag}: d{index}, w_d = {}", ws.join(", ")))
+        .map(|((index, won, _), tag)| format!("{tag}: d{index}, w_d {}", weight_runs(summary, won)))
         .collect();
     let x = w as i32 - 300;
     let y0 = 130;
