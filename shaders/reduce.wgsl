@@ -158,12 +158,31 @@ fn reduce(
     let first_layer = (wg_in_design * (WORKGROUP_SIZE * VOXELS_PER_THREAD)) / nxy;
     var bad_r2 = vec2<f32>(FAR, FAR);
     var bad_c = vec2<f32>(FAR, FAR);
+    // (i, j, k) of this thread's first voxel, then stepped by WORKGROUP_SIZE voxels with one
+    // carry per axis (di < nx, dj < rows), so that the loop divides nothing.
+    let v0 = wg_in_design * (WORKGROUP_SIZE * VOXELS_PER_THREAD) + t;
+    var i = v0 % nx;
+    var j = (v0 / nx) % rows;
+    var k = v0 / nxy;
+    let di = WORKGROUP_SIZE % nx;
+    let dj = (WORKGROUP_SIZE / nx) % rows;
+    let dk = WORKGROUP_SIZE / nxy;
     for (var r = 0u; r < VOXELS_PER_THREAD; r++) {
-        let v = wg_in_design * (WORKGROUP_SIZE * VOXELS_PER_THREAD) + r * WORKGROUP_SIZE + t;
+        let v = v0 + r * WORKGROUP_SIZE;
+        if (r > 0u) {
+            i += di;
+            j += dj;
+            k += dk;
+            if (i >= nx) {
+                i -= nx;
+                j += 1u;
+            }
+            if (j >= rows) {
+                j -= rows;
+                k += 1u;
+            }
+        }
         if (in_range && v < total) {
-            let i = v % nx;
-            let j = (v % nxy) / nx;
-            let k = v / nxy;
             let p = des.grid.first_centre.xyz + vec3<f32>(f32(i), f32(j), f32(k)) * des.grid.first_centre.w;
             let w = select(1u, 2u, half && 2u * j + 1u != des.grid.dims.y);
             let res = evaluate_point(des, p);
