@@ -516,20 +516,36 @@ fn parse_resolution(s: &str) -> Result<u32, String> {
 /// When a design's figures are too coarse to rank it (the `under_resolved` flag).
 #[derive(Debug, Args)]
 pub struct TrustArgs {
-    /// A design with fewer feasible voxels than this is under-resolved.
-    #[arg(long, default_value_t = crate::metrics::DEFAULT_MIN_VOXELS)]
-    pub min_voxels: u64,
+    /// A design with fewer feasible voxels than this is under-resolved (default 200, or the
+    /// grid file's min_voxels).
+    #[arg(long)]
+    pub min_voxels: Option<u64>,
     /// A design whose V or GDI has a larger relative error estimate than this (0 < x <= 1) is
-    /// under-resolved.
-    #[arg(long, default_value_t = crate::metrics::DEFAULT_MAX_REL_ERROR, value_parser = parse_rel_error, allow_hyphen_values = true)]
-    pub max_rel_error: f64,
+    /// under-resolved (default 0.05, or the grid file's max_rel_error).
+    #[arg(long, value_parser = parse_rel_error, allow_hyphen_values = true)]
+    pub max_rel_error: Option<f64>,
 }
 
 impl TrustArgs {
     pub fn trust(&self) -> crate::metrics::Trust {
+        self.trust_over(None, None)
+    }
+
+    /// The thresholds, flags over a grid file's values over the defaults.
+    pub fn trust_over(
+        &self,
+        min_voxels: Option<u64>,
+        max_rel_error: Option<f64>,
+    ) -> crate::metrics::Trust {
         crate::metrics::Trust {
-            min_voxels: self.min_voxels,
-            max_rel_error: self.max_rel_error,
+            min_voxels: self
+                .min_voxels
+                .or(min_voxels)
+                .unwrap_or(crate::metrics::DEFAULT_MIN_VOXELS),
+            max_rel_error: self
+                .max_rel_error
+                .or(max_rel_error)
+                .unwrap_or(crate::metrics::DEFAULT_MAX_REL_ERROR),
         }
     }
 }
@@ -856,6 +872,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
         .map(|_| objective.unwrap_or(Objective::RobotSize));
     let backend = Backend::select(args.backend)?;
     let delta = grid.mechanism == MechanismKind::RotaryDelta;
+    let grid_tol = grid.tol;
     let opts = SweepOptions {
         resolution: args.res.or(grid.res).unwrap_or(64),
         rows: sweep::RowSpec {
@@ -869,7 +886,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
             ),
             regions,
             objective,
-            trust: args.trust.trust(),
+            trust: args.trust.trust_over(grid.min_voxels, grid.max_rel_error),
         },
         grid,
         out: args.out.clone(),
@@ -879,7 +896,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
         batch: args.batch as usize,
         share_classes: !args.no_class_sharing,
         refine: args.refine,
-        tol: args.tol,
+        tol: args.tol.or(grid_tol),
         max_res: args.max_res,
         mixed_backends: args.mixed_backends,
         adaptive_batches: true,

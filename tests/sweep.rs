@@ -907,3 +907,45 @@ fn the_3puu_results_are_unchanged_by_the_mechanism_architecture() {
     assert_eq!(text.len(), 1_327_718);
     assert_eq!(hash, 0x5a79_40eb_7969_868a, "results.csv changed");
 }
+
+/// A grid file may set the under-resolved thresholds and `tol`; the flags override them.
+#[test]
+fn grid_files_set_min_voxels_max_rel_error_and_tol() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = dir.path().join("g.toml");
+    std::fs::write(
+        &grid,
+        "a = [2, 3]\nb = 1\nl = [3, 4]\nalpha = [45, 75]\nmin_voxels = 1000000\ntol = 0.5\n",
+    )
+    .unwrap();
+    let run = |out: &str, extra: &[&str]| -> Summary {
+        let out = dir.path().join(out);
+        Command::cargo_bin("dexmap")
+            .unwrap()
+            .arg("sweep")
+            .arg(&grid)
+            .args(["--backend", "cpu", "--res", "16", "--quiet", "--out"])
+            .arg(&out)
+            .args(extra)
+            .assert()
+            .success();
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    };
+    let from_file = run("file", &[]);
+    assert_eq!(from_file.under_resolved, from_file.non_empty);
+    assert_eq!(from_file.tol, Some(0.5));
+    let flags = run("flags", &["--min-voxels", "1", "--max-rel-error", "1"]);
+    assert_eq!(flags.under_resolved, 0);
+    std::fs::write(&grid, "max_rel_error = 2\n").unwrap();
+    let out = Command::cargo_bin("dexmap")
+        .unwrap()
+        .arg("sweep")
+        .arg(&grid)
+        .args(["--backend", "cpu", "--out"])
+        .arg(dir.path().join("bad"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr)
+        .contains("max_rel_error must be 0 < max_rel_error <= 1"));
+}

@@ -59,7 +59,7 @@ struct RangeSpec {
 }
 
 /// The keys of a grid file besides the mechanism's parameters.
-const GRID_KEYS: [&str; 9] = [
+const GRID_KEYS: [&str; 12] = [
     "mechanism",
     "ratios",
     "filters",
@@ -69,6 +69,9 @@ const GRID_KEYS: [&str; 9] = [
     "require",
     "min_inv_cond",
     "minimize",
+    "min_voxels",
+    "max_rel_error",
+    "tol",
 ];
 
 /// The most parameters a mechanism has: the size of a combination's value array.
@@ -227,6 +230,14 @@ pub struct SweepGrid {
     pub min_inv_cond: Option<f64>,
     #[serde(default)]
     pub minimize: Option<crate::regions::Objective>,
+    /// The under-resolved thresholds and `--tol` given in the file (the command line overrides
+    /// them).
+    #[serde(default)]
+    pub min_voxels: Option<u64>,
+    #[serde(default)]
+    pub max_rel_error: Option<f64>,
+    #[serde(default)]
+    pub tol: Option<f64>,
 }
 
 fn default_unit() -> String {
@@ -298,6 +309,9 @@ impl SweepGrid {
             require: None,
             min_inv_cond: None,
             minimize: None,
+            min_voxels: None,
+            max_rel_error: None,
+            tol: None,
         }
     }
 
@@ -433,6 +447,33 @@ impl SweepGrid {
             .transpose()?;
         let min_inv_cond: Option<Spanned<f64>> = spanned("min_inv_cond")?
             .map(|v| typed(&v).map_err(|m| key_error("min_inv_cond", v.span(), m)))
+            .transpose()?;
+        // A fraction in (0, 1], for max_rel_error and tol.
+        let fraction = |key: &str| -> Result<Option<f64>, GridError> {
+            let Some(v) = spanned(key)? else {
+                return Ok(None);
+            };
+            let x = *typed::<f64>(&v)
+                .map_err(|m| key_error(key, v.span(), m))?
+                .get_ref();
+            if x.is_finite() && x > 0.0 && x <= 1.0 {
+                Ok(Some(x))
+            } else {
+                Err(key_error(
+                    key,
+                    v.span(),
+                    format!("{x} is out of range: {key} must be 0 < {key} <= 1"),
+                ))
+            }
+        };
+        grid.max_rel_error = fraction("max_rel_error")?;
+        grid.tol = fraction("tol")?;
+        grid.min_voxels = spanned("min_voxels")?
+            .map(|v| {
+                typed::<u64>(&v)
+                    .map(Spanned::into_inner)
+                    .map_err(|m| key_error("min_voxels", v.span(), m))
+            })
             .transpose()?;
         let minimize: Option<Spanned<String>> = spanned("minimize")?
             .map(|v| typed(&v).map_err(|m| key_error("minimize", v.span(), m)))
