@@ -219,11 +219,15 @@ fn reduce_with<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
                 });
                 refined_feasible.clear();
                 if PROFILE {
-                    layer.row(row.y, (row.x, h, nx), &pending_i, &pending_v, min_inv_cond);
-                    if w == 2 {
-                        let y = grid.centre(0, mirror, k).y;
-                        layer.row(y, (row.x, h, nx), &pending_i, &pending_v, min_inv_cond);
-                    }
+                    let weight = if w == 2 { 2.0 } else { 1.0 };
+                    layer.row(
+                        row.y,
+                        (row.x, h, nx),
+                        &pending_i,
+                        &pending_v,
+                        min_inv_cond,
+                        weight,
+                    );
                 }
                 if let Some((lo, hi)) = row_cells {
                     let top = if half { mirror } else { j };

@@ -343,7 +343,9 @@ impl LayerProfile {
     /// of its feasible voxels in increasing order and their 1/κ (good when ≥ `min_inv_cond`).
     /// Of the infeasible voxels only the nearest on each side of x = 0 matter; they are found
     /// from the gaps in the feasible indices. The bins are computed for the whole row first, in
-    /// a loop the compiler vectorises, then added.
+    /// a loop the compiler vectorises, then added. `weight` 2 adds the row for its mirror row
+    /// too (`crate::symmetry`: the same bins, since they depend on |y| only).
+    #[allow(clippy::too_many_arguments)]
     pub fn row(
         &mut self,
         y: f64,
@@ -351,6 +353,7 @@ impl LayerProfile {
         feasible: &[u32],
         values: &[f64],
         min_inv_cond: f64,
+        weight: f64,
     ) {
         let x_of = |i: u32| x0 + f64::from(i) * h;
         let mut bad = f64::INFINITY;
@@ -396,7 +399,7 @@ impl LayerProfile {
             }
             for ((&(rb, cb), &i), &v) in bins.iter().zip(ic).zip(vc) {
                 if v >= min_inv_cond {
-                    self.add(rb, cb, v);
+                    self.add_weighted(rb, cb, v, if weight == 1.0 { v } else { v * weight });
                 } else {
                     bad = bad.min(x_of(i).abs());
                 }
@@ -409,13 +412,19 @@ impl LayerProfile {
 
     #[inline(always)]
     fn add(&mut self, rb: u32, cb: u32, v: f64) {
+        self.add_weighted(rb, cb, v, v);
+    }
+
+    /// [`Self::add`] of a value counted `sum` / v times in the sums (its minimum once).
+    #[inline(always)]
+    fn add_weighted(&mut self, rb: u32, cb: u32, v: f64, sum: f64) {
         if rb < self.nbins {
-            self.cyl_sum[rb as usize] += v;
+            self.cyl_sum[rb as usize] += sum;
             let m = &mut self.cyl_min[rb as usize];
             *m = m.min(v);
         }
         if cb < self.nbins {
-            self.box_sum[cb as usize] += v;
+            self.box_sum[cb as usize] += sum;
             let m = &mut self.box_min[cb as usize];
             *m = m.min(v);
         }

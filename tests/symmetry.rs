@@ -88,6 +88,15 @@ fn halves_give_what_every_voxel_gives() {
         assert_eq!(hr.cylinder.voxels, fr.cylinder.voxels, "{name}");
         assert_eq!(hr.cuboid.width, fr.cuboid.width, "{name}");
         assert!((hr.cylinder.mean_inv_cond - fr.cylinder.mean_inv_cond).abs() < 1e-9);
+        // (a mirrored centre equals the grid's own to within an ulp, and so does its 1/κ)
+        assert!(
+            (hr.cylinder.min_inv_cond - fr.cylinder.min_inv_cond).abs() < 1e-12,
+            "{name}"
+        );
+        assert!(
+            (hr.cuboid.min_inv_cond - fr.cuboid.min_inv_cond).abs() < 1e-12,
+            "{name}"
+        );
     }
     assert!(checked >= 16, "only {checked} designs with a workspace");
 }
