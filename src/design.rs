@@ -215,17 +215,16 @@ impl DesignInput {
             path: origin.to_string(),
             message,
         };
-        let table: toml::Table =
-            toml::from_str(text).map_err(|e| toml_error(e.to_string().trim_end().to_string()))?;
-        let spans: BTreeMap<String, Spanned<toml::Value>> =
+        // One parse: each key's value with where it stands in the text.
+        let table: BTreeMap<String, Spanned<toml::Value>> =
             toml::from_str(text).map_err(|e| toml_error(e.to_string().trim_end().to_string()))?;
         let at = |key: &str| {
-            let start = spans.get(key).map_or(0, |v| v.span().start);
+            let start = table.get(key).map_or(0, |v| v.span().start);
             let (line, column) = line_column(text, start);
             format!(" (line {line}, column {column} of {origin})")
         };
         let string = |key: &str| -> Result<Option<String>, DesignError> {
-            match table.get(key) {
+            match table.get(key).map(Spanned::get_ref) {
                 None => Ok(None),
                 Some(toml::Value::String(s)) => Ok(Some(s.clone())),
                 Some(_) => Err(toml_error(format!("`{key}`{} must be a string", at(key)))),
@@ -245,7 +244,7 @@ impl DesignInput {
             )),
         };
         let kind = mechanism.as_ref().map_or(MechanismKind::default(), |m| m.0);
-        let ratios = match table.get("ratios") {
+        let ratios = match table.get("ratios").map(Spanned::get_ref) {
             None => false,
             Some(toml::Value::Boolean(b)) => *b,
             Some(_) => {
@@ -273,7 +272,7 @@ impl DesignInput {
                     known.join(", ")
                 )));
             };
-            let number = match value {
+            let number = match value.get_ref() {
                 toml::Value::Float(f) => *f,
                 toml::Value::Integer(i) => *i as f64,
                 _ => {
@@ -289,7 +288,7 @@ impl DesignInput {
                 },
             );
         }
-        let require = spans
+        let require = table
             .get("require")
             .map(|v| -> Result<Spanned<String>, DesignError> {
                 match v.get_ref() {
@@ -301,7 +300,7 @@ impl DesignInput {
                 }
             })
             .transpose()?;
-        let min_inv_cond = spans
+        let min_inv_cond = table
             .get("min_inv_cond")
             .map(|v| -> Result<Spanned<f64>, DesignError> {
                 match v.get_ref() {

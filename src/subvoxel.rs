@@ -225,13 +225,19 @@ pub fn sub_voxel_fraction(
 /// The share of the eight sub-points of the voxel of edge h at p that pass `feasible`: the
 /// exact share, for any mechanism.
 pub fn sub_voxel_fraction_exact_by(p: &Vec3, h: f64, feasible: impl Fn(&Vec3) -> bool) -> f64 {
-    (0..8).filter(|&c| feasible(&sub_point(p, h, c))).count() as f64 / 8.0
+    sub_point_share(p, h, false, feasible)
+}
+
+/// The share of the eight sub-points (with `mirror`, of the mirror twin's, brought back: see
+/// [`sub_offset_mirrored`]) of the voxel of edge h at p that pass `pass`.
+pub fn sub_point_share(p: &Vec3, h: f64, mirror: bool, pass: impl Fn(&Vec3) -> bool) -> f64 {
+    (0..8)
+        .filter(|&c| pass(&(p + sub_offset_mirrored(c, mirror) * h)))
+        .count() as f64
+        / 8.0
 }
 
 /// [`sub_voxel_fraction`] with every sub-point tested: the reference it must agree with.
 pub fn sub_voxel_fraction_exact(m: &Puu3, p: &Vec3, h: f64) -> f64 {
-    let feasible = (0..8)
-        .filter(|&c| feasible_link_dirs(m, &sub_point(p, h, c)).is_ok())
-        .count();
-    feasible as f64 / 8.0
+    sub_point_share(p, h, false, |q| feasible_link_dirs(m, q).is_ok())
 }

@@ -13,7 +13,7 @@
 //! |p + r u_i − E_i| = ℓ.
 
 use crate::kinematics::{inverse_condition, trilaterate, ForwardSolutions, Vec3};
-use crate::subvoxel::{reach_along, sub_offset_mirrored, SUB_POINT_REACH};
+use crate::subvoxel::{reach_along, sub_point_share, SUB_POINT_REACH};
 use serde::Serialize;
 
 /// Why a point is not in a rotary delta's workspace, as codes (0 means feasible): the first
@@ -589,20 +589,13 @@ pub fn sub_voxel_fraction(
     // A feasible voxel near the ball joints' planes only: they are exact planes (p·t_i), so
     // they decide every sub-point.
     if centre_feasible && near & !BALL_BITS == 0 {
-        let inside = (0..8)
-            .filter(|&c| {
-                let q = p + sub_offset_mirrored(c, mirror) * h;
-                m.limbs
-                    .iter()
-                    .all(|l| q.dot(&l.tangent).abs() <= m.ball_reach)
-            })
-            .count();
-        return inside as f64 / 8.0;
+        return sub_point_share(p, h, mirror, |q| {
+            m.limbs
+                .iter()
+                .all(|l| q.dot(&l.tangent).abs() <= m.ball_reach)
+        });
     }
-    let feasible = (0..8)
-        .filter(|&c| feasible_forearms(m, &(p + sub_offset_mirrored(c, mirror) * h)).is_ok())
-        .count();
-    feasible as f64 / 8.0
+    sub_point_share(p, h, mirror, |q| feasible_forearms(m, q).is_ok())
 }
 
 /// max over θ in [θ_lo, θ_hi] of A cos θ + B sin θ: at an end, or at the peak atan2(B, A).

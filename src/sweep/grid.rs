@@ -120,8 +120,9 @@ impl TryFrom<String> for Filter {
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Operand {
-    /// A parameter's key (of some mechanism's table; the grid checks it is of its own).
-    Var(&'static str),
+    /// A parameter's key (of some mechanism's table; the grid checks it is of its own), and its
+    /// index in each mechanism's table, so that testing a combination looks nothing up.
+    Var(&'static str, [Option<usize>; MechanismKind::ALL.len()]),
     Num(f64),
 }
 
@@ -155,7 +156,10 @@ impl Filter {
             let s = s.trim();
             let variables = all_variables();
             if let Some(key) = variables.iter().find(|v| **v == s) {
-                Ok(Operand::Var(key))
+                Ok(Operand::Var(
+                    key,
+                    MechanismKind::ALL.map(|k| k.param_index(key)),
+                ))
             } else if s.parse::<f64>().is_ok_and(|v| !v.is_finite()) {
                 Err(format!("filter '{text}': '{s}' is not a finite number"))
             } else {
@@ -178,7 +182,7 @@ impl Filter {
     /// The variables the filter names.
     fn variables(&self) -> impl Iterator<Item = &'static str> {
         [self.lhs, self.rhs].into_iter().filter_map(|o| match o {
-            Operand::Var(k) => Some(k),
+            Operand::Var(k, _) => Some(k),
             Operand::Num(_) => None,
         })
     }
@@ -188,7 +192,7 @@ impl Filter {
     /// refuses such filters when it is read).
     pub fn holds(&self, kind: MechanismKind, values: &[f64]) -> bool {
         let get = |o: Operand| match o {
-            Operand::Var(k) => kind.param_index(k).map_or(f64::NAN, |i| values[i]),
+            Operand::Var(_, index) => index[kind as usize].map_or(f64::NAN, |i| values[i]),
             Operand::Num(v) => v,
         };
         let (l, r) = (get(self.lhs), get(self.rhs));
@@ -347,10 +351,8 @@ impl SweepGrid {
                 .map(|t| Spanned::new(v.span(), t))
                 .map_err(|e| e.to_string().trim_end().to_string())
         }
-        let get = |key: &str| -> Result<Option<Spanned<toml::Value>>, GridError> {
-            Ok(file.get(key).cloned())
-        };
-        let kind = match get("mechanism")? {
+        let get = |key: &str| file.get(key).cloned();
+        let kind = match get("mechanism") {
             None => MechanismKind::default(),
             Some(v) => {
                 let name: Spanned<String> =
@@ -382,9 +384,8 @@ impl SweepGrid {
                 ));
             }
         }
-        let typed_key = |key: &str| -> Result<Option<Spanned<toml::Value>>, GridError> { get(key) };
         let mut grid = SweepGrid::default_for(kind);
-        grid.ratios = match typed_key("ratios")? {
+        grid.ratios = match get("ratios") {
             None => true,
             Some(v) => *typed::<bool>(&v)
                 .map_err(|m| key_error("ratios", v.span(), m))?
@@ -392,7 +393,7 @@ impl SweepGrid {
         };
         let mut spans: Vec<Option<std::ops::Range<usize>>> = vec![None; variables.len()];
         for (k, key) in variables.iter().enumerate() {
-            let Some(v) = get(key)? else { continue };
+            let Some(v) = get(key) else { continue };
             let span = v.span();
             spans[k] = Some(span.clone());
             let axis: Axis = Axis::deserialize(v.get_ref().clone())
@@ -420,8 +421,7 @@ impl SweepGrid {
             }
             grid.axes[k].1 = values;
         }
-        let spanned = |key: &str| -> Result<Option<Spanned<toml::Value>>, GridError> { get(key) };
-        let filters: Option<Vec<Spanned<String>>> = match spanned("filters")? {
+        let filters: Option<Vec<Spanned<String>>> = match get("filters") {
             None => None,
             Some(v) => Some(
                 typed::<Vec<String>>(&v)
@@ -432,25 +432,25 @@ impl SweepGrid {
                     .collect(),
             ),
         };
-        let res: Option<Spanned<u32>> = spanned("res")?
+        let res: Option<Spanned<u32>> = get("res")
             .map(|v| typed(&v).map_err(|m| key_error("res", v.span(), m)))
             .transpose()?;
-        let wd: Option<Spanned<Vec<f64>>> = spanned("wd")?
+        let wd: Option<Spanned<Vec<f64>>> = get("wd")
             .map(|v| typed(&v).map_err(|m| key_error("wd", v.span(), m)))
             .transpose()?;
-        let unit: Option<String> = spanned("unit")?
+        let unit: Option<String> = get("unit")
             .map(|v| typed::<String>(&v).map_err(|m| key_error("unit", v.span(), m)))
             .transpose()?
             .map(Spanned::into_inner);
-        let require: Option<Spanned<String>> = spanned("require")?
+        let require: Option<Spanned<String>> = get("require")
             .map(|v| typed(&v).map_err(|m| key_error("require", v.span(), m)))
             .transpose()?;
-        let min_inv_cond: Option<Spanned<f64>> = spanned("min_inv_cond")?
+        let min_inv_cond: Option<Spanned<f64>> = get("min_inv_cond")
             .map(|v| typed(&v).map_err(|m| key_error("min_inv_cond", v.span(), m)))
             .transpose()?;
         // A fraction in (0, 1], for max_rel_error and tol.
         let fraction = |key: &str| -> Result<Option<f64>, GridError> {
-            let Some(v) = spanned(key)? else {
+            let Some(v) = get(key) else {
                 return Ok(None);
             };
             let x = *typed::<f64>(&v)
@@ -468,14 +468,14 @@ impl SweepGrid {
         };
         grid.max_rel_error = fraction("max_rel_error")?;
         grid.tol = fraction("tol")?;
-        grid.min_voxels = spanned("min_voxels")?
+        grid.min_voxels = get("min_voxels")
             .map(|v| {
                 typed::<u64>(&v)
                     .map(Spanned::into_inner)
                     .map_err(|m| key_error("min_voxels", v.span(), m))
             })
             .transpose()?;
-        let minimize: Option<Spanned<String>> = spanned("minimize")?
+        let minimize: Option<Spanned<String>> = get("minimize")
             .map(|v| typed(&v).map_err(|m| key_error("minimize", v.span(), m)))
             .transpose()?;
         // Without a `filters` key the default grid's filter (b < a) stays; `filters = []`
