@@ -40,6 +40,22 @@ struct PointResult {
 // 1/κ = sqrt(λ_min / λ_max) of the Gram matrix of the rows r0, r1, r2. λ_max from the trigonometric
 // solution of the cubic; λ_min from the invariants s2 = Σ|r_i × r_j|², s3 = (r0·(r1 × r2))², which
 // keep it accurate near a singularity (see inverse_condition in src/kinematics.rs).
+// cos(acos(r)/3) for r in [-1, 1] (cos_third_acos in src/condition.rs, there of degree 17 for
+// f64): the degree-8 Chebyshev interpolant in t = sqrt(2 + 2r) - 1, within 3.3e-9 of the exact
+// value before f32 rounding; no acos, no cos.
+fn cos_third_acos(r: f32) -> f32 {
+    let t = sqrt(2.0 + 2.0 * r) - 1.0;
+    var s = -2.4973217577439756e-06;
+    s = s * t + 8.987726620332537e-06;
+    s = s * t - 2.8496733960606257e-05;
+    s = s * t + 0.00011529351318465759;
+    s = s * t - 0.0005042794366072023;
+    s = s * t + 0.002466673992894926;
+    s = s * t - 0.015509168816357407;
+    s = s * t + 0.2474090419236814;
+    return s * t + 0.7660444427228165;
+}
+
 fn inverse_condition(r0: vec3<f32>, r1: vec3<f32>, r2: vec3<f32>) -> f32 {
     let m00 = dot(r0, r0);
     let m11 = dot(r1, r1);
@@ -69,8 +85,7 @@ fn inverse_condition(r0: vec3<f32>, r1: vec3<f32>, r2: vec3<f32>) -> f32 {
     let p = sqrt(p2 * (1.0 / 6.0));
     let det_b = b00 * (b11 * b22 - m12 * m12) - m01 * (m01 * b22 - m12 * m02) + m02 * (m01 * m12 - b11 * m02);
     let r = clamp(3.0 * det_b / (p * p2), -1.0, 1.0);
-    let phi = acos(r) * (1.0 / 3.0);
-    let lambda_max = q + 2.0 * p * cos(phi);
+    let lambda_max = q + 2.0 * p * cos_third_acos(r);
 
     let inv_max = 1.0 / lambda_max;
     let prod = s3 * inv_max;

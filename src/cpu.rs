@@ -18,20 +18,15 @@ use rayon::prelude::*;
 pub trait VoxelKernel: Sync {
     /// The near test's constants for a voxel edge.
     type Near: Sync;
-    /// Terms computed for many voxels of a row at once, in a branch-free loop the compiler
-    /// vectorises (the 3-PUU's first-limb IK), before the branchy test.
-    type Lead: Copy + Default;
     /// What a feasible point keeps until its row's 1/κ are taken.
     type Rows: Copy;
     fn near_test(&self, h: f64) -> Self::Near;
-    fn lead(&self, p: &Vec3) -> Self::Lead;
     /// The constraints in order: the rows, or the first failing reason's code (1-based); with
     /// `NEAR`, the near flags in `near` (and `FAR_FAILURE` when the failing constraint is beyond
     /// the sub-points' reach).
     fn check<const NEAR: bool>(
         &self,
         p: &Vec3,
-        lead: Self::Lead,
         t: &Self::Near,
         near: &mut u32,
     ) -> Result<Self::Rows, u8>;
@@ -51,16 +46,13 @@ pub trait VoxelKernel: Sync {
     fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64;
 }
 
-/// Voxels of a row whose first limb is tested together (see [`reduce`]).
-const CHUNK: usize = 16;
-
 /// The counterpart of `reduce.wgsl`: sums over every voxel of `grid`, and the profile of the
 /// usable regions (see [`crate::regions`]) with good voxels those with 1/κ ≥ `min_inv_cond`.
 ///
 /// The arithmetic is that of the mechanism's `evaluate_point`, voxel for voxel, in an order that keeps the
-/// cores busy: along a row, the first limb's IK (with its square root) is computed for 16
-/// voxels in a branch-free loop the compiler vectorises, and 1/κ of the feasible voxels is
-/// taken in runs rather than between the branchy limb tests. Each z layer is one task, so the
+/// cores busy: along a row, the branchy limb tests come first, and 1/κ of the row's feasible
+/// voxels is taken after them, four at a time in SIMD lanes (`crate::condition`; the whole loop
+/// is compiled for AVX2 too, picked at run time, with the same bits). Each z layer is one task, so the
 /// layer's profile is private to it; a row's infeasible voxels only matter through the two
 /// nearest to x = 0, found after the row from the feasible ones, so they cost nothing each. Slab partials are collected in z order and added in that
 /// order, so the result is the same on every run and thread count.
@@ -116,133 +108,29 @@ fn reduce_with<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
     min_inv_cond: f64,
     half: bool,
 ) -> (Sums, Profile) {
-    let [nx, ny, nz] = grid.dims;
-    let rows = if half { ny.div_ceil(2) } else { ny };
-    let h = grid.voxel_size;
-    let near_test = m.near_test(h);
     let layout = ProfileLayout::of(grid);
-    let empty = ProfileLayout { nbins: 0, ..layout };
-    let partials: Vec<(Sums, LayerProfile)> = (0..nz)
+    let pass = Pass {
+        m,
+        grid,
+        min_inv_cond,
+        half,
+        near_test: m.near_test(grid.voxel_size),
+        layout: if PROFILE {
+            layout
+        } else {
+            ProfileLayout { nbins: 0, ..layout }
+        },
+    };
+    let wide = crate::lanes::wide();
+    let partials: Vec<(Sums, LayerProfile)> = (0..grid.dims[2])
         .into_par_iter()
         .map(|k| {
-            let mut s = Sums::default();
-            let mut layer = LayerProfile::new(if PROFILE { &layout } else { &empty });
-            let mut pending: Vec<M::Rows> = Vec::with_capacity(nx as usize);
-            let mut scaled: Vec<[Vec3; 3]> = Vec::with_capacity(nx as usize);
-            // Indices along the row of the feasible voxels, and their 1/κ.
-            let mut pending_i: Vec<u32> = Vec::with_capacity(nx as usize);
-            let mut pending_v: Vec<f64> = Vec::with_capacity(nx as usize);
-            // Feasible voxels of the row whose share is not 1: (index in `pending`, share − 1).
-            // (with `half`, the mirror twin's share − 1 too: its sub-points are not the mirror
-            // images of this voxel's).
-            let mut refined_feasible: Vec<(usize, f64, f64)> = Vec::new();
-            for j in 0..rows {
-                let row = grid.centre(0, j, k);
-                // The mirror row, counted with this one (or this row itself, once).
-                let mirror = ny - 1 - j;
-                let w = if half && mirror != j { 2 } else { 1 };
-                // The first and last feasible i of the row.
-                let mut row_cells: Option<(u32, u32)> = None;
-                for start in (0..nx).step_by(CHUNK) {
-                    let n = CHUNK.min((nx - start) as usize);
-                    let mut terms = [M::Lead::default(); CHUNK];
-                    for (t, term) in terms.iter_mut().enumerate() {
-                        let p = Vec3::new(row.x + f64::from(start + t as u32) * h, row.y, row.z);
-                        *term = m.lead(&p);
-                    }
-                    for (t, &first_terms) in terms[..n].iter().enumerate() {
-                        let i = start + t as u32;
-                        let p = Vec3::new(row.x + f64::from(i) * h, row.y, row.z);
-                        let mut near = 0u32;
-                        let dirs = m.check::<ESTIMATE>(&p, first_terms, &near_test, &mut near);
-                        // A voxel whose failing constraint is beyond reach has share 0, as
-                        // its count says; the others the test flagged get their sub-points.
-                        if ESTIMATE && near != 0 && near & FAR_FAILURE == 0 {
-                            let ok = dirs.is_ok();
-                            let f = m.sub_voxel_fraction(&p, &near_test, near, ok, false);
-                            let twin = if w == 2 {
-                                m.sub_voxel_fraction(&p, &near_test, near, ok, true)
-                            } else {
-                                f64::from(u8::from(ok))
-                            };
-                            if ok {
-                                // Its 1/κ comes with the row's (below).
-                                if f != 1.0 || twin != 1.0 {
-                                    refined_feasible.push((pending.len(), f - 1.0, twin - 1.0));
-                                }
-                            } else {
-                                // The twin's centre has the same 1/κ, by the symmetry.
-                                let mut w_centre = None;
-                                let mut centre = || {
-                                    *w_centre.get_or_insert_with(|| {
-                                        m.inverse_condition_unconstrained(&p)
-                                    })
-                                };
-                                s.add_refined(f, false, &mut centre);
-                                s.add_refined(twin, false, &mut centre);
-                            }
-                        }
-                        match dirs {
-                            Ok(dirs) => {
-                                s.feasible += w;
-                                row_cells = Some(match row_cells {
-                                    Some((lo, hi)) => (lo.min(i), hi.max(i)),
-                                    None => (i, i),
-                                });
-                                s.max_abs_z = s.max_abs_z.max(p.z.abs());
-                                if grid.on_boundary(i, j, k) {
-                                    s.boundary_feasible += w;
-                                }
-                                pending.push(dirs);
-                                if PROFILE {
-                                    pending_i.push(i);
-                                }
-                            }
-                            Err(code) => s.fail_counts[usize::from(code) - 1] += w,
-                        }
-                    }
-                }
-                // 1/κ of the row's feasible voxels, in order, several chains at a time.
-                scaled.extend(pending.iter().map(|rows| m.scaled_rows(rows)));
-                let mut next_refined = refined_feasible.iter().peekable();
-                let mut index = 0;
-                inverse_condition_many(&scaled, |v| {
-                    s.sum_inv_cond += if w == 2 { v + v } else { v };
-                    if PROFILE {
-                        pending_v.push(v);
-                    }
-                    if let Some(&(_, excess, twin)) = next_refined.next_if(|r| r.0 == index) {
-                        s.add_refined(1.0 + excess, true, || v);
-                        s.add_refined(1.0 + twin, true, || v);
-                    }
-                    index += 1;
-                });
-                refined_feasible.clear();
-                if PROFILE {
-                    let weight = if w == 2 { 2.0 } else { 1.0 };
-                    layer.row(
-                        row.y,
-                        (row.x, h, nx),
-                        &pending_i,
-                        &pending_v,
-                        min_inv_cond,
-                        weight,
-                    );
-                }
-                if let Some((lo, hi)) = row_cells {
-                    let top = if half { mirror } else { j };
-                    let cells = CellRange::of(lo, j, k).union(&CellRange::of(hi, top, k));
-                    s.feasible_cells = Some(match s.feasible_cells {
-                        Some(c) => c.union(&cells),
-                        None => cells,
-                    });
-                }
-                pending.clear();
-                scaled.clear();
-                pending_i.clear();
-                pending_v.clear();
+            #[cfg(target_arch = "x86_64")]
+            if wide {
+                // SAFETY: `wide` says the CPU has AVX2, all that `layer_avx2` enables.
+                return unsafe { layer_avx2::<M, PROFILE, ESTIMATE>(&pass, k) };
             }
-            (s, layer)
+            layer::<M, PROFILE, ESTIMATE>(&pass, k)
         })
         .collect();
     let mut sums = Sums::default();
@@ -251,10 +139,154 @@ fn reduce_with<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
         sums.merge(&s);
         layers.push(layer);
     }
-    (
-        sums,
-        LayerProfile::stack(if PROFILE { layout } else { empty }, layers),
-    )
+    (sums, LayerProfile::stack(pass.layout, layers))
+}
+
+/// What every z layer of one reduction shares.
+struct Pass<'a, M: VoxelKernel> {
+    m: &'a M,
+    grid: &'a VoxelGrid,
+    min_inv_cond: f64,
+    /// Whether only the rows j ≤ (ny − 1)/2 are evaluated (see [`reduce_with`]).
+    half: bool,
+    near_test: M::Near,
+    /// The profile's layout (no bins without the profile).
+    layout: ProfileLayout,
+}
+
+/// [`layer`] compiled for AVX2: the lanes (`crate::lanes`) become one instruction each.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn layer_avx2<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
+    pass: &Pass<M>,
+    k: u32,
+) -> (Sums, LayerProfile) {
+    layer::<M, PROFILE, ESTIMATE>(pass, k)
+}
+
+/// One z layer of the voxel loop: its sums and its profile.
+#[inline(always)]
+fn layer<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
+    pass: &Pass<M>,
+    k: u32,
+) -> (Sums, LayerProfile) {
+    let &Pass {
+        m,
+        grid,
+        min_inv_cond,
+        half,
+        ref near_test,
+        ref layout,
+    } = pass;
+    let [nx, ny, _] = grid.dims;
+    let rows = if half { ny.div_ceil(2) } else { ny };
+    let h = grid.voxel_size;
+    let mut s = Sums::default();
+    let mut layer = LayerProfile::new(layout);
+    let mut pending: Vec<M::Rows> = Vec::with_capacity(nx as usize);
+    let mut scaled: Vec<[Vec3; 3]> = Vec::with_capacity(nx as usize);
+    // Indices along the row of the feasible voxels, and their 1/κ.
+    let mut pending_i: Vec<u32> = Vec::with_capacity(nx as usize);
+    let mut pending_v: Vec<f64> = Vec::with_capacity(nx as usize);
+    // Feasible voxels of the row whose share is not 1: (index in `pending`, share − 1).
+    // (with `half`, the mirror twin's share − 1 too: its sub-points are not the mirror
+    // images of this voxel's).
+    let mut refined_feasible: Vec<(usize, f64, f64)> = Vec::new();
+    for j in 0..rows {
+        let row = grid.centre(0, j, k);
+        // The mirror row, counted with this one (or this row itself, once).
+        let mirror = ny - 1 - j;
+        let w = if half && mirror != j { 2 } else { 1 };
+        // The first and last feasible i of the row.
+        let mut row_cells: Option<(u32, u32)> = None;
+        for i in 0..nx {
+            let p = Vec3::new(row.x + f64::from(i) * h, row.y, row.z);
+            let mut near = 0u32;
+            let dirs = m.check::<ESTIMATE>(&p, near_test, &mut near);
+            // A voxel whose failing constraint is beyond reach has share 0, as
+            // its count says; the others the test flagged get their sub-points.
+            if ESTIMATE && near != 0 && near & FAR_FAILURE == 0 {
+                let ok = dirs.is_ok();
+                let f = m.sub_voxel_fraction(&p, near_test, near, ok, false);
+                let twin = if w == 2 {
+                    m.sub_voxel_fraction(&p, near_test, near, ok, true)
+                } else {
+                    f64::from(u8::from(ok))
+                };
+                if ok {
+                    // Its 1/κ comes with the row's (below).
+                    if f != 1.0 || twin != 1.0 {
+                        refined_feasible.push((pending.len(), f - 1.0, twin - 1.0));
+                    }
+                } else {
+                    // The twin's centre has the same 1/κ, by the symmetry.
+                    let mut w_centre = None;
+                    let mut centre =
+                        || *w_centre.get_or_insert_with(|| m.inverse_condition_unconstrained(&p));
+                    s.add_refined(f, false, &mut centre);
+                    s.add_refined(twin, false, &mut centre);
+                }
+            }
+            match dirs {
+                Ok(dirs) => {
+                    s.feasible += w;
+                    row_cells = Some(match row_cells {
+                        Some((lo, hi)) => (lo.min(i), hi.max(i)),
+                        None => (i, i),
+                    });
+                    s.max_abs_z = s.max_abs_z.max(p.z.abs());
+                    if grid.on_boundary(i, j, k) {
+                        s.boundary_feasible += w;
+                    }
+                    pending.push(dirs);
+                    if PROFILE {
+                        pending_i.push(i);
+                    }
+                }
+                Err(code) => s.fail_counts[usize::from(code) - 1] += w,
+            }
+        }
+        // 1/κ of the row's feasible voxels, in order, in lanes.
+        scaled.extend(pending.iter().map(|rows| m.scaled_rows(rows)));
+        let mut next_refined = refined_feasible.iter().peekable();
+        let mut index = 0;
+        inverse_condition_many(&scaled, |v| {
+            s.sum_inv_cond += if w == 2 { v + v } else { v };
+            if PROFILE {
+                pending_v.push(v);
+            }
+            if let Some(&(_, excess, twin)) = next_refined.next_if(|r| r.0 == index) {
+                s.add_refined(1.0 + excess, true, || v);
+                s.add_refined(1.0 + twin, true, || v);
+            }
+            index += 1;
+        });
+        refined_feasible.clear();
+        if PROFILE {
+            let weight = if w == 2 { 2.0 } else { 1.0 };
+            layer.row(
+                row.y,
+                (row.x, h, nx),
+                &pending_i,
+                &pending_v,
+                min_inv_cond,
+                weight,
+            );
+        }
+        if let Some((lo, hi)) = row_cells {
+            let top = if half { mirror } else { j };
+            let cells = CellRange::of(lo, j, k).union(&CellRange::of(hi, top, k));
+            s.feasible_cells = Some(match s.feasible_cells {
+                Some(c) => c.union(&cells),
+                None => cells,
+            });
+        }
+        pending.clear();
+        scaled.clear();
+        pending_i.clear();
+        pending_v.clear();
+    }
+    (s, layer)
 }
 
 /// Per-point results of field mode: 1/κ (0 where infeasible) and the fail code (0 = feasible,

@@ -4,6 +4,7 @@
 //! Read it beside `shaders/puu3.wgsl`: the functions there have the same names and do the same
 //! operations in the same order, in f32.
 
+pub use crate::condition::{inverse_condition, inverse_condition_many};
 use crate::design::Design;
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
@@ -300,134 +301,6 @@ pub fn scaled_jacobian_rows(m: &Puu3, link_dirs: &[Vec3; 3]) -> [Vec3; 3] {
     ]
 }
 
-/// 1/κ = sqrt(λ_min / λ_max) of the Gram matrix G = R Rᵀ of the rows R, in closed form.
-///
-/// λ_max comes from the trigonometric solution of the characteristic cubic (accurate relative to
-/// itself). λ_min is not taken from the same formula, which loses it to cancellation near a
-/// singularity; it comes from the invariants s2 = λ1λ2 + λ1λ3 + λ2λ3 = Σ |r_i × r_j|² and
-/// s3 = λ1λ2λ3 = (r_1·(r_2 × r_3))², sums of squares that need no subtraction of large terms.
-/// Then λ_mid + λ_min = (s2 - s3/λ_max)/λ_max and λ_mid λ_min = s3/λ_max, a quadratic solved
-/// stably. The triple product is accurate to about ε|r_1||r_2||r_3|, so when the rows are close to
-/// rank 1 (σ_2/σ_1 ≲ 1e-6, all three links nearly parallel) 1/κ carries an absolute error of about
-/// ε·σ_1/σ_2; elsewhere (tested down to σ_2/σ_1 = 1e-5) it agrees with an SVD to 1e-9.
-pub fn inverse_condition(rows: &[Vec3; 3]) -> f64 {
-    let t = condition_terms(rows);
-    match t.special {
-        Some(v) => v,
-        None => condition_from(&t, (t.r.acos() * (1.0 / 3.0)).cos()),
-    }
-}
-
-/// [`inverse_condition`] of many row sets, bit for bit the same values. The work is done in
-/// three passes over groups of 8 (the invariants, then the acos/cos pairs, then the rest), so
-/// that the independent chains of different voxels overlap in the core instead of each waiting
-/// on its own square roots, divisions and library calls.
-pub fn inverse_condition_many(rows: &[[Vec3; 3]], mut emit: impl FnMut(f64)) {
-    const GROUP: usize = 8;
-    for group in rows.chunks(GROUP) {
-        let terms: [ConditionTerms; GROUP] = std::array::from_fn(|i| {
-            group
-                .get(i)
-                .map_or(ConditionTerms::IDENTITY, condition_terms)
-        });
-        let cos_phi: [f64; GROUP] =
-            std::array::from_fn(|i| (terms[i].r.acos() * (1.0 / 3.0)).cos());
-        for (t, c) in terms.iter().zip(cos_phi).take(group.len()) {
-            emit(t.special.unwrap_or_else(|| condition_from(t, c)));
-        }
-    }
-}
-
-/// What [`inverse_condition`] computes before its acos/cos pair.
-#[derive(Clone, Copy)]
-struct ConditionTerms {
-    q: f64,
-    p: f64,
-    r: f64,
-    s2: f64,
-    s3: f64,
-    /// The answer when it is known without the trigonometry (G = 0, or G a multiple of I).
-    special: Option<f64>,
-}
-
-impl ConditionTerms {
-    const IDENTITY: ConditionTerms = ConditionTerms {
-        q: 1.0,
-        p: 0.0,
-        r: 0.0,
-        s2: 3.0,
-        s3: 1.0,
-        special: Some(1.0),
-    };
-}
-
-#[inline(always)]
-fn condition_terms(rows: &[Vec3; 3]) -> ConditionTerms {
-    let [r0, r1, r2] = rows;
-    let m00 = r0.dot(r0);
-    let m11 = r1.dot(r1);
-    let m22 = r2.dot(r2);
-    let m01 = r0.dot(r1);
-    let m02 = r0.dot(r2);
-    let m12 = r1.dot(r2);
-    let x01 = r0.cross(r1);
-    let x02 = r0.cross(r2);
-    let x12 = r1.cross(r2);
-    let s2 = x01.dot(&x01) + x02.dot(&x02) + x12.dot(&x12);
-    let det = r0.dot(&x12);
-    let s3 = det * det;
-
-    let q = (m00 + m11 + m22) / 3.0;
-    let b00 = m00 - q;
-    let b11 = m11 - q;
-    let b22 = m22 - q;
-    let p1 = m01 * m01 + m02 * m02 + m12 * m12;
-    let p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1;
-    let special = if q <= 0.0 {
-        Some(0.0)
-    } else if p2 <= 1e-30 * q * q {
-        // G is a multiple of the identity: perfectly conditioned.
-        Some(1.0)
-    } else {
-        None
-    };
-    let p = (p2 * (1.0 / 6.0)).sqrt();
-    let det_b = b00 * (b11 * b22 - m12 * m12) - m01 * (m01 * b22 - m12 * m02)
-        + m02 * (m01 * m12 - b11 * m02);
-    // det_b / (2p³) with p³ = p·p2/6; 0 where `special` answers (keeps acos in range).
-    let r = if special.is_some() {
-        0.0
-    } else {
-        (3.0 * det_b / (p * p2)).clamp(-1.0, 1.0)
-    };
-    ConditionTerms {
-        q,
-        p,
-        r,
-        s2,
-        s3,
-        special,
-    }
-}
-
-/// The rest of [`inverse_condition`], from cos(acos(r)/3).
-#[inline(always)]
-fn condition_from(t: &ConditionTerms, cos_phi: f64) -> f64 {
-    let lambda_max = t.q + 2.0 * t.p * cos_phi;
-    let inv_max = 1.0 / lambda_max;
-    let prod = t.s3 * inv_max;
-    let sum = (t.s2 - prod) * inv_max;
-    let disc = (sum * sum - 4.0 * prod).max(0.0);
-    let lambda_mid = 0.5 * (sum + disc.sqrt());
-    // λ_min / λ_max = prod / (λ_mid λ_max).
-    let ratio = if lambda_mid > 0.0 {
-        prod * inv_max / lambda_mid
-    } else {
-        0.0
-    };
-    ratio.clamp(0.0, 1.0).sqrt()
-}
-
 /// The two cone angles (radians) of one limb at a link direction (docs/model.md §5).
 pub fn cone_angles(limb: &Limb, link_dir: &Vec3) -> [f64; 2] {
     [
@@ -507,7 +380,7 @@ impl NearTest {
     /// How far the sub-points reach along a unit normal (with the margin).
     #[inline(always)]
     pub fn along(&self, n: &Vec3) -> f64 {
-        self.h * crate::subvoxel::reach_along(n)
+        self.h * crate::subvoxel::reach_along([n.x, n.y, n.z])
     }
 
     /// Whether the reach cylinder may be within reach, from the discriminant.
@@ -791,6 +664,45 @@ pub fn constraint_margins(m: &Puu3, p: &Vec3) -> [[f64; 5]; 3] {
     })
 }
 
+/// The 3-PUU's voxel test for the CPU evaluator: [`feasible_link_dirs_near`]; the rows are the
+/// link directions.
+impl crate::cpu::VoxelKernel for Puu3 {
+    type Near = NearTest;
+    type Rows = [Vec3; 3];
+
+    fn near_test(&self, h: f64) -> NearTest {
+        NearTest::new(self, h)
+    }
+    #[inline(always)]
+    fn check<const NEAR: bool>(
+        &self,
+        p: &Vec3,
+        t: &NearTest,
+        near: &mut u32,
+    ) -> Result<[Vec3; 3], u8> {
+        let (leg, along, disc) = leg_terms(self, &self.limbs[0], p);
+        let first = (leg, along, disc, disc.max(0.0).sqrt());
+        feasible_link_dirs_near::<NEAR>(self, p, first, t, near).map_err(|r| r as u8)
+    }
+    #[inline(always)]
+    fn scaled_rows(&self, rows: &[Vec3; 3]) -> [Vec3; 3] {
+        scaled_jacobian_rows(self, rows)
+    }
+    fn sub_voxel_fraction(
+        &self,
+        p: &Vec3,
+        t: &NearTest,
+        near: u32,
+        feasible: bool,
+        mirror: bool,
+    ) -> f64 {
+        crate::subvoxel::sub_voxel_fraction(self, p, t, near, feasible, mirror)
+    }
+    fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
+        inverse_condition_unconstrained(self, p)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -826,81 +738,5 @@ mod tests {
         }
         assert_eq!(FailReason::from_code(0), None);
         assert_eq!(FailReason::from_code(6), None);
-    }
-}
-
-#[cfg(test)]
-mod batch_tests {
-    use super::*;
-
-    /// The grouped form gives the scalar values bit for bit, special cases included.
-    #[test]
-    fn inverse_condition_many_equals_scalar_bit_for_bit() {
-        let mut seed = 7u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
-        let mut rows: Vec<[Vec3; 3]> = (0..203)
-            .map(|_| std::array::from_fn(|_| Vec3::new(next(), next(), next())))
-            .collect();
-        rows.push([Vec3::zeros(); 3]);
-        rows.push([Vec3::x(), Vec3::y(), Vec3::z()]);
-        rows.push([Vec3::x(), Vec3::x(), Vec3::z()]);
-        let mut many = Vec::new();
-        inverse_condition_many(&rows, |v| many.push(v));
-        assert_eq!(many.len(), rows.len());
-        for (r, v) in rows.iter().zip(&many) {
-            assert_eq!(inverse_condition(r).to_bits(), v.to_bits());
-        }
-        assert_eq!(many[203], 0.0);
-        assert_eq!(many[204], 1.0);
-        assert_eq!(many[205], 0.0);
-    }
-}
-
-/// The 3-PUU's voxel test for the CPU evaluator: the first limb's IK terms for a run of voxels at
-/// once, then [`feasible_link_dirs_near`]; the rows are the link directions.
-impl crate::cpu::VoxelKernel for Puu3 {
-    type Near = NearTest;
-    type Lead = (Vec3, f64, f64, f64);
-    type Rows = [Vec3; 3];
-
-    fn near_test(&self, h: f64) -> NearTest {
-        NearTest::new(self, h)
-    }
-    #[inline(always)]
-    fn lead(&self, p: &Vec3) -> Self::Lead {
-        let (leg, along, disc) = leg_terms(self, &self.limbs[0], p);
-        (leg, along, disc, disc.max(0.0).sqrt())
-    }
-    #[inline(always)]
-    fn check<const NEAR: bool>(
-        &self,
-        p: &Vec3,
-        lead: Self::Lead,
-        t: &NearTest,
-        near: &mut u32,
-    ) -> Result<[Vec3; 3], u8> {
-        feasible_link_dirs_near::<NEAR>(self, p, lead, t, near).map_err(|r| r as u8)
-    }
-    #[inline(always)]
-    fn scaled_rows(&self, rows: &[Vec3; 3]) -> [Vec3; 3] {
-        scaled_jacobian_rows(self, rows)
-    }
-    fn sub_voxel_fraction(
-        &self,
-        p: &Vec3,
-        t: &NearTest,
-        near: u32,
-        feasible: bool,
-        mirror: bool,
-    ) -> f64 {
-        crate::subvoxel::sub_voxel_fraction(self, p, t, near, feasible, mirror)
-    }
-    fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
-        inverse_condition_unconstrained(self, p)
     }
 }

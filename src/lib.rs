@@ -7,12 +7,14 @@
 pub mod backend;
 pub mod cli;
 pub mod colormap;
+pub mod condition;
 pub mod cpu;
 pub mod design;
 pub mod evaluate;
 pub mod export;
 pub mod gpu;
 pub mod kinematics;
+pub mod lanes;
 pub mod lock;
 pub mod mechanism;
 pub mod metrics;

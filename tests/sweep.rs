@@ -867,6 +867,9 @@ fn tol_confirms_the_optima_of_a_res_256_sweep() {
 /// bit: the default sweep at res 24 on the CPU, every voxel evaluated (`--no-symmetry`), hashes (FNV-1a over results.csv without the run
 /// columns) to the value the binary of commit ffbee7e gave. If a change moves it on purpose,
 /// say why in the commit and pin the new value; if not, the change altered the 3-PUU's numbers.
+/// Re-pinned once, for 1/κ in SIMD lanes with a polynomial for cos(acos(r)/3) (issue 13): against
+/// the binary before it, no count, volume or optimum moved; GDI, the mixed indices and the
+/// regions' 1/κ moved by at most 1.6e-14 relative, the GDI error by 4.5e-13.
 #[test]
 fn the_3puu_results_are_unchanged_by_the_mechanism_architecture() {
     let dir = tempfile::tempdir().unwrap();
@@ -904,8 +907,8 @@ fn the_3puu_results_are_unchanged_by_the_mechanism_architecture() {
     let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
         (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
     });
-    assert_eq!(text.len(), 1_327_718);
-    assert_eq!(hash, 0x5a79_40eb_7969_868a, "results.csv changed");
+    assert_eq!(text.len(), 1_327_911);
+    assert_eq!(hash, 0x0a41_f602_0c84_24e5, "results.csv changed");
 }
 
 /// A grid file may set the under-resolved thresholds and `tol`; the flags override them.

@@ -365,7 +365,8 @@ fn limb_near_bits(
     }
     // The ball joints' planes p·t_i = ±ℓ sin η: the sub-points reach along t_i by reach_along.
     if wanted & 0b1000 != 0
-        && (m.ball_reach - p.dot(&limb.tangent).abs()).abs() < t.h * reach_along(&limb.tangent)
+        && (m.ball_reach - p.dot(&limb.tangent).abs()).abs()
+            < t.h * reach_along(limb.tangent.into())
     {
         bits |= 0b1000;
     }
@@ -381,7 +382,7 @@ fn sphere_near(m: &RotaryDelta, p: &Vec3, q: &Vec3, t: &DeltaNear) -> bool {
         return false;
     }
     let d = d2.sqrt();
-    d == 0.0 || (d - m.forearm).abs() < t.h * reach_along(&((p - q) / d))
+    d == 0.0 || (d - m.forearm).abs() < t.h * reach_along(((p - q) / d).into())
 }
 
 /// Whether the branch plane w_z = 0 (where the working root switches to its mirror image, of
@@ -652,19 +653,15 @@ pub fn workspace_box(m: &RotaryDelta) -> Option<crate::workspace::Aabb> {
 /// The rotary delta's voxel test for the CPU evaluator; the rows are (f_i, c_i).
 impl crate::cpu::VoxelKernel for RotaryDelta {
     type Near = DeltaNear;
-    type Lead = ();
     type Rows = [(Vec3, f64); 3];
 
     fn near_test(&self, h: f64) -> DeltaNear {
         DeltaNear::new(self, h)
     }
     #[inline(always)]
-    fn lead(&self, _p: &Vec3) {}
-    #[inline(always)]
     fn check<const NEAR: bool>(
         &self,
         p: &Vec3,
-        _lead: (),
         t: &DeltaNear,
         near: &mut u32,
     ) -> Result<[(Vec3, f64); 3], u8> {
