@@ -100,6 +100,54 @@ pub struct GpuEvaluator {
     timeout: Duration,
     /// Set when a submission did not finish in time: the device is then not waited for on drop.
     timed_out: std::sync::atomic::AtomicBool,
+    /// The reduce dispatches' buffers, kept from one batch to the next.
+    reduce_buffers: Mutex<BufferPool>,
+}
+
+/// Buffers kept between dispatches, by label: a batch that fits in the one it finds reuses it,
+/// and a larger batch replaces it with one of the next power of two bytes, so that a sweep of
+/// many batches allocates each buffer a few times rather than once per batch.
+#[derive(Default)]
+struct BufferPool {
+    buffers: Vec<(&'static str, wgpu::Buffer)>,
+}
+
+impl BufferPool {
+    /// The buffer `label` with at least `size` bytes and `usage` (rounded up to a power of
+    /// two, but never past what the device may bind, so that rounding cannot fail a batch
+    /// that fits).
+    fn get(
+        &mut self,
+        device: &wgpu::Device,
+        label: &'static str,
+        size: u64,
+        usage: wgpu::BufferUsages,
+    ) -> wgpu::Buffer {
+        let limits = device.limits();
+        let cap = if usage.contains(wgpu::BufferUsages::UNIFORM) {
+            limits.max_uniform_buffer_binding_size
+        } else {
+            limits.max_storage_buffer_binding_size
+        }
+        .min(limits.max_buffer_size);
+        let size = size.max(256).next_power_of_two().min(cap).max(size);
+        let slot = self.buffers.iter().position(|(l, _)| *l == label);
+        if let Some(i) = slot {
+            let b = &self.buffers[i].1;
+            if b.size() >= size && b.usage() == usage {
+                return b.clone();
+            }
+            self.buffers.swap_remove(i).1.destroy();
+        }
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage,
+            mapped_at_creation: false,
+        });
+        self.buffers.push((label, buffer.clone()));
+        buffer
+    }
 }
 
 /// One entry point of a mechanism's module, compiled in an error scope.
@@ -204,6 +252,7 @@ impl GpuEvaluator {
             fault,
             timeout,
             timed_out: std::sync::atomic::AtomicBool::new(false),
+            reduce_buffers: Mutex::new(BufferPool::default()),
         })
     }
 
@@ -377,23 +426,41 @@ impl GpuEvaluator {
         let partial_bytes = batch.workgroups * std::mem::size_of::<GpuPartial>() as u64;
         // At least one word: wgpu refuses empty bindings.
         let profile_bytes = 4 * batch.profile_words.max(1);
+        // One batch at a time holds the kept buffers, from the upload to the read-back.
+        let mut pool = self
+            .reduce_buffers
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
         let (staging, profile_staging, submission) = scoped(&self.device, || {
-            let designs = self.storage("designs", &batch.records);
-            let segments = self.storage("segments", bytemuck::cast_slice(&batch.segments));
-            let params = self.uniform(
+            let copy_dst = wgpu::BufferUsages::COPY_DST;
+            let mut upload = |label: &'static str, usage: wgpu::BufferUsages, data: &[u8]| {
+                let b = pool.get(&self.device, label, data.len() as u64, usage | copy_dst);
+                self.queue.write_buffer(&b, 0, data);
+                b
+            };
+            let designs = upload("designs", wgpu::BufferUsages::STORAGE, &batch.records);
+            let segments = upload(
+                "segments",
+                wgpu::BufferUsages::STORAGE,
+                bytemuck::cast_slice(&batch.segments),
+            );
+            let params = upload(
                 "reduce params",
+                wgpu::BufferUsages::UNIFORM,
                 bytemuck::bytes_of(&GpuReduceParams {
                     segment_count: batch.segments.len() as u32,
                     workgroup_count: batch.workgroups as u32,
                     _pad: [0; 2],
                 }),
             );
-            let partials = self.buffer(
+            let partials = pool.get(
+                &self.device,
                 "partials",
                 partial_bytes,
                 wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
             );
-            let profile = self.buffer(
+            let profile = pool.get(
+                &self.device,
                 "profile",
                 profile_bytes,
                 wgpu::BufferUsages::STORAGE
@@ -404,12 +471,14 @@ impl GpuEvaluator {
                 reduce_pipeline,
                 &[&designs, &segments, &partials, &params, &profile],
             );
-            let staging = self.buffer(
+            let staging = pool.get(
+                &self.device,
                 "staging",
                 partial_bytes,
                 wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             );
-            let profile_staging = self.buffer(
+            let profile_staging = pool.get(
+                &self.device,
                 "profile staging",
                 profile_bytes,
                 wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
@@ -417,8 +486,9 @@ impl GpuEvaluator {
             let mut encoder = self
                 .device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
-            // Zero is "nothing yet" in every word of the profile encoding.
-            encoder.clear_buffer(&profile, 0, None);
+            // Zero is "nothing yet" in every word of the profile encoding (only the batch's
+            // words are read, so only they are cleared).
+            encoder.clear_buffer(&profile, 0, Some(profile_bytes));
             {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
                 pass.set_pipeline(reduce_pipeline);
@@ -431,8 +501,9 @@ impl GpuEvaluator {
             let submission = self.queue.submit([encoder.finish()]);
             (staging, profile_staging, submission)
         })?;
-        let bytes = self.read(&staging, submission.clone())?;
-        let profile_bytes = self.read(&profile_staging, submission)?;
+        let bytes = self.read_range(&staging, partial_bytes, submission.clone())?;
+        let profile_bytes = self.read_range(&profile_staging, profile_bytes, submission)?;
+        drop(pool);
         let partials: &[GpuPartial] = bytemuck::cast_slice(&bytes);
         let words: &[u32] = bytemuck::cast_slice(&profile_bytes);
         for (s, seg) in batch.segments.iter().enumerate() {
@@ -777,8 +848,18 @@ impl GpuEvaluator {
         staging: &wgpu::Buffer,
         submission: wgpu::SubmissionIndex,
     ) -> Result<Vec<u8>, GpuError> {
+        self.read_range(staging, staging.size(), submission)
+    }
+
+    /// The first `size` bytes of a staging buffer once `submission` is done.
+    fn read_range(
+        &self,
+        staging: &wgpu::Buffer,
+        size: u64,
+        submission: wgpu::SubmissionIndex,
+    ) -> Result<Vec<u8>, GpuError> {
         let (tx, rx) = std::sync::mpsc::channel();
-        staging.map_async(wgpu::MapMode::Read, .., move |r| {
+        staging.map_async(wgpu::MapMode::Read, ..size, move |r| {
             let _ = tx.send(r);
         });
         self.device
@@ -801,7 +882,7 @@ impl GpuEvaluator {
             Err(_) => return Err(GpuError::Readback("the buffer was never mapped".into())),
         }
         let data = staging
-            .get_mapped_range(..)
+            .get_mapped_range(..size)
             .map_err(|e| GpuError::Readback(e.to_string()))?
             .to_vec();
         staging.unmap();
