@@ -4,7 +4,7 @@
 // src/gpu/types.rs.
 //
 // What every mechanism's file defines for the generic kernels: struct Design (its first member
-// `grid: Grid`), evaluate_point, sub_voxel_fraction and inverse_condition_unconstrained. The
+// `grid: Grid`), evaluate_point, sub_voxel_fractions and inverse_condition_unconstrained. The
 // prelude adds this mechanism's fail codes: NO_IK, STROKE_LOW, STROKE_HIGH, CONE_AXIS1,
 // CONE_AXIS2 (FailReason in src/kinematics.rs).
 
@@ -292,24 +292,41 @@ fn flagged_surfaces(des: Design, p: vec3<f32>, near: u32) -> NearSurfaces {
     return out;
 }
 
-// The share of feasible sub-points of the voxel of edge h at p (sub_voxel_fraction in
-// src/subvoxel.rs): those clearly on the feasible side of every flagged plane are feasible, those
-// clearly beyond one are not, the rest are tested.
-fn sub_voxel_fraction(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, mirror: bool) -> f32 {
+// The shares of feasible sub-points of the voxel of edge h at p and, with `twin`, of its mirror
+// twin's (else the second is the first) (sub_voxel_fractions in src/subvoxel.rs): those clearly on
+// the feasible side of every flagged plane are feasible, those clearly beyond one are not, the rest
+// are tested. The other constraints' near test and the planes depend only on the centre: found
+// once for both.
+fn sub_voxel_fractions(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, twin: bool) -> vec2<f32> {
     let h = des.grid.first_centre.w;
     var near = near_mask;
     if (!centre_feasible) {
+        // The limbs before the failing one passed: their flags are already in the mask (the
+        // failing constraint's bit is its highest).
         let t = near_test(des, h);
-        near = 0u;
-        for (var i = 0u; i < 3u; i++) {
+        let failing_limb = (31u - countLeadingZeros(near_mask)) / 5u;
+        near &= (1u << (5u * failing_limb)) - 1u;
+        for (var i = failing_limb; i < 3u; i++) {
             let bits = limb_near_all(des, des.limbs[i], p, t);
             if (bits == FAR_FAILURE) {
-                return 0.0;
+                return vec2<f32>(0.0);
             }
             near |= bits << (5u * i);
         }
     }
     let planes = flagged_surfaces(des, p, near);
+    let own = planes_share(des, p, planes, false);
+    var other = own;
+    if (twin) {
+        other = planes_share(des, p, planes, true);
+    }
+    return vec2<f32>(own, other);
+}
+
+// The share of the sub-points (with `mirror`, the twin's) that pass, decided by the planes where
+// they are clear of them (planes_share in src/subvoxel.rs).
+fn planes_share(des: Design, p: vec3<f32>, planes: NearSurfaces, mirror: bool) -> f32 {
+    let h = des.grid.first_centre.w;
     let margin = SUB_POINT_MARGIN * h;
     var feasible = 0u;
     for (var c = 0u; c < 8u; c++) {

@@ -230,11 +230,10 @@ fn reduce(
         let chi = select(0.0, 1.0, centre_feasible);
         // The voxel's own sub-points, and where it stands for its mirror twin the twin's
         // (brought back by y → −y: not the mirror images of its own).
-        let f = sub_voxel_fraction(des, p, near_masks[q], centre_feasible, false);
-        var twin = chi;
-        if (half && 2u * j + 1u != des.grid.dims.y) {
-            twin = sub_voxel_fraction(des, p, near_masks[q], centre_feasible, true);
-        }
+        let has_twin = half && 2u * j + 1u != des.grid.dims.y;
+        let shares = sub_voxel_fractions(des, p, near_masks[q], centre_feasible, has_twin);
+        let f = shares.x;
+        let twin = select(chi, shares.y, has_twin);
         if (f != chi || twin != chi) {
             let w = inverse_condition_unconstrained(des, p);
             if (f != chi) {

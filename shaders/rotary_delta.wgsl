@@ -283,14 +283,27 @@ fn violated_beyond_reach(des: Design, p: vec3<f32>, n: DeltaNear) -> bool {
     return false;
 }
 
-// The share of a flagged voxel's feasible sub-points: every sub-point is tested, the surfaces
-// not being planes, after the quick test of an infeasible centre (sub_voxel_fraction in
+// The shares of a flagged voxel's feasible sub-points and, with `twin`, of its mirror twin's
+// (else the second is the first): every sub-point is tested, the surfaces not being planes, after
+// the quick test of an infeasible centre, made once for both (sub_voxel_fractions in
 // rotary_delta.rs).
-fn sub_voxel_fraction(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, mirror: bool) -> f32 {
+fn sub_voxel_fractions(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, twin: bool) -> vec2<f32> {
     let h = des.grid.first_centre.w;
     if (!centre_feasible && violated_beyond_reach(des, p, delta_near(des, h))) {
-        return 0.0;
+        return vec2<f32>(0.0);
     }
+    let own = reachable_share(des, p, near_mask, centre_feasible, false);
+    var other = own;
+    if (twin) {
+        other = reachable_share(des, p, near_mask, centre_feasible, true);
+    }
+    return vec2<f32>(own, other);
+}
+
+// The share of the sub-points (with `mirror`, the twin's) once a failing centre's constraints
+// are known to be within reach (sub_voxel_fraction_reachable in rotary_delta.rs).
+fn reachable_share(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, mirror: bool) -> f32 {
+    let h = des.grid.first_centre.w;
     // Near the ball joints' planes only: exact planes decide every sub-point.
     let ball_bits = 8u | (8u << 5u) | (8u << 10u);
     if (centre_feasible && (near_mask & ~ball_bits) == 0u) {

@@ -32,16 +32,17 @@ pub trait VoxelKernel: Sync {
     ) -> Result<Self::Rows, u8>;
     /// The rows of the scaled Jacobian, whose 1/κ is the point's.
     fn scaled_rows(&self, rows: &Self::Rows) -> [Vec3; 3];
-    /// The share of the flagged voxel's sub-points that are feasible (with `mirror`, of its
-    /// mirror twin's, brought back: `crate::subvoxel::sub_offset_mirrored`).
-    fn sub_voxel_fraction(
+    /// The share of the flagged voxel's sub-points that are feasible and, with `twin`, that of
+    /// its mirror twin's (brought back: `crate::subvoxel::sub_offset_mirrored`; else the second
+    /// is the first), what depends only on the centre found once for both.
+    fn sub_voxel_fractions(
         &self,
         p: &Vec3,
         t: &Self::Near,
         near: u32,
         feasible: bool,
-        mirror: bool,
-    ) -> f64;
+        twin: bool,
+    ) -> (f64, f64);
     /// 1/κ where every limb reaches p (constraints aside), else 0.
     fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64;
 }
@@ -207,9 +208,10 @@ fn layer<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
             // its count says; the others the test flagged get their sub-points.
             if ESTIMATE && near != 0 && near & FAR_FAILURE == 0 {
                 let ok = dirs.is_ok();
-                let f = m.sub_voxel_fraction(&p, near_test, near, ok, false);
+                let (f, twin) = m.sub_voxel_fractions(&p, near_test, near, ok, w == 2);
+                // A row counted once has no twin: its "twin" adds nothing.
                 let twin = if w == 2 {
-                    m.sub_voxel_fraction(&p, near_test, near, ok, true)
+                    twin
                 } else {
                     f64::from(u8::from(ok))
                 };

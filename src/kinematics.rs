@@ -688,15 +688,15 @@ impl crate::cpu::VoxelKernel for Puu3 {
     fn scaled_rows(&self, rows: &[Vec3; 3]) -> [Vec3; 3] {
         scaled_jacobian_rows(self, rows)
     }
-    fn sub_voxel_fraction(
+    fn sub_voxel_fractions(
         &self,
         p: &Vec3,
         t: &NearTest,
         near: u32,
         feasible: bool,
-        mirror: bool,
-    ) -> f64 {
-        crate::subvoxel::sub_voxel_fraction(self, p, t, near, feasible, mirror)
+        twin: bool,
+    ) -> (f64, f64) {
+        crate::subvoxel::sub_voxel_fractions(self, p, t, near, feasible, twin)
     }
     fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
         inverse_condition_unconstrained(self, p)

@@ -186,6 +186,7 @@ pub fn flagged_surfaces(m: &Puu3, p: &Vec3, near: u32, h: f64) -> NearSurfaces {
 /// rest are tested first ([`limb_near_all`]). Each sub-point clearly on the feasible side of every
 /// flagged surface is feasible, one clearly beyond any is not, and only the rest (within
 /// [`SUB_POINT_MARGIN`] of a plane, where its curvature could mislead) are tested exactly.
+/// With `mirror`, the share of the voxel's mirror twin's sub-points (see [`sub_offset_mirrored`]).
 pub fn sub_voxel_fraction(
     m: &Puu3,
     p: &Vec3,
@@ -194,20 +195,65 @@ pub fn sub_voxel_fraction(
     centre_feasible: bool,
     mirror: bool,
 ) -> f64 {
+    match flagged_planes(m, p, t, near, centre_feasible) {
+        Some(planes) => planes_share(m, p, t.h, &planes, mirror),
+        None => 0.0,
+    }
+}
+
+/// [`sub_voxel_fraction`] of the voxel's own sub-points and, with `twin`, of its mirror twin's
+/// (else the second is the first): the near test of the other constraints and the surfaces'
+/// planes, which depend only on the centre, are found once for both.
+pub fn sub_voxel_fractions(
+    m: &Puu3,
+    p: &Vec3,
+    t: &NearTest,
+    near: u32,
+    centre_feasible: bool,
+    twin: bool,
+) -> (f64, f64) {
+    match flagged_planes(m, p, t, near, centre_feasible) {
+        Some(planes) => {
+            let own = planes_share(m, p, t.h, &planes, false);
+            let other = if twin {
+                planes_share(m, p, t.h, &planes, true)
+            } else {
+                own
+            };
+            (own, other)
+        }
+        None => (0.0, 0.0),
+    }
+}
+
+/// The planes of every constraint whose surface is within the sub-points' reach, or None when
+/// some constraint is violated beyond reach (every sub-point fails it). A failing centre's test
+/// stopped at its failure: the limbs before the failing one passed, and their flags in `near`
+/// are already those of [`limb_near_all`]; the failing limb and those after it are tested now.
+fn flagged_planes(
+    m: &Puu3,
+    p: &Vec3,
+    t: &NearTest,
+    near: u32,
+    centre_feasible: bool,
+) -> Option<NearSurfaces> {
     let near = if centre_feasible {
         near
     } else {
-        let mut all = 0;
-        for (i, limb) in m.limbs.iter().enumerate() {
-            match limb_near_all(m, limb, p, t) {
-                Some(bits) => all |= bits << (5 * i),
-                None => return 0.0,
-            }
+        // The failing constraint's bit is the highest set (FAR_FAILURE is not, by the caller).
+        let failing_limb = ((31 - near.leading_zeros()) / 5) as usize;
+        let mut all = near & ((1 << (5 * failing_limb)) - 1);
+        for (i, limb) in m.limbs.iter().enumerate().skip(failing_limb) {
+            all |= limb_near_all(m, limb, p, t)? << (5 * i);
         }
         all
     };
-    let h = t.h;
-    let planes = flagged_surfaces(m, p, near, h);
+    Some(flagged_surfaces(m, p, near, t.h))
+}
+
+/// The share of the sub-points (with `mirror`, the twin's) that pass, decided by the planes
+/// where they are clear of them.
+fn planes_share(m: &Puu3, p: &Vec3, h: f64, planes: &NearSurfaces, mirror: bool) -> f64 {
     let margin = SUB_POINT_MARGIN * h;
     let feasible = (0..8)
         .filter(|&c| {

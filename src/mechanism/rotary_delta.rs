@@ -586,6 +586,18 @@ pub fn sub_voxel_fraction(
     if !centre_feasible && violated_beyond_reach(m, p, t) {
         return 0.0;
     }
+    sub_voxel_fraction_reachable(m, p, t, near, centre_feasible, mirror)
+}
+
+/// [`sub_voxel_fraction`] once the failing centre's constraints are known to be within reach.
+fn sub_voxel_fraction_reachable(
+    m: &RotaryDelta,
+    p: &Vec3,
+    t: &DeltaNear,
+    near: u32,
+    centre_feasible: bool,
+    mirror: bool,
+) -> f64 {
     let h = t.h;
     // A feasible voxel near the ball joints' planes only: they are exact planes (p·t_i), so
     // they decide every sub-point.
@@ -671,15 +683,21 @@ impl crate::cpu::VoxelKernel for RotaryDelta {
     fn scaled_rows(&self, rows: &[(Vec3, f64); 3]) -> [Vec3; 3] {
         scaled_jacobian_rows(rows)
     }
-    fn sub_voxel_fraction(
+    fn sub_voxel_fractions(
         &self,
         p: &Vec3,
         t: &DeltaNear,
         near: u32,
         feasible: bool,
-        mirror: bool,
-    ) -> f64 {
-        sub_voxel_fraction(self, p, t, near, feasible, mirror)
+        twin: bool,
+    ) -> (f64, f64) {
+        // The reach test of a failing centre is the only part both shares share.
+        if !feasible && violated_beyond_reach(self, p, t) {
+            return (0.0, 0.0);
+        }
+        let share = |mirror| sub_voxel_fraction_reachable(self, p, t, near, feasible, mirror);
+        let own = share(false);
+        (own, if twin { share(true) } else { own })
     }
     fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
         inverse_condition_unconstrained(self, p)
