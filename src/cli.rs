@@ -307,6 +307,17 @@ pub struct MergeArgs {
     /// The plots' file format: png, svg (vector, for papers) or both (default: the shards').
     #[arg(long, value_enum)]
     pub format: Option<crate::plots::PlotFormat>,
+    /// Confirm each optimum over the merged results at the resolution it needs, as `sweep
+    /// --tol` does (default: the grid file's `tol`, if it sets one); each shard's own
+    /// confirmation saw only its designs.
+    #[arg(long, value_parser = parse_tol, allow_hyphen_values = true)]
+    pub tol: Option<f64>,
+    /// The finest resolution --tol goes to.
+    #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
+    pub max_res: u32,
+    /// Evaluator of --tol's re-evaluations: auto, gpu, or cpu (chosen only when there are any).
+    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+    pub backend: BackendChoice,
 }
 
 /// A design: a preset name or TOML file, optionally with fields overridden by flags.
@@ -919,16 +930,18 @@ fn sweep(args: SweepArgs) -> Result<()> {
 }
 
 fn merge(args: MergeArgs) -> Result<()> {
-    // The merge re-evaluates nothing; the backend is only needed for a --refine (never here).
+    // The merge re-evaluates only for --tol (or a grid file's tol), on the backend asked for.
     use crate::sweep::SweepError;
     crate::plots::ensure_font().map_err(anyhow::Error::msg)?;
     let report = match crate::sweep::merge(
-        &Backend::Cpu,
+        || Backend::select(args.backend),
         &args.dirs,
         &args.out,
         args.force,
         args.allow_partial,
         args.format,
+        args.tol,
+        args.max_res,
     ) {
         Err(e @ (SweepError::Mismatch(_) | SweepError::Io { .. } | SweepError::Csv { .. })) => {
             return Err(InputError(e.to_string()).into())

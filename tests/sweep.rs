@@ -235,14 +235,42 @@ fn merged_shards_equal_one_run() {
     }
     let merged = tempfile::tempdir().unwrap();
     let dirs: Vec<_> = shards.iter().map(|d| d.path().to_path_buf()).collect();
-    sweep::merge(&Backend::Cpu, &dirs, merged.path(), false, false, None).unwrap();
+    sweep::merge(
+        || Ok(Backend::Cpu),
+        &dirs,
+        merged.path(),
+        false,
+        false,
+        None,
+        None,
+        256,
+    )
+    .unwrap();
     // A second merge into the same folder, or into a shard folder, is refused.
     assert!(matches!(
-        sweep::merge(&Backend::Cpu, &dirs, merged.path(), false, false, None),
+        sweep::merge(
+            || Ok(Backend::Cpu),
+            &dirs,
+            merged.path(),
+            false,
+            false,
+            None,
+            None,
+            256
+        ),
         Err(SweepError::Mismatch(_))
     ));
     assert!(matches!(
-        sweep::merge(&Backend::Cpu, &dirs, &dirs[0], true, false, None),
+        sweep::merge(
+            || Ok(Backend::Cpu),
+            &dirs,
+            &dirs[0],
+            true,
+            false,
+            None,
+            None,
+            256
+        ),
         Err(SweepError::Mismatch(_))
     ));
     assert_eq!(design_rows(merged.path()), design_rows(whole.path()));
@@ -471,12 +499,14 @@ fn empty_shard_finishes() {
     let merged = tempfile::tempdir().unwrap();
     // One shard of 31 is a partial merge.
     let r = sweep::merge(
-        &Backend::Cpu,
+        || Ok(Backend::Cpu),
         &[dir.path().to_path_buf()],
         merged.path(),
         true,
         true,
         None,
+        None,
+        256,
     )
     .unwrap();
     assert_eq!(r.summary.designs, 0);
@@ -951,4 +981,49 @@ fn grid_files_set_min_voxels_max_rel_error_and_tol() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr)
         .contains("max_rel_error must be 0 < max_rel_error <= 1"));
+}
+
+/// `merge --tol` confirms the optima over the merged results: the same as one unsharded
+/// `sweep --tol`, each confirmation naming the backend that made it.
+#[test]
+fn merge_with_tol_confirms_like_one_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        let out = Command::cargo_bin("dexmap")
+            .unwrap()
+            .args(args)
+            .arg("--quiet")
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let pass = ["--backend", "cpu", "--res", "24"];
+    let tol = ["--tol", "0.01", "--max-res", "48"];
+    run(&[&["sweep", "--out", "whole"][..], &pass, &tol].concat());
+    run(&[&["sweep", "--out", "s1", "--shard", "1/2"][..], &pass].concat());
+    run(&[&["sweep", "--out", "s2", "--shard", "2/2"][..], &pass].concat());
+    run(&[
+        &["merge", "s1", "s2", "--out", "merged", "--backend", "cpu"][..],
+        &tol,
+    ]
+    .concat());
+    let confirmed = |folder: &str| {
+        let text = std::fs::read_to_string(dir.path().join(folder).join(sweep::SUMMARY)).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["confirmed"].clone()
+    };
+    let (whole, merged) = (confirmed("whole"), confirmed("merged"));
+    assert!(whole.as_array().is_some_and(|a| !a.is_empty()), "{whole}");
+    assert_eq!(whole, merged);
+    for c in merged.as_array().unwrap() {
+        assert!(c["backend"].as_str().unwrap().starts_with("cpu"), "{c}");
+    }
+    // Without a tolerance the merge evaluates nothing and confirms nothing.
+    run(&["merge", "s1", "s2", "--out", "plain"]);
+    assert!(confirmed("plain").as_array().is_none_or(|a| a.is_empty()));
 }

@@ -30,6 +30,9 @@ pub struct Confirmed {
     pub contenders: usize,
     /// Evaluations made for this confirmation (all weights share them).
     pub evaluations: u64,
+    /// The backend of those evaluations (the command's: `sweep --tol` uses the grid pass's).
+    #[serde(default)]
+    pub backend: String,
 }
 
 /// η and its error of one design at one resolution, or None when it may not lead (SUR > 1 or
@@ -86,6 +89,7 @@ fn stand(
         separated: rivals.is_empty(),
         contenders: rivals.len() + 1,
         evaluations: 0,
+        backend: String::new(),
     };
     Some((confirmed, open))
 }
@@ -184,6 +188,10 @@ pub fn confirm_optima(
     Ok(out
         .into_iter()
         .flatten()
-        .map(|c| Confirmed { evaluations, ..c })
+        .map(|c| Confirmed {
+            evaluations,
+            backend: backend.name(),
+            ..c
+        })
         .collect())
 }

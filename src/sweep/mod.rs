@@ -913,14 +913,20 @@ fn finish_folder(
 }
 
 /// Joins shard folders into `out`: rows merged by index (each shard file is in index order), then
-/// the same summary and plots as one unsharded run.
+/// the same summary and plots as one unsharded run. With a tolerance (`confirm`, else the grid
+/// file's `tol`), the optima are confirmed over the merged results as `sweep --tol` does (each
+/// shard's own confirmation saw only its designs), up to `max_res`, on the backend `select`
+/// gives (asked for only then).
+#[allow(clippy::too_many_arguments)]
 pub fn merge(
-    backend: &Backend,
+    select: impl FnOnce() -> Result<Backend, crate::gpu::GpuError>,
     dirs: &[PathBuf],
     out: &Path,
     force: bool,
     allow_partial: bool,
     plot_format: Option<crate::plots::PlotFormat>,
+    confirm: Option<f64>,
+    max_res: u32,
 ) -> Result<SweepReport, SweepError> {
     let start = std::time::Instant::now();
     if dirs.is_empty() {
@@ -1108,7 +1114,16 @@ pub fn merge(
             problems.join("; ")
         );
     }
-    finish_folder(backend, out, &meta, AfterPass::default(), 0, rows, start)
+    let after = AfterPass {
+        refine: false,
+        tol: confirm.or(first.grid.tol),
+        max_res,
+    };
+    let backend = match after.tol {
+        Some(_) => select()?,
+        None => Backend::Cpu,
+    };
+    finish_folder(&backend, out, &meta, after, 0, rows, start)
 }
 
 /// Lines of a results file (for tests and tools): header first.
