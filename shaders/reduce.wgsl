@@ -57,8 +57,9 @@ struct ReduceParams {
 
 // SUM_SCALE (prelude): regions::GPU_SUM_SCALE, 2^18.
 // A workgroup's nearest bad voxel in its first two layers (the only ones it touches when a layer
-// holds at least 2048 voxels), as r² and max(|x|, |y|), reduced in the same tree as the sums.
-// Bad voxels of later layers (small grids) go straight to the profile.
+// holds at least WORKGROUP_SIZE · VOXELS_PER_THREAD voxels), as r² and max(|x|, |y|), reduced in
+// the same tree as the sums. Bad voxels of later layers (small grids, or the many voxels a
+// workgroup takes on a software adapter) go straight to the profile.
 const FAR: f32 = 3.0e38;
 var<workgroup> wg_bad_r2: array<vec2<f32>, WORKGROUP_SIZE>;
 var<workgroup> wg_bad_c: array<vec2<f32>, WORKGROUP_SIZE>;

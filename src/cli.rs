@@ -1701,6 +1701,10 @@ fn bench(args: BenchArgs) -> Result<()> {
             "seconds": best,
             "voxels_per_second": vps,
             "designs_per_second": f64::from(args.batch) / best,
+            "voxels_per_thread": match &backend {
+                Backend::Gpu(g) => Some(g.voxels_per_thread()),
+                Backend::Cpu => None,
+            },
         });
         outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -1749,6 +1753,7 @@ fn info(args: InfoArgs) -> Result<()> {
             s.max_compute_workgroup_storage_size >> 10,
             s.max_storage_buffers_per_shader_stage
         );
+        outln!("  reduce     {} voxels a thread", s.voxels_per_thread);
     }
     match chosen {
         Ok(c) => outln!("chosen       {} ({})", c.name, c.backend),

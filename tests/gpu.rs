@@ -101,6 +101,27 @@ fn gpu_matches_cpu_for_the_rotary_delta() {
     assert!(checked >= 18, "only {checked} designs had a workspace");
 }
 
+/// Both shapes of the reduce kernel (8 voxels a thread, what a GPU gets, and 64, what a software
+/// adapter gets) agree with the CPU, whichever this adapter would pick.
+#[test]
+fn both_kernel_shapes_match_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    let designs: Vec<Design> = test_designs().into_iter().step_by(3).collect();
+    for vpt in [
+        dexmap::gpu::VOXELS_PER_THREAD,
+        dexmap::gpu::VOXELS_PER_THREAD_SOFTWARE,
+    ] {
+        let g = Backend::Gpu(Box::new(GpuEvaluator::with_voxels_per_thread(vpt).unwrap()));
+        let checked = gpu_matches_cpu(&g, &designs, 32);
+        assert!(
+            checked >= 15,
+            "{vpt}: only {checked} designs had a workspace"
+        );
+    }
+}
+
 /// Compares every design's metrics and field on the GPU with the CPU's; returns how many had
 /// a workspace.
 fn gpu_matches_cpu(gpu: &Backend, designs: &[Design], res: u32) -> usize {

@@ -242,6 +242,50 @@ fn gpu_timeout_values_are_checked_and_small_ones_honoured() {
     assert!(err.contains("within 0.001 s"), "{err}");
 }
 
+/// `DEXMAP_VOXELS_PER_THREAD` sets the reduce kernel's shape (reported by `bench --json`, with
+/// the same figures); a value outside 1..=128 is refused, naming the variable (exit 2).
+#[test]
+fn voxels_per_thread_setting_is_checked_and_honoured() {
+    if !has_adapter() {
+        return;
+    }
+    for bad in ["0", "129", "abc", "", "-8", "8.5"] {
+        let out = dexmap()
+            .env("DEXMAP_VOXELS_PER_THREAD", bad)
+            .args(["eval", "--backend", "gpu", "--res", "16"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad:?}: {err}");
+        assert!(err.contains("DEXMAP_VOXELS_PER_THREAD"), "{bad:?}: {err}");
+    }
+    let run = |vpt: &str| {
+        let out = dexmap()
+            .env("DEXMAP_VOXELS_PER_THREAD", vpt)
+            .args([
+                "bench",
+                "--backend",
+                "gpu",
+                "--res",
+                "32",
+                "--runs",
+                "1",
+                "--json",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["voxels_per_thread"], vpt.parse::<u32>().unwrap());
+        v["total_voxels"].clone()
+    };
+    assert_eq!(run("8"), run("64"));
+}
+
 /// Regression: with DEXMAP_GPU_TIMEOUT=1 a job of 8.6 s failed only after 11.1 s, because the
 /// device waited for its work on the way out. The error now comes at the timeout: a res-512 job
 /// (about 10 s on lavapipe, more than 0.2 s on any GPU) with 0.2 s ends within a few seconds.

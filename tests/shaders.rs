@@ -4,7 +4,9 @@
 //! and every struct that crosses to the GPU has the size and member offsets of its host mirror
 //! (`src/gpu/types.rs`). A machine with no adapter, CI's included, catches a shader error here.
 
-use dexmap::gpu::shaders::{module, modules, prelude, VOXELS_PER_THREAD, WORKGROUP_SIZE};
+use dexmap::gpu::shaders::{
+    module, modules, prelude, VOXELS_PER_THREAD, VOXELS_PER_THREAD_SOFTWARE, WORKGROUP_SIZE,
+};
 use dexmap::gpu::types::*;
 use dexmap::mechanism::MechanismKind;
 use std::mem::{offset_of, size_of};
@@ -24,9 +26,10 @@ fn parsed(name: &str, source: &str) -> naga::Module {
 #[test]
 fn every_module_parses_and_validates() {
     let all = modules();
-    assert_eq!(all.len(), 3 * MechanismKind::ALL.len());
-    for (kind, name, source) in &all {
-        let module = parsed(&format!("{kind}/{name}"), source);
+    // Every module for GPUs and for software adapters.
+    assert_eq!(all.len(), 2 * 3 * MechanismKind::ALL.len());
+    for (kind, name, vpt, source) in &all {
+        let module = parsed(&format!("{kind}/{name} ({vpt} voxels a thread)"), source);
         let entries: Vec<&str> = module
             .entry_points
             .iter()
@@ -85,7 +88,7 @@ macro_rules! members {
 
 #[test]
 fn structs_match_their_host_mirrors() {
-    let module = |kind: MechanismKind, n: &str| parsed(n, &module(kind, n));
+    let module = |kind: MechanismKind, n: &str| parsed(n, &module(kind, n, VOXELS_PER_THREAD));
     let reduce = module(MechanismKind::Puu3, "reduce");
     let grid = members!(GpuGrid; "first_centre" => first_centre, "dims" => dims,
         "region" => region, "profile" => profile);
@@ -202,7 +205,7 @@ fn shared_constants_come_from_the_prelude_alone() {
 }
 
 fn check_prelude(kind: MechanismKind, files: &[&str]) {
-    let pre = prelude(kind);
+    let pre = prelude(kind, VOXELS_PER_THREAD);
     let names: Vec<&str> = pre
         .lines()
         .filter_map(|l| l.strip_prefix("const ")?.split(':').next())
@@ -218,6 +221,9 @@ fn check_prelude(kind: MechanismKind, files: &[&str]) {
     }
     assert!(pre.contains(&format!(
         "const VOXELS_PER_THREAD: u32 = {VOXELS_PER_THREAD}u;"
+    )));
+    assert!(prelude(kind, VOXELS_PER_THREAD_SOFTWARE).contains(&format!(
+        "const VOXELS_PER_THREAD: u32 = {VOXELS_PER_THREAD_SOFTWARE}u;"
     )));
     for (i, r) in kind.reasons().iter().enumerate() {
         assert!(pre.contains(&format!(

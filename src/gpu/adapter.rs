@@ -18,6 +18,8 @@ pub struct AdapterSummary {
     pub max_compute_invocations_per_workgroup: u32,
     pub max_compute_workgroup_storage_size: u32,
     pub max_storage_buffers_per_shader_stage: u32,
+    /// Voxels per thread the reduce kernel takes on it (`crate::gpu::shaders::voxels_per_thread`).
+    pub voxels_per_thread: u32,
 }
 
 pub fn summary(adapter: &wgpu::Adapter) -> AdapterSummary {
@@ -37,6 +39,7 @@ pub fn summary(adapter: &wgpu::Adapter) -> AdapterSummary {
         max_compute_invocations_per_workgroup: limits.max_compute_invocations_per_workgroup,
         max_compute_workgroup_storage_size: limits.max_compute_workgroup_storage_size,
         max_storage_buffers_per_shader_stage: limits.max_storage_buffers_per_shader_stage,
+        voxels_per_thread: super::shaders::voxels_per_thread(info.device_type),
     }
 }
 

@@ -18,10 +18,8 @@ use std::time::Duration;
 use types::*;
 use wgpu::util::DeviceExt;
 
-pub use shaders::{VOXELS_PER_THREAD, WORKGROUP_SIZE};
+pub use shaders::{VOXELS_PER_THREAD, VOXELS_PER_THREAD_SOFTWARE, WORKGROUP_SIZE};
 
-/// Voxels of one workgroup of `reduce.wgsl`.
-pub const VOXELS_PER_WORKGROUP: u64 = WORKGROUP_SIZE as u64 * VOXELS_PER_THREAD as u64;
 /// Upper bound on the workgroups of one reduce dispatch: keeps the partials buffer (72 bytes a
 /// workgroup) at 18 MiB, so that memory stays flat however many designs a sweep has.
 const MAX_WORKGROUPS_PER_DISPATCH: u64 = 1 << 18;
@@ -102,6 +100,8 @@ pub struct GpuEvaluator {
     timed_out: std::sync::atomic::AtomicBool,
     /// The reduce dispatches' buffers, kept from one batch to the next.
     reduce_buffers: Mutex<BufferPool>,
+    /// Voxels per thread of the reduce kernel on this adapter ([`shaders::voxels_per_thread`]).
+    voxels_per_thread: u32,
 }
 
 /// Buffers kept between dispatches, by label: a batch that fits in the one it finds reuses it,
@@ -156,11 +156,14 @@ fn compile(
     kind: MechanismKind,
     module_name: &str,
     entry: &str,
+    voxels_per_thread: u32,
 ) -> Result<wgpu::ComputePipeline, GpuError> {
     scoped(device, || {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(entry),
-            source: wgpu::ShaderSource::Wgsl(shaders::module(kind, module_name).into()),
+            source: wgpu::ShaderSource::Wgsl(
+                shaders::module(kind, module_name, voxels_per_thread).into(),
+            ),
         });
         device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(entry),
@@ -190,6 +193,23 @@ pub fn gpu_timeout() -> Result<Duration, GpuError> {
     }
 }
 
+/// The reduce kernel's voxels per thread when `DEXMAP_VOXELS_PER_THREAD` sets it (a whole number
+/// from 1 to 128; for measuring the kernel's shapes on a card), else None: the adapter's default.
+pub fn voxels_per_thread_setting() -> Result<Option<u32>, GpuError> {
+    let Some(raw) = std::env::var_os("DEXMAP_VOXELS_PER_THREAD") else {
+        return Ok(None);
+    };
+    let text = raw.to_string_lossy().into_owned();
+    match text.trim().parse::<u32>() {
+        Ok(v) if (1..=128).contains(&v) => Ok(Some(v)),
+        _ => Err(GpuError::BadSetting {
+            name: "DEXMAP_VOXELS_PER_THREAD",
+            value: text,
+            range: "a whole number from 1 to 128",
+        }),
+    }
+}
+
 /// Runs `f` inside out-of-memory and validation error scopes and returns the first error.
 fn scoped<T>(device: &wgpu::Device, f: impl FnOnce() -> T) -> Result<T, GpuError> {
     let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
@@ -211,8 +231,29 @@ impl GpuEvaluator {
         Self::on(chosen)
     }
 
-    /// Opens a given adapter.
+    /// [`Self::new`] with the reduce kernel's voxels per thread set, whatever the adapter: for
+    /// tests, so that a software adapter runs the kernel shape a GPU gets too.
+    pub fn with_voxels_per_thread(voxels_per_thread: u32) -> Result<GpuEvaluator, GpuError> {
+        let instance = adapter::instance();
+        let chosen = adapter::choose(adapter::all_adapters(&instance))?;
+        Self::open(chosen, Some(voxels_per_thread))
+    }
+
+    /// Opens a given adapter (with the voxels per thread `DEXMAP_VOXELS_PER_THREAD` sets, if it
+    /// does).
     pub fn on(adapter: wgpu::Adapter) -> Result<GpuEvaluator, GpuError> {
+        Self::open(adapter, voxels_per_thread_setting()?)
+    }
+
+    /// Voxels per thread of the reduce kernel on this evaluator.
+    pub fn voxels_per_thread(&self) -> u32 {
+        self.voxels_per_thread
+    }
+
+    fn open(
+        adapter: wgpu::Adapter,
+        voxels_per_thread: Option<u32>,
+    ) -> Result<GpuEvaluator, GpuError> {
         let info = adapter.get_info();
         let limits = adapter.limits();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
@@ -240,7 +281,15 @@ impl GpuEvaluator {
                 fault.lock().unwrap().get_or_insert(e.to_string());
             }));
         }
-        let colorize_pipeline = compile(&device, MechanismKind::default(), "colorize", "colorize")?;
+        let voxels_per_thread =
+            voxels_per_thread.unwrap_or_else(|| shaders::voxels_per_thread(info.device_type));
+        let colorize_pipeline = compile(
+            &device,
+            MechanismKind::default(),
+            "colorize",
+            "colorize",
+            voxels_per_thread,
+        )?;
         let timeout = gpu_timeout()?;
         Ok(GpuEvaluator {
             device,
@@ -253,10 +302,15 @@ impl GpuEvaluator {
             timeout,
             timed_out: std::sync::atomic::AtomicBool::new(false),
             reduce_buffers: Mutex::new(BufferPool::default()),
+            voxels_per_thread,
         })
     }
 
-    /// Whether some submission ran past the timeout (its work may still be running).
+    /// Voxels per workgroup of the reduce kernel on this adapter.
+    pub fn voxels_per_workgroup(&self) -> u64 {
+        u64::from(WORKGROUP_SIZE) * u64::from(self.voxels_per_thread)
+    }
+
     /// The pipelines of a mechanism, compiled on first use.
     fn pipelines(&self, kind: MechanismKind) -> Result<&MechanismPipelines, GpuError> {
         let slot = &self.mechanisms[kind as usize];
@@ -264,15 +318,34 @@ impl GpuEvaluator {
             return Ok(p);
         }
         let compiled = MechanismPipelines {
-            reduce: compile(&self.device, kind, "reduce", "reduce")?,
-            field: compile(&self.device, kind, "field", "field")?,
-            field_max_z: compile(&self.device, kind, "field", "field_max_z")?,
-            field_min_z: compile(&self.device, kind, "field", "field_min_z")?,
+            reduce: compile(
+                &self.device,
+                kind,
+                "reduce",
+                "reduce",
+                self.voxels_per_thread,
+            )?,
+            field: compile(&self.device, kind, "field", "field", self.voxels_per_thread)?,
+            field_max_z: compile(
+                &self.device,
+                kind,
+                "field",
+                "field_max_z",
+                self.voxels_per_thread,
+            )?,
+            field_min_z: compile(
+                &self.device,
+                kind,
+                "field",
+                "field_min_z",
+                self.voxels_per_thread,
+            )?,
         };
         // Another thread may have compiled them meanwhile: either copy serves.
         Ok(slot.get_or_init(|| compiled))
     }
 
+    /// Whether some submission ran past the timeout (its work may still be running).
     pub fn timed_out(&self) -> bool {
         self.timed_out.load(std::sync::atomic::Ordering::SeqCst)
     }
@@ -364,7 +437,7 @@ impl GpuEvaluator {
             } else {
                 nx * ny * nz
             };
-            let total_wg = evaluated.div_ceil(VOXELS_PER_WORKGROUP);
+            let total_wg = evaluated.div_ceil(self.voxels_per_workgroup());
             let mut done = 0u64;
             while done < total_wg {
                 // One mechanism per dispatch: its kernel is compiled for its Design struct.

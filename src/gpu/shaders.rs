@@ -13,9 +13,24 @@ use crate::kinematics::FAR_FAILURE;
 use crate::mechanism::{MechanismKind, FAIL_SLOTS};
 use crate::subvoxel::{CURVED_REACH, SUB_POINT_MARGIN, SUB_POINT_REACH, SUB_POINT_SHIFT};
 
-/// Threads per workgroup of the reduce and field kernels, and voxels per thread of `reduce.wgsl`.
+/// Threads per workgroup of the reduce and field kernels.
 pub const WORKGROUP_SIZE: u32 = 256;
+/// Voxels per thread of `reduce.wgsl` on a GPU: enough workgroups for a large card from one
+/// design at res 64.
 pub const VOXELS_PER_THREAD: u32 = 8;
+/// Voxels per thread on a software adapter (lavapipe, llvmpipe), which runs a workgroup's
+/// threads on one core and pays dearly for each barrier of the reduction: more voxels share
+/// each reduction (measured on lavapipe, paper-max-volume at res 128: 6.9 M voxels/s at 8,
+/// 7.5–8.9 M at 32, 9.9–10.3 M at 64).
+pub const VOXELS_PER_THREAD_SOFTWARE: u32 = 64;
+
+/// The voxels per thread of `reduce.wgsl` for an adapter of this type.
+pub fn voxels_per_thread(device: wgpu::DeviceType) -> u32 {
+    match device {
+        wgpu::DeviceType::Cpu => VOXELS_PER_THREAD_SOFTWARE,
+        _ => VOXELS_PER_THREAD,
+    }
+}
 
 const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
 const PUU3_WGSL: &str = include_str!("../../shaders/puu3.wgsl");
@@ -37,12 +52,13 @@ pub fn mechanism_source(kind: MechanismKind) -> &'static str {
     }
 }
 
-/// The generated constants of a mechanism's modules, in WGSL.
-pub fn prelude(kind: MechanismKind) -> String {
+/// The generated constants of a mechanism's modules, in WGSL, for `voxels_per_thread` (see
+/// [`voxels_per_thread`]).
+pub fn prelude(kind: MechanismKind, voxels_per_thread: u32) -> String {
     let mut s = String::from("// Generated from the Rust constants by src/gpu/shaders.rs.\n");
     s.push_str(&format!("const WORKGROUP_SIZE: u32 = {WORKGROUP_SIZE}u;\n"));
     s.push_str(&format!(
-        "const VOXELS_PER_THREAD: u32 = {VOXELS_PER_THREAD}u;\n"
+        "const VOXELS_PER_THREAD: u32 = {voxels_per_thread}u;\n"
     ));
     s.push_str("const FEASIBLE: u32 = 0u;\n");
     for (i, r) in kind.reasons().iter().enumerate() {
@@ -79,10 +95,10 @@ pub fn prelude(kind: MechanismKind) -> String {
 
 /// The source of one module: the prelude, `common.wgsl`, the mechanism's file, then the entry
 /// file.
-fn combined(kind: MechanismKind, entry: &str) -> String {
+fn combined(kind: MechanismKind, entry: &str, voxels_per_thread: u32) -> String {
     format!(
         "{}\n{COMMON_WGSL}\n{}\n{entry}",
-        prelude(kind),
+        prelude(kind, voxels_per_thread),
         mechanism_source(kind)
     )
 }
@@ -91,21 +107,28 @@ fn combined(kind: MechanismKind, entry: &str) -> String {
 /// `field_max_z` and `field_min_z`, `colorize` the image kernel (the same for every mechanism).
 pub const MODULE_NAMES: [&str; 3] = ["reduce", "field", "colorize"];
 
-/// Every module the GPU path compiles: (mechanism, name, source).
-pub fn modules() -> Vec<(MechanismKind, &'static str, String)> {
-    MechanismKind::ALL
-        .into_iter()
-        .flat_map(|kind| MODULE_NAMES.map(|name| (kind, name, module(kind, name))))
-        .collect()
+/// Every module the GPU path compiles, for GPUs and for software adapters: (mechanism, name,
+/// voxels per thread, source).
+pub fn modules() -> Vec<(MechanismKind, &'static str, u32, String)> {
+    let mut out = Vec::new();
+    for kind in MechanismKind::ALL {
+        for name in MODULE_NAMES {
+            for vpt in [VOXELS_PER_THREAD, VOXELS_PER_THREAD_SOFTWARE] {
+                out.push((kind, name, vpt, module(kind, name, vpt)));
+            }
+        }
+    }
+    out
 }
 
-/// The source of the module named `name` (one of [`MODULE_NAMES`]) for a mechanism.
-pub fn module(kind: MechanismKind, name: &str) -> String {
+/// The source of the module named `name` (one of [`MODULE_NAMES`]) for a mechanism, with
+/// `voxels_per_thread` (see [`voxels_per_thread`]).
+pub fn module(kind: MechanismKind, name: &str, voxels_per_thread: u32) -> String {
     let entry = match name {
         "reduce" => REDUCE_WGSL,
         "field" => FIELD_WGSL,
         "colorize" => COLORIZE_WGSL,
         _ => panic!("no shader module {name}"),
     };
-    combined(kind, entry)
+    combined(kind, entry, voxels_per_thread)
 }
