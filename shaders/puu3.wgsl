@@ -338,11 +338,34 @@ fn planes_share(des: Design, p: vec3<f32>, planes: NearSurfaces, mirror: bool) -
             out = out || v < -margin;
             clear = clear && v > margin;
         }
-        if (!out && ((clear && planes.complete) || check_limbs(des, p + offset).reason == FEASIBLE)) {
+        if (!out && ((clear && planes.complete) || limbs_pass(des, p + offset))) {
             feasible += 1u;
         }
     }
     return f32(feasible) / 8.0;
+}
+
+// Whether every limb passes its constraints at p: check_limbs's tests, operation for operation,
+// without its near test (feasible_link_dirs in src/kinematics.rs).
+fn limbs_pass(des: Design, p: vec3<f32>) -> bool {
+    for (var i = 0u; i < 3u; i++) {
+        let limb = des.limbs[i];
+        let leg = p - limb.rail_offset.xyz;
+        let along = dot(limb.rail_dir.xyz, leg);
+        let disc = along * along - dot(leg, leg) + des.link * des.link;
+        if (!(disc >= 0.0)) {
+            return false;
+        }
+        let root = sqrt(disc);
+        let d = along - limb.rail_dir.w * root;
+        let dir = (leg - d * limb.rail_dir.xyz) * des.inv_link;
+        if (d < -des.half_stroke || d > des.half_stroke
+            || abs(dot(limb.cone_normal1.xyz, dir)) > des.sin_cone
+            || abs(dot(limb.cone_normal2.xyz, dir)) > des.sin_cone) {
+            return false;
+        }
+    }
+    return true;
 }
 
 // 1/κ where every limb has an IK solution, else 0 (see inverse_condition_unconstrained).

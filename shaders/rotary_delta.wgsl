@@ -318,13 +318,31 @@ fn reachable_share(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: b
         }
         return f32(inside) / 8.0;
     }
+    // A feasible centre's limbs with no flag satisfy their constraints at every sub-point: only
+    // the flagged limbs are tested (every limb for a failing centre).
     var feasible = 0u;
     for (var c = 0u; c < 8u; c++) {
-        if (check_limbs(des, p + sub_offset_mirrored(c, mirror) * h).reason == FEASIBLE) {
-            feasible += 1u;
+        let q = p + sub_offset_mirrored(c, mirror) * h;
+        var ok = true;
+        for (var i = 0u; i < 3u; i++) {
+            if (!centre_feasible || ((near_mask >> (5u * i)) & 31u) != 0u) {
+                ok = ok && limb_passes(des, des.limbs[i], q);
+            }
         }
+        feasible += select(0u, 1u, ok);
     }
     return f32(feasible) / 8.0;
+}
+
+// Whether one limb passes its constraints at p: check_limbs's tests, without the near test.
+fn limb_passes(des: Design, limb: DeltaLimb, p: vec3<f32>) -> bool {
+    let t = loop_terms(des, limb, p);
+    if (!(t.disc >= 0.0 && t.a * t.a + t.b * t.b != 0.0)) {
+        return false;
+    }
+    let pose = limb_pose(des, limb, t);
+    return !(pose.pseudo < des.pseudo_min) && !(pose.pseudo > des.pseudo_max)
+        && !(abs(dot(p, limb.tangent.xyz)) > des.ball_reach);
 }
 
 // 1/κ where every limb has an IK solution, else 0 (inverse_condition_unconstrained).

@@ -608,6 +608,23 @@ fn sub_voxel_fraction_reachable(
                 .all(|l| q.dot(&l.tangent).abs() <= m.ball_reach)
         });
     }
+    if centre_feasible {
+        // A feasible centre's test flagged every limb's constraints that may be within the
+        // sub-points' reach: a limb with no flag satisfies its constraints at every sub-point,
+        // so only the flagged limbs are tested there.
+        let t = DeltaNear {
+            h: 0.0,
+            reach: 0.0,
+            inner2: 0.0,
+            outer2: 0.0,
+        };
+        return sub_point_share(p, h, mirror, |q| {
+            m.limbs.iter().enumerate().all(|(i, limb)| {
+                near >> (5 * i) & 31 == 0
+                    || limb_check_near::<false>(m, limb, q, &t, 0, &mut 0).is_ok()
+            })
+        });
+    }
     sub_point_share(p, h, mirror, |q| feasible_forearms(m, q).is_ok())
 }
 
