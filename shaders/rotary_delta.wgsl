@@ -259,17 +259,20 @@ fn evaluate_point(des: Design, p: vec3<f32>) -> PointResult {
     return PointResult(FEASIBLE, inverse_condition(rows[0], rows[1], rows[2]), limbs.near);
 }
 
-// Whether some constraint is violated at p beyond the sub-points' reach, in any limb
-// (violated_beyond_reach in rotary_delta.rs).
-fn violated_beyond_reach(des: Design, p: vec3<f32>, n: DeltaNear) -> bool {
+// The limbs (bit i for limb i) with a constraint whose surface may be within the sub-points'
+// reach of p, or FAR_FAILURE when some constraint is violated beyond reach, in any limb
+// (flagged_limbs in rotary_delta.rs).
+fn flagged_limbs(des: Design, p: vec3<f32>, n: DeltaNear) -> u32 {
+    var limbs = 0u;
     for (var i = 0u; i < 3u; i++) {
         let limb = des.limbs[i];
         let t = loop_terms(des, limb, p);
         let reached = t.disc >= 0.0 && t.a * t.a + t.b * t.b != 0.0;
         if (!reached) {
             if (limb_near_bits(des, limb, p, t, false, DeltaPose(0.0, vec3<f32>(0.0), 0.0), n, 1u) == 0u) {
-                return true;
+                return FAR_FAILURE;
             }
+            limbs |= 1u << i;
             continue;
         }
         let pose = limb_pose(des, limb, t);
@@ -277,10 +280,11 @@ fn violated_beyond_reach(des: Design, p: vec3<f32>, n: DeltaNear) -> bool {
         if ((pose.pseudo < des.pseudo_min && (bits & 18u) == 0u)
             || (pose.pseudo > des.pseudo_max && (bits & 20u) == 0u)
             || (abs(dot(p, limb.tangent.xyz)) > des.ball_reach && (bits & 8u) == 0u)) {
-            return true;
+            return FAR_FAILURE;
         }
+        limbs |= select(0u, 1u << i, bits != 0u);
     }
-    return false;
+    return limbs;
 }
 
 // The shares of a flagged voxel's feasible sub-points and, with `twin`, of its mirror twin's
@@ -289,20 +293,30 @@ fn violated_beyond_reach(des: Design, p: vec3<f32>, n: DeltaNear) -> bool {
 // rotary_delta.rs).
 fn sub_voxel_fractions(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, twin: bool) -> vec2<f32> {
     let h = des.grid.first_centre.w;
-    if (!centre_feasible && violated_beyond_reach(des, p, delta_near(des, h))) {
-        return vec2<f32>(0.0);
+    // The limbs to test (tested_limbs in rotary_delta.rs): a feasible centre's flagged ones, a
+    // failing centre's found anew (FAR_FAILURE when a constraint is violated beyond reach).
+    var limbs = 0u;
+    if (centre_feasible) {
+        for (var i = 0u; i < 3u; i++) {
+            limbs |= select(0u, 1u << i, ((near_mask >> (5u * i)) & 31u) != 0u);
+        }
+    } else {
+        limbs = flagged_limbs(des, p, delta_near(des, h));
+        if (limbs == FAR_FAILURE) {
+            return vec2<f32>(0.0);
+        }
     }
-    let own = reachable_share(des, p, near_mask, centre_feasible, false);
+    let own = reachable_share(des, p, near_mask, centre_feasible, limbs, false);
     var other = own;
     if (twin) {
-        other = reachable_share(des, p, near_mask, centre_feasible, true);
+        other = reachable_share(des, p, near_mask, centre_feasible, limbs, true);
     }
     return vec2<f32>(own, other);
 }
 
 // The share of the sub-points (with `mirror`, the twin's) once a failing centre's constraints
 // are known to be within reach (sub_voxel_fraction_reachable in rotary_delta.rs).
-fn reachable_share(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, mirror: bool) -> f32 {
+fn reachable_share(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, limbs: u32, mirror: bool) -> f32 {
     let h = des.grid.first_centre.w;
     // Near the ball joints' planes only: exact planes decide every sub-point.
     let ball_bits = 8u | (8u << 5u) | (8u << 10u);
@@ -318,14 +332,13 @@ fn reachable_share(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: b
         }
         return f32(inside) / 8.0;
     }
-    // A feasible centre's limbs with no flag satisfy their constraints at every sub-point: only
-    // the flagged limbs are tested (every limb for a failing centre).
+    // A limb left out of `limbs` satisfies its constraints at every sub-point.
     var feasible = 0u;
     for (var c = 0u; c < 8u; c++) {
         let q = p + sub_offset_mirrored(c, mirror) * h;
         var ok = true;
         for (var i = 0u; i < 3u; i++) {
-            if (!centre_feasible || ((near_mask >> (5u * i)) & 31u) != 0u) {
+            if (((limbs >> i) & 1u) != 0u) {
                 ok = ok && limb_passes(des, des.limbs[i], q);
             }
         }

@@ -550,10 +550,23 @@ const BALL_BITS: u32 = 0b1000 | 0b1000 << 5 | 0b1000 << 10;
 /// voxels outside the workspace, which fail one limb near its surface and another far from
 /// its own.
 pub fn violated_beyond_reach(m: &RotaryDelta, p: &Vec3, t: &DeltaNear) -> bool {
-    m.limbs.iter().any(|limb| {
+    flagged_limbs(m, p, t).is_none()
+}
+
+/// The limbs (bit i for limb i) with some constraint whose surface may be within the
+/// sub-points' reach of p, every constraint tested whatever the order, or None when one is
+/// violated beyond reach ([`violated_beyond_reach`]). A limb left out satisfies its constraints
+/// at every sub-point.
+fn flagged_limbs(m: &RotaryDelta, p: &Vec3, t: &DeltaNear) -> Option<u32> {
+    let mut limbs = 0;
+    for (i, limb) in m.limbs.iter().enumerate() {
         let (w, a, b, c, disc) = loop_terms(m, limb, p);
         if disc.is_nan() || disc < 0.0 || a * a + b * b == 0.0 {
-            return limb_near_bits(m, limb, p, (&w, a, b), None, t, 1) == 0;
+            if limb_near_bits(m, limb, p, (&w, a, b), None, t, 1) == 0 {
+                return None;
+            }
+            limbs |= 1 << i;
+            continue;
         }
         let pose = limb_pose(m, limb, &w, a, b, c, disc);
         let bits = limb_near_bits(
@@ -566,15 +579,21 @@ pub fn violated_beyond_reach(m: &RotaryDelta, p: &Vec3, t: &DeltaNear) -> bool {
             0b11111,
         );
         // An angle limit's flags include the branch plane's.
-        (pose.pseudo < m.pseudo_min && bits & 0b10010 == 0)
+        if (pose.pseudo < m.pseudo_min && bits & 0b10010 == 0)
             || (pose.pseudo > m.pseudo_max && bits & 0b10100 == 0)
             || (p.dot(&limb.tangent).abs() > m.ball_reach && bits & 0b1000 == 0)
-    })
+        {
+            return None;
+        }
+        limbs |= u32::from(bits != 0) << i;
+    }
+    Some(limbs)
 }
 
 /// The share of a flagged voxel's eight sub-points that are feasible. The surfaces are not
-/// planes, so every sub-point is tested (a flagged voxel costs eight tests), after the quick
-/// test of an infeasible centre for a constraint violated beyond reach.
+/// planes, so every sub-point is tested (a flagged voxel costs eight tests) on the limbs whose
+/// constraints may change across the voxel, after the quick test of an infeasible centre for a
+/// constraint violated beyond reach.
 pub fn sub_voxel_fraction(
     m: &RotaryDelta,
     p: &Vec3,
@@ -583,19 +602,39 @@ pub fn sub_voxel_fraction(
     centre_feasible: bool,
     mirror: bool,
 ) -> f64 {
-    if !centre_feasible && violated_beyond_reach(m, p, t) {
-        return 0.0;
+    match tested_limbs(m, p, t, near, centre_feasible) {
+        Some(limbs) => sub_voxel_fraction_of(m, p, t, near, centre_feasible, limbs, mirror),
+        None => 0.0,
     }
-    sub_voxel_fraction_reachable(m, p, t, near, centre_feasible, mirror)
 }
 
-/// [`sub_voxel_fraction`] once the failing centre's constraints are known to be within reach.
-fn sub_voxel_fraction_reachable(
+/// The limbs a flagged voxel's sub-points are tested on (bit i for limb i), or None when they
+/// all fail. A feasible centre's test flagged every limb's constraints that may be within the
+/// sub-points' reach; a failing centre's stopped at its failure, so its limbs are found anew.
+fn tested_limbs(
     m: &RotaryDelta,
     p: &Vec3,
     t: &DeltaNear,
     near: u32,
     centre_feasible: bool,
+) -> Option<u32> {
+    if centre_feasible {
+        Some((0..3).fold(0, |limbs, i| {
+            limbs | u32::from(near >> (5 * i) & 31 != 0) << i
+        }))
+    } else {
+        flagged_limbs(m, p, t)
+    }
+}
+
+/// [`sub_voxel_fraction`] with the limbs to test known.
+fn sub_voxel_fraction_of(
+    m: &RotaryDelta,
+    p: &Vec3,
+    t: &DeltaNear,
+    near: u32,
+    centre_feasible: bool,
+    limbs: u32,
     mirror: bool,
 ) -> f64 {
     let h = t.h;
@@ -608,24 +647,17 @@ fn sub_voxel_fraction_reachable(
                 .all(|l| q.dot(&l.tangent).abs() <= m.ball_reach)
         });
     }
-    if centre_feasible {
-        // A feasible centre's test flagged every limb's constraints that may be within the
-        // sub-points' reach: a limb with no flag satisfies its constraints at every sub-point,
-        // so only the flagged limbs are tested there.
-        let t = DeltaNear {
-            h: 0.0,
-            reach: 0.0,
-            inner2: 0.0,
-            outer2: 0.0,
-        };
-        return sub_point_share(p, h, mirror, |q| {
-            m.limbs.iter().enumerate().all(|(i, limb)| {
-                near >> (5 * i) & 31 == 0
-                    || limb_check_near::<false>(m, limb, q, &t, 0, &mut 0).is_ok()
-            })
-        });
-    }
-    sub_point_share(p, h, mirror, |q| feasible_forearms(m, q).is_ok())
+    let plain = DeltaNear {
+        h: 0.0,
+        reach: 0.0,
+        inner2: 0.0,
+        outer2: 0.0,
+    };
+    sub_point_share(p, h, mirror, |q| {
+        m.limbs.iter().enumerate().all(|(i, limb)| {
+            limbs >> i & 1 == 0 || limb_check_near::<false>(m, limb, q, &plain, 0, &mut 0).is_ok()
+        })
+    })
 }
 
 /// max over θ in [θ_lo, θ_hi] of A cos θ + B sin θ: at an end, or at the peak atan2(B, A).
@@ -708,11 +740,11 @@ impl crate::cpu::VoxelKernel for RotaryDelta {
         feasible: bool,
         twin: bool,
     ) -> (f64, f64) {
-        // The reach test of a failing centre is the only part both shares share.
-        if !feasible && violated_beyond_reach(self, p, t) {
+        // The limbs to test depend only on the centre: found once for both shares.
+        let Some(limbs) = tested_limbs(self, p, t, near, feasible) else {
             return (0.0, 0.0);
-        }
-        let share = |mirror| sub_voxel_fraction_reachable(self, p, t, near, feasible, mirror);
+        };
+        let share = |mirror| sub_voxel_fraction_of(self, p, t, near, feasible, limbs, mirror);
         let own = share(false);
         (own, if twin { share(true) } else { own })
     }
