@@ -933,15 +933,18 @@ fn merge(args: MergeArgs) -> Result<()> {
     // The merge re-evaluates only for --tol (or a grid file's tol), on the backend asked for.
     use crate::sweep::SweepError;
     crate::plots::ensure_font().map_err(anyhow::Error::msg)?;
+    let options = crate::sweep::MergeOptions {
+        force: args.force,
+        allow_partial: args.allow_partial,
+        plot_format: args.format,
+        tol: args.tol,
+        max_res: args.max_res,
+    };
     let report = match crate::sweep::merge(
         || Backend::select(args.backend),
         &args.dirs,
         &args.out,
-        args.force,
-        args.allow_partial,
-        args.format,
-        args.tol,
-        args.max_res,
+        &options,
     ) {
         Err(e @ (SweepError::Mismatch(_) | SweepError::Io { .. } | SweepError::Csv { .. })) => {
             return Err(InputError(e.to_string()).into())

@@ -235,41 +235,23 @@ fn merged_shards_equal_one_run() {
     }
     let merged = tempfile::tempdir().unwrap();
     let dirs: Vec<_> = shards.iter().map(|d| d.path().to_path_buf()).collect();
-    sweep::merge(
-        || Ok(Backend::Cpu),
-        &dirs,
-        merged.path(),
-        false,
-        false,
-        None,
-        None,
-        256,
-    )
-    .unwrap();
+    let cpu = || Ok(Backend::Cpu);
+    let plain = sweep::MergeOptions::default();
+    sweep::merge(cpu, &dirs, merged.path(), &plain).unwrap();
     // A second merge into the same folder, or into a shard folder, is refused.
     assert!(matches!(
-        sweep::merge(
-            || Ok(Backend::Cpu),
-            &dirs,
-            merged.path(),
-            false,
-            false,
-            None,
-            None,
-            256
-        ),
+        sweep::merge(cpu, &dirs, merged.path(), &plain),
         Err(SweepError::Mismatch(_))
     ));
     assert!(matches!(
         sweep::merge(
-            || Ok(Backend::Cpu),
+            cpu,
             &dirs,
             &dirs[0],
-            true,
-            false,
-            None,
-            None,
-            256
+            &sweep::MergeOptions {
+                force: true,
+                ..plain
+            }
         ),
         Err(SweepError::Mismatch(_))
     ));
@@ -498,15 +480,16 @@ fn empty_shard_finishes() {
     assert!(dir.path().join("best_vs_alpha.png").exists());
     let merged = tempfile::tempdir().unwrap();
     // One shard of 31 is a partial merge.
+    let options = sweep::MergeOptions {
+        force: true,
+        allow_partial: true,
+        ..Default::default()
+    };
     let r = sweep::merge(
         || Ok(Backend::Cpu),
         &[dir.path().to_path_buf()],
         merged.path(),
-        true,
-        true,
-        None,
-        None,
-        256,
+        &options,
     )
     .unwrap();
     assert_eq!(r.summary.designs, 0);

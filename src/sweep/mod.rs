@@ -912,22 +912,51 @@ fn finish_folder(
     })
 }
 
+/// How `merge` joins shard folders.
+#[derive(Debug, Clone, Copy)]
+pub struct MergeOptions {
+    /// Overwrite results already in the output folder (never a shard folder).
+    pub force: bool,
+    /// Merge the shards that are there even if some are missing or unfinished (marked partial).
+    pub allow_partial: bool,
+    /// The plots' format (default: the shards').
+    pub plot_format: Option<crate::plots::PlotFormat>,
+    /// Confirm the optima over the merged results to this tolerance (default: the grid file's
+    /// `tol`, if it sets one), up to `max_res`.
+    pub tol: Option<f64>,
+    pub max_res: u32,
+}
+
+impl Default for MergeOptions {
+    fn default() -> Self {
+        MergeOptions {
+            force: false,
+            allow_partial: false,
+            plot_format: None,
+            tol: None,
+            max_res: 256,
+        }
+    }
+}
+
 /// Joins shard folders into `out`: rows merged by index (each shard file is in index order), then
-/// the same summary and plots as one unsharded run. With a tolerance (`confirm`, else the grid
-/// file's `tol`), the optima are confirmed over the merged results as `sweep --tol` does (each
-/// shard's own confirmation saw only its designs), up to `max_res`, on the backend `select`
+/// the same summary and plots as one unsharded run. With a tolerance ([`MergeOptions::tol`],
+/// else the grid file's `tol`), the optima are confirmed over the merged results as `sweep
+/// --tol` does (each shard's own confirmation saw only its designs), on the backend `select`
 /// gives (asked for only then).
-#[allow(clippy::too_many_arguments)]
 pub fn merge(
     select: impl FnOnce() -> Result<Backend, crate::gpu::GpuError>,
     dirs: &[PathBuf],
     out: &Path,
-    force: bool,
-    allow_partial: bool,
-    plot_format: Option<crate::plots::PlotFormat>,
-    confirm: Option<f64>,
-    max_res: u32,
+    options: &MergeOptions,
 ) -> Result<SweepReport, SweepError> {
+    let &MergeOptions {
+        force,
+        allow_partial,
+        plot_format,
+        tol: confirm,
+        max_res,
+    } = options;
     let start = std::time::Instant::now();
     if dirs.is_empty() {
         return Err(SweepError::Mismatch(
