@@ -199,6 +199,33 @@ struct LimbsResult {
 
 // Every limb's constraints in order, the first failure ending the test, with the near flags of
 // those evaluated (feasible_forearms_near in rotary_delta.rs).
+// One limb's constraints in order at p: the first failing one's code (FEASIBLE if none), with
+// the loop terms and the pose the near test needs (limb_check_near in rotary_delta.rs).
+struct LimbTest {
+    fail: u32,
+    reached: bool,
+    t: LoopTerms,
+    pose: DeltaPose,
+}
+
+fn limb_test(des: Design, limb: DeltaLimb, p: vec3<f32>) -> LimbTest {
+    let t = loop_terms(des, limb, p);
+    var out = LimbTest(FEASIBLE, t.disc >= 0.0 && t.a * t.a + t.b * t.b != 0.0, t, DeltaPose(0.0, vec3<f32>(0.0), 0.0));
+    if (!out.reached) {
+        out.fail = NO_IK;
+        return out;
+    }
+    out.pose = limb_pose(des, limb, t);
+    if (out.pose.pseudo < des.pseudo_min) {
+        out.fail = ANGLE_LOW;
+    } else if (out.pose.pseudo > des.pseudo_max) {
+        out.fail = ANGLE_HIGH;
+    } else if (abs(dot(p, limb.tangent.xyz)) > des.ball_reach) {
+        out.fail = BALL_JOINT;
+    }
+    return out;
+}
+
 fn check_limbs(des: Design, p: vec3<f32>) -> LimbsResult {
     var out: LimbsResult;
     out.reason = FEASIBLE;
@@ -206,22 +233,11 @@ fn check_limbs(des: Design, p: vec3<f32>) -> LimbsResult {
     let n = delta_near(des, des.grid.first_centre.w);
     for (var i = 0u; i < 3u; i++) {
         let limb = des.limbs[i];
-        let t = loop_terms(des, limb, p);
-        var fail = FEASIBLE;
-        var pose = DeltaPose(0.0, vec3<f32>(0.0), 0.0);
-        let reached = t.disc >= 0.0 && t.a * t.a + t.b * t.b != 0.0;
-        if (!reached) {
-            fail = NO_IK;
-        } else {
-            pose = limb_pose(des, limb, t);
-            if (pose.pseudo < des.pseudo_min) {
-                fail = ANGLE_LOW;
-            } else if (pose.pseudo > des.pseudo_max) {
-                fail = ANGLE_HIGH;
-            } else if (abs(dot(p, limb.tangent.xyz)) > des.ball_reach) {
-                fail = BALL_JOINT;
-            }
-        }
+        let test = limb_test(des, limb, p);
+        let t = test.t;
+        let pose = test.pose;
+        let reached = test.reached;
+        let fail = test.fail;
         if (fail != FEASIBLE) {
             // The failing constraint's own flags (the branch plane goes with the angles).
             var own = 8u;
@@ -339,7 +355,7 @@ fn reachable_share(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: b
         var ok = true;
         for (var i = 0u; i < 3u; i++) {
             if (((limbs >> i) & 1u) != 0u) {
-                ok = ok && limb_passes(des, des.limbs[i], q);
+                ok = ok && limb_test(des, des.limbs[i], q).fail == FEASIBLE;
             }
         }
         feasible += select(0u, 1u, ok);
@@ -347,16 +363,7 @@ fn reachable_share(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: b
     return f32(feasible) / 8.0;
 }
 
-// Whether one limb passes its constraints at p: check_limbs's tests, without the near test.
-fn limb_passes(des: Design, limb: DeltaLimb, p: vec3<f32>) -> bool {
-    let t = loop_terms(des, limb, p);
-    if (!(t.disc >= 0.0 && t.a * t.a + t.b * t.b != 0.0)) {
-        return false;
-    }
-    let pose = limb_pose(des, limb, t);
-    return !(pose.pseudo < des.pseudo_min) && !(pose.pseudo > des.pseudo_max)
-        && !(abs(dot(p, limb.tangent.xyz)) > des.ball_reach);
-}
+
 
 // 1/κ where every limb has an IK solution, else 0 (inverse_condition_unconstrained).
 fn inverse_condition_unconstrained(des: Design, p: vec3<f32>) -> f32 {

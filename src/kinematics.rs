@@ -380,7 +380,7 @@ impl NearTest {
     /// How far the sub-points reach along a unit normal (with the margin).
     #[inline(always)]
     pub fn along(&self, n: &Vec3) -> f64 {
-        self.h * crate::subvoxel::reach_along([n.x, n.y, n.z])
+        self.h * crate::subvoxel::reach_along(n)
     }
 
     /// Whether the reach cylinder may be within reach, from the discriminant.

@@ -9,7 +9,7 @@
 //! for it, one AVX2 instruction each. FMA is left out on purpose: every operation stays one correctly rounded IEEE
 //! operation, so both builds give the same bits, and the same as the one-voxel functions.
 
-use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+use std::ops::{Add, BitOr, Div, Mul, Sub};
 
 /// Voxels per lane group.
 pub const LANES: usize = 4;
@@ -29,25 +29,15 @@ pub fn wide() -> bool {
 
 /// What a kernel written once for one voxel and for [`LANES`] needs of its numbers.
 pub trait Real:
-    Copy
-    + Add<Output = Self>
-    + Sub<Output = Self>
-    + Mul<Output = Self>
-    + Div<Output = Self>
-    + Neg<Output = Self>
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
 {
     /// One truth value per lane.
-    type Mask: Copy
-        + BitAnd<Output = Self::Mask>
-        + BitOr<Output = Self::Mask>
-        + Not<Output = Self::Mask>;
+    type Mask: Copy + BitOr<Output = Self::Mask>;
     fn splat(x: f64) -> Self;
     fn sqrt(self) -> Self;
-    fn abs(self) -> Self;
     fn lt(self, other: Self) -> Self::Mask;
     fn le(self, other: Self) -> Self::Mask;
     fn gt(self, other: Self) -> Self::Mask;
-    fn ge(self, other: Self) -> Self::Mask;
     /// `a` where `mask`, else `b`, lane by lane.
     fn select(mask: Self::Mask, a: Self, b: Self) -> Self;
 }
@@ -63,10 +53,6 @@ impl Real for f64 {
         f64::sqrt(self)
     }
     #[inline(always)]
-    fn abs(self) -> f64 {
-        f64::abs(self)
-    }
-    #[inline(always)]
     fn lt(self, other: f64) -> bool {
         self < other
     }
@@ -77,10 +63,6 @@ impl Real for f64 {
     #[inline(always)]
     fn gt(self, other: f64) -> bool {
         self > other
-    }
-    #[inline(always)]
-    fn ge(self, other: f64) -> bool {
-        self >= other
     }
     #[inline(always)]
     fn select(mask: bool, a: f64, b: f64) -> f64 {
@@ -140,35 +122,11 @@ lane_op!(Sub, sub, -);
 lane_op!(Mul, mul, *);
 lane_op!(Div, div, /);
 
-impl Neg for F64x4 {
-    type Output = F64x4;
-    #[inline(always)]
-    fn neg(self) -> F64x4 {
-        self.map(|a| -a)
-    }
-}
-
-impl BitAnd for Mask4 {
-    type Output = Mask4;
-    #[inline(always)]
-    fn bitand(self, o: Mask4) -> Mask4 {
-        Mask4(std::array::from_fn(|l| self.0[l] & o.0[l]))
-    }
-}
-
 impl BitOr for Mask4 {
     type Output = Mask4;
     #[inline(always)]
     fn bitor(self, o: Mask4) -> Mask4 {
         Mask4(std::array::from_fn(|l| self.0[l] | o.0[l]))
-    }
-}
-
-impl Not for Mask4 {
-    type Output = Mask4;
-    #[inline(always)]
-    fn not(self) -> Mask4 {
-        Mask4(self.0.map(|a| !a))
     }
 }
 
@@ -183,10 +141,6 @@ impl Real for F64x4 {
         self.map(f64::sqrt)
     }
     #[inline(always)]
-    fn abs(self) -> F64x4 {
-        self.map(f64::abs)
-    }
-    #[inline(always)]
     fn lt(self, o: F64x4) -> Mask4 {
         self.test(o, |a, b| a < b)
     }
@@ -197,10 +151,6 @@ impl Real for F64x4 {
     #[inline(always)]
     fn gt(self, o: F64x4) -> Mask4 {
         self.test(o, |a, b| a > b)
-    }
-    #[inline(always)]
-    fn ge(self, o: F64x4) -> Mask4 {
-        self.test(o, |a, b| a >= b)
     }
     #[inline(always)]
     fn select(mask: Mask4, a: F64x4, b: F64x4) -> F64x4 {

@@ -8,7 +8,6 @@
 //! plain test more, not eight.
 
 use crate::kinematics::{feasible_link_dirs, leg_terms, limb_near_all, NearTest, Puu3, Vec3};
-use crate::lanes::Real;
 
 /// The sub-points' shift from the centres of the voxel's 2 × 2 × 2 sub-voxels (±1/4 of a voxel
 /// edge): (±0.071, 0.125, ±0.029), the x and z shifts + for the four sub-points of even parity
@@ -75,16 +74,13 @@ pub fn sub_offset_mirrored(c: usize, mirror: bool) -> Vec3 {
 
 /// A bound on how far the sub-points reach along a unit normal n (in voxel edges), with the
 /// margin: max over c of |n·offset(c)| ≤ |n|₁/4 + Σ shift_k |n_k|.
-/// On one voxel (`f64`) or on lanes.
 #[inline(always)]
-pub fn reach_along<T: Real>([x, y, z]: [T; 3]) -> T {
-    let (x, y, z) = (x.abs(), y.abs(), z.abs());
-    let k = T::splat;
-    k(0.25) * (x + y + z)
-        + k(SUB_POINT_SHIFT[0]) * x
-        + k(SUB_POINT_SHIFT[1]) * y
-        + k(SUB_POINT_SHIFT[2]) * z
-        + k(SUB_POINT_MARGIN)
+pub fn reach_along(n: &Vec3) -> f64 {
+    0.25 * (n.x.abs() + n.y.abs() + n.z.abs())
+        + SUB_POINT_SHIFT[0] * n.x.abs()
+        + SUB_POINT_SHIFT[1] * n.y.abs()
+        + SUB_POINT_SHIFT[2] * n.z.abs()
+        + SUB_POINT_MARGIN
 }
 
 /// A constraint's surface near a voxel, to first order: the signed distance of the centre from

@@ -219,27 +219,25 @@ fn gpu_matches_cpu(gpu: &Backend, designs: &[Design], res: u32) -> usize {
     checked
 }
 
+/// One design's metrics at `res` (w_d = 0.5, default regions).
+fn one(backend: &Backend, d: &Design, res: u32) -> dexmap::metrics::Metrics {
+    evaluate(
+        backend,
+        std::slice::from_ref(d),
+        res,
+        &[0.5],
+        &RegionSpec::default(),
+    )
+    .unwrap()
+    .remove(0)
+}
+
 #[test]
 fn paper_designs_agree_closely() {
     let Some(gpu) = gpu() else { return };
     for name in ["paper-max-volume", "paper-max-sur"] {
         let d = preset(name).unwrap();
-        let g = &evaluate(
-            gpu,
-            std::slice::from_ref(&d),
-            64,
-            &[0.5],
-            &RegionSpec::default(),
-        )
-        .unwrap()[0];
-        let c = &evaluate(
-            &Backend::Cpu,
-            std::slice::from_ref(&d),
-            64,
-            &[0.5],
-            &RegionSpec::default(),
-        )
-        .unwrap()[0];
+        let (g, c) = (&one(gpu, &d, 64), &one(&Backend::Cpu, &d, 64));
         assert!(
             (g.volume - c.volume).abs() <= 2e-3 * c.volume,
             "{name}: V {} vs {}",
@@ -406,22 +404,7 @@ fn the_rotary_delta_agrees_at_any_scale() {
         for key in ["base", "platform", "arm", "forearm"] {
             d.set(key, d.value(key) * scale);
         }
-        let g = &evaluate(
-            gpu,
-            std::slice::from_ref(&d),
-            48,
-            &[0.5],
-            &RegionSpec::default(),
-        )
-        .unwrap()[0];
-        let c = &evaluate(
-            &Backend::Cpu,
-            std::slice::from_ref(&d),
-            48,
-            &[0.5],
-            &RegionSpec::default(),
-        )
-        .unwrap()[0];
+        let (g, c) = (&one(gpu, &d, 48), &one(&Backend::Cpu, &d, 48));
         assert!(
             g.gdi.is_finite() && (g.gdi - c.gdi).abs() <= 1e-4,
             "×{scale}: GDI {} vs {}",

@@ -299,6 +299,14 @@ pub struct DeltaNear {
 }
 
 impl DeltaNear {
+    /// No voxel is near (for the callers that do not estimate errors).
+    pub const NONE: DeltaNear = DeltaNear {
+        h: 0.0,
+        reach: 0.0,
+        inner2: 0.0,
+        outer2: 0.0,
+    };
+
     pub fn new(m: &RotaryDelta, h: f64) -> DeltaNear {
         let r = SUB_POINT_REACH * h;
         DeltaNear {
@@ -365,8 +373,7 @@ fn limb_near_bits(
     }
     // The ball joints' planes p·t_i = ±ℓ sin η: the sub-points reach along t_i by reach_along.
     if wanted & 0b1000 != 0
-        && (m.ball_reach - p.dot(&limb.tangent).abs()).abs()
-            < t.h * reach_along(limb.tangent.into())
+        && (m.ball_reach - p.dot(&limb.tangent).abs()).abs() < t.h * reach_along(&limb.tangent)
     {
         bits |= 0b1000;
     }
@@ -382,7 +389,7 @@ fn sphere_near(m: &RotaryDelta, p: &Vec3, q: &Vec3, t: &DeltaNear) -> bool {
         return false;
     }
     let d = d2.sqrt();
-    d == 0.0 || (d - m.forearm).abs() < t.h * reach_along(((p - q) / d).into())
+    d == 0.0 || (d - m.forearm).abs() < t.h * reach_along(&((p - q) / d))
 }
 
 /// Whether the branch plane w_z = 0 (where the working root switches to its mirror image, of
@@ -514,13 +521,7 @@ pub fn feasible_forearms_near<const NEAR: bool>(
 
 /// [`feasible_forearms_near`] without the near test.
 pub fn feasible_forearms(m: &RotaryDelta, p: &Vec3) -> Result<[(Vec3, f64); 3], u8> {
-    let t = DeltaNear {
-        h: 0.0,
-        reach: 0.0,
-        inner2: 0.0,
-        outer2: 0.0,
-    };
-    feasible_forearms_near::<false>(m, p, &t, &mut 0)
+    feasible_forearms_near::<false>(m, p, &DeltaNear::NONE, &mut 0)
 }
 
 /// The feasibility test and 1/κ at one point: Ok(1/κ) or the first failing reason's code.
@@ -647,15 +648,10 @@ fn sub_voxel_fraction_of(
                 .all(|l| q.dot(&l.tangent).abs() <= m.ball_reach)
         });
     }
-    let plain = DeltaNear {
-        h: 0.0,
-        reach: 0.0,
-        inner2: 0.0,
-        outer2: 0.0,
-    };
     sub_point_share(p, h, mirror, |q| {
         m.limbs.iter().enumerate().all(|(i, limb)| {
-            limbs >> i & 1 == 0 || limb_check_near::<false>(m, limb, q, &plain, 0, &mut 0).is_ok()
+            limbs >> i & 1 == 0
+                || limb_check_near::<false>(m, limb, q, &DeltaNear::NONE, 0, &mut 0).is_ok()
         })
     })
 }
