@@ -6,6 +6,11 @@
 // fastest; workgroup w of a design covers voxels [w·2048, (w+1)·2048), thread t taking
 // w·2048 + r·256 + t for r = 0..8, so a design's partials do not depend on the rest of the batch.
 //
+// This file computes each thread's sums (thread_sums) and writes a workgroup's (write_partial);
+// the entry point, which adds the threads' sums up, is in reduce_tree.wgsl (a fixed tree in
+// workgroup memory) or reduce_subgroups.wgsl (subgroup operations, where the adapter has them),
+// appended after this file (src/gpu/shaders.rs).
+//
 // Alongside the sums it fills each design's usable-region profile (twin of the LayerProfile
 // calls in cpu::reduce; layout in src/regions.rs and below), with integer atomics only, so that
 // the result does not depend on the order threads run in.
@@ -56,22 +61,8 @@ struct ReduceParams {
 @group(0) @binding(4) var<storage, read_write> profile: array<atomic<u32>>;
 
 // SUM_SCALE (prelude): regions::GPU_SUM_SCALE, 2^18.
-// A workgroup's nearest bad voxel in its first two layers (the only ones it touches when a layer
-// holds at least WORKGROUP_SIZE · VOXELS_PER_THREAD voxels), as r² and max(|x|, |y|), reduced in
-// the same tree as the sums. Bad voxels of later layers (small grids, or the many voxels a
-// workgroup takes on a software adapter) go straight to the profile.
+// "No bad voxel yet" for the nearest bad voxels' r² and max(|x|, |y|).
 const FAR: f32 = 3.0e38;
-var<workgroup> wg_bad_r2: array<vec2<f32>, WORKGROUP_SIZE>;
-var<workgroup> wg_bad_c: array<vec2<f32>, WORKGROUP_SIZE>;
-
-// Feasible voxels in the low 16 bits, boundary-feasible ones in the high 16 (a workgroup has at
-// most 2048 voxels), so that the workgroup arrays stay within the default 16 KiB.
-var<workgroup> wg_feasible: array<u32, WORKGROUP_SIZE>;
-// Σ(f − χ), Σ(f − χ)·w, refined voxels (exact in f32 below 2^24).
-var<workgroup> wg_refined: array<vec3<f32>, WORKGROUP_SIZE>;
-var<workgroup> wg_sum: array<f32, WORKGROUP_SIZE>;
-var<workgroup> wg_max_z: array<f32, WORKGROUP_SIZE>;
-var<workgroup> wg_fails: array<array<u32, FAIL_REASONS>, WORKGROUP_SIZE>;
 
 // The cylinder and box bins of a centre: floor(r/Δ + 1/2) and floor(max(|x|, |y|)/Δ + 1/2)
 // (regions::bins_of: no lattice centre lies on an edge).
@@ -110,15 +101,17 @@ fn on_boundary(i: u32, j: u32, k: u32, dims: vec4<u32>) -> bool {
     return i == 0u || j == 0u || k == 0u || i + 1u == dims.x || j + 1u == dims.y || k + 1u == dims.z;
 }
 
-@compute @workgroup_size(WORKGROUP_SIZE)
-fn reduce(
-    @builtin(workgroup_id) wg: vec3<u32>,
-    @builtin(num_workgroups) wg_count: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
-    let w = linear_workgroup(wg, wg_count);
-    let in_range = w < params.workgroup_count;
+// Where a workgroup's voxels are: its index in the dispatch, whether it has voxels (the last
+// dispatch may be padded), its design and its index within the design's workgroups.
+struct Job {
+    w: u32,
+    in_range: bool,
+    design: u32,
+    wg_in_design: u32,
+}
 
+fn workgroup_job(wg: vec3<u32>, wg_count: vec3<u32>) -> Job {
+    let w = linear_workgroup(wg, wg_count);
     // The last segment whose first workgroup is <= w.
     var lo = 0u;
     var hi = params.segment_count;
@@ -131,8 +124,41 @@ fn reduce(
         }
     }
     let seg = segments[lo];
-    let des = designs[seg.design];
-    let wg_in_design = w - seg.first_workgroup + seg.workgroup_offset;
+    return Job(w, w < params.workgroup_count, seg.design, w - seg.first_workgroup + seg.workgroup_offset);
+}
+
+// The first z layer a workgroup's voxels touch.
+fn first_layer_of(job: Job, des: Design) -> u32 {
+    let rows = select(des.grid.dims.y, (des.grid.dims.y + 1u) / 2u, des.grid.dims.w == 1u);
+    return (job.wg_in_design * (WORKGROUP_SIZE * VOXELS_PER_THREAD)) / (des.grid.dims.x * rows);
+}
+
+// One thread's sums over its voxels, and what the workgroup's are made of (the fields of
+// Partial, with the nearest bad voxels of the workgroup's first two layers).
+struct ThreadSums {
+    // Feasible voxels in the low 16 bits, boundary-feasible ones in the high 16 (a workgroup
+    // has at most 256 · 64 voxels, each counted at most twice).
+    feasible: u32,
+    sum: f32,
+    max_z: f32,
+    // Σ(f − χ), Σ(f − χ)·w, refined voxels (exact in f32 below 2^24).
+    refined: vec3<f32>,
+    fails: array<u32, FAIL_REASONS>,
+    // The nearest bad voxel in each of the first two layers, as r² and max(|x|, |y|), which
+    // order like their bins. Bad voxels of later layers (small grids, or the many voxels a
+    // workgroup takes on a software adapter) go straight to the profile.
+    bad_r2: vec2<f32>,
+    bad_c: vec2<f32>,
+    // The box of the feasible voxels' (i, j, k) (lo = 0xffffffff when none).
+    cells_lo: vec3<u32>,
+    cells_hi: vec3<u32>,
+}
+
+// Thread t's voxels of the job: the sums, and the profile's atomics as it goes.
+fn thread_sums(job: Job, t: u32) -> ThreadSums {
+    let in_range = job.in_range;
+    let des = designs[job.design];
+    let wg_in_design = job.wg_in_design;
     let nx = des.grid.dims.x;
     // With symmetry (dims.w = 1: see src/symmetry.rs) only the rows j <= (ny - 1)/2 are
     // evaluated, each but the middle one standing for its mirror row ny - 1 - j too.
@@ -156,7 +182,7 @@ fn reduce(
     // The first layer this workgroup touches, and this thread's nearest bad voxel in it and the
     // next, kept as r² and max(|x|, |y|), which order like their bins: a bad voxel costs no
     // square root and no branch.
-    let first_layer = (wg_in_design * (WORKGROUP_SIZE * VOXELS_PER_THREAD)) / nxy;
+    let first_layer = first_layer_of(job, des);
     var bad_r2 = vec2<f32>(FAR, FAR);
     var bad_c = vec2<f32>(FAR, FAR);
     // (i, j, k) of this thread's first voxel, then stepped by WORKGROUP_SIZE voxels with one
@@ -245,64 +271,21 @@ fn reduce(
             }
         }
     }
-    wg_feasible[t] = feasible | (boundary << 16u);
-    wg_refined[t] = refined;
-    wg_sum[t] = sum;
-    wg_max_z[t] = max_z;
-    wg_fails[t] = fails;
-    wg_bad_r2[t] = bad_r2;
-    wg_bad_c[t] = bad_c;
-    workgroupBarrier();
+    return ThreadSums(feasible | (boundary << 16u), sum, max_z, refined, fails, bad_r2, bad_c, cells_lo, cells_hi);
+}
 
-    // A fixed tree, so that the result is the same on every run.
-    for (var stride = WORKGROUP_SIZE / 2u; stride > 0u; stride = stride / 2u) {
-        if (t < stride) {
-            wg_feasible[t] += wg_feasible[t + stride];
-            wg_refined[t] += wg_refined[t + stride];
-            wg_sum[t] += wg_sum[t + stride];
-            wg_max_z[t] = max(wg_max_z[t], wg_max_z[t + stride]);
-            wg_bad_r2[t] = min(wg_bad_r2[t], wg_bad_r2[t + stride]);
-            wg_bad_c[t] = min(wg_bad_c[t], wg_bad_c[t + stride]);
-            for (var f = 0u; f < FAIL_REASONS; f++) {
-                wg_fails[t][f] += wg_fails[t + stride][f];
-            }
+// The workgroup's sums into its Partial, by one thread, with its nearest bad voxels of the
+// first two layers into the profile (one atomic per layer and shape).
+fn write_partial(job: Job, s: ThreadSums) {
+    let des = designs[job.design];
+    let first_layer = first_layer_of(job, des);
+    for (var q = 0u; q < 2u; q++) {
+        if (s.bad_r2[q] < FAR && first_layer + q < des.grid.dims.z) {
+            bad_to_profile(des, first_layer + q, s.bad_r2[q], s.bad_c[q]);
         }
-        workgroupBarrier();
     }
-    var part: Partial;
-    if (t == 0u && in_range) {
-        // The workgroup's nearest bad voxels of its first two layers, one atomic per layer and
-        // shape.
-        for (var q = 0u; q < 2u; q++) {
-            if (wg_bad_r2[0][q] < FAR && first_layer + q < des.grid.dims.z) {
-                bad_to_profile(des, first_layer + q, wg_bad_r2[0][q], wg_bad_c[0][q]);
-            }
-        }
-        let c = wg_refined[0];
-        part = Partial(wg_feasible[0] & 0xffffu, wg_feasible[0] >> 16u, wg_sum[0], wg_max_z[0], wg_fails[0],
-                       u32(c.z), c.x, c.y, array<u32, 3>(0u, 0u, 0u), array<u32, 3>(0u, 0u, 0u));
-    }
-    workgroupBarrier();
-    // A second tree, for the box of the feasible cells, in the integer arrays of the first (the
-    // workgroup arrays are at the 16 KiB every adapter offers).
-    wg_feasible[t] = cells_lo.x;
-    // (The five words of the box fill a thread's FAIL_REASONS fail counts, five today.)
-    wg_fails[t] = array<u32, FAIL_REASONS>(cells_lo.y, cells_lo.z, cells_hi.x, cells_hi.y, cells_hi.z);
-    workgroupBarrier();
-    for (var stride = WORKGROUP_SIZE / 2u; stride > 0u; stride = stride / 2u) {
-        if (t < stride) {
-            wg_feasible[t] = min(wg_feasible[t], wg_feasible[t + stride]);
-            wg_fails[t][0] = min(wg_fails[t][0], wg_fails[t + stride][0]);
-            wg_fails[t][1] = min(wg_fails[t][1], wg_fails[t + stride][1]);
-            wg_fails[t][2] = max(wg_fails[t][2], wg_fails[t + stride][2]);
-            wg_fails[t][3] = max(wg_fails[t][3], wg_fails[t + stride][3]);
-            wg_fails[t][4] = max(wg_fails[t][4], wg_fails[t + stride][4]);
-        }
-        workgroupBarrier();
-    }
-    if (t == 0u && in_range) {
-        part.cells_lo = array<u32, 3>(wg_feasible[0], wg_fails[0][0], wg_fails[0][1]);
-        part.cells_hi = array<u32, 3>(wg_fails[0][2], wg_fails[0][3], wg_fails[0][4]);
-        partials[w] = part;
-    }
+    partials[job.w] = Partial(s.feasible & 0xffffu, s.feasible >> 16u, s.sum, s.max_z, s.fails,
+                              u32(s.refined.z), s.refined.x, s.refined.y,
+                              array<u32, 3>(s.cells_lo.x, s.cells_lo.y, s.cells_lo.z),
+                              array<u32, 3>(s.cells_hi.x, s.cells_hi.y, s.cells_hi.z));
 }

@@ -1002,8 +1002,12 @@ fn print_report(report: &crate::sweep::SweepReport, out: &std::path::Path) -> Re
 /// The exit code for an error: 2 for bad input (and an output folder another run holds), 130
 /// for an interrupted sweep, 1 otherwise.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
-    let bad_setting =
-        |g: &crate::gpu::GpuError| matches!(g, crate::gpu::GpuError::BadSetting { .. });
+    let bad_setting = |g: &crate::gpu::GpuError| {
+        matches!(
+            g,
+            crate::gpu::GpuError::BadSetting { .. } | crate::gpu::GpuError::Unsupported { .. }
+        )
+    };
     let bad_env = e
         .downcast_ref::<crate::gpu::GpuError>()
         .is_some_and(bad_setting)
@@ -1708,6 +1712,10 @@ fn bench(args: BenchArgs) -> Result<()> {
                 Backend::Gpu(g) => Some(g.voxels_per_thread()),
                 Backend::Cpu => None,
             },
+            "sums": match &backend {
+                Backend::Gpu(g) => Some(g.kernel_shape().sums()),
+                Backend::Cpu => None,
+            },
         });
         outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -1756,7 +1764,13 @@ fn info(args: InfoArgs) -> Result<()> {
             s.max_compute_workgroup_storage_size >> 10,
             s.max_storage_buffers_per_shader_stage
         );
-        outln!("  reduce     {} voxels a thread", s.voxels_per_thread);
+        outln!(
+            "  reduce     {} voxels a thread, sums by {} (subgroups of {}..{})",
+            s.voxels_per_thread,
+            if s.subgroups { "subgroups" } else { "tree" },
+            s.subgroup_sizes[0],
+            s.subgroup_sizes[1]
+        );
     }
     match chosen {
         Ok(c) => outln!("chosen       {} ({})", c.name, c.backend),

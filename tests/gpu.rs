@@ -101,23 +101,33 @@ fn gpu_matches_cpu_for_the_rotary_delta() {
     assert!(checked >= 18, "only {checked} designs had a workspace");
 }
 
-/// Both shapes of the reduce kernel (8 voxels a thread, what a GPU gets, and 64, what a software
-/// adapter gets) agree with the CPU, whichever this adapter would pick.
+/// Every shape of the reduce kernel (8 voxels a thread, what a GPU gets, and 64, what a software
+/// adapter gets; sums by the tree and by subgroup operations) agrees with the CPU, whichever this
+/// adapter would pick. The subgroup sums need an adapter that has them: lavapipe, CI's, does.
 #[test]
-fn both_kernel_shapes_match_cpu() {
-    if gpu().is_none() {
+fn every_kernel_shape_matches_cpu() {
+    let Some(Backend::Gpu(default)) = gpu() else {
         return;
+    };
+    let offered = default.kernel_shape().subgroups;
+    if !offered {
+        assert!(
+            !dexmap::backend::in_ci(),
+            "CI's adapter should offer subgroup operations"
+        );
+        eprintln!("this adapter has no subgroup operations: only the tree's sums are tested");
     }
     let designs: Vec<Design> = test_designs().into_iter().step_by(3).collect();
-    for vpt in [
-        dexmap::gpu::VOXELS_PER_THREAD,
-        dexmap::gpu::VOXELS_PER_THREAD_SOFTWARE,
-    ] {
-        let g = Backend::Gpu(Box::new(GpuEvaluator::with_voxels_per_thread(vpt).unwrap()));
+    for shape in dexmap::gpu::shaders::KernelShape::ALL {
+        if shape.subgroups && !offered {
+            continue;
+        }
+        let g = GpuEvaluator::with_shape(Some(shape.voxels_per_thread), Some(shape.subgroups));
+        let g = Backend::Gpu(Box::new(g.unwrap()));
         let checked = gpu_matches_cpu(&g, &designs, 32);
         assert!(
             checked >= 15,
-            "{vpt}: only {checked} designs had a workspace"
+            "{shape}: only {checked} designs had a workspace"
         );
     }
 }

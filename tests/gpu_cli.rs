@@ -286,6 +286,60 @@ fn voxels_per_thread_setting_is_checked_and_honoured() {
     assert_eq!(run("8"), run("64"));
 }
 
+/// `DEXMAP_SUBGROUPS` picks how the reduce kernel adds its sums (reported by `bench --json`, with
+/// the same counts either way); a value other than 0 or 1 is refused, naming the variable
+/// (exit 2). CI's lavapipe offers subgroup operations, so both are run there.
+#[test]
+fn subgroups_setting_is_checked_and_honoured() {
+    if !has_adapter() {
+        return;
+    }
+    for bad in ["2", "yes", "", "-1"] {
+        let out = dexmap()
+            .env("DEXMAP_SUBGROUPS", bad)
+            .args(["eval", "--backend", "gpu", "--res", "16"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad:?}: {err}");
+        assert!(err.contains("DEXMAP_SUBGROUPS"), "{bad:?}: {err}");
+    }
+    let run = |setting: &str| {
+        let out = dexmap()
+            .env("DEXMAP_SUBGROUPS", setting)
+            .args(["bench", "--backend", "gpu", "--res", "32", "--runs", "1"])
+            .arg("--json")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        let v: Option<Value> = serde_json::from_slice(&out.stdout).ok();
+        (out.status.code(), v, err)
+    };
+    let (code, tree, err) = run("0");
+    assert_eq!(code, Some(0), "{err}");
+    let tree = tree.unwrap();
+    assert_eq!(tree["sums"], "tree");
+    let info: Value =
+        serde_json::from_slice(&dexmap().args(["info", "--json"]).output().unwrap().stdout)
+            .unwrap();
+    let offered = info["chosen"]["subgroups"] == true;
+    assert!(
+        offered || std::env::var("CI").as_deref() != Ok("true"),
+        "CI's adapter should offer subgroup operations"
+    );
+    let (code, subgroups, err) = run("1");
+    if offered {
+        assert_eq!(code, Some(0), "{err}");
+        let subgroups = subgroups.unwrap();
+        assert_eq!(subgroups["sums"], "subgroups");
+        assert_eq!(subgroups["total_voxels"], tree["total_voxels"]);
+    } else {
+        // Asked for what the adapter lacks: refused, naming the setting.
+        assert_eq!(code, Some(2), "{err}");
+        assert!(err.contains("DEXMAP_SUBGROUPS=1"), "{err}");
+    }
+}
+
 /// Regression: with DEXMAP_GPU_TIMEOUT=1 a job of 8.6 s failed only after 11.1 s, because the
 /// device waited for its work on the way out. The error now comes at the timeout: a res-512 job
 /// (about 10 s on lavapipe, more than 0.2 s on any GPU) with 0.2 s ends within a few seconds.

@@ -5,31 +5,51 @@
 //! (`src/gpu/types.rs`). A machine with no adapter, CI's included, catches a shader error here.
 
 use dexmap::gpu::shaders::{
-    module, modules, prelude, VOXELS_PER_THREAD, VOXELS_PER_THREAD_SOFTWARE, WORKGROUP_SIZE,
+    module, modules, prelude, KernelShape, VOXELS_PER_THREAD, VOXELS_PER_THREAD_SOFTWARE,
+    WORKGROUP_SIZE,
 };
 use dexmap::gpu::types::*;
 use dexmap::mechanism::MechanismKind;
 use std::mem::{offset_of, size_of};
 
-fn parsed(name: &str, source: &str) -> naga::Module {
+/// The module parsed and validated, with subgroup operations allowed in compute shaders where
+/// `subgroups` (what a device with `Features::SUBGROUP` allows), else with naga's defaults.
+fn parsed_with(name: &str, source: &str, subgroups: bool) -> naga::Module {
     let module = naga::front::wgsl::parse_str(source)
         .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
-    naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::default(),
-    )
-    .validate(&module)
-    .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+    let capabilities = if subgroups {
+        naga::valid::Capabilities::default() | naga::valid::Capabilities::SUBGROUP
+    } else {
+        naga::valid::Capabilities::default()
+    };
+    let mut validator =
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), capabilities);
+    if subgroups {
+        validator
+            .subgroup_stages(naga::valid::ShaderStages::COMPUTE)
+            .subgroup_operations(naga::valid::SubgroupOperationSet::all());
+    }
+    validator
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
     module
+}
+
+fn parsed(name: &str, source: &str) -> naga::Module {
+    parsed_with(name, source, false)
 }
 
 #[test]
 fn every_module_parses_and_validates() {
     let all = modules();
-    // Every module for GPUs and for software adapters.
-    assert_eq!(all.len(), 2 * 3 * MechanismKind::ALL.len());
-    for (kind, name, vpt, source) in &all {
-        let module = parsed(&format!("{kind}/{name} ({vpt} voxels a thread)"), source);
+    // Every module for GPUs and for software adapters, the reduce module with either sums.
+    assert_eq!(all.len(), (4 + 2 + 2) * MechanismKind::ALL.len());
+    for (kind, name, shape, source) in &all {
+        let module = parsed_with(&format!("{kind}/{name} ({shape})"), source, shape.subgroups);
+        // The tree's module needs no subgroup operation, so any adapter can run it.
+        if !shape.subgroups {
+            assert!(!source.contains("subgroup_id"), "{kind}/{name} ({shape})");
+        }
         let entries: Vec<&str> = module
             .entry_points
             .iter()
@@ -88,7 +108,8 @@ macro_rules! members {
 
 #[test]
 fn structs_match_their_host_mirrors() {
-    let module = |kind: MechanismKind, n: &str| parsed(n, &module(kind, n, VOXELS_PER_THREAD));
+    let shape = KernelShape::new(VOXELS_PER_THREAD, false);
+    let module = |kind: MechanismKind, n: &str| parsed(n, &module(kind, n, shape));
     let reduce = module(MechanismKind::Puu3, "reduce");
     let grid = members!(GpuGrid; "first_centre" => first_centre, "dims" => dims,
         "region" => region, "profile" => profile);
@@ -196,6 +217,8 @@ fn shared_constants_come_from_the_prelude_alone() {
         include_str!("../shaders/puu3.wgsl"),
         include_str!("../shaders/rotary_delta.wgsl"),
         include_str!("../shaders/reduce.wgsl"),
+        include_str!("../shaders/reduce_tree.wgsl"),
+        include_str!("../shaders/reduce_subgroups.wgsl"),
         include_str!("../shaders/field.wgsl"),
         include_str!("../shaders/colorize.wgsl"),
     ];

@@ -20,6 +20,10 @@ pub struct AdapterSummary {
     pub max_storage_buffers_per_shader_stage: u32,
     /// Voxels per thread the reduce kernel takes on it (`crate::gpu::shaders::voxels_per_thread`).
     pub voxels_per_thread: u32,
+    /// The subgroup sizes it reports (min, max), and whether the reduce kernel adds its sums by
+    /// subgroup operations on it ([`super::has_subgroups`]).
+    pub subgroup_sizes: [u32; 2],
+    pub subgroups: bool,
 }
 
 pub fn summary(adapter: &wgpu::Adapter) -> AdapterSummary {
@@ -40,6 +44,8 @@ pub fn summary(adapter: &wgpu::Adapter) -> AdapterSummary {
         max_compute_workgroup_storage_size: limits.max_compute_workgroup_storage_size,
         max_storage_buffers_per_shader_stage: limits.max_storage_buffers_per_shader_stage,
         voxels_per_thread: super::shaders::voxels_per_thread(info.device_type),
+        subgroup_sizes: [info.subgroup_min_size, info.subgroup_max_size],
+        subgroups: super::has_subgroups(adapter),
     }
 }
 

@@ -7,6 +7,7 @@ pub mod types;
 
 use crate::backend::Through;
 use crate::cpu::Field;
+use crate::gpu::shaders::KernelShape;
 use crate::mechanism::{Mechanism, MechanismKind};
 use crate::metrics::{CellRange, Sums};
 use crate::regions::{
@@ -64,6 +65,13 @@ pub enum GpuError {
     /// Reading results back failed.
     #[error("could not read GPU results back: {0}")]
     Readback(String),
+    /// A setting asked for what the adapter does not offer.
+    #[error("{setting} asks for {wanted}, which {adapter} does not offer")]
+    Unsupported {
+        setting: &'static str,
+        wanted: &'static str,
+        adapter: String,
+    },
 }
 
 impl From<wgpu::Error> for GpuError {
@@ -100,8 +108,9 @@ pub struct GpuEvaluator {
     timed_out: std::sync::atomic::AtomicBool,
     /// The reduce dispatches' buffers, kept from one batch to the next.
     reduce_buffers: Mutex<BufferPool>,
-    /// Voxels per thread of the reduce kernel on this adapter ([`shaders::voxels_per_thread`]).
-    voxels_per_thread: u32,
+    /// The reduce kernel's shape on this adapter ([`shaders::voxels_per_thread`], and subgroup
+    /// sums where the adapter has them).
+    shape: KernelShape,
 }
 
 /// Buffers kept between dispatches, by label: a batch that fits in the one it finds reuses it,
@@ -156,14 +165,12 @@ fn compile(
     kind: MechanismKind,
     module_name: &str,
     entry: &str,
-    voxels_per_thread: u32,
+    shape: KernelShape,
 ) -> Result<wgpu::ComputePipeline, GpuError> {
     scoped(device, || {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(entry),
-            source: wgpu::ShaderSource::Wgsl(
-                shaders::module(kind, module_name, voxels_per_thread).into(),
-            ),
+            source: wgpu::ShaderSource::Wgsl(shaders::module(kind, module_name, shape).into()),
         });
         device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(entry),
@@ -189,6 +196,32 @@ pub fn gpu_timeout() -> Result<Duration, GpuError> {
             name: "DEXMAP_GPU_TIMEOUT",
             value: text,
             range: "a number of seconds from 0 to 1000000 (fractions allowed)",
+        }),
+    }
+}
+
+/// Whether the adapter offers the subgroup operations `reduce_subgroups.wgsl` needs: the
+/// feature, with subgroups of at least [`shaders::MIN_SUBGROUP_SIZE`] invocations.
+pub fn has_subgroups(adapter: &wgpu::Adapter) -> bool {
+    adapter.features().contains(wgpu::Features::SUBGROUP)
+        && adapter.get_info().subgroup_min_size >= shaders::MIN_SUBGROUP_SIZE
+}
+
+/// The reduce kernel's sums when `DEXMAP_SUBGROUPS` sets them (0: the tree in workgroup memory,
+/// 1: subgroup operations, an error where the adapter has none), else None: subgroups where the
+/// adapter offers them.
+pub fn subgroups_setting() -> Result<Option<bool>, GpuError> {
+    let Some(raw) = std::env::var_os("DEXMAP_SUBGROUPS") else {
+        return Ok(None);
+    };
+    let text = raw.to_string_lossy().into_owned();
+    match text.trim() {
+        "0" => Ok(Some(false)),
+        "1" => Ok(Some(true)),
+        _ => Err(GpuError::BadSetting {
+            name: "DEXMAP_SUBGROUPS",
+            value: text,
+            range: "0 (sums by a tree in workgroup memory) or 1 (by subgroup operations)",
         }),
     }
 }
@@ -234,31 +267,63 @@ impl GpuEvaluator {
     /// [`Self::new`] with the reduce kernel's voxels per thread set, whatever the adapter: for
     /// tests, so that a software adapter runs the kernel shape a GPU gets too.
     pub fn with_voxels_per_thread(voxels_per_thread: u32) -> Result<GpuEvaluator, GpuError> {
-        let instance = adapter::instance();
-        let chosen = adapter::choose(adapter::all_adapters(&instance))?;
-        Self::open(chosen, Some(voxels_per_thread))
+        Self::with_shape(Some(voxels_per_thread), None)
     }
 
-    /// Opens a given adapter (with the voxels per thread `DEXMAP_VOXELS_PER_THREAD` sets, if it
-    /// does).
+    /// [`Self::new`] with the reduce kernel's voxels per thread and sums set where given (else
+    /// the adapter's defaults); subgroup sums on an adapter without them are an error.
+    pub fn with_shape(
+        voxels_per_thread: Option<u32>,
+        subgroups: Option<bool>,
+    ) -> Result<GpuEvaluator, GpuError> {
+        let instance = adapter::instance();
+        let chosen = adapter::choose(adapter::all_adapters(&instance))?;
+        Self::open(chosen, voxels_per_thread, subgroups)
+    }
+
+    /// Opens a given adapter (with the kernel shape `DEXMAP_VOXELS_PER_THREAD` and
+    /// `DEXMAP_SUBGROUPS` set, where they do).
     pub fn on(adapter: wgpu::Adapter) -> Result<GpuEvaluator, GpuError> {
-        Self::open(adapter, voxels_per_thread_setting()?)
+        Self::open(adapter, voxels_per_thread_setting()?, subgroups_setting()?)
     }
 
     /// Voxels per thread of the reduce kernel on this evaluator.
     pub fn voxels_per_thread(&self) -> u32 {
-        self.voxels_per_thread
+        self.shape.voxels_per_thread
+    }
+
+    /// The reduce kernel's shape on this evaluator.
+    pub fn kernel_shape(&self) -> KernelShape {
+        self.shape
     }
 
     fn open(
         adapter: wgpu::Adapter,
         voxels_per_thread: Option<u32>,
+        subgroups: Option<bool>,
     ) -> Result<GpuEvaluator, GpuError> {
         let info = adapter.get_info();
         let limits = adapter.limits();
+        let offered = has_subgroups(&adapter);
+        let subgroups = match subgroups {
+            Some(true) if !offered => {
+                return Err(GpuError::Unsupported {
+                    setting: "DEXMAP_SUBGROUPS=1",
+                    wanted: "subgroup operations (of 4 or more invocations)",
+                    adapter: info.name.clone(),
+                })
+            }
+            Some(wanted) => wanted,
+            None => offered,
+        };
+        let required_features = if subgroups {
+            wgpu::Features::SUBGROUP
+        } else {
+            wgpu::Features::empty()
+        };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("dexmap"),
-            required_features: wgpu::Features::empty(),
+            required_features,
             required_limits: limits.clone(),
             experimental_features: wgpu::ExperimentalFeatures::disabled(),
             memory_hints: wgpu::MemoryHints::Performance,
@@ -281,14 +346,16 @@ impl GpuEvaluator {
                 fault.lock().unwrap().get_or_insert(e.to_string());
             }));
         }
-        let voxels_per_thread =
-            voxels_per_thread.unwrap_or_else(|| shaders::voxels_per_thread(info.device_type));
+        let shape = KernelShape::new(
+            voxels_per_thread.unwrap_or_else(|| shaders::voxels_per_thread(info.device_type)),
+            subgroups,
+        );
         let colorize_pipeline = compile(
             &device,
             MechanismKind::default(),
             "colorize",
             "colorize",
-            voxels_per_thread,
+            shape,
         )?;
         let timeout = gpu_timeout()?;
         Ok(GpuEvaluator {
@@ -302,13 +369,13 @@ impl GpuEvaluator {
             timeout,
             timed_out: std::sync::atomic::AtomicBool::new(false),
             reduce_buffers: Mutex::new(BufferPool::default()),
-            voxels_per_thread,
+            shape,
         })
     }
 
     /// Voxels per workgroup of the reduce kernel on this adapter.
     pub fn voxels_per_workgroup(&self) -> u64 {
-        u64::from(WORKGROUP_SIZE) * u64::from(self.voxels_per_thread)
+        u64::from(WORKGROUP_SIZE) * u64::from(self.shape.voxels_per_thread)
     }
 
     /// The pipelines of a mechanism, compiled on first use.
@@ -318,28 +385,10 @@ impl GpuEvaluator {
             return Ok(p);
         }
         let compiled = MechanismPipelines {
-            reduce: compile(
-                &self.device,
-                kind,
-                "reduce",
-                "reduce",
-                self.voxels_per_thread,
-            )?,
-            field: compile(&self.device, kind, "field", "field", self.voxels_per_thread)?,
-            field_max_z: compile(
-                &self.device,
-                kind,
-                "field",
-                "field_max_z",
-                self.voxels_per_thread,
-            )?,
-            field_min_z: compile(
-                &self.device,
-                kind,
-                "field",
-                "field_min_z",
-                self.voxels_per_thread,
-            )?,
+            reduce: compile(&self.device, kind, "reduce", "reduce", self.shape)?,
+            field: compile(&self.device, kind, "field", "field", self.shape)?,
+            field_max_z: compile(&self.device, kind, "field", "field_max_z", self.shape)?,
+            field_min_z: compile(&self.device, kind, "field", "field_min_z", self.shape)?,
         };
         // Another thread may have compiled them meanwhile: either copy serves.
         Ok(slot.get_or_init(|| compiled))

@@ -1,5 +1,6 @@
 //! The WGSL modules, each made of a generated prelude, `shaders/common.wgsl`, the mechanism's
-//! file and its own.
+//! file and its own (for the reduce module, `reduce.wgsl` and the entry point of the kernel
+//! shape's sums: `reduce_subgroups.wgsl` or `reduce_tree.wgsl`).
 //!
 //! The prelude holds every constant that Rust and WGSL share, written from the Rust values, so
 //! that there is one place for each: the workgroup size and voxels per thread of `reduce.wgsl`,
@@ -32,10 +33,63 @@ pub fn voxels_per_thread(device: wgpu::DeviceType) -> u32 {
     }
 }
 
+/// The smallest subgroup `reduce_subgroups.wgsl` is written for: its workgroup array holds
+/// WORKGROUP_SIZE / 4 subgroups' sums.
+pub const MIN_SUBGROUP_SIZE: u32 = 4;
+
+/// The shape of the reduce kernel on an adapter: voxels per thread, and how a workgroup adds
+/// its threads' sums up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct KernelShape {
+    pub voxels_per_thread: u32,
+    /// Subgroup operations (`reduce_subgroups.wgsl`) rather than the tree in workgroup memory
+    /// (`reduce_tree.wgsl`).
+    pub subgroups: bool,
+}
+
+impl KernelShape {
+    /// Every shape [`modules`] compiles: both voxels per thread, each with either sum.
+    pub const ALL: [KernelShape; 4] = [
+        KernelShape::new(VOXELS_PER_THREAD, false),
+        KernelShape::new(VOXELS_PER_THREAD, true),
+        KernelShape::new(VOXELS_PER_THREAD_SOFTWARE, false),
+        KernelShape::new(VOXELS_PER_THREAD_SOFTWARE, true),
+    ];
+
+    pub const fn new(voxels_per_thread: u32, subgroups: bool) -> KernelShape {
+        KernelShape {
+            voxels_per_thread,
+            subgroups,
+        }
+    }
+
+    /// How the workgroup's sums are added: "subgroups" or "tree".
+    pub fn sums(&self) -> &'static str {
+        if self.subgroups {
+            "subgroups"
+        } else {
+            "tree"
+        }
+    }
+}
+
+impl std::fmt::Display for KernelShape {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(
+            f,
+            "{} voxels a thread, sums by {}",
+            self.voxels_per_thread,
+            self.sums()
+        )
+    }
+}
+
 const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
 const PUU3_WGSL: &str = include_str!("../../shaders/puu3.wgsl");
 const ROTARY_DELTA_WGSL: &str = include_str!("../../shaders/rotary_delta.wgsl");
 const REDUCE_WGSL: &str = include_str!("../../shaders/reduce.wgsl");
+const REDUCE_TREE_WGSL: &str = include_str!("../../shaders/reduce_tree.wgsl");
+const REDUCE_SUBGROUPS_WGSL: &str = include_str!("../../shaders/reduce_subgroups.wgsl");
 const FIELD_WGSL: &str = include_str!("../../shaders/field.wgsl");
 const COLORIZE_WGSL: &str = include_str!("../../shaders/colorize.wgsl");
 
@@ -107,28 +161,40 @@ fn combined(kind: MechanismKind, entry: &str, voxels_per_thread: u32) -> String 
 /// `field_max_z` and `field_min_z`, `colorize` the image kernel (the same for every mechanism).
 pub const MODULE_NAMES: [&str; 3] = ["reduce", "field", "colorize"];
 
-/// Every module the GPU path compiles, for GPUs and for software adapters: (mechanism, name,
-/// voxels per thread, source).
-pub fn modules() -> Vec<(MechanismKind, &'static str, u32, String)> {
+/// Every module the GPU path compiles, for every kernel shape: (mechanism, name, shape,
+/// source). Only the reduce module depends on `subgroups`; the others come once per voxels
+/// per thread.
+pub fn modules() -> Vec<(MechanismKind, &'static str, KernelShape, String)> {
     let mut out = Vec::new();
     for kind in MechanismKind::ALL {
         for name in MODULE_NAMES {
-            for vpt in [VOXELS_PER_THREAD, VOXELS_PER_THREAD_SOFTWARE] {
-                out.push((kind, name, vpt, module(kind, name, vpt)));
+            for shape in KernelShape::ALL {
+                if shape.subgroups && name != "reduce" {
+                    continue;
+                }
+                out.push((kind, name, shape, module(kind, name, shape)));
             }
         }
     }
     out
 }
 
-/// The source of the module named `name` (one of [`MODULE_NAMES`]) for a mechanism, with
-/// `voxels_per_thread` (see [`voxels_per_thread`]).
-pub fn module(kind: MechanismKind, name: &str, voxels_per_thread: u32) -> String {
-    let entry = match name {
-        "reduce" => REDUCE_WGSL,
-        "field" => FIELD_WGSL,
-        "colorize" => COLORIZE_WGSL,
+/// The source of the module named `name` (one of [`MODULE_NAMES`]) for a mechanism and a
+/// kernel shape. The reduce module is `reduce.wgsl` and the entry point of its sums,
+/// `reduce_subgroups.wgsl` or `reduce_tree.wgsl`. (WGSL's `enable subgroups;` is not needed:
+/// naga 30 rejects it as unimplemented, and gates the subgroup operations by the device's
+/// `Features::SUBGROUP` instead.)
+pub fn module(kind: MechanismKind, name: &str, shape: KernelShape) -> String {
+    let vpt = shape.voxels_per_thread;
+    match name {
+        "reduce" if shape.subgroups => combined(
+            kind,
+            &format!("{REDUCE_WGSL}\n{REDUCE_SUBGROUPS_WGSL}"),
+            vpt,
+        ),
+        "reduce" => combined(kind, &format!("{REDUCE_WGSL}\n{REDUCE_TREE_WGSL}"), vpt),
+        "field" => combined(kind, FIELD_WGSL, vpt),
+        "colorize" => combined(kind, COLORIZE_WGSL, vpt),
         _ => panic!("no shader module {name}"),
-    };
-    combined(kind, entry, voxels_per_thread)
+    }
 }

@@ -1,0 +1,54 @@
+// The reduce kernel's entry point where the adapter has subgroup operations (the device has
+// Features::SUBGROUP): each subgroup adds its threads' sums (reduce.wgsl) with one
+// operation per field, and one thread adds the subgroups' in subgroup order, with a single
+// barrier in all. Appended after reduce.wgsl (src/gpu/shaders.rs).
+
+// One ThreadSums per subgroup. A subgroup has at least 4 invocations (the host uses this file
+// only where the adapter's minimum subgroup size is 4 or more), so 256 threads make at most 64.
+var<workgroup> sg_sums: array<ThreadSums, WORKGROUP_SIZE / 4u>;
+
+// The sums of a subgroup's threads, in every invocation of it.
+fn subgroup_sums(s: ThreadSums) -> ThreadSums {
+    var fails: array<u32, FAIL_REASONS>;
+    for (var f = 0u; f < FAIL_REASONS; f++) {
+        fails[f] = subgroupAdd(s.fails[f]);
+    }
+    return ThreadSums(subgroupAdd(s.feasible), subgroupAdd(s.sum), subgroupMax(s.max_z),
+                      subgroupAdd(s.refined), fails, subgroupMin(s.bad_r2), subgroupMin(s.bad_c),
+                      subgroupMin(s.cells_lo), subgroupMax(s.cells_hi));
+}
+
+// a and b together.
+fn combined(a: ThreadSums, b: ThreadSums) -> ThreadSums {
+    var fails: array<u32, FAIL_REASONS>;
+    for (var f = 0u; f < FAIL_REASONS; f++) {
+        fails[f] = a.fails[f] + b.fails[f];
+    }
+    return ThreadSums(a.feasible + b.feasible, a.sum + b.sum, max(a.max_z, b.max_z),
+                      a.refined + b.refined, fails, min(a.bad_r2, b.bad_r2), min(a.bad_c, b.bad_c),
+                      min(a.cells_lo, b.cells_lo), max(a.cells_hi, b.cells_hi));
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn reduce(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) wg_count: vec3<u32>,
+    @builtin(local_invocation_index) t: u32,
+    @builtin(subgroup_id) subgroup: u32,
+    @builtin(num_subgroups) subgroups: u32,
+    @builtin(subgroup_invocation_id) lane: u32,
+) {
+    let job = workgroup_job(wg, wg_count);
+    let sums = subgroup_sums(thread_sums(job, t));
+    if (lane == 0u) {
+        sg_sums[subgroup] = sums;
+    }
+    workgroupBarrier();
+    if (t == 0u && job.in_range) {
+        var total = sg_sums[0];
+        for (var q = 1u; q < subgroups; q++) {
+            total = combined(total, sg_sums[q]);
+        }
+        write_partial(job, total);
+    }
+}
