@@ -323,6 +323,34 @@ pub fn limb_check(
     root: f64,
 ) -> Result<Vec3, FailReason> {
     limb_check_near::<false>(m, limb, leg, along, disc, root, &NearTest::NONE, 0, &mut 0)
+        .map(|(dir, _)| dir)
+}
+
+/// What a limb that passed keeps for its near flags ([`pass_flags`]), taken later, and only
+/// where they count: when the whole voxel passes, or when a later limb fails within reach.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PassTerms {
+    pub disc: f64,
+    pub d: f64,
+    /// |l_i0·d_i0| = √disc/l.
+    pub c: f64,
+    /// |n_ij·l_i0|.
+    pub n: [f64; 2],
+}
+
+/// The near flags (bits 0..5, in the order of [`limb_check_near`]) of a limb that passed at
+/// p, with link direction `dir`: all five close to the reach cylinder, else those the
+/// [`NearTest`] flags.
+#[inline(always)]
+pub fn pass_flags(m: &Puu3, limb: &Limb, t: &NearTest, terms: &PassTerms, dir: &Vec3) -> u32 {
+    if terms.disc < t.curved {
+        return 0b11111;
+    }
+    let slacks = limb_slacks(m, limb, terms.disc, terms.d, terms.c, dir, terms.n, t);
+    slacks
+        .iter()
+        .enumerate()
+        .fold(0, |bits, (k, &(_, hit))| bits | u32::from(hit) << k)
 }
 
 /// The bit of a near-test mask that says the failing constraint is beyond reach: the voxel's
@@ -350,6 +378,8 @@ pub struct NearTest {
     /// Below this disc ([`crate::subvoxel::CURVED_REACH`]·h·l) a limb's stroke and cone surfaces
     /// bend too much for first-order distances: they are always flagged.
     pub curved: f64,
+    /// The sub-points' offsets for this voxel edge, found once.
+    pub offsets: crate::subvoxel::SubOffsets,
 }
 
 impl NearTest {
@@ -360,6 +390,7 @@ impl NearTest {
         reach_inside: f64::NEG_INFINITY,
         reach_outside: f64::NEG_INFINITY,
         curved: f64::NEG_INFINITY,
+        offsets: crate::subvoxel::SubOffsets::ZERO,
     };
 
     pub fn new(m: &Puu3, h: f64) -> NearTest {
@@ -374,6 +405,7 @@ impl NearTest {
             },
             reach_outside: r * (2.0 * m.link + r),
             curved: crate::subvoxel::CURVED_REACH * h * m.link,
+            offsets: crate::subvoxel::SubOffsets::new(h),
         }
     }
 
@@ -409,10 +441,11 @@ impl NearTest {
     }
 }
 
-/// [`limb_check`], and with `NEAR` the [`NearTest`] of the limb's constraints: the bit
-/// `5·limb + c` of `near` is set for each constraint c (0 reach, 1 stroke low, 2 stroke high,
-/// 3 cone 1, 4 cone 2) whose surface may lie within reach of a sub-point, and [`FAR_FAILURE`]
-/// when the constraint that fails is beyond reach (every sub-point fails it too).
+/// [`limb_check`], and with `NEAR` the [`NearTest`] of the failing constraint: the bit
+/// `5·limb + c` of `near` is set for the constraint c (0 reach, 1 stroke low, 2 stroke high,
+/// 3 cone 1, 4 cone 2) that fails if its surface may lie within reach of a sub-point, else
+/// [`FAR_FAILURE`] (every sub-point fails it too). A limb that passes gives its link direction
+/// and the terms of its own flags ([`pass_flags`], the same bits for each constraint).
 ///
 /// The bounds: the stroke limits have ∇d_i = l_i0/(l_i0·d_i0), so a stroke slack times
 /// |l_i0·d_i0| = √disc/l is its distance, and the surface's normal is ±l_i0, along which the
@@ -431,7 +464,7 @@ pub fn limb_check_near<const NEAR: bool>(
     t: &NearTest,
     bit: u32,
     near: &mut u32,
-) -> Result<Vec3, FailReason> {
+) -> Result<(Vec3, PassTerms), FailReason> {
     // A failing constraint beyond reach: every sub-point fails it too, whatever else is near.
     let fail =
         |near: &mut u32, c: u32, hit: bool| *near |= if hit { 1 << (bit + c) } else { FAR_FAILURE };
@@ -486,18 +519,7 @@ pub fn limb_check_near<const NEAR: bool>(
             return Err(reasons[j]);
         }
     }
-    if NEAR {
-        *near |= if curved {
-            0b11111
-        } else {
-            let slacks = limb_slacks(m, limb, disc, d, c, &dir, n, t);
-            slacks
-                .iter()
-                .enumerate()
-                .fold(0, |bits, (k, &(_, hit))| bits | u32::from(hit) << k)
-        } << bit;
-    }
-    Ok(dir)
+    Ok((dir, PassTerms { disc, d, c, n }))
 }
 
 /// The slack of each constraint of a limb that reaches p (reach, stroke low, stroke high, cone 1,
@@ -597,25 +619,48 @@ pub fn feasible_link_dirs_after_first(
 }
 
 /// [`feasible_link_dirs_after_first`] with the [`NearTest`] of every constraint it evaluates
-/// (the bits of `near` as in [`limb_check_near`]).
+/// (the bits of `near` as in [`limb_check_near`]), where they count: a voxel whose failing
+/// constraint is beyond reach ([`FAR_FAILURE`]) has a share of 0 whatever the limbs before it,
+/// so their flags are taken only for a voxel that passes or fails within reach.
 #[inline(always)]
 pub fn feasible_link_dirs_near<const NEAR: bool>(
     m: &Puu3,
     p: &Vec3,
-    (leg, along, disc, root): (Vec3, f64, f64, f64),
+    first: (Vec3, f64, f64, f64),
     t: &NearTest,
     near: &mut u32,
 ) -> Result<[Vec3; 3], FailReason> {
-    let mut link_dirs = [
-        limb_check_near::<NEAR>(m, &m.limbs[0], &leg, along, disc, root, t, 0, near)?,
-        Vec3::zeros(),
-        Vec3::zeros(),
-    ];
-    for (i, (limb, link_dir)) in m.limbs[1..].iter().zip(&mut link_dirs[1..]).enumerate() {
-        let (leg, along, disc) = leg_terms(m, limb, p);
-        let root = disc.max(0.0).sqrt();
-        let bit = 5 * (i as u32 + 1);
-        *link_dir = limb_check_near::<NEAR>(m, limb, &leg, along, disc, root, t, bit, near)?;
+    let mut link_dirs = [Vec3::zeros(); 3];
+    let mut terms = [PassTerms::default(); 3];
+    // The flags of the limbs before `upto`, which passed.
+    let flags_before = |near: &mut u32, upto: usize, dirs: &[Vec3; 3], terms: &[PassTerms; 3]| {
+        for k in 0..upto {
+            *near |= pass_flags(m, &m.limbs[k], t, &terms[k], &dirs[k]) << (5 * k);
+        }
+    };
+    for (k, limb) in m.limbs.iter().enumerate() {
+        let (leg, along, disc, root) = if k == 0 {
+            first
+        } else {
+            let (leg, along, disc) = leg_terms(m, limb, p);
+            (leg, along, disc, disc.max(0.0).sqrt())
+        };
+        let bit = 5 * k as u32;
+        match limb_check_near::<NEAR>(m, limb, &leg, along, disc, root, t, bit, near) {
+            Ok((dir, passed)) => {
+                link_dirs[k] = dir;
+                terms[k] = passed;
+            }
+            Err(reason) => {
+                if NEAR && *near & FAR_FAILURE == 0 {
+                    flags_before(near, k, &link_dirs, &terms);
+                }
+                return Err(reason);
+            }
+        }
+    }
+    if NEAR {
+        flags_before(near, 3, &link_dirs, &terms);
     }
     Ok(link_dirs)
 }

@@ -72,6 +72,43 @@ pub fn sub_offset_mirrored(c: usize, mirror: bool) -> Vec3 {
     o
 }
 
+/// The eight sub-points' offsets for a voxel edge h (`sub_offset_mirrored(c, mirror) * h`), by
+/// component, for the voxel's own sub-points (`[0]`) and its mirror twin's (`[1]`): found once
+/// per grid rather than per voxel, and laid out so that a plane's eight values vectorise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SubOffsets {
+    pub x: [[f64; 8]; 2],
+    pub y: [[f64; 8]; 2],
+    pub z: [[f64; 8]; 2],
+}
+
+impl SubOffsets {
+    pub const ZERO: SubOffsets = SubOffsets {
+        x: [[0.0; 8]; 2],
+        y: [[0.0; 8]; 2],
+        z: [[0.0; 8]; 2],
+    };
+
+    pub fn new(h: f64) -> SubOffsets {
+        let mut out = SubOffsets::ZERO;
+        for mirror in [false, true] {
+            for c in 0..8 {
+                let o = sub_offset_mirrored(c, mirror) * h;
+                let m = usize::from(mirror);
+                (out.x[m][c], out.y[m][c], out.z[m][c]) = (o.x, o.y, o.z);
+            }
+        }
+        out
+    }
+
+    /// Sub-point c's offset (the twin's with `mirror`).
+    #[inline(always)]
+    pub fn get(&self, c: usize, mirror: bool) -> Vec3 {
+        let m = usize::from(mirror);
+        Vec3::new(self.x[m][c], self.y[m][c], self.z[m][c])
+    }
+}
+
 /// A bound on how far the sub-points reach along a unit normal n (in voxel edges), with the
 /// margin: max over c of |n·offset(c)| ≤ |n|₁/4 + Σ shift_k |n_k|.
 #[inline(always)]
@@ -192,7 +229,7 @@ pub fn sub_voxel_fraction(
     mirror: bool,
 ) -> f64 {
     match flagged_planes(m, p, t, near, centre_feasible) {
-        Some(planes) => planes_share(m, p, t.h, &planes, mirror),
+        Some(planes) => planes_share(m, p, t, &planes, mirror),
         None => 0.0,
     }
 }
@@ -210,9 +247,9 @@ pub fn sub_voxel_fractions(
 ) -> (f64, f64) {
     match flagged_planes(m, p, t, near, centre_feasible) {
         Some(planes) => {
-            let own = planes_share(m, p, t.h, &planes, false);
+            let own = planes_share(m, p, t, &planes, false);
             let other = if twin {
-                planes_share(m, p, t.h, &planes, true)
+                planes_share(m, p, t, &planes, true)
             } else {
                 own
             };
@@ -248,21 +285,29 @@ fn flagged_planes(
 }
 
 /// The share of the sub-points (with `mirror`, the twin's) that pass, decided by the planes
-/// where they are clear of them.
-fn planes_share(m: &Puu3, p: &Vec3, h: f64, planes: &NearSurfaces, mirror: bool) -> f64 {
-    let margin = SUB_POINT_MARGIN * h;
+/// where they are clear of them: a sub-point beyond some plane by more than the margin fails,
+/// one inside every plane by more than it passes (where the planes are complete), and the rest
+/// are tested exactly. Each plane is taken at the eight sub-points at once.
+fn planes_share(m: &Puu3, p: &Vec3, t: &NearTest, planes: &NearSurfaces, mirror: bool) -> f64 {
+    let margin = SUB_POINT_MARGIN * t.h;
+    let side = usize::from(mirror);
+    let (ox, oy, oz) = (&t.offsets.x[side], &t.offsets.y[side], &t.offsets.z[side]);
+    let mut beyond = [false; 8];
+    let mut clear = [true; 8];
+    for s in &planes.surfaces[..planes.count] {
+        let n = s.normal;
+        for c in 0..8 {
+            // s.distance + n·offset, in the order of `Vec3::dot`.
+            let v = s.distance + (n.x * ox[c] + n.y * oy[c] + n.z * oz[c]);
+            beyond[c] |= v < -margin;
+            clear[c] &= v > margin;
+        }
+    }
     let feasible = (0..8)
         .filter(|&c| {
-            let offset = sub_offset_mirrored(c, mirror) * h;
-            let mut clear = true;
-            for s in &planes.surfaces[..planes.count] {
-                let v = s.distance + s.normal.dot(&offset);
-                if v < -margin {
-                    return false;
-                }
-                clear &= v > margin;
-            }
-            (clear && planes.complete) || feasible_link_dirs(m, &(p + offset)).is_ok()
+            !beyond[c]
+                && ((clear[c] && planes.complete)
+                    || feasible_link_dirs(m, &(p + t.offsets.get(c, mirror))).is_ok())
         })
         .count();
     feasible as f64 / 8.0
