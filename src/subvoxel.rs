@@ -107,6 +107,12 @@ impl SubOffsets {
         let m = usize::from(mirror);
         Vec3::new(self.x[m][c], self.y[m][c], self.z[m][c])
     }
+
+    /// [`sub_point_share`] of the voxel at p (of the edge these offsets are for).
+    #[inline]
+    pub fn share(&self, p: &Vec3, mirror: bool, pass: impl Fn(&Vec3) -> bool) -> f64 {
+        (0..8).filter(|&c| pass(&(p + self.get(c, mirror)))).count() as f64 / 8.0
+    }
 }
 
 /// A bound on how far the sub-points reach along a unit normal n (in voxel edges), with the

@@ -13,7 +13,7 @@
 //! |p + r u_i − E_i| = ℓ.
 
 use crate::kinematics::{inverse_condition, trilaterate, ForwardSolutions, Vec3};
-use crate::subvoxel::{reach_along, sub_point_share, SUB_POINT_REACH};
+use crate::subvoxel::{reach_along, SUB_POINT_REACH};
 use serde::Serialize;
 
 /// Why a point is not in a rotary delta's workspace, as codes (0 means feasible): the first
@@ -296,6 +296,8 @@ pub struct DeltaNear {
     pub reach: f64,
     pub inner2: f64,
     pub outer2: f64,
+    /// The sub-points' offsets for this voxel edge, found once.
+    pub offsets: crate::subvoxel::SubOffsets,
 }
 
 impl DeltaNear {
@@ -305,6 +307,7 @@ impl DeltaNear {
         reach: 0.0,
         inner2: 0.0,
         outer2: 0.0,
+        offsets: crate::subvoxel::SubOffsets::ZERO,
     };
 
     pub fn new(m: &RotaryDelta, h: f64) -> DeltaNear {
@@ -318,6 +321,7 @@ impl DeltaNear {
                 -1.0
             },
             outer2: (m.forearm + r) * (m.forearm + r),
+            offsets: crate::subvoxel::SubOffsets::new(h),
         }
     }
 
@@ -458,6 +462,50 @@ pub fn limb_check_near<const NEAR: bool>(
     bit: u32,
     near: &mut u32,
 ) -> Result<(Vec3, f64), u8> {
+    let (pose, passed) = limb_check_deferred::<NEAR>(m, limb, p, t, bit, near)?;
+    if NEAR {
+        *near |= passed.flags(m, limb, p, t) << bit;
+    }
+    Ok(pose)
+}
+
+/// What a limb that passed keeps for its own near flags ([`DeltaPass::flags`]), taken later
+/// and only where they count: when the whole voxel passes, or a later limb fails within reach.
+#[derive(Debug, Clone, Copy)]
+pub struct DeltaPass {
+    w: Vec3,
+    a: f64,
+    b: f64,
+    angle: (f64, f64),
+}
+
+impl DeltaPass {
+    const NONE: DeltaPass = DeltaPass {
+        w: Vec3::new(0.0, 0.0, 0.0),
+        a: 0.0,
+        b: 0.0,
+        angle: (0.0, 0.0),
+    };
+
+    /// The near flags of the limb that passed at p (bits 0..5).
+    #[inline(always)]
+    fn flags(&self, m: &RotaryDelta, limb: &DeltaLimb, p: &Vec3, t: &DeltaNear) -> u32 {
+        let terms = (&self.w, self.a, self.b);
+        limb_near_bits(m, limb, p, terms, Some(self.angle), t, 0b11111)
+    }
+}
+
+/// [`limb_check_near`] with a limb that passes giving the terms of its flags instead of them
+/// (a failing limb's flag, or FAR_FAILURE, is set as there).
+#[inline(always)]
+fn limb_check_deferred<const NEAR: bool>(
+    m: &RotaryDelta,
+    limb: &DeltaLimb,
+    p: &Vec3,
+    t: &DeltaNear,
+    bit: u32,
+    near: &mut u32,
+) -> Result<((Vec3, f64), DeltaPass), u8> {
     let (w, a, b, c, disc) = loop_terms(m, limb, p);
     let bits = |near: &mut u32, code: u8, angle: Option<(f64, f64)>| {
         // The failing constraint's own flags (the branch plane and the reach go with the
@@ -489,22 +537,25 @@ pub fn limb_check_near<const NEAR: bool>(
     } else {
         0
     };
-    if NEAR {
-        let angle = Some((pose.pseudo, pose.c));
-        if fail != 0 {
-            bits(near, fail, angle);
-        } else {
-            *near |= limb_near_bits(m, limb, p, (&w, a, b), angle, t, 0b11111) << bit;
-        }
-    }
     if fail != 0 {
+        if NEAR {
+            bits(near, fail, Some((pose.pseudo, pose.c)));
+        }
         return Err(fail);
     }
-    Ok((pose.forearm_dir, pose.c))
+    let passed = DeltaPass {
+        w,
+        a,
+        b,
+        angle: (pose.pseudo, pose.c),
+    };
+    Ok(((pose.forearm_dir, pose.c), passed))
 }
 
 /// Every limb's (f_i, c_i) when p passes every constraint, else the first failing reason's code;
-/// with `NEAR`, the near flags as in [`limb_check_near`].
+/// with `NEAR`, the near flags as in [`limb_check_near`], where they count: a voxel whose
+/// failing constraint is beyond reach has a share of 0 whatever the limbs before it, so their
+/// flags are taken only for a voxel that passes or fails within reach.
 #[inline(always)]
 pub fn feasible_forearms_near<const NEAR: bool>(
     m: &RotaryDelta,
@@ -512,11 +563,31 @@ pub fn feasible_forearms_near<const NEAR: bool>(
     t: &DeltaNear,
     near: &mut u32,
 ) -> Result<[(Vec3, f64); 3], u8> {
-    Ok([
-        limb_check_near::<NEAR>(m, &m.limbs[0], p, t, 0, near)?,
-        limb_check_near::<NEAR>(m, &m.limbs[1], p, t, 5, near)?,
-        limb_check_near::<NEAR>(m, &m.limbs[2], p, t, 10, near)?,
-    ])
+    let mut poses = [(Vec3::zeros(), 0.0); 3];
+    let mut passed = [DeltaPass::NONE; 3];
+    let flags_before = |near: &mut u32, upto: usize, passed: &[DeltaPass; 3]| {
+        for (k, (terms, limb)) in passed.iter().zip(&m.limbs).enumerate().take(upto) {
+            *near |= terms.flags(m, limb, p, t) << (5 * k);
+        }
+    };
+    for (k, limb) in m.limbs.iter().enumerate() {
+        match limb_check_deferred::<NEAR>(m, limb, p, t, 5 * k as u32, near) {
+            Ok((pose, terms)) => {
+                poses[k] = pose;
+                passed[k] = terms;
+            }
+            Err(code) => {
+                if NEAR && *near & crate::kinematics::FAR_FAILURE == 0 {
+                    flags_before(near, k, &passed);
+                }
+                return Err(code);
+            }
+        }
+    }
+    if NEAR {
+        flags_before(near, 3, &passed);
+    }
+    Ok(poses)
 }
 
 /// [`feasible_forearms_near`] without the near test.
@@ -638,17 +709,16 @@ fn sub_voxel_fraction_of(
     limbs: u32,
     mirror: bool,
 ) -> f64 {
-    let h = t.h;
     // A feasible voxel near the ball joints' planes only: they are exact planes (p·t_i), so
     // they decide every sub-point.
     if centre_feasible && near & !BALL_BITS == 0 {
-        return sub_point_share(p, h, mirror, |q| {
+        return t.offsets.share(p, mirror, |q| {
             m.limbs
                 .iter()
                 .all(|l| q.dot(&l.tangent).abs() <= m.ball_reach)
         });
     }
-    sub_point_share(p, h, mirror, |q| {
+    t.offsets.share(p, mirror, |q| {
         m.limbs.iter().enumerate().all(|(i, limb)| {
             limbs >> i & 1 == 0
                 || limb_check_near::<false>(m, limb, q, &DeltaNear::NONE, 0, &mut 0).is_ok()
