@@ -213,19 +213,43 @@ fn limb_near_all(des: Design, limb: Limb, p: vec3<f32>, t: NearTest) -> u32 {
     return flagged_bits(s);
 }
 
-// The flagged constraints' surfaces as planes (flagged_surfaces in src/subvoxel.rs): xyz the
-// unit normal toward the feasible side, w the centre's signed distance.
-struct NearSurfaces {
-    planes: array<vec4<f32>, 15>,
-    count: u32,
+// What the flagged constraints' planes say of a voxel's sub-points (flagged_surfaces and
+// planes_share in src/subvoxel.rs): bit c for its own sub-point c, bit 8 + c for its mirror
+// twin's. Each plane is applied to the sixteen as it is found, so that no array of planes is
+// kept (an array indexed by a count lives in memory on a software adapter, which made the
+// planes cost half the kernel there).
+struct PlaneVerdicts {
+    // Beyond some plane by more than the margin: infeasible.
+    beyond: u32,
+    // Within the margin of some plane: tested exactly.
+    unclear: u32,
+    // False when some surface cannot be taken as a plane (an unreachable limb's, or one of zero
+    // gradient): every sub-point not beyond a plane is then tested.
     complete: bool,
 }
 
-fn flagged_surfaces(des: Design, p: vec3<f32>, near: u32) -> NearSurfaces {
-    var out: NearSurfaces;
-    out.count = 0u;
-    out.complete = true;
-    let curved = CURVED_REACH * des.grid.first_centre.w * des.link;
+// One plane (unit normal n toward the feasible side, the centre's signed distance) applied to
+// the sub-points, the twin's too with `twin`.
+fn apply_plane(v: ptr<function, PlaneVerdicts>, n: vec3<f32>, distance: f32, h: f32, twin: bool) {
+    let margin = SUB_POINT_MARGIN * h;
+    for (var c = 0u; c < 8u; c++) {
+        let own = distance + dot(n, sub_offset_mirrored(c, false) * h);
+        (*v).beyond |= select(0u, 1u << c, own < -margin);
+        (*v).unclear |= select(1u << c, 0u, own > margin);
+        if (twin) {
+            let other = distance + dot(n, sub_offset_mirrored(c, true) * h);
+            (*v).beyond |= select(0u, 256u << c, other < -margin);
+            (*v).unclear |= select(256u << c, 0u, other > margin);
+        }
+    }
+}
+
+// The flagged constraints' surfaces as planes, from the gradients in closed form, applied to the
+// sub-points (see flagged_surfaces in src/subvoxel.rs).
+fn plane_verdicts(des: Design, p: vec3<f32>, near: u32, twin: bool) -> PlaneVerdicts {
+    let h = des.grid.first_centre.w;
+    var out = PlaneVerdicts(0u, 0u, true);
+    let curved = CURVED_REACH * h * des.link;
     for (var i = 0u; i < 3u; i++) {
         let bits = (near >> (5u * i)) & 31u;
         if (bits == 0u) {
@@ -238,16 +262,13 @@ fn flagged_surfaces(des: Design, p: vec3<f32>, near: u32) -> NearSurfaces {
         let disc = along * along - dot(leg, leg) + des.link * des.link;
         // Where the surfaces bend too much for their planes, every sub-point is tested.
         if (disc < curved) {
-            out.count = 0u;
-            out.complete = false;
-            return out;
+            return PlaneVerdicts(0u, 0xffffu, false);
         }
         if ((bits & 1u) != 0u) {
             let perp = leg - along * e;
             let norm = length(perp);
             if (norm > 0.0) {
-                out.planes[out.count] = vec4<f32>(-perp / norm, des.link - norm);
-                out.count += 1u;
+                apply_plane(&out, -perp / norm, des.link - norm, h, twin);
             }
         }
         if (!(disc > 0.0)) {
@@ -264,12 +285,10 @@ fn flagged_surfaces(des: Design, p: vec3<f32>, near: u32) -> NearSurfaces {
         let c_signed = limb.rail_dir.w * c;
         let toward_d = dir * limb.rail_dir.w;
         if ((bits & 2u) != 0u) {
-            out.planes[out.count] = vec4<f32>(toward_d, (d + des.half_stroke) * c);
-            out.count += 1u;
+            apply_plane(&out, toward_d, (d + des.half_stroke) * c, h, twin);
         }
         if ((bits & 4u) != 0u) {
-            out.planes[out.count] = vec4<f32>(-toward_d, (des.half_stroke - d) * c);
-            out.count += 1u;
+            apply_plane(&out, -toward_d, (des.half_stroke - d) * c, h, twin);
         }
         for (var j = 0u; j < 2u; j++) {
             if ((bits & (8u << j)) == 0u) {
@@ -282,8 +301,7 @@ fn flagged_surfaces(des: Design, p: vec3<f32>, near: u32) -> NearSurfaces {
             let norm = length(grad);
             if (norm > 0.0) {
                 let g = des.sin_cone - abs(nd);
-                out.planes[out.count] = vec4<f32>(-sign(nd) * grad / norm, g * des.link / norm);
-                out.count += 1u;
+                apply_plane(&out, -sign(nd) * grad / norm, g * des.link / norm, h, twin);
             } else {
                 out.complete = false;
             }
@@ -314,31 +332,25 @@ fn sub_voxel_fractions(des: Design, p: vec3<f32>, near_mask: u32, centre_feasibl
             near |= bits << (5u * i);
         }
     }
-    let planes = flagged_surfaces(des, p, near);
-    let own = planes_share(des, p, planes, false);
+    let v = plane_verdicts(des, p, near, twin);
+    let own = planes_share(des, p, v, false);
     var other = own;
     if (twin) {
-        other = planes_share(des, p, planes, true);
+        other = planes_share(des, p, v, true);
     }
     return vec2<f32>(own, other);
 }
 
 // The share of the sub-points (with `mirror`, the twin's) that pass, decided by the planes where
 // they are clear of them (planes_share in src/subvoxel.rs).
-fn planes_share(des: Design, p: vec3<f32>, planes: NearSurfaces, mirror: bool) -> f32 {
+fn planes_share(des: Design, p: vec3<f32>, v: PlaneVerdicts, mirror: bool) -> f32 {
     let h = des.grid.first_centre.w;
-    let margin = SUB_POINT_MARGIN * h;
+    let shift = select(0u, 8u, mirror);
     var feasible = 0u;
     for (var c = 0u; c < 8u; c++) {
-        let offset = sub_offset_mirrored(c, mirror) * h;
-        var clear = true;
-        var out = false;
-        for (var s = 0u; s < planes.count; s++) {
-            let v = planes.planes[s].w + dot(planes.planes[s].xyz, offset);
-            out = out || v < -margin;
-            clear = clear && v > margin;
-        }
-        if (!out && ((clear && planes.complete) || limbs_pass(des, p + offset))) {
+        let bit = 1u << (c + shift);
+        if ((v.beyond & bit) == 0u
+            && (((v.unclear & bit) == 0u && v.complete) || limbs_pass(des, p + sub_offset_mirrored(c, mirror) * h))) {
             feasible += 1u;
         }
     }
