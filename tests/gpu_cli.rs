@@ -242,6 +242,20 @@ fn gpu_timeout_values_are_checked_and_small_ones_honoured() {
     assert!(err.contains("within 0.001 s"), "{err}");
 }
 
+/// Each of `values` for the setting `name` makes a GPU eval exit 2 with a message naming it.
+fn refuses_bad_values(name: &str, values: &[&str]) {
+    for bad in values {
+        let out = dexmap()
+            .env(name, bad)
+            .args(["eval", "--backend", "gpu", "--res", "16"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}={bad:?}: {err}");
+        assert!(err.contains(name), "{name}={bad:?}: {err}");
+    }
+}
+
 /// `DEXMAP_VOXELS_PER_THREAD` sets the reduce kernel's shape (reported by `bench --json`, with
 /// the same figures); a value outside 1..=128 is refused, naming the variable (exit 2).
 #[test]
@@ -249,16 +263,10 @@ fn voxels_per_thread_setting_is_checked_and_honoured() {
     if !has_adapter() {
         return;
     }
-    for bad in ["0", "129", "abc", "", "-8", "8.5"] {
-        let out = dexmap()
-            .env("DEXMAP_VOXELS_PER_THREAD", bad)
-            .args(["eval", "--backend", "gpu", "--res", "16"])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{bad:?}: {err}");
-        assert!(err.contains("DEXMAP_VOXELS_PER_THREAD"), "{bad:?}: {err}");
-    }
+    refuses_bad_values(
+        "DEXMAP_VOXELS_PER_THREAD",
+        &["0", "129", "abc", "", "-8", "8.5"],
+    );
     let run = |vpt: &str| {
         let out = dexmap()
             .env("DEXMAP_VOXELS_PER_THREAD", vpt)
@@ -294,16 +302,7 @@ fn subgroups_setting_is_checked_and_honoured() {
     if !has_adapter() {
         return;
     }
-    for bad in ["2", "yes", "", "-1"] {
-        let out = dexmap()
-            .env("DEXMAP_SUBGROUPS", bad)
-            .args(["eval", "--backend", "gpu", "--res", "16"])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{bad:?}: {err}");
-        assert!(err.contains("DEXMAP_SUBGROUPS"), "{bad:?}: {err}");
-    }
+    refuses_bad_values("DEXMAP_SUBGROUPS", &["2", "yes", "", "-1"]);
     let run = |setting: &str| {
         let out = dexmap()
             .env("DEXMAP_SUBGROUPS", setting)
