@@ -1721,6 +1721,9 @@ fn bench(args: BenchArgs) -> Result<()> {
     } else {
         outln!("design       {}", design.name);
         outln!("backend      {}", backend.name());
+        if let Backend::Gpu(g) = &backend {
+            outln!("kernel       {}", g.kernel_shape());
+        }
         outln!(
             "work         {} design(s) at res {}: {} voxels",
             args.batch,

@@ -318,6 +318,18 @@ fn subgroups_setting_is_checked_and_honoured() {
     assert_eq!(code, Some(0), "{err}");
     let tree = tree.unwrap();
     assert_eq!(tree["sums"], "tree");
+    // The text output names the kernel's shape too.
+    let text = dexmap()
+        .env("DEXMAP_SUBGROUPS", "0")
+        .args(["bench", "--backend", "gpu", "--res", "16", "--runs", "1"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("kernel") && l.ends_with("voxels a thread, sums by tree")),
+        "{text}"
+    );
     let info: Value =
         serde_json::from_slice(&dexmap().args(["info", "--json"]).output().unwrap().stdout)
             .unwrap();
