@@ -3,8 +3,9 @@
 //
 // The dispatch is a flat list of workgroups; each belongs to exactly one design, found by a binary
 // search over the segments (runs of one design's workgroups). A design's voxels are numbered x
-// fastest; workgroup w of a design covers voxels [w·2048, (w+1)·2048), thread t taking
-// w·2048 + r·256 + t for r = 0..8, so a design's partials do not depend on the rest of the batch.
+// fastest; with n = WORKGROUP_SIZE · VOXELS_PER_THREAD, workgroup w of a design covers voxels
+// [w·n, (w+1)·n), thread t taking w·n + r·WORKGROUP_SIZE + t for r = 0..VOXELS_PER_THREAD, so a
+// design's partials do not depend on the rest of the batch.
 //
 // This file computes each thread's sums (thread_sums) and writes a workgroup's (write_partial);
 // the entry point, which adds the threads' sums up, is in reduce_tree.wgsl (a fixed tree in
@@ -137,7 +138,8 @@ fn first_layer_of(job: Job, des: Design) -> u32 {
 // Partial, with the nearest bad voxels of the workgroup's first two layers).
 struct ThreadSums {
     // Feasible voxels in the low 16 bits, boundary-feasible ones in the high 16 (a workgroup
-    // has at most 256 · 64 voxels, each counted at most twice).
+    // has at most WORKGROUP_SIZE · VOXELS_PER_THREAD = 256 · 64 voxels, the host's cap, each
+    // counted at most twice).
     feasible: u32,
     sum: f32,
     max_z: f32,
@@ -275,8 +277,9 @@ fn thread_sums(job: Job, t: u32) -> ThreadSums {
 }
 
 // The workgroup's sums into its Partial, by one thread, with its nearest bad voxels of the
-// first two layers into the profile (one atomic per layer and shape).
-fn write_partial(job: Job, s: ThreadSums) {
+// first two layers into the profile (one atomic per layer and shape). `incomplete` marks sums
+// that miss some threads (refined_voxels = 0xffffffff, which the host reports as an error).
+fn write_partial(job: Job, s: ThreadSums, incomplete: bool) {
     let des = designs[job.design];
     let first_layer = first_layer_of(job, des);
     for (var q = 0u; q < 2u; q++) {
@@ -285,7 +288,7 @@ fn write_partial(job: Job, s: ThreadSums) {
         }
     }
     partials[job.w] = Partial(s.feasible & 0xffffu, s.feasible >> 16u, s.sum, s.max_z, s.fails,
-                              u32(s.refined.z), s.refined.x, s.refined.y,
+                              select(u32(s.refined.z), 0xffffffffu, incomplete), s.refined.x, s.refined.y,
                               array<u32, 3>(s.cells_lo.x, s.cells_lo.y, s.cells_lo.z),
                               array<u32, 3>(s.cells_hi.x, s.cells_hi.y, s.cells_hi.z));
 }

@@ -3,9 +3,12 @@
 // operation per field, and one thread adds the subgroups' in subgroup order, with a single
 // barrier in all. Appended after reduce.wgsl (src/gpu/shaders.rs).
 
-// One ThreadSums per subgroup. A subgroup has at least 4 invocations (the host uses this file
-// only where the adapter's minimum subgroup size is 4 or more), so 256 threads make at most 64.
-var<workgroup> sg_sums: array<ThreadSums, WORKGROUP_SIZE / 4u>;
+// One ThreadSums per subgroup. A subgroup has at least MIN_SUBGROUP_SIZE invocations (the host
+// uses this file only where the adapter says so), so a workgroup makes at most SUBGROUP_SLOTS;
+// should it make more, its partial is marked (refined_voxels = 0xffffffff) and the host reports
+// an error rather than sums that miss some threads.
+const SUBGROUP_SLOTS: u32 = WORKGROUP_SIZE / MIN_SUBGROUP_SIZE;
+var<workgroup> sg_sums: array<ThreadSums, SUBGROUP_SLOTS>;
 
 // The sums of a subgroup's threads, in every invocation of it.
 fn subgroup_sums(s: ThreadSums) -> ThreadSums {
@@ -40,15 +43,15 @@ fn reduce(
 ) {
     let job = workgroup_job(wg, wg_count);
     let sums = subgroup_sums(thread_sums(job, t));
-    if (lane == 0u) {
+    if (lane == 0u && subgroup < SUBGROUP_SLOTS) {
         sg_sums[subgroup] = sums;
     }
     workgroupBarrier();
     if (t == 0u && job.in_range) {
         var total = sg_sums[0];
-        for (var q = 1u; q < subgroups; q++) {
+        for (var q = 1u; q < min(subgroups, SUBGROUP_SLOTS); q++) {
             total = combined(total, sg_sums[q]);
         }
-        write_partial(job, total);
+        write_partial(job, total, subgroups > SUBGROUP_SLOTS);
     }
 }

@@ -67,6 +67,6 @@ fn reduce(
     if (t == 0u && job.in_range) {
         total.cells_lo = vec3<u32>(wg_feasible[0], wg_fails[0][0], wg_fails[0][1]);
         total.cells_hi = vec3<u32>(wg_fails[0][2], wg_fails[0][3], wg_fails[0][4]);
-        write_partial(job, total);
+        write_partial(job, total, false);
     }
 }

@@ -109,11 +109,12 @@ fn every_kernel_shape_matches_cpu() {
     let Some(Backend::Gpu(default)) = gpu() else {
         return;
     };
-    let offered = default.kernel_shape().subgroups;
+    let offered = default.subgroups_offered();
     if !offered {
+        // CI's lavapipe has them; a card without them (.ci/gpu-check sets CI too) tests the tree.
         assert!(
-            !dexmap::backend::in_ci(),
-            "CI's adapter should offer subgroup operations"
+            !(dexmap::backend::in_ci() && default.device_type() == wgpu::DeviceType::Cpu),
+            "CI's software adapter should offer subgroup operations"
         );
         eprintln!("this adapter has no subgroup operations: only the tree's sums are tested");
     }

@@ -257,7 +257,7 @@ fn refuses_bad_values(name: &str, values: &[&str]) {
 }
 
 /// `DEXMAP_VOXELS_PER_THREAD` sets the reduce kernel's shape (reported by `bench --json`, with
-/// the same figures); a value outside 1..=128 is refused, naming the variable (exit 2).
+/// the same figures); a value outside 1..=64 is refused, naming the variable (exit 2).
 #[test]
 fn voxels_per_thread_setting_is_checked_and_honoured() {
     if !has_adapter() {
@@ -265,7 +265,7 @@ fn voxels_per_thread_setting_is_checked_and_honoured() {
     }
     refuses_bad_values(
         "DEXMAP_VOXELS_PER_THREAD",
-        &["0", "129", "abc", "", "-8", "8.5"],
+        &["0", "65", "128", "abc", "", "-8", "8.5"],
     );
     let run = |vpt: &str| {
         let out = dexmap()
@@ -294,9 +294,10 @@ fn voxels_per_thread_setting_is_checked_and_honoured() {
     assert_eq!(run("8"), run("64"));
 }
 
-/// `DEXMAP_SUBGROUPS` picks how the reduce kernel adds its sums (reported by `bench --json`, with
-/// the same counts either way); a value other than 0 or 1 is refused, naming the variable
-/// (exit 2). CI's lavapipe offers subgroup operations, so both are run there.
+/// `DEXMAP_SUBGROUPS` picks how the reduce kernel adds its sums (reported by `bench --json` and
+/// `bench`), with the same counts either way (`eval --json`: feasible voxels and fail counts); a
+/// value other than 0 or 1 is refused, naming the variable (exit 2), and 1 where the adapter has
+/// no subgroups too. CI's lavapipe offers subgroup operations, so both are run there.
 #[test]
 fn subgroups_setting_is_checked_and_honoured() {
     if !has_adapter() {
@@ -334,16 +335,33 @@ fn subgroups_setting_is_checked_and_honoured() {
         serde_json::from_slice(&dexmap().args(["info", "--json"]).output().unwrap().stdout)
             .unwrap();
     let offered = info["chosen"]["subgroups"] == true;
+    let software = info["chosen"]["device_type"] == "Cpu";
     assert!(
-        offered || std::env::var("CI").as_deref() != Ok("true"),
-        "CI's adapter should offer subgroup operations"
+        offered || !software || std::env::var("CI").as_deref() != Ok("true"),
+        "CI's software adapter should offer subgroup operations"
     );
     let (code, subgroups, err) = run("1");
     if offered {
         assert_eq!(code, Some(0), "{err}");
-        let subgroups = subgroups.unwrap();
-        assert_eq!(subgroups["sums"], "subgroups");
-        assert_eq!(subgroups["total_voxels"], tree["total_voxels"]);
+        assert_eq!(subgroups.unwrap()["sums"], "subgroups");
+        // The counts are integer sums: the same whichever way they are added.
+        let counts = |setting: &str| {
+            let out = dexmap()
+                .env("DEXMAP_SUBGROUPS", setting)
+                .args(["eval", "paper-max-sur", "--backend", "gpu", "--res", "40"])
+                .arg("--json")
+                .output()
+                .unwrap();
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+            assert!(v["feasible_voxels"].as_u64().unwrap() > 1000, "{v}");
+            (v["feasible_voxels"].clone(), v["fail_counts"].clone())
+        };
+        assert_eq!(counts("0"), counts("1"));
     } else {
         // Asked for what the adapter lacks: refused, naming the setting.
         assert_eq!(code, Some(2), "{err}");

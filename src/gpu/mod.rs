@@ -108,9 +108,12 @@ pub struct GpuEvaluator {
     timed_out: std::sync::atomic::AtomicBool,
     /// The reduce dispatches' buffers, kept from one batch to the next.
     reduce_buffers: Mutex<BufferPool>,
-    /// The reduce kernel's shape on this adapter ([`shaders::voxels_per_thread`], and subgroup
-    /// sums where the adapter has them).
+    /// The reduce kernel's shape on this adapter ([`shaders::voxels_per_thread`] and subgroup
+    /// sums where the adapter has them, unless `DEXMAP_VOXELS_PER_THREAD` or
+    /// `DEXMAP_SUBGROUPS` set them).
     shape: KernelShape,
+    /// Whether the adapter offers the subgroup sums ([`has_subgroups`]), used or not.
+    subgroups_offered: bool,
 }
 
 /// Buffers kept between dispatches, by label: a batch that fits in the one it finds reuses it,
@@ -200,6 +203,10 @@ pub fn gpu_timeout() -> Result<Duration, GpuError> {
     }
 }
 
+/// What `reduce_subgroups.wgsl` writes in a partial's `refined_voxels` when its workgroup ran in
+/// more subgroups than it keeps sums for (never a count: at most 2 · 256 · 64).
+const TOO_MANY_SUBGROUPS: u32 = u32::MAX;
+
 /// Whether the adapter offers the subgroup operations `reduce_subgroups.wgsl` needs: the
 /// feature, with subgroups of at least [`shaders::MIN_SUBGROUP_SIZE`] invocations.
 pub fn has_subgroups(adapter: &wgpu::Adapter) -> bool {
@@ -226,19 +233,24 @@ pub fn subgroups_setting() -> Result<Option<bool>, GpuError> {
     }
 }
 
+/// The most voxels per thread: a workgroup's feasible count, each voxel counted at most twice,
+/// must fit the 16 bits `reduce.wgsl` packs it in (2 · 256 · 64 = 32 768 < 65 536; 128 could
+/// overflow into the boundary count).
+pub const MAX_VOXELS_PER_THREAD: u32 = 64;
+
 /// The reduce kernel's voxels per thread when `DEXMAP_VOXELS_PER_THREAD` sets it (a whole number
-/// from 1 to 128; for measuring the kernel's shapes on a card), else None: the adapter's default.
+/// from 1 to 64; for measuring the kernel's shapes on a card), else None: the adapter's default.
 pub fn voxels_per_thread_setting() -> Result<Option<u32>, GpuError> {
     let Some(raw) = std::env::var_os("DEXMAP_VOXELS_PER_THREAD") else {
         return Ok(None);
     };
     let text = raw.to_string_lossy().into_owned();
     match text.trim().parse::<u32>() {
-        Ok(v) if (1..=128).contains(&v) => Ok(Some(v)),
+        Ok(v) if (1..=MAX_VOXELS_PER_THREAD).contains(&v) => Ok(Some(v)),
         _ => Err(GpuError::BadSetting {
             name: "DEXMAP_VOXELS_PER_THREAD",
             value: text,
-            range: "a whole number from 1 to 128",
+            range: "a whole number from 1 to 64",
         }),
     }
 }
@@ -264,14 +276,10 @@ impl GpuEvaluator {
         Self::on(chosen)
     }
 
-    /// [`Self::new`] with the reduce kernel's voxels per thread set, whatever the adapter: for
-    /// tests, so that a software adapter runs the kernel shape a GPU gets too.
-    pub fn with_voxels_per_thread(voxels_per_thread: u32) -> Result<GpuEvaluator, GpuError> {
-        Self::with_shape(Some(voxels_per_thread), None)
-    }
-
     /// [`Self::new`] with the reduce kernel's voxels per thread and sums set where given (else
-    /// the adapter's defaults); subgroup sums on an adapter without them are an error.
+    /// the adapter's defaults), whatever the adapter: for tests, so that a software adapter
+    /// runs the kernel shapes a GPU gets too. Subgroup sums on an adapter without them are an
+    /// error.
     pub fn with_shape(
         voxels_per_thread: Option<u32>,
         subgroups: Option<bool>,
@@ -295,6 +303,16 @@ impl GpuEvaluator {
     /// The reduce kernel's shape on this evaluator.
     pub fn kernel_shape(&self) -> KernelShape {
         self.shape
+    }
+
+    /// Whether the adapter offers the subgroup sums, whether this evaluator uses them or not.
+    pub fn subgroups_offered(&self) -> bool {
+        self.subgroups_offered
+    }
+
+    /// The adapter's type (a software adapter is `Cpu`).
+    pub fn device_type(&self) -> wgpu::DeviceType {
+        self.info.device_type
     }
 
     fn open(
@@ -370,6 +388,7 @@ impl GpuEvaluator {
             timed_out: std::sync::atomic::AtomicBool::new(false),
             reduce_buffers: Mutex::new(BufferPool::default()),
             shape,
+            subgroups_offered: offered,
         })
     }
 
@@ -628,6 +647,19 @@ impl GpuEvaluator {
         drop(pool);
         let partials: &[GpuPartial] = bytemuck::cast_slice(&bytes);
         let words: &[u32] = bytemuck::cast_slice(&profile_bytes);
+        // reduce_subgroups.wgsl's mark of a workgroup that ran in more subgroups than it has
+        // room for (smaller than the adapter said): its sums are incomplete.
+        if partials
+            .iter()
+            .any(|p| p.refined_voxels == TOO_MANY_SUBGROUPS)
+        {
+            return Err(GpuError::Internal(format!(
+                "{} ran a workgroup of {WORKGROUP_SIZE} in more than {} subgroups; set \
+                 DEXMAP_SUBGROUPS=0 to sum by the tree",
+                self.info.name,
+                WORKGROUP_SIZE / shaders::MIN_SUBGROUP_SIZE
+            )));
+        }
         for (s, seg) in batch.segments.iter().enumerate() {
             let end = batch
                 .segments

@@ -114,6 +114,9 @@ pub fn prelude(kind: MechanismKind, voxels_per_thread: u32) -> String {
     s.push_str(&format!(
         "const VOXELS_PER_THREAD: u32 = {voxels_per_thread}u;\n"
     ));
+    s.push_str(&format!(
+        "const MIN_SUBGROUP_SIZE: u32 = {MIN_SUBGROUP_SIZE}u;\n"
+    ));
     s.push_str("const FEASIBLE: u32 = 0u;\n");
     for (i, r) in kind.reasons().iter().enumerate() {
         s.push_str(&format!(
