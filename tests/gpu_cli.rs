@@ -23,6 +23,34 @@ fn has_adapter() -> bool {
     found
 }
 
+/// `bench --backend gpu --res 32 --runs 1 --json` with `extra_env`: the exit code, the JSON
+/// (None when stdout is not JSON) and stderr.
+fn bench_json(extra_env: &[(&str, &str)]) -> (Option<i32>, Option<Value>, String) {
+    let mut c = dexmap();
+    for (k, v) in extra_env {
+        c.env(k, v);
+    }
+    let out = c
+        .args([
+            "bench",
+            "--backend",
+            "gpu",
+            "--res",
+            "32",
+            "--runs",
+            "1",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    (
+        out.status.code(),
+        serde_json::from_slice(&out.stdout).ok(),
+        err,
+    )
+}
+
 fn eval_json(extra_env: &[(&str, &str)], args: &[&str]) -> Value {
     let mut c = dexmap();
     for (k, v) in extra_env {
@@ -268,26 +296,9 @@ fn voxels_per_thread_setting_is_checked_and_honoured() {
         &["0", "65", "128", "abc", "", "-8", "8.5"],
     );
     let run = |vpt: &str| {
-        let out = dexmap()
-            .env("DEXMAP_VOXELS_PER_THREAD", vpt)
-            .args([
-                "bench",
-                "--backend",
-                "gpu",
-                "--res",
-                "32",
-                "--runs",
-                "1",
-                "--json",
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let (code, v, err) = bench_json(&[("DEXMAP_VOXELS_PER_THREAD", vpt)]);
+        assert_eq!(code, Some(0), "{err}");
+        let v = v.unwrap();
         assert_eq!(v["voxels_per_thread"], vpt.parse::<u32>().unwrap());
         v["total_voxels"].clone()
     };
@@ -304,17 +315,7 @@ fn subgroups_setting_is_checked_and_honoured() {
         return;
     }
     refuses_bad_values("DEXMAP_SUBGROUPS", &["2", "yes", "", "-1"]);
-    let run = |setting: &str| {
-        let out = dexmap()
-            .env("DEXMAP_SUBGROUPS", setting)
-            .args(["bench", "--backend", "gpu", "--res", "32", "--runs", "1"])
-            .arg("--json")
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr).into_owned();
-        let v: Option<Value> = serde_json::from_slice(&out.stdout).ok();
-        (out.status.code(), v, err)
-    };
+    let run = |setting: &str| bench_json(&[("DEXMAP_SUBGROUPS", setting)]);
     let (code, tree, err) = run("0");
     assert_eq!(code, Some(0), "{err}");
     let tree = tree.unwrap();
@@ -346,18 +347,10 @@ fn subgroups_setting_is_checked_and_honoured() {
         assert_eq!(subgroups.unwrap()["sums"], "subgroups");
         // The counts are integer sums: the same whichever way they are added.
         let counts = |setting: &str| {
-            let out = dexmap()
-                .env("DEXMAP_SUBGROUPS", setting)
-                .args(["eval", "paper-max-sur", "--backend", "gpu", "--res", "40"])
-                .arg("--json")
-                .output()
-                .unwrap();
-            assert!(
-                out.status.success(),
-                "{}",
-                String::from_utf8_lossy(&out.stderr)
+            let v = eval_json(
+                &[("DEXMAP_SUBGROUPS", setting)],
+                &["paper-max-sur", "--backend", "gpu"],
             );
-            let v: Value = serde_json::from_slice(&out.stdout).unwrap();
             assert!(v["feasible_voxels"].as_u64().unwrap() > 1000, "{v}");
             (v["feasible_voxels"].clone(), v["fail_counts"].clone())
         };
