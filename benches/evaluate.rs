@@ -136,9 +136,17 @@ fn bench(c: &mut Criterion) {
             (sums, dexmap::regions::find_regions(&profile, &grid, &spec))
         })
     });
-    // What the error estimates cost on top (the sub-points of the voxels the boundary may cut):
-    // the full evaluation every command runs.
+    // What the error estimates cost on top (the sub-points of the voxels on the boundary of the
+    // classification), every voxel evaluated like the two above; then the full evaluation every
+    // command runs, by halves.
     group.bench_function("with regions and error estimates", |b| {
+        b.iter(|| {
+            let (sums, profile) =
+                dexmap::cpu::reduce_with_symmetry(&m, &grid, spec.min_inv_cond, false);
+            (sums, dexmap::regions::find_regions(&profile, &grid, &spec))
+        })
+    });
+    group.bench_function("with regions and error estimates, by halves", |b| {
         b.iter(|| {
             let (sums, profile) = dexmap::cpu::reduce(&m, &grid, spec.min_inv_cond);
             (sums, dexmap::regions::find_regions(&profile, &grid, &spec))

@@ -12,6 +12,10 @@
 // workgroup memory) or reduce_subgroups.wgsl (subgroup operations, where the adapter has them),
 // appended after this file (src/gpu/shaders.rs).
 //
+// The error estimates' sub-points are tested for the voxels the near test flags, every voxel's
+// near test made in the one dispatch; cpu::reduce refines the boundary of its classification
+// instead, in a second pass (README, "How far to trust the numbers").
+//
 // Alongside the sums it fills each design's usable-region profile (twin of the LayerProfile
 // calls in cpu::reduce; layout in src/regions.rs and below), with integer atomics only, so that
 // the result does not depend on the order threads run in.

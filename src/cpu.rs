@@ -1,12 +1,13 @@
 //! The CPU evaluator: the f64 oracle. It runs a mechanism's per-point test over a voxel grid in
 //! parallel z-slabs (rayon) and keeps only sums and the usable-region profile (4 numbers per
-//! layer and radial bin, O(res²)), never a per-voxel field.
+//! layer and radial bin, O(res²)), and for the error estimates one bit a voxel (the
+//! classification, 1/8 byte a voxel, freed when the design is done), never a per-voxel field.
 //! Read it beside `shaders/reduce.wgsl` and `shaders/field.wgsl`.
 //!
 //! The voxel loop is generic over [`VoxelKernel`], which each mechanism implements beside its
 //! kinematics (`crate::kinematics` for the 3-PUU, `crate::mechanism::rotary_delta`).
 
-use crate::kinematics::{inverse_condition_many, Vec3, FAR_FAILURE};
+use crate::kinematics::{inverse_condition, inverse_condition_many, Vec3, FAR_FAILURE};
 use crate::mechanism::Mechanism;
 use crate::metrics::{CellRange, Sums};
 use crate::regions::{LayerProfile, Profile, ProfileLayout};
@@ -58,8 +59,12 @@ pub trait VoxelKernel: Sync {
 /// nearest to x = 0, found after the row from the feasible ones, so they cost nothing each. Slab partials are collected in z order and added in that
 /// order, so the result is the same on every run and thread count.
 ///
-/// The error estimates' sums ([`Sums::add_refined`]) come from the voxels that pass the cheap
-/// [`NearTest`] made inside the limb tests; only those get their eight sub-points tested.
+/// The error estimates' sums ([`Sums::add_refined`]) come from a second pass over the layers
+/// ([`refine_layer`]), on the boundary of the classification that the first keeps (one bit a
+/// voxel): only those voxels get the near test and their eight sub-points. `reduce.wgsl` runs
+/// the near test on every voxel instead, in its one dispatch; the two agree within the
+/// tolerances `tests/gpu.rs` states (the voxels the boundary misses are a few: see
+/// `tests/errors.rs`).
 pub fn reduce(m: &Mechanism, grid: &VoxelGrid, min_inv_cond: f64) -> (Sums, Profile) {
     reduce_with_symmetry(m, grid, min_inv_cond, crate::symmetry::enabled())
 }
@@ -123,7 +128,7 @@ fn reduce_with<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
         },
     };
     let wide = crate::lanes::wide();
-    let partials: Vec<(Sums, LayerProfile)> = (0..grid.dims[2])
+    let partials: Vec<(Sums, LayerProfile, Vec<u64>)> = (0..grid.dims[2])
         .into_par_iter()
         .map(|k| {
             #[cfg(target_arch = "x86_64")]
@@ -136,9 +141,20 @@ fn reduce_with<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
         .collect();
     let mut sums = Sums::default();
     let mut layers = Vec::with_capacity(partials.len());
-    for (s, layer) in partials {
+    let mut classes = Vec::with_capacity(partials.len());
+    for (s, layer, class) in partials {
         sums.merge(&s);
         layers.push(layer);
+        classes.push(class);
+    }
+    if ESTIMATE {
+        let refined: Vec<Sums> = (0..grid.dims[2])
+            .into_par_iter()
+            .map(|k| refine_layer(&pass, k, &classes))
+            .collect();
+        for s in &refined {
+            sums.merge(s);
+        }
     }
     (sums, LayerProfile::stack(pass.layout, layers))
 }
@@ -161,16 +177,18 @@ struct Pass<'a, M: VoxelKernel> {
 fn layer_avx2<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
     pass: &Pass<M>,
     k: u32,
-) -> (Sums, LayerProfile) {
+) -> (Sums, LayerProfile, Vec<u64>) {
     layer::<M, PROFILE, ESTIMATE>(pass, k)
 }
 
-/// One z layer of the voxel loop: its sums and its profile.
+/// One z layer of the voxel loop: its sums, its profile and (with `ESTIMATE`; else empty) its
+/// classification, one bit a voxel (set where feasible), [`row_words`] words a row for the
+/// rows evaluated.
 #[inline(always)]
 fn layer<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
     pass: &Pass<M>,
     k: u32,
-) -> (Sums, LayerProfile) {
+) -> (Sums, LayerProfile, Vec<u64>) {
     let &Pass {
         m,
         grid,
@@ -184,15 +202,17 @@ fn layer<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
     let h = grid.voxel_size;
     let mut s = Sums::default();
     let mut layer = LayerProfile::new(layout);
+    let words = row_words(nx);
+    let mut class = if ESTIMATE {
+        vec![0u64; rows as usize * words]
+    } else {
+        Vec::new()
+    };
     let mut pending: Vec<M::Rows> = Vec::with_capacity(nx as usize);
     let mut scaled: Vec<[Vec3; 3]> = Vec::with_capacity(nx as usize);
     // Indices along the row of the feasible voxels, and their 1/κ.
     let mut pending_i: Vec<u32> = Vec::with_capacity(nx as usize);
     let mut pending_v: Vec<f64> = Vec::with_capacity(nx as usize);
-    // Feasible voxels of the row whose share is not 1: (index in `pending`, share − 1).
-    // (with `half`, the mirror twin's share − 1 too: its sub-points are not the mirror
-    // images of this voxel's).
-    let mut refined_feasible: Vec<(usize, f64, f64)> = Vec::new();
     for j in 0..rows {
         let row = grid.centre(0, j, k);
         // The mirror row, counted with this one (or this row itself, once).
@@ -201,36 +221,12 @@ fn layer<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
         // The first and last feasible i of the row.
         let mut row_cells: Option<(u32, u32)> = None;
         for i in 0..nx {
-            let p = Vec3::new(row.x + f64::from(i) * h, row.y, row.z);
-            let mut near = 0u32;
-            let dirs = m.check::<ESTIMATE>(&p, near_test, &mut near);
-            // A voxel whose failing constraint is beyond reach has share 0, as
-            // its count says; the others the test flagged get their sub-points.
-            if ESTIMATE && near != 0 && near & FAR_FAILURE == 0 {
-                let ok = dirs.is_ok();
-                let (f, twin) = m.sub_voxel_fractions(&p, near_test, near, ok, w == 2);
-                // A row counted once has no twin: its "twin" adds nothing.
-                let twin = if w == 2 {
-                    twin
-                } else {
-                    f64::from(u8::from(ok))
-                };
-                if ok {
-                    // Its 1/κ comes with the row's (below).
-                    if f != 1.0 || twin != 1.0 {
-                        refined_feasible.push((pending.len(), f - 1.0, twin - 1.0));
-                    }
-                } else {
-                    // The twin's centre has the same 1/κ, by the symmetry.
-                    let mut w_centre = None;
-                    let mut centre =
-                        || *w_centre.get_or_insert_with(|| m.inverse_condition_unconstrained(&p));
-                    s.add_refined(f, false, &mut centre);
-                    s.add_refined(twin, false, &mut centre);
-                }
-            }
-            match dirs {
+            let p = voxel_centre(&row, i, h);
+            match m.check::<false>(&p, near_test, &mut 0) {
                 Ok(dirs) => {
+                    if ESTIMATE {
+                        class[j as usize * words + i as usize / 64] |= 1 << (i % 64);
+                    }
                     s.feasible += w;
                     row_cells = Some(match row_cells {
                         Some((lo, hi)) => (lo.min(i), hi.max(i)),
@@ -250,20 +246,12 @@ fn layer<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
         }
         // 1/κ of the row's feasible voxels, in order, in lanes.
         scaled.extend(pending.iter().map(|rows| m.scaled_rows(rows)));
-        let mut next_refined = refined_feasible.iter().peekable();
-        let mut index = 0;
         inverse_condition_many(&scaled, |v| {
             s.sum_inv_cond += if w == 2 { v + v } else { v };
             if PROFILE {
                 pending_v.push(v);
             }
-            if let Some(&(_, excess, twin)) = next_refined.next_if(|r| r.0 == index) {
-                s.add_refined(1.0 + excess, true, || v);
-                s.add_refined(1.0 + twin, true, || v);
-            }
-            index += 1;
         });
-        refined_feasible.clear();
         if PROFILE {
             let weight = if w == 2 { 2.0 } else { 1.0 };
             layer.row(
@@ -288,7 +276,130 @@ fn layer<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
         pending_i.clear();
         pending_v.clear();
     }
-    (s, layer)
+    (s, layer, class)
+}
+
+/// Voxel i of the row whose first centre is `row`: the same arithmetic in both passes.
+#[inline(always)]
+fn voxel_centre(row: &Vec3, i: u32, h: f64) -> Vec3 {
+    Vec3::new(row.x + f64::from(i) * h, row.y, row.z)
+}
+
+/// The u64 words of a row of a layer's classification.
+fn row_words(nx: u32) -> usize {
+    nx.div_ceil(64) as usize
+}
+
+/// The second pass of the error estimates over one z layer: the voxels on the boundary of the
+/// classification (some 6-neighbour classed otherwise; outside the grid counts as infeasible)
+/// get the near test, and those with a constraint's surface within the sub-points' reach their
+/// sub-points' share ([`VoxelKernel::sub_voxel_fractions`]). A voxel whose six neighbours share
+/// its class almost always shares it with its sub-points too, which lie within its own cell,
+/// so the near test is not run on the bulk of the grid (it flags several times as many voxels,
+/// whose sub-points mostly agree with their centre). `classes` holds every layer's bits from
+/// [`layer`]; with `half`, the row after the last evaluated one is the mirror of the row
+/// before it.
+fn refine_layer<M: VoxelKernel>(pass: &Pass<M>, k: u32, classes: &[Vec<u64>]) -> Sums {
+    let &Pass {
+        m,
+        grid,
+        half,
+        ref near_test,
+        ..
+    } = pass;
+    let [nx, ny, _] = grid.dims;
+    let rows = if half { ny.div_ceil(2) } else { ny };
+    let words = row_words(nx);
+    let h = grid.voxel_size;
+    // Word `word` of row j of a layer's classification (0 outside the grid).
+    let word_of = |layer: Option<&Vec<u64>>, j: Option<u32>, word: usize| match (layer, j) {
+        (Some(bits), Some(j)) => bits[j as usize * words + word],
+        _ => 0,
+    };
+    let here = Some(&classes[k as usize]);
+    let below = k.checked_sub(1).map(|k| &classes[k as usize]);
+    let above = classes.get(k as usize + 1);
+    let tail_mask = match nx % 64 {
+        0 => u64::MAX,
+        r => (1 << r) - 1,
+    };
+    let mut s = Sums::default();
+    for j in 0..rows {
+        let mirror = ny - 1 - j;
+        let w = if half && mirror != j { 2 } else { 1 };
+        // Past the evaluated half, row j + 1 is the mirror of row ny − 2 − j.
+        let after = if j + 1 >= ny {
+            None
+        } else if j + 1 < rows {
+            Some(j + 1)
+        } else {
+            Some(ny - 2 - j)
+        };
+        let row = grid.centre(0, j, k);
+        for word in 0..words {
+            let c = word_of(here, Some(j), word);
+            // Bit i of `left` is voxel i − 1's class, of `right` voxel i + 1's.
+            let left = c << 1
+                | word
+                    .checked_sub(1)
+                    .map_or(0, |w| word_of(here, Some(j), w) >> 63);
+            let right = c >> 1
+                | if word + 1 < words {
+                    word_of(here, Some(j), word + 1) << 63
+                } else {
+                    0
+                };
+            let mut edge = (c ^ left)
+                | (c ^ right)
+                | (c ^ word_of(here, j.checked_sub(1), word))
+                | (c ^ word_of(here, after, word))
+                | (c ^ word_of(below, Some(j), word))
+                | (c ^ word_of(above, Some(j), word));
+            if word + 1 == words {
+                edge &= tail_mask;
+            }
+            while edge != 0 {
+                let i = (word * 64) as u32 + edge.trailing_zeros();
+                edge &= edge - 1;
+                refine_voxel(m, near_test, &voxel_centre(&row, i, h), w == 2, &mut s);
+            }
+        }
+    }
+    s
+}
+
+/// One boundary voxel's sub-voxel terms ([`Sums::add_refined`]), for itself and, with `twin`,
+/// for its mirror twin.
+#[inline(always)]
+fn refine_voxel<M: VoxelKernel>(m: &M, t: &M::Near, p: &Vec3, twin: bool, s: &mut Sums) {
+    let mut near = 0u32;
+    let dirs = m.check::<true>(p, t, &mut near);
+    // A voxel whose failing constraint is beyond reach has share 0, as its count says; so
+    // does every sub-point of one with no surface within reach.
+    if near == 0 || near & FAR_FAILURE != 0 {
+        return;
+    }
+    let ok = dirs.is_ok();
+    let (f, other) = m.sub_voxel_fractions(p, t, near, ok, twin);
+    // A row counted once has no twin: its "twin" adds nothing.
+    let other = if twin { other } else { f64::from(u8::from(ok)) };
+    match dirs {
+        Ok(rows) => {
+            if f != 1.0 || other != 1.0 {
+                let v = inverse_condition(&m.scaled_rows(&rows));
+                s.add_refined(f, true, || v);
+                s.add_refined(other, true, || v);
+            }
+        }
+        Err(_) => {
+            // The twin's centre has the same 1/κ, by the symmetry.
+            let mut w_centre = None;
+            let mut centre =
+                || *w_centre.get_or_insert_with(|| m.inverse_condition_unconstrained(p));
+            s.add_refined(f, false, &mut centre);
+            s.add_refined(other, false, &mut centre);
+        }
+    }
 }
 
 /// Per-point results of field mode: 1/κ (0 where infeasible) and the fail code (0 = feasible,

@@ -24,9 +24,9 @@ pub struct Sums {
     /// The box of the feasible voxels' indices (i, j, k), None when there are none: where on the
     /// grid the workspace was seen, which a grid fitted to a thin workspace must cover.
     pub feasible_cells: Option<CellRange>,
-    /// The sub-voxel sums of the error estimates (see [`Errors`]), over the voxels whose share f
-    /// of feasible sub-points ([`crate::subvoxel::sub_voxel_fraction`]) differs from their
-    /// count χ (1 feasible, 0 not): Σ(f − χ) ...
+    /// The sub-voxel sums of the error estimates (see [`Errors`]), over the refined voxels
+    /// whose share f of feasible sub-points ([`crate::subvoxel::sub_voxel_fraction`]) differs
+    /// from their count χ (1 feasible, 0 not): Σ(f − χ) ...
     pub fraction_excess: f64,
     /// ... Σ(f − χ)·w, with w the voxel's 1/κ at its centre (without constraints;
     /// [`crate::kinematics::inverse_condition_unconstrained`]) ...
@@ -104,8 +104,9 @@ impl CellRange {
 /// "How far to trust the numbers"), absolute and relative to the value.
 ///
 /// The estimates come from the evaluation itself. Every voxel whose eight sub-points
-/// ([`crate::subvoxel::sub_point`]) may not share its centre's feasibility gets its share f of
-/// feasible sub-points, so that N + Σ(f − χ) is the count of a lattice twice as fine and
+/// ([`crate::subvoxel::sub_point`]) may not share its centre's feasibility (on the CPU: on the
+/// boundary of the classification, with a constraint's surface within the sub-points' reach;
+/// see `cpu::reduce`) gets its share f of feasible sub-points, so that N + Σ(f − χ) is the count of a lattice twice as fine and
 /// E_V = h³·Σ(f − χ) the change of V from refining once. With P such voxels (of N feasible),
 /// U_V = 1.5·|E_V| + 0.5·√P·h³ + 0.005·P·h³: 1.5 times the change (the finer lattice errs too,
 /// about a quarter as much for smooth boundaries, more where the workspace has creases), a floor for

@@ -320,3 +320,57 @@ fn under_resolved_follows_the_thresholds() {
     assert!(!e.under_resolved);
     assert_eq!(e.errors.volume, 0.0);
 }
+
+/// The boundary trigger of the error estimates (`cpu::reduce` refines only the voxels with a
+/// 6-neighbour of the other class) misses almost nothing: over the presets of both mechanisms
+/// and random §7 designs, at res 32 and 48, by halves and with every voxel, its Σ(f − χ) is that
+/// of every voxel of the grid with all eight sub-points tested, within 2 voxels and 1e-3 of the
+/// feasible ones. (The planes of the 3-PUU's flagged constraints may misjudge the odd sub-point
+/// too: the tolerance holds both.)
+#[test]
+fn the_boundary_trigger_finds_the_share_of_every_voxel_but_a_few() {
+    use dexmap::subvoxel::sub_voxel_fraction_exact_by;
+    let mut designs: Vec<Design> = ["paper-max-volume", "paper-max-sur", "linear-delta"]
+        .iter()
+        .map(|n| preset(n).unwrap())
+        .collect();
+    designs.extend(calibration_designs(6));
+    designs.push(preset("rotary-delta").unwrap());
+    let mut worst: f64 = 0.0;
+    for d in &designs {
+        let m = Mechanism::new(d);
+        for res in [32, 48] {
+            let Some(grid) = dexmap::evaluate::design_grid(&m, res) else {
+                continue;
+            };
+            let [nx, ny, nz] = grid.dims;
+            let mut every = 0.0;
+            for k in 0..nz {
+                for j in 0..ny {
+                    for i in 0..nx {
+                        let p = grid.centre(i, j, k);
+                        let chi = f64::from(u8::from(m.evaluate_point(&p).is_ok()));
+                        let f = sub_voxel_fraction_exact_by(&p, grid.voxel_size, |q| {
+                            m.evaluate_point(q).is_ok()
+                        });
+                        every += f - chi;
+                    }
+                }
+            }
+            for symmetry in [false, true] {
+                let s = dexmap::cpu::reduce_with_symmetry(&m, &grid, 0.0, symmetry).0;
+                let missed = (s.fraction_excess - every).abs();
+                worst = worst.max(missed);
+                assert!(
+                    missed <= 2.0 + 1e-3 * s.feasible as f64,
+                    "{} res {res} symmetry {symmetry}: Σ(f − χ) {} against {every} over every \
+                     voxel ({} feasible)",
+                    d.name,
+                    s.fraction_excess,
+                    s.feasible
+                );
+            }
+        }
+    }
+    eprintln!("largest difference: {worst} voxels");
+}

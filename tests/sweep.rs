@@ -882,7 +882,11 @@ fn tol_confirms_the_optima_of_a_res_256_sweep() {
 /// say why in the commit and pin the new value; if not, the change altered the 3-PUU's numbers.
 /// Re-pinned once, for 1/κ in SIMD lanes with a polynomial for cos(acos(r)/3) (issue 13): against
 /// the binary before it, no count, volume or optimum moved; GDI, the mixed indices and the
-/// regions' 1/κ moved by at most 4.4e-14 relative, the GDI error by 4.5e-13.
+/// regions' 1/κ moved by at most 4.4e-14 relative, the GDI error by 4.5e-13. Re-pinned a second
+/// time for the boundary trigger of the error estimates (issue 9: the voxels refined are those
+/// with a 6-neighbour of the other class, not those the near test flags): against the binary
+/// before it, only the error columns (931 of 1568 rows) and 18 designs' under-resolved flag moved;
+/// every count, volume, GDI, region and optimum is the same.
 #[test]
 fn the_3puu_results_are_unchanged_by_the_mechanism_architecture() {
     let dir = tempfile::tempdir().unwrap();
@@ -920,8 +924,8 @@ fn the_3puu_results_are_unchanged_by_the_mechanism_architecture() {
     let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
         (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
     });
-    assert_eq!(text.len(), 1_327_814);
-    assert_eq!(hash, 0x86cf_ff7e_5c65_8969, "results.csv changed");
+    assert_eq!(text.len(), 1_327_944);
+    assert_eq!(hash, 0x5bf1_e5c7_5afc_f567, "results.csv changed");
 }
 
 /// A grid file may set the under-resolved thresholds and `tol`; the flags override them.
