@@ -18,7 +18,8 @@ struct Grid {
     // x: min_inv_cond k (a good voxel has 1/κ >= k); y: 1/Δ, the inverse bin width of the
     // usable-region profile; zw: padding.
     region: vec4<f32>,
-    // x: first word of this design's profile; y: bins per layer; zw: padding.
+    // x: first word of this design's profile; y: bins per layer; z: first word of its
+    // classification bitmap (reduce.wgsl); w: the voxel in bit 0 of that word.
     profile: vec4<u32>,
 }
 

@@ -36,7 +36,7 @@ fn field(
     let i = v % grid.dims.x;
     let j = (v % nxy) / grid.dims.x;
     let k = v / nxy;
-    let res = evaluate_point(designs[0], lattice_point(i, j, k));
+    let res = evaluate_point(designs[0], lattice_point(i, j, k), false);
     samples[n] = Sample(res.inv_cond, res.reason);
 }
 
@@ -57,7 +57,7 @@ fn field_max_z(
     let j = n / grid.dims.x;
     var best = Sample(0.0, NO_IK);
     for (var k = 0u; k < grid.dims.z; k++) {
-        let res = evaluate_point(designs[0], lattice_point(i, j, k));
+        let res = evaluate_point(designs[0], lattice_point(i, j, k), false);
         if (res.reason == FEASIBLE) {
             if (best.reason != FEASIBLE || res.inv_cond > best.inv_cond) {
                 best = Sample(res.inv_cond, FEASIBLE);
@@ -86,7 +86,7 @@ fn field_min_z(
     let j = n / grid.dims.x;
     var worst = Sample(1.0, FEASIBLE);
     for (var k = 0u; k < grid.dims.z; k++) {
-        let res = evaluate_point(designs[0], lattice_point(i, j, k));
+        let res = evaluate_point(designs[0], lattice_point(i, j, k), false);
         if (res.reason != FEASIBLE) {
             worst = Sample(0.0, res.reason);
             break;

@@ -124,8 +124,9 @@ fn fail_flag(hit: bool, bit: u32) -> u32 {
 }
 
 // The limb tests at one point: limb by limb, reach, stroke, cone 1, cone 2; the first failure
-// ends them (see limb_check_near and feasible_link_dirs_near in src/kinematics.rs).
-fn check_limbs(des: Design, p: vec3<f32>) -> LimbsResult {
+// ends them (see limb_check_near and feasible_link_dirs_near in src/kinematics.rs). With
+// `with_near` false (a constant at every call, so that the compiler drops it) no flag is taken.
+fn check_limbs(des: Design, p: vec3<f32>, with_near: bool) -> LimbsResult {
     let t = near_test(des, des.grid.first_centre.w);
     var out: LimbsResult;
     out.reason = FEASIBLE;
@@ -138,7 +139,9 @@ fn check_limbs(des: Design, p: vec3<f32>) -> LimbsResult {
         let disc = along * along - dot(leg, leg) + des.link * des.link;
         if (!(disc >= 0.0)) {
             out.reason = NO_IK;
-            out.near |= fail_flag(reach_near(t, disc), bit);
+            if (with_near) {
+                out.near |= fail_flag(reach_near(t, disc), bit);
+            }
             return out;
         }
         let root = sqrt(disc);
@@ -149,35 +152,46 @@ fn check_limbs(des: Design, p: vec3<f32>) -> LimbsResult {
         let curved = disc < t.curved;
         if (d < -des.half_stroke) {
             out.reason = STROKE_LOW;
-            out.near |= fail_flag(curved || stroke_near(t, d + des.half_stroke, c, dir), bit + 1u);
+            if (with_near) {
+                out.near |= fail_flag(curved || stroke_near(t, d + des.half_stroke, c, dir), bit + 1u);
+            }
             return out;
         }
         if (d > des.half_stroke) {
             out.reason = STROKE_HIGH;
-            out.near |= fail_flag(curved || stroke_near(t, des.half_stroke - d, c, dir), bit + 2u);
+            if (with_near) {
+                out.near |= fail_flag(curved || stroke_near(t, des.half_stroke - d, c, dir), bit + 2u);
+            }
             return out;
         }
         let n1 = abs(dot(limb.cone_normal1.xyz, dir));
         if (n1 > des.sin_cone) {
             out.reason = CONE_AXIS1;
-            out.near |= fail_flag(curved || cone_near(des, t, des.sin_cone - n1, c, limb.cone_normal1.w), bit + 3u);
+            if (with_near) {
+                out.near |= fail_flag(curved || cone_near(des, t, des.sin_cone - n1, c, limb.cone_normal1.w), bit + 3u);
+            }
             return out;
         }
         let n2 = abs(dot(limb.cone_normal2.xyz, dir));
         if (n2 > des.sin_cone) {
             out.reason = CONE_AXIS2;
-            out.near |= fail_flag(curved || cone_near(des, t, des.sin_cone - n2, c, limb.cone_normal2.w), bit + 4u);
+            if (with_near) {
+                out.near |= fail_flag(curved || cone_near(des, t, des.sin_cone - n2, c, limb.cone_normal2.w), bit + 4u);
+            }
             return out;
         }
-        out.near |= select(flagged_bits(limb_slacks(des, t, limb, disc, d, c, dir, n1, n2)), 31u, curved) << bit;
+        if (with_near) {
+            out.near |= select(flagged_bits(limb_slacks(des, t, limb, disc, d, c, dir, n1, n2)), 31u, curved) << bit;
+        }
         out.link_dirs[i] = dir;
     }
     return out;
 }
 
-// The feasibility test and 1/κ at one point (see evaluate_point in src/kinematics.rs).
-fn evaluate_point(des: Design, p: vec3<f32>) -> PointResult {
-    let limbs = check_limbs(des, p);
+// The feasibility test and 1/κ at one point (see evaluate_point in src/kinematics.rs), with the
+// near flags or without (near = 0).
+fn evaluate_point(des: Design, p: vec3<f32>, with_near: bool) -> PointResult {
+    let limbs = check_limbs(des, p, with_near);
     if (limbs.reason != FEASIBLE) {
         return PointResult(limbs.reason, 0.0, limbs.near);
     }

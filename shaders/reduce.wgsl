@@ -12,9 +12,13 @@
 // workgroup memory) or reduce_subgroups.wgsl (subgroup operations, where the adapter has them),
 // appended after this file (src/gpu/shaders.rs).
 //
-// The error estimates' sub-points are tested for the voxels the near test flags, every voxel's
-// near test made in the one dispatch; cpu::reduce refines the boundary of its classification
-// instead, in a second pass (README, "How far to trust the numbers").
+// The error estimates come from a second dispatch over the same workgroups (entry point
+// `refine`, twin of cpu::refine_layer): the first (`reduce`) keeps each voxel's class in a
+// bitmap, one bit a voxel, and the second refines the voxels on the boundary of the
+// classification: those with a 6-neighbour classed otherwise get the near test and their
+// sub-points (README, "How far to trust the numbers"). A design split across dispatches gets
+// halo workgroups on either side of its run in each (Segment.halo), which classify their voxels
+// but add nothing, so that every voxel the run refines finds its neighbours' classes.
 //
 // Alongside the sums it fills each design's usable-region profile (twin of the LayerProfile
 // calls in cpu::reduce; layout in src/regions.rs and below), with integer atomics only, so that
@@ -25,7 +29,7 @@ struct Segment {
     design: u32,
     first_workgroup: u32,     // of this dispatch
     workgroup_offset: u32,    // within the design (a design larger than a dispatch is split)
-    _pad: u32,
+    halo: u32,                // 1: the workgroups only classify (their sums belong elsewhere)
 }
 
 // Mirrors GpuPartial: the sums of one workgroup.
@@ -64,6 +68,13 @@ struct ReduceParams {
 // stored as their bitwise complement and combined with atomicMax, so that the zeroed buffer
 // means "none yet" (1/κ >= 0, whose f32 bits order like the values). Sums are fixed point.
 @group(0) @binding(4) var<storage, read_write> profile: array<atomic<u32>>;
+// Every design's classification, one bit a voxel (set: feasible), from word des.grid.profile.z
+// on, voxel des.grid.profile.w (a multiple of 32, the first voxel of the design's workgroups in
+// this dispatch) in bit 0 of it. Set with atomicOr by `reduce`; `refine` reads the same buffer
+// bound again as plain words (binding 6): an atomic load costs a software adapter a loop over
+// its lanes.
+@group(0) @binding(5) var<storage, read_write> classes: array<atomic<u32>>;
+@group(0) @binding(6) var<storage, read> class_words: array<u32>;
 
 // SUM_SCALE (prelude): regions::GPU_SUM_SCALE, 2^18.
 // "No bad voxel yet" for the nearest bad voxels' r² and max(|x|, |y|).
@@ -113,6 +124,8 @@ struct Job {
     in_range: bool,
     design: u32,
     wg_in_design: u32,
+    // A halo workgroup classifies its voxels and adds nothing.
+    halo: bool,
 }
 
 fn workgroup_job(wg: vec3<u32>, wg_count: vec3<u32>) -> Job {
@@ -129,7 +142,8 @@ fn workgroup_job(wg: vec3<u32>, wg_count: vec3<u32>) -> Job {
         }
     }
     let seg = segments[lo];
-    return Job(w, w < params.workgroup_count, seg.design, w - seg.first_workgroup + seg.workgroup_offset);
+    return Job(w, w < params.workgroup_count, seg.design, w - seg.first_workgroup + seg.workgroup_offset,
+               seg.halo == 1u);
 }
 
 // The first z layer a workgroup's voxels touch.
@@ -147,8 +161,6 @@ struct ThreadSums {
     feasible: u32,
     sum: f32,
     max_z: f32,
-    // Σ(f − χ), Σ(f − χ)·w, refined voxels (exact in f32 below 2^24).
-    refined: vec3<f32>,
     fails: array<u32, FAIL_REASONS>,
     // The nearest bad voxel in each of the first two layers, as r² and max(|x|, |y|), which
     // order like their bins. Bad voxels of later layers (small grids, or the many voxels a
@@ -160,7 +172,8 @@ struct ThreadSums {
     cells_hi: vec3<u32>,
 }
 
-// Thread t's voxels of the job: the sums, and the profile's atomics as it goes.
+// Thread t's voxels of the job: the sums, the profile's atomics and the classes' bits as it
+// goes.
 fn thread_sums(job: Job, t: u32) -> ThreadSums {
     let in_range = job.in_range;
     let des = designs[job.design];
@@ -178,11 +191,6 @@ fn thread_sums(job: Job, t: u32) -> ThreadSums {
     var sum = 0.0;
     var max_z = 0.0;
     var fails: array<u32, FAIL_REASONS>;
-    var refined = vec3<f32>(0.0);
-    // This thread's voxels that passed the near test: (index, centre feasible) and the mask.
-    var near_voxels: array<vec2<u32>, VOXELS_PER_THREAD>;
-    var near_masks: array<u32, VOXELS_PER_THREAD>;
-    var near_count = 0u;
     var cells_lo = vec3<u32>(0xffffffffu);
     var cells_hi = vec3<u32>(0u);
     // The first layer this workgroup touches, and this thread's nearest bad voxel in it and the
@@ -218,12 +226,13 @@ fn thread_sums(job: Job, t: u32) -> ThreadSums {
         if (in_range && v < total) {
             let p = des.grid.first_centre.xyz + vec3<f32>(f32(i), f32(j), f32(k)) * des.grid.first_centre.w;
             let w = select(1u, 2u, half && 2u * j + 1u != des.grid.dims.y);
-            let res = evaluate_point(des, p);
-            if (res.near != 0u && (res.near & FAR_FAILURE) == 0u) {
-                // Kept for after the loop, so that the loop stays lean.
-                near_voxels[near_count] = vec2<u32>(v, select(0u, 1u, res.reason == FEASIBLE));
-                near_masks[near_count] = res.near;
-                near_count += 1u;
+            let res = evaluate_point(des, p, false);
+            if (res.reason == FEASIBLE) {
+                let b = v - des.grid.profile.w;
+                atomicOr(&classes[des.grid.profile.z + b / 32u], 1u << (b % 32u));
+            }
+            if (job.halo) {
+                continue;
             }
             var good = false;
             if (res.reason == FEASIBLE) {
@@ -254,35 +263,131 @@ fn thread_sums(job: Job, t: u32) -> ThreadSums {
             }
         }
     }
-    // The sub-points of this thread's near voxels (Sums::add_refined in src/metrics.rs).
-    for (var q = 0u; q < near_count; q++) {
-        let v = near_voxels[q].x;
-        let j = (v % nxy) / nx;
-        let p = des.grid.first_centre.xyz + vec3<f32>(f32(v % nx), f32(j), f32(v / nxy)) * des.grid.first_centre.w;
-        let centre_feasible = near_voxels[q].y == 1u;
-        let chi = select(0.0, 1.0, centre_feasible);
-        // The voxel's own sub-points, and where it stands for its mirror twin the twin's
-        // (brought back by y → −y: not the mirror images of its own).
-        let has_twin = half && 2u * j + 1u != des.grid.dims.y;
-        let shares = sub_voxel_fractions(des, p, near_masks[q], centre_feasible, has_twin);
-        let f = shares.x;
-        let twin = select(chi, shares.y, has_twin);
-        if (f != chi || twin != chi) {
-            let w = inverse_condition_unconstrained(des, p);
-            if (f != chi) {
-                refined += vec3<f32>(f - chi, (f - chi) * w, 1.0);
-            }
-            if (twin != chi) {
-                refined += vec3<f32>(twin - chi, (twin - chi) * w, 1.0);
-            }
+    return ThreadSums(feasible | (boundary << 16u), sum, max_z, fails, bad_r2, bad_c, cells_lo, cells_hi);
+}
+
+// Voxel v's class (1: feasible) from the bitmap `reduce` wrote.
+fn class_of(des: Design, v: u32) -> u32 {
+    let b = v - des.grid.profile.w;
+    return (class_words[des.grid.profile.z + b / 32u] >> (b % 32u)) & 1u;
+}
+
+// The sub-voxel terms of one boundary voxel (Sums::add_refined in src/metrics.rs; refine_voxel
+// in src/cpu.rs): its own sub-points, and where it stands for its mirror twin the twin's
+// (brought back by y → −y: not the mirror images of its own).
+fn refine_voxel(des: Design, p: vec3<f32>, has_twin: bool) -> vec3<f32> {
+    // The limb tests alone: 1/κ only where a share differs.
+    let limbs = check_limbs(des, p, true);
+    if (limbs.near == 0u || (limbs.near & FAR_FAILURE) != 0u) {
+        return vec3<f32>(0.0);
+    }
+    let centre_feasible = limbs.reason == FEASIBLE;
+    let chi = select(0.0, 1.0, centre_feasible);
+    let shares = sub_voxel_fractions(des, p, limbs.near, centre_feasible, has_twin);
+    let f = shares.x;
+    let twin = select(chi, shares.y, has_twin);
+    var refined = vec3<f32>(0.0);
+    if (f != chi || twin != chi) {
+        let w = inverse_condition_unconstrained(des, p);
+        if (f != chi) {
+            refined += vec3<f32>(f - chi, (f - chi) * w, 1.0);
+        }
+        if (twin != chi) {
+            refined += vec3<f32>(twin - chi, (twin - chi) * w, 1.0);
         }
     }
-    return ThreadSums(feasible | (boundary << 16u), sum, max_z, refined, fails, bad_r2, bad_c, cells_lo, cells_hi);
+    return refined;
+}
+
+// Thread t's part of the error sums of the job (`refine`): its voxels, as thread_sums takes
+// them, that have a 6-neighbour classed otherwise (outside the grid counts as infeasible; with
+// halves, the row after the last evaluated one is the mirror of the row before it).
+fn thread_refined(job: Job, t: u32) -> vec3<f32> {
+    var refined = vec3<f32>(0.0);
+    if (!job.in_range || job.halo) {
+        return refined;
+    }
+    let des = designs[job.design];
+    let nx = des.grid.dims.x;
+    let ny = des.grid.dims.y;
+    let nz = des.grid.dims.z;
+    let half = des.grid.dims.w == 1u;
+    let rows = select(ny, (ny + 1u) / 2u, half);
+    let nxy = nx * rows;
+    let total = nxy * nz;
+    let v0 = job.wg_in_design * (WORKGROUP_SIZE * VOXELS_PER_THREAD) + t;
+    var i = v0 % nx;
+    var j = (v0 / nx) % rows;
+    var k = v0 / nxy;
+    let di = WORKGROUP_SIZE % nx;
+    let dj = (WORKGROUP_SIZE / nx) % rows;
+    let dk = WORKGROUP_SIZE / nxy;
+    // The boundary voxels, refined after the scan: lanes of a SIMD group then refine one each
+    // at a time rather than wait for the one lane whose voxel it is (three times the cost on
+    // a software adapter).
+    var edges: array<u32, VOXELS_PER_THREAD>;
+    var edge_count = 0u;
+    for (var r = 0u; r < VOXELS_PER_THREAD; r++) {
+        let v = v0 + r * WORKGROUP_SIZE;
+        if (r > 0u) {
+            i += di;
+            j += dj;
+            k += dk;
+            if (i >= nx) {
+                i -= nx;
+                j += 1u;
+            }
+            if (j >= rows) {
+                j -= rows;
+                k += 1u;
+            }
+        }
+        if (v >= total) {
+            break;
+        }
+        let c = class_of(des, v);
+        var edge = false;
+        if (i > 0u) { edge = edge || class_of(des, v - 1u) != c; } else { edge = edge || c == 1u; }
+        if (i + 1u < nx) { edge = edge || class_of(des, v + 1u) != c; } else { edge = edge || c == 1u; }
+        if (j > 0u) { edge = edge || class_of(des, v - nx) != c; } else { edge = edge || c == 1u; }
+        if (j + 1u < rows) {
+            edge = edge || class_of(des, v + nx) != c;
+        } else if (j + 1u < ny) {
+            // Row ny − 2 − j, the mirror of row j + 1: j itself or the row before it.
+            edge = edge || class_of(des, v - (2u * j + 2u - ny) * nx) != c;
+        } else {
+            edge = edge || c == 1u;
+        }
+        if (k > 0u) { edge = edge || class_of(des, v - nxy) != c; } else { edge = edge || c == 1u; }
+        if (k + 1u < nz) { edge = edge || class_of(des, v + nxy) != c; } else { edge = edge || c == 1u; }
+        if (edge) {
+            edges[edge_count] = v;
+            edge_count += 1u;
+        }
+    }
+    for (var q = 0u; q < edge_count; q++) {
+        let v = edges[q];
+        let j = (v % nxy) / nx;
+        let p = des.grid.first_centre.xyz + vec3<f32>(f32(v % nx), f32(j), f32(v / nxy)) * des.grid.first_centre.w;
+        refined += refine_voxel(des, p, half && 2u * j + 1u != ny);
+    }
+    return refined;
+}
+
+// The workgroup's error sums into its Partial (written by `reduce`), by one thread.
+// `incomplete` marks sums that miss some threads, as in write_partial; a mark `reduce` left
+// stays.
+fn write_refined(job: Job, refined: vec3<f32>, incomplete: bool) {
+    let marked = incomplete || partials[job.w].refined_voxels == 0xffffffffu;
+    partials[job.w].refined_voxels = select(u32(refined.z), 0xffffffffu, marked);
+    partials[job.w].fraction_excess = refined.x;
+    partials[job.w].fraction_excess_inv_cond = refined.y;
 }
 
 // The workgroup's sums into its Partial, by one thread, with its nearest bad voxels of the
 // first two layers into the profile (one atomic per layer and shape). `incomplete` marks sums
 // that miss some threads (refined_voxels = 0xffffffff, which the host reports as an error).
+// The error sums are 0 until `refine` writes them (write_refined).
 fn write_partial(job: Job, s: ThreadSums, incomplete: bool) {
     let des = designs[job.design];
     let first_layer = first_layer_of(job, des);
@@ -292,7 +397,7 @@ fn write_partial(job: Job, s: ThreadSums, incomplete: bool) {
         }
     }
     partials[job.w] = Partial(s.feasible & 0xffffu, s.feasible >> 16u, s.sum, s.max_z, s.fails,
-                              select(u32(s.refined.z), 0xffffffffu, incomplete), s.refined.x, s.refined.y,
+                              select(0u, 0xffffffffu, incomplete), 0.0, 0.0,
                               array<u32, 3>(s.cells_lo.x, s.cells_lo.y, s.cells_lo.z),
                               array<u32, 3>(s.cells_hi.x, s.cells_hi.y, s.cells_hi.z));
 }

@@ -17,7 +17,7 @@ fn subgroup_sums(s: ThreadSums) -> ThreadSums {
         fails[f] = subgroupAdd(s.fails[f]);
     }
     return ThreadSums(subgroupAdd(s.feasible), subgroupAdd(s.sum), subgroupMax(s.max_z),
-                      subgroupAdd(s.refined), fails, subgroupMin(s.bad_r2), subgroupMin(s.bad_c),
+                      fails, subgroupMin(s.bad_r2), subgroupMin(s.bad_c),
                       subgroupMin(s.cells_lo), subgroupMax(s.cells_hi));
 }
 
@@ -28,7 +28,7 @@ fn combined(a: ThreadSums, b: ThreadSums) -> ThreadSums {
         fails[f] = a.fails[f] + b.fails[f];
     }
     return ThreadSums(a.feasible + b.feasible, a.sum + b.sum, max(a.max_z, b.max_z),
-                      a.refined + b.refined, fails, min(a.bad_r2, b.bad_r2), min(a.bad_c, b.bad_c),
+                      fails, min(a.bad_r2, b.bad_r2), min(a.bad_c, b.bad_c),
                       min(a.cells_lo, b.cells_lo), max(a.cells_hi, b.cells_hi));
 }
 
@@ -53,5 +53,33 @@ fn reduce(
             total = combined(total, sg_sums[q]);
         }
         write_partial(job, total, subgroups > SUBGROUP_SLOTS);
+    }
+}
+
+// The error sums of the second dispatch (thread_refined in reduce.wgsl): one subgroupAdd, then
+// the subgroups' in subgroup order, as `reduce` does.
+var<workgroup> sg_refined: array<vec3<f32>, SUBGROUP_SLOTS>;
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn refine(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) wg_count: vec3<u32>,
+    @builtin(local_invocation_index) t: u32,
+    @builtin(subgroup_id) subgroup: u32,
+    @builtin(num_subgroups) subgroups: u32,
+    @builtin(subgroup_invocation_id) lane: u32,
+) {
+    let job = workgroup_job(wg, wg_count);
+    let refined = subgroupAdd(thread_refined(job, t));
+    if (lane == 0u && subgroup < SUBGROUP_SLOTS) {
+        sg_refined[subgroup] = refined;
+    }
+    workgroupBarrier();
+    if (t == 0u && job.in_range && !job.halo) {
+        var total = sg_refined[0];
+        for (var q = 1u; q < min(subgroups, SUBGROUP_SLOTS); q++) {
+            total += sg_refined[q];
+        }
+        write_refined(job, total, subgroups > SUBGROUP_SLOTS);
     }
 }

@@ -3,10 +3,11 @@
 // same on every run. Appended after reduce.wgsl (src/gpu/shaders.rs).
 
 // The tree's arrays, one ThreadSums in pieces (a whole one per thread would pass the 16 KiB of
-// workgroup memory every adapter offers).
+// workgroup memory every adapter offers); `reduce` uses 12 KiB of them, `refine` 4 KiB.
 var<workgroup> wg_bad_r2: array<vec2<f32>, WORKGROUP_SIZE>;
 var<workgroup> wg_bad_c: array<vec2<f32>, WORKGROUP_SIZE>;
 var<workgroup> wg_feasible: array<u32, WORKGROUP_SIZE>;
+// (The error sums of `refine`, below; `reduce` does not use them.)
 var<workgroup> wg_refined: array<vec3<f32>, WORKGROUP_SIZE>;
 var<workgroup> wg_sum: array<f32, WORKGROUP_SIZE>;
 var<workgroup> wg_max_z: array<f32, WORKGROUP_SIZE>;
@@ -21,7 +22,6 @@ fn reduce(
     let job = workgroup_job(wg, wg_count);
     let s = thread_sums(job, t);
     wg_feasible[t] = s.feasible;
-    wg_refined[t] = s.refined;
     wg_sum[t] = s.sum;
     wg_max_z[t] = s.max_z;
     wg_fails[t] = s.fails;
@@ -31,7 +31,6 @@ fn reduce(
     for (var stride = WORKGROUP_SIZE / 2u; stride > 0u; stride = stride / 2u) {
         if (t < stride) {
             wg_feasible[t] += wg_feasible[t + stride];
-            wg_refined[t] += wg_refined[t + stride];
             wg_sum[t] += wg_sum[t + stride];
             wg_max_z[t] = max(wg_max_z[t], wg_max_z[t + stride]);
             wg_bad_r2[t] = min(wg_bad_r2[t], wg_bad_r2[t + stride]);
@@ -44,7 +43,7 @@ fn reduce(
     }
     var total = s;
     if (t == 0u) {
-        total = ThreadSums(wg_feasible[0], wg_sum[0], wg_max_z[0], wg_refined[0], wg_fails[0],
+        total = ThreadSums(wg_feasible[0], wg_sum[0], wg_max_z[0], wg_fails[0],
                            wg_bad_r2[0], wg_bad_c[0], vec3<u32>(0u), vec3<u32>(0u));
     }
     workgroupBarrier();
@@ -68,5 +67,26 @@ fn reduce(
         total.cells_lo = vec3<u32>(wg_feasible[0], wg_fails[0][0], wg_fails[0][1]);
         total.cells_hi = vec3<u32>(wg_fails[0][2], wg_fails[0][3], wg_fails[0][4]);
         write_partial(job, total, false);
+    }
+}
+
+// The error sums of the second dispatch (thread_refined in reduce.wgsl), by the same tree.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn refine(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) wg_count: vec3<u32>,
+    @builtin(local_invocation_index) t: u32,
+) {
+    let job = workgroup_job(wg, wg_count);
+    wg_refined[t] = thread_refined(job, t);
+    workgroupBarrier();
+    for (var stride = WORKGROUP_SIZE / 2u; stride > 0u; stride = stride / 2u) {
+        if (t < stride) {
+            wg_refined[t] += wg_refined[t + stride];
+        }
+        workgroupBarrier();
+    }
+    if (t == 0u && job.in_range && !job.halo) {
+        write_refined(job, wg_refined[0], false);
     }
 }

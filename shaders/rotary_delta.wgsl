@@ -226,7 +226,8 @@ fn limb_test(des: Design, limb: DeltaLimb, p: vec3<f32>) -> LimbTest {
     return out;
 }
 
-fn check_limbs(des: Design, p: vec3<f32>) -> LimbsResult {
+// With `with_near` false (a constant at every call) no flag is taken.
+fn check_limbs(des: Design, p: vec3<f32>, with_near: bool) -> LimbsResult {
     var out: LimbsResult;
     out.reason = FEASIBLE;
     out.near = 0u;
@@ -248,12 +249,16 @@ fn check_limbs(des: Design, p: vec3<f32>) -> LimbsResult {
             } else if (fail == ANGLE_HIGH) {
                 own = 20u;
             }
-            let flags = limb_near_bits(des, limb, p, t, reached, pose, n, own);
-            out.near |= select(FAR_FAILURE, flags << (5u * i), flags != 0u);
+            if (with_near) {
+                let flags = limb_near_bits(des, limb, p, t, reached, pose, n, own);
+                out.near |= select(FAR_FAILURE, flags << (5u * i), flags != 0u);
+            }
             out.reason = fail;
             return out;
         }
-        out.near |= limb_near_bits(des, limb, p, t, reached, pose, n, 31u) << (5u * i);
+        if (with_near) {
+            out.near |= limb_near_bits(des, limb, p, t, reached, pose, n, 31u) << (5u * i);
+        }
         out.forearm_dirs[i] = pose.forearm_dir;
         out.c[i] = pose.c;
     }
@@ -265,9 +270,10 @@ fn scaled_jacobian_rows(dirs: array<vec3<f32>, 3>, c: vec3<f32>) -> array<vec3<f
     return array<vec3<f32>, 3>(dirs[0] * (c.y * c.z), dirs[1] * (c.x * c.z), dirs[2] * (c.x * c.y));
 }
 
-// The feasibility test and 1/κ at one point (evaluate_point in rotary_delta.rs).
-fn evaluate_point(des: Design, p: vec3<f32>) -> PointResult {
-    let limbs = check_limbs(des, p);
+// The feasibility test and 1/κ at one point (evaluate_point in rotary_delta.rs), with the near
+// flags or without (near = 0).
+fn evaluate_point(des: Design, p: vec3<f32>, with_near: bool) -> PointResult {
+    let limbs = check_limbs(des, p, with_near);
     if (limbs.reason != FEASIBLE) {
         return PointResult(limbs.reason, 0.0, limbs.near);
     }

@@ -61,9 +61,8 @@ pub trait VoxelKernel: Sync {
 ///
 /// The error estimates' sums ([`Sums::add_refined`]) come from a second pass over the layers
 /// ([`refine_layer`]), on the boundary of the classification that the first keeps (one bit a
-/// voxel): only those voxels get the near test and their eight sub-points. `reduce.wgsl` runs
-/// the near test on every voxel instead, in its one dispatch; the two agree within the
-/// tolerances `tests/gpu.rs` states (the voxels the boundary misses are a few: see
+/// voxel): only those voxels get the near test and their eight sub-points, as in the second
+/// dispatch of `reduce.wgsl` (`refine`). The voxels the boundary misses are a few (see
 /// `tests/errors.rs`).
 pub fn reduce(m: &Mechanism, grid: &VoxelGrid, min_inv_cond: f64) -> (Sums, Profile) {
     reduce_with_symmetry(m, grid, min_inv_cond, crate::symmetry::enabled())

@@ -201,11 +201,10 @@ fn gpu_matches_cpu(gpu: &Backend, designs: &[Design], res: u32) -> usize {
             c.gdi
         );
         assert!(g.gdi.is_finite() && g.sur.is_finite(), "{name}");
-        // The error estimates: the same sub-points on both sides, but the GPU tests every one
-        // where the CPU decides most from the constraints' tangent planes (which can misjudge
-        // the odd one where a surface bends within a voxel), and in f32. Each sub-point judged
-        // otherwise moves Σ(f − χ) by 1/8, so E_V by h³/8 and E_G by at most 1/(8N): the
-        // estimates agree within 10 % and the effect of four such sub-points.
+        // The error estimates: the same boundary voxels, sub-points and planes on both sides,
+        // but in f32 on the GPU. Each sub-point judged otherwise moves Σ(f − χ) by 1/8, so E_V
+        // by h³/8 and E_G by at most 1/(8N): the estimates agree within 10 % and the effect of
+        // four such sub-points.
         if c.feasible_voxels >= 2000 {
             let n = c.feasible_voxels as f64;
             let h3 = c.voxel_size.powi(3);
@@ -424,4 +423,52 @@ fn the_rotary_delta_agrees_at_any_scale() {
         );
         assert!((g.volume - c.volume).abs() <= 2e-3 * c.volume, "×{scale}");
     }
+}
+
+/// Both backends refine the same voxels for the error estimates (the boundary of the
+/// classification, `cpu::refine_layer` and `refine` in `reduce.wgsl`): over the presets of both
+/// mechanisms and random designs, by halves and with every voxel, Σ(f − χ) and the count of
+/// refined voxels agree within what the voxels classified otherwise in f32 can move (each moves
+/// its own and its six neighbours' membership of the boundary, each worth at most 1, twice by
+/// halves), plus 2 for a plane judged otherwise in f32.
+#[test]
+fn both_backends_refine_the_same_boundary() {
+    let Some(Backend::Gpu(gpu)) = gpu() else {
+        return;
+    };
+    let mut designs: Vec<Design> = ["paper-max-volume", "paper-max-sur", "linear-delta"]
+        .iter()
+        .map(|n| preset(n).unwrap())
+        .collect();
+    designs.extend(test_designs().into_iter().step_by(8));
+    designs.push(preset("rotary-delta").unwrap());
+    let (ms, grids) = jobs(&designs, 40);
+    let batch: Vec<_> = ms.iter().zip(&grids).map(|(m, g)| (m, *g)).collect();
+    let spec = RegionSpec::default();
+    let mut refined = 0;
+    for symmetry in [true, false] {
+        let on_gpu = gpu
+            .reduce_with(&batch, &spec, gpu.max_workgroups_per_dispatch(), symmetry)
+            .unwrap();
+        for ((m, grid), (g, _)) in batch.iter().zip(&on_gpu) {
+            let c = cpu::reduce_with_symmetry(m, grid, spec.min_inv_cond, symmetry).0;
+            let flipped = c.feasible.abs_diff(g.feasible) as f64;
+            let slack = 14.0 * flipped + 2.0;
+            let name = format!("{:?} {:?} symmetry {symmetry}", m.kind(), grid.dims);
+            assert!(
+                (g.fraction_excess - c.fraction_excess).abs() <= slack,
+                "{name}: Σ(f − χ) gpu {} cpu {} ({flipped} voxels classified otherwise)",
+                g.fraction_excess,
+                c.fraction_excess
+            );
+            assert!(
+                (g.refined_voxels.abs_diff(c.refined_voxels) as f64) <= 8.0 * slack,
+                "{name}: refined gpu {} cpu {}",
+                g.refined_voxels,
+                c.refined_voxels
+            );
+            refined += c.refined_voxels;
+        }
+    }
+    assert!(refined > 1000, "only {refined} voxels refined");
 }

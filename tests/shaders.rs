@@ -56,7 +56,7 @@ fn every_module_parses_and_validates() {
             .map(|e| e.name.as_str())
             .collect();
         let expected: &[&str] = match *name {
-            "reduce" => &["reduce"],
+            "reduce" => &["reduce", "refine"],
             "field" => &["field", "field_max_z", "field_min_z"],
             "colorize" => &["colorize"],
             other => panic!("unexpected module {other}"),
@@ -159,7 +159,7 @@ fn structs_match_their_host_mirrors() {
         "Segment",
         size_of::<GpuSegment>(),
         members!(GpuSegment; "design" => design, "first_workgroup" => first_workgroup,
-            "workgroup_offset" => workgroup_offset, "_pad" => _pad),
+            "workgroup_offset" => workgroup_offset, "halo" => halo),
     );
     check_struct(
         &reduce,

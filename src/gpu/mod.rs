@@ -28,6 +28,9 @@ const MAX_WORKGROUPS_PER_DISPATCH: u64 = 1 << 18;
 const MAX_DESIGNS_PER_DISPATCH: usize = 1 << 14;
 /// Upper bound on the usable-region profile words of one reduce dispatch (64 MiB).
 pub const MAX_PROFILE_WORDS: u64 = 1 << 24;
+/// Upper bound on the classification words of one reduce dispatch (64 MiB, 2³¹ voxels, one bit
+/// each): the bitmap the error estimates' second dispatch reads.
+pub const MAX_CLASS_WORDS: u64 = 1 << 24;
 /// Upper bound on the points of one field dispatch.
 const MAX_SAMPLES_PER_DISPATCH: u64 = 1 << 22;
 
@@ -87,6 +90,8 @@ impl From<wgpu::Error> for GpuError {
 /// The compute pipelines of one mechanism.
 struct MechanismPipelines {
     reduce: wgpu::ComputePipeline,
+    /// The error estimates' second dispatch, over the classes `reduce` wrote.
+    refine: wgpu::ComputePipeline,
     field: wgpu::ComputePipeline,
     field_max_z: wgpu::ComputePipeline,
     field_min_z: wgpu::ComputePipeline,
@@ -405,6 +410,7 @@ impl GpuEvaluator {
         }
         let compiled = MechanismPipelines {
             reduce: compile(&self.device, kind, "reduce", "reduce", self.shape)?,
+            refine: compile(&self.device, kind, "reduce", "refine", self.shape)?,
             field: compile(&self.device, kind, "field", "field", self.shape)?,
             field_max_z: compile(&self.device, kind, "field", "field_max_z", self.shape)?,
             field_min_z: compile(&self.device, kind, "field", "field_min_z", self.shape)?,
@@ -443,9 +449,11 @@ impl GpuEvaluator {
 
     /// Sums over every voxel of every (mechanism, grid) job, and each job's usable regions. Jobs
     /// are packed into dispatches of at most [`Self::max_workgroups_per_dispatch`] workgroups
-    /// (and profiles of at most [`MAX_PROFILE_WORDS`]); a job larger than that is split. Each
-    /// job's partials are added in f64 in the order of its own workgroups, so the result does
-    /// not depend on how the batch was packed.
+    /// (profiles of at most [`MAX_PROFILE_WORDS`], classifications of at most
+    /// [`MAX_CLASS_WORDS`]); a job larger than that is split, each run with a layer's worth of
+    /// halo workgroups on either side (`reduce.wgsl`). Each job's partials are added in f64 in
+    /// the order of its own workgroups, so the result does not depend on how the batch was
+    /// packed.
     pub fn reduce(
         &self,
         jobs: &[(&Mechanism, VoxelGrid)],
@@ -483,6 +491,10 @@ impl GpuEvaluator {
                 .min((self.limits.max_storage_buffer_binding_size / record_size(kind)) as usize)
         };
         let max_words = MAX_PROFILE_WORDS.min(self.limits.max_storage_buffer_binding_size / 4);
+        let max_class_words = MAX_CLASS_WORDS.min(self.limits.max_storage_buffer_binding_size / 4);
+        let n = self.voxels_per_workgroup();
+        // A workgroup's voxels fill whole words of the classification (n is a multiple of 32).
+        let words_per_workgroup = n / 32;
         let mut out = Output {
             sums: vec![Sums::default(); jobs.len()],
             regions: vec![Regions::default(); jobs.len()],
@@ -500,48 +512,77 @@ impl GpuEvaluator {
             // By halves where the design and its grid are mirror symmetric (src/symmetry.rs).
             let half = symmetry && crate::symmetry::mirrored(m, grid);
             let [nx, ny, nz] = grid.dims.map(u64::from);
-            let evaluated = if half {
-                nx * ny.div_ceil(2) * nz
-            } else {
-                nx * ny * nz
-            };
-            let total_wg = evaluated.div_ceil(self.voxels_per_workgroup());
+            let rows = if half { ny.div_ceil(2) } else { ny };
+            let total_wg = (nx * rows * nz).div_ceil(n);
+            // The workgroups a voxel's z neighbours may be in, either side of it.
+            let halo = (nx * rows).div_ceil(n);
             let mut done = 0u64;
             while done < total_wg {
-                // One mechanism per dispatch: its kernel is compiled for its Design struct.
-                let full = batch.workgroups == max_workgroups
-                    || batch.kind.is_some_and(|k| k != m.kind())
-                    || batch.headers.len() == max_designs(m.kind())
-                    || (batch.job_of.last() != Some(&index)
-                        && batch.profile_words + words > max_words);
+                // One mechanism per dispatch: its kernel is compiled for its Design struct. A
+                // run that did not finish the job ends its dispatch.
+                let full = !batch.headers.is_empty()
+                    && (batch.job_of.last() == Some(&index)
+                        || batch.kind.is_some_and(|k| k != m.kind())
+                        || batch.headers.len() == max_designs(m.kind())
+                        || batch.profile_words + words > max_words);
                 if full {
                     self.run_batch(&batch, jobs, spec, &mut out)?;
                     batch = Batch::default();
                 }
-                let take = (total_wg - done).min(max_workgroups - batch.workgroups);
-                if batch.job_of.last() != Some(&index) {
-                    let mut header = GpuGrid::new(grid).with_profile(
-                        &layout,
-                        spec.min_inv_cond,
-                        batch.profile_words as u32,
-                    );
-                    header.dims[3] = u32::from(half);
-                    batch.records.extend(design_record(m, header));
-                    batch.headers.push(header);
-                    batch.kind = Some(m.kind());
-                    batch.job_of.push(index);
-                    batch.completes.push(false);
-                    batch.profile_words += words;
+                // The run [done, done + take) and its halos, within both budgets.
+                let room = max_workgroups
+                    .saturating_sub(batch.workgroups)
+                    .min(max_class_words.saturating_sub(batch.class_words) / words_per_workgroup);
+                let before = halo.min(done);
+                let rest = total_wg - done;
+                let mut take = if before + rest <= room {
+                    rest
+                } else {
+                    room.saturating_sub(before + halo).min(rest)
+                };
+                if take == 0 {
+                    if !batch.headers.is_empty() {
+                        self.run_batch(&batch, jobs, spec, &mut out)?;
+                        batch = Batch::default();
+                        continue;
+                    }
+                    // A limit smaller than a run and its halos (tests force tiny ones): the
+                    // halos go beyond it.
+                    take = 1;
                 }
-                batch.segments.push(GpuSegment {
-                    design: (batch.headers.len() - 1) as u32,
-                    first_workgroup: batch.workgroups as u32,
-                    workgroup_offset: done as u32,
-                    _pad: 0,
-                });
-                batch.workgroups += take;
+                let after = halo.min(total_wg - done - take);
+                let mut header = GpuGrid::new(grid).with_profile(
+                    &layout,
+                    spec.min_inv_cond,
+                    batch.profile_words as u32,
+                );
+                header.dims[3] = u32::from(half);
+                header.profile[2] = batch.class_words as u32;
+                header.profile[3] = ((done - before) * n) as u32;
+                batch.records.extend(design_record(m, header));
+                batch.headers.push(header);
+                batch.kind = Some(m.kind());
+                batch.job_of.push(index);
+                batch.profile_words += words;
+                let design = (batch.headers.len() - 1) as u32;
+                for (first, count, halo) in [
+                    (done - before, before, 1),
+                    (done, take, 0),
+                    (done + take, after, 1),
+                ] {
+                    if count > 0 {
+                        batch.segments.push(GpuSegment {
+                            design,
+                            first_workgroup: batch.workgroups as u32,
+                            workgroup_offset: first as u32,
+                            halo,
+                        });
+                        batch.workgroups += count;
+                    }
+                }
+                batch.class_words += (before + take + after) * words_per_workgroup;
                 done += take;
-                *batch.completes.last_mut().expect("pushed above") = done == total_wg;
+                batch.completes.push(done == total_wg);
             }
         }
         if batch.workgroups > 0 {
@@ -563,10 +604,11 @@ impl GpuEvaluator {
         spec: &RegionSpec,
         out: &mut Output,
     ) -> Result<(), GpuError> {
-        let reduce_pipeline = &self.pipelines(batch.kind.unwrap_or_default())?.reduce;
+        let pipelines = self.pipelines(batch.kind.unwrap_or_default())?;
         let partial_bytes = batch.workgroups * std::mem::size_of::<GpuPartial>() as u64;
         // At least one word: wgpu refuses empty bindings.
         let profile_bytes = 4 * batch.profile_words.max(1);
+        let class_bytes = 4 * batch.class_words.max(1);
         // One batch at a time holds the kept buffers, from the upload to the read-back.
         let mut pool = self
             .reduce_buffers
@@ -608,9 +650,26 @@ impl GpuEvaluator {
                     | wgpu::BufferUsages::COPY_SRC
                     | wgpu::BufferUsages::COPY_DST,
             );
-            let bind = self.bind_group(
-                reduce_pipeline,
-                &[&designs, &segments, &partials, &params, &profile],
+            let classes = pool.get(
+                &self.device,
+                "classes",
+                class_bytes,
+                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            );
+            let reduce_bind = self.bind_group(
+                &pipelines.reduce,
+                &[&designs, &segments, &partials, &params, &profile, &classes],
+            );
+            // `refine` reads no profile (binding 4), and the classes as plain words (6).
+            let refine_bind = self.bind_group_at(
+                &pipelines.refine,
+                &[
+                    (0, &designs),
+                    (1, &segments),
+                    (2, &partials),
+                    (3, &params),
+                    (6, &classes),
+                ],
             );
             let staging = pool.get(
                 &self.device,
@@ -630,11 +689,17 @@ impl GpuEvaluator {
             // Zero is "nothing yet" in every word of the profile encoding (only the batch's
             // words are read, so only they are cleared).
             encoder.clear_buffer(&profile, 0, Some(profile_bytes));
-            {
+            encoder.clear_buffer(&classes, 0, Some(class_bytes));
+            // The sums and the classes, then the error sums from the classes: two passes, so
+            // that the second sees every bit of the first.
+            let (x, y) = self.dispatch_size(batch.workgroups);
+            for (pipeline, bind) in [
+                (&pipelines.reduce, &reduce_bind),
+                (&pipelines.refine, &refine_bind),
+            ] {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(reduce_pipeline);
-                pass.set_bind_group(0, &bind, &[]);
-                let (x, y) = self.dispatch_size(batch.workgroups);
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, bind, &[]);
                 pass.dispatch_workgroups(x, y, 1);
             }
             encoder.copy_buffer_to_buffer(&partials, 0, &staging, 0, partial_bytes);
@@ -661,6 +726,10 @@ impl GpuEvaluator {
             )));
         }
         for (s, seg) in batch.segments.iter().enumerate() {
+            // A halo's sums belong to the run of another dispatch (they are zero here).
+            if seg.halo == 1 {
+                continue;
+            }
             let end = batch
                 .segments
                 .get(s + 1)
@@ -945,16 +1014,27 @@ impl GpuEvaluator {
             })
     }
 
+    /// The bind group of `buffers` at bindings 0, 1, 2, ...
     fn bind_group(
         &self,
         pipeline: &wgpu::ComputePipeline,
         buffers: &[&wgpu::Buffer],
     ) -> wgpu::BindGroup {
+        let at: Vec<(u32, &wgpu::Buffer)> = (0..).zip(buffers.iter().copied()).collect();
+        self.bind_group_at(pipeline, &at)
+    }
+
+    /// The bind group of buffers at the bindings given (a pipeline's layout has only those its
+    /// entry point uses).
+    fn bind_group_at(
+        &self,
+        pipeline: &wgpu::ComputePipeline,
+        buffers: &[(u32, &wgpu::Buffer)],
+    ) -> wgpu::BindGroup {
         let entries: Vec<wgpu::BindGroupEntry> = buffers
             .iter()
-            .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry {
-                binding: i as u32,
+            .map(|&(binding, b)| wgpu::BindGroupEntry {
+                binding,
                 resource: b.as_entire_binding(),
             })
             .collect();
@@ -1059,6 +1139,8 @@ struct Batch {
     segments: Vec<GpuSegment>,
     workgroups: u64,
     profile_words: u64,
+    /// The classification's words (`reduce.wgsl`), a window of each design's voxels.
+    class_words: u64,
 }
 
 /// What `reduce` collects across dispatches.

@@ -34,7 +34,8 @@ pub struct GpuGrid {
     pub dims: [u32; 4],
     /// x: min_inv_cond k; y: 1/Δ of the usable-region bins; zw: padding (0).
     pub region: [f32; 4],
-    /// x: first word of the design's profile; y: bins per layer; zw: padding (0).
+    /// x: first word of the design's profile; y: bins per layer; z: first word of its
+    /// classification bitmap; w: the voxel in bit 0 of that word (a multiple of 32).
     pub profile: [u32; 4],
 }
 
@@ -86,7 +87,9 @@ pub struct GpuSegment {
     pub design: u32,
     pub first_workgroup: u32,
     pub workgroup_offset: u32,
-    pub _pad: u32,
+    /// 1: halo workgroups, which classify their voxels for the neighbours of a split design's
+    /// run and add nothing.
+    pub halo: u32,
 }
 
 /// Mirrors `Partial` in `reduce.wgsl`: one workgroup's sums.
