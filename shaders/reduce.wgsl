@@ -52,8 +52,9 @@ struct Partial {
 struct ReduceParams {
     segment_count: u32,
     workgroup_count: u32,
+    // The first word of the classifications in the profile buffer (after every profile).
+    class_offset: u32,
     _pad0: u32,
-    _pad1: u32,
 }
 
 // WORKGROUP_SIZE and VOXELS_PER_THREAD come from the prelude (src/gpu/shaders.rs).
@@ -68,13 +69,13 @@ struct ReduceParams {
 // stored as their bitwise complement and combined with atomicMax, so that the zeroed buffer
 // means "none yet" (1/κ >= 0, whose f32 bits order like the values). Sums are fixed point.
 @group(0) @binding(4) var<storage, read_write> profile: array<atomic<u32>>;
-// Every design's classification, one bit a voxel (set: feasible), from word des.grid.profile.z
-// on, voxel des.grid.profile.w (a multiple of 32, the first voxel of the design's workgroups in
-// this dispatch) in bit 0 of it. Set with atomicOr by `reduce`; `refine` reads the same buffer
-// bound again as plain words (binding 6): an atomic load costs a software adapter a loop over
-// its lanes.
-@group(0) @binding(5) var<storage, read_write> classes: array<atomic<u32>>;
-@group(0) @binding(6) var<storage, read> class_words: array<u32>;
+// After the profiles, from word params.class_offset, every design's classification, one bit a
+// voxel (set: feasible), from word des.grid.profile.z on, voxel des.grid.profile.w (a multiple
+// of 32, the first voxel of the design's workgroups in this dispatch) in bit 0 of it: in the
+// same buffer, so that a kernel binds no more than the four storage buffers every adapter
+// offers. Set with atomicOr by `reduce`; `refine` reads the buffer bound again as plain words
+// (binding 5): an atomic load costs a software adapter a loop over its lanes.
+@group(0) @binding(5) var<storage, read> class_words: array<u32>;
 
 // SUM_SCALE (prelude): regions::GPU_SUM_SCALE, 2^18.
 // "No bad voxel yet" for the nearest bad voxels' r² and max(|x|, |y|).
@@ -229,7 +230,7 @@ fn thread_sums(job: Job, t: u32) -> ThreadSums {
             let res = evaluate_point(des, p, false);
             if (res.reason == FEASIBLE) {
                 let b = v - des.grid.profile.w;
-                atomicOr(&classes[des.grid.profile.z + b / 32u], 1u << (b % 32u));
+                atomicOr(&profile[params.class_offset + des.grid.profile.z + b / 32u], 1u << (b % 32u));
             }
             if (job.halo) {
                 continue;
@@ -269,7 +270,7 @@ fn thread_sums(job: Job, t: u32) -> ThreadSums {
 // Voxel v's class (1: feasible) from the bitmap `reduce` wrote.
 fn class_of(des: Design, v: u32) -> u32 {
     let b = v - des.grid.profile.w;
-    return (class_words[des.grid.profile.z + b / 32u] >> (b % 32u)) & 1u;
+    return (class_words[params.class_offset + des.grid.profile.z + b / 32u] >> (b % 32u)) & 1u;
 }
 
 // The sub-voxel terms of one boundary voxel (Sums::add_refined in src/metrics.rs; refine_voxel

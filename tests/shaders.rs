@@ -15,6 +15,11 @@ use std::mem::{offset_of, size_of};
 /// The module parsed and validated, with subgroup operations allowed in compute shaders where
 /// `subgroups` (what a device with `Features::SUBGROUP` allows), else with naga's defaults.
 fn parsed_with(name: &str, source: &str, subgroups: bool) -> naga::Module {
+    validated(name, source, subgroups).0
+}
+
+/// [`parsed_with`], with the validator's analysis of the module.
+fn validated(name: &str, source: &str, subgroups: bool) -> (naga::Module, naga::valid::ModuleInfo) {
     let module = naga::front::wgsl::parse_str(source)
         .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
     let capabilities = if subgroups {
@@ -29,10 +34,37 @@ fn parsed_with(name: &str, source: &str, subgroups: bool) -> naga::Module {
             .subgroup_stages(naga::valid::ShaderStages::COMPUTE)
             .subgroup_operations(naga::valid::SubgroupOperationSet::all());
     }
-    validator
+    let info = validator
         .validate(&module)
         .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
-    module
+    (module, info)
+}
+
+/// Every entry point of every module binds at most four storage buffers, the least an adapter
+/// may offer per stage (`Limits::downlevel_defaults`): `reduce.wgsl` keeps the classification
+/// bitmap in the profile's buffer for this.
+#[test]
+fn every_kernel_binds_at_most_four_storage_buffers() {
+    for (kind, name, shape, source) in &modules() {
+        let label = format!("{kind}/{name} ({shape})");
+        let (module, info) = validated(&label, source, shape.subgroups);
+        for (index, entry) in module.entry_points.iter().enumerate() {
+            let uses = info.get_entry_point(index);
+            let storage = module
+                .global_variables
+                .iter()
+                .filter(|&(handle, var)| {
+                    matches!(var.space, naga::AddressSpace::Storage { .. })
+                        && !uses[handle].is_empty()
+                })
+                .count();
+            assert!(
+                storage <= 4,
+                "{label} {}: {storage} storage buffers",
+                entry.name
+            );
+        }
+    }
 }
 
 fn parsed(name: &str, source: &str) -> naga::Module {
@@ -182,8 +214,8 @@ fn structs_match_their_host_mirrors() {
                 "workgroup_count",
                 offset_of!(GpuReduceParams, workgroup_count),
             ),
+            ("class_offset", offset_of!(GpuReduceParams, class_offset)),
             ("_pad0", offset_of!(GpuReduceParams, _pad)),
-            ("_pad1", offset_of!(GpuReduceParams, _pad) + 4),
         ],
     );
     let field = module(MechanismKind::Puu3, "field");

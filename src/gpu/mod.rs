@@ -29,7 +29,8 @@ const MAX_DESIGNS_PER_DISPATCH: usize = 1 << 14;
 /// Upper bound on the usable-region profile words of one reduce dispatch (64 MiB).
 pub const MAX_PROFILE_WORDS: u64 = 1 << 24;
 /// Upper bound on the classification words of one reduce dispatch (64 MiB, 2³¹ voxels, one bit
-/// each): the bitmap the error estimates' second dispatch reads.
+/// each): the bitmap the error estimates' second dispatch reads, after the profiles in their
+/// buffer (so that profiles and classifications together stay within a binding).
 pub const MAX_CLASS_WORDS: u64 = 1 << 24;
 /// Upper bound on the points of one field dispatch.
 const MAX_SAMPLES_PER_DISPATCH: u64 = 1 << 22;
@@ -490,8 +491,10 @@ impl GpuEvaluator {
             MAX_DESIGNS_PER_DISPATCH
                 .min((self.limits.max_storage_buffer_binding_size / record_size(kind)) as usize)
         };
-        let max_words = MAX_PROFILE_WORDS.min(self.limits.max_storage_buffer_binding_size / 4);
-        let max_class_words = MAX_CLASS_WORDS.min(self.limits.max_storage_buffer_binding_size / 4);
+        // Profiles and classifications share a buffer: half a binding each at most.
+        let half_binding = self.limits.max_storage_buffer_binding_size / 8;
+        let max_words = MAX_PROFILE_WORDS.min(half_binding);
+        let max_class_words = MAX_CLASS_WORDS.min(half_binding);
         let n = self.voxels_per_workgroup();
         // A workgroup's voxels fill whole words of the classification (n is a multiple of 32).
         let words_per_workgroup = n / 32;
@@ -608,7 +611,8 @@ impl GpuEvaluator {
         let partial_bytes = batch.workgroups * std::mem::size_of::<GpuPartial>() as u64;
         // At least one word: wgpu refuses empty bindings.
         let profile_bytes = 4 * batch.profile_words.max(1);
-        let class_bytes = 4 * batch.class_words.max(1);
+        // The classifications follow the profiles in the same buffer (`reduce.wgsl`).
+        let buffer_bytes = 4 * (batch.profile_words + batch.class_words).max(1);
         // One batch at a time holds the kept buffers, from the upload to the read-back.
         let mut pool = self
             .reduce_buffers
@@ -633,7 +637,8 @@ impl GpuEvaluator {
                 bytemuck::bytes_of(&GpuReduceParams {
                     segment_count: batch.segments.len() as u32,
                     workgroup_count: batch.workgroups as u32,
-                    _pad: [0; 2],
+                    class_offset: batch.profile_words as u32,
+                    _pad: 0,
                 }),
             );
             let partials = pool.get(
@@ -645,22 +650,16 @@ impl GpuEvaluator {
             let profile = pool.get(
                 &self.device,
                 "profile",
-                profile_bytes,
+                buffer_bytes,
                 wgpu::BufferUsages::STORAGE
                     | wgpu::BufferUsages::COPY_SRC
                     | wgpu::BufferUsages::COPY_DST,
             );
-            let classes = pool.get(
-                &self.device,
-                "classes",
-                class_bytes,
-                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-            );
             let reduce_bind = self.bind_group(
                 &pipelines.reduce,
-                &[&designs, &segments, &partials, &params, &profile, &classes],
+                &[&designs, &segments, &partials, &params, &profile],
             );
-            // `refine` reads no profile (binding 4), and the classes as plain words (6).
+            // `refine` reads the classifications as plain words (binding 5), not the profile.
             let refine_bind = self.bind_group_at(
                 &pipelines.refine,
                 &[
@@ -668,7 +667,7 @@ impl GpuEvaluator {
                     (1, &segments),
                     (2, &partials),
                     (3, &params),
-                    (6, &classes),
+                    (5, &profile),
                 ],
             );
             let staging = pool.get(
@@ -686,10 +685,9 @@ impl GpuEvaluator {
             let mut encoder = self
                 .device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
-            // Zero is "nothing yet" in every word of the profile encoding (only the batch's
-            // words are read, so only they are cleared).
-            encoder.clear_buffer(&profile, 0, Some(profile_bytes));
-            encoder.clear_buffer(&classes, 0, Some(class_bytes));
+            // Zero is "nothing yet" in every word of the profile encoding and of the
+            // classifications (only the batch's words are read, so only they are cleared).
+            encoder.clear_buffer(&profile, 0, Some(buffer_bytes));
             // The sums and the classes, then the error sums from the classes: two passes, so
             // that the second sees every bit of the first.
             let (x, y) = self.dispatch_size(batch.workgroups);

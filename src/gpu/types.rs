@@ -115,7 +115,9 @@ pub struct GpuPartial {
 pub struct GpuReduceParams {
     pub segment_count: u32,
     pub workgroup_count: u32,
-    pub _pad: [u32; 2],
+    /// The first word of the classifications in the profile buffer (`reduce.wgsl`).
+    pub class_offset: u32,
+    pub _pad: u32,
 }
 
 /// Mirrors `SampleGrid` in `field.wgsl`.
