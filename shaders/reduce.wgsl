@@ -153,6 +153,45 @@ fn first_layer_of(job: Job, des: Design) -> u32 {
     return (job.wg_in_design * (WORKGROUP_SIZE * VOXELS_PER_THREAD)) / (des.grid.dims.x * rows);
 }
 
+// Thread t's voxels of a job: voxel v of the design, at (i, j, k) of the rows evaluated; from
+// the thread's first, then stepped by WORKGROUP_SIZE voxels with one carry per axis (di < nx,
+// dj < rows), so that the loop divides nothing.
+struct VoxelWalk {
+    v: u32,
+    i: u32,
+    j: u32,
+    k: u32,
+    di: u32,
+    dj: u32,
+    dk: u32,
+    nx: u32,
+    rows: u32,
+}
+
+fn walk_start(job: Job, des: Design, t: u32) -> VoxelWalk {
+    let nx = des.grid.dims.x;
+    let rows = select(des.grid.dims.y, (des.grid.dims.y + 1u) / 2u, des.grid.dims.w == 1u);
+    let nxy = nx * rows;
+    let v0 = job.wg_in_design * (WORKGROUP_SIZE * VOXELS_PER_THREAD) + t;
+    return VoxelWalk(v0, v0 % nx, (v0 / nx) % rows, v0 / nxy,
+                     WORKGROUP_SIZE % nx, (WORKGROUP_SIZE / nx) % rows, WORKGROUP_SIZE / nxy, nx, rows);
+}
+
+fn walk_step(w: ptr<function, VoxelWalk>) {
+    (*w).v += WORKGROUP_SIZE;
+    (*w).i += (*w).di;
+    (*w).j += (*w).dj;
+    (*w).k += (*w).dk;
+    if ((*w).i >= (*w).nx) {
+        (*w).i -= (*w).nx;
+        (*w).j += 1u;
+    }
+    if ((*w).j >= (*w).rows) {
+        (*w).j -= (*w).rows;
+        (*w).k += 1u;
+    }
+}
+
 // One thread's sums over its voxels, and what the workgroup's are made of (the fields of
 // Partial, with the nearest bad voxels of the workgroup's first two layers).
 struct ThreadSums {
@@ -178,7 +217,6 @@ struct ThreadSums {
 fn thread_sums(job: Job, t: u32) -> ThreadSums {
     let in_range = job.in_range;
     let des = designs[job.design];
-    let wg_in_design = job.wg_in_design;
     let nx = des.grid.dims.x;
     // With symmetry (dims.w = 1: see src/symmetry.rs) only the rows j <= (ny - 1)/2 are
     // evaluated, each but the middle one standing for its mirror row ny - 1 - j too.
@@ -200,30 +238,15 @@ fn thread_sums(job: Job, t: u32) -> ThreadSums {
     let first_layer = first_layer_of(job, des);
     var bad_r2 = vec2<f32>(FAR, FAR);
     var bad_c = vec2<f32>(FAR, FAR);
-    // (i, j, k) of this thread's first voxel, then stepped by WORKGROUP_SIZE voxels with one
-    // carry per axis (di < nx, dj < rows), so that the loop divides nothing.
-    let v0 = wg_in_design * (WORKGROUP_SIZE * VOXELS_PER_THREAD) + t;
-    var i = v0 % nx;
-    var j = (v0 / nx) % rows;
-    var k = v0 / nxy;
-    let di = WORKGROUP_SIZE % nx;
-    let dj = (WORKGROUP_SIZE / nx) % rows;
-    let dk = WORKGROUP_SIZE / nxy;
+    var walk = walk_start(job, des, t);
     for (var r = 0u; r < VOXELS_PER_THREAD; r++) {
-        let v = v0 + r * WORKGROUP_SIZE;
         if (r > 0u) {
-            i += di;
-            j += dj;
-            k += dk;
-            if (i >= nx) {
-                i -= nx;
-                j += 1u;
-            }
-            if (j >= rows) {
-                j -= rows;
-                k += 1u;
-            }
+            walk_step(&walk);
         }
+        let v = walk.v;
+        let i = walk.i;
+        let j = walk.j;
+        let k = walk.k;
         if (in_range && v < total) {
             let p = des.grid.first_centre.xyz + vec3<f32>(f32(i), f32(j), f32(k)) * des.grid.first_centre.w;
             let w = select(1u, 2u, half && 2u * j + 1u != des.grid.dims.y);
@@ -316,33 +339,20 @@ fn thread_refined(job: Job, t: u32) -> vec3<f32> {
     let rows = select(ny, (ny + 1u) / 2u, half);
     let nxy = nx * rows;
     let total = nxy * nz;
-    let v0 = job.wg_in_design * (WORKGROUP_SIZE * VOXELS_PER_THREAD) + t;
-    var i = v0 % nx;
-    var j = (v0 / nx) % rows;
-    var k = v0 / nxy;
-    let di = WORKGROUP_SIZE % nx;
-    let dj = (WORKGROUP_SIZE / nx) % rows;
-    let dk = WORKGROUP_SIZE / nxy;
     // The boundary voxels, refined after the scan: lanes of a SIMD group then refine one each
     // at a time rather than wait for the one lane whose voxel it is (three times the cost on
     // a software adapter).
     var edges: array<u32, VOXELS_PER_THREAD>;
     var edge_count = 0u;
+    var walk = walk_start(job, des, t);
     for (var r = 0u; r < VOXELS_PER_THREAD; r++) {
-        let v = v0 + r * WORKGROUP_SIZE;
         if (r > 0u) {
-            i += di;
-            j += dj;
-            k += dk;
-            if (i >= nx) {
-                i -= nx;
-                j += 1u;
-            }
-            if (j >= rows) {
-                j -= rows;
-                k += 1u;
-            }
+            walk_step(&walk);
         }
+        let v = walk.v;
+        let i = walk.i;
+        let j = walk.j;
+        let k = walk.k;
         if (v >= total) {
             break;
         }

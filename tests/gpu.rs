@@ -330,13 +330,50 @@ fn chunked_dispatches_equal_one_dispatch() {
     let batch: Vec<_> = ms.iter().zip(&grids).map(|(m, g)| (m, *g)).collect();
     let spec = RegionSpec::default();
     let whole = gpu.reduce(&batch, &spec).unwrap();
-    // 7 workgroups a dispatch: every design is split over many dispatches, and dispatches mix
-    // the tail of one design with the head of the next (their profiles merged on the host).
+    // 7 workgroups a dispatch: on a card (8 voxels a thread) every design is split over many
+    // dispatches, and dispatches mix the tail of one design with the head of the next (their
+    // profiles merged on the host). A software adapter's 64 voxels a thread fit these designs
+    // in 6 workgroups: the test below splits them there too.
     let split = gpu.reduce_with_limit(&batch, &spec, 7).unwrap();
     assert_eq!(whole, split);
     assert!(whole
         .iter()
         .all(|(s, r): &(Sums, _)| s.feasible > 0 && r.cylinder.voxels > 0));
+}
+
+/// A design split across dispatches gives what it gives in one, on any adapter: with one voxel
+/// a thread (256 a workgroup) a res-64 or res-65 design takes many workgroups, so that limits of
+/// 1 and 3 force the halos (a layer's worth of workgroups either side of a run, which classify
+/// and add nothing) past the limit, and limits of 17 and 40 split each run where the halos fit.
+/// Both mechanisms, by halves (odd and even ny) and with every voxel.
+#[test]
+fn split_designs_with_halos_equal_one_dispatch() {
+    if gpu().is_none() {
+        return;
+    }
+    let gpu = GpuEvaluator::with_shape(Some(1), None).unwrap();
+    let designs = [
+        preset("paper-max-volume").unwrap(),
+        preset("linear-delta").unwrap(),
+        preset("rotary-delta").unwrap(),
+    ];
+    let spec = RegionSpec::default();
+    let mut refined = 0;
+    for (res, limits) in [(64, [3, 40]), (65, [1, 17])] {
+        let (ms, grids) = jobs(&designs, res);
+        let batch: Vec<_> = ms.iter().zip(&grids).map(|(m, g)| (m, *g)).collect();
+        for symmetry in [true, false] {
+            let whole = gpu
+                .reduce_with(&batch, &spec, gpu.max_workgroups_per_dispatch(), symmetry)
+                .unwrap();
+            for limit in limits {
+                let split = gpu.reduce_with(&batch, &spec, limit, symmetry).unwrap();
+                assert_eq!(whole, split, "res {res} symmetry {symmetry} limit {limit}");
+            }
+            refined += whole.iter().map(|(s, _)| s.refined_voxels).sum::<u64>();
+        }
+    }
+    assert!(refined > 1000, "only {refined} voxels refined");
 }
 
 #[test]

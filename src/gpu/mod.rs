@@ -28,7 +28,7 @@ const MAX_WORKGROUPS_PER_DISPATCH: u64 = 1 << 18;
 const MAX_DESIGNS_PER_DISPATCH: usize = 1 << 14;
 /// Upper bound on the usable-region profile words of one reduce dispatch (64 MiB).
 pub const MAX_PROFILE_WORDS: u64 = 1 << 24;
-/// Upper bound on the classification words of one reduce dispatch (64 MiB, 2³¹ voxels, one bit
+/// Upper bound on the classification words of one reduce dispatch (64 MiB, 2²⁹ voxels, one bit
 /// each): the bitmap the error estimates' second dispatch reads, after the profiles in their
 /// buffer (so that profiles and classifications together stay within a binding).
 pub const MAX_CLASS_WORDS: u64 = 1 << 24;
