@@ -114,8 +114,8 @@ struct LimbsResult {
     link_dirs: array<vec3<f32>, 3>,
     // The near test's mask (limb_check_near in src/kinematics.rs): bit 5·limb + c for each
     // constraint c (0 reach, 1 stroke low, 2 stroke high, 3 cone 1, 4 cone 2) whose surface may
-    // lie within a sub-point's reach, FAR_FAILURE when the failing one is beyond reach. Nothing
-    // is near in field mode (h = 0).
+    // lie within a sub-point's reach, FAR_FAILURE when the failing one is beyond reach; 0
+    // where check_limbs is asked for no flags (field mode, and reduce's first dispatch).
     near: u32,
 }
 
