@@ -259,7 +259,9 @@ fn apply_plane(v: ptr<function, PlaneVerdicts>, n: vec3<f32>, distance: f32, h: 
 }
 
 // The flagged constraints' surfaces as planes, from the gradients in closed form, applied to the
-// sub-points (see flagged_surfaces in src/subvoxel.rs).
+// sub-points (see flagged_surfaces in src/subvoxel.rs). A limb's constraints are taken by a loop
+// over the set bits, with one apply_plane, so that a SIMD group runs as many planes as its
+// busiest lane has, not one for every constraint that some lane flagged.
 fn plane_verdicts(des: Design, p: vec3<f32>, near: u32, twin: bool) -> PlaneVerdicts {
     let h = des.grid.first_centre.w;
     var out = PlaneVerdicts(0u, 0u, true);
@@ -278,47 +280,51 @@ fn plane_verdicts(des: Design, p: vec3<f32>, near: u32, twin: bool) -> PlaneVerd
         if (disc < curved) {
             return PlaneVerdicts(0u, 0xffffu, false);
         }
-        if ((bits & 1u) != 0u) {
-            let perp = leg - along * e;
-            let norm = length(perp);
-            if (norm > 0.0) {
-                apply_plane(&out, -perp / norm, des.link - norm, h, twin);
-            }
-        }
-        if (!(disc > 0.0)) {
+        // Unreachable, on the reach surface, or NaN: only the reach surface is known.
+        let reached = disc > 0.0;
+        if (!reached) {
             out.complete = false;
-            continue;
         }
-        if ((bits & ~1u) == 0u) {
-            continue;
-        }
-        let root = sqrt(disc);
+        let root = sqrt(max(disc, 0.0));
         let d = along - limb.rail_dir.w * root;
         let c = root * des.inv_link;
         let dir = (leg - d * e) * des.inv_link;
         let c_signed = limb.rail_dir.w * c;
         let toward_d = dir * limb.rail_dir.w;
-        if ((bits & 2u) != 0u) {
-            apply_plane(&out, toward_d, (d + des.half_stroke) * c, h, twin);
-        }
-        if ((bits & 4u) != 0u) {
-            apply_plane(&out, -toward_d, (des.half_stroke - d) * c, h, twin);
-        }
-        for (var j = 0u; j < 2u; j++) {
-            if ((bits & (8u << j)) == 0u) {
-                continue;
-            }
-            let n = select(limb.cone_normal1.xyz, limb.cone_normal2.xyz, j == 1u);
-            let nd = dot(n, dir);
-            let k = dot(n, e) / c_signed;
-            let grad = n - k * dir;
-            let norm = length(grad);
-            if (norm > 0.0) {
-                let g = des.sin_cone - abs(nd);
-                apply_plane(&out, -sign(nd) * grad / norm, g * des.link / norm, h, twin);
+        var constraints = select(bits & 1u, bits, reached);
+        while (constraints != 0u) {
+            let q = firstTrailingBit(constraints);
+            constraints &= constraints - 1u;
+            var normal = vec3<f32>(0.0);
+            var distance = 0.0;
+            if (q == 0u) {
+                let perp = leg - along * e;
+                let norm = length(perp);
+                if (!(norm > 0.0)) {
+                    continue;
+                }
+                normal = -perp / norm;
+                distance = des.link - norm;
+            } else if (q == 1u) {
+                normal = toward_d;
+                distance = (d + des.half_stroke) * c;
+            } else if (q == 2u) {
+                normal = -toward_d;
+                distance = (des.half_stroke - d) * c;
             } else {
-                out.complete = false;
+                let n = select(limb.cone_normal1.xyz, limb.cone_normal2.xyz, q == 4u);
+                let nd = dot(n, dir);
+                let k = dot(n, e) / c_signed;
+                let grad = n - k * dir;
+                let norm = length(grad);
+                if (!(norm > 0.0)) {
+                    out.complete = false;
+                    continue;
+                }
+                normal = -sign(nd) * grad / norm;
+                distance = (des.sin_cone - abs(nd)) * des.link / norm;
             }
+            apply_plane(&out, normal, distance, h, twin);
         }
     }
     return out;
@@ -346,29 +352,30 @@ fn sub_voxel_fractions(des: Design, p: vec3<f32>, near_mask: u32, centre_feasibl
             near |= bits << (5u * i);
         }
     }
-    let v = plane_verdicts(des, p, near, twin);
-    let own = planes_share(des, p, v, false);
-    var other = own;
-    if (twin) {
-        other = planes_share(des, p, v, true);
-    }
-    return vec2<f32>(own, other);
+    return planes_shares(des, p, plane_verdicts(des, p, near, twin), twin);
 }
 
-// The share of the sub-points (with `mirror`, the twin's) that pass, decided by the planes where
-// they are clear of them (planes_share in src/subvoxel.rs).
-fn planes_share(des: Design, p: vec3<f32>, v: PlaneVerdicts, mirror: bool) -> f32 {
+// The shares of the sub-points that pass (the voxel's own and, with `twin`, its twin's; else the
+// second is the first), decided by the planes where they are clear of them (planes_share in
+// src/subvoxel.rs): a sub-point beyond a plane fails, one clear of every plane passes where the
+// planes are complete, and the rest are tested exactly. The tests run in one loop over the set
+// bits of both, so that a SIMD group runs as many as its busiest lane needs, not one for every
+// sub-point that some lane needs (a tenth of the lanes each, at about one in ten sub-points).
+fn planes_shares(des: Design, p: vec3<f32>, v: PlaneVerdicts, twin: bool) -> vec2<f32> {
     let h = des.grid.first_centre.w;
-    let shift = select(0u, 8u, mirror);
-    var feasible = 0u;
-    for (var c = 0u; c < 8u; c++) {
-        let bit = 1u << (c + shift);
-        if ((v.beyond & bit) == 0u
-            && (((v.unclear & bit) == 0u && v.complete) || limbs_pass(des, p + sub_offset_mirrored(c, mirror) * h))) {
-            feasible += 1u;
+    let open = ~v.beyond & select(0xffu, 0xffffu, twin);
+    let tested = select(open, open & v.unclear, v.complete);
+    var passed = open & ~tested;
+    var left = tested;
+    while (left != 0u) {
+        let b = firstTrailingBit(left);
+        left &= left - 1u;
+        if (limbs_pass(des, p + sub_offset_mirrored(b & 7u, b >= 8u) * h)) {
+            passed |= 1u << b;
         }
     }
-    return f32(feasible) / 8.0;
+    let own = f32(countOneBits(passed & 0xffu)) / 8.0;
+    return vec2<f32>(own, select(own, f32(countOneBits(passed >> 8u)) / 8.0, twin));
 }
 
 // Whether every limb passes its constraints at p: check_limbs's tests, operation for operation,
