@@ -296,6 +296,15 @@ fn class_of(des: Design, v: u32) -> u32 {
     return (class_words[params.class_offset + des.grid.profile.z + b / 32u] >> (b % 32u)) & 1u;
 }
 
+// Whether the neighbour n of a voxel of class c is classed otherwise; outside the grid
+// (`inside` false, n not read) counts as infeasible.
+fn differs(des: Design, c: u32, inside: bool, n: u32) -> bool {
+    if (inside) {
+        return class_of(des, n) != c;
+    }
+    return c == 1u;
+}
+
 // The sub-voxel terms of one boundary voxel (Sums::add_refined in src/metrics.rs; refine_voxel
 // in src/cpu.rs): its own sub-points, and where it stands for its mirror twin the twin's
 // (brought back by y → −y: not the mirror images of its own).
@@ -357,21 +366,12 @@ fn thread_refined(job: Job, t: u32) -> vec3<f32> {
             break;
         }
         let c = class_of(des, v);
-        var edge = false;
-        if (i > 0u) { edge = edge || class_of(des, v - 1u) != c; } else { edge = edge || c == 1u; }
-        if (i + 1u < nx) { edge = edge || class_of(des, v + 1u) != c; } else { edge = edge || c == 1u; }
-        if (j > 0u) { edge = edge || class_of(des, v - nx) != c; } else { edge = edge || c == 1u; }
-        if (j + 1u < rows) {
-            edge = edge || class_of(des, v + nx) != c;
-        } else if (j + 1u < ny) {
-            // Row ny − 2 − j, the mirror of row j + 1: j itself or the row before it.
-            edge = edge || class_of(des, v - (2u * j + 2u - ny) * nx) != c;
-        } else {
-            edge = edge || c == 1u;
-        }
-        if (k > 0u) { edge = edge || class_of(des, v - nxy) != c; } else { edge = edge || c == 1u; }
-        if (k + 1u < nz) { edge = edge || class_of(des, v + nxy) != c; } else { edge = edge || c == 1u; }
-        if (edge) {
+        // Row j + 1, or past the evaluated half its mirror, row ny − 2 − j: j itself or the
+        // row before it.
+        let next_row = select(v - (2u * j + 2u - ny) * nx, v + nx, j + 1u < rows);
+        if (differs(des, c, i > 0u, v - 1u) || differs(des, c, i + 1u < nx, v + 1u)
+            || differs(des, c, j > 0u, v - nx) || differs(des, c, j + 1u < ny, next_row)
+            || differs(des, c, k > 0u, v - nxy) || differs(des, c, k + 1u < nz, v + nxy)) {
             edges[edge_count] = v;
             edge_count += 1u;
         }

@@ -324,8 +324,8 @@ fn refine_layer<M: VoxelKernel>(pass: &Pass<M>, k: u32, classes: &[Vec<u64>]) ->
     };
     let mut s = Sums::default();
     for j in 0..rows {
-        let mirror = ny - 1 - j;
-        let w = if half && mirror != j { 2 } else { 1 };
+        // A row of the half but the middle one stands for its mirror row too.
+        let twin = half && ny - 1 - j != j;
         // Past the evaluated half, row j + 1 is the mirror of row ny − 2 − j.
         let after = if j + 1 >= ny {
             None
@@ -360,7 +360,7 @@ fn refine_layer<M: VoxelKernel>(pass: &Pass<M>, k: u32, classes: &[Vec<u64>]) ->
             while edge != 0 {
                 let i = (word * 64) as u32 + edge.trailing_zeros();
                 edge &= edge - 1;
-                refine_voxel(m, near_test, &voxel_centre(&row, i, h), w == 2, &mut s);
+                refine_voxel(m, near_test, &voxel_centre(&row, i, h), twin, &mut s);
             }
         }
     }
