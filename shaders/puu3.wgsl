@@ -4,7 +4,8 @@
 // src/gpu/types.rs.
 //
 // What every mechanism's file defines for the generic kernels: struct Design (its first member
-// `grid: Grid`), evaluate_point, sub_voxel_fractions and inverse_condition_unconstrained. The
+// `grid: Grid`), evaluate_point, sub_point_plan, sub_point_passes and
+// inverse_condition_unconstrained. The
 // prelude adds this mechanism's fail codes: NO_IK, STROKE_LOW, STROKE_HIGH, CONE_AXIS1,
 // CONE_AXIS2 (FailReason in src/kinematics.rs).
 
@@ -330,12 +331,15 @@ fn plane_verdicts(des: Design, p: vec3<f32>, near: u32, twin: bool) -> PlaneVerd
     return out;
 }
 
-// The shares of feasible sub-points of the voxel of edge h at p and, with `twin`, of its mirror
-// twin's (else the second is the first) (sub_voxel_fractions in src/subvoxel.rs): those clearly on
-// the feasible side of every flagged plane are feasible, those clearly beyond one are not, the rest
-// are tested. The other constraints' near test and the planes depend only on the centre: found
-// once for both.
-fn sub_voxel_fractions(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, twin: bool) -> vec2<f32> {
+// What the flagged constraints decide of the sub-points of the voxel of edge h at p and, with
+// `twin`, of its mirror twin's (sub_voxel_fractions in src/subvoxel.rs): x, the bits (c for own
+// sub-point c, 8 + c for the twin's) of those that pass, clear of every flagged plane on its
+// feasible side; y, the bits of those to test exactly (sub_point_passes), within the margin of a
+// plane or where the planes are not complete; those clearly beyond a plane fail. The other
+// constraints' near test and the planes depend only on the centre: found once for both. The
+// shares are the counts of passing bits over 8 (planes_share in src/subvoxel.rs); the caller
+// runs the exact tests of all its voxels in one loop (thread_refined in reduce.wgsl).
+fn sub_point_plan(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, twin: bool) -> vec2<u32> {
     let h = des.grid.first_centre.w;
     var near = near_mask;
     if (!centre_feasible) {
@@ -347,35 +351,21 @@ fn sub_voxel_fractions(des: Design, p: vec3<f32>, near_mask: u32, centre_feasibl
         for (var i = failing_limb; i < 3u; i++) {
             let bits = limb_near_all(des, des.limbs[i], p, t);
             if (bits == FAR_FAILURE) {
-                return vec2<f32>(0.0);
+                return vec2<u32>(0u);
             }
             near |= bits << (5u * i);
         }
     }
-    return planes_shares(des, p, plane_verdicts(des, p, near, twin), twin);
-}
-
-// The shares of the sub-points that pass (the voxel's own and, with `twin`, its twin's; else the
-// second is the first), decided by the planes where they are clear of them (planes_share in
-// src/subvoxel.rs): a sub-point beyond a plane fails, one clear of every plane passes where the
-// planes are complete, and the rest are tested exactly. The tests run in one loop over the set
-// bits of both, so that a SIMD group runs as many as its busiest lane needs, not one for every
-// sub-point that some lane needs (a tenth of the lanes each, at about one in ten sub-points).
-fn planes_shares(des: Design, p: vec3<f32>, v: PlaneVerdicts, twin: bool) -> vec2<f32> {
-    let h = des.grid.first_centre.w;
+    let v = plane_verdicts(des, p, near, twin);
     let open = ~v.beyond & select(0xffu, 0xffffu, twin);
     let tested = select(open, open & v.unclear, v.complete);
-    var passed = open & ~tested;
-    var left = tested;
-    while (left != 0u) {
-        let b = firstTrailingBit(left);
-        left &= left - 1u;
-        if (limbs_pass(des, p + sub_offset_mirrored(b & 7u, b >= 8u) * h)) {
-            passed |= 1u << b;
-        }
-    }
-    let own = f32(countOneBits(passed & 0xffu)) / 8.0;
-    return vec2<f32>(own, select(own, f32(countOneBits(passed >> 8u)) / 8.0, twin));
+    return vec2<u32>(open & ~tested, tested);
+}
+
+// Whether sub-point b of the voxel at p passes (b ≥ 8: the mirror twin's, brought back by
+// y → −y), tested exactly.
+fn sub_point_passes(des: Design, p: vec3<f32>, b: u32) -> bool {
+    return limbs_pass(des, p + sub_offset_mirrored(b & 7u, b >= 8u) * des.grid.first_centre.w);
 }
 
 // Whether every limb passes its constraints at p: check_limbs's tests, operation for operation,

@@ -305,31 +305,31 @@ fn differs(des: Design, c: u32, inside: bool, n: u32) -> bool {
     return c == 1u;
 }
 
-// The sub-voxel terms of one boundary voxel (Sums::add_refined in src/metrics.rs; refine_voxel
-// in src/cpu.rs): its own sub-points, and where it stands for its mirror twin the twin's
-// (brought back by y → −y: not the mirror images of its own).
-fn refine_voxel(des: Design, p: vec3<f32>, has_twin: bool) -> vec3<f32> {
-    // The limb tests alone: 1/κ only where a share differs.
-    let limbs = check_limbs(des, p, true);
-    if (limbs.near == 0u || (limbs.near & FAR_FAILURE) != 0u) {
-        return vec3<f32>(0.0);
-    }
-    let centre_feasible = limbs.reason == FEASIBLE;
-    let chi = select(0.0, 1.0, centre_feasible);
-    let shares = sub_voxel_fractions(des, p, limbs.near, centre_feasible, has_twin);
-    let f = shares.x;
-    let twin = select(chi, shares.y, has_twin);
-    var refined = vec3<f32>(0.0);
-    if (f != chi || twin != chi) {
-        let w = inverse_condition_unconstrained(des, p);
-        if (f != chi) {
-            refined += vec3<f32>(f - chi, (f - chi) * w, 1.0);
-        }
-        if (twin != chi) {
-            refined += vec3<f32>(twin - chi, (twin - chi) * w, 1.0);
-        }
-    }
-    return refined;
+// The boundary voxels are refined in three loops, each over the voxels the one before left
+// (a voxel's index q in the thread's list of boundary voxels and what it found, packed in a
+// u32), so that the lanes of a SIMD group run each stage as often as the busiest lane needs
+// it, not every stage for every boundary voxel of the busiest lane: the limb tests with the
+// near flags, the sub-points' shares where a surface is within reach, and 1/κ at the centre
+// where a share differs from the centre's class (Sums::add_refined in src/metrics.rs;
+// refine_voxel in src/cpu.rs, in the same order, so that the sums are added alike).
+
+// A boundary voxel's centre from its index v in the design's grid.
+fn voxel_point(des: Design, v: u32) -> vec3<f32> {
+    let nx = des.grid.dims.x;
+    let rows = select(des.grid.dims.y, (des.grid.dims.y + 1u) / 2u, des.grid.dims.w == 1u);
+    let nxy = nx * rows;
+    let j = (v % nxy) / nx;
+    return des.grid.first_centre.xyz + vec3<f32>(f32(v % nx), f32(j), f32(v / nxy)) * des.grid.first_centre.w;
+}
+
+// Whether the voxel v stands for its mirror twin too (a row of the half but the middle one).
+fn has_twin(des: Design, v: u32) -> bool {
+    let nx = des.grid.dims.x;
+    let ny = des.grid.dims.y;
+    let half = des.grid.dims.w == 1u;
+    let rows = select(ny, (ny + 1u) / 2u, half);
+    let j = (v % (nx * rows)) / nx;
+    return half && 2u * j + 1u != ny;
 }
 
 // Thread t's part of the error sums of the job (`refine`): its voxels, as thread_sums takes
@@ -376,11 +376,88 @@ fn thread_refined(job: Job, t: u32) -> vec3<f32> {
             edge_count += 1u;
         }
     }
+    // The limb tests with their near flags: a voxel whose failing constraint is beyond reach
+    // has share 0, as its count says, and so does every sub-point of one with no surface
+    // within reach. Kept: q (bits 0..5), the near flags (15 bits: 5 a limb; FAR_FAILURE,
+    // bit 31, is not among them) and the centre's class (bit 21).
+    var stage: array<u32, VOXELS_PER_THREAD>;
+    var near_count = 0u;
     for (var q = 0u; q < edge_count; q++) {
-        let v = edges[q];
-        let j = (v % nxy) / nx;
-        let p = des.grid.first_centre.xyz + vec3<f32>(f32(v % nx), f32(j), f32(v / nxy)) * des.grid.first_centre.w;
-        refined += refine_voxel(des, p, half && 2u * j + 1u != ny);
+        let limbs = check_limbs(des, voxel_point(des, edges[q]), true);
+        if (limbs.near != 0u && (limbs.near & FAR_FAILURE) == 0u) {
+            let feasible = select(0u, 1u << 21u, limbs.reason == FEASIBLE);
+            stage[near_count] = q | ((limbs.near & 0x7fffu) << 6u) | feasible;
+            near_count += 1u;
+        }
+    }
+    // What the planes (the mechanism's sub_point_plan) decide of each voxel's sub-points: the
+    // bits of those that pass (bits 0..15) and of those to test exactly (16..31).
+    var plans: array<u32, VOXELS_PER_THREAD>;
+    for (var n = 0u; n < near_count; n++) {
+        let packed = stage[n];
+        let v = edges[packed & 63u];
+        let plan = sub_point_plan(des, voxel_point(des, v), (packed >> 6u) & 0x7fffu, (packed >> 21u) != 0u, has_twin(des, v));
+        plans[n] = plan.x | (plan.y << 16u);
+    }
+    // The exact tests of all the thread's voxels in one loop, a test an iteration, so that the
+    // lanes of a SIMD group run as many as the busiest lane has in all, not, voxel after voxel,
+    // as many as the busiest lane has for that voxel.
+    var n = 0u;
+    var left = 0u;
+    var centre = vec3<f32>(0.0);
+    loop {
+        if (left == 0u) {
+            while (n < near_count && (plans[n] >> 16u) == 0u) {
+                n++;
+            }
+            if (n >= near_count) {
+                break;
+            }
+            left = plans[n] >> 16u;
+            centre = voxel_point(des, edges[stage[n] & 63u]);
+        }
+        let b = firstTrailingBit(left);
+        left &= left - 1u;
+        if (sub_point_passes(des, centre, b)) {
+            plans[n] |= 1u << b;
+        }
+        if (left == 0u) {
+            n++;
+        }
+    }
+    // The shares, own and twin's (a row counted once has no twin: its "twin" is the centre's
+    // class, which adds nothing). Kept where either differs from the centre's class: q, the
+    // two shares in eighths (bits 6..9 and 10..13) and the centre's class (bit 14).
+    var moved_count = 0u;
+    for (var n = 0u; n < near_count; n++) {
+        let packed = stage[n];
+        let q = packed & 63u;
+        let passed = plans[n] & 0xffffu;
+        let centre_feasible = (packed >> 21u) != 0u;
+        let chi = select(0u, 8u, centre_feasible);
+        let own = countOneBits(passed & 0xffu);
+        let other = select(chi, countOneBits(passed >> 8u), has_twin(des, edges[q]));
+        if (own != chi || other != chi) {
+            stage[moved_count] = q | (own << 6u) | (other << 10u) | select(0u, 1u << 14u, centre_feasible);
+            moved_count += 1u;
+        }
+    }
+    // 1/κ at the centre (the twin's is the same, by the symmetry), weighting the shares.
+    for (var n = 0u; n < moved_count; n++) {
+        let packed = stage[n];
+        let chi = select(0.0, 1.0, (packed >> 14u) != 0u);
+        let f = f32((packed >> 6u) & 15u) / 8.0;
+        let other = f32((packed >> 10u) & 15u) / 8.0;
+        let w = inverse_condition_unconstrained(des, voxel_point(des, edges[packed & 63u]));
+        // The voxel's terms are summed first, then added: the order of refine_voxel.
+        var terms = vec3<f32>(0.0);
+        if (f != chi) {
+            terms += vec3<f32>(f - chi, (f - chi) * w, 1.0);
+        }
+        if (other != chi) {
+            terms += vec3<f32>(other - chi, (other - chi) * w, 1.0);
+        }
+        refined += terms;
     }
     return refined;
 }

@@ -309,11 +309,12 @@ fn flagged_limbs(des: Design, p: vec3<f32>, n: DeltaNear) -> u32 {
     return limbs;
 }
 
-// The shares of a flagged voxel's feasible sub-points and, with `twin`, of its mirror twin's
-// (else the second is the first): every sub-point is tested, the surfaces not being planes, after
-// the quick test of an infeasible centre, made once for both (sub_voxel_fractions in
-// rotary_delta.rs).
-fn sub_voxel_fractions(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, twin: bool) -> vec2<f32> {
+// What is known of a flagged voxel's sub-points and, with `twin`, of its mirror twin's (see
+// sub_point_plan in puu3.wgsl): every sub-point is tested here, the surfaces not being planes,
+// after the quick test of an infeasible centre, made once for both (sub_voxel_fractions in
+// rotary_delta.rs); x holds the bits of those that pass (c for own sub-point c, 8 + c for the
+// twin's), and none is left to sub_point_passes.
+fn sub_point_plan(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, twin: bool) -> vec2<u32> {
     let h = des.grid.first_centre.w;
     // The limbs to test (tested_limbs in rotary_delta.rs): a feasible centre's flagged ones, a
     // failing centre's found anew (FAR_FAILURE when a constraint is violated beyond reach).
@@ -325,20 +326,32 @@ fn sub_voxel_fractions(des: Design, p: vec3<f32>, near_mask: u32, centre_feasibl
     } else {
         limbs = flagged_limbs(des, p, delta_near(des, h));
         if (limbs == FAR_FAILURE) {
-            return vec2<f32>(0.0);
+            return vec2<u32>(0u);
         }
     }
-    let own = reachable_share(des, p, near_mask, centre_feasible, limbs, false);
-    var other = own;
+    var passed = reachable_passes(des, p, near_mask, centre_feasible, limbs, false);
     if (twin) {
-        other = reachable_share(des, p, near_mask, centre_feasible, limbs, true);
+        passed |= reachable_passes(des, p, near_mask, centre_feasible, limbs, true) << 8u;
     }
-    return vec2<f32>(own, other);
+    return vec2<u32>(passed, 0u);
 }
 
-// The share of the sub-points (with `mirror`, the twin's) once a failing centre's constraints
-// are known to be within reach (sub_voxel_fraction_reachable in rotary_delta.rs).
-fn reachable_share(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, limbs: u32, mirror: bool) -> f32 {
+// Whether sub-point b of the voxel at p passes every limb's test (b ≥ 8: the mirror twin's,
+// brought back by y → −y). sub_point_plan decides every sub-point itself, so the refinement
+// calls this only for the 3-PUU; it is here for the generic kernel and means the same.
+fn sub_point_passes(des: Design, p: vec3<f32>, b: u32) -> bool {
+    let q = p + sub_offset_mirrored(b & 7u, b >= 8u) * des.grid.first_centre.w;
+    var ok = true;
+    for (var i = 0u; i < 3u; i++) {
+        ok = ok && limb_test(des, des.limbs[i], q).fail == FEASIBLE;
+    }
+    return ok;
+}
+
+// The bits of the sub-points that pass (with `mirror`, the twin's, in bits 0..7) once a failing
+// centre's constraints are known to be within reach (sub_voxel_fraction_reachable in
+// rotary_delta.rs, which counts them).
+fn reachable_passes(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bool, limbs: u32, mirror: bool) -> u32 {
     let h = des.grid.first_centre.w;
     // Near the ball joints' planes only: exact planes decide every sub-point.
     let ball_bits = 8u | (8u << 5u) | (8u << 10u);
@@ -350,9 +363,9 @@ fn reachable_share(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: b
             for (var i = 0u; i < 3u; i++) {
                 ok = ok && abs(dot(q, des.limbs[i].tangent.xyz)) <= des.ball_reach;
             }
-            inside += select(0u, 1u, ok);
+            inside |= select(0u, 1u << c, ok);
         }
-        return f32(inside) / 8.0;
+        return inside;
     }
     // A limb left out of `limbs` satisfies its constraints at every sub-point.
     var feasible = 0u;
@@ -364,12 +377,10 @@ fn reachable_share(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: b
                 ok = ok && limb_test(des, des.limbs[i], q).fail == FEASIBLE;
             }
         }
-        feasible += select(0u, 1u, ok);
+        feasible |= select(0u, 1u << c, ok);
     }
-    return f32(feasible) / 8.0;
+    return feasible;
 }
-
-
 
 // 1/κ where every limb has an IK solution, else 0 (inverse_condition_unconstrained).
 fn inverse_condition_unconstrained(des: Design, p: vec3<f32>) -> f32 {
