@@ -4,10 +4,11 @@
 // src/gpu/types.rs.
 //
 // What every mechanism's file defines for the generic kernels: struct Design (its first member
-// `grid: Grid`), evaluate_point, sub_point_plan, sub_point_passes and
-// inverse_condition_unconstrained. The
-// prelude adds this mechanism's fail codes: NO_IK, STROKE_LOW, STROKE_HIGH, CONE_AXIS1,
-// CONE_AXIS2 (FailReason in src/kinematics.rs).
+// `grid: Grid`), evaluate_point, check_limbs (the limb tests alone; their near flags take 5 bits
+// a limb, bits 0..14, besides FAR_FAILURE: `refine` packs them in 15), sub_point_plan,
+// sub_point_passes and inverse_condition_unconstrained. The prelude adds this mechanism's fail
+// codes: NO_IK, STROKE_LOW, STROKE_HIGH, CONE_AXIS1, CONE_AXIS2 (FailReason in
+// src/kinematics.rs).
 
 // Mirrors GpuLimb. Every vec4 uses xyz; w is padding.
 struct Limb {

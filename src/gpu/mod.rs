@@ -241,8 +241,11 @@ pub fn subgroups_setting() -> Result<Option<bool>, GpuError> {
 
 /// The most voxels per thread: a workgroup's feasible count, each voxel counted at most twice,
 /// must fit the 16 bits `reduce.wgsl` packs it in (2 · 256 · 64 = 32 768 < 65 536; 128 could
-/// overflow into the boundary count).
+/// overflow into the boundary count), and `refine` packs a boundary voxel's place in its
+/// thread's list in 6 bits.
 pub const MAX_VOXELS_PER_THREAD: u32 = 64;
+const _: () =
+    assert!(MAX_VOXELS_PER_THREAD <= 64 && 2 * WORKGROUP_SIZE * MAX_VOXELS_PER_THREAD < 1 << 16);
 
 /// The reduce kernel's voxels per thread when `DEXMAP_VOXELS_PER_THREAD` sets it (a whole number
 /// from 1 to 64; for measuring the kernel's shapes on a card), else None: the adapter's default.
