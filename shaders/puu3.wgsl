@@ -4,8 +4,10 @@
 // src/gpu/types.rs.
 //
 // What every mechanism's file defines for the generic kernels: struct Design (its first member
-// `grid: Grid`), evaluate_point, check_limbs (the limb tests alone; their near flags take 5 bits
-// a limb, bits 0..14, besides FAR_FAILURE: `refine` packs them in 15), sub_point_plan,
+// `grid: Grid`), evaluate_point, check_limbs (the point's tests without 1/κ; their near flags
+// take 5 bits a limb, bits 0..14, and MODE_BIT, bit 15, for a constraint of the whole point
+// such as the rotary delta's assembly mode, besides FAR_FAILURE: `refine` packs them in 16),
+// sub_point_plan,
 // sub_point_passes and inverse_condition_unconstrained. The prelude adds this mechanism's fail
 // codes: NO_IK, STROKE_LOW, STROKE_HIGH, CONE_AXIS1, CONE_AXIS2 (FailReason in
 // src/kinematics.rs).

@@ -378,15 +378,15 @@ fn thread_refined(job: Job, t: u32) -> vec3<f32> {
     }
     // The limb tests with their near flags: a voxel whose failing constraint is beyond reach
     // has share 0, as its count says, and so does every sub-point of one with no surface
-    // within reach. Kept: q (bits 0..5), the near flags (15 bits: 5 a limb; FAR_FAILURE,
-    // bit 31, is not among them) and the centre's class (bit 21).
+    // within reach. Kept: q (bits 0..5), the near flags (16 bits: 5 a limb and MODE_BIT;
+    // FAR_FAILURE, bit 31, is not among them) and the centre's class (bit 22).
     var stage: array<u32, VOXELS_PER_THREAD>;
     var near_count = 0u;
     for (var q = 0u; q < edge_count; q++) {
         let limbs = check_limbs(des, voxel_point(des, edges[q]), true);
         if (limbs.near != 0u && (limbs.near & FAR_FAILURE) == 0u) {
-            let feasible = select(0u, 1u << 21u, limbs.reason == FEASIBLE);
-            stage[near_count] = q | ((limbs.near & 0x7fffu) << 6u) | feasible;
+            let feasible = select(0u, 1u << 22u, limbs.reason == FEASIBLE);
+            stage[near_count] = q | ((limbs.near & 0xffffu) << 6u) | feasible;
             near_count += 1u;
         }
     }
@@ -396,7 +396,7 @@ fn thread_refined(job: Job, t: u32) -> vec3<f32> {
     for (var n = 0u; n < near_count; n++) {
         let packed = stage[n];
         let v = edges[packed & 63u];
-        let plan = sub_point_plan(des, voxel_point(des, v), (packed >> 6u) & 0x7fffu, (packed >> 21u) != 0u, has_twin(des, v));
+        let plan = sub_point_plan(des, voxel_point(des, v), (packed >> 6u) & 0xffffu, (packed >> 22u) != 0u, has_twin(des, v));
         plans[n] = plan.x | (plan.y << 16u);
     }
     // The exact tests of all the thread's voxels in one loop, a test an iteration, so that the
@@ -433,7 +433,7 @@ fn thread_refined(job: Job, t: u32) -> vec3<f32> {
         let packed = stage[n];
         let q = packed & 63u;
         let passed = plans[n] & 0xffffu;
-        let centre_feasible = (packed >> 21u) != 0u;
+        let centre_feasible = (packed >> 22u) != 0u;
         let chi = select(0u, 8u, centre_feasible);
         let own = countOneBits(passed & 0xffu);
         let other = select(chi, countOneBits(passed >> 8u), has_twin(des, edges[q]));

@@ -2,7 +2,7 @@
 // (see src/gpu/shaders.rs). Twin of src/mechanism/rotary_delta.rs (f64): the functions below have
 // the same names and do the same operations in the same order, in f32. The structs mirror
 // src/gpu/types.rs. The prelude adds this mechanism's fail codes: NO_IK, ANGLE_LOW, ANGLE_HIGH,
-// BALL_JOINT.
+// BALL_JOINT, UPPER_MODE.
 
 // Mirrors GpuDeltaLimb. Every vec4 uses xyz; w is padding.
 struct DeltaLimb {
@@ -262,7 +262,61 @@ fn check_limbs(des: Design, p: vec3<f32>, with_near: bool) -> LimbsResult {
         out.forearm_dirs[i] = pose.forearm_dir;
         out.c[i] = pose.c;
     }
+    // Every limb passes: the assembly mode (feasible_forearms_near in rotary_delta.rs). NaN
+    // (a degenerate pose) fails too.
+    let mode = working_mode(out.forearm_dirs);
+    let working = mode.x < 0.0;
+    if (with_near) {
+        if (mode_near(des, out.forearm_dirs, out.c, mode, n.reach)) {
+            out.near |= MODE_BIT;
+        } else if (!working) {
+            out.near = FAR_FAILURE;
+        }
+    }
+    if (!working) {
+        out.reason = UPPER_MODE;
+    }
     return out;
+}
+
+// Which FK solution p is, from its forearm directions (working_mode in rotary_delta.rs): x < 0
+// where it is the lower one, the working mode; y = det[f_1, f_2, f_3], z the tilt
+// ((f_1 − f_2) × (f_1 − f_3))_z, x their product.
+fn working_mode(f: array<vec3<f32>, 3>) -> vec3<f32> {
+    let det = dot(f[0], cross(f[1], f[2]));
+    let tilt = cross(f[0] - f[1], f[0] - f[2]).z;
+    return vec3<f32>(det * tilt, det, tilt);
+}
+
+// Whether the assembly mode may change within the sub-points' reach r of p (mode_near in
+// rotary_delta.rs, which derives the bounds).
+fn mode_near(des: Design, f: array<vec3<f32>, 3>, c: vec3<f32>, mode: vec3<f32>, reach: f32) -> bool {
+    let normal = cross(f[0] - f[1], f[0] - f[2]);
+    let size2 = dot(normal, normal);
+    let r = reach / des.forearm;
+    let lever = abs(dot(cross(f[1], f[2]), normal) / c.x)
+        + abs(dot(cross(f[2], f[0]), normal) / c.y)
+        + abs(dot(cross(f[0], f[1]), normal) / c.z);
+    let plane = !(abs(mode.y) * sqrt(size2) > 2.0 * r * (size2 + lever));
+    let moved = r * (vec3<f32>(1.0) + vec3<f32>(1.0) / abs(c));
+    let a = length(f[0] - f[1]);
+    let b = length(f[0] - f[2]);
+    let tilted = !(abs(mode.z) > 2.0 * ((moved.x + moved.y) * b + a * (moved.x + moved.z)));
+    return plane || tilted;
+}
+
+// Whether every limb reaches q and q is the lower FK solution of its angles, the constraints
+// aside (in_working_mode in rotary_delta.rs).
+fn in_working_mode(des: Design, q: vec3<f32>) -> bool {
+    var f: array<vec3<f32>, 3>;
+    for (var i = 0u; i < 3u; i++) {
+        let t = loop_terms(des, des.limbs[i], q);
+        if (!(t.disc >= 0.0 && t.a * t.a + t.b * t.b != 0.0)) {
+            return false;
+        }
+        f[i] = limb_pose(des, des.limbs[i], t).forearm_dir;
+    }
+    return working_mode(f).x < 0.0;
 }
 
 // Rows f_i·Π_{j≠i} c_j: κ of J without dividing by c_i.
@@ -286,6 +340,10 @@ fn evaluate_point(des: Design, p: vec3<f32>, with_near: bool) -> PointResult {
 // (flagged_limbs in rotary_delta.rs).
 fn flagged_limbs(des: Design, p: vec3<f32>, n: DeltaNear) -> u32 {
     var limbs = 0u;
+    var f: array<vec3<f32>, 3>;
+    var c = vec3<f32>(0.0);
+    // Where some limb cannot reach p its mode is unknown there: tested at the sub-points.
+    var all_reached = true;
     for (var i = 0u; i < 3u; i++) {
         let limb = des.limbs[i];
         let t = loop_terms(des, limb, p);
@@ -295,9 +353,12 @@ fn flagged_limbs(des: Design, p: vec3<f32>, n: DeltaNear) -> u32 {
                 return FAR_FAILURE;
             }
             limbs |= 1u << i;
+            all_reached = false;
             continue;
         }
         let pose = limb_pose(des, limb, t);
+        f[i] = pose.forearm_dir;
+        c[i] = pose.c;
         let bits = limb_near_bits(des, limb, p, t, true, pose, n, 31u);
         if ((pose.pseudo < des.pseudo_min && (bits & 18u) == 0u)
             || (pose.pseudo > des.pseudo_max && (bits & 20u) == 0u)
@@ -306,8 +367,19 @@ fn flagged_limbs(des: Design, p: vec3<f32>, n: DeltaNear) -> u32 {
         }
         limbs |= select(0u, 1u << i, bits != 0u);
     }
-    return limbs;
+    if (!all_reached) {
+        return limbs | MODE_LIMBS;
+    }
+    let mode = working_mode(f);
+    if (mode_near(des, f, c, mode, n.reach)) {
+        return limbs | MODE_LIMBS;
+    }
+    return select(FAR_FAILURE, limbs, mode.x < 0.0);
 }
+
+// The bit of flagged_limbs and of sub_point_plan's limbs that asks for the assembly mode to be
+// tested at the sub-points (MODE_LIMBS in rotary_delta.rs).
+const MODE_LIMBS: u32 = 8u;
 
 // What is known of a flagged voxel's sub-points and, with `twin`, of its mirror twin's (see
 // sub_point_plan in puu3.wgsl): every sub-point is tested here, the surfaces not being planes,
@@ -318,7 +390,7 @@ fn sub_point_plan(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bo
     let h = des.grid.first_centre.w;
     // The limbs to test (tested_limbs in rotary_delta.rs): a feasible centre's flagged ones, a
     // failing centre's found anew (FAR_FAILURE when a constraint is violated beyond reach).
-    var limbs = 0u;
+    var limbs = select(0u, MODE_LIMBS, (near_mask & MODE_BIT) != 0u);
     if (centre_feasible) {
         for (var i = 0u; i < 3u; i++) {
             limbs |= select(0u, 1u << i, ((near_mask >> (5u * i)) & 31u) != 0u);
@@ -345,7 +417,7 @@ fn sub_point_passes(des: Design, p: vec3<f32>, b: u32) -> bool {
     for (var i = 0u; i < 3u; i++) {
         ok = ok && limb_test(des, des.limbs[i], q).fail == FEASIBLE;
     }
-    return ok;
+    return ok && in_working_mode(des, q);
 }
 
 // The bits of the sub-points that pass (with `mirror`, the twin's, in bits 0..7) once a failing
@@ -376,6 +448,9 @@ fn reachable_passes(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: 
             if (((limbs >> i) & 1u) != 0u) {
                 ok = ok && limb_test(des, des.limbs[i], q).fail == FEASIBLE;
             }
+        }
+        if ((limbs & MODE_LIMBS) != 0u) {
+            ok = ok && in_working_mode(des, q);
         }
         feasible |= select(0u, 1u << c, ok);
     }

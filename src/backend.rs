@@ -60,8 +60,12 @@ impl Backend {
     pub fn select(choice: BackendChoice) -> Result<Backend, GpuError> {
         match choice {
             BackendChoice::Cpu => Ok(Backend::Cpu),
-            BackendChoice::Gpu => Ok(Backend::Gpu(Box::new(GpuEvaluator::new()?))),
+            BackendChoice::Gpu => {
+                crate::gpu::check_settings()?;
+                Ok(Backend::Gpu(Box::new(GpuEvaluator::new()?)))
+            }
             BackendChoice::Auto => {
+                crate::gpu::check_settings()?;
                 let instance = adapter::instance();
                 match adapter::choose(adapter::all_adapters(&instance)) {
                     // A software rasteriser (lavapipe, llvmpipe) is slower than the CPU path on

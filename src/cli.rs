@@ -805,6 +805,18 @@ fn export(args: ExportArgs) -> Result<()> {
     let format = args.format.or(by_extension).ok_or_else(|| {
         InputError("give --format ply or vti, or an --out file ending in .ply or .vti".into())
     })?;
+    // A file named for the other format would open in the wrong reader.
+    if let (Some(named), Some(out)) = (by_extension, &args.out) {
+        if named != format {
+            return Err(InputError(format!(
+                "--out {} names a .{} file, but --format is {}: give an --out ending in .{2}, or leave --format out",
+                out.display(),
+                if named == ExportFormat::Ply { "ply" } else { "vti" },
+                if format == ExportFormat::Ply { "ply" } else { "vti" },
+            ))
+            .into());
+        }
+    }
     if args.all && format == ExportFormat::Vti {
         return Err(InputError(
             "--all applies to --format ply: a .vti always holds every voxel".into(),
@@ -881,11 +893,13 @@ fn sweep(args: SweepArgs) -> Result<()> {
     let objective = regions
         .require
         .map(|_| objective.unwrap_or(Objective::RobotSize));
+    let resolution = args.res.or(grid.res).unwrap_or(64);
+    check_max_res(args.tol.or(grid.tol), resolution, args.max_res)?;
     let backend = Backend::select(args.backend)?;
     let delta = grid.mechanism == MechanismKind::RotaryDelta;
     let grid_tol = grid.tol;
     let opts = SweepOptions {
-        resolution: args.res.or(grid.res).unwrap_or(64),
+        resolution,
         rows: sweep::RowSpec {
             mechanism: grid.mechanism,
             weights: crate::metrics::unique_weights(
@@ -912,7 +926,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
         mixed_backends: args.mixed_backends,
         adaptive_batches: true,
         // A rotary delta's workspace reaches beyond its shoulders' prism as a rule (the preset's
-        // SUR is 6.6): V* measures its size there rather than bounding it, so none is left out.
+        // SUR is 4.3): V* measures its size there rather than bounding it, so none is left out.
         keep_sur_above_one: args.keep_sur_above_one || delta,
         keep_under_resolved: args.keep_under_resolved,
         plot_format: args.format,
@@ -1093,10 +1107,22 @@ fn designs_of(text: &str, origin: &str, base: &DesignInput) -> Result<Vec<Design
     let mut out = Vec::with_capacity(rows.len());
     for (line, fields) in rows {
         let mut input = DesignInput::default();
-        let ratios = fields
-            .iter()
-            .find(|(k, _)| k == "ratios")
-            .is_some_and(|(_, v)| v == "true" || v == "1");
+        // Anything but a plain truth value is refused: read as false, it would leave every
+        // length of the row off by the factor Δd without a word.
+        let ratios = match fields.iter().find(|(k, _)| k == "ratios") {
+            None => false,
+            Some((_, v)) => match v.to_ascii_lowercase().as_str() {
+                "true" | "1" => true,
+                "false" | "0" | "" => false,
+                _ => {
+                    return Err(bad(
+                        line,
+                        format!("ratios = '{v}' must be true or false (or 1 or 0; empty is false)"),
+                    )
+                    .into())
+                }
+            },
+        };
         for (key, value) in &fields {
             let key = key.strip_suffix("_deg").unwrap_or(key);
             if !keys.contains(&key) {
@@ -1228,10 +1254,23 @@ fn eval_many(args: &EvalArgs, source: &str) -> Result<()> {
     Ok(())
 }
 
+/// `--tol` doubles the resolution from `--res` up to `--max-res`: one below it could refine
+/// nothing, and would stop at once without saying so.
+fn check_max_res(tol: Option<f64>, res: u32, max_res: u32) -> Result<()> {
+    match tol {
+        Some(_) if max_res < res => Err(InputError(format!(
+            "--max-res {max_res} is below --res {res}: --tol refines from --res up to --max-res, so --max-res must be at least --res"
+        ))
+        .into()),
+        _ => Ok(()),
+    }
+}
+
 fn eval(args: EvalArgs) -> Result<()> {
     if let Some(source) = &args.designs {
         return eval_many(&args, source);
     }
+    check_max_res(args.tol, args.res, args.max_res)?;
     let (design, file_regions) = args.design.resolve_with_regions()?;
     let spec = args.regions.spec(&file_regions)?;
     let backend = Backend::select(args.backend)?;
@@ -1256,10 +1295,43 @@ fn eval(args: EvalArgs) -> Result<()> {
         }
         res = (res * 2).min(args.max_res);
     };
+    // Whether --tol was met (an empty workspace has nothing to resolve).
+    let reached = args.tol.map(|tol| {
+        metrics.feasible_voxels == 0
+            || (metrics.errors.volume_rel <= tol && metrics.errors.gdi_rel <= tol)
+    });
+    if let (Some(tol), Some(false)) = (args.tol, reached) {
+        crate::notice(&format!(
+            "--tol {tol} not reached by --max-res {}: V ± {:.2} %, GDI ± {:.2} % there (a higher --max-res may reach it)",
+            args.max_res,
+            100.0 * metrics.errors.volume_rel,
+            100.0 * metrics.errors.gdi_rel
+        ));
+    }
     if args.json {
-        outln!("{}", serde_json::to_string_pretty(&metrics)?);
+        let mut value = serde_json::to_value(&metrics)?;
+        if let (Some(tol), Some(reached), Some(object)) = (args.tol, reached, value.as_object_mut())
+        {
+            object.insert(
+                "tol".into(),
+                serde_json::json!({ "tol": tol, "max_res": args.max_res, "reached": reached }),
+            );
+        }
+        outln!("{}", serde_json::to_string_pretty(&value)?);
     } else {
         out!("{}", metrics_table(&metrics));
+        if let (Some(tol), Some(reached)) = (args.tol, reached) {
+            outln!(
+                "{:<12} {tol} {} at res {}",
+                "tol",
+                if reached {
+                    "reached"
+                } else {
+                    "NOT reached by --max-res"
+                },
+                metrics.resolution
+            );
+        }
     }
     Ok(())
 }
@@ -1600,12 +1672,21 @@ fn ik_rotary_delta(args: &IkArgs, design: &Design) -> Result<()> {
     let point = rotary_delta::evaluate_point(&m, &p);
     let feasible = assembled && point.is_ok();
     let inv_cond = point.ok().filter(|_| assembled);
+    // Which FK solution of its own arm angles p is (where every arm reaches it): the working
+    // lower one, or the upper one, where the arms would drive the platform elsewhere.
+    let mode = match rotary_delta::inverse_kinematics_all(&m, &p) {
+        [Some(a), Some(b), Some(c)] => Some(
+            rotary_delta::working_mode([&a.forearm_dir, &b.forearm_dir, &c.forearm_dir]).0 < 0.0,
+        ),
+        _ => None,
+    };
     if args.json {
         let v = json!({
             "design": design,
             "p": args.p,
             "angles_deg": angles,
             "forearm_out_of_plane_deg": out_of_plane,
+            "mode": mode.map(|lower| if lower { "lower" } else { "upper" }),
             "feasible": feasible,
             "assembled": assembled,
             "reasons": reasons,
@@ -1628,6 +1709,14 @@ fn ik_rotary_delta(args: &IkArgs, design: &Design) -> Result<()> {
                 "limb {}       θ = {a}   forearm out of plane {o}   {r}",
                 i + 1
             );
+        }
+        match mode {
+            Some(true) => outln!("mode         lower: the working FK solution of these angles"),
+            Some(false) => outln!(
+                "mode         upper: the arms at these angles hold the platform at their lower FK solution instead ({})",
+                key(rotary_delta::UPPER_MODE)
+            ),
+            None => {}
         }
         if !assembled {
             outln!("workspace    empty: the reference pose cannot be assembled");

@@ -315,6 +315,19 @@ struct Panel {
     outline: Option<Vec<(f64, f64)>>,
 }
 
+/// A colour-bar tick: as many decimals as the tick needs, up to four, so that ticks 0.05 apart
+/// read 0.45, 0.5, 0.55 (a fixed count from the bar's span alone once printed 0.5 for both 0.45
+/// and 0.5).
+pub fn tick_label(v: &f64) -> String {
+    let s = format!("{v:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.into()
+    }
+}
+
 /// Draws panels in a grid with a colour bar (and a reason legend) on the right.
 fn compose(
     panels: &[Panel],
@@ -408,12 +421,11 @@ fn compose(
                 ("sans-serif", 15),
             )
             .build_cartesian_2d(0.0..1.0, bar_lo..bar_hi)?;
-        let decimals = (-(bar_hi - bar_lo).log10()).ceil().clamp(1.0, 4.0) as usize;
         bar.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
             .y_labels(6)
-            .y_label_formatter(&|v| format!("{v:.decimals$}"))
+            .y_label_formatter(&tick_label)
             .label_style(("sans-serif", 12))
             .draw()?;
         let steps = 200;

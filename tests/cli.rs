@@ -522,6 +522,70 @@ fn command_line_conventions() {
         .output()
         .unwrap();
     assert_eq!(none.status.code(), Some(2));
+    // Seen when tried as a new user: `--format ply --out pmv.vti` wrote a PLY file under a
+    // .vti name (exit 0), which ParaView would then fail to read.
+    let err = input_error(&[
+        "export",
+        "paper-max-sur",
+        "--backend",
+        "cpu",
+        "--format",
+        "ply",
+        "--out",
+        dir.path().join("p.vti").to_str().unwrap(),
+    ]);
+    assert!(
+        err.contains("names a .vti file, but --format is ply"),
+        "{err}"
+    );
+    assert!(!dir.path().join("p.vti").exists());
+}
+
+/// Seen when tried as a new user: a `ratios` cell other than `true` or `1` (`yes`, `TRUE`,
+/// `maybe`) was read as false, so the row's lengths were taken as absolute and off by the
+/// factor Δd, without a word. A truth value in any case is taken; anything else is refused,
+/// naming the field, the line and what it takes.
+#[test]
+fn eval_designs_refuses_a_ratios_cell_that_is_not_a_truth_value() {
+    let eval = |cell: &str| {
+        let file = temp_toml(&format!(
+            "a,b,l,alpha,stroke,ratios\n1.5,0.5,3,60,2,{cell}\n"
+        ));
+        dexmap()
+            .args([
+                "eval",
+                "--backend",
+                "cpu",
+                "--res",
+                "16",
+                "--json",
+                "--designs",
+            ])
+            .arg(file.path())
+            .output()
+            .unwrap()
+    };
+    for cell in ["yes", "maybe", "no"] {
+        let out = eval(cell);
+        assert_eq!(out.status.code(), Some(2), "{cell}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!("line 2: ratios = '{cell}' must be true or false")),
+            "{err}"
+        );
+    }
+    let a_of = |cell: &str| {
+        let out = eval(cell);
+        assert!(out.status.success(), "{cell}");
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["design"]["a"].as_f64().unwrap()
+    };
+    for cell in ["true", "TRUE", "True", "1"] {
+        assert_eq!(a_of(cell), 3.0, "{cell}: a = 1.5 Δd with Δd = 2");
+    }
+    for cell in ["false", "0", ""] {
+        assert_eq!(a_of(cell), 1.5, "{cell}");
+    }
 }
 
 /// External optimisers evaluate lists of designs: `eval --designs` (CSV or JSON lines, `-` for
@@ -727,4 +791,37 @@ fn eval_tol_picks_the_resolution() {
         let err = input_error(&["eval", "--tol", bad]);
         assert!(err.contains("tol"), "{err}");
     }
+    // Seen when tried as a new user: a tolerance that --max-res stops short of was not said to
+    // be missed (the rotary delta at res 256: V ± 0.73 % for --tol 0.005), and a --max-res
+    // below --res was taken, refining nothing.
+    assert_eq!(v["tol"]["reached"], Value::Bool(true));
+    assert_eq!(capped["tol"]["reached"], Value::Bool(false));
+    assert_eq!(num(&capped["tol"], "max_res"), 96.0);
+    let missed = dexmap()
+        .args([
+            "eval",
+            "--backend",
+            "cpu",
+            "--tol",
+            "0.0001",
+            "--max-res",
+            "96",
+        ])
+        .output()
+        .unwrap();
+    assert!(missed.status.success());
+    let stderr = String::from_utf8_lossy(&missed.stderr);
+    assert!(
+        stderr.contains("--tol 0.0001 not reached by --max-res 96"),
+        "{stderr}"
+    );
+    let stdout = String::from_utf8_lossy(&missed.stdout);
+    assert!(
+        stdout.contains("NOT reached by --max-res at res 96"),
+        "{stdout}"
+    );
+    let err = input_error(&["eval", "--tol", "0.01", "--max-res", "32"]);
+    assert!(err.contains("--max-res 32 is below --res 64"), "{err}");
+    let err = input_error(&["sweep", "--res", "32", "--tol", "0.01", "--max-res", "16"]);
+    assert!(err.contains("--max-res 16 is below --res 32"), "{err}");
 }

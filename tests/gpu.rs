@@ -78,7 +78,6 @@ fn near_limit(m: &Mechanism, grid: &SampleGrid, index: usize) -> bool {
     );
     m.constraint_margins(&grid.point(i, j, k))
         .iter()
-        .flatten()
         .any(|v| v.abs() < ROUNDING_MARGIN)
 }
 

@@ -389,3 +389,33 @@ fn gpu_timeout_ends_the_run_at_the_timeout() {
         "the run ended {took:.1} s after it started, past a 0.2 s timeout"
     );
 }
+
+/// Seen when tried as a new user: under the default `--backend auto`, a bad `WGPU_BACKEND`,
+/// `DEXMAP_GPU_TIMEOUT`, `DEXMAP_SUBGROUPS` or `DEXMAP_VOXELS_PER_THREAD` was taken silently
+/// (auto fell back to the CPU, or took the adapter, with the value ignored). Each is refused
+/// before any adapter is sought, naming the variable (exit 2), whatever adapters the machine
+/// has; `--backend cpu` reads none of them.
+#[test]
+fn auto_refuses_bad_gpu_settings_too() {
+    for (name, bad) in [
+        ("WGPU_BACKEND", "foo"),
+        ("DEXMAP_GPU_TIMEOUT", "abc"),
+        ("DEXMAP_SUBGROUPS", "7"),
+        ("DEXMAP_VOXELS_PER_THREAD", "999"),
+    ] {
+        let out = dexmap()
+            .env(name, bad)
+            .args(["eval", "--res", "16"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}={bad}: {err}");
+        assert!(err.contains(name), "{name}={bad}: {err}");
+        let cpu = dexmap()
+            .env(name, bad)
+            .args(["eval", "--res", "16", "--backend", "cpu"])
+            .output()
+            .unwrap();
+        assert!(cpu.status.success(), "{name}={bad} with --backend cpu");
+    }
+}

@@ -527,3 +527,17 @@ fn colour_bar_spans_the_workspace_range_by_default() {
         );
     }
 }
+
+/// Seen when tried as a new user: the colour bar of `render linear-delta --top build --require
+/// cylinder=100,150` spans 0.427 .. 0.592 and its ticks, 0.05 apart, read 0.6, 0.5, 0.5 (one
+/// decimal, from the span alone). Each tick keeps the decimals it needs.
+#[test]
+fn colour_bar_ticks_keep_the_decimals_they_need() {
+    use dexmap::render::tick_label;
+    let ticks: Vec<String> = [0.45, 0.5, 0.55, 0.6].iter().map(tick_label).collect();
+    assert_eq!(ticks, ["0.45", "0.5", "0.55", "0.6"]);
+    assert_eq!(tick_label(&0.425), "0.425");
+    assert_eq!(tick_label(&1.0), "1");
+    assert_eq!(tick_label(&-0.0), "0");
+    assert_eq!(tick_label(&0.30000000000000004), "0.3");
+}

@@ -11,7 +11,7 @@ use dexmap::mechanism::rotary_delta::{
     evaluate_point, feasible_forearms_near, forward_kinematics, inverse_kinematics,
     inverse_kinematics_all, jacobian, scaled_jacobian_rows, sub_voxel_fraction,
     violated_beyond_reach, workspace_box, DeltaNear, DeltaParams, RotaryDelta, ANGLE_HIGH,
-    ANGLE_LOW, BALL_JOINT, NO_IK,
+    ANGLE_LOW, BALL_JOINT, NO_IK, UPPER_MODE,
 };
 use dexmap::regions::RegionSpec;
 use nalgebra::{DMatrix, Matrix3};
@@ -133,6 +133,73 @@ fn the_preset_reference_pose_is_feasible_and_central() {
     assert!(evaluate_point(&m, &home).is_ok());
 }
 
+/// Seen when tried as a new user: the preset's workspace had a second piece above the base
+/// (3190 of its 9128 voxels at res 64, 35 % of V), whose points the arms reach on the working
+/// branch with every constraint met, but as the upper of the two FK solutions of those angles:
+/// `ik --p 0,0,500` said feasible with every arm at 45.67°, and `fk` of those angles gave
+/// z = −929.2 as the working pose. Such a point fails as `upper_mode`.
+#[test]
+fn a_point_of_the_upper_assembly_mode_is_not_in_the_workspace() {
+    let m = model(&preset("rotary-delta").unwrap());
+    let p = Vec3::new(0.0, 0.0, 500.0);
+    let poses = inverse_kinematics_all(&m, &p).map(Option::unwrap);
+    for q in &poses {
+        assert_relative_eq!(q.angle().to_degrees(), 45.674269292, epsilon = 1e-6);
+    }
+    assert_eq!(evaluate_point(&m, &p), Err(UPPER_MODE));
+    let ForwardSolutions::Points(sols) = forward_kinematics(&m, poses.map(|q| q.angle())) else {
+        panic!("two FK solutions expected");
+    };
+    assert_relative_eq!(sols[0].z, -929.227407990, epsilon = 1e-6);
+    assert_relative_eq!(sols[1].z, 500.0, epsilon = 1e-6);
+    // The whole workspace is below the base now, at res 64 as in the report.
+    let e = evaluate(
+        &dexmap::backend::Backend::Cpu,
+        &[preset("rotary-delta").unwrap()],
+        64,
+        &[],
+        &RegionSpec::default(),
+    )
+    .unwrap()
+    .remove(0);
+    assert_eq!(e.feasible_voxels, 9128 - 3190);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Every feasible point is the working (lower) FK solution of its own arm angles, the
+    /// round trip of docs/model-rotary-delta.md §6, over random designs and points of their
+    /// boxes; and a point that passes every limb but is the upper solution fails as
+    /// `upper_mode`.
+    #[test]
+    fn every_feasible_point_is_the_working_solution_of_its_angles(seed in any::<u64>()) {
+        let mut rng = Rng(seed);
+        let m = model(&random_delta(&mut rng));
+        let Some(b) = workspace_box(&m) else { return Ok(()) };
+        for _ in 0..400 {
+            let p = Vec3::new(
+                rng.range(b.min[0], b.max[0]),
+                rng.range(b.min[1], b.max[1]),
+                rng.range(b.min[2], b.max[2]),
+            );
+            let here = evaluate_point(&m, &p);
+            let poses = inverse_kinematics_all(&m, &p);
+            if poses.iter().any(Option::is_none) || !matches!(here, Ok(_) | Err(UPPER_MODE)) {
+                continue;
+            }
+            let angles = poses.map(|q| q.unwrap().angle());
+            let ForwardSolutions::Points(sols) = forward_kinematics(&m, angles) else { continue };
+            // Clear of the singularity, where the two solutions meet.
+            if (sols[0] - sols[1]).norm() < 1e-6 * m.forearm {
+                continue;
+            }
+            let is_lower = (sols[0] - p).norm() <= 1e-7 * m.forearm;
+            prop_assert_eq!(here.is_ok(), is_lower, "p {:?}: {:?}, FK {:?}", p, here, sols);
+        }
+    }
+}
+
 /// Each reason is what the point breaks: far away nothing reaches, an arm pushed past its
 /// limits fails low or high, and a point far to the side fails the ball joints.
 #[test]
@@ -184,9 +251,8 @@ fn workspace_has_the_120_degree_and_mirror_symmetries() {
             );
             let here = evaluate_point(&m, &p);
             let margins_ok = |q: &Vec3| {
-                dexmap::mechanism::rotary_delta::constraint_margins(&m, q)
+                dexmap::mechanism::rotary_delta::all_margins(&m, q)
                     .iter()
-                    .flatten()
                     .all(|v| v.abs() > 1e-9)
             };
             if !margins_ok(&p) {
@@ -304,7 +370,16 @@ fn the_preset_evaluates_end_to_end() {
     assert!(m.errors.volume_rel < 0.02 && !m.under_resolved);
     assert!(m.regions.cylinder.volume > 0.0 && m.regions.cylinder.voxels > 0);
     let keys: Vec<&str> = m.fail_counts.keys().copied().collect();
-    assert_eq!(keys, ["angle_high", "angle_low", "ball_joint", "no_ik"]);
+    assert_eq!(
+        keys,
+        [
+            "angle_high",
+            "angle_low",
+            "ball_joint",
+            "no_ik",
+            "upper_mode"
+        ]
+    );
     // V* is the prism over the shoulders' triangle.
     assert_relative_eq!(
         m.robot_size,

@@ -63,7 +63,16 @@ fn eval_of_the_preset_and_of_the_same_flags_agree() {
     assert!(preset["volume"].as_f64().unwrap() > 0.0);
     let fails = preset["fail_counts"].as_object().unwrap();
     let keys: Vec<&str> = fails.keys().map(String::as_str).collect();
-    assert_eq!(keys, ["angle_high", "angle_low", "ball_joint", "no_ik"]);
+    assert_eq!(
+        keys,
+        [
+            "angle_high",
+            "angle_low",
+            "ball_joint",
+            "no_ik",
+            "upper_mode"
+        ]
+    );
     let mut args = vec!["eval", "--mechanism", "rotary-delta"];
     args.extend(FLAGS);
     args.extend(["--backend", "cpu", "--res", "32", "--json"]);

@@ -99,6 +99,20 @@ fn a_coarse_sweep_names_no_under_resolved_optimum() {
             c.index
         );
     }
+    // Seen when tried as a new user: `maxV`, `maxCy` and `maxBx` named d53, under-resolved at
+    // res 24 (V/Δd³ 5.05 where the best per α said 3.78).
+    for (what, c) in [
+        ("largest volume", &coarse.largest_volume),
+        ("largest cylinder", &coarse.largest_cylinder),
+        ("largest box", &coarse.largest_box),
+    ] {
+        let c = c.as_ref().unwrap();
+        assert!(
+            !flags[c.index as usize],
+            "{what}: d{} is under-resolved",
+            c.index
+        );
+    }
     let (fine, _, _d2) = run("64", &[]);
     for (c, f) in coarse.optima.iter().zip(&fine.optima) {
         if c.wd >= 0.6 {
@@ -870,6 +884,7 @@ fn tol_confirms_the_optima_of_a_res_256_sweep() {
         assert_eq!(c.design, res_256, "w_d {}", c.wd);
         assert!((32..=256).contains(&c.resolution), "{c:?}");
         assert!(c.separated || c.mixed_err <= 0.005 * c.mixed, "{c:?}");
+        assert!(c.settled, "{c:?}");
         assert!(c.evaluations < 1568 / 4, "{c:?}");
     }
     // Where the grid pass's leader was not clear, a finer resolution settled it.

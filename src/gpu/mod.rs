@@ -194,6 +194,18 @@ fn compile(
 
 /// How long to wait for the GPU: `DEXMAP_GPU_TIMEOUT` seconds (fractions honoured), 600 when
 /// unset; any other value than a number from 0 to 10⁶ is refused rather than ignored.
+/// Checks every setting the GPU path reads from the environment (`WGPU_BACKEND`,
+/// `DEXMAP_GPU_TIMEOUT`, `DEXMAP_SUBGROUPS`, `DEXMAP_VOXELS_PER_THREAD`) before an adapter is
+/// sought, so that a bad value is refused even where `--backend auto` would have fallen back
+/// to the CPU (and the value been ignored without a word).
+pub fn check_settings() -> Result<(), GpuError> {
+    adapter::check_backend_env()?;
+    gpu_timeout()?;
+    subgroups_setting()?;
+    voxels_per_thread_setting()?;
+    Ok(())
+}
+
 pub fn gpu_timeout() -> Result<Duration, GpuError> {
     let Some(raw) = std::env::var_os("DEXMAP_GPU_TIMEOUT") else {
         return Ok(Duration::from_secs(600));

@@ -127,6 +127,10 @@ pub fn prelude(kind: MechanismKind, voxels_per_thread: u32) -> String {
     }
     s.push_str(&format!("const FAIL_REASONS: u32 = {FAIL_SLOTS}u;\n"));
     s.push_str(&format!("const FAR_FAILURE: u32 = {FAR_FAILURE:#x}u;\n"));
+    s.push_str(&format!(
+        "const MODE_BIT: u32 = {:#x}u;\n",
+        crate::mechanism::rotary_delta::MODE_BIT
+    ));
     let [x, y, z] = SUB_POINT_SHIFT.map(f32_literal);
     s.push_str(&format!(
         "const SUB_POINT_SHIFT: vec3<f32> = vec3<f32>({x}, {y}, {z});\n"

@@ -338,6 +338,11 @@ const DELTA_REASONS: &[ReasonSpec] = &[
         label: "ball joint",
         colour: [150, 110, 220],
     },
+    ReasonSpec {
+        key: "upper_mode",
+        label: "upper assembly mode",
+        colour: [240, 130, 200],
+    },
 ];
 
 impl MechanismKind {
@@ -558,12 +563,16 @@ impl Mechanism {
         }
     }
 
-    /// Signed, dimensionless margins of every constraint of every limb at p (positive is
-    /// satisfied), for telling a voxel within rounding of a limit.
-    pub fn constraint_margins(&self, p: &Vec3) -> [[f64; 5]; 3] {
+    /// Signed, dimensionless margins of every constraint at p (every limb's, and the rotary
+    /// delta's assembly mode; positive is satisfied), for telling a voxel within rounding of a
+    /// limit.
+    pub fn constraint_margins(&self, p: &Vec3) -> Vec<f64> {
         match self {
-            Mechanism::Puu3(m) => crate::kinematics::constraint_margins(m, p),
-            Mechanism::RotaryDelta(m) => rotary_delta::constraint_margins(m, p),
+            Mechanism::Puu3(m) => crate::kinematics::constraint_margins(m, p)
+                .into_iter()
+                .flatten()
+                .collect(),
+            Mechanism::RotaryDelta(m) => rotary_delta::all_margins(m, p),
         }
     }
 

@@ -17,7 +17,8 @@ use crate::subvoxel::{reach_along, SUB_POINT_REACH};
 use serde::Serialize;
 
 /// Why a point is not in a rotary delta's workspace, as codes (0 means feasible): the first
-/// failing constraint, limb by limb, in the order reach, angle low, angle high, ball joint.
+/// failing constraint, limb by limb, in the order reach, angle low, angle high, ball joint, then
+/// (every limb passing) the assembly mode.
 pub const NO_IK: u8 = 1;
 /// θ_i < θ_min.
 pub const ANGLE_LOW: u8 = 2;
@@ -25,6 +26,57 @@ pub const ANGLE_LOW: u8 = 2;
 pub const ANGLE_HIGH: u8 = 3;
 /// The forearm leaves the plane of its upper arm by more than η: |f_i·t_i| > sin η.
 pub const BALL_JOINT: u8 = 4;
+/// Every limb passes, but the platform is the upper of the two FK solutions of its arm angles
+/// (the other assembly mode, across the parallel singularity where the three forearms lie in
+/// one plane), not the working lower one that the arms drive it to: [`working_mode`].
+pub const UPPER_MODE: u8 = 5;
+
+/// The near flag of the assembly mode, past the limbs' 15 bits.
+pub const MODE_BIT: u32 = 1 << 15;
+
+/// Which FK solution p is, from the forearm directions of its IK: negative where p is the lower
+/// one (the working mode), positive where it is the upper one, 0 on the parallel singularity.
+/// The two solutions are mirror images through the plane of Q_i = p − ℓ f_i (docs/model-rotary-delta.md
+/// §6), so p − p' = 2((p − Q_1)·n̂)n̂ and p is the lower where (p − Q_1)·n and n_z have opposite
+/// signs, for n = (Q_2 − Q_1) × (Q_3 − Q_1). With p − Q_i = ℓ f_i, (p − Q_1)·n = ℓ³ f_1·(f_2 × f_3)
+/// and n = ℓ² (f_1 − f_2) × (f_1 − f_3): the product of det[f_1, f_2, f_3] and that z, both of
+/// unit vectors, so it needs no length. Also returned: the two factors.
+#[inline(always)]
+pub fn working_mode(f: [&Vec3; 3]) -> (f64, f64, f64) {
+    let det = f[0].dot(&f[1].cross(f[2]));
+    let tilt = (f[0] - f[1]).cross(&(f[0] - f[2])).z;
+    (det * tilt, det, tilt)
+}
+
+/// Whether the assembly mode may change within the sub-points' reach r of p, from the forearm
+/// directions and c_i of its limbs. With Q_i = p − ℓ f_i and m = (f_1 − f_2) × (f_1 − f_3) (the
+/// plane's normal over ℓ²), p lies g = ℓ·det[f]/|m| from the plane of the Q_i, and its foot
+/// there has barycentric coordinates λ_1 = (f_2 × f_3)·m/|m|² (and cyclically). A sub-point δ
+/// away moves Q_i by at most |δ|/|c_i| (the elbow by L·dθ_i with dθ_i = f_i·δ/(L c_i)), so the
+/// plane under the foot by at most Σ|λ_i|·|δ|/|c_i|, and g by at most |δ|(1 + Σ|λ_i|/|c_i|);
+/// twice that, for the second order. The tilt m_z (whose sign says which side is down) moves by
+/// at most |Δa||b| + |a||Δb| for a = f_1 − f_2, b = f_1 − f_3, with |Δf_i| ≤ |δ|(1 + 1/|c_i|)/ℓ;
+/// twice that too. Where some c_i = 0 (an arm in line with its forearm) or the Q_i are in line
+/// (m = 0), always.
+#[inline(always)]
+fn mode_near(m: &RotaryDelta, poses: &[(Vec3, f64); 3], det: f64, tilt: f64, reach: f64) -> bool {
+    let [(f1, c1), (f2, c2), (f3, c3)] = *poses;
+    let normal = (f1 - f2).cross(&(f1 - f3));
+    let size2 = normal.norm_squared();
+    let r = reach / m.forearm;
+    let lever = (f2.cross(&f3).dot(&normal) / c1).abs()
+        + (f3.cross(&f1).dot(&normal) / c2).abs()
+        + (f1.cross(&f2).dot(&normal) / c3).abs();
+    // |det|/|m| ≤ 2r(1 + Σ|λ_i|/|c_i|), times |m|²: |det|·|m| ≤ 2r(|m|² + lever), where
+    // lever = Σ|(f_j × f_k)·m|/|c_i| = |m|²·Σ|λ_i|/|c_i|. NaN (c_i = 0, m = 0) flags.
+    let plane_clear = det.abs() * size2.sqrt() > 2.0 * r * (size2 + lever);
+    // m = a × b with a = f_1 − f_2, b = f_1 − f_3 moves by at most |Δa||b| + |a||Δb|.
+    let moved = [c1, c2, c3].map(|c| r * (1.0 + 1.0 / c.abs()));
+    let (a, b) = ((f1 - f2).norm(), (f1 - f3).norm());
+    let tilt_clear = tilt.abs() > 2.0 * ((moved[0] + moved[1]) * b + a * (moved[0] + moved[2]));
+    // A comparison with NaN is false: not clear, so near.
+    !(plane_clear && tilt_clear)
+}
 
 /// The design values of a rotary delta, absolute lengths and angles in degrees.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -584,10 +636,34 @@ pub fn feasible_forearms_near<const NEAR: bool>(
             }
         }
     }
+    let (mode, det, tilt) = working_mode([&poses[0].0, &poses[1].0, &poses[2].0]);
+    // NaN (a degenerate pose) fails too.
+    let working = mode < 0.0;
     if NEAR {
+        if mode_near(m, &poses, det, tilt, t.reach) {
+            *near |= MODE_BIT;
+        } else if !working {
+            *near |= crate::kinematics::FAR_FAILURE;
+            return Err(UPPER_MODE);
+        }
         flags_before(near, 3, &passed);
     }
+    if !working {
+        return Err(UPPER_MODE);
+    }
     Ok(poses)
+}
+
+/// Whether every limb reaches q and q is the lower FK solution of its angles (the constraints
+/// aside): the assembly mode of a sub-point, tested exactly.
+fn in_working_mode(m: &RotaryDelta, q: &Vec3) -> bool {
+    let poses = inverse_kinematics_all(m, q);
+    match poses {
+        [Some(a), Some(b), Some(c)] => {
+            working_mode([&a.forearm_dir, &b.forearm_dir, &c.forearm_dir]).0 < 0.0
+        }
+        _ => false,
+    }
 }
 
 /// [`feasible_forearms_near`] without the near test.
@@ -626,11 +702,15 @@ pub fn violated_beyond_reach(m: &RotaryDelta, p: &Vec3, t: &DeltaNear) -> bool {
 }
 
 /// The limbs (bit i for limb i) with some constraint whose surface may be within the
-/// sub-points' reach of p, every constraint tested whatever the order, or None when one is
-/// violated beyond reach ([`violated_beyond_reach`]). A limb left out satisfies its constraints
-/// at every sub-point.
+/// sub-points' reach of p, every constraint tested whatever the order, and bit 3 where the
+/// assembly mode may change there ([`MODE_LIMBS`]); or None when a constraint is violated
+/// beyond reach ([`violated_beyond_reach`]). A limb left out satisfies its constraints at every
+/// sub-point; without bit 3, so does the mode.
 fn flagged_limbs(m: &RotaryDelta, p: &Vec3, t: &DeltaNear) -> Option<u32> {
     let mut limbs = 0;
+    let mut poses = [(Vec3::zeros(), 0.0); 3];
+    // Where some limb cannot reach p its mode is unknown there: tested at the sub-points.
+    let mut reached = true;
     for (i, limb) in m.limbs.iter().enumerate() {
         let (w, a, b, c, disc) = loop_terms(m, limb, p);
         if disc.is_nan() || disc < 0.0 || a * a + b * b == 0.0 {
@@ -638,9 +718,11 @@ fn flagged_limbs(m: &RotaryDelta, p: &Vec3, t: &DeltaNear) -> Option<u32> {
                 return None;
             }
             limbs |= 1 << i;
+            reached = false;
             continue;
         }
         let pose = limb_pose(m, limb, &w, a, b, c, disc);
+        poses[i] = (pose.forearm_dir, pose.c);
         let bits = limb_near_bits(
             m,
             limb,
@@ -659,8 +741,22 @@ fn flagged_limbs(m: &RotaryDelta, p: &Vec3, t: &DeltaNear) -> Option<u32> {
         }
         limbs |= u32::from(bits != 0) << i;
     }
-    Some(limbs)
+    if !reached {
+        return Some(limbs | MODE_LIMBS);
+    }
+    let (mode, det, tilt) = working_mode([&poses[0].0, &poses[1].0, &poses[2].0]);
+    if mode_near(m, &poses, det, tilt, t.reach) {
+        Some(limbs | MODE_LIMBS)
+    } else if mode < 0.0 {
+        Some(limbs)
+    } else {
+        None
+    }
 }
+
+/// The bit of [`flagged_limbs`] and [`tested_limbs`] that asks for the assembly mode to be
+/// tested at the sub-points.
+const MODE_LIMBS: u32 = 1 << 3;
 
 /// The share of a flagged voxel's eight sub-points that are feasible. The surfaces are not
 /// planes, so every sub-point is tested (a flagged voxel costs eight tests) on the limbs whose
@@ -691,7 +787,8 @@ fn tested_limbs(
     centre_feasible: bool,
 ) -> Option<u32> {
     if centre_feasible {
-        Some((0..3).fold(0, |limbs, i| {
+        let mode = if near & MODE_BIT != 0 { MODE_LIMBS } else { 0 };
+        Some((0..3).fold(mode, |limbs, i| {
             limbs | u32::from(near >> (5 * i) & 31 != 0) << i
         }))
     } else {
@@ -722,7 +819,7 @@ fn sub_voxel_fraction_of(
         m.limbs.iter().enumerate().all(|(i, limb)| {
             limbs >> i & 1 == 0
                 || limb_check_near::<false>(m, limb, q, &DeltaNear::NONE, 0, &mut 0).is_ok()
-        })
+        }) && (limbs & MODE_LIMBS == 0 || in_working_mode(m, q))
     })
 }
 
@@ -817,6 +914,19 @@ impl crate::cpu::VoxelKernel for RotaryDelta {
     fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
         inverse_condition_unconstrained(self, p)
     }
+}
+
+/// [`constraint_margins`] and the assembly mode's, −[`working_mode`] (positive in the working
+/// mode; 0 where some limb cannot reach p).
+pub fn all_margins(m: &RotaryDelta, p: &Vec3) -> Vec<f64> {
+    let mut out: Vec<f64> = constraint_margins(m, p).into_iter().flatten().collect();
+    out.push(match inverse_kinematics_all(m, p) {
+        [Some(a), Some(b), Some(c)] => {
+            -working_mode([&a.forearm_dir, &b.forearm_dir, &c.forearm_dir]).0
+        }
+        _ => 0.0,
+    });
+    out
 }
 
 /// Signed margins of every constraint at a point, dimensionless, so that "within rounding of

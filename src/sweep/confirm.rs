@@ -28,6 +28,10 @@ pub struct Confirmed {
     /// or on `--max-res`), and how many designs were still in contention.
     pub separated: bool,
     pub contenders: usize,
+    /// Whether it is confirmed: separated, or its error below the tolerance (relative to η).
+    /// False where `--max-res` (or an interruption) stopped the doubling first.
+    #[serde(default)]
+    pub settled: bool,
     /// Evaluations made for this confirmation (all weights share them).
     pub evaluations: u64,
     /// The backend of those evaluations (the command's: `sweep --tol` uses the grid pass's).
@@ -88,6 +92,7 @@ fn stand(
         mixed_err: best.err,
         separated: rivals.is_empty(),
         contenders: rivals.len() + 1,
+        settled: !open,
         evaluations: 0,
         backend: String::new(),
     };

@@ -239,13 +239,13 @@ impl SummaryBuilder {
         self.under_resolved += u64::from(under_resolved);
         if under_resolved && !self.keep.under_resolved {
             self.sur_above_one += u64::from(c.sur() > 1.0);
-            self.add_outside_optima(c, false);
+            self.add_outside_optima(c, false, false);
             return;
         }
         if c.sur() > 1.0 {
             self.sur_above_one += 1;
             if !self.keep.sur_above_one {
-                self.add_outside_optima(c, true);
+                self.add_outside_optima(c, true, true);
                 return;
             }
         }
@@ -263,7 +263,7 @@ impl SummaryBuilder {
                 });
             }
         }
-        self.add_outside_optima(c.clone(), true);
+        self.add_outside_optima(c.clone(), true, true);
         let entry = self
             .by_alpha
             .entry(Ordered(c.group_value(self.spec.mechanism)))
@@ -296,13 +296,16 @@ impl SummaryBuilder {
 
     /// The parts of [`Self::add`] that are not rankings by the indices: the largest regions, the
     /// requirement's ranking and the per-α bests (a SUR > 1 design still has its V and regions).
-    /// The largest workspace and regions, and the requirement's count and (when `rank`) ranking.
-    fn add_outside_optima(&mut self, c: Candidate, rank: bool) {
-        for (slot, key) in [
+    /// The largest workspace and regions (when `resolved`: an under-resolved design's V and
+    /// regions are not known well enough to crown it), and the requirement's count and (when
+    /// `rank`) ranking.
+    fn add_outside_optima(&mut self, c: Candidate, rank: bool, resolved: bool) {
+        let largest = [
             (&mut self.largest, "volume"),
             (&mut self.largest_cylinder, "cyl_volume"),
             (&mut self.largest_box, "box_volume"),
-        ] {
+        ];
+        for (slot, key) in largest.into_iter().filter(|_| resolved) {
             let v = c.get(key);
             if v > 0.0
                 && slot
@@ -470,10 +473,16 @@ impl Summary {
             row("rReq".into(), None, &r.design);
         }
         if let (Some(tol), false) = (self.tol, self.confirmed.is_empty()) {
+            let open = self.confirmed.iter().filter(|c| !c.settled).count();
             s.push_str(&format!(
-                "optima confirmed with --tol {tol} ({} evaluations):\n",
+                "optima {} with --tol {tol} ({} evaluations):\n",
+                match open {
+                    0 => "confirmed".to_string(),
+                    n => format!("looked for ({n} not confirmed: --max-res stopped them)"),
+                },
                 self.confirmed[0].evaluations
             ));
+            let designs = |n: usize| format!("{n} design{}", if n == 1 { "" } else { "s" });
             for c in &self.confirmed {
                 s.push_str(&format!(
                     "  w_d {:<4} d{:<6} at res {:<4} η = {:.6} ± {:.2e}  {}\n",
@@ -484,15 +493,23 @@ impl Summary {
                     c.mixed_err,
                     if c.separated {
                         "separated from every other design".to_string()
+                    } else if c.settled {
+                        format!(
+                            "{} still within its error, which is below the tolerance",
+                            designs(c.contenders - 1)
+                        )
                     } else {
-                        format!("{} designs still within its error", c.contenders - 1)
+                        format!(
+                            "NOT confirmed: {} still within its error, above the tolerance (a higher --max-res may settle it)",
+                            designs(c.contenders - 1)
+                        )
                     }
                 ));
             }
         }
         if self.under_resolved_excluded && self.under_resolved > 0 {
             s.push_str(&format!(
-                "{} under-resolved designs (too few feasible voxels or too large an error at this resolution; see under_resolved in results.csv) are left out of the optima, the Pareto front and the best per {} (--keep-under-resolved keeps them; a finer --res resolves them)\n",
+                "{} under-resolved designs (too few feasible voxels or too large an error at this resolution; see under_resolved in results.csv) are left out of the optima, the largest workspace and regions, the Pareto front and the best per {} (--keep-under-resolved keeps them; a finer --res resolves them)\n",
                 self.under_resolved,
                 match kind {
                     MechanismKind::Puu3 => "α",
