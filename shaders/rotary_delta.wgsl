@@ -305,20 +305,6 @@ fn mode_near(des: Design, f: array<vec3<f32>, 3>, c: vec3<f32>, mode: vec3<f32>,
     return plane || tilted;
 }
 
-// Whether every limb reaches q and q is the lower FK solution of its angles, the constraints
-// aside (in_working_mode in rotary_delta.rs).
-fn in_working_mode(des: Design, q: vec3<f32>) -> bool {
-    var f: array<vec3<f32>, 3>;
-    for (var i = 0u; i < 3u; i++) {
-        let t = loop_terms(des, des.limbs[i], q);
-        if (!(t.disc >= 0.0 && t.a * t.a + t.b * t.b != 0.0)) {
-            return false;
-        }
-        f[i] = limb_pose(des, des.limbs[i], t).forearm_dir;
-    }
-    return working_mode(f).x < 0.0;
-}
-
 // Rows f_i·Π_{j≠i} c_j: κ of J without dividing by c_i.
 fn scaled_jacobian_rows(dirs: array<vec3<f32>, 3>, c: vec3<f32>) -> array<vec3<f32>, 3> {
     return array<vec3<f32>, 3>(dirs[0] * (c.y * c.z), dirs[1] * (c.x * c.z), dirs[2] * (c.x * c.y));
@@ -408,16 +394,13 @@ fn sub_point_plan(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bo
     return vec2<u32>(passed, 0u);
 }
 
-// Whether sub-point b of the voxel at p passes every limb's test (b ≥ 8: the mirror twin's,
-// brought back by y → −y). sub_point_plan decides every sub-point itself, so the refinement
-// calls this only for the 3-PUU; it is here for the generic kernel and means the same.
+// Whether sub-point b of the voxel at p passes the point test, every limb and the mode (b ≥ 8:
+// the mirror twin's, brought back by y → −y). sub_point_plan decides every sub-point itself, so
+// the refinement calls this only for the 3-PUU; it is here for the generic kernel and means the
+// same.
 fn sub_point_passes(des: Design, p: vec3<f32>, b: u32) -> bool {
     let q = p + sub_offset_mirrored(b & 7u, b >= 8u) * des.grid.first_centre.w;
-    var ok = true;
-    for (var i = 0u; i < 3u; i++) {
-        ok = ok && limb_test(des, des.limbs[i], q).fail == FEASIBLE;
-    }
-    return ok && in_working_mode(des, q);
+    return check_limbs(des, q, false).reason == FEASIBLE;
 }
 
 // The bits of the sub-points that pass (with `mirror`, the twin's, in bits 0..7) once a failing
@@ -439,18 +422,21 @@ fn reachable_passes(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: 
         }
         return inside;
     }
-    // A limb left out of `limbs` satisfies its constraints at every sub-point.
+    // A limb left out of `limbs` satisfies its constraints at every sub-point. Where the mode is
+    // to be tested, the whole point test (every limb's IK serves the mode's test too).
     var feasible = 0u;
+    let whole = (limbs & MODE_LIMBS) != 0u;
     for (var c = 0u; c < 8u; c++) {
         let q = p + sub_offset_mirrored(c, mirror) * h;
         var ok = true;
-        for (var i = 0u; i < 3u; i++) {
-            if (((limbs >> i) & 1u) != 0u) {
-                ok = ok && limb_test(des, des.limbs[i], q).fail == FEASIBLE;
+        if (whole) {
+            ok = check_limbs(des, q, false).reason == FEASIBLE;
+        } else {
+            for (var i = 0u; i < 3u; i++) {
+                if (((limbs >> i) & 1u) != 0u) {
+                    ok = ok && limb_test(des, des.limbs[i], q).fail == FEASIBLE;
+                }
             }
-        }
-        if ((limbs & MODE_LIMBS) != 0u) {
-            ok = ok && in_working_mode(des, q);
         }
         feasible |= select(0u, 1u << c, ok);
     }

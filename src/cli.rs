@@ -415,8 +415,16 @@ impl RegionArgs {
     /// The settings, flags over the file's keys.
     pub fn spec(&self, file: &FileRegions) -> Result<RegionSpec, RegionError> {
         let fix = match (self.region_height, self.region_width) {
-            (Some(h), _) => Some(Fix::Height(check_length("region_height", h)?)),
-            (None, Some(w)) => Some(Fix::Width(check_length("region_width", w)?)),
+            (Some(h), _) => Some(Fix::Height(check_length(
+                "region_height",
+                h,
+                " (--region-height)",
+            )?)),
+            (None, Some(w)) => Some(Fix::Width(check_length(
+                "region_width",
+                w,
+                " (--region-width)",
+            )?)),
             (None, None) => None,
         };
         Ok(RegionSpec {
@@ -478,7 +486,10 @@ impl DesignArgs {
                 return Err(DesignError::OutOfRange {
                     field,
                     value: v,
-                    range: "a finite number",
+                    range: all_params()
+                        .into_iter()
+                        .find(|p| p.key == field)
+                        .map_or("a finite number", |p| p.range),
                     location: format!(" (--{})", field.replace('_', "-")),
                 });
             }

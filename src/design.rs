@@ -444,7 +444,7 @@ impl DesignInput {
                         field: spec.key,
                         value,
                         range: absolute_range(spec.key, min > 0.0),
-                        location: String::new(),
+                        location: v.location.clone(),
                     });
                 }
             }

@@ -173,15 +173,15 @@ pub fn check_min_inv_cond(v: f64, location: &str) -> Result<f64, RegionError> {
     }
 }
 
-/// Checks a fixed region height or width.
-pub fn check_length(field: &'static str, v: f64) -> Result<f64, RegionError> {
+/// Checks a fixed region height or width; `location` says where it came from (its flag).
+pub fn check_length(field: &'static str, v: f64, location: &str) -> Result<f64, RegionError> {
     if v.is_finite() && (crate::design::MIN_LENGTH..=crate::design::MAX_LENGTH).contains(&v) {
         Ok(v)
     } else {
         Err(RegionError::OutOfRange {
             field,
             value: v,
-            location: String::new(),
+            location: location.to_string(),
             range: "a finite length with 1e-9 <= value <= 1e9",
         })
     }

@@ -484,7 +484,7 @@ pub fn render(
     }
     let (extent, inv_cond) = feasible_extent(backend, &m)?.ok_or_else(|| {
         RenderError::Empty(format!(
-            "{}: the workspace is empty at res 64; nothing to render",
+            "{}: the workspace is empty (the res-64 pass that lays out the pictures, whatever --res, found no feasible voxel in its box, nor around its home pose); nothing to render",
             design.name
         ))
     })?;

@@ -654,18 +654,6 @@ pub fn feasible_forearms_near<const NEAR: bool>(
     Ok(poses)
 }
 
-/// Whether every limb reaches q and q is the lower FK solution of its angles (the constraints
-/// aside): the assembly mode of a sub-point, tested exactly.
-fn in_working_mode(m: &RotaryDelta, q: &Vec3) -> bool {
-    let poses = inverse_kinematics_all(m, q);
-    match poses {
-        [Some(a), Some(b), Some(c)] => {
-            working_mode([&a.forearm_dir, &b.forearm_dir, &c.forearm_dir]).0 < 0.0
-        }
-        _ => false,
-    }
-}
-
 /// [`feasible_forearms_near`] without the near test.
 pub fn feasible_forearms(m: &RotaryDelta, p: &Vec3) -> Result<[(Vec3, f64); 3], u8> {
     feasible_forearms_near::<false>(m, p, &DeltaNear::NONE, &mut 0)
@@ -815,11 +803,18 @@ fn sub_voxel_fraction_of(
                 .all(|l| q.dot(&l.tangent).abs() <= m.ball_reach)
         });
     }
+    // Where the mode is to be tested, the whole point test (every limb's IK serves the mode's
+    // test too); else the flagged limbs only.
+    if limbs & MODE_LIMBS != 0 {
+        return t
+            .offsets
+            .share(p, mirror, |q| feasible_forearms(m, q).is_ok());
+    }
     t.offsets.share(p, mirror, |q| {
         m.limbs.iter().enumerate().all(|(i, limb)| {
             limbs >> i & 1 == 0
                 || limb_check_near::<false>(m, limb, q, &DeltaNear::NONE, 0, &mut 0).is_ok()
-        }) && (limbs & MODE_LIMBS == 0 || in_working_mode(m, q))
+        })
     })
 }
 
