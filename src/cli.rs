@@ -1840,11 +1840,18 @@ fn info(args: InfoArgs) -> Result<()> {
     let instance = adapter::instance();
     let adapters = adapter::all_adapters(&instance);
     let summaries: Vec<_> = adapters.iter().map(adapter::summary).collect();
-    let chosen = adapter::choose(adapters).map(|a| adapter::summary(&a));
+    let chosen = adapter::choose(adapters).map(|a| {
+        // What --backend auto does with it (Backend::select): a software adapter only where
+        // WGPU_ADAPTER_NAME asks for it, the CPU path otherwise.
+        let software = a.get_info().device_type == wgpu::DeviceType::Cpu
+            && std::env::var_os("WGPU_ADAPTER_NAME").is_none();
+        (adapter::summary(&a), if software { "cpu" } else { "gpu" })
+    });
     if args.json {
         let v = json!({
             "adapters": summaries,
-            "chosen": chosen.as_ref().ok(),
+            "chosen": chosen.as_ref().ok().map(|(c, _)| c),
+            "auto": chosen.as_ref().map_or("cpu", |(_, auto)| *auto),
             "error": chosen.as_ref().err().map(|e| e.to_string()),
             "cpu_threads": rayon::current_num_threads(),
         });
@@ -1876,8 +1883,25 @@ fn info(args: InfoArgs) -> Result<()> {
         );
     }
     match chosen {
-        Ok(c) => outln!("chosen       {} ({})", c.name, c.backend),
-        Err(e) => outln!("chosen       none: {e}"),
+        Ok((c, auto)) => {
+            outln!(
+                "chosen       {} ({}): what --backend gpu uses",
+                c.name,
+                c.backend
+            );
+            outln!(
+                "auto         {}",
+                if auto == "gpu" {
+                    "the chosen adapter"
+                } else {
+                    "the CPU path: the chosen adapter is a software one, slower here (WGPU_ADAPTER_NAME or --backend gpu takes it)"
+                }
+            );
+        }
+        Err(e) => {
+            outln!("chosen       none: {e}");
+            outln!("auto         the CPU path");
+        }
     }
     outln!("cpu threads  {}", rayon::current_num_threads());
     Ok(())

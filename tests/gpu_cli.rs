@@ -120,6 +120,9 @@ fn auto_prefers_hardware_and_skips_software_adapters() {
         .unwrap();
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let backend = v["backend"].as_str().unwrap();
+    // `info` says what auto takes (seen when tried as a new user: it named lavapipe "chosen"
+    // while auto ran on the CPU).
+    assert_eq!(info["auto"], if software { "cpu" } else { "gpu" });
     if software {
         assert!(backend.starts_with("cpu"), "{backend}");
         assert!(String::from_utf8_lossy(&out.stderr).contains("software adapter"));
