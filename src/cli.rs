@@ -948,6 +948,12 @@ fn sweep(args: SweepArgs) -> Result<()> {
         Err(e @ (SweepError::Mismatch(_) | SweepError::Csv { .. })) => {
             return Err(InputError(e.to_string()).into())
         }
+        // A write that failed mid-run (a full disk) leaves every batch written before it.
+        Err(SweepError::Io { path, cause }) if path.ends_with(sweep::RESULTS) => {
+            return Err(anyhow::anyhow!(
+                "{path}: {cause}; the rows written before it are kept: `--resume` goes on from there once the cause is fixed"
+            ))
+        }
         other => other?,
     };
     print_report(&report, &opts.out)?;
