@@ -36,6 +36,9 @@ struct PointResult {
     reason: u32,
     inv_cond: f32,
     near: u32,
+    // The limb a failing point failed on (0, 1, 2; 3 for a test of the whole point), for the
+    // mirror twin's reason (twin_code in src/cpu.rs).
+    limb: u32,
 }
 
 // 1/κ = sqrt(λ_min / λ_max) of the Gram matrix of the rows r0, r1, r2. λ_max from the trigonometric

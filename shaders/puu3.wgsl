@@ -115,6 +115,8 @@ fn flagged_bits(s: LimbSlacks) -> u32 {
 
 struct LimbsResult {
     reason: u32,
+    // The failing limb (feasible_link_dirs_failing_limb in src/kinematics.rs).
+    limb: u32,
     link_dirs: array<vec3<f32>, 3>,
     // The near test's mask (limb_check_near in src/kinematics.rs): bit 5·limb + c for each
     // constraint c (0 reach, 1 stroke low, 2 stroke high, 3 cone 1, 4 cone 2) whose surface may
@@ -138,6 +140,7 @@ fn check_limbs(des: Design, p: vec3<f32>, with_near: bool) -> LimbsResult {
     for (var i = 0u; i < 3u; i++) {
         let limb = des.limbs[i];
         let bit = 5u * i;
+        out.limb = i;
         let leg = p - limb.rail_offset.xyz;
         let along = dot(limb.rail_dir.xyz, leg);
         let disc = along * along - dot(leg, leg) + des.link * des.link;
@@ -197,10 +200,10 @@ fn check_limbs(des: Design, p: vec3<f32>, with_near: bool) -> LimbsResult {
 fn evaluate_point(des: Design, p: vec3<f32>, with_near: bool) -> PointResult {
     let limbs = check_limbs(des, p, with_near);
     if (limbs.reason != FEASIBLE) {
-        return PointResult(limbs.reason, 0.0, limbs.near);
+        return PointResult(limbs.reason, 0.0, limbs.near, limbs.limb);
     }
     let rows = scaled_jacobian_rows(des, limbs.link_dirs);
-    return PointResult(FEASIBLE, inverse_condition(rows[0], rows[1], rows[2]), limbs.near);
+    return PointResult(FEASIBLE, inverse_condition(rows[0], rows[1], rows[2]), limbs.near, 0u);
 }
 
 // The near test of every constraint of one limb, without stopping at a failure (limb_near_all in
@@ -369,6 +372,34 @@ fn sub_point_plan(des: Design, p: vec3<f32>, near_mask: u32, centre_feasible: bo
 // y → −y), tested exactly.
 fn sub_point_passes(des: Design, p: vec3<f32>, b: u32) -> bool {
     return limbs_pass(des, p + sub_offset_mirrored(b & 7u, b >= 8u) * des.grid.first_centre.w);
+}
+
+// One limb's constraints at p alone: FEASIBLE where they hold, else the first failing code
+// (limb_code in src/kinematics.rs), check_limbs's tests operation for operation.
+fn limb_code(des: Design, i: u32, p: vec3<f32>) -> u32 {
+    let limb = des.limbs[i];
+    let leg = p - limb.rail_offset.xyz;
+    let along = dot(limb.rail_dir.xyz, leg);
+    let disc = along * along - dot(leg, leg) + des.link * des.link;
+    if (!(disc >= 0.0)) {
+        return NO_IK;
+    }
+    let root = sqrt(disc);
+    let d = along - limb.rail_dir.w * root;
+    let dir = (leg - d * limb.rail_dir.xyz) * des.inv_link;
+    if (d < -des.half_stroke) {
+        return STROKE_LOW;
+    }
+    if (d > des.half_stroke) {
+        return STROKE_HIGH;
+    }
+    if (abs(dot(limb.cone_normal1.xyz, dir)) > des.sin_cone) {
+        return CONE_AXIS1;
+    }
+    if (abs(dot(limb.cone_normal2.xyz, dir)) > des.sin_cone) {
+        return CONE_AXIS2;
+    }
+    return FEASIBLE;
 }
 
 // Whether every limb passes its constraints at p: check_limbs's tests, operation for operation,

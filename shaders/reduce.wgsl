@@ -269,6 +269,16 @@ fn thread_sums(job: Job, t: u32) -> ThreadSums {
                     boundary += w;
                 }
                 good = res.inv_cond >= des.grid.region.x;
+            } else if (w == 2u) {
+                // The mirror twin's own reason (twin_code in src/cpu.rs): its limbs in the
+                // order 1, 3, 2.
+                fails[res.reason - 1u] += 1u;
+                var twin = res.reason;
+                if (res.limb == 1u) {
+                    let third = limb_code(des, 2u, p);
+                    twin = select(res.reason, third, third != FEASIBLE);
+                }
+                fails[twin - 1u] += 1u;
             } else {
                 fails[res.reason - 1u] += w;
             }

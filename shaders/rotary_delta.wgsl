@@ -192,6 +192,8 @@ fn limb_near_bits(des: Design, limb: DeltaLimb, p: vec3<f32>, t: LoopTerms, reac
 
 struct LimbsResult {
     reason: u32,
+    // The failing limb, 3 for the assembly mode (feasible_forearms_failing in rotary_delta.rs).
+    limb: u32,
     near: u32,
     forearm_dirs: array<vec3<f32>, 3>,
     c: vec3<f32>,
@@ -254,6 +256,7 @@ fn check_limbs(des: Design, p: vec3<f32>, with_near: bool) -> LimbsResult {
                 out.near |= select(FAR_FAILURE, flags << (5u * i), flags != 0u);
             }
             out.reason = fail;
+            out.limb = i;
             return out;
         }
         if (with_near) {
@@ -275,6 +278,7 @@ fn check_limbs(des: Design, p: vec3<f32>, with_near: bool) -> LimbsResult {
     }
     if (!working) {
         out.reason = UPPER_MODE;
+        out.limb = 3u;
     }
     return out;
 }
@@ -305,6 +309,12 @@ fn mode_near(des: Design, f: array<vec3<f32>, 3>, c: vec3<f32>, mode: vec3<f32>,
     return plane || tilted;
 }
 
+// One limb's constraints at p alone: FEASIBLE where they hold, else the first failing code
+// (limb_code in rotary_delta.rs).
+fn limb_code(des: Design, i: u32, p: vec3<f32>) -> u32 {
+    return limb_test(des, des.limbs[i], p).fail;
+}
+
 // Rows f_i·Π_{j≠i} c_j: κ of J without dividing by c_i.
 fn scaled_jacobian_rows(dirs: array<vec3<f32>, 3>, c: vec3<f32>) -> array<vec3<f32>, 3> {
     return array<vec3<f32>, 3>(dirs[0] * (c.y * c.z), dirs[1] * (c.x * c.z), dirs[2] * (c.x * c.y));
@@ -315,10 +325,10 @@ fn scaled_jacobian_rows(dirs: array<vec3<f32>, 3>, c: vec3<f32>) -> array<vec3<f
 fn evaluate_point(des: Design, p: vec3<f32>, with_near: bool) -> PointResult {
     let limbs = check_limbs(des, p, with_near);
     if (limbs.reason != FEASIBLE) {
-        return PointResult(limbs.reason, 0.0, limbs.near);
+        return PointResult(limbs.reason, 0.0, limbs.near, limbs.limb);
     }
     let rows = scaled_jacobian_rows(limbs.forearm_dirs, limbs.c);
-    return PointResult(FEASIBLE, inverse_condition(rows[0], rows[1], rows[2]), limbs.near);
+    return PointResult(FEASIBLE, inverse_condition(rows[0], rows[1], rows[2]), limbs.near, 0u);
 }
 
 // The limbs (bit i for limb i) with a constraint whose surface may be within the sub-points'

@@ -630,6 +630,18 @@ pub fn feasible_link_dirs_near<const NEAR: bool>(
     t: &NearTest,
     near: &mut u32,
 ) -> Result<[Vec3; 3], FailReason> {
+    feasible_link_dirs_failing_limb::<NEAR>(m, p, first, t, near).map_err(|(reason, _)| reason)
+}
+
+/// [`feasible_link_dirs_near`] with the failing limb's index beside the reason.
+#[inline(always)]
+pub fn feasible_link_dirs_failing_limb<const NEAR: bool>(
+    m: &Puu3,
+    p: &Vec3,
+    first: (Vec3, f64, f64, f64),
+    t: &NearTest,
+    near: &mut u32,
+) -> Result<[Vec3; 3], (FailReason, usize)> {
     let mut link_dirs = [Vec3::zeros(); 3];
     let mut terms = [PassTerms::default(); 3];
     // The flags of the limbs before `upto`, which passed.
@@ -655,7 +667,7 @@ pub fn feasible_link_dirs_near<const NEAR: bool>(
                 if NEAR && *near & FAR_FAILURE == 0 {
                     flags_before(near, k, &link_dirs, &terms);
                 }
-                return Err(reason);
+                return Err((reason, k));
             }
         }
     }
@@ -724,10 +736,25 @@ impl crate::cpu::VoxelKernel for Puu3 {
         p: &Vec3,
         t: &NearTest,
         near: &mut u32,
-    ) -> Result<[Vec3; 3], u8> {
+    ) -> Result<[Vec3; 3], crate::cpu::Failure> {
         let (leg, along, disc) = leg_terms(self, &self.limbs[0], p);
         let first = (leg, along, disc, disc.max(0.0).sqrt());
-        feasible_link_dirs_near::<NEAR>(self, p, first, t, near).map_err(|r| r as u8)
+        feasible_link_dirs_failing_limb::<NEAR>(self, p, first, t, near).map_err(|(r, k)| {
+            crate::cpu::Failure {
+                code: r as u8,
+                limb: k as u8,
+            }
+        })
+    }
+    fn limb_code(&self, p: &Vec3, limb: usize) -> u8 {
+        let l = &self.limbs[limb];
+        let (leg, along, disc) = leg_terms(self, l, p);
+        let root = disc.max(0.0).sqrt();
+        match limb_check_near::<false>(self, l, &leg, along, disc, root, &NearTest::NONE, 0, &mut 0)
+        {
+            Ok(_) => 0,
+            Err(r) => r as u8,
+        }
     }
     #[inline(always)]
     fn scaled_rows(&self, rows: &[Vec3; 3]) -> [Vec3; 3] {

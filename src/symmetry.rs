@@ -6,10 +6,9 @@
 //! What stays exact: the feasible count and so V, Σ1/κ and so GDI, max|p_z|, the usable
 //! regions' profile, the boundary and error-estimate sums, up to the voxels within rounding of
 //! a limit (a mirrored centre is the row's centre negated, which the grid's own centre of that
-//! row equals to within an ulp). What does not: the fail counts by reason, since the mirror
-//! makes limb 2 limb 3 and the first failing constraint in limb order can change; with symmetry
-//! they are the evaluated half's counts doubled (the middle row once), which totals the
-//! infeasible voxels exactly but splits them between reasons approximately.
+//! row equals to within an ulp); and the fail counts by reason: the mirror makes limb 2 limb 3,
+//! so a twin's first failing constraint is found in the limb order 1, 3, 2
+//! (`crate::cpu::twin_code`).
 //!
 //! `--no-symmetry` (or [`set_enabled`]) evaluates every voxel.
 

@@ -1,7 +1,7 @@
 //! Half the work by symmetry (`dexmap::symmetry`): a design mirror symmetric in y evaluated by
 //! halves gives what every voxel gives, up to rounding: the feasible count, Σ1/κ, max|p_z|, the
-//! boundary and error-estimate sums, the usable regions; the fail counts' total (their split by
-//! reason is approximate). Designs that are not symmetric are evaluated whole.
+//! boundary and error-estimate sums, the usable regions, and the fail counts reason by reason
+//! (a twin counts its own). Designs that are not symmetric are evaluated whole.
 
 use dexmap::cpu::reduce_with_symmetry;
 use dexmap::design::{preset, Design};
@@ -75,11 +75,9 @@ fn halves_give_what_every_voxel_gives() {
             (half.fraction_excess - full.fraction_excess).abs() < 1e-9,
             "{name}"
         );
-        assert_eq!(
-            half.fail_counts.iter().sum::<u64>(),
-            full.fail_counts.iter().sum::<u64>(),
-            "{name}"
-        );
+        // Reason by reason too: a twin counts its own reason (limbs 2 and 3 traded). Seen when
+        // tried as a new user: the linear delta's no-IK count was 1414 by halves against 795.
+        assert_eq!(half.fail_counts, full.fail_counts, "{name}");
         assert_eq!(half.feasible_cells, full.feasible_cells, "{name}");
         let (hr, fr) = (
             find_regions(&hp, &grid, &spec),
@@ -196,5 +194,13 @@ fn gpu_halves_give_what_every_voxel_gives() {
             f.fail_counts.iter().sum::<u64>() + f.feasible,
             "{name}"
         );
+        // Each reason within what the voxels that f32 classifies otherwise can move.
+        for (r, (a, b)) in h.fail_counts.iter().zip(&f.fail_counts).enumerate() {
+            assert!(
+                a.abs_diff(*b) <= 2 + b / 2000,
+                "{name}: reason {} {a} vs {b}",
+                r + 1
+            );
+        }
     }
 }

@@ -615,6 +615,18 @@ pub fn feasible_forearms_near<const NEAR: bool>(
     t: &DeltaNear,
     near: &mut u32,
 ) -> Result<[(Vec3, f64); 3], u8> {
+    feasible_forearms_failing::<NEAR>(m, p, t, near).map_err(|(code, _)| code)
+}
+
+/// [`feasible_forearms_near`] with the failing limb's index beside the code (3 for the
+/// assembly mode, a test of the whole point).
+#[inline(always)]
+pub fn feasible_forearms_failing<const NEAR: bool>(
+    m: &RotaryDelta,
+    p: &Vec3,
+    t: &DeltaNear,
+    near: &mut u32,
+) -> Result<[(Vec3, f64); 3], (u8, usize)> {
     let mut poses = [(Vec3::zeros(), 0.0); 3];
     let mut passed = [DeltaPass::NONE; 3];
     let flags_before = |near: &mut u32, upto: usize, passed: &[DeltaPass; 3]| {
@@ -632,7 +644,7 @@ pub fn feasible_forearms_near<const NEAR: bool>(
                 if NEAR && *near & crate::kinematics::FAR_FAILURE == 0 {
                     flags_before(near, k, &passed);
                 }
-                return Err(code);
+                return Err((code, k));
             }
         }
     }
@@ -644,12 +656,12 @@ pub fn feasible_forearms_near<const NEAR: bool>(
             *near |= MODE_BIT;
         } else if !working {
             *near |= crate::kinematics::FAR_FAILURE;
-            return Err(UPPER_MODE);
+            return Err((UPPER_MODE, 3));
         }
         flags_before(near, 3, &passed);
     }
     if !working {
-        return Err(UPPER_MODE);
+        return Err((UPPER_MODE, 3));
     }
     Ok(poses)
 }
@@ -883,8 +895,19 @@ impl crate::cpu::VoxelKernel for RotaryDelta {
         p: &Vec3,
         t: &DeltaNear,
         near: &mut u32,
-    ) -> Result<[(Vec3, f64); 3], u8> {
-        feasible_forearms_near::<NEAR>(self, p, t, near)
+    ) -> Result<[(Vec3, f64); 3], crate::cpu::Failure> {
+        feasible_forearms_failing::<NEAR>(self, p, t, near).map_err(|(code, limb)| {
+            crate::cpu::Failure {
+                code,
+                limb: limb as u8,
+            }
+        })
+    }
+    fn limb_code(&self, p: &Vec3, limb: usize) -> u8 {
+        match limb_check_near::<false>(self, &self.limbs[limb], p, &DeltaNear::NONE, 0, &mut 0) {
+            Ok(_) => 0,
+            Err(code) => code,
+        }
     }
     #[inline(always)]
     fn scaled_rows(&self, rows: &[(Vec3, f64); 3]) -> [Vec3; 3] {
