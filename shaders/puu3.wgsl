@@ -402,23 +402,10 @@ fn limb_code(des: Design, i: u32, p: vec3<f32>) -> u32 {
     return FEASIBLE;
 }
 
-// Whether every limb passes its constraints at p: check_limbs's tests, operation for operation,
-// without its near test (feasible_link_dirs in src/kinematics.rs).
+// Whether every limb passes its constraints at p (feasible_link_dirs in src/kinematics.rs).
 fn limbs_pass(des: Design, p: vec3<f32>) -> bool {
     for (var i = 0u; i < 3u; i++) {
-        let limb = des.limbs[i];
-        let leg = p - limb.rail_offset.xyz;
-        let along = dot(limb.rail_dir.xyz, leg);
-        let disc = along * along - dot(leg, leg) + des.link * des.link;
-        if (!(disc >= 0.0)) {
-            return false;
-        }
-        let root = sqrt(disc);
-        let d = along - limb.rail_dir.w * root;
-        let dir = (leg - d * limb.rail_dir.xyz) * des.inv_link;
-        if (d < -des.half_stroke || d > des.half_stroke
-            || abs(dot(limb.cone_normal1.xyz, dir)) > des.sin_cone
-            || abs(dot(limb.cone_normal2.xyz, dir)) > des.sin_cone) {
+        if (limb_code(des, i, p) != FEASIBLE) {
             return false;
         }
     }
