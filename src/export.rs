@@ -18,9 +18,11 @@ pub const EXPORT_RESOLUTION: std::ops::RangeInclusive<u32> = 8..=256;
 /// File formats of `dexmap export`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ExportFormat {
-    /// Binary little-endian PLY: x, y, z, inv_condition (float), fail_reason (uchar) per point.
+    /// Binary little-endian PLY: per point (voxel centre) x, y, z, quality (1/κ, float), red,
+    /// green, blue (the render's colours), inv_condition (float), fail_reason (uchar).
     Ply,
-    /// VTK XML ImageData: the whole grid, point data inv_condition (Float32), fail_reason (UInt8).
+    /// VTK XML ImageData: the whole grid, cell data (one value a voxel) inv_condition (Float32)
+    /// and fail_reason (UInt8).
     Vti,
 }
 
