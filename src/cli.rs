@@ -648,8 +648,10 @@ pub struct EvalArgs {
     /// Print one JSON object instead of a table (with --designs: one JSON line per design).
     #[arg(long)]
     pub json: bool,
-    /// Evaluate many designs in one call: a CSV file with a header (name, unit, a, b, l, alpha,
-    /// theta, stroke, cone, ratios) or JSON lines with those keys, `-` for standard input. Each
+    /// Evaluate many designs in one call: a CSV file with a header (name, unit, mechanism,
+    /// ratios, and the parameters: a, b, l, alpha, theta, stroke, cone for the 3-PUU; base,
+    /// platform, forearm, arm, theta_min, theta_max, ball for the rotary delta) or JSON lines
+    /// with those keys, `-` for standard input; ratios is true or false (1 or 0). Each
     /// row overrides the design given (or fills in from scratch); one CSV row (or JSON line)
     /// per design comes out, in order.
     #[arg(long)]
