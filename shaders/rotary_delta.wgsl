@@ -270,7 +270,7 @@ fn check_limbs(des: Design, p: vec3<f32>, with_near: bool) -> LimbsResult {
     let mode = working_mode(out.forearm_dirs);
     let working = mode.x < 0.0;
     if (with_near) {
-        if (mode_near(des, out.forearm_dirs, out.c, mode, n.reach)) {
+        if (mode_near(des, out.forearm_dirs, out.c, mode, p.z, n.reach)) {
             out.near |= MODE_BIT;
         } else if (!working) {
             out.near = FAR_FAILURE;
@@ -293,8 +293,12 @@ fn working_mode(f: array<vec3<f32>, 3>) -> vec3<f32> {
 }
 
 // Whether the assembly mode may change within the sub-points' reach r of p (mode_near in
-// rotary_delta.rs, which derives the bounds).
-fn mode_near(des: Design, f: array<vec3<f32>, 3>, c: vec3<f32>, mode: vec3<f32>, reach: f32) -> bool {
+// rotary_delta.rs, which derives the bounds): always near the branch seam p_z = 0, where every
+// root jumps at once, and where some c_i = 0 (tested, not left to an infinity).
+fn mode_near(des: Design, f: array<vec3<f32>, 3>, c: vec3<f32>, mode: vec3<f32>, p_z: f32, reach: f32) -> bool {
+    if (abs(p_z) < reach || c.x == 0.0 || c.y == 0.0 || c.z == 0.0) {
+        return true;
+    }
     let normal = cross(f[0] - f[1], f[0] - f[2]);
     let size2 = dot(normal, normal);
     let r = reach / des.forearm;
@@ -367,7 +371,7 @@ fn flagged_limbs(des: Design, p: vec3<f32>, n: DeltaNear) -> u32 {
         return limbs | MODE_LIMBS;
     }
     let mode = working_mode(f);
-    if (mode_near(des, f, c, mode, n.reach)) {
+    if (mode_near(des, f, c, mode, p.z, n.reach)) {
         return limbs | MODE_LIMBS;
     }
     return select(FAR_FAILURE, limbs, mode.x < 0.0);

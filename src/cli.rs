@@ -951,7 +951,13 @@ fn sweep(args: SweepArgs) -> Result<()> {
             return Err(InputError(e.to_string()).into())
         }
         // A write that failed mid-run (a full disk) leaves every batch written before it.
-        Err(SweepError::Io { path, cause }) if path.ends_with(sweep::RESULTS) => {
+        Err(SweepError::Io { path, cause })
+            if path.ends_with(sweep::RESULTS)
+                && matches!(
+                    cause.kind(),
+                    std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded
+                ) =>
+        {
             return Err(anyhow::anyhow!(
                 "{path}: {cause}; the rows written before it are kept: `--resume` goes on from there once the cause is fixed"
             ))
@@ -1096,8 +1102,10 @@ fn designs_of(text: &str, origin: &str, base: &DesignInput) -> Result<Vec<Design
         {
             let v: serde_json::Map<String, serde_json::Value> = serde_json::from_str(line)
                 .map_err(|e| bad(n + 1, format!("not a JSON object: {e}")))?;
+            // A null is a value not given, as an empty CSV cell is.
             let fields = v
                 .into_iter()
+                .filter(|(_, v)| !v.is_null())
                 .map(|(k, v)| (k, v.as_str().map_or_else(|| v.to_string(), str::to_string)))
                 .collect();
             rows.push((n + 1, fields));
@@ -1278,7 +1286,7 @@ fn eval_many(args: &EvalArgs, source: &str) -> Result<()> {
 fn check_max_res(tol: Option<f64>, res: u32, max_res: u32) -> Result<()> {
     match tol {
         Some(_) if max_res < res => Err(InputError(format!(
-            "--max-res {max_res} is below --res {res}: --tol refines from --res up to --max-res, so --max-res must be at least --res"
+            "--max-res {max_res} is below --res {res}: --tol refines from --res up to --max-res, so --max-res must be at least --res (a grid file's res and tol count as --res and --tol)"
         ))
         .into()),
         _ => Ok(()),
@@ -1908,7 +1916,7 @@ fn info(args: InfoArgs) -> Result<()> {
         }
         Err(e) => {
             outln!("chosen       none: {e}");
-            outln!("auto         the CPU path");
+            outln!("auto         the CPU path (an error where CI=true)");
         }
     }
     outln!("cpu threads  {}", rayon::current_num_threads());

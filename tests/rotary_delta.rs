@@ -348,6 +348,55 @@ fn near_test_flags_every_voxel_the_boundary_cuts() {
     );
 }
 
+/// Found by a review: at the branch seam p_z = 0 every working root jumps from θ to −θ at once,
+/// so the assembly mode flips there with every limb still passing on both sides, which the
+/// smooth bound of the mode's near test cannot see. A design of the default sweep grid (R/L 0.8,
+/// r/L 0.2, ℓ/L 1.5) whose workspace holds a disc of the seam: every voxel the seam cuts is
+/// flagged, and its share is the exact one.
+#[test]
+fn the_near_test_sees_the_mode_flip_at_the_branch_seam() {
+    let d = Design::rotary_delta("seam", 240.0, 60.0, 300.0, 450.0, -60.0, 90.0, 30.0).unwrap();
+    let m = model(&d);
+    let above = Vec3::new(7.5, 26.7, 1.0);
+    let below = Vec3::new(7.5, 26.7, -1.0);
+    assert!(evaluate_point(&m, &above).is_ok());
+    assert_eq!(evaluate_point(&m, &below), Err(UPPER_MODE));
+    let mut rng = Rng(0x5ea4);
+    let mut cut = 0;
+    for h in [5.0, 10.0, 20.0] {
+        let t = DeltaNear::new(&m, h);
+        for _ in 0..4000 {
+            let p = Vec3::new(
+                rng.range(-150.0, 150.0),
+                rng.range(-150.0, 150.0),
+                rng.range(-2.0 * h, 2.0 * h),
+            );
+            let mut near = 0;
+            let feasible = feasible_forearms_near::<true>(&m, &p, &t, &mut near).is_ok();
+            let exact = dexmap::subvoxel::sub_voxel_fraction_exact_by(&p, h, |q| {
+                evaluate_point(&m, q).is_ok()
+            });
+            let chi = if feasible { 1.0 } else { 0.0 };
+            let flagged = near != 0 && near & FAR_FAILURE == 0;
+            if exact != chi {
+                cut += 1;
+                assert!(
+                    flagged,
+                    "h {h}: {p:?} is cut (share {exact}) but not flagged ({near:#x})"
+                );
+            }
+            if flagged {
+                assert_eq!(
+                    sub_voxel_fraction(&m, &p, &t, near, feasible, false),
+                    exact,
+                    "h {h}: {p:?}"
+                );
+            }
+        }
+    }
+    assert!(cut > 100, "only {cut} cut voxels sampled");
+}
+
 /// The evaluation of the preset: a workspace with usable regions, error bars that are small at
 /// res 64, and the fail counts of the delta's own reasons.
 #[test]

@@ -57,10 +57,23 @@ pub fn working_mode(f: [&Vec3; 3]) -> (f64, f64, f64) {
 /// twice that, for the second order. The tilt m_z (whose sign says which side is down) moves by
 /// at most |Δa||b| + |a||Δb| for a = f_1 − f_2, b = f_1 − f_3, with |Δf_i| ≤ |δ|(1 + 1/|c_i|)/ℓ;
 /// twice that too. Where some c_i = 0 (an arm in line with its forearm) or the Q_i are in line
-/// (m = 0), always.
+/// (m = 0), always. And always within the reach of the branch seam p_z = 0 (w_z = p_z for
+/// every limb), where every working root jumps from θ to −θ at once: each Q_i then becomes
+/// its mirror image in z while p stays, so det[f] changes sign and the tilt does not, and the
+/// mode flips with no smooth change to bound (found by a review: a disc of the seam lies in
+/// the workspace of some designs of the default sweep, ℓ/L = 1.5).
 #[inline(always)]
-fn mode_near(m: &RotaryDelta, poses: &[(Vec3, f64); 3], det: f64, tilt: f64, reach: f64) -> bool {
+fn mode_near(
+    m: &RotaryDelta,
+    poses: &[(Vec3, f64); 3],
+    (det, tilt): (f64, f64),
+    p_z: f64,
+    reach: f64,
+) -> bool {
     let [(f1, c1), (f2, c2), (f3, c3)] = *poses;
+    if p_z.abs() < reach || c1 == 0.0 || c2 == 0.0 || c3 == 0.0 {
+        return true;
+    }
     let normal = (f1 - f2).cross(&(f1 - f3));
     let size2 = normal.norm_squared();
     let r = reach / m.forearm;
@@ -68,7 +81,7 @@ fn mode_near(m: &RotaryDelta, poses: &[(Vec3, f64); 3], det: f64, tilt: f64, rea
         + (f3.cross(&f1).dot(&normal) / c2).abs()
         + (f1.cross(&f2).dot(&normal) / c3).abs();
     // |det|/|m| ≤ 2r(1 + Σ|λ_i|/|c_i|), times |m|²: |det|·|m| ≤ 2r(|m|² + lever), where
-    // lever = Σ|(f_j × f_k)·m|/|c_i| = |m|²·Σ|λ_i|/|c_i|. NaN (c_i = 0, m = 0) flags.
+    // lever = Σ|(f_j × f_k)·m|/|c_i| = |m|²·Σ|λ_i|/|c_i|. NaN (m = 0) flags.
     let plane_clear = det.abs() * size2.sqrt() > 2.0 * r * (size2 + lever);
     // m = a × b with a = f_1 − f_2, b = f_1 − f_3 moves by at most |Δa||b| + |a||Δb|.
     let moved = [c1, c2, c3].map(|c| r * (1.0 + 1.0 / c.abs()));
@@ -652,7 +665,7 @@ pub fn feasible_forearms_failing<const NEAR: bool>(
     // NaN (a degenerate pose) fails too.
     let working = mode < 0.0;
     if NEAR {
-        if mode_near(m, &poses, det, tilt, t.reach) {
+        if mode_near(m, &poses, (det, tilt), p.z, t.reach) {
             *near |= MODE_BIT;
         } else if !working {
             *near |= crate::kinematics::FAR_FAILURE;
@@ -745,7 +758,7 @@ fn flagged_limbs(m: &RotaryDelta, p: &Vec3, t: &DeltaNear) -> Option<u32> {
         return Some(limbs | MODE_LIMBS);
     }
     let (mode, det, tilt) = working_mode([&poses[0].0, &poses[1].0, &poses[2].0]);
-    if mode_near(m, &poses, det, tilt, t.reach) {
+    if mode_near(m, &poses, (det, tilt), p.z, t.reach) {
         Some(limbs | MODE_LIMBS)
     } else if mode < 0.0 {
         Some(limbs)
