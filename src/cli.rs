@@ -1406,19 +1406,35 @@ pub fn metrics_table(m: &Metrics) -> String {
     );
     let e = &m.errors;
     let pm = |abs: f64, rel: f64| format!(" ± {abs:.2e} ({:.2} %)", 100.0 * rel);
+    // Lengths and volumes with the design's unit (and litres beside mm or cm).
+    let unit = m.design.unit.as_str();
+    let (length, cubed) = if unit.is_empty() {
+        (String::new(), String::new())
+    } else {
+        (format!(" {unit}"), format!(" {unit}³"))
+    };
+    let litres = |v: f64| match unit {
+        "mm" | "cm" => format!(", {}", crate::regions::volume_text(v, unit)),
+        _ => String::new(),
+    };
     line(
         "volume",
         format!(
-            "V = {:.6}{}   V/{}³ = {:.6}",
+            "V = {:.6} ± {:.2e}{cubed} ({:.2} %){}   V/{}³ = {:.6}",
             m.volume,
-            pm(e.volume, e.volume_rel),
+            e.volume,
+            100.0 * e.volume_rel,
+            litres(m.volume),
             m.design.mechanism.reference_symbol(),
             m.volume_per_stroke3
         ),
     );
     line("GDI", format!("{:.6}{}", m.gdi, pm(e.gdi, e.gdi_rel)));
-    line("max|p_z|", format!("{:.6}", m.max_abs_z));
-    line("V*", format!("{:.6}", m.robot_size));
+    line("max|p_z|", format!("{:.6}{length}", m.max_abs_z));
+    line(
+        "V*",
+        format!("{:.6}{cubed}{}", m.robot_size, litres(m.robot_size)),
+    );
     line("SUR", format!("{:.6}{}", m.sur, pm(e.sur, e.sur_rel)));
     line(
         "mixed",

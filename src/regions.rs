@@ -896,6 +896,9 @@ impl std::fmt::Display for Objective {
 
 /// Text for a length with its unit ("182.3 mm").
 pub fn length_text(v: f64, unit: &str) -> String {
+    if unit.is_empty() {
+        return significant(v);
+    }
     format!("{} {unit}", significant(v))
 }
 
@@ -905,6 +908,8 @@ pub fn volume_text(v: f64, unit: &str) -> String {
         "mm" => format!("{} L", significant(v * 1e-6)),
         "cm" => format!("{} L", significant(v * 1e-3)),
         "m" => format!("{} m³", significant(v)),
+        // A design without a unit has bare numbers (not "³" alone).
+        "" => significant(v),
         u => format!("{} {u}³", significant(v)),
     }
 }
@@ -1038,5 +1043,8 @@ mod tests {
         assert_eq!(volume_text(6.5e6, "mm"), "6.500 L");
         assert_eq!(length_text(182.34, "mm"), "182.3 mm");
         assert_eq!(volume_text(30.5883, "units"), "30.59 units³");
+        // Seen when tried as a new user: `unit = ""` printed "1.953e6 ³".
+        assert_eq!(volume_text(30.5883, ""), "30.59");
+        assert_eq!(length_text(182.3, ""), "182.3");
     }
 }

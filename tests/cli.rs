@@ -752,6 +752,19 @@ fn eval_reports_error_estimates_and_the_under_resolved_flag() {
         .unwrap();
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("V = 30.588361 ± "), "{text}");
+    assert!(text.contains(" units³ ("), "{text}");
+    // Seen when tried as a new user: a design in mm printed V and V* as bare numbers beside
+    // regions in litres.
+    let mm = dexmap()
+        .args(["eval", "linear-delta", "--backend", "cpu"])
+        .output()
+        .unwrap();
+    let mm = String::from_utf8(mm.stdout).unwrap();
+    assert!(
+        mm.contains("V = 3201062.278606 ± 2.86e4 mm³ (0.89 %), 3.201 L"),
+        "{mm}"
+    );
+    assert!(mm.contains(" mm\n") && mm.contains("V*"), "{mm}");
     assert!(!text.contains("UNDER-RESOLVED"), "{text}");
     let out = dexmap()
         .args(["eval", "--backend", "cpu", "--min-voxels", "1000000000"])
