@@ -508,7 +508,30 @@ impl DesignArgs {
             },
         };
         // --ratios applies to the flags; a file states its own `ratios` (each value keeps its scale).
-        Ok(base.overridden_by(self.flags()))
+        let flags = self.flags();
+        // A design whose lengths are multiples of the reference length (the stroke, or the
+        // rotary delta's arm) scales them with it: say so where a flag changes that length
+        // alone (seen when tried as a new user: `paper-max-volume --stroke 4` doubled a, b, l).
+        let reference = base
+            .mechanism
+            .as_ref()
+            .map_or(kind, |(k, _)| *k)
+            .reference_length();
+        let scaled: Vec<&str> = base
+            .values
+            .iter()
+            .filter(|(key, v)| v.ratio && !flags.values.contains_key(key.as_str()))
+            .map(|(key, _)| key.as_str())
+            .collect();
+        if flags.values.contains_key(reference) && !scaled.is_empty() {
+            crate::notice(&format!(
+                "dexmap: {} of this design {} given as multiples of {reference}, so {} with --{reference} (give them as flags to keep them)",
+                scaled.join(", "),
+                if scaled.len() == 1 { "is" } else { "are" },
+                if scaled.len() == 1 { "it scales" } else { "they scale" },
+            ));
+        }
+        Ok(base.overridden_by(flags))
     }
 }
 

@@ -782,6 +782,38 @@ fn eval_reports_error_estimates_and_the_under_resolved_flag() {
     }
 }
 
+/// Seen when tried as a new user: `eval paper-max-volume --stroke 4` doubled a, b and l too
+/// (the preset's lengths are multiples of the stroke), without a word. A notice names them;
+/// lengths given as flags are kept, and an absolute design gives none.
+#[test]
+fn changing_the_stroke_of_a_ratio_design_says_what_scales() {
+    let stderr = |args: &[&str]| {
+        let out = dexmap().args(args).output().unwrap();
+        assert!(out.status.success(), "{args:?}");
+        String::from_utf8(out.stderr).unwrap()
+    };
+    let base = ["eval", "--backend", "cpu", "--res", "16"];
+    let err = stderr(&[&base[..], &["paper-max-volume", "--stroke", "4"]].concat());
+    assert!(
+        err.contains("a, b, l of this design are given as multiples of stroke"),
+        "{err}"
+    );
+    let err = stderr(
+        &[
+            &base[..],
+            &["paper-max-volume", "--stroke", "4", "--a", "3"],
+        ]
+        .concat(),
+    );
+    assert!(err.contains("b, l of this design are"), "{err}");
+    assert!(
+        !stderr(&[&base[..], &["linear-delta", "--stroke", "400"]].concat()).contains("multiples")
+    );
+    assert!(
+        stderr(&[&["-q"][..], &base, &["paper-max-volume", "--stroke", "4"]].concat()).is_empty()
+    );
+}
+
 /// `eval --tol` picks the resolution: it doubles --res until V and GDI are known to the
 /// tolerance, and stops at --max-res.
 #[test]
