@@ -164,9 +164,17 @@ impl Filter {
                 Err(format!("filter '{text}': '{s}' is not a finite number"))
             } else {
                 s.parse::<f64>().map(Operand::Num).map_err(|_| {
+                    // By mechanism: a grid sweeps one, and takes only its variables.
+                    let by_mechanism: Vec<String> = MechanismKind::ALL
+                        .iter()
+                        .map(|k| {
+                            let keys: Vec<&str> = k.params().iter().map(|p| p.key).collect();
+                            format!("{k}: {}", keys.join(", "))
+                        })
+                        .collect();
                     format!(
                         "filter '{text}': '{s}' is neither a number nor a variable ({})",
-                        variables.join(", ")
+                        by_mechanism.join("; ")
                     )
                 })
             }
