@@ -346,8 +346,17 @@ fn compose(
     let side_w = 200;
     let title_h = 50;
     let width = cols * panel_w + side_w;
-    // Room for the colour bar (460 px) and a legend of up to five reasons under it.
-    let height = (rows * panel_h + title_h).max(680);
+    // Room for the colour bar (460 px) and under it a legend of up to five reasons and the
+    // unreachable swatch; a single row of panels (the top view) gets a bar as tall as it is,
+    // down to 240 px, rather than a blank lower half (seen when tried as a new user, --px 256).
+    let legend_h = 170;
+    let floor = if rows == 1 {
+        title_h + 240 + legend_h
+    } else {
+        680
+    };
+    let height = (rows * panel_h + title_h).max(floor);
+    let bar_h = (height - title_h - legend_h).min(460);
     let mut buf = vec![255u8; (width * height * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
@@ -409,7 +418,7 @@ fn compose(
         // Colour bar: 1/κ from the range's low end (bottom) to its high end (top), stated in
         // its caption; the margins leave room for the end ticks' labels.
         let (bar_lo, bar_hi) = (f64::from(range.lo), f64::from(range.hi));
-        let (bar_area, legend_area) = side.split_vertically(460);
+        let (bar_area, legend_area) = side.split_vertically(bar_h);
         let mut bar = ChartBuilder::on(&bar_area)
             .margin_top(24)
             .margin_right(70)

@@ -541,3 +541,23 @@ fn colour_bar_ticks_keep_the_decimals_they_need() {
     assert_eq!(tick_label(&-0.0), "0");
     assert_eq!(tick_label(&0.30000000000000004), "0.3");
 }
+
+/// Seen when tried as a new user: at `--px 256` the top view (one panel) sat in the upper half
+/// of a 680 px tall image, the lower half blank, because the colour bar kept its 460 px. A
+/// single row of panels gets a bar as tall as the row (down to 240 px) and an image no taller
+/// than that needs.
+#[test]
+fn a_single_row_of_panels_has_no_blank_half() {
+    let out = tempfile::tempdir().unwrap();
+    render(
+        &Backend::Cpu,
+        &preset("paper-max-volume").unwrap(),
+        &options(out.path(), 256, 2, ColorMode::Reason),
+    )
+    .unwrap();
+    for name in ["top.png", "slices_z.png"] {
+        let (_, h) = load(&out.path().join(name)).dimensions();
+        // title 50 + bar 240 + legend 170, or the row itself (256 + 80 + 50).
+        assert_eq!(h, 460, "{name}");
+    }
+}
