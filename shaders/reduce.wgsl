@@ -315,31 +315,31 @@ fn differs(des: Design, c: u32, inside: bool, n: u32) -> bool {
     return c == 1u;
 }
 
-// The boundary voxels are refined in three loops, each over the voxels the one before left
+// The boundary voxels are refined in stages, each a loop over the voxels the one before left
 // (a voxel's index q in the thread's list of boundary voxels and what it found, packed in a
 // u32), so that the lanes of a SIMD group run each stage as often as the busiest lane needs
 // it, not every stage for every boundary voxel of the busiest lane: the limb tests with the
-// near flags, the sub-points' shares where a surface is within reach, and 1/κ at the centre
-// where a share differs from the centre's class (Sums::add_refined in src/metrics.rs;
-// refine_voxel in src/cpu.rs, in the same order, so that the sums are added alike).
+// near flags, the planes' plan of the sub-points where a surface is within reach, the exact
+// sub-point tests, the shares, and 1/κ at the centre where a share differs from the centre's
+// class (Sums::add_refined in src/metrics.rs; refine_voxel in src/cpu.rs, in the same order,
+// so that the sums are added alike).
 
 // A boundary voxel's centre from its index v in the design's grid.
-fn voxel_point(des: Design, v: u32) -> vec3<f32> {
-    let nx = des.grid.dims.x;
-    let rows = select(des.grid.dims.y, (des.grid.dims.y + 1u) / 2u, des.grid.dims.w == 1u);
-    let nxy = nx * rows;
-    let j = (v % nxy) / nx;
-    return des.grid.first_centre.xyz + vec3<f32>(f32(v % nx), f32(j), f32(v / nxy)) * des.grid.first_centre.w;
+struct BoundaryVoxel {
+    p: vec3<f32>,
+    // Whether it stands for its mirror twin too (a row of the half but the middle one).
+    twin: bool,
 }
 
-// Whether the voxel v stands for its mirror twin too (a row of the half but the middle one).
-fn has_twin(des: Design, v: u32) -> bool {
+fn boundary_voxel(des: Design, v: u32) -> BoundaryVoxel {
     let nx = des.grid.dims.x;
     let ny = des.grid.dims.y;
     let half = des.grid.dims.w == 1u;
     let rows = select(ny, (ny + 1u) / 2u, half);
-    let j = (v % (nx * rows)) / nx;
-    return half && 2u * j + 1u != ny;
+    let nxy = nx * rows;
+    let j = (v % nxy) / nx;
+    let p = des.grid.first_centre.xyz + vec3<f32>(f32(v % nx), f32(j), f32(v / nxy)) * des.grid.first_centre.w;
+    return BoundaryVoxel(p, half && 2u * j + 1u != ny);
 }
 
 // Thread t's part of the error sums of the job (`refine`): its voxels, as thread_sums takes
@@ -389,14 +389,16 @@ fn thread_refined(job: Job, t: u32) -> vec3<f32> {
     // The limb tests with their near flags: a voxel whose failing constraint is beyond reach
     // has share 0, as its count says, and so does every sub-point of one with no surface
     // within reach. Kept: q (bits 0..5), the near flags (16 bits: 5 a limb and MODE_BIT;
-    // FAR_FAILURE, bit 31, is not among them) and the centre's class (bit 22).
+    // FAR_FAILURE, bit 31, is not among them), the centre's class (bit 22) and whether the
+    // voxel stands for its twin (bit 23).
     var stage: array<u32, VOXELS_PER_THREAD>;
     var near_count = 0u;
     for (var q = 0u; q < edge_count; q++) {
-        let limbs = check_limbs(des, voxel_point(des, edges[q]), true);
+        let at = boundary_voxel(des, edges[q]);
+        let limbs = check_limbs(des, at.p, true);
         if (limbs.near != 0u && (limbs.near & FAR_FAILURE) == 0u) {
             let feasible = select(0u, 1u << 22u, limbs.reason == FEASIBLE);
-            stage[near_count] = q | ((limbs.near & 0xffffu) << 6u) | feasible;
+            stage[near_count] = q | ((limbs.near & 0xffffu) << 6u) | feasible | select(0u, 1u << 23u, at.twin);
             near_count += 1u;
         }
     }
@@ -405,8 +407,8 @@ fn thread_refined(job: Job, t: u32) -> vec3<f32> {
     var plans: array<u32, VOXELS_PER_THREAD>;
     for (var n = 0u; n < near_count; n++) {
         let packed = stage[n];
-        let v = edges[packed & 63u];
-        let plan = sub_point_plan(des, voxel_point(des, v), (packed >> 6u) & 0xffffu, (packed >> 22u) != 0u, has_twin(des, v));
+        let p = boundary_voxel(des, edges[packed & 63u]).p;
+        let plan = sub_point_plan(des, p, (packed >> 6u) & 0xffffu, ((packed >> 22u) & 1u) != 0u, (packed >> 23u) != 0u);
         plans[n] = plan.x | (plan.y << 16u);
     }
     // The exact tests of all the thread's voxels in one loop, a test an iteration, so that the
@@ -424,7 +426,7 @@ fn thread_refined(job: Job, t: u32) -> vec3<f32> {
                 break;
             }
             left = plans[n] >> 16u;
-            centre = voxel_point(des, edges[stage[n] & 63u]);
+            centre = boundary_voxel(des, edges[stage[n] & 63u]).p;
         }
         let b = firstTrailingBit(left);
         left &= left - 1u;
@@ -443,10 +445,10 @@ fn thread_refined(job: Job, t: u32) -> vec3<f32> {
         let packed = stage[n];
         let q = packed & 63u;
         let passed = plans[n] & 0xffffu;
-        let centre_feasible = (packed >> 22u) != 0u;
+        let centre_feasible = ((packed >> 22u) & 1u) != 0u;
         let chi = select(0u, 8u, centre_feasible);
         let own = countOneBits(passed & 0xffu);
-        let other = select(chi, countOneBits(passed >> 8u), has_twin(des, edges[q]));
+        let other = select(chi, countOneBits(passed >> 8u), (packed >> 23u) != 0u);
         if (own != chi || other != chi) {
             stage[moved_count] = q | (own << 6u) | (other << 10u) | select(0u, 1u << 14u, centre_feasible);
             moved_count += 1u;
@@ -458,7 +460,7 @@ fn thread_refined(job: Job, t: u32) -> vec3<f32> {
         let chi = select(0.0, 1.0, (packed >> 14u) != 0u);
         let f = f32((packed >> 6u) & 15u) / 8.0;
         let other = f32((packed >> 10u) & 15u) / 8.0;
-        let w = inverse_condition_unconstrained(des, voxel_point(des, edges[packed & 63u]));
+        let w = inverse_condition_unconstrained(des, boundary_voxel(des, edges[packed & 63u]).p);
         // The voxel's terms are summed first, then added: the order of refine_voxel.
         var terms = vec3<f32>(0.0);
         if (f != chi) {

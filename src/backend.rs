@@ -68,12 +68,7 @@ impl Backend {
                 crate::gpu::check_settings()?;
                 let instance = adapter::instance();
                 match adapter::choose(adapter::all_adapters(&instance)) {
-                    // A software rasteriser (lavapipe, llvmpipe) is slower than the CPU path on
-                    // the same cores; auto takes it only when WGPU_ADAPTER_NAME asks for it.
-                    Ok(a)
-                        if a.get_info().device_type == wgpu::DeviceType::Cpu
-                            && std::env::var_os("WGPU_ADAPTER_NAME").is_none() =>
-                    {
+                    Ok(a) if !adapter::auto_takes(&a) => {
                         crate::notice(&format!(
                             "dexmap: only a software adapter ({}); using the CPU path, which is faster here (--backend gpu forces the adapter)",
                             a.get_info().name

@@ -1896,11 +1896,12 @@ fn info(args: InfoArgs) -> Result<()> {
     let adapters = adapter::all_adapters(&instance);
     let summaries: Vec<_> = adapters.iter().map(adapter::summary).collect();
     let chosen = adapter::choose(adapters).map(|a| {
-        // What --backend auto does with it (Backend::select): a software adapter only where
-        // WGPU_ADAPTER_NAME asks for it, the CPU path otherwise.
-        let software = a.get_info().device_type == wgpu::DeviceType::Cpu
-            && std::env::var_os("WGPU_ADAPTER_NAME").is_none();
-        (adapter::summary(&a), if software { "cpu" } else { "gpu" })
+        let auto = if adapter::auto_takes(&a) {
+            "gpu"
+        } else {
+            "cpu"
+        };
+        (adapter::summary(&a), auto)
     });
     if args.json {
         let v = json!({

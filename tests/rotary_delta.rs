@@ -301,6 +301,37 @@ fn box_holds_every_feasible_point_sampled() {
     }
 }
 
+/// One voxel's near test against testing its eight sub-points: a voxel the boundary cuts (its
+/// exact share differs from its centre's class) is flagged, and a flagged voxel's share is the
+/// exact one. Returns whether it is cut, and whether it gets sub-point tests (flagged, and not
+/// failing beyond reach).
+fn judge_near_test(m: &RotaryDelta, t: &DeltaNear, p: &Vec3, what: &str) -> (bool, bool) {
+    let mut near = 0;
+    let feasible = feasible_forearms_near::<true>(m, p, t, &mut near).is_ok();
+    let exact =
+        dexmap::subvoxel::sub_voxel_fraction_exact_by(p, t.h, |q| evaluate_point(m, q).is_ok());
+    let chi = if feasible { 1.0 } else { 0.0 };
+    let flagged = near != 0 && near & FAR_FAILURE == 0;
+    let cut = exact != chi;
+    if cut {
+        assert!(
+            flagged,
+            "{what}: voxel at {p:?} is cut (share {exact}) but not flagged ({near:#x})"
+        );
+    }
+    if flagged {
+        assert_eq!(
+            sub_voxel_fraction(m, p, t, near, feasible, false),
+            exact,
+            "{what}: {p:?}"
+        );
+    }
+    (
+        cut,
+        flagged && (feasible || !violated_beyond_reach(m, p, t)),
+    )
+}
+
 /// The near test never misses: a voxel it does not flag has all eight sub-points on the centre's
 /// side, one whose failure it judges beyond reach has none feasible, and the share the kernel
 /// takes for a flagged voxel is the exact one; few voxels cost the eight sub-point tests.
@@ -317,28 +348,9 @@ fn near_test_flags_every_voxel_the_boundary_cuts() {
         let t = DeltaNear::new(&m, h);
         for _ in 0..20_000 {
             let p = Vec3::from_fn(|k, _| rng.range(b.min[k], b.max[k]));
-            let mut near = 0;
-            let feasible = feasible_forearms_near::<true>(&m, &p, &t, &mut near).is_ok();
-            let exact = dexmap::subvoxel::sub_voxel_fraction_exact_by(&p, h, |q| {
-                evaluate_point(&m, q).is_ok()
-            });
-            let chi = if feasible { 1.0 } else { 0.0 };
-            let flagged = near != 0 && near & FAR_FAILURE == 0;
-            if exact != chi {
-                cut += 1;
-                assert!(
-                    flagged,
-                    "{d}: voxel at {p:?} is cut (share {exact}) but not flagged ({near:#x})"
-                );
-            }
-            if flagged {
-                assert_eq!(
-                    sub_voxel_fraction(&m, &p, &t, near, feasible, false),
-                    exact,
-                    "{d}: {p:?}"
-                );
-                tested += usize::from(feasible || !violated_beyond_reach(&m, &p, &t));
-            }
+            let (is_cut, is_tested) = judge_near_test(&m, &t, &p, &d.to_string());
+            cut += usize::from(is_cut);
+            tested += usize::from(is_tested);
         }
     }
     assert!(cut > 50, "only {cut} cut voxels sampled");
@@ -371,27 +383,7 @@ fn the_near_test_sees_the_mode_flip_at_the_branch_seam() {
                 rng.range(-150.0, 150.0),
                 rng.range(-2.0 * h, 2.0 * h),
             );
-            let mut near = 0;
-            let feasible = feasible_forearms_near::<true>(&m, &p, &t, &mut near).is_ok();
-            let exact = dexmap::subvoxel::sub_voxel_fraction_exact_by(&p, h, |q| {
-                evaluate_point(&m, q).is_ok()
-            });
-            let chi = if feasible { 1.0 } else { 0.0 };
-            let flagged = near != 0 && near & FAR_FAILURE == 0;
-            if exact != chi {
-                cut += 1;
-                assert!(
-                    flagged,
-                    "h {h}: {p:?} is cut (share {exact}) but not flagged ({near:#x})"
-                );
-            }
-            if flagged {
-                assert_eq!(
-                    sub_voxel_fraction(&m, &p, &t, near, feasible, false),
-                    exact,
-                    "h {h}: {p:?}"
-                );
-            }
+            cut += usize::from(judge_near_test(&m, &t, &p, &format!("h {h}")).0);
         }
     }
     assert!(cut > 100, "only {cut} cut voxels sampled");

@@ -84,6 +84,13 @@ fn rank(adapter: &wgpu::Adapter) -> (u8, u8) {
     (kind, backend)
 }
 
+/// Whether `--backend auto` takes this adapter: a software rasteriser (lavapipe, llvmpipe) is
+/// slower than the CPU path on the same cores, so only when WGPU_ADAPTER_NAME asks for it.
+pub fn auto_takes(adapter: &wgpu::Adapter) -> bool {
+    adapter.get_info().device_type != wgpu::DeviceType::Cpu
+        || std::env::var_os("WGPU_ADAPTER_NAME").is_some()
+}
+
 /// The names wgpu takes in `WGPU_BACKEND` (wgpu ignores any other with a log line nobody sees).
 const BACKEND_NAMES: [&str; 11] = [
     "vulkan", "vk", "dx12", "d3d12", "metal", "mtl", "opengl", "gles", "gl", "webgpu", "noop",
