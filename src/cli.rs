@@ -12,8 +12,8 @@ use crate::mechanism::rotary_delta::{self, RotaryDelta};
 use crate::mechanism::MechanismKind;
 use crate::metrics::{Metrics, DEFAULT_WEIGHTS};
 use crate::regions::{
-    check_length, check_min_inv_cond, region_text, Fix, Objective, RegionError, RegionSpec,
-    Requirement, Shape,
+    check_length, check_min_inv_cond, length_text, region_text, Answer, Fix, Objective,
+    RegionError, RegionSpec, Requirement, Shape,
 };
 use crate::workspace::RESOLUTION_RANGE;
 use anyhow::Result;
@@ -1487,21 +1487,29 @@ pub fn metrics_table(m: &Metrics) -> String {
     );
     if let Some(f) = &r.required {
         let q = &f.requirement;
-        let margins = format!(
-            "{} margin {:+.4} {unit}, height margin {:+.4} {unit}",
-            q.shape.width_name(),
-            f.width_margin,
-            f.height_margin
-        );
+        let margins = f.margins_text(unit);
+        let placed = || {
+            format!(
+                "placed at z {} .. {}, 1/κ mean {:.4} min {:.4}",
+                length_text(f.placed.z_lo, unit),
+                length_text(f.placed.z_hi, unit),
+                f.placed.mean_inv_cond,
+                f.placed.min_inv_cond
+            )
+        };
         line(
             "required",
-            if f.holds {
-                format!(
-                    "{q}: holds, {margins}; placed at z {:.4} .. {:.4}, 1/κ mean {:.4} min {:.4}",
-                    f.placed.z_lo, f.placed.z_hi, f.placed.mean_inv_cond, f.placed.min_inv_cond
-                )
-            } else {
-                format!("{q}: does not hold, {margins}")
+            match f.answer {
+                Answer::Holds => format!("{q}: holds, {margins}; {}", placed()),
+                Answer::Fails => format!("{q}: does not hold, {margins}"),
+                Answer::Undecided => format!(
+                    "{q}: UNDECIDED at this resolution (a margin's interval contains 0), {margins}{}; a finer --res (or --tol) decides it",
+                    if f.placed.voxels > 0 {
+                        format!("; fits the lattice, {}", placed())
+                    } else {
+                        String::new()
+                    }
+                ),
             },
         );
     }

@@ -2,7 +2,7 @@
 
 use crate::design::Design;
 use crate::mechanism::MechanismKind;
-use crate::regions::{Objective, Region, RegionSpec, Regions};
+use crate::regions::{Objective, Region, RegionSpec, Regions, RequiredFit};
 use crate::workspace::VoxelGrid;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -570,16 +570,50 @@ pub fn columns(
     c.extend(region_columns("box", "width", |r| r.cuboid));
     if let Some(req) = spec.require {
         let fit = |m: &Metrics| m.regions.required;
+        c.push(col("req_answer", Unit::Text, move |m| {
+            Cell::Text(
+                fit(m)
+                    .map_or(crate::regions::Answer::Fails, |f| f.answer)
+                    .key()
+                    .to_string(),
+            )
+        }));
         c.push(col("req_holds", Unit::Flag, move |m| {
             Cell::Flag(fit(m).is_some_and(|f| f.holds))
         }));
+        c.push(col("req_undecided", Unit::Flag, move |m| {
+            Cell::Flag(fit(m).is_some_and(|f| f.answer == crate::regions::Answer::Undecided))
+        }));
+        let margin = |f: fn(&RequiredFit) -> f64| {
+            move |m: &Metrics| Cell::Num(m.regions.required.map_or(0.0, |r| f(&r)))
+        };
         let width = format!("req_{}_margin", req.shape.width_name());
-        c.push(col(&width, Unit::Length, move |m| {
-            Cell::Num(fit(m).map_or(0.0, |f| f.width_margin))
-        }));
-        c.push(col("req_height_margin", Unit::Length, move |m| {
-            Cell::Num(fit(m).map_or(0.0, |f| f.height_margin))
-        }));
+        c.push(col(&width, Unit::Length, margin(|f| f.width_margin)));
+        c.push(col(
+            &format!("{width}_lo"),
+            Unit::Length,
+            margin(|f| f.width_margin_lo),
+        ));
+        c.push(col(
+            &format!("{width}_hi"),
+            Unit::Length,
+            margin(|f| f.width_margin_hi),
+        ));
+        c.push(col(
+            "req_height_margin",
+            Unit::Length,
+            margin(|f| f.height_margin),
+        ));
+        c.push(col(
+            "req_height_margin_lo",
+            Unit::Length,
+            margin(|f| f.height_margin_lo),
+        ));
+        c.push(col(
+            "req_height_margin_hi",
+            Unit::Length,
+            margin(|f| f.height_margin_hi),
+        ));
         let placed = |f: fn(&Region) -> f64| {
             move |m: &Metrics| Cell::Num(m.regions.required.map_or(0.0, |r| f(&r.placed)))
         };
@@ -598,9 +632,15 @@ pub fn columns(
     }
     if let Some(obj) = objective {
         let obj = obj.clone();
-        c.push(col("objective", Unit::Number, move |m| {
-            Cell::Num(obj.value(m))
-        }));
+        let unit = if obj.is_volume() {
+            Unit::Volume
+        } else {
+            Unit::Length
+        };
+        let of = obj.clone();
+        c.push(col("objective", unit, move |m| Cell::Num(of.value(m))));
+        // How far to trust it (0 for lengths, which are inputs).
+        c.push(col("objective_err", unit, move |m| Cell::Num(obj.error(m))));
     }
     c.extend([
         col("backend", Unit::Text, |m| Cell::Text(m.backend.clone())),

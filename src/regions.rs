@@ -481,17 +481,53 @@ pub struct Region {
     pub voxels: u64,
 }
 
-/// Whether a required region fits, and by how much.
+/// A requirement's answer at the resolution evaluated, from its margins' intervals.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Answer {
+    /// Both margins' intervals lie at or above 0: it holds at finer resolutions too.
+    Holds,
+    /// A margin's interval lies below 0: it does not fit.
+    Fails,
+    /// An interval contains 0: this resolution cannot tell; a finer one may.
+    Undecided,
+}
+
+impl Answer {
+    pub fn key(self) -> &'static str {
+        match self {
+            Answer::Holds => "holds",
+            Answer::Fails => "fails",
+            Answer::Undecided => "undecided",
+        }
+    }
+}
+
+/// Whether a required region fits, and by how much, with how far to trust it.
+///
+/// The margins come from the lattice, so each carries an interval meant to hold the converged
+/// value (see [`find_regions`]): the true boundary lies between the last good centre and the first
+/// bad one, within a layer (h) in z and a bin pair (h in width) across.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RequiredFit {
     pub requirement: Requirement,
+    /// holds / fails / undecided, from the margins' intervals.
+    pub answer: Answer,
+    /// Whether the answer is [`Answer::Holds`] (an undecided design does not hold).
     pub holds: bool,
-    /// The widest region of the required height minus the required width (negative: too narrow).
+    /// The widest region of the required height minus the required width (negative: too narrow),
+    /// and the interval [lo, hi] the converged margin lies in.
     pub width_margin: f64,
-    /// The tallest region of the required width minus the required height (negative: too short).
+    pub width_margin_lo: f64,
+    pub width_margin_hi: f64,
+    /// The tallest region of the required width minus the required height (negative: too short),
+    /// and its interval.
     pub height_margin: f64,
-    /// Where it fits (the widest placement of the required height): the required sizes with that
-    /// placement's z range and 1/κ statistics; zero sizes when it does not fit.
+    pub height_margin_lo: f64,
+    pub height_margin_hi: f64,
+    /// Where it fits on the lattice (the widest placement of the required height): the required
+    /// sizes with that placement's z range and 1/κ statistics; zero sizes when it does not fit
+    /// there. An undecided requirement that fits on the lattice has its placement.
     pub placed: Region,
 }
 
@@ -500,12 +536,80 @@ impl RequiredFit {
     pub fn missing(requirement: Requirement) -> RequiredFit {
         RequiredFit {
             requirement,
+            answer: Answer::Fails,
             holds: false,
             width_margin: -requirement.width,
+            width_margin_lo: -requirement.width,
+            width_margin_hi: -requirement.width,
             height_margin: -requirement.height,
+            height_margin_lo: -requirement.height,
+            height_margin_hi: -requirement.height,
             placed: Region::default(),
         }
     }
+
+    /// The answer of two margins' intervals: holds when both lower ends are ≥ 0, fails when an
+    /// upper end is below 0.
+    pub fn answer_of(width: (f64, f64), height: (f64, f64)) -> Answer {
+        if width.0 >= 0.0 && height.0 >= 0.0 {
+            Answer::Holds
+        } else if width.1 < 0.0 || height.1 < 0.0 {
+            Answer::Fails
+        } else {
+            Answer::Undecided
+        }
+    }
+
+    /// The half-width of the width margin's interval about its value (the larger side).
+    pub fn width_margin_err(&self) -> f64 {
+        (self.width_margin - self.width_margin_lo).max(self.width_margin_hi - self.width_margin)
+    }
+
+    /// The same for the height margin.
+    pub fn height_margin_err(&self) -> f64 {
+        (self.height_margin - self.height_margin_lo).max(self.height_margin_hi - self.height_margin)
+    }
+
+    /// "diameter margin +3.2 mm (−5.7 .. +12.1), height margin +61 mm (+49 .. +73)": each to the
+    /// digits its interval supports.
+    pub fn margins_text(&self, unit: &str) -> String {
+        format!(
+            "{} margin {}, height margin {}",
+            self.requirement.shape.width_name(),
+            margin_text(
+                self.width_margin,
+                self.width_margin_lo,
+                self.width_margin_hi,
+                unit
+            ),
+            margin_text(
+                self.height_margin,
+                self.height_margin_lo,
+                self.height_margin_hi,
+                unit
+            ),
+        )
+    }
+}
+
+/// Decimals that show a value to the digits an error of `err` supports: two significant digits
+/// of the error (0.1 mm on a 3 mm error, none on a 30 mm one).
+pub fn decimals_for(err: f64) -> usize {
+    if !(err.is_finite() && err > 0.0) {
+        return 4;
+    }
+    (1 - err.log10().floor() as i32).clamp(0, 6) as usize
+}
+
+/// "+3.2 mm (−5.7 .. +12.1)": a margin with its interval, to the digits the interval supports.
+pub fn margin_text(m: f64, lo: f64, hi: f64, unit: &str) -> String {
+    let d = decimals_for(0.5 * (hi - lo));
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
+    format!("{m:+.d$}{unit} ({lo:+.d$} .. {hi:+.d$})")
 }
 
 /// The usable regions of one design.
@@ -738,13 +842,33 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
         };
         let bins = usable_bins(s, layout, counts);
         let need_bins = bins_for(req.width, delta);
-        let widest = widest_run(&bins, layers_for(req.height, h));
-        let tallest = tallest_run(&bins, need_bins);
-        let holds = widest.is_some_and(|r| r.bins >= need_bins);
-        let widest_width = widest.map_or(0.0, |r| 2.0 * half_width(r.bins, delta));
-        let tallest_height = tallest.map_or(0.0, |r| r.layers as f64 * h);
+        let need_layers = layers_for(req.height, h);
+        // The widest region of `layers` layers, and the tallest of `need` bins (0 when none).
+        let widest_width = |layers: usize| {
+            widest_run(&bins, layers.max(1)).map_or(0.0, |r| 2.0 * half_width(r.bins, delta))
+        };
+        let tallest_height =
+            |need: u32| tallest_run(&bins, need.max(1)).map_or(0.0, |r| r.layers as f64 * h);
+        let widest = widest_run(&bins, need_layers);
+        let fits = widest.is_some_and(|r| r.bins >= need_bins);
+        // The intervals. Across: the nearest bad centre of a layer lies in the bin the region
+        // stops at, so the true free radius is within a bin (Δ = h/2) of the lattice's, either
+        // side: h in width. Along z: a region of height H spans n = ⌈H/h⌉ layer centres on the
+        // lattice, while a true one of that height may need only n − 1 of them or n + 1 to stay
+        // between good layers; and a run of n good layers is (n ± 1)·h tall. The width of n ∓ 1
+        // layers (and the height of ∓ 1 bins) carries the slope of the boundary at the run's
+        // ends, so a region that barely fits has a wide interval.
+        let width = widest_width(need_layers);
+        let width_lo = (widest_width(need_layers.saturating_add(1)) - h).max(0.0);
+        let width_hi = widest_width(need_layers.saturating_sub(1)) + h;
+        let height = tallest_height(need_bins);
+        let height_lo = (tallest_height(need_bins.saturating_add(1)) - h).max(0.0);
+        let height_hi = tallest_height(need_bins.saturating_sub(1)) + h;
+        let width_interval = (width_lo - req.width, width_hi - req.width);
+        let height_interval = (height_lo - req.height, height_hi - req.height);
+        let answer = RequiredFit::answer_of(width_interval, height_interval);
         let placed = match widest {
-            Some(r) if holds => region_of(
+            Some(r) if fits => region_of(
                 Run {
                     bins: need_bins,
                     ..r
@@ -761,9 +885,14 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
         };
         RequiredFit {
             requirement: req,
-            holds,
-            width_margin: widest_width - req.width,
-            height_margin: tallest_height - req.height,
+            answer,
+            holds: answer == Answer::Holds,
+            width_margin: width - req.width,
+            width_margin_lo: width_interval.0,
+            width_margin_hi: width_interval.1,
+            height_margin: height - req.height,
+            height_margin_lo: height_interval.0,
+            height_margin_hi: height_interval.1,
             placed,
         }
     });
@@ -869,6 +998,23 @@ impl Objective {
                 .map(|(key, w)| w * d.mechanism.param_index(key).map_or(0.0, |i| d.values[i]))
                 .sum(),
         }
+    }
+
+    /// How far to trust [`Objective::value`]: a weighted sum of lengths is exact (the inputs),
+    /// V* carries the error of max|p_z| (the top of the workspace lies up to about a voxel
+    /// beyond the last feasible centre, as in SUR's error).
+    pub fn error(&self, m: &crate::metrics::Metrics) -> f64 {
+        match self {
+            Objective::RobotSize if m.max_abs_z > 0.0 => {
+                m.robot_size * m.voxel_size / m.max_abs_z.max(0.5 * m.voxel_size)
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Whether the objective is a volume (V*) rather than a length.
+    pub fn is_volume(&self) -> bool {
+        matches!(self, Objective::RobotSize)
     }
 }
 
