@@ -258,9 +258,9 @@ pub struct SweepArgs {
     /// With --resume: allow rows from another kind of backend (GPU f32 and CPU f64) in one file.
     #[arg(long, requires = "resume")]
     pub mixed_backends: bool,
-    /// Keep designs with SUR > 1 (the workspace leaves the base prism, so V* no longer bounds
-    /// it) in the optima, the Pareto front and --refine; by default they are left out (kept
-    /// always for the rotary delta, whose workspace leaves its shoulders' prism as a rule).
+    /// Keep designs with SUR > 1 (the workspace leaves the robot size V*: the base prism, the
+    /// rotary delta's arm cylinder; V* no longer bounds it) in the optima, the Pareto front and
+    /// --refine; by default they are left out.
     #[arg(long = "keep-sur-above-1")]
     pub keep_sur_above_one: bool,
     /// Keep under-resolved designs (see --min-voxels and --max-rel-error) in the optima, the
@@ -932,7 +932,6 @@ fn sweep(args: SweepArgs) -> Result<()> {
     let resolution = args.res.or(grid.res).unwrap_or(64);
     check_max_res(args.tol.or(grid.tol), resolution, args.max_res)?;
     let backend = Backend::select(args.backend)?;
-    let delta = grid.mechanism == MechanismKind::RotaryDelta;
     let grid_tol = grid.tol;
     let opts = SweepOptions {
         resolution,
@@ -961,9 +960,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
         max_res: args.max_res,
         mixed_backends: args.mixed_backends,
         adaptive_batches: true,
-        // A rotary delta's workspace reaches beyond its shoulders' prism as a rule (the preset's
-        // SUR is 4.3): V* measures its size there rather than bounding it, so none is left out.
-        keep_sur_above_one: args.keep_sur_above_one || delta,
+        keep_sur_above_one: args.keep_sur_above_one,
         keep_under_resolved: args.keep_under_resolved,
         plot_format: args.format,
         stop_after: None,

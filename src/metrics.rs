@@ -216,7 +216,7 @@ pub struct Metrics {
     pub volume_per_stroke3: f64,
     /// Global dexterity index: mean 1/κ over the feasible voxels.
     pub gdi: f64,
-    /// Robot size V* = (3√3/4) a² max|p_z|.
+    /// Robot size V* = (3√3/4) a² max|p_z| (3-PUU), π (R + L)² max|p_z| (rotary delta).
     pub robot_size: f64,
     pub max_abs_z: f64,
     /// Space utility ratio V / V*.
@@ -505,7 +505,7 @@ pub fn columns(
         ),
         col("gdi", Unit::Number, num(|m| m.gdi)),
         col("sur", Unit::Number, num(|m| m.sur)),
-        // SUR > 1: the workspace leaves the base prism (left out of sweep optima by default).
+        // SUR > 1: the workspace leaves V* (left out of sweep optima by default).
         col("sur_above_one", Unit::Flag, |m| Cell::Flag(m.sur > 1.0)),
         col("robot_size", Unit::Volume, num(|m| m.robot_size)),
         col("max_abs_z", Unit::Length, num(|m| m.max_abs_z)),

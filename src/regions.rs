@@ -779,7 +779,8 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Objective {
-    /// The overall size V* = (3√3/4) a² max|p_z| (`robot_size`; R for the rotary delta).
+    /// The overall size V* (`robot_size`): (3√3/4) a² max|p_z| for the 3-PUU, π (R + L)² max|p_z|
+    /// for the rotary delta.
     RobotSize,
     /// A weighted sum of length parameters, such as w_a·a + w_l·l + w_s·Δd or 2·base + forearm
     /// (one term per parameter, in the order written).

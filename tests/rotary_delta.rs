@@ -421,11 +421,65 @@ fn the_preset_evaluates_end_to_end() {
             "upper_mode"
         ]
     );
-    // V* is the prism over the shoulders' triangle.
+    // V* is the cylinder the arms sweep, radius R + L = 500 mm, down to the lowest point; the
+    // workspace stays within it (SUR 0.285 at res 64; 4.3 over the shoulders' prism).
     assert_relative_eq!(
         m.robot_size,
-        3.0 * 3f64.sqrt() / 4.0 * 200.0 * 200.0 * m.max_abs_z,
+        std::f64::consts::PI * 500.0 * 500.0 * m.max_abs_z,
         max_relative = 1e-12
+    );
+    assert_relative_eq!(m.sur, m.volume / m.robot_size, max_relative = 1e-12);
+    assert!(m.sur > 0.2 && m.sur < 0.4, "SUR {}", m.sur);
+    assert!(m.sur + m.errors.sur < 1.0);
+}
+
+/// The rotary delta's robot size is the cylinder its arms sweep, V* = π (R + L)² max|p_z|, for
+/// any design and in the evaluation's metrics (SUR = V/V*); the 3-PUU's stays the prism
+/// (3√3/4) a² max|p_z|.
+#[test]
+fn robot_size_is_the_arms_cylinder() {
+    let mut rng = Rng(0x5e7);
+    let designs: Vec<Design> = (0..12).map(|_| random_delta(&mut rng)).collect();
+    for d in &designs {
+        let reach = d.value("base") + d.value("arm");
+        let z = rng.range(10.0, 2000.0);
+        assert_relative_eq!(
+            dexmap::mechanism::robot_size(d, z),
+            std::f64::consts::PI * reach * reach * z,
+            max_relative = 1e-14
+        );
+    }
+    let metrics = evaluate(
+        &dexmap::backend::Backend::Cpu,
+        &designs,
+        16,
+        &[0.5],
+        &RegionSpec::default(),
+    )
+    .unwrap();
+    let mut with_workspace = 0;
+    for (d, m) in designs.iter().zip(&metrics) {
+        let reach = d.value("base") + d.value("arm");
+        assert_relative_eq!(
+            m.robot_size,
+            std::f64::consts::PI * reach * reach * m.max_abs_z,
+            max_relative = 1e-12
+        );
+        if m.feasible_voxels > 0 {
+            with_workspace += 1;
+            assert_relative_eq!(m.sur, m.volume / m.robot_size, max_relative = 1e-12);
+        }
+    }
+    assert!(
+        with_workspace >= 6,
+        "{with_workspace} of 12 with a workspace"
+    );
+    let puu = preset("paper-max-volume").unwrap();
+    let a = puu.value("a");
+    assert_relative_eq!(
+        dexmap::mechanism::robot_size(&puu, 3.0),
+        3.0 * 3f64.sqrt() / 4.0 * a * a * 3.0,
+        max_relative = 1e-14
     );
 }
 

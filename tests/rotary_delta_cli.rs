@@ -318,6 +318,120 @@ fn sharded_sweep_merges_to_the_whole_run() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("grid"));
 }
 
+fn summary_of(dir: &std::path::Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// The design index of each w_d's optimum, by weight.
+fn optima_of(summary: &Value) -> Vec<(f64, u64)> {
+    summary["optima"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| {
+            (
+                o["wd"].as_f64().unwrap(),
+                o["design"]["index"].as_f64().unwrap() as u64,
+            )
+        })
+        .collect()
+}
+
+/// With V* the shoulders' prism the default rotary grid's SUR reached 19.8 and one design (d128)
+/// led every weight from w_d = 0 to 0.9: the mixed index ignored GDI. With V* the arms'
+/// cylinder no design of the grid has SUR > 1, and the optimum moves with w_d (at res 32 as at
+/// res 64: d128 up to 0.4, d38 at 0.5, d6 from 0.6).
+#[test]
+fn default_grid_optima_change_with_the_weight() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dexmap()
+        .args([
+            "sweep",
+            "--mechanism",
+            "rotary-delta",
+            "--res",
+            "32",
+            "--backend",
+            "cpu",
+            "--quiet",
+            "--out",
+        ])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = summary_of(dir.path());
+    assert_eq!(summary["sur_above_one"], 0, "{}", summary["sur_above_one"]);
+    assert_eq!(summary["sur_above_one_excluded"], true);
+    let optima = optima_of(&summary);
+    let at = |wd: f64| optima.iter().find(|o| o.0 == wd).unwrap().1;
+    assert_ne!(at(0.0), at(1.0), "{optima:?}");
+    assert_ne!(at(0.0), at(0.9), "{optima:?}");
+    let mut distinct: Vec<u64> = optima.iter().map(|o| o.1).collect();
+    distinct.sort_unstable();
+    distinct.dedup();
+    assert!(distinct.len() >= 3, "{optima:?}");
+    for o in summary["optima"].as_array().unwrap() {
+        let sur = o["design"]["sur"].as_f64().unwrap();
+        assert!(sur > 0.0 && sur <= 1.0, "{o}");
+    }
+}
+
+/// A rotary delta's SUR > 1 designs (long forearms reach outside the arms' cylinder) are left
+/// out of the optima and the Pareto front by default, as the 3-PUU's are, and
+/// `--keep-sur-above-1` puts them back.
+#[test]
+fn sur_above_one_is_left_out_for_the_delta_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = dir.path().join("g.toml");
+    // R = 60 (d0) has SUR ≈ 1.50, R = 200 (d1) ≈ 0.64; both resolved at res 48.
+    std::fs::write(
+        &grid,
+        "mechanism = \"rotary-delta\"\nratios = false\nbase = [60, 200]\nplatform = [20]\n\
+         arm = [300]\nforearm = [800]\ntheta_min = [-90]\ntheta_max = [120]\nball = [45]\n\
+         filters = []\nres = 48\n",
+    )
+    .unwrap();
+    let run = |name: &str, extra: &[&str]| {
+        let path = dir.path().join(name);
+        let out = dexmap()
+            .args(["sweep", grid.to_str().unwrap(), "--backend", "cpu", "--out"])
+            .arg(&path)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        (
+            summary_of(&path),
+            String::from_utf8_lossy(&out.stdout).to_string(),
+        )
+    };
+    let (summary, text) = run("default", &[]);
+    assert!(
+        text.contains("SUR > 1 (workspace outside the arms' cylinder)"),
+        "{text}"
+    );
+    assert_eq!(summary["sur_above_one"], 1, "{summary}");
+    assert_eq!(summary["sur_above_one_excluded"], true);
+    assert_eq!(summary["under_resolved"], 0, "{summary}");
+    assert!(optima_of(&summary).iter().all(|o| o.1 == 1), "{summary}");
+    for c in summary["pareto_front"].as_array().unwrap() {
+        assert!(c["sur"].as_f64().unwrap() <= 1.0, "{c}");
+    }
+    let (kept, _) = run("keep", &["--keep-sur-above-1"]);
+    assert_eq!(kept["sur_above_one_excluded"], false);
+    assert_eq!(optima_of(&kept)[0], (0.0, 0), "{kept}");
+    assert!(kept["optima"][0]["design"]["sur"].as_f64().unwrap() > 1.0);
+}
+
 #[test]
 fn render_and_export_show_the_deltas_reasons() {
     let dir = tempfile::tempdir().unwrap();

@@ -471,14 +471,22 @@ impl MechanismKind {
     }
 }
 
-/// The robot size V* of SUR, (3√3/4) a² max|p_z| with a the radius of the base's actuator
-/// triangle (a for the 3-PUU, R for the rotary delta): the prism over that triangle.
+/// The robot size V* of SUR, the volume that holds the machine down to the workspace's lowest
+/// point (`max_abs_z` = max|p_z|). For the 3-PUU the prism over the base's actuator triangle,
+/// (3√3/4) a² max|p_z|; for the rotary delta the cylinder its arms sweep, π (R + L)² max|p_z|
+/// (R the shoulders' radius, L the arm: an arm reaches R + L from the axis when horizontal, and
+/// the shoulders' prism, (3√3/4) R² max|p_z|, made SUR > 1 the rule).
 pub fn robot_size(design: &crate::design::Design, max_abs_z: f64) -> f64 {
-    let a = match design.mechanism {
-        MechanismKind::Puu3 => design.value("a"),
-        MechanismKind::RotaryDelta => design.value("base"),
-    };
-    3.0 * 3f64.sqrt() / 4.0 * a * a * max_abs_z
+    match design.mechanism {
+        MechanismKind::Puu3 => {
+            let a = design.value("a");
+            3.0 * 3f64.sqrt() / 4.0 * a * a * max_abs_z
+        }
+        MechanismKind::RotaryDelta => {
+            let reach = design.value("base") + design.value("arm");
+            std::f64::consts::PI * reach * reach * max_abs_z
+        }
+    }
 }
 
 /// The key of a design's exact class: designs with the same key have bit-identical models, so

@@ -150,8 +150,8 @@ pub fn refine_optima(
             },
             done: summary.designs,
         };
-        // A SUR > 1 design is no better: the workspace has left the base prism (V* no longer
-        // bounds it), the way a search "improves" by driving a toward b.
+        // A SUR > 1 design is no better: the workspace has left V* (the base prism, the rotary
+        // delta's arm cylinder), the way a search "improves" by driving a toward b.
         let exclude = summary.sur_above_one_excluded;
         // Nor is a design too coarse to rank (unless --keep-under-resolved).
         let coarse = summary.under_resolved_excluded;

@@ -124,8 +124,9 @@ pub struct Summary {
     pub partial: bool,
     /// Designs in the results (after merging shards).
     pub designs: u64,
-    /// Designs with SUR > 1 (the workspace leaves the base prism), and whether they were left
-    /// out of the optima and the Pareto front (the default; `--keep-sur-above-1` keeps them).
+    /// Designs with SUR > 1 (the workspace leaves V*: the base prism, the rotary delta's arm
+    /// cylinder), and whether they were left out of the optima and the Pareto front (the
+    /// default; `--keep-sur-above-1` keeps them).
     #[serde(default)]
     pub sur_above_one: u64,
     #[serde(default)]
@@ -169,7 +170,8 @@ pub struct Summary {
 }
 
 /// The designs a summary counts but by default leaves out of its optima: those with SUR > 1
-/// (the workspace leaves the base prism, where V* no longer bounds it) and the under-resolved.
+/// (the workspace leaves V*, the base prism or the rotary delta's arm cylinder, which no longer
+/// bounds it) and the under-resolved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Keep {
     pub sur_above_one: bool,
@@ -519,8 +521,12 @@ impl Summary {
         }
         if self.sur_above_one_excluded && self.sur_above_one > 0 {
             s.push_str(&format!(
-                "{} designs with SUR > 1 (workspace outside the base prism) are left out of the optima and the Pareto front (--keep-sur-above-1 keeps them)\n",
-                self.sur_above_one
+                "{} designs with SUR > 1 (workspace outside the {}) are left out of the optima and the Pareto front (--keep-sur-above-1 keeps them)\n",
+                self.sur_above_one,
+                match kind {
+                    MechanismKind::Puu3 => "base prism",
+                    MechanismKind::RotaryDelta => "arms' cylinder",
+                }
             ));
         }
         if let Some(req) = &self.required {
