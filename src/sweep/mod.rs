@@ -6,6 +6,7 @@
 pub mod confirm;
 pub mod grid;
 pub mod refine;
+pub mod required;
 pub mod summary;
 
 use crate::backend::Backend;
@@ -60,6 +61,9 @@ pub enum SweepError {
     /// The run was interrupted during `--refine`, after every design of the grid was done.
     #[error("interrupted during --refine: all {designs} designs are done and in results.csv; `--resume --refine` redoes the refinement")]
     InterruptedRefine { designs: u64 },
+    /// The run was interrupted while confirming a requirement's answer at finer resolutions.
+    #[error("interrupted while confirming the requirement's answer at finer resolutions: every design of the grid is done and in results.csv, but summary.json does not say which design holds; `--resume` redoes the confirmation")]
+    InterruptedConfirm,
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
@@ -256,6 +260,10 @@ pub fn header(spec: &RowSpec) -> Vec<String> {
         .collect()
 }
 
+/// Columns of text (besides the run's): a design's name, a requirement's answer in words (its
+/// flags `req_holds` and `req_undecided` carry it as numbers).
+pub const TEXT_COLUMNS: [&str; 2] = ["name", "req_answer"];
+
 /// Columns that depend on the run (timing, evaluator) rather than on the design: everything
 /// else must be the same for the same design, whichever way the sweep was run.
 pub const RUN_COLUMNS: [&str; 3] = ["backend", "seconds", "voxels_per_second"];
@@ -441,7 +449,7 @@ pub fn candidate(header: &csv::StringRecord, rec: &csv::StringRecord) -> Option<
     let mut values = std::collections::BTreeMap::new();
     for (h, v) in header.iter().zip(rec.iter()) {
         // Text, and how the run went, are not a design's values.
-        if h == "index" || h == "name" || RUN_COLUMNS.contains(&h) {
+        if h == "index" || TEXT_COLUMNS.contains(&h) || RUN_COLUMNS.contains(&h) {
             continue;
         }
         let x = match v {
@@ -758,6 +766,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
             refine: opts.refine,
             tol: opts.tol,
             max_res: opts.max_res,
+            confirm_required: true,
         },
         evaluated,
         done.len() as u64,
@@ -846,6 +855,8 @@ struct AfterPass {
     refine: bool,
     tol: Option<f64>,
     max_res: u32,
+    /// Re-evaluate a requirement's answer at finer resolutions, up to `max_res`.
+    confirm_required: bool,
 }
 
 /// Writes summary.json and the plots of a results folder (after a run or a merge).
@@ -886,12 +897,60 @@ fn finish_folder(
         )?;
         summary.tol = Some(tol);
     }
+    summary.unit = meta.grid.unit.clone();
+    // Refined designs get ids past the grid's: the requirement's first (its search's steps),
+    // then one per weight.
+    let mut next_id = meta.grid_designs;
     if after.refine {
-        summary.refined =
-            refine::refine_optima(backend, &meta.grid, &summary, meta.resolution, &meta.rows)?;
         summary.refined_required =
             refine::refine_required(backend, &meta.grid, &summary, meta.resolution, &meta.rows)?;
+        if let Some(r) = &mut summary.refined_required {
+            next_id += r.path.len().min(required::REFINED_TRIES) as u64;
+        }
+        summary.refined =
+            refine::refine_optima(backend, &meta.grid, &summary, meta.resolution, &meta.rows)?;
+        for r in &mut summary.refined {
+            r.design.index = next_id;
+            next_id += 1;
+        }
     }
+    // A requirement's answer confirmed on finer grids (a shard leaves it to the merge, which
+    // sees every design).
+    if after.confirm_required && meta.shard.is_none() {
+        let path = summary
+            .refined_required
+            .as_ref()
+            .map_or(Vec::new(), |r| r.path.clone());
+        let confirmation = required::confirm_required(
+            backend,
+            &meta.grid,
+            &summary,
+            &meta.rows,
+            after.max_res.max(meta.resolution),
+            &path,
+            meta.grid_designs,
+        )?;
+        let refined = summary
+            .refined_required
+            .as_mut()
+            .filter(|r| !r.path.is_empty());
+        if let (Some(c), Some(r)) = (&confirmation, refined) {
+            // The refined design is the last step that held on the finer grid (the last step
+            // itself when none did: its check says so).
+            let k = c
+                .refined_winner
+                .map_or(0, |id| (id - meta.grid_designs) as usize);
+            if let Some((cand, _)) = r.path.get(k) {
+                r.design = cand.clone();
+                r.refined_objective = cand.get("objective");
+            }
+            r.design.index = meta.grid_designs + k as u64;
+        }
+        if let Some(req) = &mut summary.required {
+            req.confirmation = confirmation;
+        }
+    }
+    summary::flag_bounds(&mut summary, &meta.grid);
     write_atomic(
         &out.join(SUMMARY),
         &serde_json::to_vec_pretty(&summary).expect("serialisable"),
@@ -1147,10 +1206,14 @@ pub fn merge(
         refine: false,
         tol: confirm.or(first.grid.tol),
         max_res,
+        confirm_required: !partial,
     };
-    let backend = match after.tol {
-        Some(_) => select()?,
-        None => Backend::Cpu,
+    let backend = match (
+        after.tol,
+        after.confirm_required && first.rows.regions.require.is_some(),
+    ) {
+        (None, false) => Backend::Cpu,
+        _ => select()?,
     };
     finish_folder(&backend, out, &meta, after, 0, rows, start)
 }

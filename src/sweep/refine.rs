@@ -28,11 +28,13 @@ fn values_of(grid: &SweepGrid, c: &Candidate) -> Values {
     v
 }
 
-/// The best point a search found: its score, candidate, and the evaluations it took.
+/// The best point a search found: its score, candidate, and the evaluations it took, and every
+/// step it accepted with its design, last first.
 struct Found {
     score: f64,
     candidate: Candidate,
     evaluations: u64,
+    path: Vec<(Candidate, Design)>,
 }
 
 /// Where a search runs: the evaluator, the grid it stays within, the resolution and row
@@ -74,6 +76,7 @@ fn search(
         score: start_score,
         candidate: start.clone(),
         evaluations: 0,
+        path: Vec::new(),
     };
     let mut step: Vec<f64> = free
         .iter()
@@ -108,12 +111,14 @@ fn search(
         let metrics = evaluate_batch(backend, &trial, resolution, rows, true)?;
         let winner = metrics
             .iter()
-            .filter_map(|m| Some((score(m)?, m)))
+            .zip(&trial)
+            .filter_map(|(m, d)| Some((score(m)?, m, d)))
             .max_by(|p, q| p.0.total_cmp(&q.0));
         match winner {
-            Some((v, m)) if v > best.score + 1e-12 * best.score.abs().max(1e-300) => {
+            Some((v, m, d)) if v > best.score + 1e-12 * best.score.abs().max(1e-300) => {
                 best.score = v;
                 best.candidate = candidate_of(start.index, m, &columns);
+                best.path.insert(0, (best.candidate.clone(), d.clone()));
                 x = values_of(grid, &best.candidate);
             }
             _ => {
@@ -165,14 +170,17 @@ pub fn refine_optima(
             refined_mixed: found.score,
             improvement: found.score - opt.mixed,
             evaluations: found.evaluations,
+            from_design: opt.design.index,
             design: found.candidate,
+            at_bounds: Vec::new(),
         });
     }
     Ok(out)
 }
 
 /// With a requirement: a search from the most compact design that holds it, making the
-/// objective smaller among designs that still hold it.
+/// objective smaller among designs that still hold it: whose margins' intervals stay at or above
+/// 0 at every step (an undecided design is no step).
 pub fn refine_required(
     backend: &Backend,
     grid: &SweepGrid,
@@ -205,6 +213,9 @@ pub fn refine_required(
         grid_objective,
         refined_objective: -found.score,
         evaluations: found.evaluations,
+        from_design: start.index,
         design: found.candidate,
+        at_bounds: Vec::new(),
+        path: found.path,
     }))
 }

@@ -59,10 +59,91 @@ pub struct RequiredSummary {
     pub min_inv_cond: f64,
     /// The objective, as `--minimize` takes it.
     pub minimize: String,
-    /// Designs that hold the requirement.
+    /// Designs that hold the requirement (both margins' intervals at or above 0).
     pub holding: u64,
     /// The most compact of them (at most [`RANKED`]), ties to the lower index.
     pub ranking: Vec<Candidate>,
+    /// Designs whose answer this resolution cannot decide (a margin's interval contains 0): they
+    /// count as under-resolved for the requirement and are ranked apart.
+    #[serde(default)]
+    pub undecided: u64,
+    #[serde(default)]
+    pub undecided_ranking: Vec<Candidate>,
+    /// The answer re-evaluated at doubling resolutions (see `sweep::required`); absent in a
+    /// shard's summary (the merge confirms) and where nothing holds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confirmation: Option<super::required::Confirmation>,
+    /// The grid bounds the winner sits on.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub winner_at_bounds: Vec<BoundFlag>,
+}
+
+impl RequiredSummary {
+    /// The answer: the most compact design confirmed to hold on a finer grid, or without a
+    /// confirmation (a shard's summary) the most compact that holds at the sweep's resolution.
+    pub fn winner(&self) -> Option<&Candidate> {
+        match &self.confirmation {
+            Some(c) => c
+                .winner
+                .and_then(|w| self.ranking.iter().find(|r| r.index == w)),
+            None => self.ranking.first(),
+        }
+    }
+}
+
+/// A grid bound an optimum sits on: the optimum may lie beyond it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BoundFlag {
+    /// The grid variable (its key: `a`, `alpha`, `forearm`) ...
+    pub parameter: String,
+    /// ... whether the grid gives it as a ratio of the reference length ...
+    pub ratio: bool,
+    /// ... its value, as the grid gives it, and which bound: "lower" or "upper".
+    pub value: f64,
+    pub bound: String,
+}
+
+impl BoundFlag {
+    /// "b = 30 mm is the grid's lower bound: the optimum may lie beyond it".
+    pub fn text(&self, kind: MechanismKind, unit: &str) -> String {
+        let p = kind
+            .params()
+            .iter()
+            .find(|p| p.key == self.parameter)
+            .expect("a parameter of the mechanism");
+        let value = if self.ratio {
+            format!(
+                "{}/{} = {}",
+                self.parameter,
+                kind.reference_symbol(),
+                self.value
+            )
+        } else {
+            match p.kind {
+                crate::mechanism::ParamKind::Angle => {
+                    format!("{} = {}°", self.parameter, self.value)
+                }
+                crate::mechanism::ParamKind::Length => format!(
+                    "{} = {}",
+                    self.parameter,
+                    crate::regions::length_text(self.value, display_unit(unit))
+                ),
+            }
+        };
+        format!(
+            "{value} is the grid's {} bound: the optimum may lie beyond it",
+            self.bound
+        )
+    }
+}
+
+/// The unit as text shows it: a grid without one ("units") prints bare numbers.
+pub fn display_unit(unit: &str) -> &str {
+    if unit == "units" {
+        ""
+    } else {
+        unit
+    }
 }
 
 /// The best design for one weight.
@@ -70,7 +151,13 @@ pub struct RequiredSummary {
 pub struct Optimum {
     pub wd: f64,
     pub mixed: f64,
+    /// How far to trust `mixed`: w_d·U_GDI + (1 − w_d)·U_SUR.
+    #[serde(default)]
+    pub mixed_err: f64,
     pub design: Candidate,
+    /// The grid bounds the optimum sits on.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub at_bounds: Vec<BoundFlag>,
 }
 
 /// Best values among the designs with one value of the mechanism's group column (α for the
@@ -88,6 +175,14 @@ pub struct AlphaBest {
     pub best_sur_design: u64,
     #[serde(default)]
     pub max_volume_design: u64,
+    /// The error bars of the three best values (those designs' `gdi_err`, `sur_err`, and
+    /// `volume_err` over the reference length cubed).
+    #[serde(default)]
+    pub best_gdi_err: f64,
+    #[serde(default)]
+    pub best_sur_err: f64,
+    #[serde(default)]
+    pub max_volume_per_stroke3_err: f64,
 }
 
 /// A local-search result started from a grid optimum (`--refine`).
@@ -99,7 +194,14 @@ pub struct Refined {
     /// refined_mixed - grid_mixed (≥ 0).
     pub improvement: f64,
     pub evaluations: u64,
+    /// The grid design the search started from.
+    #[serde(default)]
+    pub from_design: u64,
+    /// The refined design (its `index` an id past the grid's designs).
     pub design: Candidate,
+    /// The grid bounds it sits on.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub at_bounds: Vec<BoundFlag>,
 }
 
 /// The `--refine` result for a requirement: the most compact holding design of the grid made
@@ -109,8 +211,18 @@ pub struct RefinedRequired {
     pub grid_objective: f64,
     pub refined_objective: f64,
     pub evaluations: u64,
-    /// The refined design (`index` is that of the grid design the search started from).
+    /// The grid design the search started from.
+    #[serde(default)]
+    pub from_design: u64,
+    /// The refined design: the search's last step (its `index` an id past the grid's designs),
+    /// or, where the confirmation stepped back, the last step that holds on the finer grid.
     pub design: Candidate,
+    /// The grid bounds it sits on.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub at_bounds: Vec<BoundFlag>,
+    /// The search's accepted steps, last first, with their designs (for the confirmation).
+    #[serde(skip)]
+    pub path: Vec<(Candidate, crate::design::Design)>,
 }
 
 /// `summary.json`.
@@ -122,6 +234,9 @@ pub struct Summary {
     /// Whether the results are a merge of only some of the shards (`merge --allow-partial`).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub partial: bool,
+    /// The designs' length unit ("units" when the grid names none).
+    #[serde(default)]
+    pub unit: String,
     /// Designs in the results (after merging shards).
     pub designs: u64,
     /// Designs with SUR > 1 (the workspace leaves V*: the base prism, the rotary delta's arm
@@ -192,6 +307,8 @@ pub struct SummaryBuilder {
     largest_box: Option<Candidate>,
     holding: u64,
     ranking: Vec<Candidate>,
+    undecided: u64,
+    undecided_ranking: Vec<Candidate>,
     sur_above_one: u64,
     under_resolved: u64,
     keep: Keep,
@@ -217,6 +334,8 @@ impl SummaryBuilder {
             largest_box: None,
             holding: 0,
             ranking: Vec::new(),
+            undecided: 0,
+            undecided_ranking: Vec::new(),
             sur_above_one: 0,
             under_resolved: 0,
             keep: Keep::default(),
@@ -261,7 +380,9 @@ impl SummaryBuilder {
                 *slot = Some(Optimum {
                     wd,
                     mixed,
+                    mixed_err: wd * c.get("gdi_err") + (1.0 - wd) * c.get("sur_err"),
                     design: c.clone(),
+                    at_bounds: Vec::new(),
                 });
             }
         }
@@ -277,20 +398,44 @@ impl SummaryBuilder {
                 best_gdi_design: c.index,
                 best_sur_design: c.index,
                 max_volume_design: c.index,
+                best_gdi_err: 0.0,
+                best_sur_err: 0.0,
+                max_volume_per_stroke3_err: 0.0,
             });
+        // The volume's error over the reference length cubed, as V/Δd³ is V over it.
+        let volume_scale = if c.volume() > 0.0 {
+            c.volume_per_stroke3() / c.volume()
+        } else {
+            0.0
+        };
         // Ties go to the lower index, as everywhere in the summary.
-        for (best, design, v) in [
-            (&mut entry.best_gdi, &mut entry.best_gdi_design, c.gdi()),
-            (&mut entry.best_sur, &mut entry.best_sur_design, c.sur()),
+        for (best, design, err, v, e) in [
+            (
+                &mut entry.best_gdi,
+                &mut entry.best_gdi_design,
+                &mut entry.best_gdi_err,
+                c.gdi(),
+                c.get("gdi_err"),
+            ),
+            (
+                &mut entry.best_sur,
+                &mut entry.best_sur_design,
+                &mut entry.best_sur_err,
+                c.sur(),
+                c.get("sur_err"),
+            ),
             (
                 &mut entry.max_volume_per_stroke3,
                 &mut entry.max_volume_design,
+                &mut entry.max_volume_per_stroke3_err,
                 c.volume_per_stroke3(),
+                c.get("volume_err") * volume_scale,
             ),
         ] {
             if better(v, c.index, *best, *design) || (*best == 0.0 && v > 0.0) {
                 *best = v;
                 *design = c.index;
+                *err = e;
             }
         }
         self.add_to_front(c);
@@ -317,23 +462,18 @@ impl SummaryBuilder {
                 *slot = Some(c.clone());
             }
         }
-        if self.spec.regions.require.is_some() && c.get("req_holds") == 1.0 {
-            self.holding += 1;
-            if rank {
-                self.rank(c);
+        if self.spec.regions.require.is_some() {
+            if c.get("req_holds") == 1.0 {
+                self.holding += 1;
+                if rank {
+                    rank_into(&mut self.ranking, c);
+                }
+            } else if c.get("req_undecided") == 1.0 {
+                self.undecided += 1;
+                if rank {
+                    rank_into(&mut self.undecided_ranking, c);
+                }
             }
-        }
-    }
-
-    /// Keeps the [`RANKED`] smallest objectives (ties to the lower index).
-    fn rank(&mut self, c: Candidate) {
-        let key = |c: &Candidate| (c.get("objective"), c.index);
-        let pos = self.ranking.partition_point(|r| {
-            key(r).0 < key(&c).0 || (key(r).0 == key(&c).0 && r.index < c.index)
-        });
-        if pos < RANKED {
-            self.ranking.insert(pos, c);
-            self.ranking.truncate(RANKED);
         }
     }
 
@@ -371,10 +511,15 @@ impl SummaryBuilder {
                     .map_or_else(|| "robot_size".into(), |o| o.to_string()),
                 holding: self.holding,
                 ranking: self.ranking,
+                undecided: self.undecided,
+                undecided_ranking: self.undecided_ranking,
+                confirmation: None,
+                winner_at_bounds: Vec::new(),
             });
         Summary {
             mechanism: self.spec.mechanism,
             partial: false,
+            unit: String::new(),
             designs: self.designs,
             sur_above_one: self.sur_above_one,
             sur_above_one_excluded: !self.keep.sur_above_one,
@@ -396,6 +541,35 @@ impl SummaryBuilder {
             tol: None,
             confirmed: Vec::new(),
         }
+    }
+}
+
+/// Keeps the [`RANKED`] smallest objectives of a ranking (ties to the lower index).
+fn rank_into(ranking: &mut Vec<Candidate>, c: Candidate) {
+    let key = |c: &Candidate| (c.get("objective"), c.index);
+    let pos = ranking
+        .partition_point(|r| key(r).0 < key(&c).0 || (key(r).0 == key(&c).0 && r.index < c.index));
+    if pos < RANKED {
+        ranking.insert(pos, c);
+        ranking.truncate(RANKED);
+    }
+}
+
+/// Marks every reported optimum (each weight's, the requirement's confirmed winner or leader,
+/// the refined ones) with the grid bounds it sits on.
+pub fn flag_bounds(summary: &mut Summary, grid: &super::grid::SweepGrid) {
+    use super::required::bounds_of;
+    for o in &mut summary.optima {
+        o.at_bounds = bounds_of(grid, &o.design);
+    }
+    for r in &mut summary.refined {
+        r.at_bounds = bounds_of(grid, &r.design);
+    }
+    if let Some(r) = &mut summary.refined_required {
+        r.at_bounds = bounds_of(grid, &r.design);
+    }
+    if let Some(req) = &mut summary.required {
+        req.winner_at_bounds = req.winner().map_or(Vec::new(), |w| bounds_of(grid, w));
     }
 }
 
@@ -427,33 +601,36 @@ impl Summary {
             s.push_str(&format!("{header:>6} "));
         }
         s.push_str(&format!(
-            " {:>9} {:>8} {:>8} {:>8}  {:>10} {:>10}  {}\n",
-            cube,
-            "GDI",
-            "SUR",
-            "mixed",
+            " {:>17} {:>15} {:>15} {:>15}  {:>10} {:>10}  {}\n",
+            format!("{cube} ± err"),
+            "GDI ± err",
+            "SUR ± err",
+            "mixed ± err",
             format!("cyl{cube}"),
             format!("box{cube}"),
             "design"
         ));
-        let mut row = |label: String, mixed: Option<f64>, c: &Candidate| {
+        let ref3 = |c: &Candidate| c.get(reference).powi(3);
+        let mut row = |label: String, mixed: Option<(f64, f64)>, c: &Candidate| {
             s.push_str(&format!("{label:>5}  "));
             for (_, column, decimals) in columns {
                 s.push_str(&format!("{:>6.*} ", *decimals, c.get(column)));
             }
             s.push_str(&format!(
-                " {:>9.4} {:>8.5} {:>8.5} {:>8}  {:>10.4} {:>10.4}  d{}\n",
-                c.volume_per_stroke3(),
-                c.gdi(),
-                c.sur(),
-                mixed.map_or("-".to_string(), |m| format!("{m:.5}")),
-                c.get("cyl_volume") / c.get(reference).powi(3),
-                c.get("box_volume") / c.get(reference).powi(3),
+                " {:>17} {:>15} {:>15} {:>15}  {:>10.4} {:>10.4}  d{}\n",
+                plus_minus(c.volume_per_stroke3(), c.get("volume_err") / ref3(c)),
+                plus_minus(c.gdi(), c.get("gdi_err")),
+                plus_minus(c.sur(), c.get("sur_err")),
+                mixed.map_or("-".to_string(), |(m, e)| plus_minus(m, e)),
+                c.get("cyl_volume") / ref3(c),
+                c.get("box_volume") / ref3(c),
                 c.index
             ));
         };
+        let mixed_err =
+            |wd: f64, c: &Candidate| wd * c.get("gdi_err") + (1.0 - wd) * c.get("sur_err");
         for o in &self.optima {
-            row(weight_key(o.wd), Some(o.mixed), &o.design);
+            row(weight_key(o.wd), Some((o.mixed, o.mixed_err)), &o.design);
         }
         for (label, c) in [
             ("maxV", &self.largest_volume),
@@ -467,12 +644,48 @@ impl Summary {
         for r in &self.refined {
             row(
                 format!("r{}", weight_key(r.wd)),
-                Some(r.refined_mixed),
+                Some((r.refined_mixed, mixed_err(r.wd, &r.design))),
                 &r.design,
             );
         }
-        if let Some(r) = &self.refined_required {
-            row("rReq".into(), None, &r.design);
+        // The grid bounds the optima sit on, one line per design.
+        let unit = display_unit(&self.unit);
+        let mut on_bounds: Vec<(String, Vec<String>, &[BoundFlag])> = Vec::new();
+        let flagged = self
+            .optima
+            .iter()
+            .map(|o| {
+                (
+                    format!("d{}", o.design.index),
+                    weight_key(o.wd),
+                    &o.at_bounds[..],
+                )
+            })
+            .chain(self.refined.iter().map(|r| {
+                (
+                    format!("d{} (refined)", r.design.index),
+                    weight_key(r.wd),
+                    &r.at_bounds[..],
+                )
+            }));
+        for (design, wd, flags) in flagged.filter(|f| !f.2.is_empty()) {
+            match on_bounds.iter_mut().find(|(d, _, _)| *d == design) {
+                Some((_, weights, _)) => weights.push(wd),
+                None => on_bounds.push((design, vec![wd], flags)),
+            }
+        }
+        let bound_notes: Vec<String> = on_bounds
+            .iter()
+            .map(|(design, weights, flags)| {
+                format!(
+                    "{design}, the optimum of w_d {}: {}",
+                    weights.join(", "),
+                    bounds_text(kind, flags, unit)
+                )
+            })
+            .collect();
+        for n in &bound_notes {
+            s.push_str(&format!("  bound: {n}\n"));
         }
         if let (Some(tol), false) = (self.tol, self.confirmed.is_empty()) {
             let open = self.confirmed.iter().filter(|c| !c.settled).count();
@@ -530,38 +743,265 @@ impl Summary {
             ));
         }
         if let Some(req) = &self.required {
-            s.push_str(&format!(
-                "required {} (1/κ >= {}): held by {} of {} designs; most compact by {}:\n",
-                req.requirement, req.min_inv_cond, req.holding, self.designs, req.minimize
-            ));
-            let width = format!("req_{}_margin", req.requirement.shape.width_name());
-            for (rank, c) in req.ranking.iter().enumerate() {
-                let values: String = kind
-                    .ranking_columns()
-                    .iter()
-                    .map(|(label, column)| {
-                        let v = c.get(column);
-                        if column.ends_with("_deg") {
-                            format!("{label} = {v:<5.1} ")
-                        } else {
-                            format!("{label} = {v:<9.4} ")
-                        }
-                    })
-                    .collect();
+            s.push_str(&self.required_table(req));
+        }
+        s
+    }
+}
+
+impl Summary {
+    /// The requirement's part of the table: how many designs hold it (and how many this
+    /// resolution cannot decide), the most compact ones with their margins' intervals, the
+    /// confirmation on finer grids, and the answer in the designer's terms.
+    fn required_table(&self, req: &RequiredSummary) -> String {
+        let kind = self.mechanism;
+        let unit = display_unit(&self.unit);
+        let width = format!("req_{}_margin", req.requirement.shape.width_name());
+        let mut s = format!(
+            "required {} (1/κ >= {}): holds for {} of {} designs at res {}, {} undecided there (a margin's interval contains 0: under-resolved for the requirement); most compact by {}:\n",
+            req.requirement,
+            req.min_inv_cond,
+            req.holding,
+            self.designs,
+            self.resolution,
+            req.undecided,
+            req.minimize
+        );
+        let objective_unit = objective_unit(&req.minimize, unit);
+        let margins = |c: &Candidate| {
+            let m = |key: &str| {
+                crate::regions::margin_text(
+                    c.get(key),
+                    c.get(&format!("{key}_lo")),
+                    c.get(&format!("{key}_hi")),
+                    unit,
+                )
+            };
+            format!(
+                "{} {}, height {}",
+                req.requirement.shape.width_name(),
+                m(&width),
+                m("req_height_margin")
+            )
+        };
+        let listing = |s: &mut String, list: &[Candidate]| {
+            let mut previous: Option<&Candidate> = None;
+            for (rank, c) in list.iter().enumerate() {
+                // Designs whose objectives lie within each other's error are no order.
+                let tied = previous.is_some_and(|p| {
+                    c.get("objective") - c.get("objective_err")
+                        <= p.get("objective") + p.get("objective_err")
+                        && c.get("objective") != p.get("objective")
+                });
                 s.push_str(&format!(
-                    "  {:>2}. d{:<6} {} = {:<12.6} {values}margins: {} {:+.4}, height {:+.4}\n",
+                    "  {:>2}.{} d{:<6} {} = {}  {}  margins: {}\n",
                     rank + 1,
+                    if tied { "≈" } else { " " },
                     c.index,
                     req.minimize,
-                    c.get("objective"),
-                    req.requirement.shape.width_name(),
-                    c.get(&width),
-                    c.get("req_height_margin"),
+                    objective_text(c, &objective_unit),
+                    parameters_text(kind, c, unit),
+                    margins(c),
+                ));
+                previous = Some(c);
+            }
+        };
+        listing(&mut s, &req.ranking);
+        if !req.undecided_ranking.is_empty() {
+            s.push_str(&format!(
+                "undecided at res {} (listed apart; a finer --res decides them), most compact:\n",
+                self.resolution
+            ));
+            let n = req.undecided_ranking.len().min(3);
+            listing(&mut s, &req.undecided_ranking[..n]);
+        }
+        if let Some(c) = &req.confirmation {
+            s.push_str(&format!(
+                "confirmed on finer grids (up to --max-res {}; {} evaluations, {:.2} s):\n",
+                c.max_res, c.evaluations, c.seconds
+            ));
+            for k in &c.checks {
+                let what = if k.refined { "refined " } else { "" };
+                s.push_str(&format!(
+                    "  {what}d{:<6} {} at res {}: {}, height {}\n",
+                    k.design,
+                    match k.answer {
+                        crate::regions::Answer::Holds => "holds",
+                        crate::regions::Answer::Fails => "FAILS",
+                        crate::regions::Answer::Undecided => "still UNDECIDED",
+                    },
+                    k.resolution,
+                    format!(
+                        "{} {}",
+                        req.requirement.shape.width_name(),
+                        crate::regions::margin_text(
+                            k.width_margin,
+                            k.width_margin_lo,
+                            k.width_margin_hi,
+                            unit
+                        )
+                    ),
+                    crate::regions::margin_text(
+                        k.height_margin,
+                        k.height_margin_lo,
+                        k.height_margin_hi,
+                        unit
+                    ),
+                ));
+            }
+        }
+        match req.winner() {
+            Some(w) => {
+                let at = req
+                    .confirmation
+                    .as_ref()
+                    .and_then(|c| c.checks.iter().find(|k| k.design == w.index && !k.refined))
+                    .map_or(format!("at res {} (not confirmed on a finer grid)", self.resolution), |k| {
+                        format!("confirmed at res {}", k.resolution)
+                    });
+                s.push_str(&format!(
+                    "answer: d{} holds {} ({at}), {} = {}\n  {}\n",
+                    w.index,
+                    req.requirement,
+                    req.minimize,
+                    objective_text(w, &objective_unit),
+                    parameters_text(kind, w, unit)
+                ));
+                if let Some(f) = firmware_text(kind, w, unit) {
+                    s.push_str(&format!("  {f}\n"));
+                }
+                if !req.winner_at_bounds.is_empty() {
+                    s.push_str(&format!(
+                        "  bound: {}\n",
+                        bounds_text(kind, &req.winner_at_bounds, unit)
+                    ));
+                }
+            }
+            None if !req.ranking.is_empty() => s.push_str(&format!(
+                "answer: none of the {} most compact designs that hold at res {} held on a finer grid (see above): widen the grid or raise --res\n",
+                req.ranking.len(),
+                self.resolution
+            )),
+            None => {}
+        }
+        if let Some(r) = &self.refined_required {
+            let confirmed = req
+                .confirmation
+                .as_ref()
+                .map(|c| c.refined_winner == Some(r.design.index));
+            s.push_str(&format!(
+                "refined (from d{}): d{} {} = {} ({}, {} evaluations)\n  {}\n",
+                r.from_design,
+                r.design.index,
+                req.minimize,
+                objective_text(&r.design, &objective_unit),
+                match confirmed {
+                    Some(true) => "confirmed to hold on a finer grid",
+                    Some(false) => "NOT confirmed: it did not hold on a finer grid",
+                    None => "not confirmed on a finer grid",
+                },
+                r.evaluations,
+                parameters_text(kind, &r.design, unit)
+            ));
+            if let Some(f) = firmware_text(kind, &r.design, unit) {
+                s.push_str(&format!("  {f}\n"));
+            }
+            if !r.at_bounds.is_empty() {
+                s.push_str(&format!(
+                    "  bound: {}\n",
+                    bounds_text(kind, &r.at_bounds, unit)
                 ));
             }
         }
         s
     }
+}
+
+/// "b = 30 mm is the grid's lower bound, stroke = 400 mm its upper bound: the optimum may lie
+/// beyond them".
+pub fn bounds_text(kind: MechanismKind, flags: &[BoundFlag], unit: &str) -> String {
+    if let [one] = flags {
+        return one.text(kind, unit);
+    }
+    let parts: Vec<String> = flags
+        .iter()
+        .map(|b| {
+            let t = b.text(kind, unit);
+            let cut = t.find(" is the grid's").unwrap_or(t.len());
+            format!("{} ({})", &t[..cut], b.bound)
+        })
+        .collect();
+    format!(
+        "{} are the grid's bounds: the optimum may lie beyond them",
+        parts.join(", ")
+    )
+}
+
+/// "0.512 ± 0.004": a value with its error, to the digits the error supports.
+fn plus_minus(v: f64, err: f64) -> String {
+    let d = if err > 0.0 {
+        crate::regions::decimals_for(err).min(5)
+    } else {
+        4
+    };
+    format!("{v:.d$} ± {err:.d$}")
+}
+
+/// The unit of an objective: a volume for V*, a length for a sum of lengths.
+fn objective_unit(minimize: &str, unit: &str) -> String {
+    if unit.is_empty() {
+        String::new()
+    } else if minimize == "robot_size" {
+        format!("{unit}³")
+    } else {
+        unit.to_string()
+    }
+}
+
+/// An objective's value with its error and unit.
+fn objective_text(c: &Candidate, unit: &str) -> String {
+    let (v, e) = (c.get("objective"), c.get("objective_err"));
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
+    if e > 0.0 {
+        format!("{}{unit}", plus_minus(v, e))
+    } else {
+        format!("{}{unit}", crate::regions::length_text(v, ""))
+    }
+}
+
+/// A design's parameters in its unit: "a = 130 mm, b = 30 mm, l = 210 mm, α = 90°, stroke = 250 mm".
+fn parameters_text(kind: MechanismKind, c: &Candidate, unit: &str) -> String {
+    kind.ranking_columns()
+        .iter()
+        .map(|(label, column)| {
+            let v = c.get(column);
+            if column.ends_with("_deg") {
+                format!("{label} = {v}°")
+            } else {
+                format!("{label} = {}", crate::regions::length_text(v, unit))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// A linear delta's (α = 90°) firmware settings: delta radius a − b, diagonal rod l, carriage
+/// travel Δd.
+fn firmware_text(kind: MechanismKind, c: &Candidate, unit: &str) -> Option<String> {
+    if kind != MechanismKind::Puu3 || c.get("alpha_deg") != 90.0 {
+        return None;
+    }
+    let len = |v: f64| crate::regions::length_text(v, unit);
+    Some(format!(
+        "as a linear delta's firmware takes it: delta radius {}, diagonal rod {}, carriage travel {}",
+        len(c.get("a") - c.get("b")),
+        len(c.get("l")),
+        len(c.get("stroke"))
+    ))
 }
 
 #[cfg(test)]

@@ -1,0 +1,274 @@
+//! A requirement sweep's answer a designer can build from. The most compact design that holds the
+//! requirement at the sweep's resolution, and every design whose objective is within its error
+//! (and the `--refine` result), are evaluated again at twice the resolution, and again, until
+//! their answer is decided (holds or fails) or the resolution reaches `--max-res`: a design that
+//! holds only at the grid's resolution is never reported as holding. Where the leader fails on
+//! the finer grid, the next most compact takes its place. Also: the grid bounds an optimum sits on.
+
+use super::grid::SweepGrid;
+use super::summary::{BoundFlag, Candidate, Summary};
+use super::{evaluate_batch, RowSpec, SweepError, INTERRUPTED};
+use crate::backend::Backend;
+use crate::design::Design;
+use crate::regions::{Answer, RequiredFit};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::atomic::Ordering;
+
+/// How many of the refined search's steps the confirmation tries, from the last one back.
+pub const REFINED_TRIES: usize = 4;
+
+/// One design's requirement answer re-evaluated at finer resolutions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Check {
+    /// The design's id: its grid index, or for a refined design an id past the grid's designs.
+    pub design: u64,
+    /// Whether it is a `--refine` result rather than a grid design.
+    pub refined: bool,
+    pub objective: f64,
+    pub objective_err: f64,
+    /// The answer where it was decided (or at `--max-res` when still undecided there) ...
+    pub answer: Answer,
+    /// ... at this resolution (the sweep's own when `--max-res` left no room to re-evaluate).
+    pub resolution: u32,
+    /// The margins there, with their intervals.
+    pub width_margin: f64,
+    pub width_margin_lo: f64,
+    pub width_margin_hi: f64,
+    pub height_margin: f64,
+    pub height_margin_lo: f64,
+    pub height_margin_hi: f64,
+}
+
+impl Check {
+    fn of(design: u64, refined: bool, c: &Candidate, fit: &RequiredFit, resolution: u32) -> Check {
+        Check {
+            design,
+            refined,
+            objective: c.get("objective"),
+            objective_err: c.get("objective_err"),
+            answer: fit.answer,
+            resolution,
+            width_margin: fit.width_margin,
+            width_margin_lo: fit.width_margin_lo,
+            width_margin_hi: fit.width_margin_hi,
+            height_margin: fit.height_margin,
+            height_margin_lo: fit.height_margin_lo,
+            height_margin_hi: fit.height_margin_hi,
+        }
+    }
+
+    /// Whether the finer grid confirmed that it holds.
+    pub fn confirmed(&self) -> bool {
+        self.answer == Answer::Holds
+    }
+}
+
+/// The confirmation of a requirement sweep's answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Confirmation {
+    /// The finest resolution it could go to.
+    pub max_res: u32,
+    /// Every design re-evaluated, grid designs most compact first, then the refined ones.
+    pub checks: Vec<Check>,
+    /// The most compact grid design confirmed to hold (None: none of the ranked ones did).
+    pub winner: Option<u64>,
+    /// The refined design confirmed to hold (the search's last step that did), if any.
+    pub refined_winner: Option<u64>,
+    /// Designs evaluated, and the seconds it took.
+    pub evaluations: u64,
+    pub seconds: f64,
+}
+
+/// The answer of each design at doubling resolutions from `from` until decided, up to `max_res`:
+/// (its fit, the resolution), in the order given.
+fn decide(
+    backend: &Backend,
+    designs: &[Design],
+    from: u32,
+    max_res: u32,
+    rows: &RowSpec,
+    evaluations: &mut u64,
+) -> Result<Vec<Option<(RequiredFit, u32)>>, SweepError> {
+    let mut out: Vec<Option<(RequiredFit, u32)>> = vec![None; designs.len()];
+    let mut pending: Vec<usize> = (0..designs.len()).collect();
+    let mut res = from;
+    while !pending.is_empty() && res < max_res {
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            return Err(SweepError::InterruptedConfirm);
+        }
+        res = res.saturating_mul(2).min(max_res);
+        let batch: Vec<Design> = pending.iter().map(|&i| designs[i].clone()).collect();
+        let metrics = evaluate_batch(backend, &batch, res, rows, true)?;
+        *evaluations += metrics.len() as u64;
+        let mut still = Vec::new();
+        for (&i, m) in pending.iter().zip(&metrics) {
+            let fit = m.regions.required.unwrap_or_else(|| {
+                RequiredFit::missing(rows.regions.require.expect("a requirement"))
+            });
+            out[i] = Some((fit, res));
+            if fit.answer == Answer::Undecided {
+                still.push(i);
+            }
+        }
+        pending = still;
+    }
+    Ok(out)
+}
+
+/// Confirms a requirement sweep's answer: the ranking's leader and every design within its
+/// objective's error, the next ones where those fail, and the refined design (stepping back along
+/// its search where the last step does not hold on the finer grid). `path` is the refined search's
+/// accepted steps with their designs, last first; their ids start at `first_refined_id`.
+#[allow(clippy::too_many_arguments)]
+pub fn confirm_required(
+    backend: &Backend,
+    grid: &SweepGrid,
+    summary: &Summary,
+    rows: &RowSpec,
+    max_res: u32,
+    path: &[(Candidate, Design)],
+    first_refined_id: u64,
+) -> Result<Option<Confirmation>, SweepError> {
+    let Some(req) = &summary.required else {
+        return Ok(None);
+    };
+    let start = std::time::Instant::now();
+    let from = summary.resolution;
+    let ranking = &req.ranking;
+    let wanted: BTreeSet<u64> = ranking.iter().map(|c| c.index).collect();
+    let by_index: BTreeMap<u64, Design> = if wanted.is_empty() {
+        BTreeMap::new()
+    } else {
+        grid.designs().filter(|(i, _)| wanted.contains(i)).collect()
+    };
+    let mut checks = Vec::new();
+    let mut winner = None;
+    let mut evaluations = 0;
+    let mut next = 0;
+    while next < ranking.len() && winner.is_none() {
+        // The leader and every design whose objective's interval reaches the leader's.
+        let lead = &ranking[next];
+        let reach = lead.get("objective") + lead.get("objective_err");
+        let group: Vec<&Candidate> = ranking[next..]
+            .iter()
+            .enumerate()
+            .take_while(|(k, c)| *k == 0 || c.get("objective") - c.get("objective_err") <= reach)
+            .map(|(_, c)| c)
+            .collect();
+        next += group.len();
+        let designs: Vec<Design> = group.iter().map(|c| by_index[&c.index].clone()).collect();
+        let decided = decide(backend, &designs, from, max_res, rows, &mut evaluations)?;
+        for (c, d) in group.iter().zip(decided) {
+            let check = match d {
+                Some((fit, res)) => Check::of(c.index, false, c, &fit, res),
+                // No room to re-evaluate (--max-res = --res): the sweep's answer stands.
+                None => grid_check(c, from),
+            };
+            if winner.is_none() && check.confirmed() {
+                winner = Some(c.index);
+            }
+            checks.push(check);
+        }
+    }
+    // The refined design: its last step first, then back along the search (at most four tries).
+    let mut refined_winner = None;
+    for (k, (c, d)) in path.iter().take(REFINED_TRIES).enumerate() {
+        let decided = decide(
+            backend,
+            std::slice::from_ref(d),
+            from,
+            max_res,
+            rows,
+            &mut evaluations,
+        )?;
+        let id = first_refined_id + k as u64;
+        let check = match &decided[0] {
+            Some((fit, res)) => Check::of(id, true, c, fit, *res),
+            None => Check {
+                design: id,
+                refined: true,
+                ..grid_check(c, from)
+            },
+        };
+        let ok = check.confirmed();
+        checks.push(check);
+        if ok {
+            refined_winner = Some(id);
+            break;
+        }
+    }
+    Ok(Some(Confirmation {
+        max_res,
+        checks,
+        winner,
+        refined_winner,
+        evaluations,
+        seconds: start.elapsed().as_secs_f64(),
+    }))
+}
+
+/// A design's check from its sweep row alone.
+fn grid_check(c: &Candidate, resolution: u32) -> Check {
+    let width = ["req_diameter_margin", "req_width_margin"]
+        .into_iter()
+        .find(|k| c.values.contains_key(*k))
+        .unwrap_or("req_diameter_margin");
+    let answer = if c.get("req_holds") == 1.0 {
+        Answer::Holds
+    } else if c.get("req_undecided") == 1.0 {
+        Answer::Undecided
+    } else {
+        Answer::Fails
+    };
+    Check {
+        design: c.index,
+        refined: false,
+        objective: c.get("objective"),
+        objective_err: c.get("objective_err"),
+        answer,
+        resolution,
+        width_margin: c.get(width),
+        width_margin_lo: c.get(&format!("{width}_lo")),
+        width_margin_hi: c.get(&format!("{width}_hi")),
+        height_margin: c.get("req_height_margin"),
+        height_margin_lo: c.get("req_height_margin_lo"),
+        height_margin_hi: c.get("req_height_margin_hi"),
+    }
+}
+
+/// The grid bounds a design sits on: per variable the grid varies, whether its value is the
+/// grid's lowest or highest (an optimum there may lie beyond the grid).
+pub fn bounds_of(grid: &SweepGrid, c: &Candidate) -> Vec<BoundFlag> {
+    let bounds = grid.bounds();
+    let mut out = Vec::new();
+    for ((key, values), p) in grid.axes.iter().zip(grid.mechanism.params()) {
+        if values.len() < 2 || (grid.ratios && p.key == grid.mechanism.reference_length()) {
+            continue;
+        }
+        let ratio = grid.ratios && p.ratio;
+        let v = if ratio {
+            c.get(&format!("{}_ratio", p.column))
+        } else {
+            c.get(p.column)
+        };
+        let (lo, hi) = bounds[p.key];
+        // A refined value can sit on a bound too (the search clamps to it); the tolerance takes
+        // a ratio's rounding from the CSV.
+        let near = |b: f64| (v - b).abs() <= 1e-9 * b.abs().max(1.0);
+        let side = if near(lo) {
+            "lower"
+        } else if near(hi) {
+            "upper"
+        } else {
+            continue;
+        };
+        out.push(BoundFlag {
+            parameter: key.clone(),
+            ratio,
+            value: v,
+            bound: side.to_string(),
+        });
+    }
+    out
+}
