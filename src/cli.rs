@@ -337,6 +337,10 @@ pub struct DesignArgs {
     /// multiples of the mechanism's reference length (the stroke; the arm).
     #[arg(long)]
     pub ratios: bool,
+    /// The length unit of the design's lengths, for reports, labels and requirements ("mm";
+    /// overrides a file's or preset's `unit`; a design given by flags alone has none).
+    #[arg(long)]
+    pub unit: Option<String>,
 }
 
 /// One flag per parameter of every mechanism's table (`--a`, `--theta-min`, ...).
@@ -469,6 +473,7 @@ impl DesignArgs {
                     )
                 })
                 .collect(),
+            unit: self.unit.clone(),
             ..DesignInput::default()
         }
     }
@@ -1025,10 +1030,17 @@ fn print_report(report: &crate::sweep::SweepReport, out: &std::path::Path) -> Re
         report.summary.pareto_front.len(),
         report.seconds
     );
-    if let Some(r) = &report.summary.refined_required {
+    if let Some(c) = report
+        .summary
+        .required
+        .as_ref()
+        .and_then(|r| r.confirmation.as_ref())
+    {
         outln!(
-            "refined the most compact design that holds the requirement: {:.6} -> {:.6} in {} evaluations",
-            r.grid_objective, r.refined_objective, r.evaluations
+            "confirming the requirement's answer on finer grids took {:.2} s of the run's {:.2} s ({:.1} %)",
+            c.seconds,
+            report.seconds,
+            100.0 * c.seconds / report.seconds.max(1e-9)
         );
     }
     for r in &report.summary.refined {
@@ -1097,6 +1109,7 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
         Some(
             crate::sweep::SweepError::Interrupted { .. }
                 | crate::sweep::SweepError::InterruptedRefine { .. }
+                | crate::sweep::SweepError::InterruptedConfirm
         )
     ) {
         130
@@ -1336,7 +1349,8 @@ fn eval(args: EvalArgs) -> Result<()> {
         .expect("one design in, one metrics out");
         m.judge(&trust);
         let Some(tol) = args.tol else { break m };
-        let resolved = m.errors.volume_rel <= tol && m.errors.gdi_rel <= tol;
+        // With a requirement, --tol also doubles until its answer is decided.
+        let resolved = m.errors.volume_rel <= tol && m.errors.gdi_rel <= tol && decided(&m);
         if resolved || res >= args.max_res || m.feasible_voxels == 0 {
             break m;
         }
@@ -1345,14 +1359,21 @@ fn eval(args: EvalArgs) -> Result<()> {
     // Whether --tol was met (an empty workspace has nothing to resolve).
     let reached = args.tol.map(|tol| {
         metrics.feasible_voxels == 0
-            || (metrics.errors.volume_rel <= tol && metrics.errors.gdi_rel <= tol)
+            || (metrics.errors.volume_rel <= tol
+                && metrics.errors.gdi_rel <= tol
+                && decided(&metrics))
     });
     if let (Some(tol), Some(false)) = (args.tol, reached) {
         crate::notice(&format!(
-            "--tol {tol} not reached by --max-res {}: V ± {:.2} %, GDI ± {:.2} % there (a higher --max-res may reach it)",
+            "--tol {tol} not reached by --max-res {}: V ± {:.2} %, GDI ± {:.2} % there{} (a higher --max-res may reach it)",
             args.max_res,
             100.0 * metrics.errors.volume_rel,
-            100.0 * metrics.errors.gdi_rel
+            100.0 * metrics.errors.gdi_rel,
+            if decided(&metrics) {
+                ""
+            } else {
+                ", and the requirement still undecided"
+            }
         ));
     }
     if args.json {
@@ -1381,6 +1402,13 @@ fn eval(args: EvalArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Whether a design's requirement, if it has one, is decided (holds or fails).
+fn decided(m: &Metrics) -> bool {
+    m.regions
+        .required
+        .is_none_or(|f| f.answer != Answer::Undecided)
 }
 
 /// The human-readable table of `dexmap eval`.
@@ -1455,7 +1483,22 @@ pub fn metrics_table(m: &Metrics) -> String {
         "V*",
         format!("{:.6}{cubed}{}", m.robot_size, litres(m.robot_size)),
     );
-    line("SUR", format!("{:.6}{}", m.sur, pm(e.sur, e.sur_rel)));
+    line(
+        "SUR",
+        format!(
+            "{:.6}{}{}",
+            m.sur,
+            pm(e.sur, e.sur_rel),
+            if m.sur_above_one {
+                match m.design.mechanism {
+                    MechanismKind::Puu3 => "   ABOVE 1: the workspace leaves the base prism (a sweep leaves such designs out of its optima)",
+                    MechanismKind::RotaryDelta => "   ABOVE 1: the workspace leaves the arms' cylinder (a sweep leaves such designs out of its optima)",
+                }
+            } else {
+                ""
+            }
+        ),
+    );
     line(
         "mixed",
         m.mixed

@@ -221,6 +221,9 @@ pub struct Metrics {
     pub max_abs_z: f64,
     /// Space utility ratio V / V*.
     pub sur: f64,
+    /// SUR > 1: the workspace leaves the robot's size V* (a sweep leaves such designs out of its
+    /// optima by default).
+    pub sur_above_one: bool,
     /// Mixed index η = w_d GDI + (1 - w_d) SUR for each requested w_d (key: w_d as text).
     pub mixed: BTreeMap<String, f64>,
     pub feasible_voxels: u64,
@@ -319,6 +322,7 @@ impl Metrics {
             robot_size,
             max_abs_z,
             sur,
+            sur_above_one: sur > 1.0,
             mixed: weights
                 .iter()
                 .map(|&w| (weight_key(w), mixed_index(gdi, sur, w)))
@@ -506,7 +510,7 @@ pub fn columns(
         col("gdi", Unit::Number, num(|m| m.gdi)),
         col("sur", Unit::Number, num(|m| m.sur)),
         // SUR > 1: the workspace leaves V* (left out of sweep optima by default).
-        col("sur_above_one", Unit::Flag, |m| Cell::Flag(m.sur > 1.0)),
+        col("sur_above_one", Unit::Flag, |m| Cell::Flag(m.sur_above_one)),
         col("robot_size", Unit::Volume, num(|m| m.robot_size)),
         col("max_abs_z", Unit::Length, num(|m| m.max_abs_z)),
         // How far to trust V, GDI and SUR (see Errors), and whether that is too coarse to rank.

@@ -334,7 +334,10 @@ where
     let cube_axis = format!("V / {}³ (dimensionless)", kind.reference_symbol());
     let largest = format!("largest {cube}");
     let root = root.titled(
-        &format!("Best indices against {what} ({} designs)", summary.designs),
+        &format!(
+            "Best indices against {what} ({} designs; bars: ± the error estimates)",
+            summary.designs
+        ),
         ("sans-serif", 22),
     )?;
     let panels = root.split_evenly((3, 1));
@@ -358,7 +361,7 @@ where
     };
     // (caption, axis title, colour, points) of each panel; the caption names the series, so no
     // legend box covers a point.
-    type Panel<'a> = (&'a str, &'a str, RGBColor, Vec<(f64, f64)>);
+    type Panel<'a> = (&'a str, &'a str, RGBColor, Vec<(f64, f64)>, Vec<f64>);
     let series: [Panel; 3] = [
         (
             "best GDI",
@@ -369,6 +372,7 @@ where
                 .iter()
                 .map(|a| (a.alpha_deg, a.best_gdi))
                 .collect(),
+            summary.by_alpha.iter().map(|a| a.best_gdi_err).collect(),
         ),
         (
             "best SUR",
@@ -379,6 +383,7 @@ where
                 .iter()
                 .map(|a| (a.alpha_deg, a.best_sur))
                 .collect(),
+            summary.by_alpha.iter().map(|a| a.best_sur_err).collect(),
         ),
         (
             largest.as_str(),
@@ -389,10 +394,21 @@ where
                 .iter()
                 .map(|a| (a.alpha_deg, a.max_volume_per_stroke3))
                 .collect(),
+            summary
+                .by_alpha
+                .iter()
+                .map(|a| a.max_volume_per_stroke3_err)
+                .collect(),
         ),
     ];
-    for (panel, (name, unit, color, pts)) in panels.iter().zip(series) {
-        let top = pts.iter().map(|p| p.1).fold(0.0, f64::max).max(1e-6) * 1.1;
+    for (panel, (name, unit, color, pts, errs)) in panels.iter().zip(series) {
+        let top = pts
+            .iter()
+            .zip(&errs)
+            .map(|(p, e)| p.1 + e)
+            .fold(0.0, f64::max)
+            .max(1e-6)
+            * 1.1;
         // The same panel over either x coordinate: α in degrees (f64), or whole degrees (i32)
         // with a tick at each value swept.
         macro_rules! panel {
@@ -412,6 +428,10 @@ where
                 let pts = $pts;
                 chart.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?;
                 chart.draw_series(pts.iter().map(|p| Circle::new(*p, 4, color.filled())))?;
+                // Each best value's error bar (± that design's estimate).
+                chart.draw_series(pts.iter().zip(&errs).map(|(p, e)| {
+                    ErrorBar::new_vertical(p.0, p.1 - e, p.1, p.1 + e, color.stroke_width(1), 8)
+                }))?;
             }};
         }
         if ticks.is_empty() {
