@@ -898,15 +898,10 @@ fn finish_folder(
         summary.tol = Some(tol);
     }
     summary.unit = meta.grid.unit.clone();
-    // Refined designs get ids past the grid's: the requirement's first (its search's steps),
-    // then one per weight.
+    // Refined designs get ids past the grid's: one per weight, then the requirement's search's
+    // steps.
     let mut next_id = meta.grid_designs;
     if after.refine {
-        summary.refined_required =
-            refine::refine_required(backend, &meta.grid, &summary, meta.resolution, &meta.rows)?;
-        if let Some(r) = &mut summary.refined_required {
-            next_id += r.path.len().min(required::REFINED_TRIES) as u64;
-        }
         summary.refined =
             refine::refine_optima(backend, &meta.grid, &summary, meta.resolution, &meta.rows)?;
         for r in &mut summary.refined {
@@ -915,39 +910,60 @@ fn finish_folder(
         }
     }
     // A requirement's answer confirmed on finer grids (a shard leaves it to the merge, which
-    // sees every design).
-    if after.confirm_required && meta.shard.is_none() {
-        let path = summary
-            .refined_required
-            .as_ref()
-            .map_or(Vec::new(), |r| r.path.clone());
-        let confirmation = required::confirm_required(
-            backend,
-            &meta.grid,
-            &summary,
-            &meta.rows,
-            after.max_res.max(meta.resolution),
-            &path,
-            meta.grid_designs,
-        )?;
-        let refined = summary
-            .refined_required
-            .as_mut()
-            .filter(|r| !r.path.is_empty());
-        if let (Some(c), Some(r)) = (&confirmation, refined) {
-            // The refined design is the last step that held on the finer grid (the last step
-            // itself when none did: its check says so).
-            let k = c
-                .refined_winner
-                .map_or(0, |id| (id - meta.grid_designs) as usize);
-            if let Some((cand, _)) = r.path.get(k) {
-                r.design = cand.clone();
-                r.refined_objective = cand.get("objective");
-            }
-            r.design.index = meta.grid_designs + k as u64;
-        }
+    // sees every design) ...
+    let confirm = after.confirm_required && meta.shard.is_none();
+    let max_res = after.max_res.max(meta.resolution);
+    if confirm {
+        let confirmation =
+            required::confirm_required(backend, &meta.grid, &summary, &meta.rows, max_res)?;
         if let Some(req) = &mut summary.required {
             req.confirmation = confirmation;
+        }
+    }
+    // ... then `--refine` from the confirmed winner, at the resolution that confirmed it (every
+    // step holding there), and its result confirmed on a finer grid in turn.
+    if after.refine {
+        let (start, resolution) = summary
+            .required
+            .as_ref()
+            .map_or((None, meta.resolution), |r| {
+                let at = r
+                    .winner()
+                    .and_then(|w| {
+                        r.confirmation
+                            .as_ref()?
+                            .checks
+                            .iter()
+                            .find(|k| k.design == w.index && !k.refined)
+                    })
+                    .map_or(meta.resolution, |k| k.resolution);
+                (r.winner().cloned(), at)
+            });
+        if let Some(start) = start {
+            let mut refined = refine::refine_required(
+                backend, &meta.grid, &summary, &start, resolution, &meta.rows,
+            )?;
+            if let (true, Some(r), Some(c)) = (
+                confirm,
+                refined.as_mut(),
+                summary
+                    .required
+                    .as_mut()
+                    .and_then(|q| q.confirmation.as_mut()),
+            ) {
+                required::confirm_refined(backend, &meta.rows, resolution, &r.path, next_id, c)?;
+                // The refined design is the last step that held on the finer grid (the last
+                // step itself when none did: its check says so).
+                let k = c.refined_winner.map_or(0, |id| (id - next_id) as usize);
+                if let Some((cand, _)) = r.path.get(k) {
+                    r.design = cand.clone();
+                    r.refined_objective = cand.get("objective");
+                    r.design.index = next_id + k as u64;
+                }
+            } else if let Some(r) = refined.as_mut().filter(|r| !r.path.is_empty()) {
+                r.design.index = next_id;
+            }
+            summary.refined_required = refined;
         }
     }
     summary::flag_bounds(&mut summary, &meta.grid);

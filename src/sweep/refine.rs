@@ -178,20 +178,19 @@ pub fn refine_optima(
     Ok(out)
 }
 
-/// With a requirement: a search from the most compact design that holds it, making the
+/// With a requirement: a search from `start` (the most compact design that holds it) at
+/// `resolution` (the one that confirmed it), making the
 /// objective smaller among designs that still hold it: whose margins' intervals stay at or above
 /// 0 at every step (an undecided design is no step).
 pub fn refine_required(
     backend: &Backend,
     grid: &SweepGrid,
     summary: &Summary,
+    start: &Candidate,
     resolution: u32,
     rows: &RowSpec,
 ) -> Result<Option<RefinedRequired>, SweepError> {
-    let (Some(req), Some(objective)) = (&summary.required, &rows.objective) else {
-        return Ok(None);
-    };
-    let Some(start) = req.ranking.first() else {
+    let (Some(_), Some(objective)) = (&summary.required, &rows.objective) else {
         return Ok(None);
     };
     let grid_objective = start.get("objective");

@@ -80,6 +80,49 @@ pub struct Confirmation {
     pub seconds: f64,
 }
 
+/// Confirms the refined design, stepping back along its search where the last step does not hold
+/// on the finer grid: `path` is the search's accepted steps with their designs, last first,
+/// evaluated at `from`; their ids start at `first_id`. Adds the checks to `confirmation`.
+pub fn confirm_refined(
+    backend: &Backend,
+    rows: &RowSpec,
+    from: u32,
+    path: &[(Candidate, Design)],
+    first_id: u64,
+    confirmation: &mut Confirmation,
+) -> Result<(), SweepError> {
+    let start = std::time::Instant::now();
+    let mut evaluations = 0;
+    for (k, (c, d)) in path.iter().take(REFINED_TRIES).enumerate() {
+        let decided = decide(
+            backend,
+            std::slice::from_ref(d),
+            from,
+            confirmation.max_res,
+            rows,
+            &mut evaluations,
+        )?;
+        let id = first_id + k as u64;
+        let check = match &decided[0] {
+            Some((fit, res)) => Check::of(id, true, c, fit, *res),
+            None => Check {
+                design: id,
+                refined: true,
+                ..grid_check(c, from)
+            },
+        };
+        let ok = check.confirmed();
+        confirmation.checks.push(check);
+        if ok {
+            confirmation.refined_winner = Some(id);
+            break;
+        }
+    }
+    confirmation.evaluations += evaluations;
+    confirmation.seconds += start.elapsed().as_secs_f64();
+    Ok(())
+}
+
 /// The answer of each design at doubling resolutions from `from` until decided, up to `max_res`:
 /// (its fit, the resolution), in the order given.
 fn decide(
@@ -117,18 +160,15 @@ fn decide(
 }
 
 /// Confirms a requirement sweep's answer: the ranking's leader and every design within its
-/// objective's error, the next ones where those fail, and the refined design (stepping back along
-/// its search where the last step does not hold on the finer grid). `path` is the refined search's
-/// accepted steps with their designs, last first; their ids start at `first_refined_id`.
-#[allow(clippy::too_many_arguments)]
+/// objective's error, the next ones where those fail, and the designs the sweep's resolution left
+/// undecided that are more compact than the confirmed one (the most compact that holds on the
+/// finer grid wins).
 pub fn confirm_required(
     backend: &Backend,
     grid: &SweepGrid,
     summary: &Summary,
     rows: &RowSpec,
     max_res: u32,
-    path: &[(Candidate, Design)],
-    first_refined_id: u64,
 ) -> Result<Option<Confirmation>, SweepError> {
     let Some(req) = &summary.required else {
         return Ok(None);
@@ -136,7 +176,11 @@ pub fn confirm_required(
     let start = std::time::Instant::now();
     let from = summary.resolution;
     let ranking = &req.ranking;
-    let wanted: BTreeSet<u64> = ranking.iter().map(|c| c.index).collect();
+    let wanted: BTreeSet<u64> = ranking
+        .iter()
+        .chain(&req.undecided_ranking)
+        .map(|c| c.index)
+        .collect();
     let by_index: BTreeMap<u64, Design> = if wanted.is_empty() {
         BTreeMap::new()
     } else {
@@ -171,38 +215,40 @@ pub fn confirm_required(
             checks.push(check);
         }
     }
-    // The refined design: its last step first, then back along the search (at most four tries).
-    let mut refined_winner = None;
-    for (k, (c, d)) in path.iter().take(REFINED_TRIES).enumerate() {
-        let decided = decide(
-            backend,
-            std::slice::from_ref(d),
-            from,
-            max_res,
-            rows,
-            &mut evaluations,
-        )?;
-        let id = first_refined_id + k as u64;
-        let check = match &decided[0] {
-            Some((fit, res)) => Check::of(id, true, c, fit, *res),
-            None => Check {
-                design: id,
-                refined: true,
-                ..grid_check(c, from)
-            },
-        };
-        let ok = check.confirmed();
-        checks.push(check);
-        if ok {
-            refined_winner = Some(id);
-            break;
+    // The designs this resolution could not decide that are more compact than the winner (all
+    // of the ranked ones when none won): a finer grid may show that they hold.
+    let bar = winner
+        .and_then(|w| ranking.iter().find(|c| c.index == w))
+        .map_or(f64::INFINITY, |w| w.get("objective"));
+    let closer: Vec<&Candidate> = req
+        .undecided_ranking
+        .iter()
+        .filter(|c| c.get("objective") < bar)
+        .collect();
+    if !closer.is_empty() {
+        let designs: Vec<Design> = closer.iter().map(|c| by_index[&c.index].clone()).collect();
+        let decided = decide(backend, &designs, from, max_res, rows, &mut evaluations)?;
+        let mut better = None;
+        for (c, d) in closer.iter().zip(decided) {
+            let check = match d {
+                Some((fit, res)) => Check::of(c.index, false, c, &fit, res),
+                None => grid_check(c, from),
+            };
+            // The list is sorted by the objective: the first that holds is the most compact.
+            if better.is_none() && check.confirmed() {
+                better = Some(c.index);
+            }
+            checks.push(check);
+        }
+        if better.is_some() {
+            winner = better;
         }
     }
     Ok(Some(Confirmation {
         max_res,
         checks,
         winner,
-        refined_winner,
+        refined_winner: None,
         evaluations,
         seconds: start.elapsed().as_secs_f64(),
     }))

@@ -83,9 +83,12 @@ impl RequiredSummary {
     /// confirmation (a shard's summary) the most compact that holds at the sweep's resolution.
     pub fn winner(&self) -> Option<&Candidate> {
         match &self.confirmation {
-            Some(c) => c
-                .winner
-                .and_then(|w| self.ranking.iter().find(|r| r.index == w)),
+            Some(c) => c.winner.and_then(|w| {
+                self.ranking
+                    .iter()
+                    .chain(&self.undecided_ranking)
+                    .find(|r| r.index == w)
+            }),
             None => self.ranking.first(),
         }
     }
