@@ -242,7 +242,9 @@ pub struct SweepArgs {
     /// Overwrite the results already in --out.
     #[arg(long, conflicts_with = "resume")]
     pub force: bool,
-    /// Evaluate only shard k of n (designs with index mod n = k - 1), e.g. --shard 3/8.
+    /// Evaluate only shard k of n, e.g. --shard 3/8: a shard takes whole θ = 0 classes (designs
+    /// that share one evaluation), balanced by designs, and deals out the designs without a
+    /// class one by one, so the n shards together evaluate no more than one run does.
     #[arg(long)]
     pub shard: Option<crate::sweep::Shard>,
     /// After the grid, a local search from each w_d optimum within the grid's bounds.

@@ -273,6 +273,190 @@ fn merged_shards_equal_one_run() {
     assert_eq!(summary(merged.path()), summary(whole.path()));
 }
 
+/// Regression (16 shards of a 90 090-design sweep cost 5.6 × the CPU of one run): `--shard k/n`
+/// took designs by index mod n and so split the θ = 0 classes, each shard evaluating its own
+/// copy of a class. Now a shard takes whole classes: the shards together evaluate exactly what
+/// one run does, every class lies in one shard, and the designs without a class (θ ≠ 0) are
+/// dealt out one by one.
+#[test]
+fn shards_take_whole_classes_and_evaluate_no_more_than_one_run() {
+    // The small grid at θ = 0 (classes of one and two designs) and at θ = 5° (no class).
+    let grid =
+        SweepGrid::from_toml(&format!("{SMALL_GRID}theta = [0, 5]\n"), "mixed.toml").unwrap();
+    let with_grid = |dir: &Path| SweepOptions {
+        grid: grid.clone(),
+        ..options(dir)
+    };
+    let whole = tempfile::tempdir().unwrap();
+    let one = sweep::run(&Backend::Cpu, &with_grid(whole.path())).unwrap();
+    // 30 designs in 18 classes, and 30 without one.
+    assert_eq!((one.evaluated, one.evaluations), (60, 48));
+    let class_of: Vec<Option<[u64; 5]>> = grid
+        .designs()
+        .map(|(_, d)| dexmap::mechanism::class_key(&d))
+        .collect();
+    let n = 5;
+    // The grid tells the rules apart: by index mod 5 the shards would evaluate some classes twice.
+    let by_index: usize = (0..n)
+        .map(|k| {
+            let mut keys: Vec<_> = (k as usize..60)
+                .step_by(n as usize)
+                .map(|i| class_of[i])
+                .collect();
+            let keyless = keys.iter().filter(|c| c.is_none()).count();
+            keys.retain(Option::is_some);
+            keys.sort_unstable();
+            keys.dedup();
+            keys.len() + keyless
+        })
+        .sum();
+    assert!(by_index as u64 > one.evaluations, "{by_index}");
+    let mut shard_of_class = std::collections::HashMap::new();
+    let (mut evaluations, mut keyless, mut rows) = (0, Vec::new(), Vec::new());
+    for k in 1..=n {
+        let dir = tempfile::tempdir().unwrap();
+        let mut o = with_grid(dir.path());
+        o.shard = Some(Shard { k, n });
+        let r = sweep::run(&Backend::Cpu, &o).unwrap();
+        evaluations += r.evaluations;
+        let indices: Vec<usize> = design_rows(dir.path())
+            .iter()
+            .map(|r| r[0].parse().unwrap())
+            .collect();
+        assert!(indices.windows(2).all(|w| w[0] < w[1]), "in index order");
+        for &i in &indices {
+            if let Some(key) = class_of[i] {
+                let first = *shard_of_class.entry(key).or_insert(k);
+                assert_eq!(first, k, "design {i}'s class is in shards {first} and {k}");
+            }
+        }
+        keyless.push(indices.iter().filter(|&&i| class_of[i].is_none()).count());
+        rows.extend(indices);
+    }
+    assert_eq!(
+        evaluations, one.evaluations,
+        "the shards evaluated more than one run"
+    );
+    assert_eq!(shard_of_class.len(), 18);
+    rows.sort_unstable();
+    assert_eq!(
+        rows,
+        (0..60).collect::<Vec<_>>(),
+        "every design in one shard"
+    );
+    // 30 designs without a class over 5 shards: 6 each.
+    assert_eq!(keyless, [6; 5]);
+}
+
+/// The shards' design counts for 16 shards: the classes by size keep them within the largest
+/// class of each other (the default sweep's largest class has 7 designs, the printer's 3), and
+/// the rotary delta's designs, which have no class, within one.
+#[test]
+fn shards_are_balanced_by_designs() {
+    let printer = SweepGrid::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/grids/linear-delta-printer.toml"
+    ))
+    .unwrap();
+    let grids = [
+        ("default", SweepGrid::paper(), 7),
+        ("printer", printer, 3),
+        ("rotary delta", SweepGrid::rotary_delta(), 1),
+    ];
+    let spread = |plan: &sweep::ShardPlan, n: u64| {
+        let sizes: Vec<u64> = (1..=n).map(|k| plan.designs_in(k)).collect();
+        let (lo, hi) = (*sizes.iter().min().unwrap(), *sizes.iter().max().unwrap());
+        (lo, hi)
+    };
+    for (name, grid, largest) in &grids {
+        let plan = sweep::ShardPlan::new(grid, 16);
+        assert!(plan.by_size());
+        assert_eq!(plan.total(), grid.count());
+        let (lo, hi) = spread(&plan, 16);
+        let hashed = spread(&sweep::ShardPlan::by_hash(grid, 16), 16);
+        eprintln!(
+            "{name}: {} designs, 16 shards of {lo}..{hi} designs by size ({}..{} by hash)",
+            plan.total(),
+            hashed.0,
+            hashed.1
+        );
+        assert!(hi - lo <= *largest, "{name}: {lo}..{hi}");
+        // A shard's designs are those its plan counted.
+        assert_eq!(plan.designs(3).count() as u64, plan.designs_in(3));
+    }
+}
+
+/// A shard folder written by the older rule (designs by index mod n; its sweep.json has no
+/// `shard_rule`) holds other designs than this version's shard: `merge` and `--resume` refuse
+/// it (exit 2) and say to re-run it.
+#[test]
+fn shards_split_by_the_older_rule_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = dir.path().join("g.toml");
+    std::fs::write(&grid, SMALL_GRID).unwrap();
+    let dexmap = |args: &[&str]| {
+        Command::cargo_bin("dexmap")
+            .unwrap()
+            .args(args)
+            .args(["--backend", "cpu", "--quiet"])
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    for k in ["1", "2"] {
+        let shard = format!("{k}/2");
+        let out = dexmap(&[
+            "sweep", "g.toml", "--res", "24", "--shard", &shard, "--out", k,
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let meta = dir.path().join(k).join(sweep::META);
+        let mut v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&meta).unwrap()).unwrap();
+        assert_eq!(v["shard_rule"], "classes");
+        // What an older version wrote: no rule.
+        v.as_object_mut().unwrap().remove("shard_rule");
+        std::fs::write(&meta, serde_json::to_vec_pretty(&v).unwrap()).unwrap();
+    }
+    let refused = |out: std::process::Output, what: &str| {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{what}: {err}");
+        assert!(
+            err.contains("split by an older rule") && err.contains("re-run"),
+            "{what}: {err}"
+        );
+    };
+    refused(dexmap(&["merge", "1", "2", "--out", "merged"]), "merge");
+    assert!(!dir.path().join("merged").join(sweep::RESULTS).exists());
+    refused(
+        dexmap(&[
+            "sweep", "g.toml", "--res", "24", "--shard", "1/2", "--out", "1", "--resume",
+        ]),
+        "--resume",
+    );
+    // Re-run, the shards merge again.
+    for k in ["1", "2"] {
+        let shard = format!("{k}/2");
+        let out = dexmap(&[
+            "sweep", "g.toml", "--res", "24", "--shard", &shard, "--out", k, "--force",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let out = dexmap(&["merge", "1", "2", "--out", "merged"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 #[test]
 fn interrupted_then_resumed_equals_uninterrupted() {
     let whole = tempfile::tempdir().unwrap();

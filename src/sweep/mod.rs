@@ -1,11 +1,12 @@
 //! Design sweeps: evaluate every design of a grid in large batches, stream one CSV row per design,
 //! and summarise. Resumable (`--resume` skips the rows already written), shardable (`--shard k/n`
-//! takes every n-th design), and mergeable (`merge` joins shard folders into what one unsharded run
-//! writes).
+//! takes whole θ = 0 classes, see [`shard`]), and mergeable (`merge` joins shard folders into
+//! what one unsharded run writes).
 
 pub mod confirm;
 pub mod grid;
 pub mod refine;
+pub mod shard;
 pub mod summary;
 
 use crate::backend::Backend;
@@ -16,6 +17,7 @@ use crate::metrics::{Column, Metrics, Trust, Unit};
 use crate::regions::{Objective, RegionSpec};
 use grid::SweepGrid;
 use serde::{Deserialize, Serialize};
+pub use shard::{Shard, ShardPlan, ShardRule};
 use std::collections::HashMap;
 use std::fs;
 use std::io::{BufRead, BufReader, Write};
@@ -69,45 +71,6 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
     }
 }
 
-/// Which of n shards a run evaluates: designs whose index i has i mod n = k - 1.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    pub k: u64,
-    pub n: u64,
-}
-
-impl std::str::FromStr for Shard {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        let (k, n) = s
-            .split_once('/')
-            .ok_or_else(|| format!("'{s}' is not k/n (for example 2/8)"))?;
-        let k: u64 = k
-            .trim()
-            .parse()
-            .map_err(|_| format!("'{k}' is not a whole number"))?;
-        let n: u64 = n
-            .trim()
-            .parse()
-            .map_err(|_| format!("'{n}' is not a whole number"))?;
-        if n == 0 || k == 0 || k > n {
-            return Err(format!("shard {k}/{n} is out of range: need 1 <= k <= n"));
-        }
-        Ok(Shard { k, n })
-    }
-}
-
-impl Shard {
-    /// Designs of a grid of `total` in this shard.
-    pub fn designs_of(&self, total: u64) -> u64 {
-        (total + self.n - self.k) / self.n
-    }
-
-    pub fn contains(&self, index: u64) -> bool {
-        index % self.n == self.k - 1
-    }
-}
-
 /// `sweep.json`: what a results folder holds, so that `--resume` and `merge` can check it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepMeta {
@@ -117,6 +80,10 @@ pub struct SweepMeta {
     #[serde(flatten)]
     pub rows: RowSpec,
     pub shard: Option<Shard>,
+    /// How the sweep was split into shards: "classes" (whole θ = 0 classes); a folder without
+    /// the field was split by index mod n, and is refused as a shard.
+    #[serde(default = "ShardRule::unrecorded")]
+    pub shard_rule: ShardRule,
     /// Designs of the whole grid, and of this shard.
     pub grid_designs: u64,
     pub shard_designs: u64,
@@ -176,6 +143,23 @@ impl SweepMeta {
             ));
         }
         d
+    }
+
+    /// Whether the folder is a shard split by an older rule than this version's: its rows are
+    /// not the designs this version gives the shard (one shard of one is all designs anyway).
+    fn split_by_older_rule(&self) -> bool {
+        self.shard.is_some_and(|s| s.n > 1) && self.shard_rule != ShardRule::Classes
+    }
+
+    /// The refusal of a folder split by an older rule.
+    fn older_rule_refusal(&self, folder: &Path) -> SweepError {
+        let s = self
+            .shard
+            .map_or(String::new(), |s| format!(" {}/{}", s.k, s.n));
+        SweepError::Mismatch(format!(
+            "{} holds shard{s} of a sweep split by an older rule (designs by index mod n); shards now take whole θ = 0 classes, so its rows are not this version's shard: re-run every shard of that sweep (`dexmap sweep --shard k/n --force`, or into new folders) and merge those",
+            folder.display()
+        ))
     }
 
     /// Whether two folders hold parts of the same sweep.
@@ -284,6 +268,15 @@ pub fn candidate_of(index: u64, m: &Metrics, columns: &[Column]) -> Candidate {
 #[derive(Default)]
 pub struct ClassCache {
     done: HashMap<[u64; 5], crate::evaluate::Evaluated>,
+    /// Mechanisms evaluated through this cache (each class once, each design without a class).
+    evaluations: u64,
+}
+
+impl ClassCache {
+    /// Mechanisms evaluated so far (what the sharing saved is the designs minus this).
+    pub fn evaluations(&self) -> u64 {
+        self.evaluations
+    }
 }
 
 /// The time an adaptive batch aims at.
@@ -356,6 +349,7 @@ pub fn evaluate_batch_cached(
     }
     let reps: Vec<Mechanism> = unique.iter().map(|&i| mechanisms[i].clone()).collect();
     let evaluated = evaluate_mechanisms(backend, &reps, resolution, &spec.regions)?;
+    cache.evaluations += reps.len() as u64;
     if share_classes {
         if cache.done.len() + unique.len() > CLASS_CACHE_LIMIT {
             cache.done.clear();
@@ -511,6 +505,8 @@ pub fn summarise(
 pub struct SweepReport {
     pub summary: Summary,
     pub evaluated: u64,
+    /// Mechanisms the grid pass evaluated for them (a θ = 0 class once; 0 for a merge).
+    pub evaluations: u64,
     pub skipped: u64,
     pub seconds: f64,
     pub plots: Vec<PathBuf>,
@@ -532,7 +528,6 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
     let _lock = crate::lock::FolderLock::acquire(&opts.out)?;
     let results = opts.out.join(RESULTS);
     let meta_path = opts.out.join(META);
-    let in_shard = |i: u64| opts.shard.is_none_or(|s| s.contains(i));
     let combinations = opts.grid.combinations_total();
     if combinations > 10_000_000 {
         crate::notice(&format!(
@@ -541,9 +536,28 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         ));
     }
     let grid_designs = opts.grid.count();
-    let shard_designs = opts
-        .shard
-        .map_or(grid_designs, |s| s.designs_of(grid_designs));
+    // A shard takes whole θ = 0 classes: one pass over the grid's designs decides which.
+    let plan = opts.shard.map(|s| {
+        if grid_designs > 1_000_000 {
+            crate::notice(&format!(
+                "dexmap: dividing the θ = 0 classes of {grid_designs} designs among {} shards (about {:.0} s)",
+                s.n,
+                grid_designs as f64 / 5e5
+            ));
+        }
+        ShardPlan::new(&opts.grid, s.n)
+    });
+    let shard_designs = match (&plan, opts.shard) {
+        (Some(p), Some(s)) => p.designs_in(s.k),
+        _ => grid_designs,
+    };
+    // The designs of this run, numbered as in the whole grid, in index order.
+    let this_run = || -> Box<dyn Iterator<Item = (u64, Design)> + '_> {
+        match (&plan, opts.shard) {
+            (Some(p), Some(s)) => Box::new(p.designs(s.k)),
+            _ => Box::new(opts.grid.designs()),
+        }
+    };
     // About a kilobyte a row (some 80 columns of shortest round-trip numbers).
     let csv_mb = shard_designs as f64 * 1.0e-3;
     crate::notice(&format!(
@@ -565,6 +579,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         resolution: opts.resolution,
         rows: opts.rows.clone(),
         shard: opts.shard,
+        shard_rule: ShardRule::Classes,
         grid_designs,
         shard_designs,
         finished: false,
@@ -585,6 +600,9 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
             path: meta_path.display().to_string(),
             message: e.to_string(),
         })?;
+        if old.split_by_older_rule() {
+            return Err(old.older_rule_refusal(&opts.out));
+        }
         let differ = old.differences(&meta);
         if !differ.is_empty() {
             return Err(SweepError::Mismatch(format!(
@@ -610,7 +628,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         }
         // The rows must be the first designs of the shard, in order: rows are written batch by
         // batch in index order, so anything else is a file that was edited or mixed up.
-        let expected = opts.grid.designs().map(|(i, _)| i).filter(|&i| in_shard(i));
+        let expected = this_run().map(|(i, _)| i);
         for (n, (r, want)) in rows.iter().zip(expected).enumerate() {
             let got: u64 = r[0].parse().expect("checked_rows parsed it");
             if got != want {
@@ -675,10 +693,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         .append(true)
         .open(&results)
         .map_err(io_err(&results))?;
-    let mut pending = opts
-        .grid
-        .designs()
-        .filter(|(i, _)| in_shard(*i) && !done.contains(i));
+    let mut pending = this_run().filter(|(i, _)| !done.contains(i));
     let mut evaluated = 0u64;
     let columns = opts.rows.columns();
     let mut cache = ClassCache::default();
@@ -750,7 +765,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
     }
     bar.finish_and_clear();
     drop(file);
-    let report = finish_folder(
+    let mut report = finish_folder(
         backend,
         &opts.out,
         &meta,
@@ -763,6 +778,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         done.len() as u64,
         start,
     )?;
+    report.evaluations = cache.evaluations();
     // Only now is the folder a finished shard that `merge` takes.
     let finished = SweepMeta {
         finished: true,
@@ -906,6 +922,7 @@ fn finish_folder(
     Ok(SweepReport {
         summary,
         evaluated,
+        evaluations: 0,
         skipped,
         seconds: start.elapsed().as_secs_f64(),
         plots,
@@ -992,6 +1009,9 @@ pub fn merge(
                     message: e.to_string(),
                 }
             })?;
+        if m.split_by_older_rule() {
+            return Err(m.older_rule_refusal(d));
+        }
         if let Some(first) = metas.first() {
             if !m.same_sweep(first) {
                 return Err(SweepError::Mismatch(format!(
