@@ -175,3 +175,315 @@ fn margin_intervals_hold_the_converged_margins() {
         );
     }
 }
+
+fn dexmap() -> assert_cmd::Command {
+    let mut c = assert_cmd::Command::cargo_bin("dexmap").unwrap();
+    c.env_remove("CI");
+    c
+}
+
+fn run_ok(args: &[&str]) -> String {
+    let out = dexmap().args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn eval_json(args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["eval", "--backend", "cpu", "--json"];
+    all.extend_from_slice(args);
+    serde_json::from_str(&run_ok(&all)).unwrap()
+}
+
+/// The printer of the README's grid at a = 127.5, b = 30, l = 207.5, Δd = 240 mm (2a + Δd + l =
+/// 702.5 mm), where `--refine` once ended: Ø 150 × 150 mm with 1/κ ≥ 0.3.
+const BARELY: [&str; 16] = [
+    "--a",
+    "127.5",
+    "--b",
+    "30",
+    "--l",
+    "207.5",
+    "--alpha",
+    "90",
+    "--stroke",
+    "240",
+    "--cone",
+    "30",
+    "--min-inv-cond",
+    "0.3",
+    "--require",
+    "cylinder=150,150",
+];
+
+/// Seen when tried as a new user: `sweep … --refine` reported this design as holding with a
+/// diameter margin of +0.011 mm at res 64, and `eval --require` at res 96 and 128 said it does
+/// not. Its lattice still fits at res 64, but the answer is undecided there, and at res 128 the
+/// lattice no longer fits.
+#[test]
+fn a_design_that_fits_only_the_coarse_lattice_is_not_reported_holding() {
+    let mut args = BARELY.to_vec();
+    args.extend(["--res", "64"]);
+    let coarse = eval_json(&args);
+    let fit = &coarse["regions"]["required"];
+    assert!(fit["width_margin"].as_f64().unwrap() >= 0.0, "{fit}");
+    assert!(fit["placed"]["voxels"].as_u64().unwrap() > 0, "{fit}");
+    assert_eq!(fit["answer"], "undecided", "{fit}");
+    assert_eq!(fit["holds"], false, "{fit}");
+    let lo = fit["width_margin_lo"].as_f64().unwrap();
+    let hi = fit["width_margin_hi"].as_f64().unwrap();
+    assert!(lo < 0.0 && hi > 0.0, "{fit}");
+    let mut args = BARELY.to_vec();
+    args.extend(["--res", "128"]);
+    let fine = &eval_json(&args)["regions"]["required"];
+    assert!(fine["width_margin"].as_f64().unwrap() < 0.0, "{fine}");
+    assert_ne!(fine["answer"], "holds", "{fine}");
+    // --tol doubles until the answer is decided (or says that --max-res stopped it).
+    let mut args = BARELY.to_vec();
+    args.extend(["--res", "64", "--tol", "0.05", "--max-res", "256"]);
+    let tol = eval_json(&args);
+    let answer = &tol["regions"]["required"]["answer"];
+    assert!(tol["resolution"].as_u64().unwrap() > 64, "{tol}");
+    assert_eq!(
+        tol["tol"]["reached"] == true,
+        answer != "undecided",
+        "{answer} {}",
+        tol["tol"]
+    );
+}
+
+/// The margins are printed to the digits their intervals support (not 0.0001 mm on 3 mm voxels),
+/// with the interval.
+#[test]
+fn margins_print_with_their_intervals_to_supported_digits() {
+    let text = run_ok(&[
+        "eval",
+        "linear-delta",
+        "--backend",
+        "cpu",
+        "--require",
+        "cylinder=100,150",
+        "--min-inv-cond",
+        "0.45",
+    ]);
+    let line = text.lines().find(|l| l.starts_with("required")).unwrap();
+    assert!(
+        line.contains("holds, diameter margin +12.3 mm (+5.5 .. +19.1)"),
+        "{line}"
+    );
+    assert!(!line.contains("12.26"), "{line}");
+}
+
+/// A design given by flags takes its unit from `--unit`, and SUR above 1 is flagged in eval's
+/// text and JSON as in a sweep's CSV.
+#[test]
+fn unit_flag_and_sur_above_one_in_eval() {
+    let flags = [
+        "--a", "100", "--b", "30", "--l", "200", "--alpha", "90", "--stroke", "250", "--cone", "30",
+    ];
+    let mut args = vec!["eval", "--backend", "cpu", "--unit", "mm", "--res", "32"];
+    args.extend(flags);
+    let text = run_ok(&args);
+    assert!(text.contains(" mm³") && text.contains(" L"), "{text}");
+    assert!(
+        text.contains("ABOVE 1: the workspace leaves the base prism"),
+        "{text}"
+    );
+    let mut args = vec!["--res", "32"];
+    args.extend(flags);
+    let json = eval_json(&args);
+    assert_eq!(json["sur_above_one"], true, "{}", json["sur"]);
+    assert!(json["sur"].as_f64().unwrap() > 1.0);
+}
+
+/// The README's printer example: the most compact design that holds its build cylinder is
+/// confirmed on a finer grid, as is `--refine`'s result; both still hold when evaluated on their
+/// own at res 128; the winner sits on the grid's lower bound of b, and the summary says so; every
+/// figure of the optima carries its error.
+#[test]
+fn the_printer_examples_answer_holds_at_res_128() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("printer");
+    let text = run_ok(&[
+        "sweep",
+        "assets/grids/linear-delta-printer.toml",
+        "--backend",
+        "cpu",
+        "--refine",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let req = &summary["required"];
+    let confirmation = &req["confirmation"];
+    let winner = confirmation["winner"].as_u64().expect("a confirmed winner");
+    let checks = confirmation["checks"].as_array().unwrap();
+    let check = checks
+        .iter()
+        .find(|k| k["design"] == winner && k["refined"] == false)
+        .unwrap();
+    assert_eq!(check["answer"], "holds");
+    assert!(check["resolution"].as_u64().unwrap() >= 128, "{check}");
+    let grid_designs = summary["designs"].as_u64().unwrap();
+    let refined = &summary["refined_required"];
+    let refined_id = refined["design"]["index"].as_u64().unwrap();
+    assert!(
+        refined_id >= grid_designs,
+        "a refined design has its own id"
+    );
+    assert_eq!(confirmation["refined_winner"], refined_id, "{confirmation}");
+    // The winner, from the undecided or the holding list, and the refined design, evaluated on
+    // their own at res 128.
+    let winner_row = req["ranking"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .chain(req["undecided_ranking"].as_array().unwrap())
+        .find(|c| c["index"] == winner)
+        .unwrap();
+    for design in [winner_row, &refined["design"]] {
+        let v = |k: &str| design[k].as_f64().unwrap().to_string();
+        let json = eval_json(&[
+            "--a",
+            &v("a"),
+            "--b",
+            &v("b"),
+            "--l",
+            &v("l"),
+            "--alpha",
+            "90",
+            "--stroke",
+            &v("stroke"),
+            "--cone",
+            "30",
+            "--min-inv-cond",
+            "0.3",
+            "--require",
+            "cylinder=150,150",
+            "--res",
+            "128",
+        ]);
+        assert_eq!(json["regions"]["required"]["answer"], "holds", "{design}");
+    }
+    // The bound flag, in the summary and the table.
+    let bounds = req["winner_at_bounds"].as_array().unwrap();
+    assert!(
+        bounds
+            .iter()
+            .any(|b| b["parameter"] == "b" && b["bound"] == "lower"),
+        "{bounds:?}"
+    );
+    assert!(
+        text.contains("b = 30.00 mm is the grid's lower bound"),
+        "{text}"
+    );
+    // The answer in the designer's terms.
+    assert!(
+        text.contains("as a linear delta's firmware takes it: delta radius"),
+        "{text}"
+    );
+    assert!(text.contains("2*a + stroke + l = 7"), "{text}");
+    // Errors wherever a figure is shown.
+    for o in summary["optima"].as_array().unwrap() {
+        assert!(o["mixed_err"].as_f64().unwrap() > 0.0, "{o}");
+    }
+    for a in summary["by_alpha"].as_array().unwrap() {
+        assert!(a["best_gdi_err"].as_f64().unwrap() > 0.0, "{a}");
+        assert!(a["best_sur_err"].as_f64().unwrap() > 0.0, "{a}");
+        assert!(
+            a["max_volume_per_stroke3_err"].as_f64().unwrap() > 0.0,
+            "{a}"
+        );
+    }
+    assert!(text.contains("GDI ± err"), "{text}");
+}
+
+/// Seen when tried as a new user: a grid for a Ø 200 × 250 mm cylinder with 1/κ ≥ 0.3 refined
+/// 1020 -> 970.3 mm with a margin of +0.0040 mm on 8.9 mm voxels, which res 96 (−3.59 mm) and
+/// res 128 (−5.36 mm) reversed. Now the answer and the refined design are each confirmed on a
+/// finer grid, and both hold when evaluated on their own at res 128.
+#[test]
+fn a_refined_build_cylinder_answer_survives_a_finer_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = dir.path().join("printer200.toml");
+    std::fs::write(
+        &grid,
+        r#"ratios = false
+unit = "mm"
+a = { from = 150, to = 310, step = 20 }
+b = [30, 50]
+l = { from = 250, to = 500, step = 50 }
+alpha = 90
+theta = 0
+stroke = { from = 300, to = 550, step = 50 }
+cone = 30
+filters = ["b < a"]
+require = "cylinder=200,250"
+min_inv_cond = 0.3
+minimize = "2*a + stroke + l"
+"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    run_ok(&[
+        "sweep",
+        grid.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--refine",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let req = &summary["required"];
+    let confirmation = &req["confirmation"];
+    let mut held = Vec::new();
+    if let Some(w) = confirmation["winner"].as_u64() {
+        held.push(
+            req["ranking"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .chain(req["undecided_ranking"].as_array().unwrap())
+                .find(|c| c["index"] == w)
+                .unwrap()
+                .clone(),
+        );
+    }
+    if confirmation["refined_winner"].is_u64() {
+        held.push(summary["refined_required"]["design"].clone());
+    }
+    assert!(!held.is_empty(), "{confirmation}");
+    for design in &held {
+        let v = |k: &str| design[k].as_f64().unwrap().to_string();
+        let json = eval_json(&[
+            "--a",
+            &v("a"),
+            "--b",
+            &v("b"),
+            "--l",
+            &v("l"),
+            "--alpha",
+            "90",
+            "--stroke",
+            &v("stroke"),
+            "--cone",
+            "30",
+            "--min-inv-cond",
+            "0.3",
+            "--require",
+            "cylinder=200,250",
+            "--res",
+            "128",
+        ]);
+        let fit = &json["regions"]["required"];
+        assert_eq!(fit["answer"], "holds", "{design}: {fit}");
+        // A margin is never claimed below its error: the interval lies above 0.
+        assert!(fit["width_margin_lo"].as_f64().unwrap() >= 0.0, "{fit}");
+    }
+}

@@ -835,7 +835,7 @@ fn required_region_ranks_the_designs_that_hold_it() {
         1.0,
         "the refined design still holds it"
     );
-    assert!(r.summary.table().contains("held by"));
+    assert!(r.summary.table().contains("holds for"));
     // Resuming with another requirement is refused.
     let mut o2 = options(dir.path());
     o2.resume = true;
