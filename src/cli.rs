@@ -247,7 +247,9 @@ pub struct SweepArgs {
     /// class one by one, so the n shards together evaluate no more than one run does.
     #[arg(long)]
     pub shard: Option<crate::sweep::Shard>,
-    /// After the grid, a local search from each w_d optimum within the grid's bounds.
+    /// After the grid, a local search from each w_d optimum within the grid's bounds (with a
+    /// requirement also from its confirmed answer, keeping it held; its result is confirmed on a
+    /// finer grid in turn).
     #[arg(long)]
     pub refine: bool,
     /// At most this many designs per evaluator call (memory grows with this, not with the
@@ -275,7 +277,8 @@ pub struct SweepArgs {
     /// clear of the rest or its relative error is below TOL (e.g. 0.005), up to --max-res.
     #[arg(long, value_parser = parse_tol, allow_hyphen_values = true)]
     pub tol: Option<f64>,
-    /// The finest resolution --tol goes to.
+    /// The finest resolution --tol goes to, and the confirmation of a requirement's answer
+    /// (which doubles from --res until each design's answer is decided).
     #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
     pub max_res: u32,
     #[command(flatten)]
@@ -314,7 +317,7 @@ pub struct MergeArgs {
     /// confirmation saw only its designs.
     #[arg(long, value_parser = parse_tol, allow_hyphen_values = true)]
     pub tol: Option<f64>,
-    /// The finest resolution --tol goes to.
+    /// The finest resolution --tol goes to, and the confirmation of a requirement's answer.
     #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
     pub max_res: u32,
     /// Evaluator of --tol's re-evaluations: auto, gpu, or cpu (chosen only when there are any).
@@ -672,7 +675,8 @@ pub struct EvalArgs {
     /// (e.g. 0.005), up to --max-res.
     #[arg(long, value_parser = parse_tol, allow_hyphen_values = true, conflicts_with = "designs")]
     pub tol: Option<f64>,
-    /// The finest resolution --tol goes to.
+    /// The finest resolution --tol goes to (with --require, --tol also doubles until the
+    /// requirement's answer is decided).
     #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
     pub max_res: u32,
     /// Print one JSON object instead of a table (with --designs: one JSON line per design).

@@ -856,9 +856,16 @@ impl Summary {
                     .confirmation
                     .as_ref()
                     .and_then(|c| c.checks.iter().find(|k| k.design == w.index && !k.refined))
-                    .map_or(format!("at res {} (not confirmed on a finer grid)", self.resolution), |k| {
-                        format!("confirmed at res {}", k.resolution)
-                    });
+                    .map_or(
+                        format!("at res {} (not confirmed on a finer grid)", self.resolution),
+                        |k| {
+                            if k.resolution > self.resolution {
+                                format!("confirmed at res {}", k.resolution)
+                            } else {
+                                format!("at res {}: not re-evaluated, as --max-res is not above --res", k.resolution)
+                            }
+                        },
+                    );
                 s.push_str(&format!(
                     "answer: d{} holds {} ({at}), {} = {}\n  {}\n",
                     w.index,
