@@ -88,6 +88,12 @@ pub enum Command {
     /// Combine the folders of `sweep --shard k/n` runs into the results of one unsharded run.
     Merge(MergeArgs),
     /// PNG cross-sections of a design's workspace coloured by 1/κ, and a top view.
+    ///
+    /// With --min-inv-cond k the feasible points of 1/κ < k are hatched in grey, off the colour
+    /// scale, with a white contour at k, and the colour bar is hatched below k and marked "k". A
+    /// --require region is outlined where it is placed; one that does not hold (or is undecided)
+    /// is still drawn, dashed in orange-red, at its best z (the widest placement of its height),
+    /// and the title gives its margins. Its answer is printed as `eval` prints it.
     Render(RenderArgs),
     /// Write a design's voxels with 1/κ and fail reason as PLY or VTK ImageData (.vti).
     Export(ExportArgs),
@@ -153,9 +159,13 @@ pub struct RenderArgs {
     /// or none (a --require outlines the required region instead).
     #[arg(long, value_enum, default_value_t = crate::render::Outline::Cylinder)]
     pub outline: crate::render::Outline,
-    /// Top view: the best 1/κ over z (best), or the (x, y) feasible at every z of the outlined
-    /// region, coloured by the worst 1/κ there (build: what a printer can print).
-    #[arg(long, value_enum, default_value_t = crate::render::TopView::Best)]
+    /// Top view: best (the best 1/κ over all z of the workspace), worst (the worst 1/κ over the
+    /// z range of the required region, at its best z even when it does not hold, or of the
+    /// usable cylinder without --require; unreachable where some z there is), or build (the
+    /// (x, y) feasible at every z of the outlined region, coloured by the worst 1/κ there: what
+    /// a printer can print). The default, auto, is worst with --require or --min-inv-cond > 0
+    /// (so the weak spots show), else best.
+    #[arg(long, value_enum, default_value_t = crate::render::TopView::Auto)]
     pub top: crate::render::TopView,
     /// Voxels along the longest box edge of the evaluation that finds the outlined region.
     #[arg(long, default_value_t = 64, value_parser = parse_resolution)]
@@ -185,6 +195,7 @@ fn parse_range(s: &str) -> Result<crate::colormap::ColorRange, String> {
         Ok(crate::colormap::ColorRange {
             lo: lo as f32,
             hi: hi as f32,
+            floor: 0.0,
         })
     } else {
         Err(bad())
@@ -814,8 +825,11 @@ fn render(args: RenderArgs) -> Result<()> {
         range: args.range,
     };
     let t = Instant::now();
-    let paths = crate::render::render(&backend, &design, &opts)?;
-    for p in &paths {
+    let made = crate::render::render(&backend, &design, &opts)?;
+    if let Some(f) = &made.required {
+        outln!("{:<12} {}", "required", required_text(f, &design.unit));
+    }
+    for p in &made.paths {
         outln!("wrote {}", p.display());
     }
     outln!(
@@ -825,6 +839,34 @@ fn render(args: RenderArgs) -> Result<()> {
         t.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// A requirement's answer, margins and placement, as `eval` and `render` print it:
+/// "cylinder=100,150: holds, diameter margin +12 mm (…), height margin …; placed at z …".
+fn required_text(f: &crate::regions::RequiredFit, unit: &str) -> String {
+    let q = &f.requirement;
+    let margins = f.margins_text(unit);
+    let placed = || {
+        format!(
+            "placed at z {} .. {}, 1/κ mean {:.4} min {:.4}",
+            length_text(f.placed.z_lo, unit),
+            length_text(f.placed.z_hi, unit),
+            f.placed.mean_inv_cond,
+            f.placed.min_inv_cond
+        )
+    };
+    match f.answer {
+        Answer::Holds => format!("{q}: holds, {margins}; {}", placed()),
+        Answer::Fails => format!("{q}: does not hold, {margins}"),
+        Answer::Undecided => format!(
+            "{q}: UNDECIDED at this resolution (a margin's interval contains 0), {margins}{}; a finer --res (or --tol) decides it",
+            if f.placed.voxels > 0 {
+                format!("; fits the lattice, {}", placed())
+            } else {
+                String::new()
+            }
+        ),
+    }
 }
 
 fn export(args: ExportArgs) -> Result<()> {
@@ -1486,32 +1528,7 @@ pub fn metrics_table(m: &Metrics) -> String {
         format!("box      {}", region_text(Shape::Box, &r.cuboid, unit)),
     );
     if let Some(f) = &r.required {
-        let q = &f.requirement;
-        let margins = f.margins_text(unit);
-        let placed = || {
-            format!(
-                "placed at z {} .. {}, 1/κ mean {:.4} min {:.4}",
-                length_text(f.placed.z_lo, unit),
-                length_text(f.placed.z_hi, unit),
-                f.placed.mean_inv_cond,
-                f.placed.min_inv_cond
-            )
-        };
-        line(
-            "required",
-            match f.answer {
-                Answer::Holds => format!("{q}: holds, {margins}; {}", placed()),
-                Answer::Fails => format!("{q}: does not hold, {margins}"),
-                Answer::Undecided => format!(
-                    "{q}: UNDECIDED at this resolution (a margin's interval contains 0), {margins}{}; a finer --res (or --tol) decides it",
-                    if f.placed.voxels > 0 {
-                        format!("; fits the lattice, {}", placed())
-                    } else {
-                        String::new()
-                    }
-                ),
-            },
-        );
+        line("required", required_text(f, unit));
     }
     line(
         "voxels",

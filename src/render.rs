@@ -5,13 +5,15 @@
 //! PNGs through a temporary name.
 
 use crate::backend::{Backend, Through};
-use crate::colormap::{viridis, ColorMode, ColorRange, NEUTRAL};
+use crate::colormap::{
+    hatch, viridis, ColorMode, ColorRange, BELOW_FLOOR_GROUND, FLOOR_CONTOUR, NEUTRAL,
+};
 use crate::design::Design;
 use crate::evaluate::design_grid;
 use crate::gpu::GpuError;
 use crate::mechanism::Mechanism;
 use crate::plots::{ensure_font, save_png};
-use crate::regions::{RegionSpec, Regions, Shape};
+use crate::regions::{Answer, Fix, Region, RegionSpec, Regions, RequiredFit, Shape};
 use crate::workspace::{Aabb, SampleGrid};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -72,11 +74,22 @@ pub enum Outline {
 /// What the top view shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum TopView {
-    /// The best 1/κ over all z.
+    /// `worst` with a requirement or a 1/κ floor (when there is a region to take z from), else
+    /// `best`.
+    Auto,
+    /// The best 1/κ over all z of the workspace.
     Best,
+    /// The worst 1/κ over the z range of the required region (at its best z, whether it holds or
+    /// not), or of the usable cylinder when there is no requirement: unreachable where some z of
+    /// that range is.
+    Worst,
     /// The (x, y) feasible at every z of the outlined region, coloured by the worst 1/κ there.
     Build,
 }
+
+/// The warning colour of a required region that does not hold (or is undecided): a dashed
+/// outline over white, distinct from viridis and from the reason colours.
+pub const WARNING: [u8; 3] = [255, 60, 0];
 
 /// Options of `dexmap render`.
 #[derive(Debug, Clone)]
@@ -93,7 +106,8 @@ pub struct RenderOptions {
     pub top: TopView,
     /// Resolution of the evaluation that finds the outlined region.
     pub res: u32,
-    /// Region settings (a requirement there is outlined instead of the usable region).
+    /// Region settings (a requirement there is outlined instead of the usable region; a floor
+    /// `min_inv_cond` > 0 hatches the feasible points below it).
     pub regions: RegionSpec,
     /// The 1/κ the colour bar spans (`--range`), or None for the range the workspace has.
     pub range: Option<ColorRange>,
@@ -107,6 +121,25 @@ pub struct Drawn {
     pub z_lo: f64,
     pub z_hi: f64,
     pub label: &'static str,
+    /// A requirement's answer (None for a usable region): one that does not hold is drawn in
+    /// [`WARNING`], dashed.
+    pub answer: Option<Answer>,
+}
+
+impl Drawn {
+    /// Whether it is drawn as a warning (a requirement that fails or is undecided).
+    pub fn warns(&self) -> bool {
+        self.warning().is_some()
+    }
+
+    /// The legend of its warning outline, or None when it is not one.
+    pub fn warning(&self) -> Option<&'static str> {
+        match self.answer? {
+            Answer::Holds => None,
+            Answer::Fails => Some("required: does not hold"),
+            Answer::Undecided => Some("required: undecided"),
+        }
+    }
 }
 
 impl Drawn {
@@ -157,17 +190,41 @@ impl Drawn {
     }
 }
 
-/// The region `render` outlines: the required one (placed where it fits) when there is a
-/// requirement, else the usable cylinder or box; None when there is none to draw.
-pub fn region_to_draw(regions: &Regions, outline: Outline) -> Option<Drawn> {
+/// Where a requirement is drawn: at its placement when it fits the lattice (it holds, or is
+/// undecided and fits), else centred on the z range of `widest`, the widest region of the
+/// required shape and height however narrow (the placement it would have), or, when no region
+/// has that height, centred on `centre_z`.
+pub fn required_to_draw(f: &RequiredFit, widest: &Region, centre_z: f64) -> Drawn {
+    let q = &f.requirement;
+    let mid = if f.placed.voxels > 0 {
+        0.5 * (f.placed.z_lo + f.placed.z_hi)
+    } else if widest.voxels > 0 {
+        0.5 * (widest.z_lo + widest.z_hi)
+    } else {
+        centre_z
+    };
+    Drawn {
+        shape: q.shape,
+        width: q.width,
+        z_lo: mid - 0.5 * q.height,
+        z_hi: mid + 0.5 * q.height,
+        label: "required",
+        answer: Some(f.answer),
+    }
+}
+
+/// The region `render` outlines: with a requirement, the required one (see
+/// [`required_to_draw`]; `widest` is the widest region of its shape and height, as found with
+/// `fix = Height(H)`, and `centre_z` the fallback), else the usable cylinder or box; None when
+/// there is none to draw.
+pub fn region_to_draw(
+    regions: &Regions,
+    outline: Outline,
+    widest: &Region,
+    centre_z: f64,
+) -> Option<Drawn> {
     if let Some(f) = &regions.required {
-        return f.holds.then_some(Drawn {
-            shape: f.requirement.shape,
-            width: f.requirement.width,
-            z_lo: f.placed.z_lo,
-            z_hi: f.placed.z_hi,
-            label: "required",
-        });
+        return Some(required_to_draw(f, widest, centre_z));
     }
     let (shape, r) = match outline {
         Outline::Cylinder => (Shape::Cylinder, regions.cylinder),
@@ -180,6 +237,7 @@ pub fn region_to_draw(regions: &Regions, outline: Outline) -> Option<Drawn> {
         z_lo: r.z_lo,
         z_hi: r.z_hi,
         label: "usable",
+        answer: None,
     })
 }
 
@@ -291,6 +349,23 @@ fn title(d: &Design, what: &str) -> String {
     format!("{}: {}{unit} — {what}", d.name, values.join(" "))
 }
 
+/// Words of `text` on lines of at most `max` characters (a longer word on its own line).
+fn wrap(text: &str, max: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    for word in text.split(' ') {
+        if !line.is_empty() && line.chars().count() + 1 + word.chars().count() > max {
+            lines.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(word);
+    }
+    lines.push(line);
+    lines
+}
+
 /// A panel's pixels resized (nearest neighbour) to the plotting area it is drawn into.
 fn resize(rgb: &[u8], px: u32, w: u32, h: u32) -> Vec<u8> {
     let mut out = Vec::with_capacity((w * h * 3) as usize);
@@ -307,12 +382,18 @@ fn resize(rgb: &[u8], px: u32, w: u32, h: u32) -> Vec<u8> {
 
 type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
+fn warning() -> RGBColor {
+    RGBColor(WARNING[0], WARNING[1], WARNING[2])
+}
+
 struct Panel {
     caption: String,
     rgb: Vec<u8>,
     range: [f64; 4],
     /// A region's outline in the panel's (u, v) coordinates.
     outline: Option<Vec<(f64, f64)>>,
+    /// The legend of a warning outline (a requirement that does not hold: dashed, in WARNING).
+    warn: Option<&'static str>,
 }
 
 /// A colour-bar tick: as many decimals as the tick needs, up to four, so that ticks 0.05 apart
@@ -344,12 +425,28 @@ fn compose(
     let rows = n.div_ceil(cols);
     let (panel_w, panel_h) = (px + 90, px + 80);
     let side_w = 200;
-    let title_h = 50;
     let width = cols * panel_w + side_w;
+    // The title shrinks to fit a narrow image (one panel) rather than being cut off, down to 9 px;
+    // one longer than that (a requirement's margins) wraps onto lines of 13 px.
+    let text = title(design, what);
+    let fit = f64::from(width) / (text.chars().count() as f64 * 0.56);
+    let title_lines = if fit >= 9.0 {
+        vec![text]
+    } else {
+        wrap(&text, (f64::from(width) / (13.0 * 0.56)) as usize)
+    };
+    let title_h = if title_lines.len() == 1 {
+        50
+    } else {
+        16 + 18 * title_lines.len() as u32
+    };
     // Room for the colour bar (460 px) and under it a legend of up to five reasons and the
     // unreachable swatch; a single row of panels (the top view) gets a bar as tall as it is,
     // down to 240 px, rather than a blank lower half (seen when tried as a new user, --px 256).
-    let legend_h = 170;
+    // The floor's hatch and a failing requirement's outline add legend entries.
+    let floor_shown = range.floor > 0.0;
+    let warns = panels.iter().find_map(|p| p.outline.as_ref().and(p.warn));
+    let legend_h = 170 + 26 * (u32::from(floor_shown) + u32::from(warns.is_some()));
     let floor = if rows == 1 {
         title_h + 240 + legend_h
     } else {
@@ -361,10 +458,24 @@ fn compose(
     {
         let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
         root.fill(&WHITE)?;
-        // The title shrinks to fit a narrow image (one panel) rather than being cut off.
-        let text = title(design, what);
-        let size = (f64::from(width) / (text.chars().count() as f64 * 0.56)).clamp(9.0, 20.0);
-        let root = root.titled(&text, ("sans-serif", size))?;
+        let root = if let [text] = &title_lines[..] {
+            root.titled(text, ("sans-serif", fit.clamp(9.0, 20.0)))?
+        } else {
+            let (top, rest) = root.split_vertically(title_h);
+            for (i, line) in title_lines.iter().enumerate() {
+                top.draw_text(
+                    line,
+                    &("sans-serif", 13).into_font().color(&BLACK).pos(
+                        plotters::style::text_anchor::Pos::new(
+                            plotters::style::text_anchor::HPos::Center,
+                            plotters::style::text_anchor::VPos::Top,
+                        ),
+                    ),
+                    (width as i32 / 2, 8 + 18 * i as i32),
+                )?;
+            }
+            rest
+        };
         let (grid_area, side) = root.split_horizontally(cols * panel_w);
         // The panels keep their square plotting areas when the image is taller than they are
         // (the colour bar and legend need the height): circles stay circles.
@@ -403,26 +514,46 @@ fn compose(
             let img = BitMapElement::with_owned_buffer((u0, v1), (w, h), resize(&p.rgb, px, w, h))
                 .ok_or("panel buffer size")?;
             chart.draw_series(std::iter::once(img))?;
-            if let Some(line) = &p.outline {
-                // White under black, so that the outline shows on every colour of the map.
-                chart.draw_series(std::iter::once(PathElement::new(
-                    line.clone(),
-                    WHITE.stroke_width(4),
-                )))?;
-                chart.draw_series(std::iter::once(PathElement::new(
-                    line.clone(),
-                    BLACK.stroke_width(2),
-                )))?;
+            match &p.outline {
+                Some(line) if p.warn.is_some() => {
+                    // A requirement that does not hold: dashes in the warning colour on white.
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        line.clone(),
+                        WHITE.stroke_width(5),
+                    )))?;
+                    chart.draw_series(std::iter::once(
+                        plotters::element::DashedPathElement::new(
+                            line.clone(),
+                            12,
+                            6,
+                            warning().stroke_width(3),
+                        ),
+                    ))?;
+                }
+                Some(line) => {
+                    // White under black, so that the outline shows on every colour of the map.
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        line.clone(),
+                        WHITE.stroke_width(4),
+                    )))?;
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        line.clone(),
+                        BLACK.stroke_width(2),
+                    )))?;
+                }
+                None => {}
             }
         }
         // Colour bar: 1/κ from the range's low end (bottom) to its high end (top), stated in
         // its caption; the margins leave room for the end ticks' labels.
         let (bar_lo, bar_hi) = (f64::from(range.lo), f64::from(range.hi));
         let (bar_area, legend_area) = side.split_vertically(bar_h);
+        // With a floor, room on the left of the bar for its "k" mark (the bar as wide as without).
+        let (margin_left, margin_right) = if floor_shown { (40, 46) } else { (16, 70) };
         let mut bar = ChartBuilder::on(&bar_area)
             .margin_top(24)
-            .margin_right(70)
-            .margin_left(16)
+            .margin_right(margin_right)
+            .margin_left(margin_left)
             .margin_bottom(16)
             .right_y_label_area_size(60)
             .caption(
@@ -446,8 +577,39 @@ fn compose(
                 RGBColor(c[0], c[1], c[2]).filled(),
             )
         }))?;
-        // Legend of what unreachable points look like.
-        let entries: Vec<(String, [u8; 3])> = match color {
+        let floor = f64::from(range.floor);
+        if floor_shown && floor > bar_lo {
+            // The part of the bar below the floor, hatched as the image draws those points, and
+            // a line at k with its mark on the left.
+            let top = floor.min(bar_hi);
+            let (x0, y0) = bar.backend_coord(&(0.0, top));
+            let (x1, y1) = bar.backend_coord(&(1.0, bar_lo));
+            let (w, h) = ((x1 - x0).max(1) as u32, (y1 - y0).max(1) as u32);
+            let mut rgb = Vec::with_capacity((w * h * 3) as usize);
+            for y in 0..h {
+                for x in 0..w {
+                    rgb.extend_from_slice(&hatch(x, y));
+                }
+            }
+            let img = BitMapElement::with_owned_buffer((0.0, top), (w, h), rgb)
+                .ok_or("colour bar buffer size")?;
+            bar.draw_series(std::iter::once(img))?;
+            if floor <= bar_hi {
+                bar.draw_series(std::iter::once(PathElement::new(
+                    vec![(0.0, floor), (1.0, floor)],
+                    BLACK.stroke_width(2),
+                )))?;
+                let (bx, by) = bar_area.get_base_pixel();
+                let (_, yk) = bar.backend_coord(&(0.0, floor));
+                bar_area.draw(&Text::new(
+                    "k ▸",
+                    (x0 - bx - 22, yk - by - 8),
+                    ("sans-serif", 14),
+                ))?;
+            }
+        }
+        // Legend of what unreachable points look like (and, with a floor, the points below it).
+        let mut entries: Vec<(String, [u8; 3])> = match color {
             ColorMode::Dexterity => vec![("unreachable".into(), NEUTRAL)],
             ColorMode::Reason => design
                 .mechanism
@@ -456,12 +618,35 @@ fn compose(
                 .map(|r| (r.label.to_string(), r.colour))
                 .collect(),
         };
+        if floor_shown {
+            entries.push((
+                format!("1/κ < k = {}", tick_label(&floor)),
+                BELOW_FLOOR_GROUND,
+            ));
+        }
+        if let Some(label) = warns {
+            entries.push((label.into(), WARNING));
+        }
         for (i, (label, c)) in entries.iter().enumerate() {
             let y = 10 + 26 * i as i32;
-            legend_area.draw(&Rectangle::new(
-                [(12, y), (30, y + 18)],
-                RGBColor(c[0], c[1], c[2]).filled(),
-            ))?;
+            if floor_shown && i == entries.len() - 1 - usize::from(warns.is_some()) {
+                // The hatch swatch, with a contour edge as in the image.
+                let swatch: Vec<u8> = (0..18u32)
+                    .flat_map(|y| {
+                        (0..18u32)
+                            .flat_map(move |x| if x < 2 { FLOOR_CONTOUR } else { hatch(x, y) })
+                    })
+                    .collect();
+                legend_area.draw(
+                    &BitMapElement::with_owned_buffer((12, y), (18, 18), swatch)
+                        .ok_or("swatch buffer size")?,
+                )?;
+            } else {
+                legend_area.draw(&Rectangle::new(
+                    [(12, y), (30, y + 18)],
+                    RGBColor(c[0], c[1], c[2]).filled(),
+                ))?;
+            }
             legend_area.draw(&Rectangle::new([(12, y), (30, y + 18)], BLACK))?;
             legend_area.draw(&Text::new(label.as_str(), (38, y + 2), ("sans-serif", 14)))?;
         }
@@ -470,12 +655,23 @@ fn compose(
     save_png(path, width, height, buf)
 }
 
-/// Writes `slices_<axis>.png` and `top.png` into `opts.out`; returns their paths.
+/// What `render` made: the pictures and, with a requirement, its answer and margins (which the
+/// CLI prints as `eval` does).
+#[derive(Debug, Clone)]
+pub struct Rendered {
+    pub paths: Vec<PathBuf>,
+    /// Each picture's title, in the order of `paths`.
+    pub titles: Vec<String>,
+    pub required: Option<RequiredFit>,
+}
+
+/// Writes `slices_<axis>.png` and `top.png` into `opts.out`; returns their paths and the
+/// requirement's answer.
 pub fn render(
     backend: &Backend,
     design: &Design,
     opts: &RenderOptions,
-) -> Result<Vec<PathBuf>, RenderError> {
+) -> Result<Rendered, RenderError> {
     let m = Mechanism::new(design);
     if !m.assembled() {
         let why = match design.mechanism {
@@ -502,46 +698,110 @@ pub fn render(
     let _lock = crate::lock::FolderLock::acquire(&opts.out)?;
     let draw_err = |e: Box<dyn std::error::Error>| RenderError::Draw(e.to_string());
 
+    // The top view: `auto` is the worst 1/κ over z with a requirement or a floor (the weak spots
+    // show), else the best (today's picture).
+    let floor = opts.regions.min_inv_cond;
+    let judged = opts.regions.require.is_some() || floor > 0.0;
+    let mut top_mode = match opts.top {
+        TopView::Auto if judged => TopView::Worst,
+        TopView::Auto => TopView::Best,
+        t => t,
+    };
+
     // The region to outline, from a full evaluation at opts.res.
     let wants_region = opts.outline != Outline::None
-        || opts.top == TopView::Build
+        || matches!(top_mode, TopView::Build | TopView::Worst)
         || opts.regions.require.is_some();
-    let drawn = if wants_region {
-        let metrics = crate::evaluate::evaluate(
-            backend,
-            std::slice::from_ref(design),
-            opts.res,
-            &[],
-            &opts.regions,
-        )?;
-        let outline = match (opts.outline, opts.top) {
+    let centre_z = 0.5 * (extent.min[2] + extent.max[2]);
+    let (drawn, regions) = if wants_region {
+        // With a requirement the usable regions are found at its height: the widest of them is
+        // where a requirement that does not fit is drawn (the placement it would have). Its own
+        // answer does not depend on that.
+        let spec = match opts.regions.require {
+            Some(q) => RegionSpec {
+                fix: Some(Fix::Height(q.height)),
+                ..opts.regions
+            },
+            None => opts.regions,
+        };
+        let metrics =
+            crate::evaluate::evaluate(backend, std::slice::from_ref(design), opts.res, &[], &spec)?;
+        let regions = metrics[0].regions;
+        let widest = match spec.require.map(|q| q.shape) {
+            Some(Shape::Box) => regions.cuboid,
+            _ => regions.cylinder,
+        };
+        let outline = match (opts.outline, top_mode) {
             (Outline::None, TopView::Build) => Outline::Cylinder,
             (o, _) => o,
         };
-        region_to_draw(&metrics[0].regions, outline)
+        (
+            region_to_draw(&regions, outline, &widest, centre_z),
+            Some(regions),
+        )
     } else {
-        None
+        (None, None)
     };
-    if opts.top == TopView::Build && drawn.is_none() {
+    let required = regions.and_then(|r| r.required);
+    // The z range of the worst-over-z view: the required region's (as drawn, at its best z),
+    // else the usable cylinder's (under the floor).
+    let worst_z = match (&drawn, &regions) {
+        (Some(d), _) if d.answer.is_some() => Some((d.z_lo, d.z_hi, "the required region's z")),
+        (_, Some(r)) if r.cylinder.voxels > 0 => {
+            Some((r.cylinder.z_lo, r.cylinder.z_hi, "the usable cylinder's z"))
+        }
+        _ => None,
+    };
+    let mut auto_fallback = false;
+    if top_mode == TopView::Worst && worst_z.is_none() {
+        if opts.top == TopView::Auto {
+            top_mode = TopView::Best;
+            auto_fallback = true;
+        } else {
+            return Err(RenderError::Empty(format!(
+                "{}: no required region and no usable cylinder at res {}, so there is no z range for the worst-over-z view (--top best draws the best over all z)",
+                design.name, opts.res
+            )));
+        }
+    }
+    if top_mode == TopView::Build && drawn.is_none() {
         return Err(RenderError::Empty(format!(
             "{}: no usable (or required) region at res {}, so there is no build view to draw",
             design.name, opts.res
         )));
     }
     let region_note = |d: &Drawn| {
-        format!(
+        let mut note = format!(
             "{} {} {} {}",
             d.label,
             d.shape.key(),
             d.shape.width_name(),
             crate::regions::length_text(d.width, &design.unit)
-        )
+        );
+        if let (true, Some(f)) = (d.warns(), &required) {
+            let verdict = match f.answer {
+                Answer::Undecided => "undecided",
+                _ => "does not hold",
+            };
+            note.push_str(&format!(
+                " {verdict} ({}), drawn at its best z",
+                f.margins_text(&design.unit)
+            ));
+        }
+        note
+    };
+    let floor_note = if floor > 0.0 {
+        format!("; 1/κ < {} hatched", tick_label(&floor))
+    } else {
+        String::new()
     };
 
-    // The colour bar spans the workspace's 1/κ (from the coarse field, padded) unless fixed.
+    // The colour bar spans the workspace's 1/κ (from the coarse field, padded) unless fixed; the
+    // feasible points below the floor are drawn apart from it.
     let colours = opts
         .range
-        .unwrap_or_else(|| ColorRange::around(inv_cond[0], inv_cond[1]));
+        .unwrap_or_else(|| ColorRange::around(inv_cond[0], inv_cond[1]))
+        .with_floor(floor);
     let w = opts.axis.index();
     let (lo, hi) = (extent.min[w], extent.max[w]);
     let mut panels = Vec::new();
@@ -553,6 +813,7 @@ pub fn render(
             rgb: backend.render(&m, &grid, Through::Slice, opts.color, colours)?,
             range,
             outline: drawn.and_then(|d| d.section(opts.axis, at)),
+            warn: drawn.and_then(|d| d.warning()),
         });
     }
     let slices_path = opts.out.join(format!("slices_{}.png", AXIS_NAMES[w]));
@@ -560,6 +821,7 @@ pub fn render(
         ColorMode::Dexterity => format!("{} sections, 1/κ", AXIS_NAMES[w]),
         ColorMode::Reason => format!("{} sections, 1/κ and failing constraint", AXIS_NAMES[w]),
     };
+    what.push_str(&floor_note);
     if let Some(d) = &drawn {
         what.push_str(&format!("; outline: {}", region_note(d)));
     }
@@ -574,17 +836,25 @@ pub fn render(
     )
     .map_err(draw_err)?;
 
-    let (top, top_what) = match (opts.top, drawn) {
-        (TopView::Build, Some(d)) => {
-            // The region's z range only, sampled at its ends and evenly between.
-            let mut z_extent = extent;
-            z_extent.min[2] = d.z_lo;
-            z_extent.max[2] = d.z_hi;
-            let (mut grid, range) = panel_grid(&z_extent, Axis::Z, 0.0, opts.px, opts.top_layers);
-            let layers = opts.top_layers.max(2);
-            grid.dims[2] = layers;
-            grid.origin[2] = d.z_lo;
-            grid.steps[2][2] = (d.z_hi - d.z_lo) / f64::from(layers - 1);
+    // A top-view lattice through [z_lo, z_hi], sampled at its ends and evenly between.
+    let through = |z_lo: f64, z_hi: f64| {
+        let mut z_extent = extent;
+        z_extent.min[2] = z_lo;
+        z_extent.max[2] = z_hi;
+        let (mut grid, range) = panel_grid(&z_extent, Axis::Z, 0.0, opts.px, opts.top_layers);
+        let layers = opts.top_layers.max(2);
+        grid.dims[2] = layers;
+        grid.origin[2] = z_lo;
+        grid.steps[2][2] = (z_hi - z_lo) / f64::from(layers - 1);
+        (grid, range)
+    };
+    let outline_note = |what: String| match &drawn {
+        Some(d) => format!("{what}; outline: {}", region_note(d)),
+        None => what,
+    };
+    let (top, top_what) = match (top_mode, drawn, worst_z) {
+        (TopView::Build, Some(d), _) => {
+            let (grid, range) = through(d.z_lo, d.z_hi);
             (
                 Panel {
                     caption: format!("all z in [{:.4}, {:.4}]: worst 1/κ", d.z_lo, d.z_hi),
@@ -597,12 +867,39 @@ pub fn render(
                     )?,
                     range,
                     outline: Some(d.footprint()),
+                    warn: d.warning(),
                 },
-                format!("build view; outline: {}", region_note(&d)),
+                outline_note(format!("build view{floor_note}")),
+            )
+        }
+        (TopView::Worst, _, Some((z_lo, z_hi, whose))) => {
+            let (grid, range) = through(z_lo, z_hi);
+            (
+                Panel {
+                    caption: format!("worst 1/κ over z ∈ [{z_lo:.4}, {z_hi:.4}]"),
+                    rgb: backend.render(
+                        &m,
+                        &grid,
+                        Through::AllFeasible,
+                        ColorMode::Dexterity,
+                        colours,
+                    )?,
+                    range,
+                    outline: drawn.map(|d| d.footprint()),
+                    warn: drawn.and_then(|d| d.warning()),
+                },
+                outline_note(format!(
+                    "top view, worst 1/κ over {whose} range{floor_note}"
+                )),
             )
         }
         _ => {
             let (grid, range) = panel_grid(&extent, Axis::Z, 0.0, opts.px, opts.top_layers);
+            let fallback = if auto_fallback {
+                " (no region to take a z range from for the worst)"
+            } else {
+                ""
+            };
             (
                 Panel {
                     caption: format!(
@@ -612,11 +909,13 @@ pub fn render(
                     rgb: backend.render(&m, &grid, Through::Best, ColorMode::Dexterity, colours)?,
                     range,
                     outline: drawn.map(|d| d.footprint()),
+                    warn: drawn.and_then(|d| d.warning()),
                 },
-                match &drawn {
-                    Some(d) => format!("top view; outline: {}", region_note(d)),
-                    None => "top view".to_string(),
-                },
+                outline_note(if judged {
+                    format!("top view, best 1/κ over all z{fallback}{floor_note}")
+                } else {
+                    "top view".to_string()
+                }),
             )
         }
     };
@@ -631,5 +930,9 @@ pub fn render(
         &top_path,
     )
     .map_err(draw_err)?;
-    Ok(vec![slices_path, top_path])
+    Ok(Rendered {
+        paths: vec![slices_path, top_path],
+        titles: vec![title(design, &what), title(design, &top_what)],
+        required,
+    })
 }

@@ -63,16 +63,24 @@ fn gpu() -> Option<Backend> {
 #[test]
 fn gpu_and_cpu_pictures_agree() {
     let Some(gpu) = gpu() else { return };
-    for (design, color) in [
-        (preset("paper-max-sur").unwrap(), ColorMode::Dexterity),
+    // The third has a 1/κ floor inside its range: hatch and contour on both backends.
+    for (design, color, floor) in [
+        (preset("paper-max-sur").unwrap(), ColorMode::Dexterity, 0.0),
         (
             Design::from_ratios("twisted", 2.0, 1.0, 3.0, 50.0, 15.0, 2.0, 20.0).unwrap(),
             ColorMode::Reason,
+            0.0,
         ),
+        (preset("linear-delta").unwrap(), ColorMode::Dexterity, 0.5),
     ] {
         let (c, g) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-        render(&Backend::Cpu, &design, &options(c.path(), 160, 4, color)).unwrap();
-        render(&gpu, &design, &options(g.path(), 160, 4, color)).unwrap();
+        let with_floor = |dir: &Path| {
+            let mut o = options(dir, 160, 4, color);
+            o.regions.min_inv_cond = floor;
+            o
+        };
+        render(&Backend::Cpu, &design, &with_floor(c.path())).unwrap();
+        render(&gpu, &design, &with_floor(g.path())).unwrap();
         for name in ["slices_z.png", "top.png"] {
             let d = mean_abs_diff(&load(&c.path().join(name)), &load(&g.path().join(name)));
             assert!(d < 0.5, "{} {name}: mean abs diff {d}", design.name);
@@ -126,10 +134,22 @@ fn reason_mode_uses_reason_colours() {
 #[test]
 fn palette_matches_between_cpu_twin_and_gpu_upload() {
     let p = colormap::palette(MechanismKind::Puu3);
-    assert_eq!(p.len(), 256 + 1 + 5);
+    assert_eq!(p.len(), 256 + 1 + 5 + 3);
     assert_eq!(p[0].to_le_bytes()[..3], colormap::viridis(0.0));
     assert_eq!(p[255].to_le_bytes()[..3], colormap::viridis(1.0));
     assert_eq!(p[256].to_le_bytes()[..3], colormap::NEUTRAL);
+    // The floor's colours follow the reasons, where the shader looks for them.
+    assert_eq!(colormap::FLOOR_ENTRIES, 262);
+    for (i, c) in [
+        colormap::BELOW_FLOOR_STRIPE,
+        colormap::BELOW_FLOOR_GROUND,
+        colormap::FLOOR_CONTOUR,
+    ]
+    .iter()
+    .enumerate()
+    {
+        assert_eq!(p[colormap::FLOOR_ENTRIES + i].to_le_bytes()[..3], *c);
+    }
 }
 
 #[test]
@@ -560,4 +580,381 @@ fn a_single_row_of_panels_has_no_blank_half() {
         // title 50 + bar 240 + legend 170, or the row itself (256 + 80 + 50).
         assert_eq!(h, 460, "{name}");
     }
+}
+
+/// The palette's 256 scale colours (viridis), as RGB.
+fn scale_colours() -> Vec<[u8; 3]> {
+    colormap::palette(MechanismKind::Puu3)[..256]
+        .iter()
+        .map(|c| c.to_le_bytes()[..3].try_into().unwrap())
+        .collect()
+}
+
+/// A slice through the middle of the workspace, as `render` samples it.
+fn middle_slice(extent: &dexmap::workspace::Aabb, n: u32) -> dexmap::workspace::SampleGrid {
+    let z = 0.5 * (extent.min[2] + extent.max[2]);
+    let step = |a: usize| (extent.max[a] - extent.min[a]) / f64::from(n - 1);
+    dexmap::workspace::SampleGrid {
+        origin: [extent.min[0], extent.min[1], z],
+        steps: [[step(0), 0.0, 0.0], [0.0, step(1), 0.0], [0.0, 0.0, 1.0]],
+        dims: [n, n, 1],
+    }
+}
+
+/// Issue (renders that show the weak spots): `render --min-inv-cond 0.3` did not show where
+/// 1/κ < 0.3. Feasible points below the floor are now hatched (two greys that are no scale
+/// colour) with a white contour at k: every pixel of such a point is a hatch or contour colour,
+/// never a scale colour, and every point at or above k keeps its palette entry (or the contour
+/// along the edge). In the picture, the colour bar is hatched below k, and only there, with a
+/// line at k; without a floor neither shows. The GPU colours it alike.
+#[test]
+fn floor_marks_the_points_below_it_off_the_colour_scale() {
+    use dexmap::backend::Through;
+    use dexmap::colormap::{
+        ColorRange, BELOW_FLOOR_GROUND, BELOW_FLOOR_STRIPE, FLOOR_CONTOUR, NEUTRAL,
+    };
+    use dexmap::render::feasible_extent;
+    let design = preset("linear-delta").unwrap();
+    let m = Mechanism::new(&design);
+    let (extent, [lo, hi]) = feasible_extent(&Backend::Cpu, &m).unwrap().unwrap();
+    let k = 0.5;
+    assert!(
+        lo < k && k < hi,
+        "the floor should cut the workspace's 1/κ {lo} .. {hi}"
+    );
+    let scale = scale_colours();
+    let marks = [BELOW_FLOOR_STRIPE, BELOW_FLOOR_GROUND, FLOOR_CONTOUR];
+    for c in marks {
+        assert!(
+            !scale.contains(&c) && c != NEUTRAL,
+            "{c:?} is a scale colour"
+        );
+    }
+    let plain = ColorRange::around(lo, hi);
+    let range = plain.with_floor(k);
+    let grid = middle_slice(&extent, 128);
+    let field = Backend::Cpu.field(&m, &grid).unwrap();
+    let shade = |b: &Backend, r: ColorRange| {
+        b.render(&m, &grid, Through::Slice, ColorMode::Dexterity, r)
+            .unwrap()
+    };
+    let rgb = shade(&Backend::Cpu, range);
+    let [nx, ny, _] = grid.dims;
+    let (mut below, mut hatched) = (0, 0);
+    for j in 0..ny {
+        for i in 0..nx {
+            let s = field.index(i, j, 0);
+            let o = (((ny - 1 - j) * nx + i) * 3) as usize;
+            let px: [u8; 3] = rgb[o..o + 3].try_into().unwrap();
+            let v = field.inv_cond[s];
+            if field.reason[s] != 0 {
+                assert_eq!(px, NEUTRAL, "unreachable ({i}, {j})");
+            } else if v < k as f32 {
+                below += 1;
+                assert!(marks.contains(&px), "({i}, {j}) 1/κ {v} < k drawn {px:?}");
+                hatched += usize::from(px != FLOOR_CONTOUR);
+            } else {
+                assert!(
+                    px == FLOOR_CONTOUR || px == scale[range.entry(v)],
+                    "({i}, {j}) 1/κ {v} >= k drawn {px:?}"
+                );
+            }
+        }
+    }
+    assert!(
+        hatched > 500 && below > hatched,
+        "{hatched} hatched of {below}"
+    );
+    // Without the floor the same points are on the scale.
+    let unmarked = shade(&Backend::Cpu, plain);
+    assert!(unmarked
+        .chunks(3)
+        .all(|c| c == NEUTRAL || scale.contains(&c.try_into().unwrap())));
+    if let Some(gpu) = gpu() {
+        let g = shade(&gpu, range);
+        let differ = rgb
+            .chunks(3)
+            .zip(g.chunks(3))
+            .filter(|(c, g)| c != g)
+            .count();
+        assert!(differ * 50 < rgb.len() / 3, "{differ} pixels differ");
+    }
+
+    // The picture: hatched panels, and a colour bar hatched below a line at k.
+    let bar_marks = |floor: f64| {
+        let dir = tempfile::tempdir().unwrap();
+        let mut o = options(dir.path(), 160, 4, ColorMode::Dexterity);
+        o.range = None;
+        o.regions.min_inv_cond = floor;
+        render(&Backend::Cpu, &design, &o).unwrap();
+        let img = load(&dir.path().join("slices_z.png"));
+        let (w, h) = img.dimensions();
+        let side = w - 200;
+        let stripes = |x0: u32, x1: u32| -> Vec<u32> {
+            (0..h)
+                .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+                .filter(|&(x, y)| img.get_pixel(x, y).0 == BELOW_FLOOR_STRIPE)
+                .map(|(_, y)| y)
+                .collect()
+        };
+        // Rows of the side column with a black run across the bar (the line at k), and the
+        // columns of that run.
+        let run_in = |y: u32| {
+            let mut run = 0;
+            for x in side..w {
+                run = if img.get_pixel(x, y).0 == [0, 0, 0] {
+                    run + 1
+                } else {
+                    0
+                };
+                if run >= 40 {
+                    let mut end = x;
+                    while end + 1 < w && img.get_pixel(end + 1, y).0 == [0, 0, 0] {
+                        end += 1;
+                    }
+                    return Some((x + 1 - run, end + 1));
+                }
+            }
+            None
+        };
+        let lines: Vec<u32> = (0..h).filter(|&y| run_in(y).is_some()).collect();
+        // The bar's hatch: under the line's columns (not the "k" mark's text on its left).
+        let bar = lines.first().map_or(vec![], |&y| {
+            let (x0, x1) = run_in(y).unwrap();
+            stripes(x0, x1)
+        });
+        (stripes(0, side).len(), bar, lines)
+    };
+    let (panel_stripes, side_stripes, lines) = bar_marks(k);
+    assert!(panel_stripes > 1000, "{panel_stripes} hatched panel pixels");
+    assert!(
+        side_stripes.len() > 1000,
+        "{} hatched bar pixels",
+        side_stripes.len()
+    );
+    let line = *lines.first().expect("no line at k on the colour bar");
+    assert!(lines.iter().all(|&y| y <= line + 2), "{lines:?}");
+    // Hatched below the line only.
+    assert!(
+        side_stripes.iter().all(|&y| y > line),
+        "hatch above k: line {lines:?}, hatch from {:?}",
+        side_stripes.iter().min()
+    );
+    // Without a floor: no bar marks, and in the panels only the odd anti-aliased label pixel.
+    let (panel_stripes, bar, lines) = bar_marks(0.0);
+    assert!(panel_stripes < 50 && bar.is_empty() && lines.is_empty());
+}
+
+/// Issue (renders that show the weak spots): the default top view was the best 1/κ over z,
+/// which hides the weak spots. With a floor (or a requirement) it is the worst 1/κ over the
+/// usable cylinder's (the required region's) z range, so it differs from the best-over-z view,
+/// is nowhere better than it, and says so in its title; without either, the default is the
+/// picture it was.
+#[test]
+fn worst_over_z_is_the_default_top_view_with_a_floor() {
+    use dexmap::colormap::{BELOW_FLOOR_GROUND, BELOW_FLOOR_STRIPE, NEUTRAL};
+    let design = preset("linear-delta").unwrap();
+    let top = |floor: f64, top: TopView| {
+        let dir = tempfile::tempdir().unwrap();
+        // px 512 keeps both titles on one line, so the pictures have one layout.
+        let mut o = options(dir.path(), 512, 1, ColorMode::Dexterity);
+        o.regions.min_inv_cond = floor;
+        o.top = top;
+        let made = render(&Backend::Cpu, &design, &o).unwrap();
+        (load(&dir.path().join("top.png")), made.titles[1].clone())
+    };
+    let (worst, worst_title) = top(0.5, TopView::Auto);
+    let (best, best_title) = top(0.5, TopView::Best);
+    assert!(
+        worst_title.contains("worst 1/κ over the usable cylinder's z range"),
+        "{worst_title}"
+    );
+    assert!(best_title.contains("best 1/κ over all z"), "{best_title}");
+    assert_eq!(worst.dimensions(), best.dimensions());
+    // Each pixel as 1/κ's palette entry (0..1 here): a hatched one just below the floor's,
+    // an unreachable one below all.
+    let scale = scale_colours();
+    let below = dexmap::colormap::ColorRange::FULL.entry(0.5) as i32 - 1;
+    let order = |p: [u8; 3]| match p {
+        _ if p == NEUTRAL => Some(-1),
+        _ if p == BELOW_FLOOR_STRIPE || p == BELOW_FLOOR_GROUND => Some(below),
+        _ => scale.iter().position(|&c| c == p).map(|i| i as i32),
+    };
+    // Compared inside the box of the best view's coloured pixels (no text there).
+    let coloured: Vec<(u32, u32)> = best
+        .enumerate_pixels()
+        .filter(|(_, _, p)| order(p.0).is_some_and(|o| o >= 0))
+        .map(|(x, y, _)| (x, y))
+        .collect();
+    let (x0, x1) = coloured
+        .iter()
+        .fold((u32::MAX, 0), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let (y0, y1) = coloured
+        .iter()
+        .fold((u32::MAX, 0), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    let (mut worse, mut better, mut compared) = (0, 0, 0);
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            let (Some(w), Some(b)) = (
+                order(worst.get_pixel(x, y).0),
+                order(best.get_pixel(x, y).0),
+            ) else {
+                continue;
+            };
+            compared += 1;
+            worse += usize::from(w < b - 2);
+            // The two views sample z at different layers: two palette entries of slack, and a
+            // few points within sampling of the floor.
+            better += usize::from(w > b + 2);
+        }
+    }
+    assert!(
+        compared > 50_000 && worse * 10 > compared,
+        "{worse} worse of {compared}"
+    );
+    assert!(better * 2000 < compared, "{better} better of {compared}");
+    // Without a floor or a requirement the default is still the best over z.
+    let (auto_plain, plain_title) = top(0.0, TopView::Auto);
+    let (best_plain, _) = top(0.0, TopView::Best);
+    assert_eq!(mean_abs_diff(&auto_plain, &best_plain), 0.0);
+    assert!(!plain_title.contains("worst"), "{plain_title}");
+}
+
+/// Issue (renders that show the weak spots): a requirement that does not fit lost its outline
+/// silently. It is now drawn dashed in the warning colour at its best z (the widest placement of
+/// its height), on the slices and the top view, with "does not hold (margins)" in the titles; a
+/// requirement that holds has no warning colour.
+#[test]
+fn a_requirement_that_does_not_hold_is_still_outlined_in_the_warning_colour() {
+    use dexmap::regions::{Answer, Requirement};
+    use dexmap::render::WARNING;
+    let design = preset("linear-delta").unwrap();
+    let draw = |require: &str| {
+        let dir = tempfile::tempdir().unwrap();
+        let mut o = options(dir.path(), 160, 4, ColorMode::Dexterity);
+        o.outline = Outline::Cylinder;
+        o.top = TopView::Auto;
+        o.regions.require = Some(Requirement::parse(require, "").unwrap());
+        let made = render(&Backend::Cpu, &design, &o).unwrap();
+        let warned: Vec<usize> = ["slices_z.png", "top.png"]
+            .iter()
+            .map(|n| count_colour(&load(&dir.path().join(n)), WARNING))
+            .collect();
+        (made, warned)
+    };
+    let (fails, warned) = draw("cylinder=140,150");
+    let fit = fails.required.expect("the requirement's answer");
+    assert_eq!(fit.answer, Answer::Fails);
+    assert!(warned.iter().all(|&n| n > 300), "warning pixels {warned:?}");
+    let margins = format!("does not hold ({})", fit.margins_text("mm"));
+    for t in &fails.titles {
+        assert!(t.contains(&margins), "{t}");
+    }
+    assert!(
+        fails.titles[1].contains("worst 1/κ over the required region's z range"),
+        "{}",
+        fails.titles[1]
+    );
+    let (holds, warned) = draw("cylinder=100,150");
+    assert_eq!(holds.required.unwrap().answer, Answer::Holds);
+    assert_eq!(warned, [0, 0]);
+    assert!(holds.titles.iter().all(|t| !t.contains("does not hold")));
+}
+
+/// Where a requirement that does not hold is drawn: centred on the widest region of its height
+/// (the placement it would have), or on the fallback z when no region has that height; one that
+/// holds is drawn where it is placed. Undecided is a warning too.
+#[test]
+fn a_failing_requirement_is_drawn_at_its_best_z() {
+    use dexmap::regions::{Answer, Fix, Region, Requirement};
+    use dexmap::render::required_to_draw;
+    let design = preset("linear-delta").unwrap();
+    let regions = |require: &str| {
+        let q = Requirement::parse(require, "").unwrap();
+        let spec = RegionSpec {
+            min_inv_cond: 0.0,
+            fix: Some(Fix::Height(q.height)),
+            require: Some(q),
+        };
+        dexmap::evaluate::evaluate(&Backend::Cpu, std::slice::from_ref(&design), 48, &[], &spec)
+            .unwrap()[0]
+            .regions
+    };
+    let r = regions("cylinder=140,150");
+    let f = r.required.unwrap();
+    assert_eq!((f.answer, f.placed.voxels), (Answer::Fails, 0));
+    assert!(r.cylinder.voxels > 0 && r.cylinder.width < 140.0);
+    let d = required_to_draw(&f, &r.cylinder, 0.0);
+    assert!((d.z_lo - r.cylinder.z_lo).abs() < 1e-9 && (d.z_hi - r.cylinder.z_hi).abs() < 1e-9);
+    assert_eq!(
+        (d.width, d.warning()),
+        (140.0, Some("required: does not hold"))
+    );
+    let undecided = dexmap::regions::RequiredFit {
+        answer: Answer::Undecided,
+        ..f
+    };
+    assert_eq!(
+        required_to_draw(&undecided, &r.cylinder, 0.0).warning(),
+        Some("required: undecided")
+    );
+    // Taller than any region: centred on the fallback.
+    let d = required_to_draw(&f, &Region::default(), -200.0);
+    assert!(
+        (d.z_lo + 275.0).abs() < 1e-9 && (d.z_hi + 125.0).abs() < 1e-9,
+        "{d:?}"
+    );
+    let r = regions("cylinder=100,150");
+    let f = r.required.unwrap();
+    let d = required_to_draw(&f, &r.cylinder, 0.0);
+    assert_eq!(
+        (d.z_lo, d.z_hi, d.warns()),
+        (f.placed.z_lo, f.placed.z_hi, false)
+    );
+}
+
+/// `render --require` prints the requirement's answer and margins, the line `eval` prints.
+#[test]
+fn render_prints_the_requirement_as_eval_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_dexmap"))
+            .args(args)
+            .args([
+                "linear-delta",
+                "--backend",
+                "cpu",
+                "--res",
+                "48",
+                "--require",
+                "cylinder=140,150",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = String::from_utf8_lossy(&out.stdout).to_string();
+        text.lines()
+            .find(|l| l.starts_with("required"))
+            .unwrap_or_else(|| panic!("no required line in {text}"))
+            .to_string()
+    };
+    let out = dir.path().join("out");
+    let rendered = run(&[
+        "render",
+        "--px",
+        "32",
+        "--slices",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        rendered.contains("cylinder=140,150: does not hold, diameter margin"),
+        "{rendered}"
+    );
+    assert_eq!(rendered, run(&["eval"]));
 }

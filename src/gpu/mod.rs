@@ -885,7 +885,7 @@ impl GpuEvaluator {
                 "colorize params",
                 bytemuck::bytes_of(&GpuColorizeParams {
                     dims: [nx, ny, u32::from(by_reason), 0],
-                    range: [range.lo, range.scale(), 0.0, 0.0],
+                    range: [range.lo, range.scale(), range.floor, 0.0],
                 }),
             );
             let texture = self.device.create_texture(&wgpu::TextureDescriptor {

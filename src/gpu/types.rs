@@ -148,7 +148,8 @@ pub struct GpuSample {
 pub struct GpuColorizeParams {
     /// Field width and height; z: 1 to colour by reason; w: padding.
     pub dims: [u32; 4],
-    /// x: the 1/κ of the first palette entry; y: 255 / (hi − lo); zw: padding.
+    /// x: the 1/κ of the first palette entry; y: 255 / (hi − lo); z: the 1/κ floor (0 for
+    /// none); w: padding.
     pub range: [f32; 4],
 }
 
