@@ -592,31 +592,35 @@ pub fn columns(
             move |m: &Metrics| Cell::Num(m.regions.required.map_or(0.0, |r| f(&r)))
         };
         let width = format!("req_{}_margin", req.shape.width_name());
-        c.push(col(&width, Unit::Length, margin(|f| f.width_margin)));
+        c.push(col(
+            &width,
+            Unit::Length,
+            margin(|f| f.margins.width_margin),
+        ));
         c.push(col(
             &format!("{width}_lo"),
             Unit::Length,
-            margin(|f| f.width_margin_lo),
+            margin(|f| f.margins.width_margin_lo),
         ));
         c.push(col(
             &format!("{width}_hi"),
             Unit::Length,
-            margin(|f| f.width_margin_hi),
+            margin(|f| f.margins.width_margin_hi),
         ));
         c.push(col(
             "req_height_margin",
             Unit::Length,
-            margin(|f| f.height_margin),
+            margin(|f| f.margins.height_margin),
         ));
         c.push(col(
             "req_height_margin_lo",
             Unit::Length,
-            margin(|f| f.height_margin_lo),
+            margin(|f| f.margins.height_margin_lo),
         ));
         c.push(col(
             "req_height_margin_hi",
             Unit::Length,
-            margin(|f| f.height_margin_hi),
+            margin(|f| f.margins.height_margin_hi),
         ));
         let placed = |f: fn(&Region) -> f64| {
             move |m: &Metrics| Cell::Num(m.regions.required.map_or(0.0, |r| f(&r.placed)))

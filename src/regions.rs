@@ -503,79 +503,52 @@ impl Answer {
     }
 }
 
-/// Whether a required region fits, and by how much, with how far to trust it.
-///
-/// The margins come from the lattice, so each carries an interval meant to hold the converged
-/// value (see [`find_regions`]): the true boundary lies between the last good centre and the first
-/// bad one, within a layer (h) in z and a bin pair (h in width) across.
+/// A required region's two margins, each with the interval the converged margin lies in.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct RequiredFit {
-    pub requirement: Requirement,
-    /// holds / fails / undecided, from the margins' intervals.
-    pub answer: Answer,
-    /// Whether the answer is [`Answer::Holds`] (an undecided design does not hold).
-    pub holds: bool,
-    /// The widest region of the required height minus the required width (negative: too narrow),
-    /// and the interval [lo, hi] the converged margin lies in.
+pub struct Margins {
+    /// The widest region of the required height minus the required width (negative: too
+    /// narrow), and its interval [lo, hi] ...
     pub width_margin: f64,
     pub width_margin_lo: f64,
     pub width_margin_hi: f64,
-    /// The tallest region of the required width minus the required height (negative: too short),
-    /// and its interval.
+    /// ... and the tallest region of the required width minus the required height.
     pub height_margin: f64,
     pub height_margin_lo: f64,
     pub height_margin_hi: f64,
-    /// Where it fits on the lattice (the widest placement of the required height): the required
-    /// sizes with that placement's z range and 1/κ statistics; zero sizes when it does not fit
-    /// there. An undecided requirement that fits on the lattice has its placement.
-    pub placed: Region,
 }
 
-impl RequiredFit {
-    /// The answer for a design without a workspace: it does not fit, by the whole requirement.
-    pub fn missing(requirement: Requirement) -> RequiredFit {
-        RequiredFit {
-            requirement,
-            answer: Answer::Fails,
-            holds: false,
-            width_margin: -requirement.width,
-            width_margin_lo: -requirement.width,
-            width_margin_hi: -requirement.width,
-            height_margin: -requirement.height,
-            height_margin_lo: -requirement.height,
-            height_margin_hi: -requirement.height,
-            placed: Region::default(),
+impl Margins {
+    /// Both margins at −(the requirement's size): nothing of it fits.
+    pub fn none_of(requirement: &Requirement) -> Margins {
+        let (w, h) = (-requirement.width, -requirement.height);
+        Margins {
+            width_margin: w,
+            width_margin_lo: w,
+            width_margin_hi: w,
+            height_margin: h,
+            height_margin_lo: h,
+            height_margin_hi: h,
         }
     }
 
-    /// The answer of two margins' intervals: holds when both lower ends are ≥ 0, fails when an
-    /// upper end is below 0.
-    pub fn answer_of(width: (f64, f64), height: (f64, f64)) -> Answer {
-        if width.0 >= 0.0 && height.0 >= 0.0 {
+    /// The answer of the intervals: holds when both lower ends are ≥ 0, fails when an upper end
+    /// is below 0, undecided otherwise.
+    pub fn answer(&self) -> Answer {
+        if self.width_margin_lo >= 0.0 && self.height_margin_lo >= 0.0 {
             Answer::Holds
-        } else if width.1 < 0.0 || height.1 < 0.0 {
+        } else if self.width_margin_hi < 0.0 || self.height_margin_hi < 0.0 {
             Answer::Fails
         } else {
             Answer::Undecided
         }
     }
 
-    /// The half-width of the width margin's interval about its value (the larger side).
-    pub fn width_margin_err(&self) -> f64 {
-        (self.width_margin - self.width_margin_lo).max(self.width_margin_hi - self.width_margin)
-    }
-
-    /// The same for the height margin.
-    pub fn height_margin_err(&self) -> f64 {
-        (self.height_margin - self.height_margin_lo).max(self.height_margin_hi - self.height_margin)
-    }
-
     /// "diameter margin +3.2 mm (−5.7 .. +12.1), height margin +61 mm (+49 .. +73)": each to the
     /// digits its interval supports.
-    pub fn margins_text(&self, unit: &str) -> String {
+    pub fn text(&self, shape: Shape, unit: &str) -> String {
         format!(
             "{} margin {}, height margin {}",
-            self.requirement.shape.width_name(),
+            shape.width_name(),
             margin_text(
                 self.width_margin,
                 self.width_margin_lo,
@@ -589,6 +562,44 @@ impl RequiredFit {
                 unit
             ),
         )
+    }
+}
+
+/// Whether a required region fits, and by how much, with how far to trust it.
+///
+/// The margins come from the lattice, so each carries an interval meant to hold the converged
+/// value (see [`find_regions`]): the true boundary lies between the last good centre and the first
+/// bad one, within a layer (h) in z and a bin pair (h in width) across.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RequiredFit {
+    pub requirement: Requirement,
+    /// holds / fails / undecided, from the margins' intervals.
+    pub answer: Answer,
+    /// Whether the answer is [`Answer::Holds`] (an undecided design does not hold).
+    pub holds: bool,
+    #[serde(flatten)]
+    pub margins: Margins,
+    /// Where it fits on the lattice (the widest placement of the required height): the required
+    /// sizes with that placement's z range and 1/κ statistics; zero sizes when it does not fit
+    /// there. An undecided requirement that fits on the lattice has its placement.
+    pub placed: Region,
+}
+
+impl RequiredFit {
+    /// The answer for a design without a workspace: it does not fit, by the whole requirement.
+    pub fn missing(requirement: Requirement) -> RequiredFit {
+        RequiredFit {
+            requirement,
+            answer: Answer::Fails,
+            holds: false,
+            margins: Margins::none_of(&requirement),
+            placed: Region::default(),
+        }
+    }
+
+    /// The margins' text (see [`Margins::text`]).
+    pub fn margins_text(&self, unit: &str) -> String {
+        self.margins.text(self.requirement.shape, unit)
     }
 }
 
@@ -864,9 +875,15 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
         let height = tallest_height(need_bins);
         let height_lo = (tallest_height(need_bins.saturating_add(1)) - h).max(0.0);
         let height_hi = tallest_height(need_bins.saturating_sub(1)) + h;
-        let width_interval = (width_lo - req.width, width_hi - req.width);
-        let height_interval = (height_lo - req.height, height_hi - req.height);
-        let answer = RequiredFit::answer_of(width_interval, height_interval);
+        let margins = Margins {
+            width_margin: width - req.width,
+            width_margin_lo: width_lo - req.width,
+            width_margin_hi: width_hi - req.width,
+            height_margin: height - req.height,
+            height_margin_lo: height_lo - req.height,
+            height_margin_hi: height_hi - req.height,
+        };
+        let answer = margins.answer();
         let placed = match widest {
             Some(r) if fits => region_of(
                 Run {
@@ -887,12 +904,7 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
             requirement: req,
             answer,
             holds: answer == Answer::Holds,
-            width_margin: width - req.width,
-            width_margin_lo: width_interval.0,
-            width_margin_hi: width_interval.1,
-            height_margin: height - req.height,
-            height_margin_lo: height_interval.0,
-            height_margin_hi: height_interval.1,
+            margins,
             placed,
         }
     });

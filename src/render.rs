@@ -852,47 +852,43 @@ pub fn render(
         Some(d) => format!("{what}; outline: {}", region_note(d)),
         None => what,
     };
+    // The worst 1/κ over a z range at each (x, y) (grey where some z of it is unreachable): the
+    // build view and the worst-over-z view, which differ in where the range comes from.
+    let worst_over = |z_lo: f64, z_hi: f64, caption: String| -> Result<Panel, RenderError> {
+        let (grid, range) = through(z_lo, z_hi);
+        Ok(Panel {
+            caption,
+            rgb: backend.render(
+                &m,
+                &grid,
+                Through::AllFeasible,
+                ColorMode::Dexterity,
+                colours,
+            )?,
+            range,
+            outline: drawn.map(|d| d.footprint()),
+            warn: drawn.and_then(|d| d.warning()),
+        })
+    };
     let (top, top_what) = match (top_mode, drawn, worst_z) {
-        (TopView::Build, Some(d), _) => {
-            let (grid, range) = through(d.z_lo, d.z_hi);
-            (
-                Panel {
-                    caption: format!("all z in [{:.4}, {:.4}]: worst 1/κ", d.z_lo, d.z_hi),
-                    rgb: backend.render(
-                        &m,
-                        &grid,
-                        Through::AllFeasible,
-                        ColorMode::Dexterity,
-                        colours,
-                    )?,
-                    range,
-                    outline: Some(d.footprint()),
-                    warn: d.warning(),
-                },
-                outline_note(format!("build view{floor_note}")),
-            )
-        }
-        (TopView::Worst, _, Some((z_lo, z_hi, whose))) => {
-            let (grid, range) = through(z_lo, z_hi);
-            (
-                Panel {
-                    caption: format!("worst 1/κ over z ∈ [{z_lo:.4}, {z_hi:.4}]"),
-                    rgb: backend.render(
-                        &m,
-                        &grid,
-                        Through::AllFeasible,
-                        ColorMode::Dexterity,
-                        colours,
-                    )?,
-                    range,
-                    outline: drawn.map(|d| d.footprint()),
-                    warn: drawn.and_then(|d| d.warning()),
-                },
-                outline_note(format!(
-                    "top view, worst 1/κ over {whose} range{floor_note}"
-                )),
-            )
-        }
+        (TopView::Build, Some(d), _) => (
+            worst_over(
+                d.z_lo,
+                d.z_hi,
+                format!("all z in [{:.4}, {:.4}]: worst 1/κ", d.z_lo, d.z_hi),
+            )?,
+            outline_note(format!("build view{floor_note}")),
+        ),
+        (TopView::Worst, _, Some((z_lo, z_hi, whose))) => (
+            worst_over(
+                z_lo,
+                z_hi,
+                format!("worst 1/κ over z ∈ [{z_lo:.4}, {z_hi:.4}]"),
+            )?,
+            outline_note(format!(
+                "top view, worst 1/κ over {whose} range{floor_note}"
+            )),
+        ),
         _ => {
             let (grid, range) = panel_grid(&extent, Axis::Z, 0.0, opts.px, opts.top_layers);
             let fallback = if auto_fallback {

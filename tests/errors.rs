@@ -22,17 +22,7 @@ fn calibration_designs(count: usize) -> Vec<Design> {
     let mut rng = Rng(0x5eed_e77b);
     let mut out = Vec::new();
     while out.len() < count {
-        let a = rng.range(0.5, 4.0);
-        let b = rng.range(0.5, a.max(0.51));
-        let l = rng.range(1.0, 4.0);
-        let alpha = rng.range(0.0, 105.0);
-        let theta = if rng.next() < 0.2 {
-            rng.range(-30.0, 30.0)
-        } else {
-            0.0
-        };
-        let name = format!("c{}", out.len());
-        let d = Design::from_ratios(&name, a, b, l, alpha, theta, 2.0, 20.0).unwrap();
+        let d = common::random_section7(&mut rng, &format!("c{}", out.len()));
         if Puu3::new(&d).home.is_some() {
             out.push(d);
         }

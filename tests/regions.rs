@@ -163,22 +163,25 @@ fn synthetic_requirement_margins() {
     let inside = fit(&format!("cylinder={},{}", 4.0 - 2.0 * h, 2.0 - 2.0 * h));
     assert!(inside.holds);
     assert!(
-        inside.width_margin > 0.0 && inside.width_margin <= 3.0 * h,
+        inside.margins.width_margin > 0.0 && inside.margins.width_margin <= 3.0 * h,
         "{inside:?}"
     );
-    assert!(inside.height_margin > 0.0 && inside.height_margin <= 3.0 * h);
+    assert!(inside.margins.height_margin > 0.0 && inside.margins.height_margin <= 3.0 * h);
     assert!((inside.placed.mean_inv_cond - 0.7).abs() < 1e-12);
     let wider = fit(&format!("cylinder={},1", 4.0 + 2.0 * h));
-    assert!(!wider.holds && wider.width_margin < 0.0, "{wider:?}");
+    assert!(
+        !wider.holds && wider.margins.width_margin < 0.0,
+        "{wider:?}"
+    );
     let taller = fit(&format!("box=1,{}", 2.0 + 2.0 * h));
     // No box of that height fits at all: both margins are negative.
     assert!(
-        !taller.holds && taller.height_margin < 0.0 && taller.width_margin < 0.0,
+        !taller.holds && taller.margins.height_margin < 0.0 && taller.margins.width_margin < 0.0,
         "{taller:?}"
     );
     let taller_ok = fit(&format!("box=1,{}", 2.0 - 2.0 * h));
     assert!(
-        taller_ok.holds && taller_ok.width_margin > 1.0,
+        taller_ok.holds && taller_ok.margins.width_margin > 1.0,
         "{taller_ok:?}"
     );
 }
@@ -462,12 +465,12 @@ fn gpu_and_cpu_regions_agree_within_a_voxel() {
                 );
                 if let (Some(gf), Some(cf)) = (g.regions.required, c.regions.required) {
                     assert!(
-                        (gf.width_margin - cf.width_margin).abs() <= h * 1.0001,
+                        (gf.margins.width_margin - cf.margins.width_margin).abs() <= h * 1.0001,
                         "{}",
                         c.design
                     );
                     assert!(
-                        (gf.height_margin - cf.height_margin).abs() <= h * 1.0001,
+                        (gf.margins.height_margin - cf.margins.height_margin).abs() <= h * 1.0001,
                         "{}",
                         c.design
                     );

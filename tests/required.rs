@@ -28,16 +28,7 @@ fn cases(count: usize) -> Vec<(Design, RegionSpec)> {
     let mut rng = Rng(0x7e9_0173d);
     let mut out = Vec::new();
     while out.len() < count {
-        let a = rng.range(0.5, 4.0);
-        let b = rng.range(0.5, a.max(0.51));
-        let l = rng.range(1.0, 4.0);
-        let alpha = rng.range(0.0, 105.0);
-        let theta = if rng.next() < 0.2 {
-            rng.range(-30.0, 30.0)
-        } else {
-            0.0
-        };
-        let d = Design::from_ratios("c", a, b, l, alpha, theta, 2.0, 20.0).unwrap();
+        let d = common::random_section7(&mut rng, "c");
         if Puu3::new(&d).home.is_none() {
             continue;
         }
@@ -120,16 +111,16 @@ fn margin_intervals_hold_the_converged_margins() {
             let c = fit(&coarse);
             for (value, lo, hi, truth) in [
                 (
-                    c.width_margin,
-                    c.width_margin_lo,
-                    c.width_margin_hi,
-                    fine.width_margin,
+                    c.margins.width_margin,
+                    c.margins.width_margin_lo,
+                    c.margins.width_margin_hi,
+                    fine.margins.width_margin,
                 ),
                 (
-                    c.height_margin,
-                    c.height_margin_lo,
-                    c.height_margin_hi,
-                    fine.height_margin,
+                    c.margins.height_margin,
+                    c.margins.height_margin_lo,
+                    c.margins.height_margin_hi,
+                    fine.margins.height_margin,
                 ),
             ] {
                 total += 1;
@@ -146,7 +137,7 @@ fn margin_intervals_hold_the_converged_margins() {
                     );
                 }
             }
-            let fine_holds = fine.width_margin >= 0.0 && fine.height_margin >= 0.0;
+            let fine_holds = fine.margins.width_margin >= 0.0 && fine.margins.height_margin >= 0.0;
             match c.answer {
                 Answer::Holds => wrong += usize::from(!fine_holds),
                 Answer::Fails => wrong += usize::from(fine_holds),
@@ -307,17 +298,7 @@ fn unit_flag_and_sur_above_one_in_eval() {
 fn the_printer_examples_answer_holds_at_res_128() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("printer");
-    let text = run_ok(&[
-        "sweep",
-        "assets/grids/linear-delta-printer.toml",
-        "--backend",
-        "cpu",
-        "--refine",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let summary: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let (text, summary) = refined_sweep("assets/grids/linear-delta-printer.toml", &out);
     let req = &summary["required"];
     let confirmation = &req["confirmation"];
     let winner = confirmation["winner"].as_u64().expect("a confirmed winner");
@@ -336,38 +317,10 @@ fn the_printer_examples_answer_holds_at_res_128() {
         "a refined design has its own id"
     );
     assert_eq!(confirmation["refined_winner"], refined_id, "{confirmation}");
-    // The winner, from the undecided or the holding list, and the refined design, evaluated on
-    // their own at res 128.
-    let winner_row = req["ranking"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .chain(req["undecided_ranking"].as_array().unwrap())
-        .find(|c| c["index"] == winner)
-        .unwrap();
-    for design in [winner_row, &refined["design"]] {
-        let v = |k: &str| design[k].as_f64().unwrap().to_string();
-        let json = eval_json(&[
-            "--a",
-            &v("a"),
-            "--b",
-            &v("b"),
-            "--l",
-            &v("l"),
-            "--alpha",
-            "90",
-            "--stroke",
-            &v("stroke"),
-            "--cone",
-            "30",
-            "--min-inv-cond",
-            "0.3",
-            "--require",
-            "cylinder=150,150",
-            "--res",
-            "128",
-        ]);
-        assert_eq!(json["regions"]["required"]["answer"], "holds", "{design}");
+    // The winner and the refined design, evaluated on their own at res 128.
+    for design in confirmed_designs(&summary) {
+        let fit = eval_at_128(&design, "cylinder=150,150");
+        assert_eq!(fit["answer"], "holds", "{design}: {fit}");
     }
     // The bound flag, in the summary and the table.
     let bounds = req["winner_at_bounds"].as_array().unwrap();
@@ -429,61 +382,77 @@ minimize = "2*a + stroke + l"
     )
     .unwrap();
     let out = dir.path().join("out");
-    run_ok(&[
+    let (_, summary) = refined_sweep(grid.to_str().unwrap(), &out);
+    let held = confirmed_designs(&summary);
+    assert!(!held.is_empty(), "{}", summary["required"]["confirmation"]);
+    for design in &held {
+        let fit = eval_at_128(design, "cylinder=200,250");
+        assert_eq!(fit["answer"], "holds", "{design}: {fit}");
+        // A margin is never claimed below its error: the interval lies above 0.
+        assert!(fit["width_margin_lo"].as_f64().unwrap() >= 0.0, "{fit}");
+    }
+}
+
+/// `sweep GRID --refine` on the CPU into `out`: its printed table and summary.json.
+fn refined_sweep(grid: &str, out: &std::path::Path) -> (String, serde_json::Value) {
+    let text = run_ok(&[
         "sweep",
-        grid.to_str().unwrap(),
+        grid,
         "--backend",
         "cpu",
         "--refine",
         "--out",
         out.to_str().unwrap(),
     ]);
-    let summary: serde_json::Value =
+    let summary =
         serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    (text, summary)
+}
+
+/// The rows of the designs a requirement sweep's summary says hold on a finer grid: the winner
+/// (from the holding or the undecided ranking) and the refined design.
+fn confirmed_designs(summary: &serde_json::Value) -> Vec<serde_json::Value> {
     let req = &summary["required"];
     let confirmation = &req["confirmation"];
     let mut held = Vec::new();
     if let Some(w) = confirmation["winner"].as_u64() {
-        held.push(
-            req["ranking"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .chain(req["undecided_ranking"].as_array().unwrap())
-                .find(|c| c["index"] == w)
-                .unwrap()
-                .clone(),
-        );
+        let row = req["ranking"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .chain(req["undecided_ranking"].as_array().unwrap())
+            .find(|c| c["index"] == w)
+            .unwrap();
+        held.push(row.clone());
     }
     if confirmation["refined_winner"].is_u64() {
         held.push(summary["refined_required"]["design"].clone());
     }
-    assert!(!held.is_empty(), "{confirmation}");
-    for design in &held {
-        let v = |k: &str| design[k].as_f64().unwrap().to_string();
-        let json = eval_json(&[
-            "--a",
-            &v("a"),
-            "--b",
-            &v("b"),
-            "--l",
-            &v("l"),
-            "--alpha",
-            "90",
-            "--stroke",
-            &v("stroke"),
-            "--cone",
-            "30",
-            "--min-inv-cond",
-            "0.3",
-            "--require",
-            "cylinder=200,250",
-            "--res",
-            "128",
-        ]);
-        let fit = &json["regions"]["required"];
-        assert_eq!(fit["answer"], "holds", "{design}: {fit}");
-        // A margin is never claimed below its error: the interval lies above 0.
-        assert!(fit["width_margin_lo"].as_f64().unwrap() >= 0.0, "{fit}");
-    }
+    held
+}
+
+/// A linear delta's (α = 90°, η = 30°, 1/κ ≥ 0.3) requirement answer at res 128, from its row.
+fn eval_at_128(design: &serde_json::Value, require: &str) -> serde_json::Value {
+    let v = |k: &str| design[k].as_f64().unwrap().to_string();
+    let json = eval_json(&[
+        "--a",
+        &v("a"),
+        "--b",
+        &v("b"),
+        "--l",
+        &v("l"),
+        "--alpha",
+        "90",
+        "--stroke",
+        &v("stroke"),
+        "--cone",
+        "30",
+        "--min-inv-cond",
+        "0.3",
+        "--require",
+        require,
+        "--res",
+        "128",
+    ]);
+    json["regions"]["required"].clone()
 }

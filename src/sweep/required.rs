@@ -10,7 +10,7 @@ use super::summary::{BoundFlag, Candidate, Summary};
 use super::{evaluate_batch, RowSpec, SweepError, INTERRUPTED};
 use crate::backend::Backend;
 use crate::design::Design;
-use crate::regions::{Answer, RequiredFit};
+use crate::regions::{Answer, Margins, RequiredFit};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::atomic::Ordering;
@@ -32,12 +32,8 @@ pub struct Check {
     /// ... at this resolution (the sweep's own when `--max-res` left no room to re-evaluate).
     pub resolution: u32,
     /// The margins there, with their intervals.
-    pub width_margin: f64,
-    pub width_margin_lo: f64,
-    pub width_margin_hi: f64,
-    pub height_margin: f64,
-    pub height_margin_lo: f64,
-    pub height_margin_hi: f64,
+    #[serde(flatten)]
+    pub margins: Margins,
 }
 
 impl Check {
@@ -49,12 +45,7 @@ impl Check {
             objective_err: c.get("objective_err"),
             answer: fit.answer,
             resolution,
-            width_margin: fit.width_margin,
-            width_margin_lo: fit.width_margin_lo,
-            width_margin_hi: fit.width_margin_hi,
-            height_margin: fit.height_margin,
-            height_margin_lo: fit.height_margin_lo,
-            height_margin_hi: fit.height_margin_hi,
+            margins: fit.margins,
         }
     }
 
@@ -201,19 +192,17 @@ pub fn confirm_required(
             .map(|(_, c)| c)
             .collect();
         next += group.len();
-        let designs: Vec<Design> = group.iter().map(|c| by_index[&c.index].clone()).collect();
-        let decided = decide(backend, &designs, from, max_res, rows, &mut evaluations)?;
-        for (c, d) in group.iter().zip(decided) {
-            let check = match d {
-                Some((fit, res)) => Check::of(c.index, false, c, &fit, res),
-                // No room to re-evaluate (--max-res = --res): the sweep's answer stands.
-                None => grid_check(c, from),
-            };
-            if winner.is_none() && check.confirmed() {
-                winner = Some(c.index);
-            }
-            checks.push(check);
-        }
+        let (found, first) = check_all(
+            backend,
+            &group,
+            &by_index,
+            from,
+            max_res,
+            rows,
+            &mut evaluations,
+        )?;
+        checks.extend(found);
+        winner = winner.or(first);
     }
     // The designs this resolution could not decide that are more compact than the winner (all
     // of the ranked ones when none won): a finer grid may show that they hold.
@@ -225,25 +214,18 @@ pub fn confirm_required(
         .iter()
         .filter(|c| c.get("objective") < bar)
         .collect();
-    if !closer.is_empty() {
-        let designs: Vec<Design> = closer.iter().map(|c| by_index[&c.index].clone()).collect();
-        let decided = decide(backend, &designs, from, max_res, rows, &mut evaluations)?;
-        let mut better = None;
-        for (c, d) in closer.iter().zip(decided) {
-            let check = match d {
-                Some((fit, res)) => Check::of(c.index, false, c, &fit, res),
-                None => grid_check(c, from),
-            };
-            // The list is sorted by the objective: the first that holds is the most compact.
-            if better.is_none() && check.confirmed() {
-                better = Some(c.index);
-            }
-            checks.push(check);
-        }
-        if better.is_some() {
-            winner = better;
-        }
-    }
+    // The list is sorted by the objective: the first that holds is the most compact.
+    let (found, better) = check_all(
+        backend,
+        &closer,
+        &by_index,
+        from,
+        max_res,
+        rows,
+        &mut evaluations,
+    )?;
+    checks.extend(found);
+    winner = better.or(winner);
     Ok(Some(Confirmation {
         max_res,
         checks,
@@ -254,32 +236,57 @@ pub fn confirm_required(
     }))
 }
 
+/// The checks of grid designs (their rows `group`, their designs in `by_index`), in order, and
+/// the first of them confirmed to hold.
+fn check_all(
+    backend: &Backend,
+    group: &[&Candidate],
+    by_index: &BTreeMap<u64, Design>,
+    from: u32,
+    max_res: u32,
+    rows: &RowSpec,
+    evaluations: &mut u64,
+) -> Result<(Vec<Check>, Option<u64>), SweepError> {
+    if group.is_empty() {
+        return Ok((Vec::new(), None));
+    }
+    let designs: Vec<Design> = group.iter().map(|c| by_index[&c.index].clone()).collect();
+    let decided = decide(backend, &designs, from, max_res, rows, evaluations)?;
+    let checks: Vec<Check> = group
+        .iter()
+        .zip(decided)
+        .map(|(c, d)| match d {
+            Some((fit, res)) => Check::of(c.index, false, c, &fit, res),
+            // No room to re-evaluate (--max-res = --res): the sweep's answer stands.
+            None => grid_check(c, from),
+        })
+        .collect();
+    let first = checks.iter().find(|k| k.confirmed()).map(|k| k.design);
+    Ok((checks, first))
+}
+
 /// A design's check from its sweep row alone.
 fn grid_check(c: &Candidate, resolution: u32) -> Check {
     let width = ["req_diameter_margin", "req_width_margin"]
         .into_iter()
         .find(|k| c.values.contains_key(*k))
         .unwrap_or("req_diameter_margin");
-    let answer = if c.get("req_holds") == 1.0 {
-        Answer::Holds
-    } else if c.get("req_undecided") == 1.0 {
-        Answer::Undecided
-    } else {
-        Answer::Fails
-    };
-    Check {
-        design: c.index,
-        refined: false,
-        objective: c.get("objective"),
-        objective_err: c.get("objective_err"),
-        answer,
-        resolution,
+    let margins = Margins {
         width_margin: c.get(width),
         width_margin_lo: c.get(&format!("{width}_lo")),
         width_margin_hi: c.get(&format!("{width}_hi")),
         height_margin: c.get("req_height_margin"),
         height_margin_lo: c.get("req_height_margin_lo"),
         height_margin_hi: c.get("req_height_margin_hi"),
+    };
+    Check {
+        design: c.index,
+        refined: false,
+        objective: c.get("objective"),
+        objective_err: c.get("objective_err"),
+        answer: margins.answer(),
+        resolution,
+        margins,
     }
 }
 

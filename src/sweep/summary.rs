@@ -826,7 +826,7 @@ impl Summary {
             for k in &c.checks {
                 let what = if k.refined { "refined " } else { "" };
                 s.push_str(&format!(
-                    "  {what}d{:<6} {} at res {}: {} {}, height {}\n",
+                    "  {what}d{:<6} {} at res {}: {}\n",
                     k.design,
                     match k.answer {
                         crate::regions::Answer::Holds => "holds",
@@ -834,19 +834,7 @@ impl Summary {
                         crate::regions::Answer::Undecided => "still UNDECIDED",
                     },
                     k.resolution,
-                    req.requirement.shape.width_name(),
-                    crate::regions::margin_text(
-                        k.width_margin,
-                        k.width_margin_lo,
-                        k.width_margin_hi,
-                        unit
-                    ),
-                    crate::regions::margin_text(
-                        k.height_margin,
-                        k.height_margin_lo,
-                        k.height_margin_hi,
-                        unit
-                    ),
+                    k.margins.text(req.requirement.shape, unit),
                 ));
             }
         }

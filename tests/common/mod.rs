@@ -40,3 +40,19 @@ pub fn random_delta(rng: &mut Rng) -> dexmap::design::Design {
     )
     .unwrap()
 }
+
+/// A random design over docs/model.md §7's ranges (b < a, Δd = 2, η = 20°), one in five with
+/// θ ≠ 0; it may not be assembled.
+#[allow(dead_code)]
+pub fn random_section7(rng: &mut Rng, name: &str) -> dexmap::design::Design {
+    let a = rng.range(0.5, 4.0);
+    let b = rng.range(0.5, a.max(0.51));
+    let l = rng.range(1.0, 4.0);
+    let alpha = rng.range(0.0, 105.0);
+    let theta = if rng.next() < 0.2 {
+        rng.range(-30.0, 30.0)
+    } else {
+        0.0
+    };
+    dexmap::design::Design::from_ratios(name, a, b, l, alpha, theta, 2.0, 20.0).unwrap()
+}
