@@ -7,7 +7,7 @@
 //! cos(acos(r)/3), is a polynomial ([`cos_third_acos`]), and the special cases are selects, so
 //! that the compiler turns the loop over lanes into packed instructions.
 
-use crate::kinematics::Vec3;
+use crate::geometry::Vec3;
 use crate::lanes::{F64x4, Real, LANES};
 
 /// The coefficients (constant first) of the degree-17 polynomial P with

@@ -2,7 +2,7 @@
 //! validation, and the three ways to give them: TOML files, presets shipped in `assets/designs/`,
 //! and command-line values.
 
-use crate::mechanism::{MechanismKind, ParamKind, ParamSpec};
+use crate::mechanism::params::{MechanismKind, ParamKind, ParamSpec};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
@@ -29,9 +29,8 @@ const PRESETS: &[(&str, &str)] = &[
     ),
 ];
 
-/// Absolute lengths dexmap accepts (a, l and the stroke; b may also be 0).
-pub const MIN_LENGTH: f64 = 1e-9;
-pub const MAX_LENGTH: f64 = 1e9;
+// The bounds of every length, beside the parameter tables that check them.
+pub use crate::mechanism::params::{show_number, MAX_LENGTH, MIN_LENGTH};
 
 /// The preset used when a command is given no design at all.
 pub const DEFAULT_PRESET: &str = "paper-max-volume";
@@ -188,16 +187,6 @@ pub fn file_regions(
             .map(|k| crate::regions::check_min_inv_cond(*k.get_ref(), &at(k.span())))
             .transpose()?,
     })
-}
-
-/// A number for a message: plain where that is short, with an exponent where plain would print
-/// hundreds of digits (1e300).
-pub fn show_number(v: f64) -> String {
-    if v != 0.0 && v.is_finite() && !(1e-6..1e16).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
 }
 
 /// Line and column (1-based) of a byte offset in `text`.

@@ -5,11 +5,16 @@
 //! operations in the same order, in f32.
 
 pub use crate::condition::{inverse_condition, inverse_condition_many};
-use crate::design::Design;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 use serde::Serialize;
 
-pub type Vec3 = Vector3<f64>;
+pub use crate::geometry::Vec3;
+
+/// Near the reach cylinder (l_i0·d_i0 = √disc/l → 0) the stroke and cone surfaces bend like
+/// 1/(l·c³), so that their tangent planes and first-order distances no longer hold over a voxel:
+/// where disc < this many h·l, a limb's stroke and cone constraints are always flagged, never
+/// judged beyond reach, and its sub-points are tested exactly.
+pub const CURVED_REACH: f64 = 5.0;
 
 /// Why a point is not in the workspace. A voxel is given the first failing check, limb by limb, in
 /// the order reach, stroke, cone axis 1, cone axis 2; the numeric value is the code the GPU writes
@@ -113,10 +118,28 @@ pub struct LimbPose {
     pub link_dir: Vec3,
 }
 
+/// A 3-PUU design's parameters, typed: absolute lengths, angles in degrees (docs/model.md §1).
+/// `Puu3Params::of` reads them from a `Design` (in `crate::mechanism`, which knows designs, so
+/// that the model here depends on no design table).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Puu3Params {
+    /// Base radius a, platform radius b, link length l.
+    pub a: f64,
+    pub b: f64,
+    pub l: f64,
+    /// Actuator layout angle α and twist θ, degrees.
+    pub alpha: f64,
+    pub theta: f64,
+    /// Stroke Δd and cone-angle limit η (degrees).
+    pub stroke: f64,
+    pub cone: f64,
+}
+
 impl Puu3 {
-    pub fn new(design: &Design) -> Puu3 {
-        let alpha = design.value("alpha").to_radians();
-        let theta = design.value("theta").to_radians();
+    /// The model of a design's parameters (`Puu3::new` takes a `Design`).
+    pub fn from_params(p: &Puu3Params) -> Puu3 {
+        let alpha = p.alpha.to_radians();
+        let theta = p.theta.to_radians();
         let mut limbs = [Limb {
             rail_offset: Vec3::zeros(),
             rail_dir: Vec3::zeros(),
@@ -133,11 +156,10 @@ impl Puu3 {
             let radial = Vec3::new(phi.cos(), phi.sin(), 0.0);
             // With θ = 0, a_i - b_i = (a - b)·radial, written so that designs with the same a - b
             // get bit-identical mechanisms (the sweep evaluates such a class once).
-            limb.rail_offset = if design.value("theta") == 0.0 {
-                (design.value("a") - design.value("b")) * radial
+            limb.rail_offset = if p.theta == 0.0 {
+                (p.a - p.b) * radial
             } else {
-                design.value("a") * radial
-                    - design.value("b") * Vec3::new(beta.cos(), beta.sin(), 0.0)
+                p.a * radial - p.b * Vec3::new(beta.cos(), beta.sin(), 0.0)
             };
             limb.rail_dir = Vec3::new(
                 -alpha.cos() * phi.cos(),
@@ -150,11 +172,11 @@ impl Puu3 {
         // any θ), so the lower FK solution lies on the z-axis: p = (0, 0, -sqrt(l² - |a_1 - b_1|²)).
         // This closed form also covers a = b, θ = 0, where the spheres coincide and FK is degenerate.
         let r2 = limbs[0].rail_offset.norm_squared();
-        let home_z2 = design.value("l") * design.value("l") - r2;
+        let home_z2 = p.l * p.l - r2;
         let home = (home_z2 >= 0.0).then(|| Vec3::new(0.0, 0.0, -home_z2.sqrt()));
         for limb in &mut limbs {
             let h = match home {
-                Some(p) => (p - limb.rail_offset) / design.value("l"),
+                Some(home) => (home - limb.rail_offset) / p.l,
                 None => -Vec3::z(),
             };
             let n1 = Vec3::z().cross(&h);
@@ -180,22 +202,20 @@ impl Puu3 {
         }
         Puu3 {
             limbs,
-            link: design.value("l"),
-            inv_link: 1.0 / design.value("l"),
-            half_stroke: design.value("stroke") / 2.0,
-            sin_cone: design.value("cone").to_radians().sin(),
+            link: p.l,
+            inv_link: 1.0 / p.l,
+            half_stroke: p.stroke / 2.0,
+            sin_cone: p.cone.to_radians().sin(),
             home,
-            mirror_y: design.value("theta") == 0.0,
+            mirror_y: p.theta == 0.0,
         }
     }
 }
 
-/// The 3-PUU's exact class of a design: with θ = 0, `Puu3::new` gives bit-identical models to
+/// The 3-PUU's exact class of a design: with θ = 0, `Puu3::from_params` gives bit-identical models to
 /// the designs with the same (a − b, l, α, Δd, η).
-pub fn class_key(design: &Design) -> Option<[u64; 5]> {
-    let v = |key: &str| design.value(key);
-    (v("theta") == 0.0)
-        .then(|| [v("a") - v("b"), v("l"), v("alpha"), v("stroke"), v("cone")].map(f64::to_bits))
+pub fn class_key(p: &Puu3Params) -> Option<[u64; 5]> {
+    (p.theta == 0.0).then(|| [p.a - p.b, p.l, p.alpha, p.stroke, p.cone].map(f64::to_bits))
 }
 
 /// IK of one limb (docs/model.md §2): the root d = d_i0·L_i − σ_i √disc of
@@ -368,18 +388,18 @@ pub const FAR_FAILURE: u32 = 1 << 31;
 pub struct NearTest {
     /// The voxel edge h.
     pub h: f64,
-    /// The sub-points' farthest reach, r = [`crate::subvoxel::SUB_POINT_REACH`]·h.
+    /// The sub-points' farthest reach, r = [`crate::subpoints::SUB_POINT_REACH`]·h.
     pub reach: f64,
     /// The reach constraint is a cylinder of radius l about the rail (|L_⊥|² = l² − disc), so
     /// its distance l − |L_⊥| is below r when disc < this (r·(2l − r), or always when r ≥ l) ...
     pub reach_inside: f64,
     /// ... and above −r when −disc < this (r·(2l + r)).
     pub reach_outside: f64,
-    /// Below this disc ([`crate::subvoxel::CURVED_REACH`]·h·l) a limb's stroke and cone surfaces
+    /// Below this disc ([`CURVED_REACH`]·h·l) a limb's stroke and cone surfaces
     /// bend too much for first-order distances: they are always flagged.
     pub curved: f64,
     /// The sub-points' offsets for this voxel edge, found once.
-    pub offsets: crate::subvoxel::SubOffsets,
+    pub offsets: crate::subpoints::SubOffsets,
 }
 
 impl NearTest {
@@ -390,11 +410,11 @@ impl NearTest {
         reach_inside: f64::NEG_INFINITY,
         reach_outside: f64::NEG_INFINITY,
         curved: f64::NEG_INFINITY,
-        offsets: crate::subvoxel::SubOffsets::ZERO,
+        offsets: crate::subpoints::SubOffsets::ZERO,
     };
 
     pub fn new(m: &Puu3, h: f64) -> NearTest {
-        let r = crate::subvoxel::SUB_POINT_REACH * h;
+        let r = crate::subpoints::SUB_POINT_REACH * h;
         NearTest {
             h,
             reach: r,
@@ -404,15 +424,15 @@ impl NearTest {
                 f64::INFINITY
             },
             reach_outside: r * (2.0 * m.link + r),
-            curved: crate::subvoxel::CURVED_REACH * h * m.link,
-            offsets: crate::subvoxel::SubOffsets::new(h),
+            curved: CURVED_REACH * h * m.link,
+            offsets: crate::subpoints::SubOffsets::new(h),
         }
     }
 
     /// How far the sub-points reach along a unit normal (with the margin).
     #[inline(always)]
     pub fn along(&self, n: &Vec3) -> f64 {
-        self.h * crate::subvoxel::reach_along(n)
+        self.h * crate::subpoints::reach_along(n)
     }
 
     /// Whether the reach cylinder may be within reach, from the discriminant.
@@ -449,7 +469,7 @@ impl NearTest {
 ///
 /// The bounds: the stroke limits have ∇d_i = l_i0/(l_i0·d_i0), so a stroke slack times
 /// |l_i0·d_i0| = √disc/l is its distance, and the surface's normal is ±l_i0, along which the
-/// sub-points reach at most [`crate::subvoxel::reach_along`]; a cone test g = sin η − |n·l_i0|
+/// sub-points reach at most [`crate::subpoints::reach_along`]; a cone test g = sin η − |n·l_i0|
 /// has |∇(n·l_i0)| = |n − k l_i0|/l ≤ (1 + |k|)/l with k = (n·d_i0)/(l_i0·d_i0), so its distance
 /// is at least |g|·l/(1 + |k|), compared with the sub-points' farthest reach.
 #[allow(clippy::too_many_arguments)]
@@ -721,64 +741,10 @@ pub fn constraint_margins(m: &Puu3, p: &Vec3) -> [[f64; 5]; 3] {
     })
 }
 
-/// The 3-PUU's voxel test for the CPU evaluator: [`feasible_link_dirs_near`]; the rows are the
-/// link directions.
-impl crate::cpu::VoxelKernel for Puu3 {
-    type Near = NearTest;
-    type Rows = [Vec3; 3];
-
-    fn near_test(&self, h: f64) -> NearTest {
-        NearTest::new(self, h)
-    }
-    #[inline(always)]
-    fn check<const NEAR: bool>(
-        &self,
-        p: &Vec3,
-        t: &NearTest,
-        near: &mut u32,
-    ) -> Result<[Vec3; 3], crate::cpu::Failure> {
-        let (leg, along, disc) = leg_terms(self, &self.limbs[0], p);
-        let first = (leg, along, disc, disc.max(0.0).sqrt());
-        feasible_link_dirs_failing_limb::<NEAR>(self, p, first, t, near).map_err(|(r, k)| {
-            crate::cpu::Failure {
-                code: r as u8,
-                limb: k as u8,
-            }
-        })
-    }
-    fn limb_code(&self, p: &Vec3, limb: usize) -> u8 {
-        let l = &self.limbs[limb];
-        let (leg, along, disc) = leg_terms(self, l, p);
-        let root = disc.max(0.0).sqrt();
-        match limb_check_near::<false>(self, l, &leg, along, disc, root, &NearTest::NONE, 0, &mut 0)
-        {
-            Ok(_) => 0,
-            Err(r) => r as u8,
-        }
-    }
-    #[inline(always)]
-    fn scaled_rows(&self, rows: &[Vec3; 3]) -> [Vec3; 3] {
-        scaled_jacobian_rows(self, rows)
-    }
-    fn sub_voxel_fractions(
-        &self,
-        p: &Vec3,
-        t: &NearTest,
-        near: u32,
-        feasible: bool,
-        twin: bool,
-    ) -> (f64, f64) {
-        crate::subvoxel::sub_voxel_fractions(self, p, t, near, feasible, twin)
-    }
-    fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
-        inverse_condition_unconstrained(self, p)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::design::preset;
+    use crate::design::{preset, Design};
     use approx::assert_relative_eq;
 
     #[test]

@@ -74,7 +74,7 @@ pub enum RegionError {
     #[error("minimize = '{text}': {message}; write robot_size, a length parameter, or a weighted sum of lengths such as 2*a + l (3-PUU) or 2*base + forearm (rotary delta)")]
     Minimize { text: String, message: String },
     /// A length or threshold outside its range.
-    #[error("{field} = {shown}{location} is out of range: {field} must be {range}", shown = crate::design::show_number(*value))]
+    #[error("{field} = {shown}{location} is out of range: {field} must be {range}", shown = crate::mechanism::params::show_number(*value))]
     OutOfRange {
         field: &'static str,
         value: f64,
@@ -121,7 +121,8 @@ impl Requirement {
                 .parse()
                 .map_err(|_| err(format!("{name} '{p}' is not a number")))?;
             if !(x.is_finite()
-                && (crate::design::MIN_LENGTH..=crate::design::MAX_LENGTH).contains(&x))
+                && (crate::mechanism::params::MIN_LENGTH..=crate::mechanism::params::MAX_LENGTH)
+                    .contains(&x))
             {
                 return Err(err(format!("{name} {p} is out of range")));
             }
@@ -175,7 +176,10 @@ pub fn check_min_inv_cond(v: f64, location: &str) -> Result<f64, RegionError> {
 
 /// Checks a fixed region height or width; `location` says where it came from (its flag).
 pub fn check_length(field: &'static str, v: f64, location: &str) -> Result<f64, RegionError> {
-    if v.is_finite() && (crate::design::MIN_LENGTH..=crate::design::MAX_LENGTH).contains(&v) {
+    if v.is_finite()
+        && (crate::mechanism::params::MIN_LENGTH..=crate::mechanism::params::MAX_LENGTH)
+            .contains(&v)
+    {
         Ok(v)
     } else {
         Err(RegionError::OutOfRange {

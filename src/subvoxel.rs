@@ -7,124 +7,14 @@
 //! the sub-points within a margin of a surface are tested exactly. So a voxel costs about one
 //! plain test more, not eight.
 
-use crate::kinematics::{feasible_link_dirs, leg_terms, limb_near_all, NearTest, Puu3, Vec3};
-
-/// The sub-points' shift from the centres of the voxel's 2 × 2 × 2 sub-voxels (±1/4 of a voxel
-/// edge): (±0.071, 0.125, ±0.029), the x and z shifts + for the four sub-points of even parity
-/// and − for the four of odd parity.
-///
-/// Why shifted: the grids dexmap lays are mirror symmetric in y, like the workspaces of θ = 0
-/// designs, whose creases lie in the plane y = 0; a voxel count errs alike on every lattice with
-/// that symmetry (a crease is missed or hit by all of them), by an error that falls only like h.
-/// The y shift of a quarter of a sub-voxel puts the sub-points at every eighth of a voxel across
-/// that plane; the opposite x and z shifts break the remaining symmetry while keeping the mean
-/// sub-point at the centre, so that the estimate of GDI, which weights the shares by 1/κ, gains no
-/// first-order bias from them (nor from the y shift, by the mirror symmetry, where there is one).
-pub const SUB_POINT_SHIFT: [f64; 3] = [0.071, 0.125, 0.029];
-
-/// How far (in voxel edges) a surface may bend away from its tangent plane over the reach of the
-/// sub-points before the plane misjudges a sub-point: those closer than this to a surface's plane
-/// are tested exactly, and the near test adds it to the reach.
-pub const SUB_POINT_MARGIN: f64 = 0.05;
-
-/// The farthest any sub-point lies from its voxel's centre, |(1/4, 1/4, 1/4) + shift| = 0.567
-/// voxel edges, with the margin: the reach of the near test where it has no normal.
-pub const SUB_POINT_REACH: f64 = 0.62;
-
-/// Near the reach cylinder (l_i0·d_i0 = √disc/l → 0) the stroke and cone surfaces bend like
-/// 1/(l·c³), so that their tangent planes and first-order distances no longer hold over a voxel:
-/// where disc < this many h·l, a limb's stroke and cone constraints are always flagged, never
-/// judged beyond reach, and its sub-points are tested exactly.
-pub const CURVED_REACH: f64 = 5.0;
-
-/// The offset of sub-point `c` (0..8; bit 0: +x, bit 1: +y, bit 2: +z), in voxel edges.
-#[inline]
-pub fn sub_offset(c: usize) -> Vec3 {
-    let parity = if (c ^ (c >> 1) ^ (c >> 2)) & 1 == 0 {
-        1.0
-    } else {
-        -1.0
-    };
-    let quarter = |bit: usize| if c >> bit & 1 == 0 { -0.25 } else { 0.25 };
-    Vec3::new(
-        quarter(0) + parity * SUB_POINT_SHIFT[0],
-        quarter(1) + SUB_POINT_SHIFT[1],
-        quarter(2) + parity * SUB_POINT_SHIFT[2],
-    )
-}
-
-/// Sub-point `c` of the voxel of edge h centred at p.
-#[inline]
-pub fn sub_point(p: &Vec3, h: f64, c: usize) -> Vec3 {
-    p + sub_offset(c) * h
-}
-
-/// The offset of sub-point `c`, or with `mirror` that of the mirror voxel's sub-point `c`
-/// brought back by y → −y (the y component negated): what a voxel evaluated for itself and its
-/// mirror twin (`crate::symmetry`) tests for the twin, whose sub-points are not the mirror
-/// images of its own (the y shift is there to break that symmetry).
-#[inline]
-pub fn sub_offset_mirrored(c: usize, mirror: bool) -> Vec3 {
-    let mut o = sub_offset(c);
-    if mirror {
-        o.y = -o.y;
-    }
-    o
-}
-
-/// The eight sub-points' offsets for a voxel edge h (`sub_offset_mirrored(c, mirror) * h`), by
-/// component, for the voxel's own sub-points (`[0]`) and its mirror twin's (`[1]`): found once
-/// per grid rather than per voxel, and laid out so that a plane's eight values vectorise.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SubOffsets {
-    pub x: [[f64; 8]; 2],
-    pub y: [[f64; 8]; 2],
-    pub z: [[f64; 8]; 2],
-}
-
-impl SubOffsets {
-    pub const ZERO: SubOffsets = SubOffsets {
-        x: [[0.0; 8]; 2],
-        y: [[0.0; 8]; 2],
-        z: [[0.0; 8]; 2],
-    };
-
-    pub fn new(h: f64) -> SubOffsets {
-        let mut out = SubOffsets::ZERO;
-        for mirror in [false, true] {
-            for c in 0..8 {
-                let o = sub_offset_mirrored(c, mirror) * h;
-                let m = usize::from(mirror);
-                (out.x[m][c], out.y[m][c], out.z[m][c]) = (o.x, o.y, o.z);
-            }
-        }
-        out
-    }
-
-    /// Sub-point c's offset (the twin's with `mirror`).
-    #[inline(always)]
-    pub fn get(&self, c: usize, mirror: bool) -> Vec3 {
-        let m = usize::from(mirror);
-        Vec3::new(self.x[m][c], self.y[m][c], self.z[m][c])
-    }
-
-    /// [`sub_point_share`] of the voxel at p (of the edge these offsets are for).
-    #[inline]
-    pub fn share(&self, p: &Vec3, mirror: bool, pass: impl Fn(&Vec3) -> bool) -> f64 {
-        (0..8).filter(|&c| pass(&(p + self.get(c, mirror)))).count() as f64 / 8.0
-    }
-}
-
-/// A bound on how far the sub-points reach along a unit normal n (in voxel edges), with the
-/// margin: max over c of |n·offset(c)| ≤ |n|₁/4 + Σ shift_k |n_k|.
-#[inline(always)]
-pub fn reach_along(n: &Vec3) -> f64 {
-    0.25 * (n.x.abs() + n.y.abs() + n.z.abs())
-        + SUB_POINT_SHIFT[0] * n.x.abs()
-        + SUB_POINT_SHIFT[1] * n.y.abs()
-        + SUB_POINT_SHIFT[2] * n.z.abs()
-        + SUB_POINT_MARGIN
-}
+use crate::kinematics::{
+    feasible_link_dirs, feasible_link_dirs_failing_limb, inverse_condition_unconstrained,
+    leg_terms, limb_check_near, limb_near_all, scaled_jacobian_rows, NearTest, Puu3, Vec3,
+};
+// The sub-point geometry, shared by every mechanism (and its 3-PUU-specific constant), at the
+// paths they have always had.
+pub use crate::kinematics::CURVED_REACH;
+pub use crate::subpoints::*;
 
 /// A constraint's surface near a voxel, to first order: the signed distance of the centre from
 /// it (positive on the feasible side) and the unit normal pointing to the feasible side.
@@ -319,22 +209,62 @@ fn planes_share(m: &Puu3, p: &Vec3, t: &NearTest, planes: &NearSurfaces, mirror:
     feasible as f64 / 8.0
 }
 
-/// The share of the eight sub-points of the voxel of edge h at p that pass `feasible`: the
-/// exact share, for any mechanism.
-pub fn sub_voxel_fraction_exact_by(p: &Vec3, h: f64, feasible: impl Fn(&Vec3) -> bool) -> f64 {
-    sub_point_share(p, h, false, feasible)
-}
-
-/// The share of the eight sub-points (with `mirror`, of the mirror twin's, brought back: see
-/// [`sub_offset_mirrored`]) of the voxel of edge h at p that pass `pass`.
-pub fn sub_point_share(p: &Vec3, h: f64, mirror: bool, pass: impl Fn(&Vec3) -> bool) -> f64 {
-    (0..8)
-        .filter(|&c| pass(&(p + sub_offset_mirrored(c, mirror) * h)))
-        .count() as f64
-        / 8.0
-}
-
 /// [`sub_voxel_fraction`] with every sub-point tested: the reference it must agree with.
 pub fn sub_voxel_fraction_exact(m: &Puu3, p: &Vec3, h: f64) -> f64 {
     sub_point_share(p, h, false, |q| feasible_link_dirs(m, q).is_ok())
+}
+
+/// The 3-PUU's voxel test for the CPU evaluator (here beside its sub-voxel test, so that the
+/// model in `crate::kinematics` depends on neither): `feasible_link_dirs_near`; the rows are the
+/// link directions.
+impl crate::kernel::VoxelKernel for Puu3 {
+    type Near = NearTest;
+    type Rows = [Vec3; 3];
+
+    fn near_test(&self, h: f64) -> NearTest {
+        NearTest::new(self, h)
+    }
+    #[inline(always)]
+    fn check<const NEAR: bool>(
+        &self,
+        p: &Vec3,
+        t: &NearTest,
+        near: &mut u32,
+    ) -> Result<[Vec3; 3], crate::kernel::Failure> {
+        let (leg, along, disc) = leg_terms(self, &self.limbs[0], p);
+        let first = (leg, along, disc, disc.max(0.0).sqrt());
+        feasible_link_dirs_failing_limb::<NEAR>(self, p, first, t, near).map_err(|(r, k)| {
+            crate::kernel::Failure {
+                code: r as u8,
+                limb: k as u8,
+            }
+        })
+    }
+    fn limb_code(&self, p: &Vec3, limb: usize) -> u8 {
+        let l = &self.limbs[limb];
+        let (leg, along, disc) = leg_terms(self, l, p);
+        let root = disc.max(0.0).sqrt();
+        match limb_check_near::<false>(self, l, &leg, along, disc, root, &NearTest::NONE, 0, &mut 0)
+        {
+            Ok(_) => 0,
+            Err(r) => r as u8,
+        }
+    }
+    #[inline(always)]
+    fn scaled_rows(&self, rows: &[Vec3; 3]) -> [Vec3; 3] {
+        scaled_jacobian_rows(self, rows)
+    }
+    fn sub_voxel_fractions(
+        &self,
+        p: &Vec3,
+        t: &NearTest,
+        near: u32,
+        feasible: bool,
+        twin: bool,
+    ) -> (f64, f64) {
+        sub_voxel_fractions(self, p, t, near, feasible, twin)
+    }
+    fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
+        inverse_condition_unconstrained(self, p)
+    }
 }

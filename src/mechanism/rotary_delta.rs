@@ -13,7 +13,7 @@
 //! |p + r u_i − E_i| = ℓ.
 
 use crate::kinematics::{inverse_condition, trilaterate, ForwardSolutions, Vec3};
-use crate::subvoxel::{reach_along, SUB_POINT_REACH};
+use crate::subpoints::{reach_along, SUB_POINT_REACH};
 use serde::Serialize;
 
 /// Why a point is not in a rotary delta's workspace, as codes (0 means feasible): the first
@@ -895,7 +895,7 @@ pub fn workspace_box(m: &RotaryDelta) -> Option<crate::workspace::Aabb> {
 }
 
 /// The rotary delta's voxel test for the CPU evaluator; the rows are (f_i, c_i).
-impl crate::cpu::VoxelKernel for RotaryDelta {
+impl crate::kernel::VoxelKernel for RotaryDelta {
     type Near = DeltaNear;
     type Rows = [(Vec3, f64); 3];
 
@@ -908,9 +908,9 @@ impl crate::cpu::VoxelKernel for RotaryDelta {
         p: &Vec3,
         t: &DeltaNear,
         near: &mut u32,
-    ) -> Result<[(Vec3, f64); 3], crate::cpu::Failure> {
+    ) -> Result<[(Vec3, f64); 3], crate::kernel::Failure> {
         feasible_forearms_failing::<NEAR>(self, p, t, near).map_err(|(code, limb)| {
-            crate::cpu::Failure {
+            crate::kernel::Failure {
                 code,
                 limb: limb as u8,
             }

@@ -5,39 +5,14 @@
 //! `--max-res`.
 
 use super::grid::SweepGrid;
-use super::summary::Keep;
+use super::summary::{Confirmed, Keep};
 use super::{candidate, evaluate_batch, for_each_row, RowSpec, SweepError, INTERRUPTED};
 use crate::backend::Backend;
 use crate::metrics::{mixed_index, Metrics};
-use serde::{Deserialize, Serialize};
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 use std::sync::atomic::Ordering;
-
-/// One weight's optimum as `--tol` confirmed it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Confirmed {
-    pub wd: f64,
-    /// The index of the grid design that leads.
-    pub design: u64,
-    /// The resolution its figures come from, and η ± its error there.
-    pub resolution: u32,
-    pub mixed: f64,
-    pub mixed_err: f64,
-    /// Whether the leader's interval is clear of every other's (else it stopped on the tolerance
-    /// or on `--max-res`), and how many designs were still in contention.
-    pub separated: bool,
-    pub contenders: usize,
-    /// Whether it is confirmed: separated, or its error below the tolerance (relative to η).
-    /// False where `--max-res` (or an interruption) stopped the doubling first.
-    #[serde(default)]
-    pub settled: bool,
-    /// Evaluations made for this confirmation (all weights share them).
-    pub evaluations: u64,
-    /// The backend of those evaluations (the command's: `sweep --tol` uses the grid pass's).
-    #[serde(default)]
-    pub backend: String,
-}
 
 /// η and its error of one design at one resolution, or None when it may not lead (SUR > 1 or
 /// under-resolved, unless kept).

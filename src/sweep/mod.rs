@@ -982,7 +982,7 @@ fn finish_folder(
             summary.refined_required = refined;
         }
     }
-    summary::flag_bounds(&mut summary, &meta.grid);
+    required::flag_bounds(&mut summary, &meta.grid);
     write_atomic(
         &out.join(SUMMARY),
         &serde_json::to_vec_pretty(&summary).expect("serialisable"),

@@ -6,70 +6,14 @@
 //! the finer grid, the next most compact takes its place. Also: the grid bounds an optimum sits on.
 
 use super::grid::SweepGrid;
-use super::summary::{BoundFlag, Candidate, Summary};
+use super::summary::{BoundFlag, Candidate, Check, Confirmation, Summary, REFINED_TRIES};
 use super::{evaluate_batch, RowSpec, SweepError, INTERRUPTED};
 use crate::backend::Backend;
 use crate::design::Design;
 use crate::regions::{Answer, Margins, RequiredFit};
-use serde::{Deserialize, Serialize};
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::atomic::Ordering;
-
-/// How many of the refined search's steps the confirmation tries, from the last one back.
-pub const REFINED_TRIES: usize = 4;
-
-/// One design's requirement answer re-evaluated at finer resolutions.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Check {
-    /// The design's id: its grid index, or for a refined design an id past the grid's designs.
-    pub design: u64,
-    /// Whether it is a `--refine` result rather than a grid design.
-    pub refined: bool,
-    pub objective: f64,
-    pub objective_err: f64,
-    /// The answer where it was decided (or at `--max-res` when still undecided there) ...
-    pub answer: Answer,
-    /// ... at this resolution (the sweep's own when `--max-res` left no room to re-evaluate).
-    pub resolution: u32,
-    /// The margins there, with their intervals.
-    #[serde(flatten)]
-    pub margins: Margins,
-}
-
-impl Check {
-    fn of(design: u64, refined: bool, c: &Candidate, fit: &RequiredFit, resolution: u32) -> Check {
-        Check {
-            design,
-            refined,
-            objective: c.get("objective"),
-            objective_err: c.get("objective_err"),
-            answer: fit.answer,
-            resolution,
-            margins: fit.margins,
-        }
-    }
-
-    /// Whether the finer grid confirmed that it holds.
-    pub fn confirmed(&self) -> bool {
-        self.answer == Answer::Holds
-    }
-}
-
-/// The confirmation of a requirement sweep's answer.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Confirmation {
-    /// The finest resolution it could go to.
-    pub max_res: u32,
-    /// Every design re-evaluated, grid designs most compact first, then the refined ones.
-    pub checks: Vec<Check>,
-    /// The most compact grid design confirmed to hold (None: none of the ranked ones did).
-    pub winner: Option<u64>,
-    /// The refined design confirmed to hold (the search's last step that did), if any.
-    pub refined_winner: Option<u64>,
-    /// Designs evaluated, and the seconds it took.
-    pub evaluations: u64,
-    pub seconds: f64,
-}
 
 /// Confirms the refined design, stepping back along its search where the last step does not hold
 /// on the finer grid: `path` is the search's accepted steps with their designs, last first,
@@ -324,4 +268,21 @@ pub fn bounds_of(grid: &SweepGrid, c: &Candidate) -> Vec<BoundFlag> {
         });
     }
     out
+}
+
+/// Marks every reported optimum (each weight's, the requirement's confirmed winner or leader,
+/// the refined ones) with the grid bounds it sits on.
+pub fn flag_bounds(summary: &mut Summary, grid: &SweepGrid) {
+    for o in &mut summary.optima {
+        o.at_bounds = bounds_of(grid, &o.design);
+    }
+    for r in &mut summary.refined {
+        r.at_bounds = bounds_of(grid, &r.design);
+    }
+    if let Some(r) = &mut summary.refined_required {
+        r.at_bounds = bounds_of(grid, &r.design);
+    }
+    if let Some(req) = &mut summary.required {
+        req.winner_at_bounds = req.winner().map_or(Vec::new(), |w| bounds_of(grid, w));
+    }
 }

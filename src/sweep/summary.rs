@@ -5,7 +5,7 @@
 use super::RowSpec;
 use crate::mechanism::MechanismKind;
 use crate::metrics::{mixed_index, weight_key};
-use crate::regions::Requirement;
+use crate::regions::{Answer, Margins, RequiredFit, Requirement};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -72,7 +72,7 @@ pub struct RequiredSummary {
     /// The answer re-evaluated at doubling resolutions (see `sweep::required`); absent in a
     /// shard's summary (the merge confirms) and where nothing holds.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub confirmation: Option<super::required::Confirmation>,
+    pub confirmation: Option<Confirmation>,
     /// The grid bounds the winner sits on.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub winner_at_bounds: Vec<BoundFlag>,
@@ -284,7 +284,7 @@ pub struct Summary {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tol: Option<f64>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub confirmed: Vec<super::confirm::Confirmed>,
+    pub confirmed: Vec<Confirmed>,
 }
 
 /// The designs a summary counts but by default leaves out of its optima: those with SUR > 1
@@ -547,6 +547,97 @@ impl SummaryBuilder {
     }
 }
 
+// The records of the confirmations (`--tol`: `super::confirm`; a requirement:
+// `super::required`), kept here with the rest of summary.json so that the summary depends on
+// neither.
+
+/// One weight's optimum as `--tol` confirmed it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Confirmed {
+    pub wd: f64,
+    /// The index of the grid design that leads.
+    pub design: u64,
+    /// The resolution its figures come from, and η ± its error there.
+    pub resolution: u32,
+    pub mixed: f64,
+    pub mixed_err: f64,
+    /// Whether the leader's interval is clear of every other's (else it stopped on the tolerance
+    /// or on `--max-res`), and how many designs were still in contention.
+    pub separated: bool,
+    pub contenders: usize,
+    /// Whether it is confirmed: separated, or its error below the tolerance (relative to η).
+    /// False where `--max-res` (or an interruption) stopped the doubling first.
+    #[serde(default)]
+    pub settled: bool,
+    /// Evaluations made for this confirmation (all weights share them).
+    pub evaluations: u64,
+    /// The backend of those evaluations (the command's: `sweep --tol` uses the grid pass's).
+    #[serde(default)]
+    pub backend: String,
+}
+
+/// How many of the refined search's steps the confirmation tries, from the last one back.
+pub const REFINED_TRIES: usize = 4;
+
+/// One design's requirement answer re-evaluated at finer resolutions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Check {
+    /// The design's id: its grid index, or for a refined design an id past the grid's designs.
+    pub design: u64,
+    /// Whether it is a `--refine` result rather than a grid design.
+    pub refined: bool,
+    pub objective: f64,
+    pub objective_err: f64,
+    /// The answer where it was decided (or at `--max-res` when still undecided there) ...
+    pub answer: Answer,
+    /// ... at this resolution (the sweep's own when `--max-res` left no room to re-evaluate).
+    pub resolution: u32,
+    /// The margins there, with their intervals.
+    #[serde(flatten)]
+    pub margins: Margins,
+}
+
+impl Check {
+    pub(super) fn of(
+        design: u64,
+        refined: bool,
+        c: &Candidate,
+        fit: &RequiredFit,
+        resolution: u32,
+    ) -> Check {
+        Check {
+            design,
+            refined,
+            objective: c.get("objective"),
+            objective_err: c.get("objective_err"),
+            answer: fit.answer,
+            resolution,
+            margins: fit.margins,
+        }
+    }
+
+    /// Whether the finer grid confirmed that it holds.
+    pub fn confirmed(&self) -> bool {
+        self.answer == Answer::Holds
+    }
+}
+
+/// The confirmation of a requirement sweep's answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Confirmation {
+    /// The finest resolution it could go to.
+    pub max_res: u32,
+    /// Every design re-evaluated, grid designs most compact first, then the refined ones.
+    pub checks: Vec<Check>,
+    /// The most compact grid design confirmed to hold (None: none of the ranked ones did).
+    pub winner: Option<u64>,
+    /// The refined design confirmed to hold (the search's last step that did), if any.
+    pub refined_winner: Option<u64>,
+    /// Designs evaluated, and the seconds it took.
+    pub evaluations: u64,
+    pub seconds: f64,
+}
+
 /// Keeps the [`RANKED`] smallest objectives of a ranking (ties to the lower index).
 fn rank_into(ranking: &mut Vec<Candidate>, c: Candidate) {
     let key = |c: &Candidate| (c.get("objective"), c.index);
@@ -555,24 +646,6 @@ fn rank_into(ranking: &mut Vec<Candidate>, c: Candidate) {
     if pos < RANKED {
         ranking.insert(pos, c);
         ranking.truncate(RANKED);
-    }
-}
-
-/// Marks every reported optimum (each weight's, the requirement's confirmed winner or leader,
-/// the refined ones) with the grid bounds it sits on.
-pub fn flag_bounds(summary: &mut Summary, grid: &super::grid::SweepGrid) {
-    use super::required::bounds_of;
-    for o in &mut summary.optima {
-        o.at_bounds = bounds_of(grid, &o.design);
-    }
-    for r in &mut summary.refined {
-        r.at_bounds = bounds_of(grid, &r.design);
-    }
-    if let Some(r) = &mut summary.refined_required {
-        r.at_bounds = bounds_of(grid, &r.design);
-    }
-    if let Some(req) = &mut summary.required {
-        req.winner_at_bounds = req.winner().map_or(Vec::new(), |w| bounds_of(grid, w));
     }
 }
 

@@ -1,0 +1,66 @@
+//! What the evaluators need of a mechanism, point by point: [`VoxelKernel`], which each mechanism
+//! implements beside its kinematics (`crate::kinematics` for the 3-PUU,
+//! `crate::mechanism::rotary_delta`) and the CPU voxel loop (`crate::cpu`) is generic over. It
+//! sits below both, so that a mechanism's model does not depend on the evaluator.
+
+use crate::geometry::Vec3;
+
+/// Why a point fails: the first failing reason's code (1-based), and the limb it failed on (0, 1
+/// or 2; 3 for a test of the whole point, after every limb passed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Failure {
+    pub code: u8,
+    pub limb: u8,
+}
+
+/// The reason the mirror twin of a point that fails with `f` has (`crate::symmetry`): the mirror
+/// y → −y trades limbs 2 and 3, so the twin's limbs are tested in the order 1, 3, 2. Where limb
+/// 1 fails, or limb 3, or the whole point, the twin fails alike; where limb 2 fails (limb 1
+/// passing), the twin fails on limb 3 first if limb 3 fails at all: `limb_code` says.
+#[inline(always)]
+pub fn twin_code(f: Failure, limb_code: impl FnOnce() -> u8) -> u8 {
+    if f.limb != 1 {
+        return f.code;
+    }
+    match limb_code() {
+        0 => f.code,
+        third => third,
+    }
+}
+
+/// What the voxel loop needs of a mechanism: the per-point test with its near test, the rows
+/// whose 1/κ is taken, and the sub-voxel share of the error estimates.
+pub trait VoxelKernel: Sync {
+    /// The near test's constants for a voxel edge.
+    type Near: Sync;
+    /// What a feasible point keeps until its row's 1/κ are taken.
+    type Rows: Copy;
+    fn near_test(&self, h: f64) -> Self::Near;
+    /// The constraints in order: the rows, or the first failure; with `NEAR`, the near flags
+    /// in `near` (and `FAR_FAILURE` when the failing constraint is beyond the sub-points'
+    /// reach).
+    fn check<const NEAR: bool>(
+        &self,
+        p: &Vec3,
+        t: &Self::Near,
+        near: &mut u32,
+    ) -> Result<Self::Rows, Failure>;
+    /// One limb's constraints at p alone: 0 where they hold, else the first failing code (for
+    /// [`twin_code`]).
+    fn limb_code(&self, p: &Vec3, limb: usize) -> u8;
+    /// The rows of the scaled Jacobian, whose 1/κ is the point's.
+    fn scaled_rows(&self, rows: &Self::Rows) -> [Vec3; 3];
+    /// The share of the flagged voxel's sub-points that are feasible and, with `twin`, that of
+    /// its mirror twin's (brought back: `crate::subvoxel::sub_offset_mirrored`; else the second
+    /// is the first), what depends only on the centre found once for both.
+    fn sub_voxel_fractions(
+        &self,
+        p: &Vec3,
+        t: &Self::Near,
+        near: u32,
+        feasible: bool,
+        twin: bool,
+    ) -> (f64, f64);
+    /// 1/κ where every limb reaches p (constraints aside), else 0.
+    fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64;
+}
