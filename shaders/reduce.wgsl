@@ -39,7 +39,7 @@ struct Partial {
     sum_inv_cond: f32,
     max_abs_z: f32,
     fails: array<u32, FAIL_REASONS>,
-    // The error estimates' sub-voxel sums (Sums::add_refined in src/metrics.rs).
+    // The error estimates' sub-voxel sums (Sums::add_refined in src/sums.rs).
     refined_voxels: u32,
     fraction_excess: f32,
     fraction_excess_inv_cond: f32,
@@ -321,7 +321,7 @@ fn differs(des: Design, c: u32, inside: bool, n: u32) -> bool {
 // it, not every stage for every boundary voxel of the busiest lane: the limb tests with the
 // near flags, the planes' plan of the sub-points where a surface is within reach, the exact
 // sub-point tests, the shares, and 1/κ at the centre where a share differs from the centre's
-// class (Sums::add_refined in src/metrics.rs; refine_voxel in src/cpu.rs, in the same order,
+// class (Sums::add_refined in src/sums.rs; refine_voxel in src/cpu.rs, in the same order,
 // so that the sums are added alike).
 
 // A boundary voxel's centre from its index v in the design's grid.

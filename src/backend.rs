@@ -5,8 +5,8 @@ use crate::colormap::{colorize, ColorMode, ColorRange};
 use crate::cpu::{self, Field};
 use crate::gpu::{adapter, GpuError, GpuEvaluator};
 use crate::mechanism::Mechanism;
-use crate::metrics::Sums;
 use crate::regions::{find_regions, RegionSpec, Regions};
+use crate::sums::Sums;
 use crate::workspace::{SampleGrid, VoxelGrid};
 
 /// Which evaluator to use, as given by `--backend`.

@@ -12,9 +12,10 @@ use crate::mechanism::rotary_delta::{self, RotaryDelta};
 use crate::mechanism::MechanismKind;
 use crate::metrics::{Metrics, DEFAULT_WEIGHTS};
 use crate::regions::{
-    check_length, check_min_inv_cond, length_text, region_text, Answer, Fix, Objective,
-    RegionError, RegionSpec, Requirement, Shape,
+    check_length, check_min_inv_cond, length_text, region_text, Answer, Fix, RegionError,
+    RegionSpec, Requirement, Shape,
 };
+use crate::sweep::Objective;
 use crate::workspace::RESOLUTION_RANGE;
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
@@ -121,7 +122,7 @@ fn parse_export_res(s: &str) -> Result<u32, String> {
     let v: u32 = s
         .parse()
         .map_err(|_| format!("'{s}' is not a whole number"))?;
-    let r = crate::export::EXPORT_RESOLUTION;
+    let r = crate::output::export::EXPORT_RESOLUTION;
     if r.contains(&v) {
         Ok(v)
     } else {
@@ -144,8 +145,8 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 9, value_parser = clap::value_parser!(u32).range(1..=64))]
     pub slices: u32,
     /// The axis the sections cut across.
-    #[arg(long, value_enum, default_value_t = crate::render::Axis::Z)]
-    pub axis: crate::render::Axis,
+    #[arg(long, value_enum, default_value_t = crate::output::render::Axis::Z)]
+    pub axis: crate::output::render::Axis,
     /// Pixels along each side of a panel (16..=2048), independent of any voxel resolution.
     #[arg(long, default_value_t = 512, value_parser = parse_px)]
     pub px: u32,
@@ -157,16 +158,16 @@ pub struct RenderArgs {
     pub backend: BackendChoice,
     /// The region outlined on the slices and the top view: the usable cylinder, the usable box,
     /// or none (a --require outlines the required region instead).
-    #[arg(long, value_enum, default_value_t = crate::render::Outline::Cylinder)]
-    pub outline: crate::render::Outline,
+    #[arg(long, value_enum, default_value_t = crate::output::render::Outline::Cylinder)]
+    pub outline: crate::output::render::Outline,
     /// Top view: best (the best 1/κ over all z of the workspace), worst (the worst 1/κ over the
     /// z range of the required region, at its best z even when it does not hold, or of the
     /// usable cylinder without --require; unreachable where some z there is), or build (the
     /// (x, y) feasible at every z of the outlined region, coloured by the worst 1/κ there: what
     /// a printer can print). The default, auto, is worst with --require or --min-inv-cond > 0
     /// (so the weak spots show), else best.
-    #[arg(long, value_enum, default_value_t = crate::render::TopView::Auto)]
-    pub top: crate::render::TopView,
+    #[arg(long, value_enum, default_value_t = crate::output::render::TopView::Auto)]
+    pub top: crate::output::render::TopView,
     /// Voxels along the longest box edge of the evaluation that finds the outlined region.
     #[arg(long, default_value_t = 64, value_parser = parse_resolution)]
     pub res: u32,
@@ -208,7 +209,7 @@ pub struct ExportArgs {
     pub design: DesignArgs,
     /// ply (point cloud) or vti (VTK ImageData); without it, taken from --out's extension.
     #[arg(long, value_enum)]
-    pub format: Option<crate::export::ExportFormat>,
+    pub format: Option<crate::output::export::ExportFormat>,
     /// Voxels along the longest box edge (8..=256).
     #[arg(long, default_value_t = 64, value_parser = parse_export_res)]
     pub res: u32,
@@ -295,8 +296,8 @@ pub struct SweepArgs {
     #[command(flatten)]
     pub trust: TrustArgs,
     /// The plots' file format: png, svg (vector, for papers) or both.
-    #[arg(long, value_enum, default_value_t = crate::plots::PlotFormat::Png)]
-    pub format: crate::plots::PlotFormat,
+    #[arg(long, value_enum, default_value_t = crate::output::plots::PlotFormat::Png)]
+    pub format: crate::output::plots::PlotFormat,
     #[command(flatten)]
     pub regions: RegionArgs,
     /// With a requirement: what makes a design compact, smallest first: robot_size (V*, the
@@ -322,7 +323,7 @@ pub struct MergeArgs {
     pub allow_partial: bool,
     /// The plots' file format: png, svg (vector, for papers) or both (default: the shards').
     #[arg(long, value_enum)]
-    pub format: Option<crate::plots::PlotFormat>,
+    pub format: Option<crate::output::plots::PlotFormat>,
     /// Confirm each optimum over the merged results at the resolution it needs, as `sweep
     /// --tol` does (default: the grid file's `tol`, if it sets one); each shard's own
     /// confirmation saw only its designs.
@@ -805,7 +806,7 @@ pub fn run(cli: Cli) -> Result<()> {
 fn render(args: RenderArgs) -> Result<()> {
     let (design, file_regions) = args.design.resolve_with_regions()?;
     let spec = args.regions.spec(&file_regions)?;
-    crate::plots::ensure_font().map_err(anyhow::Error::msg)?;
+    crate::output::font::ensure_font().map_err(anyhow::Error::msg)?;
     let names = [
         format!("slices_{}.png", ["x", "y", "z"][args.axis as usize]),
         "top.png".to_string(),
@@ -822,7 +823,7 @@ fn render(args: RenderArgs) -> Result<()> {
         .into());
     }
     let backend = Backend::select(args.backend)?;
-    let opts = crate::render::RenderOptions {
+    let opts = crate::output::render::RenderOptions {
         out: args.out,
         slices: args.slices,
         axis: args.axis,
@@ -836,7 +837,7 @@ fn render(args: RenderArgs) -> Result<()> {
         range: args.range,
     };
     let t = Instant::now();
-    let made = crate::render::render(&backend, &design, &opts)?;
+    let made = crate::output::render::render(&backend, &design, &opts)?;
     if let Some(f) = &made.required {
         outln!("{:<12} {}", "required", required_text(f, &design.unit));
     }
@@ -882,7 +883,7 @@ fn required_text(f: &crate::regions::RequiredFit, unit: &str) -> String {
 
 fn export(args: ExportArgs) -> Result<()> {
     let design = args.design.resolve()?;
-    use crate::export::ExportFormat;
+    use crate::output::export::ExportFormat;
     let by_extension =
         args.out
             .as_ref()
@@ -914,12 +915,16 @@ fn export(args: ExportArgs) -> Result<()> {
     }
     let backend = Backend::select(args.backend)?;
     let ext = match format {
-        crate::export::ExportFormat::Ply => "ply",
-        crate::export::ExportFormat::Vti => "vti",
+        crate::output::export::ExportFormat::Ply => "ply",
+        crate::output::export::ExportFormat::Vti => "vti",
     };
-    let path = args
-        .out
-        .unwrap_or_else(|| format!("{}.{ext}", crate::export::file_stem_of(&design.name)).into());
+    let path = args.out.unwrap_or_else(|| {
+        format!(
+            "{}.{ext}",
+            crate::output::export::file_stem_of(&design.name)
+        )
+        .into()
+    });
     if path.exists() && !args.force {
         return Err(InputError(format!(
             "{} exists: pass --force to replace it, or choose another --out",
@@ -927,7 +932,7 @@ fn export(args: ExportArgs) -> Result<()> {
         ))
         .into());
     }
-    let s = crate::export::export(&backend, &design, args.res, format, args.all, &path)?;
+    let s = crate::output::export::export(&backend, &design, args.res, format, args.all, &path)?;
     outln!(
         "wrote {}: {} points ({} feasible) of a {} x {} x {} grid, voxel {:.5} {}",
         path.display(),
@@ -960,7 +965,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
         None => SweepGrid::default_for(args.mechanism.unwrap_or_default()),
     };
     // The plots need the font: find out now, not after the sweep.
-    crate::plots::ensure_font().map_err(anyhow::Error::msg)?;
+    crate::output::font::ensure_font().map_err(anyhow::Error::msg)?;
     let regions = args.regions.spec(&FileRegions {
         require: grid.require,
         min_inv_cond: grid.min_inv_cond,
@@ -1044,7 +1049,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
 fn merge(args: MergeArgs) -> Result<()> {
     // The merge re-evaluates only for --tol (or a grid file's tol), on the backend asked for.
     use crate::sweep::SweepError;
-    crate::plots::ensure_font().map_err(anyhow::Error::msg)?;
+    crate::output::font::ensure_font().map_err(anyhow::Error::msg)?;
     let options = crate::sweep::MergeOptions {
         force: args.force,
         allow_partial: args.allow_partial,
@@ -1135,15 +1140,15 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             Some(crate::sweep::SweepError::Gpu(g)) if bad_setting(g)
         )
         || matches!(
-            e.downcast_ref::<crate::render::RenderError>(),
-            Some(crate::render::RenderError::Gpu(g)) if bad_setting(g)
+            e.downcast_ref::<crate::output::render::RenderError>(),
+            Some(crate::output::render::RenderError::Gpu(g)) if bad_setting(g)
         );
     let locked = matches!(
         e.downcast_ref::<crate::sweep::SweepError>(),
         Some(crate::sweep::SweepError::Lock(_))
     ) || matches!(
-        e.downcast_ref::<crate::render::RenderError>(),
-        Some(crate::render::RenderError::Lock(_))
+        e.downcast_ref::<crate::output::render::RenderError>(),
+        Some(crate::output::render::RenderError::Lock(_))
     );
     if e.downcast_ref::<DesignError>().is_some()
         || e.downcast_ref::<InputError>().is_some()

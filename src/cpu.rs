@@ -9,8 +9,8 @@
 
 use crate::kinematics::{inverse_condition, inverse_condition_many, Vec3, FAR_FAILURE};
 use crate::mechanism::Mechanism;
-use crate::metrics::{CellRange, Sums};
 use crate::regions::{LayerProfile, Profile, ProfileLayout};
+use crate::sums::{CellRange, Sums};
 use crate::workspace::{SampleGrid, VoxelGrid};
 use rayon::prelude::*;
 

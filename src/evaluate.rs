@@ -5,8 +5,9 @@ use crate::backend::Backend;
 use crate::design::Design;
 use crate::gpu::GpuError;
 use crate::mechanism::Mechanism;
-use crate::metrics::{Metrics, Sums, Trust};
+use crate::metrics::{Metrics, Trust};
 use crate::regions::{RegionSpec, Regions, RequiredFit};
+use crate::sums::Sums;
 use crate::workspace::{Aabb, SampleGrid, VoxelGrid};
 use std::time::Instant;
 

@@ -2,7 +2,8 @@
 //! on the GPU through wgpu, with an f64 CPU path as the reference.
 //!
 //! The data flows in the order of the modules: [`design`] → [`kinematics`] → [`workspace`] →
-//! [`cpu`] / [`gpu`] behind [`backend`] → [`evaluate`] → [`metrics`]; [`cli`] drives it.
+//! [`cpu`] / [`gpu`] behind [`backend`] (each reducing a design to its [`sums`]) → [`evaluate`] →
+//! [`metrics`] → [`sweep`]; [`output`] writes the pictures and files; [`cli`] drives it.
 
 pub mod backend;
 pub mod cli;
@@ -11,17 +12,15 @@ pub mod condition;
 pub mod cpu;
 pub mod design;
 pub mod evaluate;
-pub mod export;
 pub mod gpu;
 pub mod kinematics;
 pub mod lanes;
-pub mod lock;
 pub mod mechanism;
 pub mod metrics;
-pub mod plots;
+pub mod output;
 pub mod regions;
-pub mod render;
 pub mod subvoxel;
+pub mod sums;
 pub mod sweep;
 pub mod symmetry;
 pub mod workspace;

@@ -1,103 +1,13 @@
-//! Reduction results and the performance indices of docs/model.md §6.
+//! The performance indices of docs/model.md §6 from a design's [`Sums`], their error estimates,
+//! and the one table of metric columns.
 
 use crate::design::Design;
 use crate::mechanism::MechanismKind;
-use crate::regions::{Objective, Region, RegionSpec, Regions, RequiredFit};
+use crate::regions::{Region, RegionSpec, Regions, RequiredFit};
+use crate::sums::Sums;
 use crate::workspace::VoxelGrid;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-
-/// What a backend's reduction returns for one design on one grid: sums, never per-voxel data.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Sums {
-    /// Voxels whose centre is feasible.
-    pub feasible: u64,
-    /// Σ 1/κ over the feasible voxel centres.
-    pub sum_inv_cond: f64,
-    /// max |p_z| over the feasible voxel centres (0 when none).
-    pub max_abs_z: f64,
-    /// Infeasible voxels by first failing reason, indexed by its code − 1 (the mechanism's
-    /// `ReasonSpec`s; unused slots stay 0).
-    pub fail_counts: [u64; crate::mechanism::FAIL_SLOTS],
-    /// Feasible voxels in the outermost layer of the grid (must be 0: see `VoxelGrid::covering`).
-    pub boundary_feasible: u64,
-    /// The box of the feasible voxels' indices (i, j, k), None when there are none: where on the
-    /// grid the workspace was seen, which a grid fitted to a thin workspace must cover.
-    pub feasible_cells: Option<CellRange>,
-    /// The sub-voxel sums of the error estimates (see [`Errors`]), over the refined voxels
-    /// whose share f of feasible sub-points ([`crate::subvoxel::sub_voxel_fraction`]) differs
-    /// from their count χ (1 feasible, 0 not): Σ(f − χ) ...
-    pub fraction_excess: f64,
-    /// ... Σ(f − χ)·w, with w the voxel's 1/κ at its centre (without constraints;
-    /// [`crate::kinematics::inverse_condition_unconstrained`]) ...
-    pub fraction_excess_inv_cond: f64,
-    /// ... and how many voxels they are.
-    pub refined_voxels: u64,
-}
-
-impl Sums {
-    /// Adds another partial sum (for a disjoint set of voxels).
-    pub fn merge(&mut self, other: &Sums) {
-        self.feasible += other.feasible;
-        self.sum_inv_cond += other.sum_inv_cond;
-        self.max_abs_z = self.max_abs_z.max(other.max_abs_z);
-        for (a, b) in self.fail_counts.iter_mut().zip(other.fail_counts) {
-            *a += b;
-        }
-        self.boundary_feasible += other.boundary_feasible;
-        self.feasible_cells = match (self.feasible_cells, other.feasible_cells) {
-            (Some(a), Some(b)) => Some(a.union(&b)),
-            (a, b) => a.or(b),
-        };
-        self.fraction_excess += other.fraction_excess;
-        self.fraction_excess_inv_cond += other.fraction_excess_inv_cond;
-        self.refined_voxels += other.refined_voxels;
-    }
-
-    /// Adds the sub-voxel terms of one voxel that passed the [`crate::kinematics::NearTest`]: its
-    /// share `f` of feasible sub-points, whether its centre is feasible, and (computed only when
-    /// needed) its 1/κ.
-    #[inline]
-    pub fn add_refined(&mut self, f: f64, feasible: bool, inv_cond: impl FnOnce() -> f64) {
-        let chi = if feasible { 1.0 } else { 0.0 };
-        if f == chi {
-            return;
-        }
-        self.fraction_excess += f - chi;
-        self.fraction_excess_inv_cond += (f - chi) * inv_cond();
-        self.refined_voxels += 1;
-    }
-}
-
-/// An inclusive box of voxel indices.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct CellRange {
-    pub lo: [u32; 3],
-    pub hi: [u32; 3],
-}
-
-impl CellRange {
-    pub fn of(i: u32, j: u32, k: u32) -> CellRange {
-        CellRange {
-            lo: [i, j, k],
-            hi: [i, j, k],
-        }
-    }
-    pub fn union(&self, o: &CellRange) -> CellRange {
-        CellRange {
-            lo: std::array::from_fn(|a| self.lo[a].min(o.lo[a])),
-            hi: std::array::from_fn(|a| self.hi[a].max(o.hi[a])),
-        }
-    }
-    /// The box the cells cover on a grid.
-    pub fn bounds(&self, grid: &VoxelGrid) -> crate::workspace::Aabb {
-        let h = grid.voxel_size;
-        crate::workspace::Aabb {
-            min: std::array::from_fn(|a| grid.origin[a] + f64::from(self.lo[a]) * h),
-            max: std::array::from_fn(|a| grid.origin[a] + f64::from(self.hi[a] + 1) * h),
-        }
-    }
-}
 
 /// How far to trust V, GDI and SUR at the resolution used: the half-widths of intervals that held
 /// the converged value for at least 95 % of the calibration designs (`tests/errors.rs`; README
@@ -462,12 +372,13 @@ fn region_columns(prefix: &str, width: &str, pick: fn(&Regions) -> Region) -> Ve
 }
 
 /// The columns of a design's row, in order, for a run with these weights and region settings
-/// (the required-region columns only with a requirement, `objective` only with one).
+/// (the required-region columns only with a requirement), with the run's own columns `extra`
+/// (a sweep's objective: `sweep::Objective::columns`) before the timing ones.
 pub fn columns(
     kind: MechanismKind,
     weights: &[f64],
     spec: &RegionSpec,
-    objective: Option<&Objective>,
+    extra: Vec<Column>,
 ) -> Vec<Column> {
     let num = |f: fn(&Metrics) -> f64| move |m: &Metrics| Cell::Num(f(m));
     let int = |f: fn(&Metrics) -> u64| move |m: &Metrics| Cell::Int(f(m));
@@ -638,18 +549,7 @@ pub fn columns(
             placed(|r| r.min_inv_cond),
         ));
     }
-    if let Some(obj) = objective {
-        let obj = obj.clone();
-        let unit = if obj.is_volume() {
-            Unit::Volume
-        } else {
-            Unit::Length
-        };
-        let of = obj.clone();
-        c.push(col("objective", unit, move |m| Cell::Num(of.value(m))));
-        // How far to trust it (0 for lengths, which are inputs).
-        c.push(col("objective_err", unit, move |m| Cell::Num(obj.error(m))));
-    }
+    c.extend(extra);
     c.extend([
         col("backend", Unit::Text, |m| Cell::Text(m.backend.clone())),
         col("seconds", Unit::Run, num(|m| m.seconds)),

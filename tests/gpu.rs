@@ -9,8 +9,8 @@ use dexmap::design::{preset, Design};
 use dexmap::evaluate::{design_grid, evaluate};
 use dexmap::gpu::GpuEvaluator;
 use dexmap::mechanism::Mechanism;
-use dexmap::metrics::Sums;
 use dexmap::regions::RegionSpec;
+use dexmap::sums::Sums;
 use dexmap::workspace::SampleGrid;
 use std::sync::OnceLock;
 

@@ -4,12 +4,12 @@
 use dexmap::backend::Backend;
 use dexmap::colormap::{self, ColorMode};
 use dexmap::design::{preset, Design};
-use dexmap::export::{export, ExportFormat};
 use dexmap::gpu::GpuEvaluator;
 use dexmap::mechanism::Mechanism;
 use dexmap::mechanism::MechanismKind;
+use dexmap::output::export::{export, ExportFormat};
+use dexmap::output::render::{render, Axis, Outline, RenderOptions, TopView};
 use dexmap::regions::RegionSpec;
-use dexmap::render::{render, Axis, Outline, RenderOptions, TopView};
 use std::path::Path;
 
 fn options(out: &Path, px: u32, slices: u32, color: ColorMode) -> RenderOptions {
@@ -485,7 +485,7 @@ fn outlines_and_build_view() {
 fn colour_bar_spans_the_workspace_range_by_default() {
     use dexmap::colormap::ColorRange;
     use dexmap::kinematics::Puu3;
-    use dexmap::render::feasible_extent;
+    use dexmap::output::render::feasible_extent;
     let design = preset("paper-max-volume").unwrap();
     let m = Puu3::new(&design);
     let (extent, [lo, hi]) = feasible_extent(&Backend::Cpu, &Mechanism::Puu3(m.clone()))
@@ -553,7 +553,7 @@ fn colour_bar_spans_the_workspace_range_by_default() {
 /// decimal, from the span alone). Each tick keeps the decimals it needs.
 #[test]
 fn colour_bar_ticks_keep_the_decimals_they_need() {
-    use dexmap::render::tick_label;
+    use dexmap::output::render::tick_label;
     let ticks: Vec<String> = [0.45, 0.5, 0.55, 0.6].iter().map(tick_label).collect();
     assert_eq!(ticks, ["0.45", "0.5", "0.55", "0.6"]);
     assert_eq!(tick_label(&0.425), "0.425");
@@ -613,7 +613,7 @@ fn floor_marks_the_points_below_it_off_the_colour_scale() {
     use dexmap::colormap::{
         ColorRange, BELOW_FLOOR_GROUND, BELOW_FLOOR_STRIPE, FLOOR_CONTOUR, NEUTRAL,
     };
-    use dexmap::render::feasible_extent;
+    use dexmap::output::render::feasible_extent;
     let design = preset("linear-delta").unwrap();
     let m = Mechanism::new(&design);
     let (extent, [lo, hi]) = feasible_extent(&Backend::Cpu, &m).unwrap().unwrap();
@@ -826,8 +826,8 @@ fn worst_over_z_is_the_default_top_view_with_a_floor() {
 /// requirement that holds has no warning colour.
 #[test]
 fn a_requirement_that_does_not_hold_is_still_outlined_in_the_warning_colour() {
+    use dexmap::output::render::WARNING;
     use dexmap::regions::{Answer, Requirement};
-    use dexmap::render::WARNING;
     let design = preset("linear-delta").unwrap();
     let draw = |require: &str| {
         let dir = tempfile::tempdir().unwrap();
@@ -866,8 +866,8 @@ fn a_requirement_that_does_not_hold_is_still_outlined_in_the_warning_colour() {
 /// holds is drawn where it is placed. Undecided is a warning too.
 #[test]
 fn a_failing_requirement_is_drawn_at_its_best_z() {
+    use dexmap::output::render::required_to_draw;
     use dexmap::regions::{Answer, Fix, Region, Requirement};
-    use dexmap::render::required_to_draw;
     let design = preset("linear-delta").unwrap();
     let regions = |require: &str| {
         let q = Requirement::parse(require, "").unwrap();

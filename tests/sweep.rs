@@ -181,7 +181,7 @@ fn small_grid_writes_results_summary_and_plots() {
 fn plots_in_svg() {
     let dir = tempfile::tempdir().unwrap();
     let mut o = options(dir.path());
-    o.plot_format = dexmap::plots::PlotFormat::Both;
+    o.plot_format = dexmap::output::plots::PlotFormat::Both;
     let report = sweep::run(&Backend::Cpu, &o).unwrap();
     assert_eq!(report.plots.len(), 4);
     for name in ["gdi_vs_sur", "best_vs_alpha"] {
@@ -217,7 +217,7 @@ fn plots_in_svg() {
     }
     let only = tempfile::tempdir().unwrap();
     let mut o = options(only.path());
-    o.plot_format = dexmap::plots::PlotFormat::Svg;
+    o.plot_format = dexmap::output::plots::PlotFormat::Svg;
     sweep::run(&Backend::Cpu, &o).unwrap();
     assert!(!only.path().join("gdi_vs_sur.png").exists());
     assert!(only.path().join("gdi_vs_sur.svg").exists());
@@ -765,7 +765,7 @@ fn results_are_scale_free() {
 #[test]
 fn atomic_write_to_a_folder_fails_cleanly() {
     let dir = tempfile::tempdir().unwrap();
-    assert!(sweep::write_atomic(dir.path(), b"x").is_err());
+    assert!(dexmap::output::io::write_atomic(dir.path(), b"x").is_err());
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     let parent = dir.path().parent().unwrap();
     let stray = parent.join(format!(
@@ -780,7 +780,8 @@ fn atomic_write_to_a_folder_fails_cleanly() {
 /// and `--refine` makes the most compact one smaller without losing the requirement.
 #[test]
 fn required_region_ranks_the_designs_that_hold_it() {
-    use dexmap::regions::{Objective, RegionSpec, Requirement};
+    use dexmap::regions::{RegionSpec, Requirement};
+    use dexmap::sweep::Objective;
     let dir = tempfile::tempdir().unwrap();
     let mut o = options(dir.path());
     o.rows.regions = RegionSpec {
@@ -862,7 +863,7 @@ fn two_concurrent_runs_on_one_folder() {
         .spawn()
         .unwrap();
     // Wait until the first run holds the folder (its PID is in the lock file).
-    let lock = out.join(dexmap::lock::LOCK_FILE);
+    let lock = out.join(dexmap::output::io::LOCK_FILE);
     let pid = first.id().to_string();
     let start = std::time::Instant::now();
     while std::fs::read_to_string(&lock).map_or(true, |s| s.trim() != pid) {

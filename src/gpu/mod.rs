@@ -9,10 +9,10 @@ use crate::backend::Through;
 use crate::cpu::Field;
 use crate::gpu::shaders::KernelShape;
 use crate::mechanism::{Mechanism, MechanismKind};
-use crate::metrics::{CellRange, Sums};
 use crate::regions::{
     find_regions, Profile, ProfileLayout, RegionSpec, Regions, ShapeProfile, GPU_SUM_SCALE,
 };
+use crate::sums::{CellRange, Sums};
 use crate::workspace::{SampleGrid, VoxelGrid};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;

@@ -241,7 +241,7 @@ pub struct SweepGrid {
     #[serde(default)]
     pub min_inv_cond: Option<f64>,
     #[serde(default)]
-    pub minimize: Option<crate::regions::Objective>,
+    pub minimize: Option<super::objective::Objective>,
     /// The under-resolved thresholds and `--tol` given in the file (the command line overrides
     /// them).
     #[serde(default)]
@@ -548,7 +548,7 @@ impl SweepGrid {
         grid.min_inv_cond = regions.min_inv_cond;
         if let Some(m) = minimize {
             let span = m.span();
-            let objective = crate::regions::Objective::parse(m.get_ref())
+            let objective = super::objective::Objective::parse(m.get_ref())
                 .and_then(|o| o.check(kind).map(|()| o))
                 .map_err(|e| key_error("minimize", span, e.to_string()))?;
             grid.minimize = Some(objective);

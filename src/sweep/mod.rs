@@ -5,6 +5,7 @@
 
 pub mod confirm;
 pub mod grid;
+pub mod objective;
 pub mod refine;
 pub mod required;
 pub mod shard;
@@ -15,8 +16,9 @@ use crate::design::Design;
 use crate::evaluate::{evaluate_mechanisms, metrics_of};
 use crate::mechanism::{Mechanism, MechanismKind};
 use crate::metrics::{Column, Metrics, Trust, Unit};
-use crate::regions::{Objective, RegionSpec};
+use crate::regions::RegionSpec;
 use grid::SweepGrid;
+pub use objective::Objective;
 use serde::{Deserialize, Serialize};
 pub use shard::{Shard, ShardPlan, ShardRule};
 use std::collections::HashMap;
@@ -56,7 +58,7 @@ pub enum SweepError {
     Gpu(#[from] crate::gpu::GpuError),
     /// Another run holds the output folder.
     #[error(transparent)]
-    Lock(#[from] crate::lock::LockError),
+    Lock(#[from] crate::output::io::LockError),
     /// The run was interrupted (Ctrl-C / SIGTERM); the CSV holds every finished batch.
     #[error("interrupted after {done} of {total} designs (summary.json and the plots cover those, marked partial); `--resume` finishes the sweep (and redoes --refine)")]
     Interrupted { done: u64, total: u64 },
@@ -66,6 +68,15 @@ pub enum SweepError {
     /// The run was interrupted while confirming a requirement's answer at finer resolutions.
     #[error("interrupted while confirming the requirement's answer at finer resolutions: every design of the grid is done and in results.csv, but summary.json does not say which design holds; `--resume` redoes the confirmation")]
     InterruptedConfirm,
+}
+
+impl From<crate::output::io::WriteError> for SweepError {
+    fn from(e: crate::output::io::WriteError) -> Self {
+        SweepError::Io {
+            path: e.path,
+            cause: e.cause,
+        }
+    }
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
@@ -109,7 +120,7 @@ pub struct SweepMeta {
     pub keep_under_resolved: bool,
     /// The plots' file format (`--format`); likewise.
     #[serde(default)]
-    pub plot_format: crate::plots::PlotFormat,
+    pub plot_format: crate::output::plots::PlotFormat,
 }
 
 impl SweepMeta {
@@ -200,7 +211,7 @@ pub struct SweepOptions {
     /// Keep under-resolved designs there too.
     pub keep_under_resolved: bool,
     /// The plots' file format.
-    pub plot_format: crate::plots::PlotFormat,
+    pub plot_format: crate::output::plots::PlotFormat,
     /// Stop after this many designs (tests use it to simulate an interruption).
     pub stop_after: Option<u64>,
 }
@@ -209,7 +220,8 @@ pub struct SweepOptions {
 pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 /// What a sweep's rows hold besides the design: the weights, the region settings and the
-/// objective. The CSV columns come from [`crate::metrics::columns`], the one list of metrics.
+/// objective. The CSV columns come from [`crate::metrics::columns`], the one list of metrics, with
+/// the objective's ([`Objective::columns`]).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct RowSpec {
     /// The mechanism of every design of the run (its parameter and reason columns).
@@ -232,7 +244,9 @@ impl RowSpec {
             self.mechanism,
             &self.weights,
             &self.regions,
-            self.objective.as_ref(),
+            self.objective
+                .as_ref()
+                .map_or_else(Vec::new, Objective::columns),
         )
     }
 }
@@ -464,27 +478,9 @@ pub fn candidate(header: &csv::StringRecord, rec: &csv::StringRecord) -> Option<
     Some(Candidate { index, values })
 }
 
-/// Writes `bytes` to `path` through a temporary name, so that no reader sees half a file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    let name = path
-        .file_name()
-        .filter(|_| !path.is_dir())
-        .ok_or_else(|| SweepError::Io {
-            path: path.display().to_string(),
-            cause: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"),
-        })?;
-    // The temporary file sits beside the target, so that the rename stays on one file system.
-    let mut tmp_name = name.to_os_string();
-    tmp_name.push(".tmp");
-    let tmp = path.with_file_name(tmp_name);
-    // On any failure (a full disk, a file-size limit) the temporary goes, and the message names
-    // the file the user asked for.
-    fs::write(&tmp, bytes)
-        .and_then(|_| fs::rename(&tmp, path))
-        .map_err(|e| {
-            let _ = fs::remove_file(&tmp);
-            io_err(path)(e)
-        })
+/// Writes `bytes` to `path` through a temporary name ([`crate::output::io::write_atomic`]).
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
+    Ok(crate::output::io::write_atomic(path, bytes)?)
 }
 
 /// The summary of a results file.
@@ -533,7 +529,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
     let start = std::time::Instant::now();
     fs::create_dir_all(&opts.out).map_err(io_err(&opts.out))?;
     // One run at a time in a folder: a second `--resume` would interleave its rows.
-    let _lock = crate::lock::FolderLock::acquire(&opts.out)?;
+    let _lock = crate::output::io::FolderLock::acquire(&opts.out)?;
     let results = opts.out.join(RESULTS);
     let meta_path = opts.out.join(META);
     let combinations = opts.grid.combinations_total();
@@ -987,12 +983,10 @@ fn finish_folder(
         &out.join(SUMMARY),
         &serde_json::to_vec_pretty(&summary).expect("serialisable"),
     )?;
-    let plots =
-        crate::plots::sweep_plots(&results, &summary, out, meta.plot_format).map_err(|e| {
-            SweepError::Io {
-                path: out.display().to_string(),
-                cause: std::io::Error::other(e.to_string()),
-            }
+    let plots = crate::output::plots::sweep_plots(&results, &summary, out, meta.plot_format)
+        .map_err(|e| SweepError::Io {
+            path: out.display().to_string(),
+            cause: std::io::Error::other(e.to_string()),
         })?;
     Ok(SweepReport {
         summary,
@@ -1012,7 +1006,7 @@ pub struct MergeOptions {
     /// Merge the shards that are there even if some are missing or unfinished (marked partial).
     pub allow_partial: bool,
     /// The plots' format (default: the shards').
-    pub plot_format: Option<crate::plots::PlotFormat>,
+    pub plot_format: Option<crate::output::plots::PlotFormat>,
     /// Confirm the optima over the merged results to this tolerance (default: the grid file's
     /// `tol`, if it sets one), up to `max_res`.
     pub tol: Option<f64>,
@@ -1140,7 +1134,7 @@ pub fn merge(
         )));
     }
     fs::create_dir_all(out).map_err(io_err(out))?;
-    let _lock = crate::lock::FolderLock::acquire(out)?;
+    let _lock = crate::output::io::FolderLock::acquire(out)?;
     // k-way merge by index; memory holds one row per shard.
     let mut readers = Vec::new();
     let mut header = None;
@@ -1166,10 +1160,9 @@ pub fn merge(
     let mut heads: Vec<Option<(u64, csv::StringRecord)>> = readers.iter_mut().map(next).collect();
     let mut per_shard = vec![0u64; dirs.len()];
     let target = out.join(RESULTS);
-    let tmp = out.join(format!("{RESULTS}.tmp"));
     let mut rows = 0u64;
-    let written = (|| -> Result<(), SweepError> {
-        let mut w = csv::Writer::from_path(&tmp).map_err(csv_error(&target))?;
+    let written = crate::output::io::write_atomic_with(&target, |file| -> Result<(), SweepError> {
+        let mut w = csv::Writer::from_writer(file);
         w.write_record(&header).map_err(csv_error(&target))?;
         let mut last = None;
         while let Some(s) = (0..heads.len())
@@ -1185,10 +1178,8 @@ pub fn merge(
             last = Some(index);
             heads[s] = next(&mut readers[s]);
         }
-        w.flush().map_err(io_err(&target))?;
-        drop(w);
-        fs::rename(&tmp, &target).map_err(io_err(&target))
-    })();
+        w.flush().map_err(io_err(&target))
+    });
     // A shard whose file holds fewer rows than it finished with was cut or edited afterwards.
     let short: Vec<String> = dirs
         .iter()
@@ -1211,8 +1202,7 @@ pub fn merge(
         }
     });
     if written.is_err() {
-        // No half-written temporary or unchecked result is left behind.
-        let _ = fs::remove_file(&tmp);
+        // No unchecked result is left behind (nor a half-written temporary: see write_atomic_with).
         let _ = fs::remove_file(&target);
     }
     written?;

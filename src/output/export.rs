@@ -2,12 +2,12 @@
 //! `.vti` (ParaView), each with 1/κ and the fail reason per voxel. Files are written through a
 //! temporary name.
 
+use super::io::{write_atomic, FolderLock};
+use super::render::RenderError;
 use crate::backend::Backend;
 use crate::design::Design;
 use crate::evaluate::design_grid;
 use crate::mechanism::{Mechanism, MechanismKind};
-use crate::render::RenderError;
-use crate::sweep::write_atomic;
 use crate::workspace::{SampleGrid, VoxelGrid};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -72,7 +72,7 @@ pub fn export(
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => std::path::PathBuf::from("."),
     };
-    let _lock = crate::lock::FolderLock::acquire(&folder)?;
+    let _lock = FolderLock::acquire(&folder)?;
     let m = Mechanism::new(design);
     let grid = design_grid(&m, res).ok_or_else(|| {
         RenderError::Empty(format!(

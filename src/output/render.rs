@@ -4,6 +4,8 @@
 //! this module lays them out with axes, a colour bar, a legend and a title (plotters) and writes
 //! PNGs through a temporary name.
 
+use super::font::ensure_font;
+use super::io::{save_png, FolderLock, LockError};
 use crate::backend::{Backend, Through};
 use crate::colormap::{
     hatch, viridis, ColorMode, ColorRange, BELOW_FLOOR_GROUND, FLOOR_CONTOUR, NEUTRAL,
@@ -12,7 +14,6 @@ use crate::design::Design;
 use crate::evaluate::design_grid;
 use crate::gpu::GpuError;
 use crate::mechanism::Mechanism;
-use crate::plots::{ensure_font, save_png};
 use crate::regions::{Answer, Fix, Region, RegionSpec, Regions, RequiredFit, Shape};
 use crate::workspace::{Aabb, SampleGrid};
 use plotters::prelude::*;
@@ -29,7 +30,7 @@ pub enum RenderError {
     Gpu(#[from] GpuError),
     /// Another run holds the output folder.
     #[error(transparent)]
-    Lock(#[from] crate::lock::LockError),
+    Lock(#[from] LockError),
     /// Drawing, encoding or writing an image failed (the font included).
     #[error("{0}")]
     Draw(String),
@@ -695,7 +696,7 @@ pub fn render(
     })?;
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| RenderError::Draw(format!("{}: {e}", opts.out.display())))?;
-    let _lock = crate::lock::FolderLock::acquire(&opts.out)?;
+    let _lock = FolderLock::acquire(&opts.out)?;
     let draw_err = |e: Box<dyn std::error::Error>| RenderError::Draw(e.to_string());
 
     // The top view: `auto` is the worst 1/κ over z with a requirement or a floor (the weak spots

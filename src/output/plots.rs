@@ -1,44 +1,14 @@
 //! Sweep plots (plotters, PNG or SVG): GDI against SUR with the Pareto front, the w_d optima and
 //! their error bars, and the best GDI, best SUR and largest volume against α.
 
+use super::font::ensure_font;
+use super::io::{save_png, save_svg};
 use crate::sweep::summary::Summary;
-use crate::sweep::{candidate, for_each_row, write_atomic};
+use crate::sweep::{candidate, for_each_row};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
-
-/// DejaVu Sans, shipped in `assets/fonts/` (its licence is beside it), so that labels never
-/// depend on what fonts a machine has. `DEXMAP_FONT` may name another TTF file.
-const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
-
-/// Registers the label font once; an error names the file when `DEXMAP_FONT` is unusable.
-pub fn ensure_font() -> Result<(), String> {
-    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
-    DONE.get_or_init(|| {
-        let bytes: &'static [u8] = match std::env::var("DEXMAP_FONT") {
-            Ok(path) => {
-                let data = std::fs::read(&path)
-                    .map_err(|e| format!("DEXMAP_FONT={path}: cannot read the font: {e}"))?;
-                Box::leak(data.into_boxed_slice())
-            }
-            Err(_) => FONT,
-        };
-        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-            .map_err(|_| "the label font is not a valid TrueType font (DEXMAP_FONT)".to_string())
-    })
-    .clone()
-}
 
 type PlotResult<T> = Result<T, Box<dyn std::error::Error>>;
-
-/// Encodes an RGB buffer as PNG through a temporary name.
-pub fn save_png(path: &Path, width: u32, height: u32, rgb: Vec<u8>) -> PlotResult<()> {
-    let img = image::RgbImage::from_raw(width, height, rgb).ok_or("image buffer size")?;
-    let mut bytes = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut bytes, image::ImageFormat::Png)?;
-    write_atomic(path, bytes.get_ref())?;
-    Ok(())
-}
 
 /// The file format of the sweep plots.
 #[derive(
@@ -88,7 +58,7 @@ macro_rules! draw_plot {
                 $root.present()?;
             }
             let path = $stem.with_extension("svg");
-            write_atomic(&path, text.as_bytes())?;
+            save_svg(&path, &text)?;
             written.push(path);
         }
         PlotResult::Ok(written)
