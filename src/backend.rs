@@ -23,16 +23,9 @@ pub enum BackendChoice {
     Cpu,
 }
 
-/// How a rendered lattice's third axis is combined into one pixel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Through {
-    /// No third axis: the lattice is one slice.
-    Slice,
-    /// The best 1/κ along it (`field_max_z`).
-    Best,
-    /// Feasible only where every point along it is, with the worst 1/κ (`field_min_z`).
-    AllFeasible,
-}
+// How a rendered lattice's third axis is combined, beside the lattices (so that the GPU
+// evaluator below this module does not depend on it).
+pub use crate::workspace::Through;
 
 /// An evaluator: the f64 CPU reference or a GPU device.
 pub enum Backend {

@@ -214,3 +214,14 @@ impl SampleGrid {
         }
     }
 }
+
+/// How a rendered lattice's third axis is combined into one pixel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Through {
+    /// No third axis: the lattice is one slice.
+    Slice,
+    /// The best 1/κ along it (`field_max_z`).
+    Best,
+    /// Feasible only where every point along it is, with the worst 1/κ (`field_min_z`).
+    AllFeasible,
+}

@@ -5,7 +5,7 @@ pub mod adapter;
 pub mod shaders;
 pub mod types;
 
-use crate::backend::Through;
+use crate::workspace::Through;
 use crate::cpu::Field;
 use crate::gpu::shaders::KernelShape;
 use crate::mechanism::{Mechanism, MechanismKind};
