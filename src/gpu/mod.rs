@@ -5,7 +5,6 @@ pub mod adapter;
 pub mod shaders;
 pub mod types;
 
-use crate::workspace::Through;
 use crate::cpu::Field;
 use crate::gpu::shaders::KernelShape;
 use crate::mechanism::{Mechanism, MechanismKind};
@@ -13,6 +12,7 @@ use crate::regions::{
     find_regions, Profile, ProfileLayout, RegionSpec, Regions, ShapeProfile, GPU_SUM_SCALE,
 };
 use crate::sums::{CellRange, Sums};
+use crate::workspace::Through;
 use crate::workspace::{SampleGrid, VoxelGrid};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;

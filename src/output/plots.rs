@@ -3,8 +3,8 @@
 
 use super::font::ensure_font;
 use super::io::{save_png, save_svg};
+use crate::sweep::results::{candidate, for_each_row};
 use crate::sweep::summary::Summary;
-use crate::sweep::{candidate, for_each_row};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 

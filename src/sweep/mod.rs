@@ -4,19 +4,20 @@
 //! what one unsharded run writes).
 
 pub mod confirm;
+pub mod error;
 pub mod grid;
 pub mod objective;
 pub mod refine;
 pub mod required;
+pub mod results;
 pub mod shard;
 pub mod summary;
 
 use crate::backend::Backend;
 use crate::design::Design;
 use crate::evaluate::{evaluate_mechanisms, metrics_of};
-use crate::mechanism::{Mechanism, MechanismKind};
-use crate::metrics::{Column, Metrics, Trust, Unit};
-use crate::regions::RegionSpec;
+use crate::mechanism::Mechanism;
+use crate::metrics::Metrics;
 use grid::SweepGrid;
 pub use objective::Objective;
 use serde::{Deserialize, Serialize};
@@ -26,7 +27,15 @@ use std::fs;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use summary::{Candidate, Keep, Summary, SummaryBuilder};
+use summary::{Keep, Summary, SummaryBuilder};
+
+// The error type and the results schema, at the paths they have always had.
+use error::io_err;
+pub use error::SweepError;
+pub use results::{
+    candidate, candidate_of, for_each_row, header, RowSpec, RUN_COLUMNS, TEXT_COLUMNS,
+};
+use results::{csv_error, open_results, row};
 
 pub const RESULTS: &str = "results.csv";
 pub const META: &str = "sweep.json";
@@ -35,55 +44,6 @@ pub const SUMMARY: &str = "summary.json";
 /// The default weights of a sweep: 0, 0.1, ..., 1.
 pub fn default_weights() -> Vec<f64> {
     (0..=10).map(|i| f64::from(i) / 10.0).collect()
-}
-
-/// Errors of sweeps and merges.
-#[derive(Debug, thiserror::Error)]
-pub enum SweepError {
-    /// Reading or writing a file failed.
-    #[error("{path}: {cause}")]
-    Io {
-        path: String,
-        /// The system error, in the message (not a separate source, which would print it twice).
-        cause: std::io::Error,
-    },
-    /// A results file could not be parsed.
-    #[error("{path}: {message}")]
-    Csv { path: String, message: String },
-    /// The folder holds results of another sweep, or a run would overwrite results.
-    #[error("{0}")]
-    Mismatch(String),
-    /// The evaluator failed.
-    #[error(transparent)]
-    Gpu(#[from] crate::gpu::GpuError),
-    /// Another run holds the output folder.
-    #[error(transparent)]
-    Lock(#[from] crate::output::io::LockError),
-    /// The run was interrupted (Ctrl-C / SIGTERM); the CSV holds every finished batch.
-    #[error("interrupted after {done} of {total} designs (summary.json and the plots cover those, marked partial); `--resume` finishes the sweep (and redoes --refine)")]
-    Interrupted { done: u64, total: u64 },
-    /// The run was interrupted during `--refine`, after every design of the grid was done.
-    #[error("interrupted during --refine: all {designs} designs are done and in results.csv; `--resume --refine` redoes the refinement")]
-    InterruptedRefine { designs: u64 },
-    /// The run was interrupted while confirming a requirement's answer at finer resolutions.
-    #[error("interrupted while confirming the requirement's answer at finer resolutions: every design of the grid is done and in results.csv, but summary.json does not say which design holds; `--resume` redoes the confirmation")]
-    InterruptedConfirm,
-}
-
-impl From<crate::output::io::WriteError> for SweepError {
-    fn from(e: crate::output::io::WriteError) -> Self {
-        SweepError::Io {
-            path: e.path,
-            cause: e.cause,
-        }
-    }
-}
-
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
-    move |source| SweepError::Io {
-        path: path.display().to_string(),
-        cause: source,
-    }
 }
 
 /// `sweep.json`: what a results folder holds, so that `--resume` and `merge` can check it.
@@ -219,71 +179,6 @@ pub struct SweepOptions {
 /// Set by Ctrl-C / SIGTERM; the sweep stops after the batch in flight.
 pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
-/// What a sweep's rows hold besides the design: the weights, the region settings and the
-/// objective. The CSV columns come from [`crate::metrics::columns`], the one list of metrics, with
-/// the objective's ([`Objective::columns`]).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct RowSpec {
-    /// The mechanism of every design of the run (its parameter and reason columns).
-    #[serde(default)]
-    pub mechanism: MechanismKind,
-    pub weights: Vec<f64>,
-    #[serde(default)]
-    pub regions: RegionSpec,
-    #[serde(default)]
-    pub objective: Option<Objective>,
-    /// When a design is too coarse to rank (the `under_resolved` column).
-    #[serde(default)]
-    pub trust: Trust,
-}
-
-impl RowSpec {
-    /// The metric columns of a row (without `index`).
-    pub fn columns(&self) -> Vec<Column> {
-        crate::metrics::columns(
-            self.mechanism,
-            &self.weights,
-            &self.regions,
-            self.objective
-                .as_ref()
-                .map_or_else(Vec::new, Objective::columns),
-        )
-    }
-}
-
-/// The CSV header: `index`, then every metric column.
-pub fn header(spec: &RowSpec) -> Vec<String> {
-    std::iter::once("index".to_string())
-        .chain(spec.columns().into_iter().map(|c| c.name))
-        .collect()
-}
-
-/// Columns of text (besides the run's): a design's name, a requirement's answer in words (its
-/// flags `req_holds` and `req_undecided` carry it as numbers).
-pub const TEXT_COLUMNS: [&str; 2] = ["name", "req_answer"];
-
-/// Columns that depend on the run (timing, evaluator) rather than on the design: everything
-/// else must be the same for the same design, whichever way the sweep was run.
-pub const RUN_COLUMNS: [&str; 3] = ["backend", "seconds", "voxels_per_second"];
-
-fn row(index: u64, m: &Metrics, columns: &[Column]) -> Vec<String> {
-    std::iter::once(index.to_string())
-        .chain(columns.iter().map(|c| (c.get)(m).text()))
-        .collect()
-}
-
-/// The candidate of a design's metrics: every numeric column, as the CSV row would give it.
-pub fn candidate_of(index: u64, m: &Metrics, columns: &[Column]) -> Candidate {
-    Candidate {
-        index,
-        values: columns
-            .iter()
-            .filter(|c| c.unit != Unit::Text && c.unit != Unit::Run)
-            .filter_map(|c| Some((c.name.clone(), (c.get)(m).number()?)))
-            .collect(),
-    }
-}
-
 /// Evaluations of θ = 0 classes (same a − b, l, α, Δd, η: bit-identical mechanisms, see
 /// `Mechanism::new`) kept across the batches of one run, so that small batches (for a moving
 /// progress bar and a prompt Ctrl-C) lose none of the sharing. Bounded: cleared when full.
@@ -413,69 +308,6 @@ pub fn evaluate_batch_cached(
             metrics
         })
         .collect())
-}
-
-fn csv_error(path: &Path) -> impl Fn(csv::Error) -> SweepError + '_ {
-    move |e| SweepError::Csv {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
-}
-
-/// Opens a results file and reads its header. `flexible` lets rows of another width through (a
-/// line cut short by a kill), for the caller to drop.
-fn open_results(
-    path: &Path,
-    flexible: bool,
-) -> Result<(csv::Reader<fs::File>, csv::StringRecord), SweepError> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .flexible(flexible)
-        .from_path(path)
-        .map_err(csv_error(path))?;
-    let header = rdr.headers().cloned().map_err(csv_error(path))?;
-    Ok((rdr, header))
-}
-
-/// Streams the rows of a results file, in file order.
-pub fn for_each_row(
-    path: &Path,
-    mut f: impl FnMut(&csv::StringRecord, &csv::StringRecord),
-) -> Result<(), SweepError> {
-    let (mut rdr, header) = open_results(path, false)?;
-    for rec in rdr.records() {
-        f(&header, &rec.map_err(csv_error(path))?);
-    }
-    Ok(())
-}
-
-/// The candidate of a CSV row: `index` and every numeric column (None when a number is bad).
-pub fn candidate(header: &csv::StringRecord, rec: &csv::StringRecord) -> Option<Candidate> {
-    let index = rec
-        .get(header.iter().position(|h| h == "index")?)?
-        .parse()
-        .ok()?;
-    let mut values = std::collections::BTreeMap::new();
-    for (h, v) in header.iter().zip(rec.iter()) {
-        // Text, and how the run went, are not a design's values.
-        if h == "index" || TEXT_COLUMNS.contains(&h) || RUN_COLUMNS.contains(&h) {
-            continue;
-        }
-        let x = match v {
-            "true" => 1.0,
-            "false" => 0.0,
-            v => v.parse::<f64>().ok().filter(|x| !x.is_nan())?,
-        };
-        values.insert(h.to_string(), x);
-    }
-    // The summary ranks by these: a row without them is not a design's row.
-    for need in ["gdi", "sur", "volume"] {
-        values.get(need)?;
-    }
-    // ... and by the mechanism's group column (α for the 3-PUU).
-    MechanismKind::ALL
-        .iter()
-        .find(|k| values.contains_key(k.group_column().0))?;
-    Some(Candidate { index, values })
 }
 
 /// Writes `bytes` to `path` through a temporary name ([`crate::output::io::write_atomic`]).

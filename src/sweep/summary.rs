@@ -2,48 +2,15 @@
 //! Pareto front of (GDI, SUR), and the best values against α. Built in one streaming pass over
 //! `results.csv`, so it needs memory for the answers only, not for every design.
 
-use super::RowSpec;
+use super::results::RowSpec;
 use crate::mechanism::MechanismKind;
 use crate::metrics::{mixed_index, weight_key};
 use crate::regions::{Answer, Margins, RequiredFit, Requirement};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// A design of the sweep: its index and every numeric column of its row (the metric table of
-/// [`crate::metrics::columns`]: inputs, indices, usable regions, ...), by column name.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Candidate {
-    pub index: u64,
-    #[serde(flatten)]
-    pub values: BTreeMap<String, f64>,
-}
-
-impl Candidate {
-    /// A column's value (0 when the row has no such column).
-    pub fn get(&self, name: &str) -> f64 {
-        self.values.get(name).copied().unwrap_or(0.0)
-    }
-    pub fn gdi(&self) -> f64 {
-        self.get("gdi")
-    }
-    pub fn sur(&self) -> f64 {
-        self.get("sur")
-    }
-    pub fn volume(&self) -> f64 {
-        self.get("volume")
-    }
-    pub fn volume_per_stroke3(&self) -> f64 {
-        self.get("volume_per_stroke3")
-    }
-    pub fn alpha_deg(&self) -> f64 {
-        self.get("alpha_deg")
-    }
-    /// The value of the mechanism's group column (α for the 3-PUU; see
-    /// `MechanismKind::group_column`).
-    pub fn group_value(&self, kind: MechanismKind) -> f64 {
-        self.get(kind.group_column().0)
-    }
-}
+// A row as the summary reads it, at the path it has always had.
+pub use super::results::Candidate;
 
 fn is_default_mechanism(k: &MechanismKind) -> bool {
     *k == MechanismKind::default()

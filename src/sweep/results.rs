@@ -1,0 +1,178 @@
+//! The schema of `results.csv`: what a row holds ([`RowSpec`], its columns from
+//! `crate::metrics::columns`), how a design's metrics become a row or a [`Candidate`], and how the
+//! rows are read back. Below the rest of the sweep, so that the summary and the plots read rows
+//! without depending on the run.
+
+use super::error::SweepError;
+use super::objective::Objective;
+use crate::mechanism::MechanismKind;
+use crate::metrics::{Column, Metrics, Trust, Unit};
+use crate::regions::RegionSpec;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::Path;
+
+/// What a sweep's rows hold besides the design: the weights, the region settings and the
+/// objective. The CSV columns come from [`crate::metrics::columns`], the one list of metrics, with
+/// the objective's ([`Objective::columns`]).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct RowSpec {
+    /// The mechanism of every design of the run (its parameter and reason columns).
+    #[serde(default)]
+    pub mechanism: MechanismKind,
+    pub weights: Vec<f64>,
+    #[serde(default)]
+    pub regions: RegionSpec,
+    #[serde(default)]
+    pub objective: Option<Objective>,
+    /// When a design is too coarse to rank (the `under_resolved` column).
+    #[serde(default)]
+    pub trust: Trust,
+}
+
+impl RowSpec {
+    /// The metric columns of a row (without `index`).
+    pub fn columns(&self) -> Vec<Column> {
+        crate::metrics::columns(
+            self.mechanism,
+            &self.weights,
+            &self.regions,
+            self.objective
+                .as_ref()
+                .map_or_else(Vec::new, Objective::columns),
+        )
+    }
+}
+
+/// The CSV header: `index`, then every metric column.
+pub fn header(spec: &RowSpec) -> Vec<String> {
+    std::iter::once("index".to_string())
+        .chain(spec.columns().into_iter().map(|c| c.name))
+        .collect()
+}
+
+/// Columns of text (besides the run's): a design's name, a requirement's answer in words (its
+/// flags `req_holds` and `req_undecided` carry it as numbers).
+pub const TEXT_COLUMNS: [&str; 2] = ["name", "req_answer"];
+
+/// Columns that depend on the run (timing, evaluator) rather than on the design: everything
+/// else must be the same for the same design, whichever way the sweep was run.
+pub const RUN_COLUMNS: [&str; 3] = ["backend", "seconds", "voxels_per_second"];
+
+pub(super) fn row(index: u64, m: &Metrics, columns: &[Column]) -> Vec<String> {
+    std::iter::once(index.to_string())
+        .chain(columns.iter().map(|c| (c.get)(m).text()))
+        .collect()
+}
+
+/// The candidate of a design's metrics: every numeric column, as the CSV row would give it.
+pub fn candidate_of(index: u64, m: &Metrics, columns: &[Column]) -> Candidate {
+    Candidate {
+        index,
+        values: columns
+            .iter()
+            .filter(|c| c.unit != Unit::Text && c.unit != Unit::Run)
+            .filter_map(|c| Some((c.name.clone(), (c.get)(m).number()?)))
+            .collect(),
+    }
+}
+
+pub(super) fn csv_error(path: &Path) -> impl Fn(csv::Error) -> SweepError + '_ {
+    move |e| SweepError::Csv {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// Opens a results file and reads its header. `flexible` lets rows of another width through (a
+/// line cut short by a kill), for the caller to drop.
+pub(super) fn open_results(
+    path: &Path,
+    flexible: bool,
+) -> Result<(csv::Reader<fs::File>, csv::StringRecord), SweepError> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .flexible(flexible)
+        .from_path(path)
+        .map_err(csv_error(path))?;
+    let header = rdr.headers().cloned().map_err(csv_error(path))?;
+    Ok((rdr, header))
+}
+
+/// Streams the rows of a results file, in file order.
+pub fn for_each_row(
+    path: &Path,
+    mut f: impl FnMut(&csv::StringRecord, &csv::StringRecord),
+) -> Result<(), SweepError> {
+    let (mut rdr, header) = open_results(path, false)?;
+    for rec in rdr.records() {
+        f(&header, &rec.map_err(csv_error(path))?);
+    }
+    Ok(())
+}
+
+/// The candidate of a CSV row: `index` and every numeric column (None when a number is bad).
+pub fn candidate(header: &csv::StringRecord, rec: &csv::StringRecord) -> Option<Candidate> {
+    let index = rec
+        .get(header.iter().position(|h| h == "index")?)?
+        .parse()
+        .ok()?;
+    let mut values = std::collections::BTreeMap::new();
+    for (h, v) in header.iter().zip(rec.iter()) {
+        // Text, and how the run went, are not a design's values.
+        if h == "index" || TEXT_COLUMNS.contains(&h) || RUN_COLUMNS.contains(&h) {
+            continue;
+        }
+        let x = match v {
+            "true" => 1.0,
+            "false" => 0.0,
+            v => v.parse::<f64>().ok().filter(|x| !x.is_nan())?,
+        };
+        values.insert(h.to_string(), x);
+    }
+    // The summary ranks by these: a row without them is not a design's row.
+    for need in ["gdi", "sur", "volume"] {
+        values.get(need)?;
+    }
+    // ... and by the mechanism's group column (α for the 3-PUU).
+    MechanismKind::ALL
+        .iter()
+        .find(|k| values.contains_key(k.group_column().0))?;
+    Some(Candidate { index, values })
+}
+
+/// A design of the sweep: its index and every numeric column of its row (the metric table of
+/// [`crate::metrics::columns`]: inputs, indices, usable regions, ...), by column name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Candidate {
+    pub index: u64,
+    #[serde(flatten)]
+    pub values: BTreeMap<String, f64>,
+}
+
+impl Candidate {
+    /// A column's value (0 when the row has no such column).
+    pub fn get(&self, name: &str) -> f64 {
+        self.values.get(name).copied().unwrap_or(0.0)
+    }
+    pub fn gdi(&self) -> f64 {
+        self.get("gdi")
+    }
+    pub fn sur(&self) -> f64 {
+        self.get("sur")
+    }
+    pub fn volume(&self) -> f64 {
+        self.get("volume")
+    }
+    pub fn volume_per_stroke3(&self) -> f64 {
+        self.get("volume_per_stroke3")
+    }
+    pub fn alpha_deg(&self) -> f64 {
+        self.get("alpha_deg")
+    }
+    /// The value of the mechanism's group column (α for the 3-PUU; see
+    /// `MechanismKind::group_column`).
+    pub fn group_value(&self, kind: MechanismKind) -> f64 {
+        self.get(kind.group_column().0)
+    }
+}
