@@ -5,9 +5,11 @@
 //! Read it beside `shaders/reduce.wgsl` and `shaders/field.wgsl`.
 //!
 //! The voxel loop is generic over [`VoxelKernel`], which each mechanism implements beside its
-//! kinematics (`crate::kinematics` for the 3-PUU, `crate::mechanism::rotary_delta`).
+//! kinematics (`mechanism::puu3::kinematics` for the 3-PUU, `crate::mechanism::rotary_delta`).
 
-use crate::kinematics::{inverse_condition, inverse_condition_many, Vec3, FAR_FAILURE};
+use crate::mechanism::puu3::kinematics::{
+    inverse_condition, inverse_condition_many, Vec3, FAR_FAILURE,
+};
 use crate::mechanism::Mechanism;
 use crate::regions::{LayerProfile, Profile, ProfileLayout};
 use crate::sums::{CellRange, Sums};
@@ -377,7 +379,7 @@ fn refine_voxel<M: VoxelKernel>(m: &M, t: &M::Near, p: &Vec3, twin: bool, s: &mu
 }
 
 /// Per-point results of field mode: 1/κ (0 where infeasible) and the fail code (0 = feasible,
-/// otherwise [`crate::kinematics::FailReason`] as u8), x fastest, then y, then z.
+/// otherwise [`crate::mechanism::puu3::kinematics::FailReason`] as u8), x fastest, then y, then z.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Field {
     pub dims: [u32; 3],
@@ -393,7 +395,7 @@ impl Field {
         Field {
             dims,
             inv_cond: vec![0.0; n],
-            reason: vec![crate::kinematics::FailReason::NoIk as u8; n],
+            reason: vec![crate::mechanism::puu3::kinematics::FailReason::NoIk as u8; n],
         }
     }
 
@@ -434,7 +436,10 @@ pub fn field(m: &Mechanism, grid: &SampleGrid) -> Field {
 /// of the last point). The result is a 2-D field (dims [nx, ny, 1]).
 pub fn field_max_z(m: &Mechanism, grid: &SampleGrid) -> Field {
     through_z(grid, |i, j| {
-        let mut best = (0.0f32, crate::kinematics::FailReason::NoIk as u8);
+        let mut best = (
+            0.0f32,
+            crate::mechanism::puu3::kinematics::FailReason::NoIk as u8,
+        );
         for k in 0..grid.dims[2] {
             match m.evaluate_point(&grid.point(i, j, k)) {
                 Ok(v) => {

@@ -1,5 +1,5 @@
 //! What the evaluators need of a mechanism, point by point: [`VoxelKernel`], which each mechanism
-//! implements beside its kinematics (`crate::kinematics` for the 3-PUU,
+//! implements beside its kinematics (`mechanism::puu3::kinematics` for the 3-PUU,
 //! `crate::mechanism::rotary_delta`) and the CPU voxel loop (`crate::cpu`) is generic over. It
 //! sits below both, so that a mechanism's model does not depend on the evaluator.
 
@@ -51,7 +51,7 @@ pub trait VoxelKernel: Sync {
     /// The rows of the scaled Jacobian, whose 1/κ is the point's.
     fn scaled_rows(&self, rows: &Self::Rows) -> [Vec3; 3];
     /// The share of the flagged voxel's sub-points that are feasible and, with `twin`, that of
-    /// its mirror twin's (brought back: `crate::subvoxel::sub_offset_mirrored`; else the second
+    /// its mirror twin's (brought back: `crate::mechanism::puu3::subvoxel::sub_offset_mirrored`; else the second
     /// is the first), what depends only on the centre found once for both.
     fn sub_voxel_fractions(
         &self,

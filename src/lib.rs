@@ -15,14 +15,12 @@ pub mod evaluate;
 pub mod geometry;
 pub mod gpu;
 pub mod kernel;
-pub mod kinematics;
 pub mod lanes;
 pub mod mechanism;
 pub mod metrics;
 pub mod output;
 pub mod regions;
 pub mod subpoints;
-pub mod subvoxel;
 pub mod sums;
 pub mod sweep;
 pub mod symmetry;
@@ -36,4 +34,15 @@ pub fn notice(message: &str) {
     if !QUIET.load(std::sync::atomic::Ordering::Relaxed) {
         eprintln!("{message}");
     }
+}
+
+/// The 3-PUU's model at the path it had before the mechanism folders ([`mechanism::puu3`]), for
+/// the library's users and tests.
+pub mod kinematics {
+    pub use crate::mechanism::puu3::kinematics::*;
+}
+
+/// The 3-PUU's sub-voxel test at the path it had before the mechanism folders.
+pub mod subvoxel {
+    pub use crate::mechanism::puu3::subvoxel::*;
 }

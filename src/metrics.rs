@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 /// "How far to trust the numbers"), absolute and relative to the value.
 ///
 /// The estimates come from the evaluation itself. Every voxel whose eight sub-points
-/// ([`crate::subvoxel::sub_point`]) may not share its centre's feasibility (on the boundary of
+/// ([`crate::mechanism::puu3::subvoxel::sub_point`]) may not share its centre's feasibility (on the boundary of
 /// the classification, with a constraint's surface within the sub-points' reach; see
 /// `cpu::reduce` and `reduce.wgsl`) gets its share f of feasible sub-points, so that N + Σ(f − χ) is the count of a lattice twice as fine and
 /// E_V = h³·Σ(f − χ) the change of V from refining once. With P such voxels (of N feasible),

@@ -2,7 +2,7 @@
 //! sub-voxels (shifted, see [`SUB_POINT_SHIFT`]) whose share of feasible ones turns a voxel count
 //! into that of a lattice twice as fine (the error estimates, `metrics::Errors`), and how far
 //! they reach from the centre. Read it beside `shaders/common.wgsl`, its f32 twin. Each
-//! mechanism's sub-voxel test (`crate::subvoxel` for the 3-PUU, `mechanism::rotary_delta`) is
+//! mechanism's sub-voxel test (`mechanism::puu3::subvoxel` for the 3-PUU, `mechanism::rotary_delta`) is
 //! built on it.
 
 use crate::geometry::Vec3;

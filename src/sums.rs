@@ -21,11 +21,11 @@ pub struct Sums {
     /// grid the workspace was seen, which a grid fitted to a thin workspace must cover.
     pub feasible_cells: Option<CellRange>,
     /// The sub-voxel sums of the error estimates (see [`crate::metrics::Errors`]), over the refined voxels
-    /// whose share f of feasible sub-points ([`crate::subvoxel::sub_voxel_fraction`]) differs
+    /// whose share f of feasible sub-points ([`crate::mechanism::puu3::subvoxel::sub_voxel_fraction`]) differs
     /// from their count χ (1 feasible, 0 not): Σ(f − χ) ...
     pub fraction_excess: f64,
     /// ... Σ(f − χ)·w, with w the voxel's 1/κ at its centre (without constraints;
-    /// [`crate::kinematics::inverse_condition_unconstrained`]) ...
+    /// [`crate::mechanism::puu3::kinematics::inverse_condition_unconstrained`]) ...
     pub fraction_excess_inv_cond: f64,
     /// ... and how many voxels they are.
     pub refined_voxels: u64,
@@ -50,7 +50,7 @@ impl Sums {
         self.refined_voxels += other.refined_voxels;
     }
 
-    /// Adds the sub-voxel terms of one voxel that passed the [`crate::kinematics::NearTest`]: its
+    /// Adds the sub-voxel terms of one voxel that passed the [`crate::mechanism::puu3::kinematics::NearTest`]: its
     /// share `f` of feasible sub-points, whether its centre is feasible, and (computed only when
     /// needed) its 1/κ.
     #[inline]

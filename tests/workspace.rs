@@ -8,10 +8,11 @@ use dexmap::evaluate::{design_grid, evaluate};
 use dexmap::kinematics::{
     constraint_margins, evaluate_point, forward_kinematics, inverse_kinematics_all, Puu3, Vec3,
 };
+use dexmap::mechanism::puu3::bounds::workspace_box;
 use dexmap::mechanism::Mechanism;
 use dexmap::metrics::Metrics;
 use dexmap::regions::RegionSpec;
-use dexmap::workspace::{workspace_box, VoxelGrid};
+use dexmap::workspace::VoxelGrid;
 
 /// Margins closer to their limit than this are boundary rounding: a point there may flip.
 const TINY: f64 = 1e-9;

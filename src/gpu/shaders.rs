@@ -5,14 +5,16 @@
 //! The prelude holds every constant that Rust and WGSL share, written from the Rust values, so
 //! that there is one place for each: the workgroup size and voxels per thread of `reduce.wgsl`,
 //! the fail codes of the mechanism (`crate::mechanism::ReasonSpec`), the sub-points of the error estimates
-//! ([`crate::subvoxel`]) and the far-failure bit of the near test, and the fixed-point scale of
+//! ([`crate::mechanism::puu3::subvoxel`]) and the far-failure bit of the near test, and the fixed-point scale of
 //! the usable-region sums. `tests/shaders.rs` parses and validates every module with naga (the
 //! validator wgpu uses) and checks the struct layouts against the host mirrors, so a machine
 //! with no adapter still catches a shader error.
 
-use crate::kinematics::FAR_FAILURE;
+use crate::mechanism::puu3::kinematics::FAR_FAILURE;
+use crate::mechanism::puu3::subvoxel::{
+    CURVED_REACH, SUB_POINT_MARGIN, SUB_POINT_REACH, SUB_POINT_SHIFT,
+};
 use crate::mechanism::{MechanismKind, FAIL_SLOTS};
-use crate::subvoxel::{CURVED_REACH, SUB_POINT_MARGIN, SUB_POINT_REACH, SUB_POINT_SHIFT};
 
 /// Threads per workgroup of the reduce and field kernels.
 pub const WORKGROUP_SIZE: u32 = 256;

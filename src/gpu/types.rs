@@ -2,14 +2,14 @@
 //! WGSL lays a `vec4<f32>` on 16 bytes; every padding field is explicit and every size is checked
 //! at compile time.
 
-use crate::kinematics::{Limb, Puu3};
+use crate::mechanism::puu3::kinematics::{Limb, Puu3};
 use crate::mechanism::rotary_delta::{DeltaLimb, RotaryDelta};
 use crate::mechanism::Mechanism;
 use crate::regions::ProfileLayout;
 use crate::workspace::{SampleGrid, VoxelGrid};
 use bytemuck::{Pod, Zeroable};
 
-fn vec4(v: &crate::kinematics::Vec3) -> [f32; 4] {
+fn vec4(v: &crate::mechanism::puu3::kinematics::Vec3) -> [f32; 4] {
     [v.x as f32, v.y as f32, v.z as f32, 0.0]
 }
 

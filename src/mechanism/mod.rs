@@ -1,26 +1,29 @@
-//! The mechanisms dexmap maps, each in one module that supplies its parameter table, its fail
-//! reasons, its kinematics and per-point test (f64), its provable box, its robot size for SUR
-//! and its GPU record; the rest of dexmap (design files and flags, CSV columns, the evaluators,
-//! the usable regions and error estimates, renders and exports) is driven by these tables and
-//! by the [`Mechanism`] enum.
+//! The mechanisms dexmap maps, one folder each: its model and per-point test (f64), its
+//! provable box, its sub-voxel test and CPU kernel ([`crate::kernel::VoxelKernel`]); with its
+//! parameter and reason tables in [`params`], its GPU record in `crate::gpu::types` and its WGSL
+//! file in `shaders/`. The rest of dexmap (design files and flags, CSV columns, the evaluators,
+//! the usable regions and error estimates, renders and exports) is driven by those tables and by
+//! the [`Mechanism`] enum here.
 //!
-//! - [`MechanismKind::Puu3`]: the general 3-PUU (`crate::kinematics`, `crate::subvoxel`, the box
-//!   in `crate::workspace`; WGSL `shaders/puu3.wgsl`);
+//! - [`MechanismKind::Puu3`]: the general 3-PUU ([`puu3`]; WGSL `shaders/puu3.wgsl`);
 //! - [`MechanismKind::RotaryDelta`]: the rotary delta ([`rotary_delta`]; WGSL
-//!   `shaders/rotary_delta.wgsl`).
+//!   `shaders/rotary_delta.wgsl`);
+//! - [`common`]: the maths both share (three-sphere FK).
 //!
-//! A third mechanism is a new variant here, a module beside `rotary_delta.rs` and a WGSL file
-//! that defines its `Design` struct, `evaluate_point`, `sub_voxel_fraction` and
-//! `inverse_condition_unconstrained` (see `shaders/common.wgsl`).
+//! Adding a mechanism: see `docs/architecture.md` ("Adding a mechanism"), which lists every
+//! registration, and the WGSL interface a mechanism's shader provides.
 
+pub mod common;
 pub mod params;
+pub mod puu3;
 pub mod rotary_delta;
 
 // The parameter and reason tables, at the paths they have always had.
 pub use params::*;
 
-use crate::kinematics::{Puu3, Puu3Params, Vec3};
+use crate::geometry::Vec3;
 use crate::workspace::Aabb;
+use puu3::kinematics::{Puu3, Puu3Params};
 use rotary_delta::RotaryDelta;
 
 /// The robot size V* of SUR, the volume that holds the machine down to the workspace's lowest
@@ -47,7 +50,7 @@ pub fn robot_size(design: &crate::design::Design, max_abs_z: f64) -> f64 {
 /// rotary delta has none.
 pub fn class_key(design: &crate::design::Design) -> Option<[u64; 5]> {
     match design.mechanism {
-        MechanismKind::Puu3 => crate::kinematics::class_key(&Puu3Params::of(design)),
+        MechanismKind::Puu3 => puu3::kinematics::class_key(&Puu3Params::of(design)),
         MechanismKind::RotaryDelta => None,
     }
 }
@@ -69,7 +72,7 @@ impl Puu3Params {
 }
 
 // The model's constructor from a design lives here, beside `Puu3Params::of`, so that
-// `crate::kinematics` does not depend on `crate::design` (which depends on this module's
+// `mechanism::puu3::kinematics` does not depend on `crate::design` (which depends on this module's
 // parameter tables).
 impl Puu3 {
     /// The model of a 3-PUU design.
@@ -130,7 +133,7 @@ impl Mechanism {
     /// The provable box of the workspace, or None when it is empty for certain.
     pub fn workspace_box(&self) -> Option<Aabb> {
         match self {
-            Mechanism::Puu3(m) => crate::workspace::workspace_box(m),
+            Mechanism::Puu3(m) => puu3::bounds::workspace_box(m),
             Mechanism::RotaryDelta(m) => rotary_delta::workspace_box(m),
         }
     }
@@ -138,7 +141,7 @@ impl Mechanism {
     /// The feasibility test and 1/κ at one point: Ok(1/κ) or the failing reason's code.
     pub fn evaluate_point(&self, p: &Vec3) -> Result<f64, u8> {
         match self {
-            Mechanism::Puu3(m) => crate::kinematics::evaluate_point(m, p).map_err(|r| r as u8),
+            Mechanism::Puu3(m) => puu3::kinematics::evaluate_point(m, p).map_err(|r| r as u8),
             Mechanism::RotaryDelta(m) => rotary_delta::evaluate_point(m, p),
         }
     }
@@ -148,7 +151,7 @@ impl Mechanism {
     /// limit.
     pub fn constraint_margins(&self, p: &Vec3) -> Vec<f64> {
         match self {
-            Mechanism::Puu3(m) => crate::kinematics::constraint_margins(m, p)
+            Mechanism::Puu3(m) => puu3::kinematics::constraint_margins(m, p)
                 .into_iter()
                 .flatten()
                 .collect(),

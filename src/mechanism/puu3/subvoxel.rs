@@ -7,13 +7,13 @@
 //! the sub-points within a margin of a surface are tested exactly. So a voxel costs about one
 //! plain test more, not eight.
 
-use crate::kinematics::{
+use crate::mechanism::puu3::kinematics::{
     feasible_link_dirs, feasible_link_dirs_failing_limb, inverse_condition_unconstrained,
     leg_terms, limb_check_near, limb_near_all, scaled_jacobian_rows, NearTest, Puu3, Vec3,
 };
 // The sub-point geometry, shared by every mechanism (and its 3-PUU-specific constant), at the
 // paths they have always had.
-pub use crate::kinematics::CURVED_REACH;
+pub use crate::mechanism::puu3::kinematics::CURVED_REACH;
 pub use crate::subpoints::*;
 
 /// A constraint's surface near a voxel, to first order: the signed distance of the centre from
@@ -25,7 +25,7 @@ pub struct Surface {
 }
 
 /// The surfaces of the constraints flagged in `near` (bits as in
-/// [`crate::kinematics::limb_check_near`]) as planes, from the gradients in closed form: the reach
+/// [`crate::mechanism::puu3::kinematics::limb_check_near`]) as planes, from the gradients in closed form: the reach
 /// cylinder's distance is l − |L_⊥| with normal −L_⊥/|L_⊥|; a stroke limit's distance is its
 /// slack times |l_i0·d_i0| = √disc/l, with normal ±l_i0; a cone test g = sin η − |n·l_i0| has
 /// ∇g = −sign(n·l_i0)(n − k l_i0)/l, k = (n·d_i0)/(l_i0·d_i0). `complete` is false when a limb
@@ -215,7 +215,7 @@ pub fn sub_voxel_fraction_exact(m: &Puu3, p: &Vec3, h: f64) -> f64 {
 }
 
 /// The 3-PUU's voxel test for the CPU evaluator (here beside its sub-voxel test, so that the
-/// model in `crate::kinematics` depends on neither): `feasible_link_dirs_near`; the rows are the
+/// model in `mechanism::puu3::kinematics` depends on neither): `feasible_link_dirs_near`; the rows are the
 /// link directions.
 impl crate::kernel::VoxelKernel for Puu3 {
     type Near = NearTest;

@@ -239,60 +239,14 @@ pub fn inverse_kinematics_all(m: &Puu3, p: &Vec3) -> [Option<LimbPose>; 3] {
     m.limbs.map(|limb| inverse_kinematics(m, &limb, p))
 }
 
-/// The real solutions of the forward kinematics (docs/model.md §3).
-#[derive(Debug, Clone, PartialEq)]
-pub enum ForwardSolutions {
-    /// No real solution: the three spheres do not meet.
-    None,
-    /// One or two solutions, sorted by increasing z; the first is the working one.
-    Points(Vec<Vec3>),
-    /// The sphere centres are collinear (or coincide): no isolated solutions.
-    Degenerate,
-}
-
-impl ForwardSolutions {
-    /// The working solution: the one with the smaller p_z.
-    pub fn working(&self) -> Option<Vec3> {
-        match self {
-            ForwardSolutions::Points(v) => v.first().copied(),
-            _ => None,
-        }
-    }
-}
+// The shared FK maths, at the paths they have always had (the rotary delta uses them too).
+pub use crate::mechanism::common::{trilaterate, ForwardSolutions};
 
 /// Forward kinematics in the robust form of docs/model.md §3.2: the line where the two radical planes
 /// meet, p = e_1 + x0 + s n with n = (e_2 - e_1) × (e_3 - e_1), intersected with the first sphere.
 pub fn forward_kinematics(m: &Puu3, d: [f64; 3]) -> ForwardSolutions {
     let e: [Vec3; 3] = std::array::from_fn(|i| m.limbs[i].rail_offset + d[i] * m.limbs[i].rail_dir);
     trilaterate(&e, m.link)
-}
-
-/// The points at distance `radius` from each of three centres (sorted by increasing z), shared
-/// by the forward kinematics of every mechanism whose limbs end in a sphere about a point.
-pub fn trilaterate(e: &[Vec3; 3], radius: f64) -> ForwardSolutions {
-    let u = e[1] - e[0];
-    let v = e[2] - e[0];
-    let n = u.cross(&v);
-    let n2 = n.norm_squared();
-    let scale2 = u.norm_squared().max(v.norm_squared());
-    if n2 <= 1e-24 * scale2 * scale2 || scale2 == 0.0 {
-        return ForwardSolutions::Degenerate;
-    }
-    // x0 is the point of both radical planes (x·u = |u|²/2, x·v = |v|²/2) in the plane of u and v.
-    let x0 = (u.norm_squared() / 2.0 * v.cross(&n) + v.norm_squared() / 2.0 * n.cross(&u)) / n2;
-    let rest = radius * radius - x0.norm_squared();
-    if rest < -1e-12 * radius * radius {
-        return ForwardSolutions::None;
-    }
-    let s = rest.max(0.0).sqrt();
-    let nu = n / n2.sqrt();
-    let centre = e[0] + x0;
-    if s == 0.0 {
-        return ForwardSolutions::Points(vec![centre]);
-    }
-    let mut pts = vec![centre + s * nu, centre - s * nu];
-    pts.sort_by(|p, q| p.z.total_cmp(&q.z));
-    ForwardSolutions::Points(pts)
 }
 
 /// The Jacobian J = J_q⁻¹ J_x of docs/model.md §4 (q̇ = J ẋ); None where some l_i0·d_i0 = 0.
@@ -378,7 +332,7 @@ pub fn pass_flags(m: &Puu3, limb: &Limb, t: &NearTest, terms: &PassTerms, dir: &
 pub const FAR_FAILURE: u32 = 1 << 31;
 
 /// The cheap test, made alongside the feasibility test, for the voxels whose sub-points
-/// (`crate::subvoxel`) may not all share the centre's feasibility: those with some constraint's
+/// (`mechanism::puu3::subvoxel`) may not all share the centre's feasibility: those with some constraint's
 /// surface within the sub-points' reach. The distance to a surface is, to first order, the
 /// constraint's slack g over |∇g|; each test uses a bound of it that needs no square root or
 /// division, so that it costs a few multiplications per constraint. For a failing voxel only the

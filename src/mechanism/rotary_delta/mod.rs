@@ -12,7 +12,9 @@
 //! a_i(θ) = cos θ u_i − sin θ ẑ, the elbow E_i = R u_i + L a_i, and the forearm closes the loop
 //! |p + r u_i − E_i| = ℓ.
 
-use crate::kinematics::{inverse_condition, trilaterate, ForwardSolutions, Vec3};
+use crate::condition::inverse_condition;
+use crate::geometry::Vec3;
+use crate::mechanism::common::{trilaterate, ForwardSolutions};
 use crate::subpoints::{reach_along, SUB_POINT_REACH};
 use serde::Serialize;
 
@@ -362,7 +364,7 @@ pub struct DeltaNear {
     pub inner2: f64,
     pub outer2: f64,
     /// The sub-points' offsets for this voxel edge, found once.
-    pub offsets: crate::subvoxel::SubOffsets,
+    pub offsets: crate::mechanism::puu3::subvoxel::SubOffsets,
 }
 
 impl DeltaNear {
@@ -372,7 +374,7 @@ impl DeltaNear {
         reach: 0.0,
         inner2: 0.0,
         outer2: 0.0,
-        offsets: crate::subvoxel::SubOffsets::ZERO,
+        offsets: crate::mechanism::puu3::subvoxel::SubOffsets::ZERO,
     };
 
     pub fn new(m: &RotaryDelta, h: f64) -> DeltaNear {
@@ -386,7 +388,7 @@ impl DeltaNear {
                 -1.0
             },
             outer2: (m.forearm + r) * (m.forearm + r),
-            offsets: crate::subvoxel::SubOffsets::new(h),
+            offsets: crate::mechanism::puu3::subvoxel::SubOffsets::new(h),
         }
     }
 
@@ -516,7 +518,7 @@ fn reach_near(m: &RotaryDelta, (w, a, b): (&Vec3, f64, f64), reached: bool, t: &
 }
 
 /// One limb's constraints in order, and with `NEAR` its near flags: bits 5·limb + c of `near`
-/// (c: 0 reach, 1 angle low, 2 angle high, 3 ball joint, 4 branch plane), or [`crate::kinematics::FAR_FAILURE`] when the constraint that fails is
+/// (c: 0 reach, 1 angle low, 2 angle high, 3 ball joint, 4 branch plane), or [`crate::mechanism::puu3::kinematics::FAR_FAILURE`] when the constraint that fails is
 /// beyond reach. Ok((f_i, c_i)) when the limb passes.
 #[inline(always)]
 pub fn limb_check_near<const NEAR: bool>(
@@ -582,7 +584,7 @@ fn limb_check_deferred<const NEAR: bool>(
             _ => 0b1000,
         };
         *near |= match limb_near_bits(m, limb, p, (&w, a, b), angle, t, own) {
-            0 => crate::kinematics::FAR_FAILURE,
+            0 => crate::mechanism::puu3::kinematics::FAR_FAILURE,
             flags => flags << bit,
         };
     };
@@ -654,7 +656,7 @@ pub fn feasible_forearms_failing<const NEAR: bool>(
                 passed[k] = terms;
             }
             Err(code) => {
-                if NEAR && *near & crate::kinematics::FAR_FAILURE == 0 {
+                if NEAR && *near & crate::mechanism::puu3::kinematics::FAR_FAILURE == 0 {
                     flags_before(near, k, &passed);
                 }
                 return Err((code, k));
@@ -668,7 +670,7 @@ pub fn feasible_forearms_failing<const NEAR: bool>(
         if mode_near(m, &poses, (det, tilt), p.z, t.reach) {
             *near |= MODE_BIT;
         } else if !working {
-            *near |= crate::kinematics::FAR_FAILURE;
+            *near |= crate::mechanism::puu3::kinematics::FAR_FAILURE;
             return Err((UPPER_MODE, 3));
         }
         flags_before(near, 3, &passed);
