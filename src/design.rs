@@ -33,6 +33,12 @@ const PRESETS: &[(&str, &str)] = &[
 pub const MIN_LENGTH: f64 = 1e-9;
 pub const MAX_LENGTH: f64 = 1e9;
 
+/// Whether `v` is a length dexmap accepts, MIN_LENGTH..=MAX_LENGTH (so finite): a design's
+/// positive lengths, a region's fixed height or width, a requirement's sizes.
+pub fn is_length(v: f64) -> bool {
+    (MIN_LENGTH..=MAX_LENGTH).contains(&v)
+}
+
 /// The preset used when a command is given no design at all.
 pub const DEFAULT_PRESET: &str = "paper-max-volume";
 
@@ -369,6 +375,27 @@ impl DesignInput {
         self.mechanism
             .as_ref()
             .map_or(MechanismKind::default(), |m| m.0)
+    }
+
+    /// The first value that is not a finite number, as [`validate`](Self::validate) reports it
+    /// (the key, its parameter's range, where it was given), whatever the mechanism: a bad value
+    /// is the error to report before any value the input leaves missing.
+    pub fn check_finite(&self) -> Result<(), DesignError> {
+        for (key, v) in &self.values {
+            let spec = MechanismKind::ALL
+                .iter()
+                .flat_map(|k| k.params())
+                .find(|p| p.key == key);
+            if let (false, Some(spec)) = (v.value.is_finite(), spec) {
+                return Err(DesignError::OutOfRange {
+                    field: spec.key,
+                    value: v.value,
+                    range: spec.range,
+                    location: v.location.clone(),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Validates every field and converts ratios to absolute lengths.

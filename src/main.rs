@@ -4,15 +4,7 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     quiet_headless_runtime_dir();
     let cli = dexmap::cli::Cli::parse();
-    match dexmap::cli::run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        // `dexmap ... | head`: the reader has what it wanted.
-        Err(e) if e.downcast_ref::<dexmap::cli::ClosedOutput>().is_some() => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("dexmap: error: {e:#}");
-            ExitCode::from(dexmap::cli::exit_code(&e))
-        }
-    }
+    dexmap::cli::exit(dexmap::cli::run(cli))
 }
 
 /// Mesa's software adapters print "XDG_RUNTIME_DIR is invalid or not set" on every probe of a

@@ -260,6 +260,31 @@ pub fn weight_key(w: f64) -> String {
     format!("{}", w + 0.0)
 }
 
+/// Checks a weight w_d of the mixed index, from `--wd` or a grid file's `wd`: 0 <= w_d <= 1.
+pub fn check_weight(w: f64) -> Result<f64, String> {
+    if (0.0..=1.0).contains(&w) {
+        Ok(w)
+    } else {
+        Err(format!(
+            "{} is out of range: wd must be 0 <= wd <= 1",
+            crate::design::show_number(w)
+        ))
+    }
+}
+
+/// Checks a relative error bound, `tol` or `max_rel_error` (a flag or a grid file's key):
+/// 0 < x <= 1.
+pub fn check_fraction(key: &str, x: f64) -> Result<f64, String> {
+    if x.is_finite() && x > 0.0 && x <= 1.0 {
+        Ok(x)
+    } else {
+        Err(format!(
+            "{} is out of range: {key} must be 0 < {key} <= 1",
+            crate::design::show_number(x)
+        ))
+    }
+}
+
 /// The weights without repeats, in the order given.
 pub fn unique_weights(weights: &[f64]) -> Vec<f64> {
     let mut out: Vec<f64> = Vec::new();

@@ -120,9 +120,7 @@ impl Requirement {
             let x: f64 = p
                 .parse()
                 .map_err(|_| err(format!("{name} '{p}' is not a number")))?;
-            if !(x.is_finite()
-                && (crate::design::MIN_LENGTH..=crate::design::MAX_LENGTH).contains(&x))
-            {
+            if !crate::design::is_length(x) {
                 return Err(err(format!("{name} {p} is out of range")));
             }
             *slot = x;
@@ -175,7 +173,7 @@ pub fn check_min_inv_cond(v: f64, location: &str) -> Result<f64, RegionError> {
 
 /// Checks a fixed region height or width; `location` says where it came from (its flag).
 pub fn check_length(field: &'static str, v: f64, location: &str) -> Result<f64, RegionError> {
-    if v.is_finite() && (crate::design::MIN_LENGTH..=crate::design::MAX_LENGTH).contains(&v) {
+    if crate::design::is_length(v) {
         Ok(v)
     } else {
         Err(RegionError::OutOfRange {

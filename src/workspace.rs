@@ -111,6 +111,20 @@ pub struct VoxelGrid {
 /// Accepted values of `--res`.
 pub const RESOLUTION_RANGE: std::ops::RangeInclusive<u32> = 8..=1024;
 
+/// Checks a resolution (voxels along the longest box edge): a `--res` or `--max-res` flag, or a
+/// grid file's `res`.
+pub fn check_resolution(v: u32) -> Result<u32, String> {
+    if RESOLUTION_RANGE.contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v} is out of range: res must be {}..={}",
+            RESOLUTION_RANGE.start(),
+            RESOLUTION_RANGE.end()
+        ))
+    }
+}
+
 impl VoxelGrid {
     /// A grid of `res` voxels along its longest axis: res - 2 span the longest edge of `bbox`,
     /// and one extra layer of voxels lies outside the box on every side. That layer is wholly

@@ -397,7 +397,7 @@ fn help_exits_zero() {
     }
 }
 
-/// `--ratios` applies to the flags only (cli.rs: "a file states its own `ratios`"; --a help:
+/// `--ratios` applies to the flags only (cli/settings.rs: "a file states its own `ratios`"; --a help:
 /// "absolute, or a/Δd with --ratios"): overriding `a` of the absolute linear-delta preset with
 /// `--ratios --a 0.5` gives a = 0.5·300 = 150 and keeps the file's absolute b = 40, l = 250.
 #[test]
@@ -869,4 +869,68 @@ fn eval_tol_picks_the_resolution() {
     assert!(err.contains("--max-res 32 is below --res 64"), "{err}");
     let err = input_error(&["sweep", "--res", "32", "--tol", "0.01", "--max-res", "16"]);
     assert!(err.contains("--max-res 16 is below --res 32"), "{err}");
+}
+
+/// One mapping of errors to exit codes, wrapped or not: usage and bad input 2, I/O and runtime
+/// 1, interrupted 130, a closed standard output 0 (the binary's cases are in robustness.rs).
+#[test]
+fn exit_codes_follow_one_table() {
+    use dexmap::cli::{exit_code, ClosedOutput, InputError};
+    use dexmap::gpu::GpuError;
+    use dexmap::render::RenderError;
+    use dexmap::sweep::SweepError;
+    let io = || std::io::Error::other("x");
+    let bad_setting = || GpuError::BadSetting {
+        name: "DEXMAP_GPU_TIMEOUT",
+        value: "abc".into(),
+        range: "a number",
+    };
+    let cases: Vec<(anyhow::Error, u8)> = vec![
+        (InputError("x".into()).into(), 2),
+        (
+            dexmap::design::DesignInput::load("no-such-preset")
+                .unwrap_err()
+                .into(),
+            2,
+        ),
+        (SweepError::Mismatch("x".into()).into(), 2),
+        (
+            SweepError::Csv {
+                path: "p".into(),
+                message: "m".into(),
+            }
+            .into(),
+            2,
+        ),
+        (
+            SweepError::Input {
+                path: "sweep.json".into(),
+                cause: io(),
+            }
+            .into(),
+            2,
+        ),
+        (bad_setting().into(), 2),
+        (SweepError::Gpu(bad_setting()).into(), 2),
+        (RenderError::Gpu(bad_setting()).into(), 2),
+        (
+            SweepError::Io {
+                path: "p".into(),
+                cause: io(),
+            }
+            .into(),
+            1,
+        ),
+        (SweepError::Gpu(GpuError::Timeout(1.0)).into(), 1),
+        (RenderError::Draw("x".into()).into(), 1),
+        (RenderError::Empty("x".into()).into(), 1),
+        (anyhow::anyhow!("anything else"), 1),
+        (SweepError::Interrupted { done: 1, total: 2 }.into(), 130),
+        (SweepError::InterruptedRefine { designs: 2 }.into(), 130),
+        (SweepError::InterruptedConfirm.into(), 130),
+        (ClosedOutput.into(), 0),
+    ];
+    for (e, code) in &cases {
+        assert_eq!(exit_code(e), *code, "{e}");
+    }
 }

@@ -748,3 +748,136 @@ fn resume_refuses_extra_rows_and_reads_full_precision_grids() {
         stderr(&out)
     );
 }
+
+/// The command lines that write into the folder `out` (relative to `dir`), the cheapest that
+/// reach the folder's lock and writes: sweep, render, export and merge (of shards s1, s2 made by
+/// [`two_shards`]).
+fn writers(out: &str) -> Vec<Vec<String>> {
+    let cpu = ["--backend", "cpu", "-q"];
+    let with =
+        |args: &[&str]| -> Vec<String> { args.iter().chain(&cpu).map(|s| s.to_string()).collect() };
+    vec![
+        with(&["sweep", "g.toml", "--res", "8", "--out", out]),
+        with(&[
+            "render",
+            "paper-max-sur",
+            "--res",
+            "8",
+            "--px",
+            "16",
+            "--slices",
+            "1",
+            "--out",
+            out,
+        ]),
+        with(&[
+            "export",
+            "paper-max-sur",
+            "--res",
+            "8",
+            "--out",
+            &format!("{out}/x.ply"),
+        ]),
+        with(&["merge", "s1", "s2", "--out", out]),
+    ]
+}
+
+fn two_shards(d: &Path) {
+    std::fs::write(d.join("g.toml"), GRID).unwrap();
+    for k in 1..=2 {
+        let out = sweep_into(
+            d,
+            &d.join("g.toml"),
+            &format!("s{k}"),
+            &["--shard", &format!("{k}/2")],
+        );
+        assert!(out.status.success(), "{}", stderr(&out));
+    }
+}
+
+/// A read-only output folder exited 2 when its lock could not be taken but 1 when a write failed,
+/// and export's I/O failures exited 2 where sweep's and render's exited 1. Now a folder that
+/// cannot be locked or written is an I/O failure, exit 1, in every command that writes.
+#[test]
+fn io_failures_of_the_output_folder_exit_1_in_every_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    two_shards(d);
+    // The lock cannot be taken: its file is a folder (so also where the test runs as root).
+    std::fs::create_dir_all(d.join("locked/.dexmap.lock")).unwrap();
+    // Nothing can be made: the folder's path runs through a file.
+    std::fs::write(d.join("file"), "").unwrap();
+    let mut cases = vec!["locked", "file/sub"];
+    // A read-only folder, where the test's user cannot write into it (root can).
+    let ro = d.join("read-only");
+    std::fs::create_dir(&ro).unwrap();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
+        if std::fs::write(ro.join("probe"), "").is_err() {
+            cases.push("read-only");
+        }
+    }
+    for out in cases {
+        for args in writers(out) {
+            let o = run_in(d, &args.iter().map(String::as_str).collect::<Vec<_>>());
+            let err = stderr(&o);
+            assert_eq!(o.status.code(), Some(1), "dexmap {}: {err}", args.join(" "));
+            assert!(err.contains(out) && !err.contains("panicked"), "{err}");
+        }
+    }
+}
+
+/// "Another run holds the folder" stays exit 2 (README, "One run per folder") in every command
+/// that takes the lock, unlike the I/O failures of the folder.
+#[test]
+fn a_folder_another_run_holds_exits_2_in_every_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    two_shards(d);
+    std::fs::create_dir(d.join("busy")).unwrap();
+    // The lock is flock-style: a lock held by this process keeps dexmap out.
+    let lock = std::fs::File::create(d.join("busy/.dexmap.lock")).unwrap();
+    lock.try_lock().unwrap();
+    for args in writers("busy") {
+        let o = run_in(d, &args.iter().map(String::as_str).collect::<Vec<_>>());
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "dexmap {}: {err}", args.join(" "));
+        assert!(err.contains("in use by another dexmap run"), "{err}");
+    }
+}
+
+/// A results folder without its sweep.json exited 2 in `merge` but 1 in `sweep --resume`. It is
+/// the user's input, the wrong folder, in both: exit 2, naming the file.
+#[test]
+fn a_results_folder_without_sweep_json_exits_2_in_merge_and_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    two_shards(d);
+    std::fs::remove_file(d.join("s2/sweep.json")).unwrap();
+    let merge = run_in(d, &["merge", "s1", "s2", "--out", "m", "-q"]);
+    assert_eq!(merge.status.code(), Some(2), "{}", stderr(&merge));
+    assert!(stderr(&merge).contains("sweep.json"), "{}", stderr(&merge));
+    let resume = run_in(
+        d,
+        &[
+            "sweep",
+            "g.toml",
+            "--backend",
+            "cpu",
+            "-q",
+            "--out",
+            "s2",
+            "--resume",
+            "--shard",
+            "2/2",
+        ],
+    );
+    assert_eq!(resume.status.code(), Some(2), "{}", stderr(&resume));
+    assert!(
+        stderr(&resume).contains("sweep.json"),
+        "{}",
+        stderr(&resume)
+    );
+}

@@ -464,15 +464,9 @@ impl SweepGrid {
             let x = *typed::<f64>(&v)
                 .map_err(|m| key_error(key, v.span(), m))?
                 .get_ref();
-            if x.is_finite() && x > 0.0 && x <= 1.0 {
-                Ok(Some(x))
-            } else {
-                Err(key_error(
-                    key,
-                    v.span(),
-                    format!("{x} is out of range: {key} must be 0 < {key} <= 1"),
-                ))
-            }
+            crate::metrics::check_fraction(key, x)
+                .map(Some)
+                .map_err(|m| key_error(key, v.span(), m))
         };
         grid.max_rel_error = fraction("max_rel_error")?;
         grid.tol = fraction("tol")?;
@@ -510,14 +504,8 @@ impl SweepGrid {
         }
         if let Some(res) = res {
             let span = res.span();
-            let v = res.into_inner();
-            if !crate::workspace::RESOLUTION_RANGE.contains(&v) {
-                return Err(key_error(
-                    "res",
-                    span,
-                    format!("{v} is out of range 8..=1024"),
-                ));
-            }
+            let v = crate::workspace::check_resolution(res.into_inner())
+                .map_err(|m| key_error("res", span, m))?;
             grid.res = Some(v);
         }
         if let Some(wd) = wd {
@@ -530,12 +518,8 @@ impl SweepGrid {
                     "is empty: give at least one weight, e.g. wd = [0, 0.5, 1]".into(),
                 ));
             }
-            if let Some(w) = v.iter().find(|w| !(0.0..=1.0).contains(*w)) {
-                return Err(key_error(
-                    "wd",
-                    span,
-                    format!("{w} is out of range: weights must be in [0, 1]"),
-                ));
+            for &w in &v {
+                crate::metrics::check_weight(w).map_err(|m| key_error("wd", span.clone(), m))?;
             }
             grid.wd = Some(v);
         }

@@ -45,6 +45,14 @@ pub enum SweepError {
         /// The system error, in the message (not a separate source, which would print it twice).
         cause: std::io::Error,
     },
+    /// A results folder given to read (`--resume`'s, a shard folder of `merge`) lacks a file or
+    /// cannot be read: the folder given is wrong, as with [`SweepError::Mismatch`].
+    #[error("{path}: {cause}")]
+    Input {
+        path: String,
+        /// The system error, in the message.
+        cause: std::io::Error,
+    },
     /// A results file could not be parsed.
     #[error("{path}: {message}")]
     Csv { path: String, message: String },
@@ -70,6 +78,14 @@ pub enum SweepError {
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
     move |source| SweepError::Io {
+        path: path.display().to_string(),
+        cause: source,
+    }
+}
+
+/// The error for a file of a results folder that a run reads as its input.
+fn input_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
+    move |source| SweepError::Input {
         path: path.display().to_string(),
         cause: source,
     }
@@ -602,7 +618,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
     let mut done = std::collections::HashSet::new();
     if results.exists() && opts.resume {
         let old: SweepMeta = serde_json::from_slice(
-            &fs::read(&meta_path).map_err(io_err(&meta_path))?,
+            &fs::read(&meta_path).map_err(input_err(&meta_path))?,
         )
         .map_err(|e| SweepError::Csv {
             path: meta_path.display().to_string(),
@@ -815,7 +831,7 @@ fn checked_rows(
         path: path.display().to_string(),
         message,
     };
-    if fs::metadata(path).map_err(io_err(path))?.len() == 0 {
+    if fs::metadata(path).map_err(input_err(path))?.len() == 0 {
         return Err(bad(
             "is empty (not even a header): remove it or start over with --force".into(),
         ));
@@ -829,7 +845,7 @@ fn checked_rows(
     let mut records: Vec<Result<csv::StringRecord, csv::Error>> = rdr.records().collect();
     // A kill inside the last field leaves a line of full width but no newline: it is torn too.
     let ends_cleanly = fs::read(path)
-        .map_err(io_err(path))?
+        .map_err(input_err(path))?
         .last()
         .is_none_or(|&b| b == b'\n');
     if !ends_cleanly {
@@ -1078,7 +1094,7 @@ pub fn merge(
     for d in dirs {
         let p = d.join(META);
         let m: SweepMeta =
-            serde_json::from_slice(&fs::read(&p).map_err(io_err(&p))?).map_err(|e| {
+            serde_json::from_slice(&fs::read(&p).map_err(input_err(&p))?).map_err(|e| {
                 SweepError::Csv {
                     path: p.display().to_string(),
                     message: e.to_string(),

@@ -1,0 +1,65 @@
+//! `dexmap bench`: the evaluation's throughput on a backend.
+
+use super::args::BenchArgs;
+use crate::backend::Backend;
+use crate::evaluate::evaluate;
+use crate::metrics::DEFAULT_WEIGHTS;
+use crate::regions::RegionSpec;
+use anyhow::Result;
+use serde_json::json;
+use std::time::Instant;
+
+pub(super) fn bench(args: BenchArgs) -> Result<()> {
+    let design = args.design.resolve()?;
+    let backend = Backend::select(args.backend)?;
+    let designs = vec![design.clone(); args.batch as usize];
+    // Warm-up: pipelines, caches, thread pool.
+    let spec = RegionSpec::default();
+    evaluate(&backend, &designs, args.res, &DEFAULT_WEIGHTS, &spec)?;
+    let mut best = f64::INFINITY;
+    let mut voxels = 0u64;
+    for _ in 0..args.runs {
+        let t = Instant::now();
+        let metrics = evaluate(&backend, &designs, args.res, &DEFAULT_WEIGHTS, &spec)?;
+        best = best.min(t.elapsed().as_secs_f64());
+        voxels = metrics.iter().map(|m| m.total_voxels).sum();
+    }
+    let vps = voxels as f64 / best;
+    if args.json {
+        let v = json!({
+            "design": design.name,
+            "backend": backend.name(),
+            "resolution": args.res,
+            "batch": args.batch,
+            "runs": args.runs,
+            "total_voxels": voxels,
+            "seconds": best,
+            "voxels_per_second": vps,
+            "designs_per_second": f64::from(args.batch) / best,
+            "voxels_per_thread": match &backend {
+                Backend::Gpu(g) => Some(g.voxels_per_thread()),
+                Backend::Cpu => None,
+            },
+            "sums": match &backend {
+                Backend::Gpu(g) => Some(g.kernel_shape().sums()),
+                Backend::Cpu => None,
+            },
+        });
+        outln!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        outln!("design       {}", design.name);
+        outln!("backend      {}", backend.name());
+        if let Backend::Gpu(g) = &backend {
+            outln!("kernel       {}", g.kernel_shape());
+        }
+        outln!(
+            "work         {} design(s) at res {}: {} voxels",
+            args.batch,
+            args.res,
+            voxels
+        );
+        outln!("best of {}    {:.4} s", args.runs, best);
+        outln!("voxels/s     {:.3e}", vps);
+    }
+    Ok(())
+}

@@ -1,0 +1,295 @@
+//! `dexmap eval`: one design (with `--tol`, at the resolution it needs), or many from
+//! `--designs` (a CSV file or JSON lines, one row out per design).
+
+use super::args::{all_params, EvalArgs};
+use super::report::metrics_table;
+use super::settings::EvalSettings;
+use super::InputError;
+use crate::backend::Backend;
+use crate::design::{Design, DesignInput, Located};
+use crate::evaluate::evaluate;
+use crate::mechanism::MechanismKind;
+use crate::metrics::Metrics;
+use crate::regions::Answer;
+use anyhow::Result;
+
+pub(super) fn eval(args: EvalArgs) -> Result<()> {
+    if let Some(source) = &args.designs {
+        return eval_many(&args, source);
+    }
+    let EvalSettings {
+        design,
+        regions,
+        weights,
+        trust,
+        res,
+        tol,
+        max_res,
+        backend,
+        json,
+    } = EvalSettings::from_args(&args)?;
+    let backend = Backend::select(backend)?;
+    let mut res = res;
+    let metrics = loop {
+        let mut m = evaluate(
+            &backend,
+            std::slice::from_ref(&design),
+            res,
+            &weights,
+            &regions,
+        )?
+        .pop()
+        .expect("one design in, one metrics out");
+        m.judge(&trust);
+        let Some(tol) = tol else { break m };
+        // With a requirement, --tol also doubles until its answer is decided.
+        let resolved = m.errors.volume_rel <= tol && m.errors.gdi_rel <= tol && decided(&m);
+        if resolved || res >= max_res || m.feasible_voxels == 0 {
+            break m;
+        }
+        res = (res * 2).min(max_res);
+    };
+    // Whether --tol was met (an empty workspace has nothing to resolve).
+    let reached = tol.map(|tol| {
+        metrics.feasible_voxels == 0
+            || (metrics.errors.volume_rel <= tol
+                && metrics.errors.gdi_rel <= tol
+                && decided(&metrics))
+    });
+    if let (Some(tol), Some(false)) = (tol, reached) {
+        crate::notice(&format!(
+            "--tol {tol} not reached by --max-res {}: V ± {:.2} %, GDI ± {:.2} % there{} (a higher --max-res may reach it)",
+            max_res,
+            100.0 * metrics.errors.volume_rel,
+            100.0 * metrics.errors.gdi_rel,
+            if decided(&metrics) {
+                ""
+            } else {
+                ", and the requirement still undecided"
+            }
+        ));
+    }
+    if json {
+        let mut value = serde_json::to_value(&metrics)?;
+        if let (Some(tol), Some(reached), Some(object)) = (tol, reached, value.as_object_mut()) {
+            object.insert(
+                "tol".into(),
+                serde_json::json!({ "tol": tol, "max_res": max_res, "reached": reached }),
+            );
+        }
+        outln!("{}", serde_json::to_string_pretty(&value)?);
+    } else {
+        out!("{}", metrics_table(&metrics));
+        if let (Some(tol), Some(reached)) = (tol, reached) {
+            outln!(
+                "{:<12} {tol} {} at res {}",
+                "tol",
+                if reached {
+                    "reached"
+                } else {
+                    "NOT reached by --max-res"
+                },
+                metrics.resolution
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Whether a design's requirement, if it has one, is decided (holds or fails).
+fn decided(m: &Metrics) -> bool {
+    m.regions
+        .required
+        .is_none_or(|f| f.answer != Answer::Undecided)
+}
+
+/// `eval --designs`: many designs in one batch, one CSV row or JSON line each, in order.
+fn eval_many(args: &EvalArgs, source: &str) -> Result<()> {
+    let text = if source == "-" {
+        std::io::read_to_string(std::io::stdin())
+            .map_err(|e| InputError(format!("cannot read standard input: {e}")))?
+    } else {
+        std::fs::read_to_string(source)
+            .map_err(|e| InputError(format!("cannot read {source}: {e}")))?
+    };
+    // The rows override the design given and its flags.
+    let base = args.design.rows_base()?;
+    let origin = if source == "-" {
+        "standard input"
+    } else {
+        source
+    };
+    let designs = designs_of(&text, origin, &base)?;
+    let spec = args.regions.spec(&base.regions)?;
+    let backend = Backend::select(args.backend)?;
+    // One table needs one set of columns: one mechanism per run.
+    let mechanism = designs
+        .first()
+        .map_or(MechanismKind::default(), |d| d.mechanism);
+    if let Some(other) = designs.iter().find(|d| d.mechanism != mechanism) {
+        return Err(InputError(format!(
+            "{origin}: design {} is a {} but the first is a {mechanism}: one run takes designs of one mechanism",
+            other.name, other.mechanism
+        ))
+        .into());
+    }
+    let rows = crate::sweep::RowSpec {
+        mechanism,
+        weights: crate::metrics::unique_weights(&args.wd),
+        regions: spec,
+        objective: None,
+        trust: args.trust.trust(),
+    };
+    let columns = rows.columns();
+    if !args.json {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(crate::sweep::header(&rows))
+            .expect("in memory");
+        out!(
+            "{}",
+            String::from_utf8_lossy(&w.into_inner().expect("in memory"))
+        );
+    }
+    let mut cache = crate::sweep::ClassCache::default();
+    let mut index = 0u64;
+    for chunk in designs.chunks(2048) {
+        let metrics = crate::sweep::evaluate_batch_cached(
+            &backend, chunk, args.res, &rows, true, &mut cache,
+        )?;
+        for m in &metrics {
+            if args.json {
+                outln!("{}", serde_json::to_string(m)?);
+            } else {
+                let mut w = csv::Writer::from_writer(Vec::new());
+                let cells: Vec<String> = std::iter::once(index.to_string())
+                    .chain(columns.iter().map(|c| (c.get)(m).text()))
+                    .collect();
+                w.write_record(&cells).expect("in memory");
+                out!(
+                    "{}",
+                    String::from_utf8_lossy(&w.into_inner().expect("in memory"))
+                );
+            }
+            index += 1;
+        }
+    }
+    Ok(())
+}
+
+/// The designs of an `eval --designs` input, each row over `base`; errors name the line.
+fn designs_of(text: &str, origin: &str, base: &DesignInput) -> Result<Vec<Design>> {
+    let keys: Vec<&str> = ["name", "unit", "mechanism", "ratios"]
+        .into_iter()
+        .chain(all_params().into_iter().map(|p| p.key))
+        .collect();
+    let bad = |line: usize, message: String| InputError(format!("{origin} line {line}: {message}"));
+    // Rows as (line, key → text value).
+    let mut rows: Vec<(usize, Vec<(String, String)>)> = Vec::new();
+    if text.trim_start().starts_with('{') {
+        for (n, line) in text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty())
+        {
+            let v: serde_json::Map<String, serde_json::Value> = serde_json::from_str(line)
+                .map_err(|e| bad(n + 1, format!("not a JSON object: {e}")))?;
+            // A null is a value not given, as an empty CSV cell is.
+            let fields = v
+                .into_iter()
+                .filter(|(_, v)| !v.is_null())
+                .map(|(k, v)| (k, v.as_str().map_or_else(|| v.to_string(), str::to_string)))
+                .collect();
+            rows.push((n + 1, fields));
+        }
+    } else {
+        let mut rdr = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let head: Vec<String> = rdr
+            .headers()
+            .map_err(|e| bad(1, e.to_string()))?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        for (n, rec) in rdr.records().enumerate() {
+            let rec = rec.map_err(|e| bad(n + 2, e.to_string()))?;
+            rows.push((
+                n + 2,
+                head.iter()
+                    .cloned()
+                    .zip(rec.iter().map(str::to_string))
+                    .collect(),
+            ));
+        }
+    }
+    let mut out = Vec::with_capacity(rows.len());
+    for (line, fields) in rows {
+        let mut input = DesignInput::default();
+        // Anything but a plain truth value is refused: read as false, it would leave every
+        // length of the row off by the factor Δd without a word.
+        let ratios = match fields.iter().find(|(k, _)| k == "ratios") {
+            None => false,
+            Some((_, v)) => match v.to_ascii_lowercase().as_str() {
+                "true" | "1" => true,
+                "false" | "0" | "" => false,
+                _ => {
+                    return Err(bad(
+                        line,
+                        format!("ratios = '{v}' must be true or false (or 1 or 0; empty is false)"),
+                    )
+                    .into())
+                }
+            },
+        };
+        for (key, value) in &fields {
+            let key = key.strip_suffix("_deg").unwrap_or(key);
+            if !keys.contains(&key) {
+                return Err(bad(
+                    line,
+                    format!("unknown key `{key}` (known: {})", keys.join(", ")),
+                )
+                .into());
+            }
+            let number = || -> Result<f64> {
+                value
+                    .parse::<f64>()
+                    .map_err(|_| bad(line, format!("{key} = '{value}' is not a number")).into())
+            };
+            let located = |v: f64, ratio: bool| Located {
+                value: v,
+                location: format!(" ({origin} line {line})"),
+                ratio,
+            };
+            match key {
+                "name" => input.name = Some(value.clone()),
+                "unit" => input.unit = Some(value.clone()),
+                "ratios" => {}
+                "mechanism" => {
+                    let kind = MechanismKind::parse(value).ok_or_else(|| {
+                        bad(
+                            line,
+                            format!(
+                                "mechanism = '{value}' is unknown: it must be one of {}",
+                                MechanismKind::names()
+                            ),
+                        )
+                    })?;
+                    input.mechanism = Some((kind, format!(" ({origin} line {line})")));
+                }
+                // An empty cell gives no value (a table of several mechanisms' designs leaves
+                // the others' columns empty).
+                _ if value.is_empty() => {}
+                _ => {
+                    let v = located(number()?, ratios);
+                    input.values.insert(key.to_string(), v);
+                }
+            }
+        }
+        if input.name.is_none() {
+            input.name = Some(format!("row{}", out.len()));
+        }
+        let design = base.clone().overridden_by(input).validate()?;
+        out.push(design);
+    }
+    Ok(out)
+}

@@ -1,0 +1,244 @@
+//! The text reports: the table of `eval`, a requirement's line (`eval` and `render`), and the
+//! summary a sweep or a merge ends with.
+
+use crate::mechanism::MechanismKind;
+use crate::metrics::Metrics;
+use crate::regions::{length_text, region_text, Answer, RequiredFit, Shape};
+use crate::sweep::SweepReport;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The human-readable table of `dexmap eval`.
+pub fn metrics_table(m: &Metrics) -> String {
+    let mut s = String::new();
+    let mut line = |k: &str, v: String| s.push_str(&format!("{k:<12} {v}\n"));
+    line("design", m.design.to_string());
+    line("backend", m.backend.clone());
+    if !m.assembled {
+        line(
+            "workspace",
+            match m.design.mechanism {
+                MechanismKind::Puu3 => "empty: the home pose cannot be assembled (l < |a_1 - b_1|)",
+                MechanismKind::RotaryDelta => {
+                    "empty: the reference pose (every arm mid-range) cannot be assembled"
+                }
+            }
+            .into(),
+        );
+    }
+    line(
+        "grid",
+        format!(
+            "{} x {} x {} voxels of {:.5} (res {}), box [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}]{}",
+            m.dims[0],
+            m.dims[1],
+            m.dims[2],
+            m.voxel_size,
+            m.resolution,
+            m.bbox_min[0],
+            m.bbox_min[1],
+            m.bbox_min[2],
+            m.bbox_max[0],
+            m.bbox_max[1],
+            m.bbox_max[2],
+            match (m.fitted_grid, m.box_growths) {
+                (true, 0) => " (fitted to a thin workspace)".to_string(),
+                (true, g) => format!(" (fitted to a thin workspace, grown {g}x)"),
+                (false, 0) => String::new(),
+                (false, g) => format!(" (grown {g}x)"),
+            }
+        ),
+    );
+    let e = &m.errors;
+    let pm = |abs: f64, rel: f64| format!(" ± {abs:.2e} ({:.2} %)", 100.0 * rel);
+    // Lengths and volumes with the design's unit (and litres beside mm or cm).
+    let unit = m.design.unit.as_str();
+    let (length, cubed) = if unit.is_empty() {
+        (String::new(), String::new())
+    } else {
+        (format!(" {unit}"), format!(" {unit}³"))
+    };
+    let litres = |v: f64| match unit {
+        "mm" | "cm" => format!(", {}", crate::regions::volume_text(v, unit)),
+        _ => String::new(),
+    };
+    line(
+        "volume",
+        format!(
+            "V = {:.6} ± {:.2e}{cubed} ({:.2} %){}   V/{}³ = {:.6}",
+            m.volume,
+            e.volume,
+            100.0 * e.volume_rel,
+            litres(m.volume),
+            m.design.mechanism.reference_symbol(),
+            m.volume_per_stroke3
+        ),
+    );
+    line("GDI", format!("{:.6}{}", m.gdi, pm(e.gdi, e.gdi_rel)));
+    line("max|p_z|", format!("{:.6}{length}", m.max_abs_z));
+    line(
+        "V*",
+        format!("{:.6}{cubed}{}", m.robot_size, litres(m.robot_size)),
+    );
+    line(
+        "SUR",
+        format!(
+            "{:.6}{}{}",
+            m.sur,
+            pm(e.sur, e.sur_rel),
+            if m.sur_above_one {
+                match m.design.mechanism {
+                    MechanismKind::Puu3 => "   ABOVE 1: the workspace leaves the base prism (a sweep leaves such designs out of its optima)",
+                    MechanismKind::RotaryDelta => "   ABOVE 1: the workspace leaves the arms' cylinder (a sweep leaves such designs out of its optima)",
+                }
+            } else {
+                ""
+            }
+        ),
+    );
+    line(
+        "mixed",
+        m.mixed
+            .iter()
+            .map(|(w, v)| format!("w_d={w}: {v:.6}"))
+            .collect::<Vec<_>>()
+            .join("   "),
+    );
+    let unit = &m.design.unit;
+    let r = &m.regions;
+    let floor = if r.min_inv_cond > 0.0 {
+        format!("   (1/κ >= {})", r.min_inv_cond)
+    } else {
+        String::new()
+    };
+    line(
+        "usable",
+        format!(
+            "cylinder {}{floor}",
+            region_text(Shape::Cylinder, &r.cylinder, unit)
+        ),
+    );
+    line(
+        "",
+        format!("box      {}", region_text(Shape::Box, &r.cuboid, unit)),
+    );
+    if let Some(f) = &r.required {
+        line("required", required_text(f, unit));
+    }
+    line(
+        "voxels",
+        format!("{} feasible of {}", m.feasible_voxels, m.total_voxels),
+    );
+    if m.under_resolved {
+        line(
+            "trust",
+            if m.fitted_locally {
+                "UNDER-RESOLVED: the grid was fitted around the home pose only (no probe of the whole box saw the workspace), so parts elsewhere may be missed; raise --res".to_string()
+            } else {
+                "UNDER-RESOLVED: too few feasible voxels or too large an error (--min-voxels, --max-rel-error); raise --res".to_string()
+            },
+        );
+    }
+    line(
+        "fails",
+        m.fail_counts
+            .iter()
+            .map(|(k, v)| format!("{k}: {v}"))
+            .collect::<Vec<_>>()
+            .join("   "),
+    );
+    line(
+        "time",
+        format!(
+            "{:.4} s   {:.1} M voxels/s",
+            m.seconds,
+            m.voxels_per_second / 1e6
+        ),
+    );
+    s
+}
+
+/// A requirement's answer, margins and placement, as `eval` and `render` print it:
+/// "cylinder=100,150: holds, diameter margin +12 mm (…), height margin …; placed at z …".
+pub fn required_text(f: &RequiredFit, unit: &str) -> String {
+    let q = &f.requirement;
+    let margins = f.margins_text(unit);
+    let placed = || {
+        format!(
+            "placed at z {} .. {}, 1/κ mean {:.4} min {:.4}",
+            length_text(f.placed.z_lo, unit),
+            length_text(f.placed.z_hi, unit),
+            f.placed.mean_inv_cond,
+            f.placed.min_inv_cond
+        )
+    };
+    match f.answer {
+        Answer::Holds => format!("{q}: holds, {margins}; {}", placed()),
+        Answer::Fails => format!("{q}: does not hold, {margins}"),
+        Answer::Undecided => format!(
+            "{q}: UNDECIDED at this resolution (a margin's interval contains 0), {margins}{}; a finer --res (or --tol) decides it",
+            if f.placed.voxels > 0 {
+                format!("; fits the lattice, {}", placed())
+            } else {
+                String::new()
+            }
+        ),
+    }
+}
+
+/// What `sweep` and `merge` print at the end: the summary table, the counts, the confirmation's
+/// and refinement's share, and the files written into `out`.
+pub fn sweep_report(report: &SweepReport, out: &Path) -> String {
+    let mut s = report.summary.table();
+    let _ = writeln!(
+        s,
+        "{} designs ({} evaluated now, {} already done), {} with a workspace; {} on the Pareto front; {:.2} s",
+        report.summary.designs,
+        report.evaluated,
+        report.skipped,
+        report.summary.non_empty,
+        report.summary.pareto_front.len(),
+        report.seconds
+    );
+    if let Some(c) = report
+        .summary
+        .required
+        .as_ref()
+        .and_then(|r| r.confirmation.as_ref())
+    {
+        let _ = writeln!(
+            s,
+            "confirming the requirement's answer on finer grids took {:.2} s of the run's {:.2} s ({:.1} %)",
+            c.seconds,
+            report.seconds,
+            100.0 * c.seconds / report.seconds.max(1e-9)
+        );
+    }
+    for r in &report.summary.refined {
+        let _ = writeln!(
+            s,
+            "refined w_d={}: {:.6} -> {:.6} (+{:.6}) in {} evaluations",
+            crate::metrics::weight_key(r.wd),
+            r.grid_mixed,
+            r.refined_mixed,
+            r.improvement,
+            r.evaluations
+        );
+    }
+    let _ = writeln!(
+        s,
+        "wrote {}/{{results.csv, summary.json, sweep.json}} and {}",
+        out.display(),
+        report
+            .plots
+            .iter()
+            .map(|p| p
+                .file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    s
+}
