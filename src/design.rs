@@ -30,7 +30,7 @@ const PRESETS: &[(&str, &str)] = &[
 ];
 
 // The bounds of every length, beside the parameter tables that check them.
-pub use crate::mechanism::params::{show_number, MAX_LENGTH, MIN_LENGTH};
+pub use crate::mechanism::params::{is_length, show_number, MAX_LENGTH, MIN_LENGTH};
 
 /// The preset used when a command is given no design at all.
 pub const DEFAULT_PRESET: &str = "paper-max-volume";
@@ -358,6 +358,27 @@ impl DesignInput {
         self.mechanism
             .as_ref()
             .map_or(MechanismKind::default(), |m| m.0)
+    }
+
+    /// The first value that is not a finite number, as [`validate`](Self::validate) reports it
+    /// (the key, its parameter's range, where it was given), whatever the mechanism: a bad value
+    /// is the error to report before any value the input leaves missing.
+    pub fn check_finite(&self) -> Result<(), DesignError> {
+        for (key, v) in &self.values {
+            let spec = MechanismKind::ALL
+                .iter()
+                .flat_map(|k| k.params())
+                .find(|p| p.key == key);
+            if let (false, Some(spec)) = (v.value.is_finite(), spec) {
+                return Err(DesignError::OutOfRange {
+                    field: spec.key,
+                    value: v.value,
+                    range: spec.range,
+                    location: v.location.clone(),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Validates every field and converts ratios to absolute lengths.

@@ -9,6 +9,12 @@ use serde::Serialize;
 pub const MIN_LENGTH: f64 = 1e-9;
 pub const MAX_LENGTH: f64 = 1e9;
 
+/// Whether `v` is a length dexmap accepts, MIN_LENGTH..=MAX_LENGTH (so finite): a design's
+/// positive lengths, a region's fixed height or width, a requirement's sizes.
+pub fn is_length(v: f64) -> bool {
+    (MIN_LENGTH..=MAX_LENGTH).contains(&v)
+}
+
 /// A number for a message: plain where that is short, with an exponent where plain would print
 /// hundreds of digits (1e300).
 pub fn show_number(v: f64) -> String {
@@ -174,7 +180,7 @@ const PUU3_PARAMS: &[ParamSpec] = &[
         kind: ParamKind::Length,
         help: "Actuator stroke Δd (absolute).",
         range: "a finite number, 1e-9 <= stroke <= 1e9",
-        ok: |v| (MIN_LENGTH..=MAX_LENGTH).contains(&v),
+        ok: is_length,
         default: None,
         ratio: false,
         ratio_name: "",
@@ -242,7 +248,7 @@ const DELTA_PARAMS: &[ParamSpec] = &[
         kind: ParamKind::Length,
         help: "Rotary delta: upper-arm length L, shoulder axis to elbow (absolute).",
         range: "a finite number, 1e-9 <= arm <= 1e9",
-        ok: |v| (MIN_LENGTH..=MAX_LENGTH).contains(&v),
+        ok: is_length,
         default: None,
         ratio: false,
         ratio_name: "",

@@ -12,6 +12,14 @@ pub enum SweepError {
         /// The system error, in the message (not a separate source, which would print it twice).
         cause: std::io::Error,
     },
+    /// A results folder given to read (`--resume`'s, a shard folder of `merge`) lacks a file or
+    /// cannot be read: the folder given is wrong, as with [`SweepError::Mismatch`].
+    #[error("{path}: {cause}")]
+    Input {
+        path: String,
+        /// The system error, in the message.
+        cause: std::io::Error,
+    },
     /// A results file could not be parsed.
     #[error("{path}: {message}")]
     Csv { path: String, message: String },
@@ -46,6 +54,14 @@ impl From<crate::output::io::WriteError> for SweepError {
 
 pub(super) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
     move |source| SweepError::Io {
+        path: path.display().to_string(),
+        cause: source,
+    }
+}
+
+/// The error for a file of a results folder that a run reads as its input.
+pub(super) fn input_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
+    move |source| SweepError::Input {
         path: path.display().to_string(),
         cause: source,
     }

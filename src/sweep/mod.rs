@@ -30,8 +30,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use summary::{Keep, Summary, SummaryBuilder};
 
 // The error type and the results schema, at the paths they have always had.
-use error::io_err;
 pub use error::SweepError;
+use error::{input_err, io_err};
 pub use results::{
     candidate, candidate_of, for_each_row, header, RowSpec, RUN_COLUMNS, TEXT_COLUMNS,
 };
@@ -430,7 +430,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
     let mut done = std::collections::HashSet::new();
     if results.exists() && opts.resume {
         let old: SweepMeta = serde_json::from_slice(
-            &fs::read(&meta_path).map_err(io_err(&meta_path))?,
+            &fs::read(&meta_path).map_err(input_err(&meta_path))?,
         )
         .map_err(|e| SweepError::Csv {
             path: meta_path.display().to_string(),
@@ -643,7 +643,7 @@ fn checked_rows(
         path: path.display().to_string(),
         message,
     };
-    if fs::metadata(path).map_err(io_err(path))?.len() == 0 {
+    if fs::metadata(path).map_err(input_err(path))?.len() == 0 {
         return Err(bad(
             "is empty (not even a header): remove it or start over with --force".into(),
         ));
@@ -657,7 +657,7 @@ fn checked_rows(
     let mut records: Vec<Result<csv::StringRecord, csv::Error>> = rdr.records().collect();
     // A kill inside the last field leaves a line of full width but no newline: it is torn too.
     let ends_cleanly = fs::read(path)
-        .map_err(io_err(path))?
+        .map_err(input_err(path))?
         .last()
         .is_none_or(|&b| b == b'\n');
     if !ends_cleanly {
@@ -904,7 +904,7 @@ pub fn merge(
     for d in dirs {
         let p = d.join(META);
         let m: SweepMeta =
-            serde_json::from_slice(&fs::read(&p).map_err(io_err(&p))?).map_err(|e| {
+            serde_json::from_slice(&fs::read(&p).map_err(input_err(&p))?).map_err(|e| {
                 SweepError::Csv {
                     path: p.display().to_string(),
                     message: e.to_string(),
