@@ -877,7 +877,7 @@ fn eval_tol_picks_the_resolution() {
 fn exit_codes_follow_one_table() {
     use dexmap::cli::{exit_code, ClosedOutput, InputError};
     use dexmap::gpu::GpuError;
-    use dexmap::render::RenderError;
+    use dexmap::output::render::RenderError;
     use dexmap::sweep::SweepError;
     let io = || std::io::Error::other("x");
     let bad_setting = || GpuError::BadSetting {
