@@ -100,7 +100,7 @@ pub struct GpuPartial {
     pub boundary_feasible: u32,
     pub sum_inv_cond: f32,
     pub max_abs_z: f32,
-    pub fails: [u32; 5],
+    pub fails: [u32; crate::mechanism::FAIL_SLOTS],
     pub refined_voxels: u32,
     pub fraction_excess: f32,
     pub fraction_excess_inv_cond: f32,

@@ -44,11 +44,14 @@ pub fn robot_size(design: &crate::design::Design, max_abs_z: f64) -> f64 {
     }
 }
 
+/// An exact class's key (see [`class_key`]): the bits of the values that fix the model.
+pub type ClassKey = [u64; 5];
+
 /// The key of a design's exact class: designs with the same key have bit-identical models, so
 /// a sweep evaluates one of them for all (their V*, SUR and mixed index still differ). The
 /// 3-PUU's θ = 0 designs with the same (a − b, l, α, Δd, η) share one (see `Puu3::new`); the
 /// rotary delta has none.
-pub fn class_key(design: &crate::design::Design) -> Option<[u64; 5]> {
+pub fn class_key(design: &crate::design::Design) -> Option<ClassKey> {
     match design.mechanism {
         MechanismKind::Puu3 => puu3::kinematics::class_key(&Puu3Params::of(design)),
         MechanismKind::RotaryDelta => None,

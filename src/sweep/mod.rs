@@ -184,7 +184,7 @@ pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 /// progress bar and a prompt Ctrl-C) lose none of the sharing. Bounded: cleared when full.
 #[derive(Default)]
 pub struct ClassCache {
-    done: HashMap<[u64; 5], crate::evaluate::Evaluated>,
+    done: HashMap<crate::mechanism::ClassKey, crate::evaluate::Evaluated>,
     /// Mechanisms evaluated through this cache (each class once, each design without a class).
     evaluations: u64,
 }
@@ -203,7 +203,7 @@ const BATCH_SECONDS: f64 = 0.5;
 const CLASS_CACHE_LIMIT: usize = 1 << 16;
 
 /// The mechanism's exact class sharing, where it has one (`crate::mechanism::class_key`).
-fn class_key(d: &Design) -> Option<[u64; 5]> {
+fn class_key(d: &Design) -> Option<crate::mechanism::ClassKey> {
     crate::mechanism::class_key(d)
 }
 
@@ -245,7 +245,7 @@ pub fn evaluate_batch_cached(
     }
     let mut source = Vec::with_capacity(designs.len());
     let mut unique: Vec<usize> = Vec::new();
-    let mut seen: HashMap<[u64; 5], usize> = HashMap::new();
+    let mut seen: HashMap<crate::mechanism::ClassKey, usize> = HashMap::new();
     for (i, d) in designs.iter().enumerate() {
         let key = class_key(d).filter(|_| share_classes);
         if let Some(e) = key.and_then(|k| cache.done.get(&k)) {

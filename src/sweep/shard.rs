@@ -82,18 +82,18 @@ pub struct ShardPlan<'a> {
     n: u64,
     /// The shard (from 0) of each θ = 0 class; `None` where the grid has too many classes and
     /// the shard is a hash of the key.
-    classes: Option<HashMap<[u64; 5], u32>>,
+    classes: Option<HashMap<crate::mechanism::ClassKey, u32>>,
     /// Designs of each shard.
     sizes: Vec<u64>,
 }
 
 /// The mechanism's exact class of a design, if it has one.
-fn class_key(d: &Design) -> Option<[u64; 5]> {
+fn class_key(d: &Design) -> Option<crate::mechanism::ClassKey> {
     crate::mechanism::class_key(d)
 }
 
 /// A fixed hash of a class key (splitmix64 steps: the same on every platform and version).
-fn hash(key: &[u64; 5]) -> u64 {
+fn hash(key: &crate::mechanism::ClassKey) -> u64 {
     let mix = |mut z: u64| {
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
@@ -119,7 +119,8 @@ impl<'a> ShardPlan<'a> {
         assert!((1..=MAX_SHARDS).contains(&n), "1 <= n <= {MAX_SHARDS}");
         // Per class: its designs and its first design's index; and the sizes the hash gives,
         // in case the classes turn out too many to keep.
-        let mut counted: Option<HashMap<[u64; 5], (u64, u64)>> = Some(HashMap::new());
+        let mut counted: Option<HashMap<crate::mechanism::ClassKey, (u64, u64)>> =
+            Some(HashMap::new());
         let mut hashed = vec![0u64; n as usize];
         let mut keyless = 0u64;
         for (i, d) in grid.designs() {
@@ -149,7 +150,7 @@ impl<'a> ShardPlan<'a> {
         let mut sizes: Vec<u64> = (0..n)
             .map(|s| keyless / n + u64::from(s < keyless % n))
             .collect();
-        let mut order: Vec<([u64; 5], u64, u64)> = counted
+        let mut order: Vec<(crate::mechanism::ClassKey, u64, u64)> = counted
             .into_iter()
             .map(|(key, (size, first))| (key, size, first))
             .collect();
