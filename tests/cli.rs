@@ -1,58 +1,12 @@
-//! Integration tests of the `dexmap` binary (CPU backend only): JSON output of eval, ik, fk and
-//! bench, and the messages and exit codes for bad input.
+//! Integration tests of the `dexmap` binary (CPU backend only): JSON output of eval, ik and fk,
+//! and the messages and exit codes for bad input. (What every preset must do through the binary,
+//! bench included, is in tests/conformance.rs.)
 
-use assert_cmd::Command;
 use serde_json::Value;
 use std::io::Write;
 
-fn dexmap() -> Command {
-    let mut cmd = Command::cargo_bin("dexmap").unwrap();
-    // Never let a test pick a GPU through the environment.
-    cmd.env_remove("CI");
-    cmd
-}
-
-/// Runs dexmap, expects success, and parses stdout as JSON.
-fn json_of(args: &[&str]) -> Value {
-    let out = dexmap().args(args).output().unwrap();
-    let stdout = String::from_utf8(out.stdout).unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "dexmap {args:?} failed: {stderr}");
-    assert!(!stdout.contains("NaN"), "{stdout}");
-    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {stdout}"))
-}
-
-/// Runs dexmap, expects exit code 2 without a panic, and returns stderr.
-fn input_error(args: &[&str]) -> String {
-    let out = dexmap().args(args).output().unwrap();
-    let stderr = String::from_utf8(out.stderr).unwrap();
-    assert_eq!(out.status.code(), Some(2), "dexmap {args:?}: {stderr}");
-    assert!(
-        !stderr.contains("panicked"),
-        "dexmap {args:?} panicked: {stderr}"
-    );
-    assert!(out.stdout.is_empty(), "dexmap {args:?} printed to stdout");
-    stderr
-}
-
-/// Paths (like "mixed.0.5") of every null or non-finite number in a JSON value.
-fn nulls(v: &Value, path: &str, out: &mut Vec<String>) {
-    match v {
-        Value::Null => out.push(path.to_string()),
-        Value::Number(n) if !n.as_f64().is_some_and(f64::is_finite) => out.push(path.to_string()),
-        Value::Array(a) => {
-            for (i, x) in a.iter().enumerate() {
-                nulls(x, &format!("{path}[{i}]"), out);
-            }
-        }
-        Value::Object(o) => {
-            for (k, x) in o {
-                nulls(x, &format!("{path}.{k}"), out);
-            }
-        }
-        _ => {}
-    }
-}
+mod common;
+use common::cli::{assert_exit, dexmap, exits, input_error, json_of, nulls, run_ok, stdout_of};
 
 fn num(v: &Value, key: &str) -> f64 {
     v[key]
@@ -257,14 +211,7 @@ fn ik_at_home_pose() {
 /// some d outside the stroke; (30, 0, 0) is farther than l from every rail.)
 #[test]
 fn ik_at_unreachable_point() {
-    let out = dexmap()
-        .args(["ik", "paper-max-volume", "--p", "30,0,0", "--json"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let stdout = String::from_utf8(out.stdout).unwrap();
-    assert!(!stdout.contains("NaN"), "{stdout}");
-    let v: Value = serde_json::from_str(&stdout).unwrap();
+    let v = json_of(&["ik", "paper-max-volume", "--p", "30,0,0", "--json"]);
     assert_eq!(v["feasible"], false);
     assert_eq!(v["reason"], "no_ik");
     let d = v["d"].as_array().unwrap();
@@ -342,24 +289,6 @@ fn ratios_flags_equal_the_preset() {
     assert_eq!(flags["design"]["a"], 6.0);
 }
 
-/// `dexmap bench --backend cpu --res 32 --runs 1 --json` measures a positive throughput.
-#[test]
-fn bench_reports_throughput() {
-    let v = json_of(&[
-        "bench",
-        "--backend",
-        "cpu",
-        "--res",
-        "32",
-        "--runs",
-        "1",
-        "--json",
-    ]);
-    assert!(num(&v, "voxels_per_second") > 0.0, "{v}");
-    assert!(v["total_voxels"].as_u64().unwrap() > 0);
-    assert!(num(&v, "seconds") > 0.0);
-}
-
 /// The subcommands that `dexmap --help` lists (without `help` itself).
 fn subcommands() -> Vec<String> {
     let out = dexmap().arg("--help").output().unwrap();
@@ -432,12 +361,7 @@ fn full_or_closed_standard_output_never_panics() {
         .stdout(full)
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
-    assert!(
-        err.contains("cannot write to standard output") && !err.contains("panicked"),
-        "{err}"
-    );
+    assert_exit(&out, 1, &["cannot write to standard output"]);
     // A closed pipe: the reader takes one line and goes.
     let bin = assert_cmd::cargo::cargo_bin("dexmap");
     let script = format!("'{}' sweep --backend cpu --res 8 --out \"$(mktemp -d)/s\" | head -c 10 > /dev/null; echo ${{PIPESTATUS[0]}}", bin.display());
@@ -459,12 +383,11 @@ fn full_or_closed_standard_output_never_panics() {
 /// format from the file's extension.
 #[test]
 fn command_line_conventions() {
-    let quiet = dexmap()
-        .args(["-q", "sweep", "--backend", "cpu", "--res", "8", "--out"])
-        .arg(tempfile::tempdir().unwrap().path().join("s"))
-        .output()
-        .unwrap();
-    assert!(quiet.status.success());
+    let quiet = run_ok(
+        dexmap()
+            .args(["-q", "sweep", "--backend", "cpu", "--res", "8", "--out"])
+            .arg(tempfile::tempdir().unwrap().path().join("s")),
+    );
     assert_eq!(
         String::from_utf8_lossy(&quiet.stderr),
         "",
@@ -476,15 +399,7 @@ fn command_line_conventions() {
         .unwrap();
     let v: Value = serde_json::from_slice(&one.stdout).unwrap();
     assert_eq!(v["backend"], "cpu (f64, 1 threads)");
-    assert_eq!(
-        dexmap()
-            .args(["-j", "0", "eval"])
-            .output()
-            .unwrap()
-            .status
-            .code(),
-        Some(2)
-    );
+    exits(dexmap().args(["-j", "0", "eval"]), 2, &[]);
     for shell in ["bash", "zsh", "fish"] {
         let c = dexmap().args(["completions", shell]).output().unwrap();
         assert!(c.status.success() && c.stdout.len() > 1000, "{shell}");
@@ -492,36 +407,30 @@ fn command_line_conventions() {
     let man = dexmap().arg("man").output().unwrap();
     assert!(String::from_utf8_lossy(&man.stdout).contains(".TH dexmap 1"));
     let dir = tempfile::tempdir().unwrap();
-    let e = dexmap()
-        .current_dir(dir.path())
-        .args([
-            "export",
-            "paper-max-sur",
-            "--backend",
-            "cpu",
-            "--res",
-            "12",
-            "--out",
-            "w.vti",
-        ])
-        .output()
-        .unwrap();
-    assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
+    run_ok(dexmap().current_dir(dir.path()).args([
+        "export",
+        "paper-max-sur",
+        "--backend",
+        "cpu",
+        "--res",
+        "12",
+        "--out",
+        "w.vti",
+    ]));
     let vti = std::fs::read(dir.path().join("w.vti")).unwrap();
     assert!(vti.windows(9).any(|w| w == b"ImageData"));
-    let none = dexmap()
-        .current_dir(dir.path())
-        .args([
+    exits(
+        dexmap().current_dir(dir.path()).args([
             "export",
             "paper-max-sur",
             "--backend",
             "cpu",
             "--out",
             "w.txt",
-        ])
-        .output()
-        .unwrap();
-    assert_eq!(none.status.code(), Some(2));
+        ]),
+        2,
+        &[],
+    );
     // Seen when tried as a new user: `--format ply --out pmv.vti` wrote a PLY file under a
     // .vti name (exit 0), which ParaView would then fail to read.
     let err = input_error(&[
@@ -566,13 +475,8 @@ fn eval_designs_refuses_a_ratios_cell_that_is_not_a_truth_value() {
             .unwrap()
     };
     for cell in ["yes", "maybe", "no"] {
-        let out = eval(cell);
-        assert_eq!(out.status.code(), Some(2), "{cell}");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            err.contains(&format!("line 2: ratios = '{cell}' must be true or false")),
-            "{err}"
-        );
+        let needle = format!("line 2: ratios = '{cell}' must be true or false");
+        assert_exit(&eval(cell), 2, &[&needle]);
     }
     let a_of = |cell: &str| {
         let out = eval(cell);
@@ -606,36 +510,30 @@ fn eval_designs_equals_separate_evals() {
         ));
     }
     let file = temp_toml(&csv_text);
-    let out = dexmap()
-        .args(["eval", "--backend", "cpu", "--res", "32", "--designs"])
-        .arg(file.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = run_ok(
+        dexmap()
+            .args(["eval", "--backend", "cpu", "--res", "32", "--designs"])
+            .arg(file.path()),
     );
     let mut rdr = csv::Reader::from_reader(out.stdout.as_slice());
     let head = rdr.headers().unwrap().clone();
     let col = |name: &str| head.iter().position(|h| h == name).unwrap();
     let records: Vec<csv::StringRecord> = rdr.records().map(Result::unwrap).collect();
     assert_eq!(records.len(), 3);
-    let lines = dexmap()
-        .args([
-            "eval",
-            "--backend",
-            "cpu",
-            "--res",
-            "32",
-            "--json",
-            "--designs",
-            "-",
-        ])
-        .write_stdin(jsonl)
-        .output()
-        .unwrap();
-    assert!(lines.status.success());
+    let lines = run_ok(
+        dexmap()
+            .args([
+                "eval",
+                "--backend",
+                "cpu",
+                "--res",
+                "32",
+                "--json",
+                "--designs",
+                "-",
+            ])
+            .write_stdin(jsonl),
+    );
     let lines: Vec<Value> = String::from_utf8_lossy(&lines.stdout)
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
@@ -679,38 +577,33 @@ fn eval_designs_equals_separate_evals() {
         ));
     }
     // The design flags apply to every row that does not set the value itself.
-    let flagged = dexmap()
-        .args([
-            "eval",
-            "--backend",
-            "cpu",
-            "--res",
-            "32",
-            "--stroke",
-            "2",
-            "--designs",
-            "-",
-        ])
-        .write_stdin("a,b,l,alpha,ratios\n3,2,4,75,true\n")
-        .output()
-        .unwrap();
-    assert!(
-        flagged.status.success(),
-        "{}",
-        String::from_utf8_lossy(&flagged.stderr)
+    let flagged = run_ok(
+        dexmap()
+            .args([
+                "eval",
+                "--backend",
+                "cpu",
+                "--res",
+                "32",
+                "--stroke",
+                "2",
+                "--designs",
+                "-",
+            ])
+            .write_stdin("a,b,l,alpha,ratios\n3,2,4,75,true\n"),
     );
     let text = String::from_utf8_lossy(&flagged.stdout).into_owned();
     assert!(
         text.lines().nth(1).unwrap().contains(",6.0,4.0,8.0,"),
         "{text}"
     );
-    let bad = dexmap()
-        .args(["eval", "--backend", "cpu", "--designs", "-"])
-        .write_stdin("a,b,l,alpha,stroke\n1,2,-3,45,1\n")
-        .output()
-        .unwrap();
-    assert_eq!(bad.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("line 2"));
+    exits(
+        dexmap()
+            .args(["eval", "--backend", "cpu", "--designs", "-"])
+            .write_stdin("a,b,l,alpha,stroke\n1,2,-3,45,1\n"),
+        2,
+        &["line 2"],
+    );
 }
 
 /// eval states how far to trust V, GDI and SUR (absolute and relative, in the table and the JSON),
@@ -746,33 +639,22 @@ fn eval_reports_error_estimates_and_the_under_resolved_flag() {
         "0.001",
     ]);
     assert_eq!(flagged["under_resolved"], Value::Bool(true));
-    let out = dexmap()
-        .args(["eval", "--backend", "cpu"])
-        .output()
-        .unwrap();
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = stdout_of(&["eval", "--backend", "cpu"]);
     assert!(text.contains("V = 30.588361 ± "), "{text}");
     assert!(text.contains(" units³ ("), "{text}");
     // Seen when tried as a new user: a design in mm printed V and V* as bare numbers beside
     // regions in litres.
-    let mm = dexmap()
-        .args(["eval", "linear-delta", "--backend", "cpu"])
-        .output()
-        .unwrap();
-    let mm = String::from_utf8(mm.stdout).unwrap();
+    let mm = stdout_of(&["eval", "linear-delta", "--backend", "cpu"]);
     assert!(
         mm.contains("V = 3201062.278606 ± 2.86e4 mm³ (0.89 %), 3.201 L"),
         "{mm}"
     );
     assert!(mm.contains(" mm\n") && mm.contains("V*"), "{mm}");
     assert!(!text.contains("UNDER-RESOLVED"), "{text}");
-    let out = dexmap()
-        .args(["eval", "--backend", "cpu", "--min-voxels", "1000000000"])
-        .output()
-        .unwrap();
-    assert!(String::from_utf8(out.stdout)
-        .unwrap()
-        .contains("UNDER-RESOLVED"));
+    assert!(
+        stdout_of(&["eval", "--backend", "cpu", "--min-voxels", "1000000000"])
+            .contains("UNDER-RESOLVED")
+    );
     for bad in ["0", "-0.1", "1.5", "nan", "x"] {
         let err = input_error(&["eval", "--max-rel-error", bad]);
         assert!(
@@ -787,11 +669,7 @@ fn eval_reports_error_estimates_and_the_under_resolved_flag() {
 /// lengths given as flags are kept, and an absolute design gives none.
 #[test]
 fn changing_the_stroke_of_a_ratio_design_says_what_scales() {
-    let stderr = |args: &[&str]| {
-        let out = dexmap().args(args).output().unwrap();
-        assert!(out.status.success(), "{args:?}");
-        String::from_utf8(out.stderr).unwrap()
-    };
+    let stderr = |args: &[&str]| String::from_utf8(run_ok(dexmap().args(args)).stderr).unwrap();
     let base = ["eval", "--backend", "cpu", "--res", "16"];
     let err = stderr(&[&base[..], &["paper-max-volume", "--stroke", "4"]].concat());
     assert!(
@@ -842,19 +720,15 @@ fn eval_tol_picks_the_resolution() {
     assert_eq!(v["tol"]["reached"], Value::Bool(true));
     assert_eq!(capped["tol"]["reached"], Value::Bool(false));
     assert_eq!(num(&capped["tol"], "max_res"), 96.0);
-    let missed = dexmap()
-        .args([
-            "eval",
-            "--backend",
-            "cpu",
-            "--tol",
-            "0.0001",
-            "--max-res",
-            "96",
-        ])
-        .output()
-        .unwrap();
-    assert!(missed.status.success());
+    let missed = run_ok(dexmap().args([
+        "eval",
+        "--backend",
+        "cpu",
+        "--tol",
+        "0.0001",
+        "--max-res",
+        "96",
+    ]));
     let stderr = String::from_utf8_lossy(&missed.stderr);
     assert!(
         stderr.contains("--tol 0.0001 not reached by --max-res 96"),

@@ -1,17 +1,15 @@
-//! The error estimates (issue: numbers that say how far to trust them): calibration against a
-//! fine grid, the under-resolved flag, and the estimates' own invariants.
+//! The error estimates (issue: numbers that say how far to trust them): the 3-PUU's calibration
+//! against a fine grid, the under-resolved flag, and the estimates' own invariants. (The near
+//! test against every sub-point, and a smaller calibration, for every mechanism:
+//! tests/conformance.rs.)
 
 use dexmap::backend::Backend;
 use dexmap::design::{preset, Design};
 use dexmap::evaluate::{evaluate, evaluate_mechanisms};
-use dexmap::kinematics::{
-    feasible_link_dirs_after_first, feasible_link_dirs_near, leg_terms, NearTest, Puu3, Vec3,
-    FAR_FAILURE,
-};
+use dexmap::kinematics::Puu3;
 use dexmap::mechanism::Mechanism;
 use dexmap::metrics::{Metrics, Trust};
 use dexmap::regions::RegionSpec;
-use dexmap::subvoxel::{sub_voxel_fraction, sub_voxel_fraction_exact};
 
 mod common;
 use common::Rng;
@@ -135,8 +133,9 @@ fn judge(
 /// Over 120 random designs at res 32 and 64, the converged V, GDI and SUR lie inside the stated
 /// intervals for at least 95 % of the designs that are not flagged under-resolved (at least 100
 /// of them), and the intervals are not vacuous: their median half-width is at most 4 times the
-/// median actual error.
+/// median actual error. (Every mechanism's smaller calibration: tests/conformance.rs.)
 #[test]
+#[ignore = "slow: run with --include-ignored"]
 fn intervals_hold_the_converged_value_for_95_percent_of_designs() {
     let designs = calibration_designs(120);
     let spec = RegionSpec::default();
@@ -224,67 +223,6 @@ fn estimates_shrink_with_resolution_and_scale_with_the_design() {
         1000.0 * m64.errors.volume,
         max_relative = 1e-6
     );
-}
-
-/// The near test never misses a voxel whose sub-points disagree with its centre, and the share
-/// of feasible sub-points decided from the flagged constraints' tangent planes equals the share
-/// with every sub-point tested: over random points near the workspaces of three presets, at voxel
-/// sizes from fine to coarse.
-#[test]
-fn near_test_and_sub_voxel_share_agree_with_testing_every_sub_point() {
-    let mut rng = Rng(7);
-    for name in ["paper-max-volume", "paper-max-sur", "linear-delta"] {
-        let d = preset(name).unwrap();
-        let m = Puu3::new(&d);
-        let home = m.home.unwrap();
-        let (mut cut, mut flagged, mut differ) = (0, 0, 0);
-        for (h, coarse) in
-            [(0.01, false), (0.05, false), (0.2, true)].map(|(f, c)| (f * d.value("stroke"), c))
-        {
-            let test = NearTest::new(&m, h);
-            for _ in 0..20000 {
-                let p = home
-                    + Vec3::new(
-                        rng.range(-1.0, 1.0),
-                        rng.range(-1.0, 1.0),
-                        rng.range(-1.0, 1.0),
-                    ) * (1.5 * d.value("stroke"));
-                let (leg, along, disc) = leg_terms(&m, &m.limbs[0], &p);
-                let first = (leg, along, disc, disc.max(0.0).sqrt());
-                let mut near = 0;
-                let centre = feasible_link_dirs_near::<true>(&m, &p, first, &test, &mut near);
-                let plain = feasible_link_dirs_after_first(&m, &p, first);
-                assert_eq!(
-                    centre.is_ok(),
-                    plain.is_ok(),
-                    "{name}: the test changed the result"
-                );
-                let exact = sub_voxel_fraction_exact(&m, &p, h);
-                let chi = if centre.is_ok() { 1.0 } else { 0.0 };
-                let counted = if near != 0 && near & FAR_FAILURE == 0 {
-                    flagged += 1;
-                    sub_voxel_fraction(&m, &p, &test, near, centre.is_ok(), false)
-                } else {
-                    chi
-                };
-                cut += usize::from(exact != chi);
-                if counted != exact {
-                    assert!(
-                        coarse,
-                        "{name}: h {h} p {p:?}: share {counted}, every sub-point {exact}"
-                    );
-                    differ += 1;
-                }
-            }
-        }
-        assert!(cut > 100, "{name}: only {cut} points near the boundary");
-        // The planes misjudge a sub-point only where a surface bends by more than the margin
-        // within a voxel: at the coarsest size here (5 voxels per stroke), rarely.
-        assert!(
-            differ * 100 <= flagged,
-            "{name}: {differ} of {flagged} flagged points got another share"
-        );
-    }
 }
 
 #[test]

@@ -1,4 +1,6 @@
-//! GPU against the f64 CPU reference, through the same `Backend` seam the commands use.
+//! GPU against the f64 CPU reference, through the same `Backend` seam the commands use: the
+//! 3-PUU over a wide spread of designs, the kernel's shapes, batches and dispatches. (GPU = CPU
+//! for every mechanism is in tests/conformance.rs.)
 //!
 //! In CI (`CI=true`) a missing adapter fails these tests; elsewhere they print one line and pass
 //! without checking anything, since the CPU path is then the one users get.
@@ -12,25 +14,9 @@ use dexmap::mechanism::Mechanism;
 use dexmap::metrics::Sums;
 use dexmap::regions::RegionSpec;
 use dexmap::workspace::SampleGrid;
-use std::sync::OnceLock;
-
-/// A constraint whose normalised margin is below this is "within f32 rounding of its limit".
-const ROUNDING_MARGIN: f64 = 2e-5;
-
-fn gpu() -> Option<&'static Backend> {
-    static GPU: OnceLock<Option<Backend>> = OnceLock::new();
-    GPU.get_or_init(|| match GpuEvaluator::new() {
-        Ok(g) => Some(Backend::Gpu(Box::new(g))),
-        Err(e) if dexmap::backend::in_ci() => panic!("CI=true but no GPU adapter: {e}"),
-        Err(e) => {
-            eprintln!("no GPU adapter ({e}): GPU tests not run on this machine");
-            None
-        }
-    })
-    .as_ref()
-}
 
 mod common;
+use common::gpu::{gpu, gpu_matches_cpu, near_limit};
 use common::Rng;
 
 /// 64 designs over docs/model.md §7's ranges (b < a), 12 with θ ≠ 0, 4 that cannot be assembled.
@@ -68,36 +54,11 @@ fn test_designs() -> Vec<Design> {
     out
 }
 
-/// Voxels of a design's grid where some constraint is within rounding of its limit, on the CPU.
-fn near_limit(m: &Mechanism, grid: &SampleGrid, index: usize) -> bool {
-    let [nx, ny, _] = grid.dims;
-    let (i, j, k) = (
-        index as u32 % nx,
-        (index as u32 / nx) % ny,
-        index as u32 / (nx * ny),
-    );
-    m.constraint_margins(&grid.point(i, j, k))
-        .iter()
-        .any(|v| v.abs() < ROUNDING_MARGIN)
-}
-
 #[test]
 fn gpu_matches_cpu_over_random_designs() {
     let Some(gpu) = gpu() else { return };
     let checked = gpu_matches_cpu(gpu, &test_designs(), 40);
     assert!(checked >= 50, "only {checked} designs had a workspace");
-}
-
-/// The rotary delta on both backends, to the 3-PUU's tolerances: random designs over wide
-/// ranges and the preset.
-#[test]
-fn gpu_matches_cpu_for_the_rotary_delta() {
-    let Some(gpu) = gpu() else { return };
-    let mut rng = Rng(0xd31a);
-    let mut designs: Vec<Design> = (0..24).map(|_| common::random_delta(&mut rng)).collect();
-    designs.push(preset("rotary-delta").unwrap());
-    let checked = gpu_matches_cpu(gpu, &designs, 40);
-    assert!(checked >= 18, "only {checked} designs had a workspace");
 }
 
 /// Every shape of the reduce kernel (8 voxels a thread, what a GPU gets, and 64, what a software
@@ -130,102 +91,6 @@ fn every_kernel_shape_matches_cpu() {
             "{shape}: only {checked} designs had a workspace"
         );
     }
-}
-
-/// Compares every design's metrics and field on the GPU with the CPU's; returns how many had
-/// a workspace.
-fn gpu_matches_cpu(gpu: &Backend, designs: &[Design], res: u32) -> usize {
-    let weights = [0.0, 0.5, 1.0];
-    let on_gpu = evaluate(gpu, designs, res, &weights, &RegionSpec::default()).unwrap();
-    let on_cpu = evaluate(
-        &Backend::Cpu,
-        designs,
-        res,
-        &weights,
-        &RegionSpec::default(),
-    )
-    .unwrap();
-    let mut checked = 0;
-    for (g, c) in on_gpu.iter().zip(&on_cpu) {
-        let name = &c.design.name;
-        assert_eq!(g.total_voxels, c.total_voxels, "{name}");
-        if c.feasible_voxels == 0 {
-            assert_eq!(g.feasible_voxels, 0, "{name}");
-            assert_eq!((g.volume, g.gdi, g.sur), (0.0, 0.0, 0.0), "{name}");
-            continue;
-        }
-        checked += 1;
-        // Voxel by voxel (field mode over the same centres): every disagreement is a voxel where
-        // some constraint is within rounding of its limit.
-        let m = Mechanism::new(&c.design);
-        let grid = SampleGrid::from_voxels(&design_grid(&m, res).unwrap());
-        let fg = gpu.field(&m, &grid).unwrap();
-        let fc = cpu::field(&m, &grid);
-        let mut ambiguous = 0u64;
-        for idx in 0..fc.reason.len() {
-            let near = near_limit(&m, &grid, idx);
-            ambiguous += u64::from(near);
-            if (fg.reason[idx] == 0) != (fc.reason[idx] == 0) {
-                assert!(near, "{name}: voxel {idx} differs (gpu {}, cpu {}) but no constraint is near its limit", fg.reason[idx], fc.reason[idx]);
-            }
-            if fc.reason[idx] == 0 && fg.reason[idx] == 0 {
-                let diff = (fg.inv_cond[idx] - fc.inv_cond[idx]).abs();
-                assert!(
-                    diff < 1e-3,
-                    "{name}: voxel {idx} 1/κ gpu {} cpu {}",
-                    fg.inv_cond[idx],
-                    fc.inv_cond[idx]
-                );
-            }
-        }
-        // Reduce mode: counts differ by no more than the ambiguous voxels.
-        let dv = g.feasible_voxels.abs_diff(c.feasible_voxels);
-        assert!(
-            dv <= ambiguous,
-            "{name}: feasible gpu {} cpu {} (ambiguous {ambiguous})",
-            g.feasible_voxels,
-            c.feasible_voxels
-        );
-        // V within 0.2 % where the workspace has enough voxels for that to be meaningful; GDI
-        // within 1e-4, plus at most 1/feasible for each voxel the two sides classify differently.
-        if c.feasible_voxels >= 2000 {
-            let rel_v = (g.volume - c.volume).abs() / c.volume;
-            assert!(rel_v <= 2e-3, "{name}: V gpu {} cpu {}", g.volume, c.volume);
-        }
-        let gdi_bound = 1e-4 + dv as f64 / c.feasible_voxels as f64;
-        assert!(
-            (g.gdi - c.gdi).abs() <= gdi_bound,
-            "{name}: GDI gpu {} cpu {}",
-            g.gdi,
-            c.gdi
-        );
-        assert!(g.gdi.is_finite() && g.sur.is_finite(), "{name}");
-        // The error estimates: the same boundary voxels, sub-points and planes on both sides,
-        // but in f32 on the GPU. Each sub-point judged otherwise moves Σ(f − χ) by 1/8, so E_V
-        // by h³/8 and E_G by at most 1/(8N): the estimates agree within 10 % and the effect of
-        // four such sub-points.
-        if c.feasible_voxels >= 2000 {
-            let n = c.feasible_voxels as f64;
-            let h3 = c.voxel_size.powi(3);
-            for (what, ge, ce, few) in [
-                ("V", g.errors.volume, c.errors.volume, 4.0 * 1.5 * h3 / 8.0),
-                ("GDI", g.errors.gdi, c.errors.gdi, 4.0 * 2.0 / (8.0 * n)),
-                (
-                    "SUR",
-                    g.errors.sur,
-                    c.errors.sur,
-                    4.0 * 1.5 * h3 / 8.0 * c.sur / c.volume,
-                ),
-            ] {
-                assert!(
-                    (ge - ce).abs() <= 0.1 * ce + few,
-                    "{name}: {what} error gpu {ge} cpu {ce}"
-                );
-            }
-            assert_eq!(g.under_resolved, c.under_resolved, "{name}");
-        }
-    }
-    checked
 }
 
 /// One design's metrics at `res` (w_d = 0.5, default regions).
@@ -346,6 +211,7 @@ fn chunked_dispatches_equal_one_dispatch() {
 /// and add nothing) past the limit, and limits of 17 and 40 split each run where the halos fit.
 /// Both mechanisms, by halves (odd and even ny) and with every voxel.
 #[test]
+#[ignore = "slow: run with --include-ignored"]
 fn split_designs_with_halos_equal_one_dispatch() {
     if gpu().is_none() {
         return;

@@ -1,17 +1,13 @@
 //! Backend choice through the real binary: `--backend auto|gpu|cpu`, `WGPU_BACKEND`,
 //! `WGPU_ADAPTER_NAME`, `dexmap info`, and the GL backend giving the same answers as Vulkan.
 
-use assert_cmd::Command;
 use serde_json::Value;
 
-fn dexmap() -> Command {
-    let mut c = Command::cargo_bin("dexmap").unwrap();
-    c.env("XDG_RUNTIME_DIR", std::env::temp_dir());
-    c
-}
+mod common;
+use common::cli::{dexmap_for_gpu, exits, json_from, run_ok};
 
 fn has_adapter() -> bool {
-    let out = dexmap().args(["info", "--json"]).output().unwrap();
+    let out = dexmap_for_gpu().args(["info", "--json"]).output().unwrap();
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let found = !v["chosen"].is_null();
     if !found && std::env::var("CI").is_ok_and(|v| v == "true") {
@@ -26,7 +22,7 @@ fn has_adapter() -> bool {
 /// `bench --backend gpu --res 32 --runs 1 --json` with `extra_env`: the exit code, the JSON
 /// (None when stdout is not JSON) and stderr.
 fn bench_json(extra_env: &[(&str, &str)]) -> (Option<i32>, Option<Value>, String) {
-    let mut c = dexmap();
+    let mut c = dexmap_for_gpu();
     for (k, v) in extra_env {
         c.env(k, v);
     }
@@ -52,21 +48,12 @@ fn bench_json(extra_env: &[(&str, &str)]) -> (Option<i32>, Option<Value>, String
 }
 
 fn eval_json(extra_env: &[(&str, &str)], args: &[&str]) -> Value {
-    let mut c = dexmap();
-    for (k, v) in extra_env {
-        c.env(k, v);
-    }
-    let out = c
-        .args(["eval", "--json", "--res", "48"])
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    json_from(
+        dexmap_for_gpu()
+            .envs(extra_env.iter().copied())
+            .args(["eval", "--json", "--res", "48"])
+            .args(args),
+    )
 }
 
 #[test]
@@ -74,7 +61,7 @@ fn info_lists_adapters_and_limits() {
     if !has_adapter() {
         return;
     }
-    let out = dexmap().args(["info", "--json"]).output().unwrap();
+    let out = dexmap_for_gpu().args(["info", "--json"]).output().unwrap();
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(!v["adapters"].as_array().unwrap().is_empty());
     assert!(
@@ -83,7 +70,7 @@ fn info_lists_adapters_and_limits() {
             .unwrap()
             > 0
     );
-    let text = dexmap().arg("info").output().unwrap();
+    let text = dexmap_for_gpu().arg("info").output().unwrap();
     assert!(String::from_utf8_lossy(&text.stdout).contains("chosen"));
 }
 
@@ -111,10 +98,10 @@ fn auto_prefers_hardware_and_skips_software_adapters() {
     if !has_adapter() {
         return;
     }
-    let info = dexmap().args(["info", "--json"]).output().unwrap();
+    let info = dexmap_for_gpu().args(["info", "--json"]).output().unwrap();
     let info: Value = serde_json::from_slice(&info.stdout).unwrap();
     let software = info["chosen"]["device_type"] == "Cpu";
-    let out = dexmap()
+    let out = dexmap_for_gpu()
         .args(["eval", "--json", "--res", "16", "--backend", "auto"])
         .output()
         .unwrap();
@@ -165,18 +152,13 @@ fn adapter_name_filter_is_honoured() {
     if !has_adapter() {
         return;
     }
-    let out = dexmap()
-        .env("WGPU_ADAPTER_NAME", "no-such-adapter-xyz")
-        .args(["eval", "--backend", "gpu"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("WGPU_ADAPTER_NAME=no-such-adapter-xyz"),
-        "{err}"
+    exits(
+        dexmap_for_gpu()
+            .env("WGPU_ADAPTER_NAME", "no-such-adapter-xyz")
+            .args(["eval", "--backend", "gpu"]),
+        1,
+        &["WGPU_ADAPTER_NAME=no-such-adapter-xyz"],
     );
-    assert!(!err.contains("panicked"), "{err}");
 }
 
 /// With no adapter at all (a backend this OS does not have), `gpu` is an error, `auto` falls back
@@ -184,22 +166,26 @@ fn adapter_name_filter_is_honoured() {
 #[test]
 fn missing_adapter_gpu_errors_auto_falls_back() {
     let no_gpu = [("WGPU_BACKEND", "metal")];
-    let out = dexmap()
-        .envs(no_gpu)
-        .env_remove("CI")
-        .args(["eval", "--backend", "gpu", "--res", "16"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no adapter"));
+    exits(
+        dexmap_for_gpu().envs(no_gpu).env_remove("CI").args([
+            "eval",
+            "--backend",
+            "gpu",
+            "--res",
+            "16",
+        ]),
+        1,
+        &["no adapter"],
+    );
 
-    let out = dexmap()
-        .envs(no_gpu)
-        .env_remove("CI")
-        .args(["eval", "--backend", "auto", "--res", "16", "--json"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
+    let out = run_ok(dexmap_for_gpu().envs(no_gpu).env_remove("CI").args([
+        "eval",
+        "--backend",
+        "auto",
+        "--res",
+        "16",
+        "--json",
+    ]));
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(
         err.lines().filter(|l| l.contains("using the CPU")).count(),
@@ -209,13 +195,17 @@ fn missing_adapter_gpu_errors_auto_falls_back() {
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["backend"].as_str().unwrap().starts_with("cpu"));
 
-    let out = dexmap()
-        .envs(no_gpu)
-        .env("CI", "true")
-        .args(["eval", "--backend", "auto", "--res", "16"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(1));
+    exits(
+        dexmap_for_gpu().envs(no_gpu).env("CI", "true").args([
+            "eval",
+            "--backend",
+            "auto",
+            "--res",
+            "16",
+        ]),
+        1,
+        &[],
+    );
 }
 
 /// A GPU that does not finish in time is an error with a message (exit 1), not a hang or a panic.
@@ -226,23 +216,21 @@ fn gpu_timeout_is_an_error_not_a_hang() {
     }
     // Enough work that no adapter finishes it between submit and poll: 10⁷ voxels on a software
     // adapter, 10⁹ on a hardware one.
-    let info = dexmap().args(["info", "--json"]).output().unwrap();
+    let info = dexmap_for_gpu().args(["info", "--json"]).output().unwrap();
     let info: Value = serde_json::from_slice(&info.stdout).unwrap();
     let res = if info["chosen"]["device_type"] == "Cpu" {
         "256"
     } else {
         "1024"
     };
-    let out = dexmap()
-        .env("DEXMAP_GPU_TIMEOUT", "0")
-        .args(["eval", "--backend", "gpu", "--res", res])
-        .timeout(std::time::Duration::from_secs(120))
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("did not finish within 0 s"), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
+    exits(
+        dexmap_for_gpu()
+            .env("DEXMAP_GPU_TIMEOUT", "0")
+            .args(["eval", "--backend", "gpu", "--res", res])
+            .timeout(std::time::Duration::from_secs(120)),
+        1,
+        &["did not finish within 0 s"],
+    );
 }
 
 /// Regression: bad `DEXMAP_GPU_TIMEOUT` values were ignored without a word; now they are refused
@@ -253,37 +241,38 @@ fn gpu_timeout_values_are_checked_and_small_ones_honoured() {
         return;
     }
     for bad in ["abc", "-1", "nan", "", "inf", "1e9"] {
-        let out = dexmap()
-            .env("DEXMAP_GPU_TIMEOUT", bad)
-            .args(["eval", "--backend", "gpu", "--res", "16"])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{bad:?}: {err}");
-        assert!(err.contains("DEXMAP_GPU_TIMEOUT"), "{bad:?}: {err}");
+        exits(
+            dexmap_for_gpu().env("DEXMAP_GPU_TIMEOUT", bad).args([
+                "eval",
+                "--backend",
+                "gpu",
+                "--res",
+                "16",
+            ]),
+            2,
+            &["DEXMAP_GPU_TIMEOUT"],
+        );
     }
-    let out = dexmap()
-        .env("DEXMAP_GPU_TIMEOUT", "0.001")
-        .args(["eval", "--backend", "gpu", "--res", "256"])
-        .timeout(std::time::Duration::from_secs(120))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
-    assert!(err.contains("within 0.001 s"), "{err}");
+    exits(
+        dexmap_for_gpu()
+            .env("DEXMAP_GPU_TIMEOUT", "0.001")
+            .args(["eval", "--backend", "gpu", "--res", "256"])
+            .timeout(std::time::Duration::from_secs(120)),
+        1,
+        &["within 0.001 s"],
+    );
 }
 
 /// Each of `values` for the setting `name` makes a GPU eval exit 2 with a message naming it.
 fn refuses_bad_values(name: &str, values: &[&str]) {
     for bad in values {
-        let out = dexmap()
-            .env(name, bad)
-            .args(["eval", "--backend", "gpu", "--res", "16"])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{name}={bad:?}: {err}");
-        assert!(err.contains(name), "{name}={bad:?}: {err}");
+        exits(
+            dexmap_for_gpu()
+                .env(name, bad)
+                .args(["eval", "--backend", "gpu", "--res", "16"]),
+            2,
+            &[name],
+        );
     }
 }
 
@@ -324,7 +313,7 @@ fn subgroups_setting_is_checked_and_honoured() {
     let tree = tree.unwrap();
     assert_eq!(tree["sums"], "tree");
     // The text output names the kernel's shape too.
-    let text = dexmap()
+    let text = dexmap_for_gpu()
         .env("DEXMAP_SUBGROUPS", "0")
         .args(["bench", "--backend", "gpu", "--res", "16", "--runs", "1"])
         .output()
@@ -335,9 +324,14 @@ fn subgroups_setting_is_checked_and_honoured() {
             .any(|l| l.starts_with("kernel") && l.ends_with("voxels a thread, sums by tree")),
         "{text}"
     );
-    let info: Value =
-        serde_json::from_slice(&dexmap().args(["info", "--json"]).output().unwrap().stdout)
-            .unwrap();
+    let info: Value = serde_json::from_slice(
+        &dexmap_for_gpu()
+            .args(["info", "--json"])
+            .output()
+            .unwrap()
+            .stdout,
+    )
+    .unwrap();
     let offered = info["chosen"]["subgroups"] == true;
     let software = info["chosen"]["device_type"] == "Cpu";
     assert!(
@@ -374,7 +368,7 @@ fn gpu_timeout_ends_the_run_at_the_timeout() {
         return;
     }
     let start = std::time::Instant::now();
-    let out = dexmap()
+    let out = dexmap_for_gpu()
         .env("DEXMAP_GPU_TIMEOUT", "0.2")
         .args(["eval", "--backend", "gpu", "--res", "512"])
         .timeout(std::time::Duration::from_secs(120))
@@ -406,19 +400,17 @@ fn auto_refuses_bad_gpu_settings_too() {
         ("DEXMAP_SUBGROUPS", "7"),
         ("DEXMAP_VOXELS_PER_THREAD", "999"),
     ] {
-        let out = dexmap()
-            .env(name, bad)
-            .args(["eval", "--res", "16"])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{name}={bad}: {err}");
-        assert!(err.contains(name), "{name}={bad}: {err}");
-        let cpu = dexmap()
-            .env(name, bad)
-            .args(["eval", "--res", "16", "--backend", "cpu"])
-            .output()
-            .unwrap();
-        assert!(cpu.status.success(), "{name}={bad} with --backend cpu");
+        exits(
+            dexmap_for_gpu()
+                .env(name, bad)
+                .args(["eval", "--res", "16"]),
+            2,
+            &[name],
+        );
+        run_ok(
+            dexmap_for_gpu()
+                .env(name, bad)
+                .args(["eval", "--res", "16", "--backend", "cpu"]),
+        );
     }
 }

@@ -4,20 +4,19 @@
 //!
 //! In CI (`CI=true`) a missing adapter fails the GPU test; elsewhere it prints a line and passes.
 
-use assert_cmd::Command;
 use dexmap::backend::Backend;
 use dexmap::design::{preset, Design};
 use dexmap::evaluate::evaluate;
-use dexmap::gpu::GpuEvaluator;
 use dexmap::kinematics::{evaluate_point, Puu3, Vec3};
 use dexmap::metrics::Metrics;
 use dexmap::regions::{
     find_regions, Fix, LayerProfile, Profile, ProfileLayout, Region, RegionSpec, Requirement, Shape,
 };
 use dexmap::workspace::{Aabb, VoxelGrid};
-use serde_json::Value;
 
 mod common;
+use common::cli::{dexmap, eval_json, exits, stdout_of};
+use common::gpu::gpu;
 use common::Rng;
 
 /// The profile of a synthetic workspace `f` (Some(1/κ) where feasible) on `grid`, built voxel by
@@ -356,17 +355,6 @@ fn fixed_height_regions_converge_with_resolution() {
     }
 }
 
-fn gpu() -> Option<Backend> {
-    match GpuEvaluator::new() {
-        Ok(g) => Some(Backend::Gpu(Box::new(g))),
-        Err(e) if dexmap::backend::in_ci() => panic!("CI=true but no GPU adapter: {e}"),
-        Err(e) => {
-            eprintln!("no GPU adapter ({e}): GPU region test not run on this machine");
-            None
-        }
-    }
-}
-
 /// Width and height within one voxel; where the two backends picked the same run, the
 /// statistics agree to f32 accuracy.
 fn assert_close(what: &str, g: &Region, c: &Region, h: f64) {
@@ -411,7 +399,7 @@ fn gpu_and_cpu_regions_agree_within_a_voxel() {
         let on = |b: &Backend, spec: &RegionSpec| -> Vec<Metrics> {
             evaluate(b, &designs, 40, &[], spec).unwrap()
         };
-        let (g0, c0) = (on(&gpu, &plain), on(&Backend::Cpu, &plain));
+        let (g0, c0) = (on(gpu, &plain), on(&Backend::Cpu, &plain));
         for (g, c) in g0.iter().zip(&c0) {
             for (a, b) in [
                 (g.regions.cylinder, c.regions.cylinder),
@@ -449,7 +437,7 @@ fn gpu_and_cpu_regions_agree_within_a_voxel() {
                 },
             ] {
                 let d = std::slice::from_ref(&designs[i]);
-                let g = &evaluate(&gpu, d, 40, &[], &spec).unwrap()[0];
+                let g = &evaluate(gpu, d, 40, &[], &spec).unwrap()[0];
                 let c = &evaluate(&Backend::Cpu, d, 40, &[], &spec).unwrap()[0];
                 assert_close(
                     &format!("{} cylinder {spec:?}", c.design),
@@ -480,26 +468,6 @@ fn gpu_and_cpu_regions_agree_within_a_voxel() {
     }
 }
 
-fn dexmap() -> Command {
-    let mut c = Command::cargo_bin("dexmap").unwrap();
-    c.env_remove("CI");
-    c
-}
-
-fn eval_json(args: &[&str]) -> Value {
-    let out = dexmap()
-        .args(["eval", "--backend", "cpu", "--json"])
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
-
 /// The linear-delta printer barely holds a build cylinder 5 % narrower than its widest one of
 /// that height (measured at res 256), and barely misses one 5 % wider; both are results (exit 0).
 #[test]
@@ -517,18 +485,14 @@ fn requirement_barely_held_and_barely_missed() {
         assert!(margin.abs() < 0.1 * widest, "{req}: {fit}");
     }
     // The text says it in the design's unit.
-    let out = dexmap()
-        .args([
-            "eval",
-            "linear-delta",
-            "--backend",
-            "cpu",
-            "--require",
-            "cylinder=80,100",
-        ])
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = stdout_of(&[
+        "eval",
+        "linear-delta",
+        "--backend",
+        "cpu",
+        "--require",
+        "cylinder=80,100",
+    ]);
     assert!(
         text.contains("cylinder Ø") && text.contains(" mm × ") && text.contains(" L,"),
         "{text}"
@@ -550,15 +514,11 @@ fn bad_region_settings_exit_2_naming_the_field() {
         (vec!["--region-height", "-1"], "region_height"),
         (vec!["--region-width", "0"], "region_width"),
     ] {
-        let out = dexmap()
-            .args(["eval", "--backend", "cpu"])
-            .args(&args)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(field), "{args:?}: {err}");
-        assert!(!err.contains("panicked"), "{err}");
+        exits(
+            dexmap().args(["eval", "--backend", "cpu"]).args(&args),
+            2,
+            &[field],
+        );
     }
     let dir = tempfile::tempdir().unwrap();
     let design = dir.path().join("d.toml");
@@ -567,35 +527,30 @@ fn bad_region_settings_exit_2_naming_the_field() {
         "a = 6\nb = 4\nl = 8\nalpha = 75\nstroke = 2\nrequire = \"cylinder=1,x\"\n",
     )
     .unwrap();
-    let out = dexmap()
-        .args(["eval", "--backend", "cpu"])
-        .arg(&design)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("require") && err.contains("line 6"), "{err}");
+    exits(
+        dexmap().args(["eval", "--backend", "cpu"]).arg(&design),
+        2,
+        &["require", "line 6"],
+    );
     let grid = dir.path().join("g.toml");
     std::fs::write(
         &grid,
         "a = [2, 3]\nrequire = \"box=1,1\"\nminimize = \"volume\"\n",
     )
     .unwrap();
-    let out = dexmap()
-        .args(["sweep", "--backend", "cpu", "--out"])
-        .arg(dir.path().join("o"))
-        .arg(&grid)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("minimize") && err.contains("line 3"), "{err}");
-    let out = dexmap()
-        .args(["sweep", "--backend", "cpu", "--minimize", "a", "--out"])
-        .arg(dir.path().join("p"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("--require"), "{err}");
+    exits(
+        dexmap()
+            .args(["sweep", "--backend", "cpu", "--out"])
+            .arg(dir.path().join("o"))
+            .arg(&grid),
+        2,
+        &["minimize", "line 3"],
+    );
+    exits(
+        dexmap()
+            .args(["sweep", "--backend", "cpu", "--minimize", "a", "--out"])
+            .arg(dir.path().join("p")),
+        2,
+        &["--require"],
+    );
 }

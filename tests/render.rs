@@ -5,12 +5,16 @@ use dexmap::backend::Backend;
 use dexmap::colormap::{self, ColorMode};
 use dexmap::design::{preset, Design};
 use dexmap::export::{export, ExportFormat};
-use dexmap::gpu::GpuEvaluator;
 use dexmap::mechanism::Mechanism;
 use dexmap::mechanism::MechanismKind;
 use dexmap::regions::RegionSpec;
 use dexmap::render::{render, Axis, Outline, RenderOptions, TopView};
 use std::path::Path;
+
+mod common;
+use common::cli::{dexmap, exits, run_ok};
+use common::files::{ply_vertices, read_vti};
+use common::gpu::gpu;
 
 fn options(out: &Path, px: u32, slices: u32, color: ColorMode) -> RenderOptions {
     RenderOptions {
@@ -46,17 +50,6 @@ fn mean_abs_diff(a: &image::RgbImage, b: &image::RgbImage) -> f64 {
     total as f64 / a.as_raw().len() as f64
 }
 
-fn gpu() -> Option<Backend> {
-    match GpuEvaluator::new() {
-        Ok(g) => Some(Backend::Gpu(Box::new(g))),
-        Err(e) if dexmap::backend::in_ci() => panic!("CI=true but no GPU adapter: {e}"),
-        Err(e) => {
-            eprintln!("no GPU adapter ({e}): GPU render test not run");
-            None
-        }
-    }
-}
-
 /// Mean absolute difference per channel between the GPU's off-screen picture and the CPU's:
 /// under 0.5 (of 255); pixels differ only where a voxel is within rounding of a limit or 1/κ
 /// rounds to the next palette entry.
@@ -80,7 +73,7 @@ fn gpu_and_cpu_pictures_agree() {
             o
         };
         render(&Backend::Cpu, &design, &with_floor(c.path())).unwrap();
-        render(&gpu, &design, &with_floor(g.path())).unwrap();
+        render(gpu, &design, &with_floor(g.path())).unwrap();
         for name in ["slices_z.png", "top.png"] {
             let d = mean_abs_diff(&load(&c.path().join(name)), &load(&g.path().join(name)));
             assert!(d < 0.5, "{} {name}: mean abs diff {d}", design.name);
@@ -165,59 +158,6 @@ fn empty_design_is_refused_with_a_message() {
     assert!(e.to_string().contains("cannot be assembled"), "{e}");
 }
 
-/// A PLY reader written from the format's description (header of `property <type> <name>` lines,
-/// then binary little-endian records), not from dexmap's writer: the named properties of every
-/// vertex as f64.
-fn ply_vertices(bytes: &[u8]) -> (Vec<String>, Vec<Vec<f64>>) {
-    let end = bytes
-        .windows(11)
-        .position(|w| w == b"end_header\n")
-        .unwrap()
-        + 11;
-    let header = std::str::from_utf8(&bytes[..end]).unwrap();
-    assert!(header.starts_with("ply\nformat binary_little_endian 1.0\n"));
-    let n: usize = header
-        .lines()
-        .find_map(|l| l.strip_prefix("element vertex "))
-        .unwrap()
-        .parse()
-        .unwrap();
-    let props: Vec<(String, String)> = header
-        .lines()
-        .filter_map(|l| l.strip_prefix("property "))
-        .map(|l| {
-            let (t, name) = l.split_once(' ').unwrap();
-            (t.to_string(), name.to_string())
-        })
-        .collect();
-    let size = |t: &str| match t {
-        "float" => 4,
-        "uchar" => 1,
-        other => panic!("unexpected PLY type {other}"),
-    };
-    let record: usize = props.iter().map(|(t, _)| size(t)).sum();
-    let body = &bytes[end..];
-    assert_eq!(body.len(), n * record, "{record} bytes a vertex");
-    let rows = body
-        .chunks_exact(record)
-        .map(|c| {
-            let mut at = 0;
-            props
-                .iter()
-                .map(|(t, _)| {
-                    let v = match t.as_str() {
-                        "float" => f64::from(f32::from_le_bytes(c[at..at + 4].try_into().unwrap())),
-                        _ => f64::from(c[at]),
-                    };
-                    at += size(t);
-                    v
-                })
-                .collect()
-        })
-        .collect();
-    (props.into_iter().map(|p| p.1).collect(), rows)
-}
-
 /// The PLY keeps the standard `quality` and RGB properties (which MeshLab and VTK's reader keep)
 /// next to the named ones.
 #[test]
@@ -275,66 +215,6 @@ fn ply_export_parses_to_the_feasible_voxels() {
     }
 }
 
-/// A VTK XML ImageData reader written from the VTK file-format description (WholeExtent counts
-/// points, cells are one fewer per axis; appended raw data after '_' as a UInt64 byte count and
-/// the values at each array's offset), not from dexmap's writer.
-struct ImageData {
-    points: [usize; 3],
-    origin: [f64; 3],
-    spacing: [f64; 3],
-    cell_arrays: Vec<(String, Vec<f64>)>,
-}
-
-fn read_vti(bytes: &[u8]) -> ImageData {
-    let marker = bytes.windows(8).position(|w| w == b"encoding").unwrap();
-    let underscore = marker + bytes[marker..].iter().position(|&b| b == b'_').unwrap();
-    let xml = std::str::from_utf8(&bytes[..underscore]).unwrap();
-    assert!(xml.contains("type=\"ImageData\"") && xml.contains("byte_order=\"LittleEndian\""));
-    assert!(xml.contains("header_type=\"UInt64\""));
-    let attr = |name: &str| -> Vec<f64> {
-        let at = xml.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
-        let end = at + xml[at..].find('"').unwrap();
-        xml[at..end]
-            .split_whitespace()
-            .map(|v| v.parse().unwrap())
-            .collect()
-    };
-    let extent = attr("WholeExtent");
-    let points = [0, 1, 2].map(|k| (extent[2 * k + 1] - extent[2 * k]) as usize + 1);
-    let cells: usize = points.iter().map(|p| p - 1).product();
-    let data = &bytes[underscore + 1..];
-    let cell_xml = &xml[xml.find("<CellData").unwrap()..xml.find("</CellData>").unwrap()];
-    let mut cell_arrays = Vec::new();
-    for decl in cell_xml.split("<DataArray").skip(1) {
-        let field = |k: &str| {
-            let at = decl.find(&format!("{k}=\"")).unwrap() + k.len() + 2;
-            decl[at..at + decl[at..].find('"').unwrap()].to_string()
-        };
-        assert_eq!(field("format"), "appended");
-        let offset: usize = field("offset").parse().unwrap();
-        let count = u64::from_le_bytes(data[offset..offset + 8].try_into().unwrap()) as usize;
-        let raw = &data[offset + 8..offset + 8 + count];
-        let values: Vec<f64> = match field("type").as_str() {
-            "Float32" => raw
-                .chunks_exact(4)
-                .map(|c| f64::from(f32::from_le_bytes(c.try_into().unwrap())))
-                .collect(),
-            "UInt8" => raw.iter().map(|&b| f64::from(b)).collect(),
-            t => panic!("unexpected type {t}"),
-        };
-        assert_eq!(values.len(), cells, "{}", field("Name"));
-        cell_arrays.push((field("Name"), values));
-    }
-    let o = attr("Origin");
-    let sp = attr("Spacing");
-    ImageData {
-        points,
-        origin: [o[0], o[1], o[2]],
-        spacing: [sp[0], sp[1], sp[2]],
-        cell_arrays,
-    }
-}
-
 /// ParaView's Threshold (fail_reason = 0) then Integrate Variables gave 34.90 or 26.53 for a
 /// design whose V is 30.588, because the voxels were points. As cells, the volume of the cells
 /// with fail_reason = 0 is exactly V, their mean 1/κ is GDI, and the grid is the evaluation's.
@@ -389,36 +269,26 @@ fn font_and_input_errors_through_the_binary() {
         (dir.path().join("missing.ttf"), "cannot read the font"),
         (not_a_font, "not a valid TrueType font"),
     ] {
-        let out = assert_cmd::Command::cargo_bin("dexmap")
-            .unwrap()
-            .env("DEXMAP_FONT", &font)
-            .args([
-                "render",
-                "--backend",
-                "cpu",
-                "--px",
-                "32",
-                "--slices",
-                "1",
-                "--out",
-            ])
-            .arg(dir.path().join("out"))
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(1));
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains("DEXMAP_FONT") || err.contains(needle), "{err}");
-        assert!(err.contains(needle), "{err}");
-        assert!(!err.contains("panicked"), "{err}");
+        exits(
+            dexmap()
+                .env("DEXMAP_FONT", &font)
+                .args([
+                    "render",
+                    "--backend",
+                    "cpu",
+                    "--px",
+                    "32",
+                    "--slices",
+                    "1",
+                    "--out",
+                ])
+                .arg(dir.path().join("out")),
+            1,
+            &[needle],
+        );
         assert!(!dir.path().join("out/slices_z.png").exists());
     }
-    let out = assert_cmd::Command::cargo_bin("dexmap")
-        .unwrap()
-        .args(["render", "--px", "4"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("16..=2048"));
+    exits(dexmap().args(["render", "--px", "4"]), 2, &["16..=2048"]);
 }
 
 /// Pixels of one exact colour in an image.
@@ -471,7 +341,7 @@ fn outlines_and_build_view() {
         let g = tempfile::tempdir().unwrap();
         let mut bg = options(g.path(), 160, 1, ColorMode::Dexterity);
         bg.top = TopView::Build;
-        render(&gpu, &design, &bg).unwrap();
+        render(gpu, &design, &bg).unwrap();
         let d = mean_abs_diff(&built, &load(&g.path().join("top.png")));
         assert!(d < 0.5, "build view: GPU and CPU differ by {d}");
     }
@@ -525,7 +395,7 @@ fn colour_bar_spans_the_workspace_range_by_default() {
         "{spread} colours against {full} on 0..1"
     );
     if let Some(gpu) = gpu() {
-        let (_, gpu_rgb) = colours(&gpu, auto);
+        let (_, gpu_rgb) = colours(gpu, auto);
         let differ = cpu_rgb
             .chunks(3)
             .zip(gpu_rgb.chunks(3))
@@ -536,14 +406,10 @@ fn colour_bar_spans_the_workspace_range_by_default() {
     }
     // Through the binary: the range is checked.
     for bad in ["0.5,0.2", "0,2", "x", "0.1"] {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_dexmap"))
-            .args(["render", "--range", bad, "--backend", "cpu"])
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(2), "{bad}");
-        assert!(
-            String::from_utf8_lossy(&out.stderr).contains("LO,HI"),
-            "{bad}"
+        exits(
+            dexmap().args(["render", "--range", bad, "--backend", "cpu"]),
+            2,
+            &["LO,HI"],
         );
     }
 }
@@ -671,7 +537,7 @@ fn floor_marks_the_points_below_it_off_the_colour_scale() {
         .chunks(3)
         .all(|c| c == NEUTRAL || scale.contains(&c.try_into().unwrap())));
     if let Some(gpu) = gpu() {
-        let g = shade(&gpu, range);
+        let g = shade(gpu, range);
         let differ = rgb
             .chunks(3)
             .zip(g.chunks(3))
@@ -918,24 +784,15 @@ fn a_failing_requirement_is_drawn_at_its_best_z() {
 fn render_prints_the_requirement_as_eval_does() {
     let dir = tempfile::tempdir().unwrap();
     let run = |args: &[&str]| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_dexmap"))
-            .args(args)
-            .args([
-                "linear-delta",
-                "--backend",
-                "cpu",
-                "--res",
-                "48",
-                "--require",
-                "cylinder=140,150",
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = run_ok(dexmap().args(args).args([
+            "linear-delta",
+            "--backend",
+            "cpu",
+            "--res",
+            "48",
+            "--require",
+            "cylinder=140,150",
+        ]));
         let text = String::from_utf8_lossy(&out.stdout).to_string();
         text.lines()
             .find(|l| l.starts_with("required"))

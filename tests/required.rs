@@ -9,6 +9,7 @@ use dexmap::metrics::Metrics;
 use dexmap::regions::{Answer, Fix, RegionSpec, RequiredFit, Requirement, Shape};
 
 mod common;
+use common::cli::{eval_json, stdout_of};
 use common::Rng;
 
 /// The resolution whose margins stand for the converged ones: its own error is about a sixth of
@@ -95,6 +96,7 @@ fn fit(m: &Metrics) -> RequiredFit {
 /// margins' intervals hold the fine grid's margins for at least 95 % of the designs, and no
 /// design is answered `holds` where the fine grid says it fails, or `fails` where it holds.
 #[test]
+#[ignore = "slow: run with --include-ignored"]
 fn margin_intervals_hold_the_converged_margins() {
     let cases = cases(40);
     let debug = std::env::var("DEXMAP_CALIB_DEBUG").is_ok();
@@ -167,28 +169,6 @@ fn margin_intervals_hold_the_converged_margins() {
     }
 }
 
-fn dexmap() -> assert_cmd::Command {
-    let mut c = assert_cmd::Command::cargo_bin("dexmap").unwrap();
-    c.env_remove("CI");
-    c
-}
-
-fn run_ok(args: &[&str]) -> String {
-    let out = dexmap().args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-fn eval_json(args: &[&str]) -> serde_json::Value {
-    let mut all = vec!["eval", "--backend", "cpu", "--json"];
-    all.extend_from_slice(args);
-    serde_json::from_str(&run_ok(&all)).unwrap()
-}
-
 /// The printer of the README's grid at a = 127.5, b = 30, l = 207.5, Δd = 240 mm (2a + Δd + l =
 /// 702.5 mm), where `--refine` once ended: Ø 150 × 150 mm with 1/κ ≥ 0.3.
 const BARELY: [&str; 16] = [
@@ -250,7 +230,7 @@ fn a_design_that_fits_only_the_coarse_lattice_is_not_reported_holding() {
 /// with the interval.
 #[test]
 fn margins_print_with_their_intervals_to_supported_digits() {
-    let text = run_ok(&[
+    let text = stdout_of(&[
         "eval",
         "linear-delta",
         "--backend",
@@ -277,7 +257,7 @@ fn unit_flag_and_sur_above_one_in_eval() {
     ];
     let mut args = vec!["eval", "--backend", "cpu", "--unit", "mm", "--res", "32"];
     args.extend(flags);
-    let text = run_ok(&args);
+    let text = stdout_of(&args);
     assert!(text.contains(" mm³") && text.contains(" L"), "{text}");
     assert!(
         text.contains("ABOVE 1: the workspace leaves the base prism"),
@@ -295,6 +275,7 @@ fn unit_flag_and_sur_above_one_in_eval() {
 /// own at res 128; the winner sits on the grid's lower bound of b, and the summary says so; every
 /// figure of the optima carries its error.
 #[test]
+#[ignore = "slow: run with --include-ignored"]
 fn the_printer_examples_answer_holds_at_res_128() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("printer");
@@ -360,6 +341,7 @@ fn the_printer_examples_answer_holds_at_res_128() {
 /// res 128 (−5.36 mm) reversed. Now the answer and the refined design are each confirmed on a
 /// finer grid, and both hold when evaluated on their own at res 128.
 #[test]
+#[ignore = "slow: run with --include-ignored"]
 fn a_refined_build_cylinder_answer_survives_a_finer_grid() {
     let dir = tempfile::tempdir().unwrap();
     let grid = dir.path().join("printer200.toml");
@@ -395,7 +377,7 @@ minimize = "2*a + stroke + l"
 
 /// `sweep GRID --refine` on the CPU into `out`: its printed table and summary.json.
 fn refined_sweep(grid: &str, out: &std::path::Path) -> (String, serde_json::Value) {
-    let text = run_ok(&[
+    let text = stdout_of(&[
         "sweep",
         grid,
         "--backend",

@@ -1,14 +1,11 @@
 //! Nothing lost, nothing silently wrong: regression tests for what a hostile new user found. Each
 //! test is named for what it guards.
 
-use assert_cmd::Command;
 use std::path::Path;
 
-fn dexmap() -> Command {
-    let mut c = Command::cargo_bin("dexmap").unwrap();
-    c.env_remove("CI");
-    c
-}
+mod common;
+use common::cli::{assert_exit, assert_ok, dexmap};
+use common::Rng;
 
 fn run_in(dir: &Path, args: &[&str]) -> std::process::Output {
     dexmap().current_dir(dir).args(args).output().unwrap()
@@ -37,15 +34,14 @@ fn export_never_replaces_a_file_without_force() {
         "mydata.csv",
     ];
     let out = run_in(dir.path(), &args);
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    assert!(stderr(&out).contains("--force"), "{}", stderr(&out));
+    assert_exit(&out, 2, &["--force"]);
     assert_eq!(
         std::fs::read_to_string(dir.path().join("mydata.csv")).unwrap(),
         "precious\n"
     );
     let mut forced = args.to_vec();
     forced.push("--force");
-    assert!(run_in(dir.path(), &forced).status.success());
+    assert_ok(&run_in(dir.path(), &forced));
 }
 
 /// `render` replaced existing pictures silently.
@@ -66,13 +62,12 @@ fn render_never_replaces_pictures_without_force() {
         "--out",
         "pics",
     ];
-    assert!(run_in(dir.path(), &args).status.success());
+    assert_ok(&run_in(dir.path(), &args));
     let again = run_in(dir.path(), &args);
-    assert_eq!(again.status.code(), Some(2), "{}", stderr(&again));
-    assert!(stderr(&again).contains("--force"));
+    assert_exit(&again, 2, &["--force"]);
     let mut forced = args.to_vec();
     forced.push("--force");
-    assert!(run_in(dir.path(), &forced).status.success());
+    assert_ok(&run_in(dir.path(), &forced));
 }
 
 /// `sweep` replaced summary.json, sweep.json and the plots of a folder whose results.csv was gone.
@@ -87,8 +82,7 @@ fn sweep_never_replaces_a_summary_without_force() {
         .arg(&out)
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("summary.json") && stderr(&o).contains("--force"));
+    assert_exit(&o, 2, &["summary.json", "--force"]);
     assert_eq!(
         std::fs::read_to_string(out.join("summary.json")).unwrap(),
         "{}"
@@ -188,15 +182,14 @@ fn merge_refuses_missing_mixed_short_and_unfinished_shards() {
     let grid = d.join("g.toml");
     std::fs::write(&grid, GRID).unwrap();
     for k in 1..=4 {
-        assert!(
-            sweep_into(d, &grid, &format!("s{k}"), &["--shard", &format!("{k}/4")])
-                .status
-                .success()
-        );
+        assert_ok(&sweep_into(
+            d,
+            &grid,
+            &format!("s{k}"),
+            &["--shard", &format!("{k}/4")],
+        ));
     }
-    assert!(sweep_into(d, &grid, "t1", &["--shard", "1/3"])
-        .status
-        .success());
+    assert_ok(&sweep_into(d, &grid, "t1", &["--shard", "1/3"]));
     let merge = |dirs: &[&str], out: &str, extra: &[&str]| {
         dexmap()
             .arg("merge")
@@ -208,19 +201,9 @@ fn merge_refuses_missing_mixed_short_and_unfinished_shards() {
             .unwrap()
     };
     let missing = merge(&["s1", "s2", "s4"], "m1", &[]);
-    assert_eq!(missing.status.code(), Some(2), "{}", stderr(&missing));
-    assert!(
-        stderr(&missing).contains("shard 3/4 is missing"),
-        "{}",
-        stderr(&missing)
-    );
+    assert_exit(&missing, 2, &["shard 3/4 is missing"]);
     let mixed = merge(&["s1", "s2", "t1"], "m2", &[]);
-    assert_eq!(mixed.status.code(), Some(2));
-    assert!(
-        stderr(&mixed).contains("different splits"),
-        "{}",
-        stderr(&mixed)
-    );
+    assert_exit(&mixed, 2, &["different splits"]);
     let twice = merge(&["s1", "s1", "s2", "s3", "s4"], "m3", &[]);
     assert!(stderr(&twice).contains("given twice"), "{}", stderr(&twice));
     // A finished shard whose file lost its last rows.
@@ -229,12 +212,7 @@ fn merge_refuses_missing_mixed_short_and_unfinished_shards() {
     let lines: Vec<&str> = text.lines().collect();
     std::fs::write(&results, lines[..lines.len() - 1].join("\n") + "\n").unwrap();
     let short = merge(&["s1", "s2", "s3", "s4"], "m4", &[]);
-    assert_eq!(short.status.code(), Some(2));
-    assert!(
-        stderr(&short).contains("finished with"),
-        "{}",
-        stderr(&short)
-    );
+    assert_exit(&short, 2, &["finished with"]);
     assert!(
         !d.join("m4").join("results.csv").exists(),
         "a refused merge left results"
@@ -256,9 +234,9 @@ fn merge_refuses_missing_mixed_short_and_unfinished_shards() {
     );
     std::fs::write(&meta, m).unwrap();
     // All four, complete: fine. Three with --allow-partial: fine, and marked partial.
-    assert!(merge(&["s1", "s2", "s3", "s4"], "ok", &[]).status.success());
+    assert_ok(&merge(&["s1", "s2", "s3", "s4"], "ok", &[]));
     let partial = merge(&["s1", "s2", "s4"], "part", &["--allow-partial"]);
-    assert!(partial.status.success(), "{}", stderr(&partial));
+    assert_ok(&partial);
     let summary = std::fs::read_to_string(d.join("part").join("summary.json")).unwrap();
     assert!(summary.contains("\"partial\": true"), "{summary}");
 }
@@ -272,7 +250,7 @@ fn resume_checks_the_rows_it_resumes() {
     let d = dir.path();
     let grid = d.join("g.toml");
     std::fs::write(&grid, GRID).unwrap();
-    assert!(sweep_into(d, &grid, "base", &[]).status.success());
+    assert_ok(&sweep_into(d, &grid, "base", &[]));
     let text = std::fs::read_to_string(d.join("base").join("results.csv")).unwrap();
     let lines: Vec<String> = text.lines().map(str::to_string).collect();
     let head = &lines[0];
@@ -343,8 +321,12 @@ fn resume_checks_the_rows_it_resumes() {
         assert!(stderr(&out).contains(what), "{name}: {}", stderr(&out));
     }
     // The backend change is taken when asked for.
-    let out = sweep_into(d, &grid, "backend", &["--resume", "--mixed-backends"]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert_ok(&sweep_into(
+        d,
+        &grid,
+        "backend",
+        &["--resume", "--mixed-backends"],
+    ));
     // An empty results.csv says so.
     let empty = d.join("empty");
     std::fs::create_dir(&empty).unwrap();
@@ -369,7 +351,7 @@ fn sur_above_one_is_flagged_and_left_out_of_the_optima() {
     )
     .unwrap();
     let out = sweep_into(d, &grid, "ex", &[]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert_ok(&out);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("SUR > 1"), "{text}");
     let summary: serde_json::Value =
@@ -386,7 +368,7 @@ fn sur_above_one_is_flagged_and_left_out_of_the_optima() {
     let rows = std::fs::read_to_string(d.join("ex").join("results.csv")).unwrap();
     assert!(rows.lines().next().unwrap().contains("sur_above_one"));
     let kept = sweep_into(d, &grid, "keep", &["--keep-sur-above-1"]);
-    assert!(kept.status.success());
+    assert_ok(&kept);
     let summary: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(d.join("keep").join("summary.json")).unwrap(),
     )
@@ -474,31 +456,8 @@ fn unclear_errors_now_say_what_is_wrong() {
         .args(["eval", "--backend", "gpu"])
         .output()
         .unwrap();
-    let err = stderr(&bad_backend);
-    assert_eq!(bad_backend.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("WGPU_BACKEND") && !err.contains("mesa"),
-        "{err}"
-    );
-}
-
-/// SplitMix64 for the fuzz test.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// True once in `n`.
-    fn one_in(&mut self, n: u64) -> bool {
-        self.next().is_multiple_of(n)
-    }
-    fn pick<'a>(&mut self, xs: &[&'a str]) -> &'a str {
-        xs[(self.next() % xs.len() as u64) as usize]
-    }
+    let err = assert_exit(&bad_backend, 2, &["WGPU_BACKEND"]);
+    assert!(!err.contains("mesa"), "{err}");
 }
 
 /// No input panics: random design files, grid files and flag values give exit 0 or 2, never a
@@ -532,7 +491,7 @@ fn random_inputs_never_panic_or_print_nan() {
         // A valid design with some of its values replaced, dropped or left as they are.
         let base = ["6", "4", "8", "75", "0", "2", "20", "0.1"];
         for (k, good) in keys.iter().zip(base) {
-            match rng.next() % 6 {
+            match rng.next_u64() % 6 {
                 0 => text.push_str(&format!("{k} = {}\n", rng.pick(&numbers))),
                 1 => {}
                 _ => text.push_str(&format!("{k} = {good}\n")),
@@ -670,14 +629,9 @@ fn a_different_sweep_in_the_folder_is_named() {
     let d = dir.path();
     let grid = d.join("g.toml");
     std::fs::write(&grid, GRID).unwrap();
-    assert!(sweep_into(d, &grid, "s", &[]).status.success());
+    assert_ok(&sweep_into(d, &grid, "s", &[]));
     let out = sweep_into(d, &grid, "s", &["--resume", "--res", "16"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        stderr(&out).contains("resolution 12 vs 16"),
-        "{}",
-        stderr(&out)
-    );
+    assert_exit(&out, 2, &["resolution 12 vs 16"]);
 }
 
 /// Interrupting `--refine` said "interrupted after 1568 of 1568 designs"; now it says the grid is
@@ -733,18 +687,13 @@ fn resume_refuses_extra_rows_and_reads_full_precision_grids() {
     let d = dir.path();
     let grid = d.join("g.toml");
     std::fs::write(&grid, format!("{GRID}theta = [0.9452706955539223]\n")).unwrap();
-    assert!(sweep_into(d, &grid, "s", &[]).status.success());
+    assert_ok(&sweep_into(d, &grid, "s", &[]));
     let again = sweep_into(d, &grid, "s", &["--resume"]);
-    assert!(again.status.success(), "{}", stderr(&again));
+    assert_ok(&again);
     let results = d.join("s").join("results.csv");
     let text = std::fs::read_to_string(&results).unwrap();
     let last = text.lines().last().unwrap().to_string();
     std::fs::write(&results, format!("{text}{last}\n")).unwrap();
     let out = sweep_into(d, &grid, "s", &["--resume"]);
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    assert!(
-        stderr(&out).contains("rows but the sweep has"),
-        "{}",
-        stderr(&out)
-    );
+    assert_exit(&out, 2, &["rows but the sweep has"]);
 }

@@ -1,16 +1,16 @@
 //! The rotary delta's f64 reference: IK/FK round trips on the working branch, the Jacobian
 //! against central differences of the IK, 1/κ against an SVD, the 120° and mirror symmetries of
-//! the workspace, the provable box against dense random sampling, the near test of the error
-//! estimates against testing every sub-point, and the model's worked numbers.
+//! the workspace, the provable box against dense random sampling, the near test at the branch
+//! seam and its cost, and the model's worked numbers. (What every mechanism must pass, the near
+//! test's exactness and the error estimates' calibration included, is in tests/conformance.rs.)
 
 use approx::assert_relative_eq;
 use dexmap::design::{preset, Design};
 use dexmap::evaluate::evaluate;
-use dexmap::kinematics::{inverse_condition, ForwardSolutions, Vec3, FAR_FAILURE};
+use dexmap::kinematics::{inverse_condition, ForwardSolutions, Vec3};
 use dexmap::mechanism::rotary_delta::{
-    evaluate_point, feasible_forearms_near, forward_kinematics, inverse_kinematics,
-    inverse_kinematics_all, jacobian, scaled_jacobian_rows, sub_voxel_fraction,
-    violated_beyond_reach, workspace_box, DeltaNear, DeltaParams, RotaryDelta, ANGLE_HIGH,
+    evaluate_point, forward_kinematics, inverse_kinematics, inverse_kinematics_all, jacobian,
+    scaled_jacobian_rows, workspace_box, DeltaNear, DeltaParams, RotaryDelta, ANGLE_HIGH,
     ANGLE_LOW, BALL_JOINT, NO_IK, UPPER_MODE,
 };
 use dexmap::regions::RegionSpec;
@@ -301,45 +301,14 @@ fn box_holds_every_feasible_point_sampled() {
     }
 }
 
-/// One voxel's near test against testing its eight sub-points: a voxel the boundary cuts (its
-/// exact share differs from its centre's class) is flagged, and a flagged voxel's share is the
-/// exact one. Returns whether it is cut, and whether it gets sub-point tests (flagged, and not
-/// failing beyond reach).
-fn judge_near_test(m: &RotaryDelta, t: &DeltaNear, p: &Vec3, what: &str) -> (bool, bool) {
-    let mut near = 0;
-    let feasible = feasible_forearms_near::<true>(m, p, t, &mut near).is_ok();
-    let exact =
-        dexmap::subvoxel::sub_voxel_fraction_exact_by(p, t.h, |q| evaluate_point(m, q).is_ok());
-    let chi = if feasible { 1.0 } else { 0.0 };
-    let flagged = near != 0 && near & FAR_FAILURE == 0;
-    let cut = exact != chi;
-    if cut {
-        assert!(
-            flagged,
-            "{what}: voxel at {p:?} is cut (share {exact}) but not flagged ({near:#x})"
-        );
-    }
-    if flagged {
-        assert_eq!(
-            sub_voxel_fraction(m, p, t, near, feasible, false),
-            exact,
-            "{what}: {p:?}"
-        );
-    }
-    (
-        cut,
-        flagged && (feasible || !violated_beyond_reach(m, p, t)),
-    )
-}
-
-/// The near test never misses: a voxel it does not flag has all eight sub-points on the centre's
-/// side, one whose failure it judges beyond reach has none feasible, and the share the kernel
-/// takes for a flagged voxel is the exact one; few voxels cost the eight sub-point tests.
+/// Few voxels cost the eight sub-point tests: at random points of random designs' boxes, for
+/// voxels of 1/40 of the box, fewer than three per voxel the boundary cuts (the rest are failures
+/// beyond the sub-points' reach). Each voxel is judged as tests/conformance.rs judges every
+/// mechanism's: the near test flags every cut voxel, and a flagged voxel's share is exact.
 #[test]
-fn near_test_flags_every_voxel_the_boundary_cuts() {
+fn few_voxels_cost_the_eight_sub_point_tests() {
     let mut rng = Rng(0x5ab);
-    let mut tested = 0;
-    let mut cut = 0;
+    let mut tally = common::near::Tally::default();
     for _ in 0..6 {
         let d = random_delta(&mut rng);
         let m = model(&d);
@@ -348,11 +317,14 @@ fn near_test_flags_every_voxel_the_boundary_cuts() {
         let t = DeltaNear::new(&m, h);
         for _ in 0..20_000 {
             let p = Vec3::from_fn(|k, _| rng.range(b.min[k], b.max[k]));
-            let (is_cut, is_tested) = judge_near_test(&m, &t, &p, &d.to_string());
-            cut += usize::from(is_cut);
-            tested += usize::from(is_tested);
+            tally.judge(
+                &common::near::rotary_delta(&m, &t, &p),
+                false,
+                &d.to_string(),
+            );
         }
     }
+    let (cut, tested) = (tally.cut, tally.tested);
     assert!(cut > 50, "only {cut} cut voxels sampled");
     assert!(
         tested < 3 * cut + 500,
@@ -374,7 +346,7 @@ fn the_near_test_sees_the_mode_flip_at_the_branch_seam() {
     assert!(evaluate_point(&m, &above).is_ok());
     assert_eq!(evaluate_point(&m, &below), Err(UPPER_MODE));
     let mut rng = Rng(0x5ea4);
-    let mut cut = 0;
+    let mut tally = common::near::Tally::default();
     for h in [5.0, 10.0, 20.0] {
         let t = DeltaNear::new(&m, h);
         for _ in 0..4000 {
@@ -383,10 +355,11 @@ fn the_near_test_sees_the_mode_flip_at_the_branch_seam() {
                 rng.range(-150.0, 150.0),
                 rng.range(-2.0 * h, 2.0 * h),
             );
-            cut += usize::from(judge_near_test(&m, &t, &p, &format!("h {h}")).0);
+            let v = common::near::rotary_delta(&m, &t, &p);
+            tally.judge(&v, false, &format!("h {h}"));
         }
     }
-    assert!(cut > 100, "only {cut} cut voxels sampled");
+    assert!(tally.cut > 100, "only {} cut voxels sampled", tally.cut);
 }
 
 /// The evaluation of the preset: a workspace with usable regions, error bars that are small at
@@ -480,47 +453,5 @@ fn robot_size_is_the_arms_cylinder() {
         dexmap::mechanism::robot_size(&puu, 3.0),
         3.0 * 3f64.sqrt() / 4.0 * a * a * 3.0,
         max_relative = 1e-14
-    );
-}
-
-/// The error estimates hold for the rotary delta too: at res 48 the res-160 volume and GDI lie
-/// within the stated intervals for at least 90 % (V) and 85 % (GDI) of random designs (the
-/// 3-PUU's calibration, at a smaller scale: tests/errors.rs).
-#[test]
-fn error_estimates_cover_a_finer_grid() {
-    let mut rng = Rng(0xca11b);
-    let designs: Vec<Design> = (0..24).map(|_| random_delta(&mut rng)).collect();
-    let at = |res: u32| {
-        evaluate(
-            &dexmap::backend::Backend::Cpu,
-            &designs,
-            res,
-            &[0.5],
-            &RegionSpec::default(),
-        )
-        .unwrap()
-    };
-    let (coarse, fine) = (at(48), at(160));
-    let (mut judged, mut covered_v, mut covered_g) = (0, 0, 0);
-    for (c, f) in coarse.iter().zip(&fine) {
-        if c.under_resolved || f.feasible_voxels == 0 {
-            continue;
-        }
-        judged += 1;
-        // The fine value has its own error: the coarse interval covers the truth if it holds
-        // the fine value within the fine error.
-        covered_v += usize::from((c.volume - f.volume).abs() <= c.errors.volume + f.errors.volume);
-        covered_g += usize::from((c.gdi - f.gdi).abs() <= c.errors.gdi + f.errors.gdi);
-    }
-    assert!(judged >= 12, "only {judged} designs resolved at res 48");
-    assert!(
-        covered_v * 10 >= judged * 9,
-        "V covered for {covered_v} of {judged}"
-    );
-    // GDI's interval is the 3-PUU's calibration: for the delta it holds less often (14 of 16
-    // here, where two designs have a feature at res 48 whose 1/κ differs from the rest).
-    assert!(
-        covered_g * 100 >= judged * 85,
-        "GDI covered for {covered_g} of {judged}"
     );
 }

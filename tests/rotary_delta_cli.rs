@@ -1,36 +1,11 @@
-//! The rotary delta through the binary (CPU backend): eval, ik, fk, bench, sweep (sharded and
-//! merged), render and export, the messages for bad input, and the refusal to mix mechanisms.
+//! The rotary delta through the binary (CPU backend): eval, ik, fk, sweep (sharded and merged),
+//! render, the messages for bad input, and the refusal to mix mechanisms. (What every preset must
+//! do through the binary, bench and export included, is in tests/conformance.rs.)
 
-use assert_cmd::Command;
 use serde_json::Value;
 
-fn dexmap() -> Command {
-    let mut cmd = Command::cargo_bin("dexmap").unwrap();
-    cmd.env_remove("CI");
-    cmd
-}
-
-fn json_of(args: &[&str]) -> Value {
-    let out = dexmap().args(args).output().unwrap();
-    let stdout = String::from_utf8(out.stdout).unwrap();
-    assert!(
-        out.status.success(),
-        "dexmap {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(!stdout.contains("NaN"), "{stdout}");
-    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {stdout}"))
-}
-
-/// Exit code 2, no panic, nothing on stdout; the message.
-fn input_error(args: &[&str]) -> String {
-    let out = dexmap().args(args).output().unwrap();
-    let stderr = String::from_utf8(out.stderr).unwrap();
-    assert_eq!(out.status.code(), Some(2), "dexmap {args:?}: {stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    assert!(out.stdout.is_empty());
-    stderr
-}
+mod common;
+use common::cli::{dexmap, input_error, json_of, run_ok};
 
 const FLAGS: [&str; 12] = [
     "--base",
@@ -61,18 +36,6 @@ fn eval_of_the_preset_and_of_the_same_flags_agree() {
     assert_eq!(preset["design"]["mechanism"], "rotary-delta");
     assert_eq!(preset["design"]["forearm"], 800.0);
     assert!(preset["volume"].as_f64().unwrap() > 0.0);
-    let fails = preset["fail_counts"].as_object().unwrap();
-    let keys: Vec<&str> = fails.keys().map(String::as_str).collect();
-    assert_eq!(
-        keys,
-        [
-            "angle_high",
-            "angle_low",
-            "ball_joint",
-            "no_ik",
-            "upper_mode"
-        ]
-    );
     let mut args = vec!["eval", "--mechanism", "rotary-delta"];
     args.extend(FLAGS);
     args.extend(["--backend", "cpu", "--res", "32", "--json"]);
@@ -229,27 +192,17 @@ fn sharded_sweep_merges_to_the_whole_run() {
         let path = path.to_str().unwrap().to_string();
         args.push(&path);
         args.extend(extra);
-        let out = dexmap().args(&args).output().unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        run_ok(dexmap().args(&args));
         path
     };
     let whole = run("whole", &[]);
     let a = run("a", &["--shard", "1/2"]);
     let b = run("b", &["--shard", "2/2"]);
     let merged = dir.path().join("merged");
-    let out = dexmap()
-        .args(["merge", &a, &b, "--quiet", "--out"])
-        .arg(&merged)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        dexmap()
+            .args(["merge", &a, &b, "--quiet", "--out"])
+            .arg(&merged),
     );
     let rows = |dir: &std::path::Path| {
         let text = std::fs::read_to_string(dir.join("results.csv")).unwrap();
@@ -293,22 +246,21 @@ fn sharded_sweep_merges_to_the_whole_run() {
     assert!(!summary["optima"].as_array().unwrap().is_empty());
     // Mixing the delta's shards with a 3-PUU run is refused.
     let puu = dir.path().join("puu");
-    let out = dexmap()
-        .args([
-            "sweep",
-            "--res",
-            "8",
-            "--backend",
-            "cpu",
-            "--quiet",
-            "--shard",
-            "2/2",
-            "--out",
-        ])
-        .arg(&puu)
-        .output()
-        .unwrap();
-    assert!(out.status.success());
+    run_ok(
+        dexmap()
+            .args([
+                "sweep",
+                "--res",
+                "8",
+                "--backend",
+                "cpu",
+                "--quiet",
+                "--shard",
+                "2/2",
+                "--out",
+            ])
+            .arg(&puu),
+    );
     let out = dexmap()
         .args(["merge", &a, puu.to_str().unwrap(), "--out"])
         .arg(dir.path().join("mixed"))
@@ -344,25 +296,20 @@ fn optima_of(summary: &Value) -> Vec<(f64, u64)> {
 #[test]
 fn default_grid_optima_change_with_the_weight() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dexmap()
-        .args([
-            "sweep",
-            "--mechanism",
-            "rotary-delta",
-            "--res",
-            "32",
-            "--backend",
-            "cpu",
-            "--quiet",
-            "--out",
-        ])
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        dexmap()
+            .args([
+                "sweep",
+                "--mechanism",
+                "rotary-delta",
+                "--res",
+                "32",
+                "--backend",
+                "cpu",
+                "--quiet",
+                "--out",
+            ])
+            .arg(dir.path()),
     );
     let summary = summary_of(dir.path());
     assert_eq!(summary["sur_above_one"], 0, "{}", summary["sur_above_one"]);
@@ -398,16 +345,11 @@ fn sur_above_one_is_left_out_for_the_delta_too() {
     .unwrap();
     let run = |name: &str, extra: &[&str]| {
         let path = dir.path().join(name);
-        let out = dexmap()
-            .args(["sweep", grid.to_str().unwrap(), "--backend", "cpu", "--out"])
-            .arg(&path)
-            .args(extra)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        let out = run_ok(
+            dexmap()
+                .args(["sweep", grid.to_str().unwrap(), "--backend", "cpu", "--out"])
+                .arg(&path)
+                .args(extra),
         );
         (
             summary_of(&path),
@@ -432,75 +374,35 @@ fn sur_above_one_is_left_out_for_the_delta_too() {
     assert!(kept["optima"][0]["design"]["sur"].as_f64().unwrap() > 1.0);
 }
 
+/// The ball joints' colour (the delta's fourth reason) is in a reason render. (Render and export
+/// of every preset: tests/conformance.rs.)
 #[test]
-fn render_and_export_show_the_deltas_reasons() {
+fn render_shows_the_deltas_reasons() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dexmap()
-        .args([
-            "render",
-            "rotary-delta",
-            "--backend",
-            "cpu",
-            "--px",
-            "64",
-            "--slices",
-            "2",
-            "--color",
-            "reason",
-            "--quiet",
-            "--out",
-        ])
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        dexmap()
+            .args([
+                "render",
+                "rotary-delta",
+                "--backend",
+                "cpu",
+                "--px",
+                "64",
+                "--slices",
+                "2",
+                "--color",
+                "reason",
+                "--quiet",
+                "--out",
+            ])
+            .arg(dir.path()),
     );
     let img = image::open(dir.path().join("slices_z.png"))
         .unwrap()
         .to_rgb8();
-    // The ball joints' colour (the delta's fourth reason) is in the picture.
     let ball = dexmap::colormap::reason_color(
         dexmap::mechanism::MechanismKind::RotaryDelta,
         dexmap::mechanism::rotary_delta::BALL_JOINT,
     );
     assert!(img.pixels().any(|p| p.0 == ball));
-    let ply = dir.path().join("w.ply");
-    let out = dexmap()
-        .args([
-            "export",
-            "rotary-delta",
-            "--backend",
-            "cpu",
-            "--res",
-            "24",
-            "--out",
-        ])
-        .arg(&ply)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(std::fs::read(&ply).unwrap().starts_with(b"ply"));
-}
-
-#[test]
-fn bench_runs_the_delta() {
-    let v = json_of(&[
-        "bench",
-        "rotary-delta",
-        "--backend",
-        "cpu",
-        "--res",
-        "32",
-        "--runs",
-        "1",
-        "--json",
-    ]);
-    assert!(v["voxels_per_second"].as_f64().unwrap() > 0.0, "{v}");
 }

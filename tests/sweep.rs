@@ -1,14 +1,15 @@
 //! Sweeps: GPU and CPU agree on the optima; shards merged equal one run; an interrupted then resumed
 //! run equals an uninterrupted one; class sharing changes nothing; bad grid files are refused.
 
-use assert_cmd::Command;
 use dexmap::backend::Backend;
-use dexmap::gpu::GpuEvaluator;
 use dexmap::regions::RegionSpec;
 use dexmap::sweep::grid::SweepGrid;
 use dexmap::sweep::summary::Summary;
 use dexmap::sweep::{self, Shard, SweepError, SweepOptions, RUN_COLUMNS};
 use std::path::Path;
+
+mod common;
+use common::cli::{assert_exit, assert_ok, dexmap, exits, run_ok};
 
 const SMALL_GRID: &str = r#"
 ratios = true
@@ -57,11 +58,7 @@ fn a_coarse_sweep_names_no_under_resolved_optimum() {
         let out = dir.path().join("out");
         args.push(out.to_str().unwrap());
         args.extend_from_slice(extra);
-        Command::cargo_bin("dexmap")
-            .unwrap()
-            .args(&args)
-            .assert()
-            .success();
+        dexmap().args(&args).assert().success();
         let summary: Summary =
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                 .unwrap();
@@ -394,9 +391,8 @@ fn shards_split_by_the_older_rule_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let grid = dir.path().join("g.toml");
     std::fs::write(&grid, SMALL_GRID).unwrap();
-    let dexmap = |args: &[&str]| {
-        Command::cargo_bin("dexmap")
-            .unwrap()
+    let run = |args: &[&str]| {
+        dexmap()
             .args(args)
             .args(["--backend", "cpu", "--quiet"])
             .current_dir(dir.path())
@@ -405,14 +401,10 @@ fn shards_split_by_the_older_rule_are_refused() {
     };
     for k in ["1", "2"] {
         let shard = format!("{k}/2");
-        let out = dexmap(&[
+        let out = run(&[
             "sweep", "g.toml", "--res", "24", "--shard", &shard, "--out", k,
         ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        assert_ok(&out);
         let meta = dir.path().join(k).join(sweep::META);
         let mut v: serde_json::Value =
             serde_json::from_slice(&std::fs::read(&meta).unwrap()).unwrap();
@@ -421,40 +413,24 @@ fn shards_split_by_the_older_rule_are_refused() {
         v.as_object_mut().unwrap().remove("shard_rule");
         std::fs::write(&meta, serde_json::to_vec_pretty(&v).unwrap()).unwrap();
     }
-    let refused = |out: std::process::Output, what: &str| {
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{what}: {err}");
-        assert!(
-            err.contains("split by an older rule") && err.contains("re-run"),
-            "{what}: {err}"
-        );
-    };
-    refused(dexmap(&["merge", "1", "2", "--out", "merged"]), "merge");
+    let refused = ["split by an older rule", "re-run"];
+    assert_exit(&run(&["merge", "1", "2", "--out", "merged"]), 2, &refused);
     assert!(!dir.path().join("merged").join(sweep::RESULTS).exists());
-    refused(
-        dexmap(&[
+    assert_exit(
+        &run(&[
             "sweep", "g.toml", "--res", "24", "--shard", "1/2", "--out", "1", "--resume",
         ]),
-        "--resume",
+        2,
+        &refused,
     );
     // Re-run, the shards merge again.
     for k in ["1", "2"] {
         let shard = format!("{k}/2");
-        let out = dexmap(&[
+        assert_ok(&run(&[
             "sweep", "g.toml", "--res", "24", "--shard", &shard, "--out", k, "--force",
-        ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        ]));
     }
-    let out = dexmap(&["merge", "1", "2", "--out", "merged"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&run(&["merge", "1", "2", "--out", "merged"]));
 }
 
 #[test]
@@ -536,28 +512,23 @@ fn sigint_leaves_a_valid_csv_that_resume_finishes() {
     assert!(!status.success(), "an interrupted sweep must not exit 0");
     let rows = design_rows(&out);
     assert!(rows.len() >= 9 && rows.len() < 1568, "{} rows", rows.len());
-    let resumed = Command::new(&bin)
-        .args([
-            "sweep",
-            "--backend",
-            "cpu",
-            "--res",
-            "40",
-            "--batch",
-            "4",
-            "--no-class-sharing",
-            "--wd",
-            "0,1",
-            "--resume",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        resumed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&resumed.stderr)
+    run_ok(
+        dexmap()
+            .args([
+                "sweep",
+                "--backend",
+                "cpu",
+                "--res",
+                "40",
+                "--batch",
+                "4",
+                "--no-class-sharing",
+                "--wd",
+                "0,1",
+                "--resume",
+                "--out",
+            ])
+            .arg(&out),
     );
     let rows = design_rows(&out);
     assert_eq!(rows.len(), 1568);
@@ -567,17 +538,15 @@ fn sigint_leaves_a_valid_csv_that_resume_finishes() {
 
 #[test]
 fn gpu_and_cpu_find_the_same_optima() {
-    let gpu = match GpuEvaluator::new() {
-        Ok(g) => Backend::Gpu(Box::new(g)),
-        Err(e) if dexmap::backend::in_ci() => panic!("CI=true but no GPU adapter: {e}"),
-        Err(e) => return eprintln!("no GPU adapter ({e}): not run"),
+    let Some(gpu) = common::gpu::gpu() else {
+        return;
     };
     let (c, g) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let mut o = options(c.path());
     o.resolution = 40;
     sweep::run(&Backend::Cpu, &o).unwrap();
     o.out = g.path().to_path_buf();
-    sweep::run(&gpu, &o).unwrap();
+    sweep::run(gpu, &o).unwrap();
     let (sc, sg) = (summary(c.path()), summary(g.path()));
     for (a, b) in sc.optima.iter().zip(&sg.optima) {
         assert_eq!(a.design.index, b.design.index, "w_d = {}", a.wd);
@@ -647,23 +616,15 @@ fn bad_grid_file_through_the_binary_exits_2() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("g.toml");
     std::fs::write(&path, "a = { from = 3, to = 1, step = 0.5 }\n").unwrap();
-    let out = Command::cargo_bin("dexmap")
-        .unwrap()
-        .args(["sweep", "--backend", "cpu", "--out"])
-        .arg(dir.path().join("o"))
-        .arg(&path)
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("`a`") && err.contains("line 1"), "{err}");
-    assert!(!err.contains("panicked"));
-    let out = Command::cargo_bin("dexmap")
-        .unwrap()
-        .args(["sweep", "--shard", "4/3"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
+    exits(
+        dexmap()
+            .args(["sweep", "--backend", "cpu", "--out"])
+            .arg(dir.path().join("o"))
+            .arg(&path),
+        2,
+        &["`a`", "line 1"],
+    );
+    exits(dexmap().args(["sweep", "--shard", "4/3"]), 2, &[]);
 }
 
 /// A shard with no designs (more shards than designs) finishes with an empty summary and plots.
@@ -718,26 +679,20 @@ fn repeated_weights_count_once() {
     let dir = tempfile::tempdir().unwrap();
     let grid = dir.path().join("g.toml");
     std::fs::write(&grid, SMALL_GRID).unwrap();
-    let out = Command::cargo_bin("dexmap")
-        .unwrap()
-        .args([
-            "sweep",
-            "--backend",
-            "cpu",
-            "--res",
-            "8",
-            "--wd",
-            "0.5,0.5,1",
-            "--out",
-        ])
-        .arg(dir.path().join("o"))
-        .arg(&grid)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        dexmap()
+            .args([
+                "sweep",
+                "--backend",
+                "cpu",
+                "--res",
+                "8",
+                "--wd",
+                "0.5,0.5,1",
+                "--out",
+            ])
+            .arg(dir.path().join("o"))
+            .arg(&grid),
     );
     let rows = design_rows(&dir.path().join("o"));
     assert_eq!(rows.len(), 30);
@@ -850,6 +805,7 @@ fn required_region_ranks_the_designs_that_hold_it() {
 /// Regression (a requeued job): a second `sweep --resume` on a folder while the first still runs
 /// is refused with the holder's PID and exit 2, and the first finishes with every row.
 #[test]
+#[ignore = "slow: run with --include-ignored"]
 fn two_concurrent_runs_on_one_folder() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
@@ -872,8 +828,7 @@ fn two_concurrent_runs_on_one_folder() {
         );
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    let second = Command::cargo_bin("dexmap")
-        .unwrap()
+    let second = dexmap()
         .args([
             "sweep",
             "--backend",
@@ -886,10 +841,8 @@ fn two_concurrent_runs_on_one_folder() {
         .arg(&out)
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&second.stderr);
     let still_running = first.try_wait().unwrap().is_none();
-    assert_eq!(second.status.code(), Some(2), "{err}");
-    assert!(err.contains("in use") && err.contains(&pid), "{err}");
+    assert_exit(&second, 2, &["in use", &pid]);
     assert!(
         still_running,
         "the first run ended before the second was tried; slow the first down"
@@ -897,24 +850,18 @@ fn two_concurrent_runs_on_one_folder() {
     assert!(first.wait().unwrap().success());
     assert_eq!(sweep::lines(&out.join(sweep::RESULTS)).unwrap().len(), 1569);
     // Once the first has ended, the folder is free again (no stale lock).
-    let again = Command::cargo_bin("dexmap")
-        .unwrap()
-        .args([
-            "sweep",
-            "--backend",
-            "cpu",
-            "--res",
-            "160",
-            "--resume",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        again.status.success(),
-        "{}",
-        String::from_utf8_lossy(&again.stderr)
+    run_ok(
+        dexmap()
+            .args([
+                "sweep",
+                "--backend",
+                "cpu",
+                "--res",
+                "160",
+                "--resume",
+                "--out",
+            ])
+            .arg(&out),
     );
 }
 
@@ -1038,8 +985,7 @@ fn sigint_on_a_long_sweep_stops_promptly_with_a_partial_summary() {
 fn tol_confirms_the_optima_of_a_res_256_sweep() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    Command::cargo_bin("dexmap")
-        .unwrap()
+    dexmap()
         .args([
             "sweep",
             "--backend",
@@ -1090,8 +1036,7 @@ fn tol_confirms_the_optima_of_a_res_256_sweep() {
 fn the_3puu_results_are_unchanged_by_the_mechanism_architecture() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    Command::cargo_bin("dexmap")
-        .unwrap()
+    dexmap()
         .args([
             "sweep",
             "--backend",
@@ -1139,8 +1084,7 @@ fn grid_files_set_min_voxels_max_rel_error_and_tol() {
     .unwrap();
     let run = |out: &str, extra: &[&str]| -> Summary {
         let out = dir.path().join(out);
-        Command::cargo_bin("dexmap")
-            .unwrap()
+        dexmap()
             .arg("sweep")
             .arg(&grid)
             .args(["--backend", "cpu", "--res", "16", "--quiet", "--out"])
@@ -1156,17 +1100,15 @@ fn grid_files_set_min_voxels_max_rel_error_and_tol() {
     let flags = run("flags", &["--min-voxels", "1", "--max-rel-error", "1"]);
     assert_eq!(flags.under_resolved, 0);
     std::fs::write(&grid, "max_rel_error = 2\n").unwrap();
-    let out = Command::cargo_bin("dexmap")
-        .unwrap()
-        .arg("sweep")
-        .arg(&grid)
-        .args(["--backend", "cpu", "--out"])
-        .arg(dir.path().join("bad"))
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr)
-        .contains("max_rel_error must be 0 < max_rel_error <= 1"));
+    exits(
+        dexmap()
+            .arg("sweep")
+            .arg(&grid)
+            .args(["--backend", "cpu", "--out"])
+            .arg(dir.path().join("bad")),
+        2,
+        &["max_rel_error must be 0 < max_rel_error <= 1"],
+    );
 }
 
 /// `merge --tol` confirms the optima over the merged results: the same as one unsharded
@@ -1175,18 +1117,7 @@ fn grid_files_set_min_voxels_max_rel_error_and_tol() {
 fn merge_with_tol_confirms_like_one_sweep() {
     let dir = tempfile::tempdir().unwrap();
     let run = |args: &[&str]| {
-        let out = Command::cargo_bin("dexmap")
-            .unwrap()
-            .args(args)
-            .arg("--quiet")
-            .current_dir(dir.path())
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        run_ok(dexmap().args(args).arg("--quiet").current_dir(dir.path()));
     };
     let pass = ["--backend", "cpu", "--res", "24"];
     let tol = ["--tol", "0.01", "--max-res", "48"];

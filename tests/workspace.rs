@@ -13,31 +13,11 @@ use dexmap::metrics::Metrics;
 use dexmap::regions::RegionSpec;
 use dexmap::workspace::{workspace_box, VoxelGrid};
 
+mod common;
+use common::Rng;
+
 /// Margins closer to their limit than this are boundary rounding: a point there may flip.
 const TINY: f64 = 1e-9;
-
-/// A small deterministic generator (SplitMix64), so that the sampled designs are the same on
-/// every run.
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [lo, hi).
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// One of the values lo, lo + step, ..., hi.
-    fn step(&mut self, lo: f64, hi: f64, step: f64) -> f64 {
-        let n = ((hi - lo) / step).round() as u64 + 1;
-        lo + step * (self.next_u64() % n) as f64
-    }
-}
 
 /// A design of the paper's sweep (§7): ratios on the 0.5 grid with b < a, l/Δd in 1..4, α in
 /// 0..105 by 15°, θ = 0, η = 20°, Δd = 2.

@@ -1,10 +1,20 @@
-//! What several test files share.
+//! What several test files share: random designs, the binary and the checks of its runs
+//! ([`cli`]), the GPU and its comparison with the CPU ([`gpu`]), the near test against every
+//! sub-point ([`near`]), and readers of the exported files ([`files`]).
+//!
+//! Each test binary compiles this module and uses part of it: what one leaves unused is not
+//! dead code.
+#![allow(dead_code)]
+
+pub mod cli;
+pub mod files;
+pub mod gpu;
+pub mod near;
 
 /// A deterministic pseudo-random generator (SplitMix64), so that sampled designs and points are
 /// the same on every run and failures can be reproduced.
 pub struct Rng(pub u64);
 
-#[allow(dead_code)]
 impl Rng {
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -21,11 +31,23 @@ impl Rng {
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.next()
     }
+    /// One of the values lo, lo + step, ..., hi.
+    pub fn step(&mut self, lo: f64, hi: f64, step: f64) -> f64 {
+        let n = ((hi - lo) / step).round() as u64 + 1;
+        lo + step * (self.next_u64() % n) as f64
+    }
+    /// True once in `n`.
+    pub fn one_in(&mut self, n: u64) -> bool {
+        self.next_u64().is_multiple_of(n)
+    }
+    /// One of `xs`.
+    pub fn pick<'a>(&mut self, xs: &[&'a str]) -> &'a str {
+        xs[(self.next_u64() % xs.len() as u64) as usize]
+    }
 }
 
 /// A rotary delta over wide ranges around the preset: R ∈ [100, 300], r ∈ [0, 100],
 /// L ∈ [150, 400], ℓ ∈ [1.5, 3.5]·L, θ_min ∈ [−60, 0]°, θ_max ∈ [45, 110]°, η ∈ [15, 45]°.
-#[allow(dead_code)]
 pub fn random_delta(rng: &mut Rng) -> dexmap::design::Design {
     let arm = rng.range(150.0, 400.0);
     dexmap::design::Design::rotary_delta(
@@ -43,7 +65,6 @@ pub fn random_delta(rng: &mut Rng) -> dexmap::design::Design {
 
 /// A random design over docs/model.md §7's ranges (b < a, Δd = 2, η = 20°), one in five with
 /// θ ≠ 0; it may not be assembled.
-#[allow(dead_code)]
 pub fn random_section7(rng: &mut Rng, name: &str) -> dexmap::design::Design {
     let a = rng.range(0.5, 4.0);
     let b = rng.range(0.5, a.max(0.51));
