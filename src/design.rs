@@ -321,7 +321,7 @@ impl DesignInput {
         if !path.exists() {
             return Err(DesignError::Unknown(name_or_path.to_string()));
         }
-        let text = std::fs::read_to_string(path).map_err(|cause| DesignError::Io {
+        let text = crate::read_capped(path, crate::TOML_CAP).map_err(|cause| DesignError::Io {
             path: name_or_path.to_string(),
             cause,
         })?;
@@ -460,7 +460,18 @@ impl DesignInput {
             }
             values.push(value);
         }
-        if let Err((field, value, range)) = kind.check_values(&values) {
+        if let Err(blamed) = kind.check_values(&values) {
+            // Blame the field a flag set, else one a file set, else the first.
+            let set_at = |key: &str| self.values.get(key).map(|v| v.location.as_str());
+            let (field, value, range) = *blamed
+                .iter()
+                .find(|(k, ..)| set_at(k).is_some_and(|l| l.starts_with(" (--")))
+                .or_else(|| {
+                    blamed
+                        .iter()
+                        .find(|(k, ..)| set_at(k).is_some_and(|l| !l.is_empty()))
+                })
+                .unwrap_or(&blamed[0]);
             return Err(DesignError::OutOfRange {
                 field,
                 value,

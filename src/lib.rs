@@ -32,8 +32,77 @@ pub static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool:
 /// A one-line notice on stderr (the CPU fallback, a sweep's start), unless `--quiet`.
 pub fn notice(message: &str) {
     if !QUIET.load(std::sync::atomic::Ordering::Relaxed) {
-        eprintln!("{message}");
+        eprintln!("{}", printable(message));
     }
+}
+
+/// The cap on a design or grid file (TOML): far above any real one.
+pub const TOML_CAP: u64 = 1 << 20;
+/// The cap on a `--designs` table (a file or standard input).
+pub const DESIGNS_CAP: u64 = 64 << 20;
+
+/// Reads a whole text input from `path`, refusing more than `cap` bytes (an endless `/dev/zero`,
+/// a FIFO that never ends) and a path that is neither a regular file nor a FIFO (a folder, a
+/// device).
+pub fn read_capped(path: &std::path::Path, cap: u64) -> std::io::Result<String> {
+    use std::os::unix::fs::FileTypeExt;
+    let meta = std::fs::metadata(path)?;
+    let t = meta.file_type();
+    if !(t.is_file() || t.is_fifo()) {
+        let kind = if t.is_dir() {
+            "a folder"
+        } else if t.is_char_device() || t.is_block_device() {
+            "a device"
+        } else {
+            "not a regular file"
+        };
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("it is {kind}: give a regular file (or a FIFO)"),
+        ));
+    }
+    read_stream_capped(std::fs::File::open(path)?, cap)
+}
+
+/// Reads a whole text stream (standard input), refusing more than `cap` bytes.
+pub fn read_stream_capped(reader: impl std::io::Read, cap: u64) -> std::io::Result<String> {
+    use std::io::Read as _;
+    let mut bytes = Vec::new();
+    reader.take(cap + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > cap {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::FileTooLarge,
+            format!("larger than {} MiB, the cap on this input", cap >> 20),
+        ));
+    }
+    String::from_utf8(bytes).map_err(|_| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "stream did not contain valid UTF-8",
+        )
+    })
+}
+
+/// Text for a terminal: control characters (ESC, BEL, a carriage return: from a design's name,
+/// a file's name) escaped as `\u{1b}`, but for line feeds and tabs, so that nothing printed
+/// drives the terminal.
+pub fn printable(text: &str) -> std::borrow::Cow<'_, str> {
+    if !text
+        .chars()
+        .any(|c| c.is_control() && c != '\n' && c != '\t')
+    {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    text.chars()
+        .map(|c| {
+            if c.is_control() && c != '\n' && c != '\t' {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect::<String>()
+        .into()
 }
 
 /// The 3-PUU's model at the path it had before the mechanism folders ([`mechanism::puu3`]), for

@@ -751,6 +751,7 @@ fn eval_tol_picks_the_resolution() {
 fn exit_codes_follow_one_table() {
     use dexmap::cli::{exit_code, ClosedOutput, InputError};
     use dexmap::gpu::GpuError;
+    use dexmap::output::io::LockError;
     use dexmap::output::render::RenderError;
     use dexmap::sweep::SweepError;
     let io = || std::io::Error::other("x");
@@ -799,6 +800,26 @@ fn exit_codes_follow_one_table() {
         (RenderError::Draw("x".into()).into(), 1),
         (RenderError::Empty("x".into()).into(), 1),
         (anyhow::anyhow!("anything else"), 1),
+        // An output that is no folder or no regular file: input; a lock that is a link: I/O.
+        (LockError::Unfit("x".into()).into(), 2),
+        (SweepError::Lock(LockError::Unfit("x".into())).into(), 2),
+        (RenderError::Lock(LockError::Unfit("x".into())).into(), 2),
+        (
+            SweepError::Lock(LockError::Unsafe {
+                lock: "l".into(),
+                kind: "a symbolic link",
+            })
+            .into(),
+            1,
+        ),
+        (
+            RenderError::Lock(LockError::Unsafe {
+                lock: "l".into(),
+                kind: "a folder",
+            })
+            .into(),
+            1,
+        ),
         (SweepError::Interrupted { done: 1, total: 2 }.into(), 130),
         (SweepError::InterruptedRefine { designs: 2 }.into(), 130),
         (SweepError::InterruptedConfirm.into(), 130),

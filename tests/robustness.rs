@@ -444,11 +444,17 @@ fn unclear_errors_now_say_what_is_wrong() {
         assert!(err.contains(says), "{args:?}: {err}");
         assert!(!err.contains(not), "{args:?}: {err}");
     }
-    // A system error is said once, not twice ("File exists (os error 17): File exists ...").
+    // A system error is said once, not twice ("Not a directory (os error 20): Not a ...").
+    // A file as the folder is named as such (no system error at all).
     let out = run_in(d, &["sweep", "--out", "/etc/passwd", "--backend", "cpu"]);
+    assert_exit(&out, 2, &["--out /etc/passwd is a file, not a folder"]);
+    let out = run_in(
+        d,
+        &["sweep", "--out", "/etc/passwd/sub", "--backend", "cpu"],
+    );
     let err = stderr(&out);
     assert!(
-        err.contains("/etc/passwd: File exists") && err.matches("os error").count() == 1,
+        err.contains("/etc/passwd/sub: Not a directory") && err.matches("os error").count() == 1,
         "{err}"
     );
     let bad_backend = dexmap()
@@ -829,4 +835,368 @@ fn a_results_folder_without_sweep_json_exits_2_in_merge_and_resume() {
         "{}",
         stderr(&resume)
     );
+}
+
+fn mkfifo(path: &Path) {
+    let ok = std::process::Command::new("mkfifo")
+        .arg(path)
+        .status()
+        .unwrap();
+    assert!(ok.success(), "mkfifo {}", path.display());
+}
+
+fn export_args<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
+        "export",
+        "paper-max-sur",
+        "--backend",
+        "cpu",
+        "--format",
+        "ply",
+        "--res",
+        "8",
+        "-q",
+        "--out",
+        out,
+    ];
+    args.extend_from_slice(extra);
+    args
+}
+
+/// `export --out /dev/full --force` (as root) replaced the device with a regular file, and the
+/// same for a FIFO; `sweep --out /` wrote its files into `/`. Now an existing output that is not
+/// a regular file is refused (exit 2, naming it) with or without --force, through a link too,
+/// and `/` is refused as an output folder.
+#[test]
+fn outputs_never_replace_a_fifo_a_device_a_folder_or_fill_the_root() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    mkfifo(&d.join("fifo"));
+    std::os::unix::fs::symlink("fifo", d.join("link")).unwrap();
+    std::fs::create_dir(d.join("folder.ply")).unwrap();
+    for (out, kind) in [
+        ("fifo", "a FIFO"),
+        ("link", "a FIFO"),
+        ("folder.ply", "a folder"),
+    ] {
+        for force in [&[][..], &["--force"][..]] {
+            let o = run_in(d, &export_args(out, force));
+            assert_exit(&o, 2, &[out, kind, "not a regular file"]);
+        }
+    }
+    assert!(std::fs::metadata(d.join("fifo"))
+        .unwrap()
+        .file_type()
+        .is_fifo());
+    assert!(std::fs::symlink_metadata(d.join("link"))
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    // A render's picture that is a FIFO is refused too.
+    std::fs::create_dir(d.join("pics")).unwrap();
+    mkfifo(&d.join("pics/top.png"));
+    let o = run_in(
+        d,
+        &[
+            "render",
+            "paper-max-sur",
+            "--backend",
+            "cpu",
+            "--px",
+            "16",
+            "--slices",
+            "1",
+            "--out",
+            "pics",
+            "--force",
+        ],
+    );
+    assert_exit(&o, 2, &["top.png", "a FIFO"]);
+    // `/` as an output folder: refused before anything is read or written (merge checks its
+    // --out first, like sweep and render, which share the check).
+    let o = run_in(d, &["merge", "no-such-1", "no-such-2", "--out", "/"]);
+    assert_exit(&o, 2, &["root folder"]);
+    assert!(dexmap::output::io::unfit_output_folder(Path::new("/")).is_some());
+}
+
+/// A `.dexmap.lock` that was a symbolic link was followed: the file it pointed to became a PID.
+/// Now a lock that is a link (or a folder) is refused, and the file it points to is untouched.
+#[test]
+fn a_lock_file_that_is_a_link_is_never_followed() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("victim.txt"), "precious\n").unwrap();
+    std::fs::create_dir(d.join("lk1")).unwrap();
+    std::os::unix::fs::symlink("../victim.txt", d.join("lk1/.dexmap.lock")).unwrap();
+    std::fs::write(d.join("g.toml"), GRID).unwrap();
+    for args in [
+        vec!["sweep", "g.toml", "--backend", "cpu", "-q", "--out", "lk1"],
+        vec![
+            "render",
+            "paper-max-sur",
+            "--backend",
+            "cpu",
+            "--px",
+            "16",
+            "--slices",
+            "1",
+            "--out",
+            "lk1",
+        ],
+        export_args("lk1/x.ply", &[]),
+    ] {
+        let o = run_in(d, &args);
+        assert_exit(&o, 1, &["lk1/.dexmap.lock", "symbolic link"]);
+    }
+    assert_eq!(
+        std::fs::read_to_string(d.join("victim.txt")).unwrap(),
+        "precious\n"
+    );
+}
+
+/// `export` left `.dexmap.lock` in the current folder, and two exports to different files of one
+/// folder blocked each other. Now an export locks its own file (`<file>.dexmap.lock`, removed
+/// after): exports to two files run at once, one file is written by one run at a time, and
+/// nothing is left behind.
+#[test]
+fn export_locks_its_file_not_the_folder_and_leaves_no_lock() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let children: Vec<_> = ["a.ply", "b.ply"]
+        .iter()
+        .map(|out| {
+            std::process::Command::new(assert_cmd::cargo::cargo_bin("dexmap"))
+                .current_dir(d)
+                .args(export_args(out, &[]))
+                .env_remove("CI")
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    for child in children {
+        let o = child.wait_with_output().unwrap();
+        assert_ok(&o);
+    }
+    let mut left: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["a.ply", "b.ply"]);
+    // The file's lock, held here: that file is refused, another goes on.
+    let lock = std::fs::File::create(d.join("a.ply.dexmap.lock")).unwrap();
+    lock.try_lock().unwrap();
+    let o = run_in(d, &export_args("a.ply", &["--force"]));
+    assert_exit(&o, 2, &["a.ply", "in use by another dexmap run"]);
+    assert_ok(&run_in(d, &export_args("b.ply", &["--force"])));
+}
+
+/// The messages: `--out /proc` said "cannot lock /proc", `--out afile` "File exists (os error
+/// 17)", a 300-character name "File name too long", ESC and BEL in a name reached the terminal
+/// raw, `--theta-min 95` blamed theta_max, and "this setting differ".
+#[test]
+fn messages_name_the_output_the_flag_and_escape_control_characters() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("g.toml"), GRID).unwrap();
+    if Path::new("/proc/self").exists() {
+        let o = run_in(
+            d,
+            &["sweep", "g.toml", "--backend", "cpu", "--out", "/proc"],
+        );
+        assert_exit(&o, 1, &["/proc", "not a writable folder"]);
+    }
+    std::fs::write(d.join("afile"), "").unwrap();
+    let o = run_in(
+        d,
+        &["sweep", "g.toml", "--backend", "cpu", "--out", "afile"],
+    );
+    assert_exit(&o, 2, &["--out afile is a file, not a folder"]);
+    // A long name: the default file name's stem is capped.
+    let long = "n".repeat(300);
+    std::fs::write(
+        d.join("long.toml"),
+        format!("name = \"{long}\"\na = 6\nb = 4\nl = 8\nalpha = 75\nstroke = 2\n"),
+    )
+    .unwrap();
+    let o = run_in(
+        d,
+        &[
+            "export",
+            "long.toml",
+            "--backend",
+            "cpu",
+            "--format",
+            "ply",
+            "--res",
+            "8",
+        ],
+    );
+    assert_ok(&o);
+    assert!(d.join(format!("{}.ply", "n".repeat(100))).exists());
+    // Control characters in a name are escaped on stdout and stderr.
+    std::fs::write(
+        d.join("esc.toml"),
+        "name = \"x\\u001b[31mRED\\u0007\"\na = 6\nb = 4\nl = 8\nalpha = 75\nstroke = 2\n",
+    )
+    .unwrap();
+    let o = run_in(d, &["eval", "esc.toml", "--backend", "cpu", "--res", "8"]);
+    assert_ok(&o);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("x\\u{1b}[31mRED\\u{7}"), "{out}");
+    assert!(!out.contains('\u{1b}') && !out.contains('\u{7}'), "{out}");
+    let o = run_in(d, &["eval", "no\u{1b}]0;such\u{7}", "--backend", "cpu"]);
+    let err = assert_exit(&o, 2, &["no\\u{1b}]0;such\\u{7}"]);
+    assert!(!err.contains('\u{1b}') && !err.contains('\u{7}'), "{err}");
+    // The flag the user set is blamed.
+    let o = run_in(
+        d,
+        &[
+            "eval",
+            "rotary-delta",
+            "--theta-min",
+            "95",
+            "--backend",
+            "cpu",
+        ],
+    );
+    assert_exit(&o, 2, &["theta_min = 95 (--theta-min)"]);
+    // Grammar.
+    let sweep = |extra: &[&str]| {
+        let mut args = vec!["sweep", "g.toml", "--backend", "cpu", "-q", "--out", "s"];
+        args.extend_from_slice(extra);
+        run_in(d, &args)
+    };
+    assert_ok(&sweep(&[]));
+    let o = sweep(&["--resume", "--res", "9"]);
+    let err = assert_exit(&o, 2, &["this setting differs"]);
+    assert!(!err.contains("setting differ:"), "{err}");
+}
+
+/// `eval --res 1024` ran on for 32 s after a SIGINT (as did bench, render, export and merge): now
+/// every command stops on the first one, with exit 130 and a last line that says so, leaving
+/// neither a temporary nor a lock.
+#[test]
+fn every_command_stops_on_the_first_sigint() {
+    let dir = tempfile::tempdir().unwrap();
+    for args in [
+        &[
+            "eval",
+            "paper-max-volume",
+            "--backend",
+            "cpu",
+            "--res",
+            "1024",
+        ][..],
+        &[
+            "bench",
+            "paper-max-volume",
+            "--backend",
+            "cpu",
+            "--res",
+            "512",
+            "--runs",
+            "20",
+        ][..],
+    ] {
+        let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("dexmap"))
+            .current_dir(dir.path())
+            .args(args)
+            .env_remove("CI")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(400));
+        let sent = std::process::Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let start = std::time::Instant::now();
+        let status = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s;
+            }
+            if start.elapsed().as_secs() > 5 {
+                let _ = child.kill();
+                panic!("{args:?} still ran 5 s after SIGINT");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        };
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+        assert_eq!(status.code(), Some(130), "{args:?}: {err}");
+        assert!(err.trim_end().ends_with("interrupted; stopped"), "{err}");
+        let left: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert!(left.is_empty(), "{args:?} left {left:?}");
+    }
+}
+
+/// An endless grid or design file (`/dev/zero`, a FIFO) was read without end (23 GB), and a grid
+/// of 4·10¹³ combinations began counting them. Now inputs are read up to a cap and devices
+/// refused, naming the cap; a grid beyond 10⁹ combinations is refused at once (exit 2).
+#[test]
+fn endless_inputs_and_huge_grids_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // Devices are refused without reading them (only opened for their type, never written).
+    for args in [
+        &["sweep", "/dev/zero", "--backend", "cpu", "--out", "s"][..],
+        &["eval", "/dev/zero", "--backend", "cpu"][..],
+        &["eval", "--designs", "/dev/zero", "--backend", "cpu"][..],
+    ] {
+        assert_exit(&run_in(d, args), 2, &["/dev/zero", "a device"]);
+    }
+    // A file beyond the cap, and standard input beyond the --designs cap.
+    std::fs::write(d.join("big.toml"), vec![b'#'; (1 << 20) + 10]).unwrap();
+    assert_exit(
+        &run_in(d, &["sweep", "big.toml", "--backend", "cpu", "--out", "s"]),
+        2,
+        &["big.toml", "1 MiB"],
+    );
+    assert_exit(
+        &run_in(d, &["eval", "big.toml", "--backend", "cpu"]),
+        2,
+        &["big.toml", "1 MiB"],
+    );
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("dexmap"))
+        .current_dir(d)
+        .env_remove("CI")
+        .args(["eval", "--designs", "-", "--backend", "cpu"])
+        .stdin(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let feeder = std::thread::spawn(move || {
+        let chunk = vec![b'#'; 1 << 20];
+        for _ in 0..80 {
+            if std::io::Write::write_all(&mut stdin, &chunk).is_err() {
+                break;
+            }
+        }
+    });
+    let o = child.wait_with_output().unwrap();
+    feeder.join().unwrap();
+    assert_exit(&o, 2, &["standard input", "64 MiB"]);
+    // 10 values of each of 4 parameters and a range of 500001 values: 5·10⁹ combinations.
+    std::fs::write(
+        d.join("huge.toml"),
+        "a = [2.0, 2.1, 2.2, 2.3, 2.4, 2.5, 2.6, 2.7, 2.8, 2.9]\n\
+         b = [0.5, 0.51, 0.52, 0.53, 0.54, 0.55, 0.56, 0.57, 0.58, 0.59]\n\
+         l = [3.0, 3.1, 3.2, 3.3, 3.4, 3.5, 3.6, 3.7, 3.8, 3.9]\n\
+         alpha = [45, 46, 47, 48, 49, 50, 51, 52, 53, 54]\n\
+         stroke = { from = 1.0, to = 2.0, step = 0.000002 }\n",
+    )
+    .unwrap();
+    let o = run_in(d, &["sweep", "huge.toml", "--backend", "cpu", "--out", "s"]);
+    assert_exit(&o, 2, &["combinations", "1000000000"]);
 }

@@ -106,10 +106,10 @@ fn decided(m: &Metrics) -> bool {
 /// `eval --designs`: many designs in one batch, one CSV row or JSON line each, in order.
 fn eval_many(args: &EvalArgs, source: &str) -> Result<()> {
     let text = if source == "-" {
-        std::io::read_to_string(std::io::stdin())
+        crate::read_stream_capped(std::io::stdin().lock(), crate::DESIGNS_CAP)
             .map_err(|e| InputError(format!("cannot read standard input: {e}")))?
     } else {
-        std::fs::read_to_string(source)
+        crate::read_capped(std::path::Path::new(source), crate::DESIGNS_CAP)
             .map_err(|e| InputError(format!("cannot read {source}: {e}")))?
     };
     // The rows override the design given and its flags.

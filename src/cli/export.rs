@@ -16,6 +16,7 @@ pub(super) fn export(args: ExportArgs) -> Result<()> {
         force,
         backend,
     } = ExportSettings::from_args(args)?;
+    super::check_out_file(&path)?;
     let backend = Backend::select(backend)?;
     if path.exists() && !force {
         return Err(InputError(format!(

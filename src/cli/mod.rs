@@ -15,13 +15,17 @@
 macro_rules! outln {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
-        writeln!(std::io::stdout().lock(), $($arg)*).map_err(crate::cli::output_error)?
+        let text = format!($($arg)*);
+        writeln!(std::io::stdout().lock(), "{}", crate::printable(&text))
+            .map_err(crate::cli::output_error)?
     }};
 }
 macro_rules! out {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
-        write!(std::io::stdout().lock(), $($arg)*).map_err(crate::cli::output_error)?
+        let text = format!($($arg)*);
+        write!(std::io::stdout().lock(), "{}", crate::printable(&text))
+            .map_err(crate::cli::output_error)?
     }};
 }
 
@@ -62,6 +66,11 @@ pub fn run(cli: Cli) -> Result<()> {
             .build_global()
             .map_err(|e| anyhow::anyhow!("cannot start {n} threads: {e}"))?;
     }
+    // Ctrl-C / SIGTERM: a sweep installs its own handler (the first finishes the batch in
+    // flight); every other command stops at once with 130.
+    if !matches!(cli.command, Command::Sweep(_)) {
+        install_stop_handler();
+    }
     match cli.command {
         Command::Eval(args) => eval::eval(args),
         Command::Ik(args) => kinematics::ik(args),
@@ -77,6 +86,16 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// Ctrl-C / SIGTERM in any command but `sweep`: stop at once, exit 130, saying so. A file being
+/// written at that moment is left as it was, its temporary and an export's lock removed.
+fn install_stop_handler() {
+    let _ = ctrlc::set_handler(|| {
+        crate::output::io::remove_in_flight();
+        eprintln!("dexmap: interrupted; stopped");
+        std::process::exit(ErrorClass::Interrupted.code().into());
+    });
+}
+
 /// How `dexmap` ends after [`run`]: on an error, its message on stderr and the exit code of its
 /// [`ErrorClass`].
 pub fn exit(result: Result<()>) -> std::process::ExitCode {
@@ -85,9 +104,25 @@ pub fn exit(result: Result<()>) -> std::process::ExitCode {
     };
     let class = ErrorClass::of(&e);
     if class != ErrorClass::ClosedOutput {
-        eprintln!("dexmap: error: {e:#}");
+        eprintln!("dexmap: error: {}", crate::printable(&format!("{e:#}")));
     }
     std::process::ExitCode::from(class.code())
+}
+
+/// Refuses an `--out` folder that is a file or `/` (before any work).
+pub(crate) fn check_out_folder(out: &std::path::Path) -> Result<(), InputError> {
+    match crate::output::io::unfit_output_folder(out) {
+        Some(why) => Err(InputError(format!("--out {why}"))),
+        None => Ok(()),
+    }
+}
+
+/// Refuses an output file that exists and is not a regular file (before any work).
+pub(crate) fn check_out_file(out: &std::path::Path) -> Result<(), InputError> {
+    match crate::output::io::unfit_output_file(out) {
+        Some(why) => Err(InputError(format!("--out {why}"))),
+        None => Ok(()),
+    }
 }
 
 /// An error that is the user's input, not the program: exit code 2.
@@ -114,9 +149,9 @@ pub fn output_error(e: std::io::Error) -> anyhow::Error {
 ///
 /// | class          | code | errors |
 /// |----------------|------|--------|
-/// | `Usage`        | 2    | the user's input: a flag, a design, a `--designs` file, a grid file, a requirement; a results folder that is not what `--resume` or `merge` needs (another sweep's, unfinished, rows that do not read, no sweep.json); an output that exists, without `--force`; a GPU setting that cannot be used (`DEXMAP_SUBGROUPS`, `DEXMAP_GPU_TIMEOUT`); an output folder that another run holds |
-/// | `Failure`      | 1    | what dexmap could not do: make a folder or write a file (a full disk, a read-only folder, one that cannot be locked), the GPU, the label font, a picture, a design without a workspace to draw, standard output (`> /dev/full`) |
-/// | `Interrupted`  | 130  | Ctrl-C or SIGTERM stopped a sweep (128 + SIGINT) |
+/// | `Usage`        | 2    | the user's input: a flag, a design, a `--designs` file, a grid file, a requirement; a results folder that is not what `--resume` or `merge` needs (another sweep's, unfinished, rows that do not read, no sweep.json); an output that exists, without `--force`; an `--out` that is no regular file (a device, a FIFO, a folder) or no folder (a file, `/`); a GPU setting that cannot be used (`DEXMAP_SUBGROUPS`, `DEXMAP_GPU_TIMEOUT`); an output folder that another run holds |
+/// | `Failure`      | 1    | what dexmap could not do: make a folder or write a file (a full disk, a read-only folder, one that cannot be locked, a lock file that is a link or a folder), the GPU, the label font, a picture, a design without a workspace to draw, standard output (`> /dev/full`) |
+/// | `Interrupted`  | 130  | Ctrl-C or SIGTERM stopped a command (128 + SIGINT) |
 /// | `ClosedOutput` | 0    | the reader of standard output (`head`) closed it: no message |
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ErrorClass {
@@ -199,10 +234,17 @@ impl ErrorClass {
             Cause::Lock(LockError::Busy { .. })
             | Cause::Sweep(SweepError::Lock(LockError::Busy { .. }))
             | Cause::Render(RenderError::Lock(LockError::Busy { .. })) => Usage,
-            // The folder cannot be locked at all (read-only, not a folder): I/O, as its writes.
-            Cause::Lock(LockError::Io { .. })
-            | Cause::Sweep(SweepError::Lock(LockError::Io { .. }))
-            | Cause::Render(RenderError::Lock(LockError::Io { .. })) => Failure,
+            // An output that is no folder (a file, `/`) or no regular file (a device, a FIFO).
+            Cause::Lock(LockError::Unfit(_))
+            | Cause::Sweep(SweepError::Lock(LockError::Unfit(_)))
+            | Cause::Render(RenderError::Lock(LockError::Unfit(_))) => Usage,
+            // The folder cannot be locked at all (read-only, its lock a folder or a link): I/O,
+            // as its writes.
+            Cause::Lock(LockError::Io { .. } | LockError::Unsafe { .. })
+            | Cause::Sweep(SweepError::Lock(LockError::Io { .. } | LockError::Unsafe { .. }))
+            | Cause::Render(RenderError::Lock(LockError::Io { .. } | LockError::Unsafe { .. })) => {
+                Failure
+            }
             // DEXMAP_SUBGROUPS, DEXMAP_GPU_TIMEOUT and the like: a setting, not the GPU.
             Cause::Gpu(GpuError::BadSetting { .. } | GpuError::Unsupported { .. })
             | Cause::Sweep(SweepError::Gpu(

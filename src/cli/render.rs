@@ -15,11 +15,15 @@ pub(super) fn render(args: RenderArgs) -> Result<()> {
         force,
         backend,
     } = RenderSettings::from_args(args)?;
+    super::check_out_folder(&options.out)?;
     crate::output::font::ensure_font().map_err(anyhow::Error::msg)?;
     let names = [
         format!("slices_{}.png", ["x", "y", "z"][options.axis as usize]),
         "top.png".to_string(),
     ];
+    for n in &names {
+        super::check_out_file(&options.out.join(n))?;
+    }
     if let (false, Some(old)) = (
         force,
         names

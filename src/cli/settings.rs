@@ -375,11 +375,12 @@ impl ExportSettings {
             ExportFormat::Vti => "vti",
         };
         let path = args.out.unwrap_or_else(|| {
-            format!(
-                "{}.{ext}",
-                crate::output::export::file_stem_of(&design.name)
-            )
-            .into()
+            // The stem capped, so that a long name stays a valid file name.
+            let stem: String = crate::output::export::file_stem_of(&design.name)
+                .chars()
+                .take(100)
+                .collect();
+            format!("{stem}.{ext}").into()
         });
         Ok(ExportSettings {
             design,

@@ -14,6 +14,7 @@ use anyhow::Result;
 fn install_interrupt_handler() {
     let _ = ctrlc::set_handler(|| {
         if sweep::INTERRUPTED.swap(true, std::sync::atomic::Ordering::SeqCst) {
+            crate::output::io::remove_in_flight();
             std::process::exit(ErrorClass::Interrupted.code().into());
         }
         eprintln!("dexmap: stopping after the batch in flight (again to stop now)");
@@ -22,6 +23,7 @@ fn install_interrupt_handler() {
 
 pub(super) fn sweep(args: SweepArgs) -> Result<()> {
     let opts = sweep_options(&args)?;
+    super::check_out_folder(&opts.out)?;
     // The plots need the font: find out now, not after the sweep.
     crate::output::font::ensure_font().map_err(anyhow::Error::msg)?;
     let backend = Backend::select(args.backend)?;
@@ -46,6 +48,7 @@ pub(super) fn sweep(args: SweepArgs) -> Result<()> {
 }
 
 pub(super) fn merge(args: MergeArgs) -> Result<()> {
+    super::check_out_folder(&args.out)?;
     crate::output::font::ensure_font().map_err(anyhow::Error::msg)?;
     // The merge re-evaluates only for --tol (or a grid file's tol), on the backend asked for.
     let report = sweep::merge(

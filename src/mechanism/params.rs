@@ -460,8 +460,13 @@ impl MechanismKind {
     }
 
     /// Checks between parameters that a table row cannot state alone; the message names the
-    /// field and the allowed range.
-    pub fn check_values(self, values: &[f64]) -> Result<(), (&'static str, f64, &'static str)> {
+    /// field and the allowed range. A failed check gives each field it can blame (theta_min or
+    /// theta_max), so that the message names the one the user set.
+    #[allow(clippy::type_complexity)]
+    pub fn check_values(
+        self,
+        values: &[f64],
+    ) -> Result<(), Vec<(&'static str, f64, &'static str)>> {
         match self {
             MechanismKind::Puu3 => Ok(()),
             MechanismKind::RotaryDelta => {
@@ -469,7 +474,10 @@ impl MechanismKind {
                 if lo < hi {
                     Ok(())
                 } else {
-                    Err(("theta_max", hi, "greater than theta_min"))
+                    Err(vec![
+                        ("theta_max", hi, "greater than theta_min"),
+                        ("theta_min", lo, "less than theta_max"),
+                    ])
                 }
             }
         }

@@ -2,7 +2,7 @@
 //! `.vti` (ParaView), each with 1/κ and the fail reason per voxel. Files are written through a
 //! temporary name.
 
-use super::io::{write_atomic, FolderLock};
+use super::io::{write_atomic, FileLock};
 use super::render::RenderError;
 use crate::backend::Backend;
 use crate::design::Design;
@@ -67,12 +67,8 @@ pub fn export(
     all: bool,
     path: &Path,
 ) -> Result<ExportSummary, RenderError> {
-    // The file's folder is locked for the write, like the folders of sweep and render.
-    let folder = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let _lock = FolderLock::acquire(&folder)?;
+    // The file itself is locked for the write (its lock removed after); see FileLock.
+    let _lock = FileLock::acquire(path)?;
     let m = Mechanism::new(design);
     let grid = design_grid(&m, res).ok_or_else(|| {
         RenderError::Empty(format!(

@@ -29,6 +29,13 @@ pub enum GridError {
     /// The grid spans no design at all.
     #[error("{0}: the grid spans no design (check the ranges and the filters)")]
     Empty(String),
+    /// The grid has more value combinations (before its filters) than a sweep can go through.
+    #[error("{origin}: the grid has {combinations} combinations of values (before its filters), more than the limit of {limit}: use fewer values or coarser steps, or split it into several grids")]
+    TooLarge {
+        origin: String,
+        combinations: u64,
+        limit: u64,
+    },
     /// A grid file could not be read.
     #[error("cannot read grid file {path}: {cause}")]
     Io {
@@ -73,6 +80,9 @@ const GRID_KEYS: [&str; 12] = [
     "max_rel_error",
     "tol",
 ];
+
+/// The most value combinations (before the filters) a grid may have: counting 10⁹ takes seconds.
+pub const MAX_COMBINATIONS: u64 = 1_000_000_000;
 
 /// The most parameters a mechanism has: the size of a combination's value array.
 pub const MAX_VARIABLES: usize = 8;
@@ -537,6 +547,15 @@ impl SweepGrid {
                 .map_err(|e| key_error("minimize", span, e.to_string()))?;
             grid.minimize = Some(objective);
         }
+        // Refused before any counting: 4e13 combinations took days just to count.
+        let combinations = grid.combinations_total();
+        if combinations > MAX_COMBINATIONS {
+            return Err(GridError::TooLarge {
+                origin: origin.to_string(),
+                combinations,
+                limit: MAX_COMBINATIONS,
+            });
+        }
         // Every value through the design rules, the other variables at harmless values
         // (between parameters, such as θ_min < θ_max, the combinations that break a rule are
         // left out, as a filter would).
@@ -564,10 +583,13 @@ impl SweepGrid {
     }
 
     pub fn load(path: &str) -> Result<SweepGrid, GridError> {
-        let text = std::fs::read_to_string(path).map_err(|source| GridError::Io {
-            path: path.to_string(),
-            cause: source,
-        })?;
+        let text =
+            crate::read_capped(std::path::Path::new(path), crate::TOML_CAP).map_err(|source| {
+                GridError::Io {
+                    path: path.to_string(),
+                    cause: source,
+                }
+            })?;
         SweepGrid::from_toml(&text, path)
     }
 

@@ -442,12 +442,12 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         let differ = old.differences(&meta);
         if !differ.is_empty() {
             return Err(SweepError::Mismatch(format!(
-                "{} holds another sweep ({} differ: {}); use another --out",
+                "{} holds another sweep ({}: {}); use another --out",
                 opts.out.display(),
                 if differ.len() == 1 {
-                    "this setting"
+                    "this setting differs"
                 } else {
-                    "these settings"
+                    "these settings differ"
                 },
                 differ.join("; ")
             )));
@@ -915,11 +915,17 @@ pub fn merge(
         }
         if let Some(first) = metas.first() {
             if !m.same_sweep(first) {
+                let differ = m.differences(first);
                 return Err(SweepError::Mismatch(format!(
-                    "{} holds another sweep than {} ({} differ)",
+                    "{} holds another sweep than {} ({}: {})",
                     d.display(),
                     dirs[0].display(),
-                    m.differences(first).join("; ")
+                    if differ.len() == 1 {
+                        "this setting differs"
+                    } else {
+                        "these settings differ"
+                    },
+                    differ.join("; ")
                 )));
             }
         }
