@@ -448,6 +448,19 @@ fn command_line_conventions() {
         "{err}"
     );
     assert!(!dir.path().join("p.vti").exists());
+    // --range colours a PLY; a .vti holds 1/κ itself.
+    let err = input_error(&[
+        "export",
+        "paper-max-sur",
+        "--backend",
+        "cpu",
+        "--range",
+        "0.1,0.5",
+        "--out",
+        dir.path().join("r.vti").to_str().unwrap(),
+    ]);
+    assert!(err.contains("--range applies to --format ply"), "{err}");
+    assert!(!dir.path().join("r.vti").exists());
 }
 
 /// Seen when tried as a new user: a `ratios` cell other than `true` or `1` (`yes`, `TRUE`,

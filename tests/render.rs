@@ -165,7 +165,7 @@ fn ply_export_parses_to_the_feasible_voxels() {
     let d = preset("paper-max-sur").unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("w.ply");
-    let s = export(&Backend::Cpu, &d, 32, ExportFormat::Ply, false, &path).unwrap();
+    let s = export(&Backend::Cpu, &d, 32, ExportFormat::Ply, false, None, &path).unwrap();
     let (names, rows) = ply_vertices(&std::fs::read(&path).unwrap());
     let col = |name: &str| names.iter().position(|n| n == name).unwrap();
     let (quality, inv, reason) = (col("quality"), col("inv_condition"), col("fail_reason"));
@@ -194,7 +194,7 @@ fn ply_export_parses_to_the_feasible_voxels() {
         .iter()
         .any(|r| r[red] != rows[0][red] || r[blue] != rows[0][blue]));
     // --all writes every voxel, with reasons.
-    let s = export(&Backend::Cpu, &d, 32, ExportFormat::Ply, true, &path).unwrap();
+    let s = export(&Backend::Cpu, &d, 32, ExportFormat::Ply, true, None, &path).unwrap();
     let (_, rows) = ply_vertices(&std::fs::read(&path).unwrap());
     assert_eq!(rows.len() as u64, metrics.total_voxels);
     assert_eq!(s.points, metrics.total_voxels);
@@ -215,6 +215,205 @@ fn ply_export_parses_to_the_feasible_voxels() {
     }
 }
 
+/// The metrics `eval` reports for a design at `res`.
+fn metrics_at(d: &Design, res: u32) -> dexmap::metrics::Metrics {
+    dexmap::evaluate::evaluate(
+        &Backend::Cpu,
+        std::slice::from_ref(d),
+        res,
+        &[0.5],
+        &RegionSpec::default(),
+    )
+    .unwrap()
+    .remove(0)
+}
+
+/// Infeasible cells held inv_condition = 0, so that ParaView's default Threshold on it kept every
+/// cell (V 4.38 times too large) and its colour range started at 0. They are NaN now, VTK's "no
+/// value", exactly where fail_reason != 0, and the finite cells are V.
+#[test]
+fn vti_cells_outside_the_workspace_are_nan() {
+    for name in ["paper-max-volume", "rotary-delta"] {
+        let d = preset(name).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("w.vti");
+        let res = 40;
+        export(
+            &Backend::Cpu,
+            &d,
+            res,
+            ExportFormat::Vti,
+            false,
+            None,
+            &path,
+        )
+        .unwrap();
+        let img = read_vti(&std::fs::read(&path).unwrap());
+        let (inv, reason) = (img.cells("inv_condition"), img.cells("fail_reason"));
+        assert!(
+            (0..inv.len()).all(|i| inv[i].is_nan() == (reason[i] != 0.0)),
+            "{name}: NaN exactly outside the workspace"
+        );
+        assert!(
+            reason.iter().any(|&r| r != 0.0),
+            "{name}: some cell outside"
+        );
+        let finite: Vec<f64> = inv.iter().copied().filter(|v| v.is_finite()).collect();
+        assert!(finite.iter().all(|&v| v > 0.0 && v <= 1.0), "{name}");
+        let metrics = metrics_at(&d, res);
+        let volume = finite.len() as f64 * img.spacing.iter().product::<f64>();
+        assert!(
+            (volume - metrics.volume).abs() <= 1e-9 * metrics.volume,
+            "{name}: {volume} vs V {}",
+            metrics.volume
+        );
+    }
+}
+
+/// At res 128 the raw file was 6.3 MB (5 bytes a voxel); zlib blocks as VTK writes them bring it
+/// to a fraction, and they read back (block header, zlib streams) to the evaluated field.
+#[test]
+fn vti_is_zlib_compressed_and_reads_back() {
+    let d = preset("paper-max-volume").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("w.vti");
+    let s = export(&Backend::Cpu, &d, 64, ExportFormat::Vti, false, None, &path).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let img = read_vti(&bytes);
+    assert!(img.compressed);
+    let cells = s.dims.iter().map(|&n| n as u64).product::<u64>();
+    assert!(
+        (bytes.len() as u64) < 5 * cells / 3,
+        "{} bytes for {cells} cells",
+        bytes.len()
+    );
+    for (header, size) in img.block_headers.iter().zip([4 * cells, cells]) {
+        let (blocks, block, last) = (header[0], header[1], header[2]);
+        assert_eq!(header.len() as u64, 3 + blocks);
+        assert_eq!((blocks - u64::from(last != 0)) * block + last, size);
+    }
+    // The arrays are the evaluated field, voxel for voxel.
+    let m = Mechanism::new(&d);
+    let grid = dexmap::evaluate::design_grid(&m, 64).unwrap();
+    let field = Backend::Cpu
+        .field(&m, &dexmap::workspace::SampleGrid::from_voxels(&grid))
+        .unwrap();
+    let (inv, reason) = (img.cells("inv_condition"), img.cells("fail_reason"));
+    assert_eq!(inv.len(), field.inv_cond.len());
+    for i in 0..inv.len() {
+        assert_eq!(reason[i], f64::from(field.reason[i]), "cell {i}");
+        if field.reason[i] == 0 {
+            assert_eq!(inv[i], f64::from(field.inv_cond[i]), "cell {i}");
+        }
+    }
+}
+
+/// The file said nothing of what it held: the unit, the design, V, GDI, SUR (and their errors)
+/// and the names of fail_reason's codes are field data now, as eval reports them.
+#[test]
+fn vti_field_data_names_unit_design_and_reasons() {
+    for name in ["paper-max-volume", "rotary-delta"] {
+        let d = preset(name).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("w.vti");
+        let res = 32;
+        export(
+            &Backend::Cpu,
+            &d,
+            res,
+            ExportFormat::Vti,
+            false,
+            None,
+            &path,
+        )
+        .unwrap();
+        let img = read_vti(&std::fs::read(&path).unwrap());
+        let metrics = metrics_at(&d, res);
+        assert_eq!(img.strings("unit"), std::slice::from_ref(&d.unit));
+        assert_eq!(img.strings("design"), [d.to_string()]);
+        assert_eq!(img.strings("mechanism"), [d.mechanism.to_string()]);
+        let mut names = vec!["feasible".to_string()];
+        names.extend(d.mechanism.reasons().iter().map(|r| r.key.to_string()));
+        assert_eq!(img.strings("fail_reason_names"), names.as_slice());
+        let legend = img.strings("fail_reason_legend")[0].clone();
+        assert!(legend.starts_with("0=feasible,1=no_ik,"), "{legend}");
+        for (key, v) in [
+            ("V", metrics.volume),
+            ("V_error", metrics.errors.volume),
+            ("GDI", metrics.gdi),
+            ("GDI_error", metrics.errors.gdi),
+            ("SUR", metrics.sur),
+            ("SUR_error", metrics.errors.sur),
+        ] {
+            assert_eq!(img.number(key), v, "{name}: {key}");
+        }
+        let finite = img
+            .cells("inv_condition")
+            .iter()
+            .filter(|v| v.is_finite())
+            .count();
+        let volume = finite as f64 * img.spacing.iter().product::<f64>();
+        assert!(
+            (volume - img.number("V")).abs() <= 1e-9 * volume,
+            "{name}: the finite cells are the V the file states"
+        );
+    }
+}
+
+/// The PLY's colours were viridis on the absolute 0..1 scale, so that paper-max-volume (1/κ
+/// 0.16..0.21) used 7 of its entries. They take the renders' automatic range now (around the
+/// feasible voxels' min..max), so that they span most of the palette, and a given
+/// range (render's --range) is honoured.
+#[test]
+fn ply_colours_span_the_render_range() {
+    let d = preset("paper-max-volume").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("w.ply");
+    export(&Backend::Cpu, &d, 48, ExportFormat::Ply, false, None, &path).unwrap();
+    let (names, rows) = ply_vertices(&std::fs::read(&path).unwrap());
+    let col = |name: &str| names.iter().position(|n| n == name).unwrap();
+    let (inv, rgb) = (
+        col("inv_condition"),
+        [col("red"), col("green"), col("blue")],
+    );
+    let colour = |r: &Vec<f64>| rgb.map(|c| r[c] as u8);
+    let lo = rows.iter().map(|r| r[inv]).fold(f64::INFINITY, f64::min);
+    let hi = rows
+        .iter()
+        .map(|r| r[inv])
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(hi - lo < 0.1, "a narrow 1/κ range: {lo}..{hi}");
+    let range = colormap::ColorRange::around(lo, hi);
+    for r in &rows {
+        let entry = range.entry(r[inv] as f32);
+        assert_eq!(colour(r), colormap::viridis(entry as f64 / 255.0));
+    }
+    let entries: std::collections::BTreeSet<usize> =
+        rows.iter().map(|r| range.entry(r[inv] as f32)).collect();
+    let (first, last) = (*entries.first().unwrap(), *entries.last().unwrap());
+    // The renders pad the range by 2 % of its span, at least 0.005 either way.
+    assert!(last - first >= 200, "entries {first}..{last}");
+    let distinct: std::collections::BTreeSet<[u8; 3]> = rows.iter().map(colour).collect();
+    assert!(distinct.len() > 100, "{} colours", distinct.len());
+    // A fixed range, as render's --range, colours on it instead.
+    let full = colormap::ColorRange::FULL;
+    export(
+        &Backend::Cpu,
+        &d,
+        48,
+        ExportFormat::Ply,
+        false,
+        Some(full),
+        &path,
+    )
+    .unwrap();
+    let (_, rows) = ply_vertices(&std::fs::read(&path).unwrap());
+    for r in &rows {
+        let entry = full.entry(r[inv] as f32);
+        assert_eq!(colour(r), colormap::viridis(entry as f64 / 255.0));
+    }
+}
+
 /// ParaView's Threshold (fail_reason = 0) then Integrate Variables gave 34.90 or 26.53 for a
 /// design whose V is 30.588, because the voxels were points. As cells, the volume of the cells
 /// with fail_reason = 0 is exactly V, their mean 1/κ is GDI, and the grid is the evaluation's.
@@ -224,7 +423,16 @@ fn vti_cells_integrate_to_the_volume() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("w.vti");
     let res = 64;
-    let s = export(&Backend::Cpu, &d, res, ExportFormat::Vti, false, &path).unwrap();
+    let s = export(
+        &Backend::Cpu,
+        &d,
+        res,
+        ExportFormat::Vti,
+        false,
+        None,
+        &path,
+    )
+    .unwrap();
     let img = read_vti(&std::fs::read(&path).unwrap());
     let metrics = &dexmap::evaluate::evaluate(
         &Backend::Cpu,

@@ -130,15 +130,16 @@ fn design_names_never_leave_the_folder_or_hide() {
     assert!(!work.join(".ply").exists());
 }
 
-/// On a full disk (here a file-size limit) a failed write left `x.vti.tmp` behind and named the
-/// temporary in its error; now the temporary goes and the message names the user's file.
+/// On a full disk (here a file-size limit, 4 KiB, under the compressed file's 12 KB) a failed
+/// write left `x.vti.tmp` behind and named the temporary in its error; now the temporary goes and
+/// the message names the user's file.
 #[test]
 fn a_full_disk_leaves_no_temporary_and_names_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let bin = assert_cmd::cargo::cargo_bin("dexmap");
     // SIGXFSZ ignored, so that the write fails with EFBIG instead of killing the process.
     let script = format!(
-        "trap '' XFSZ; ulimit -f 16; exec '{}' export paper-max-volume --backend cpu --format vti --res 32 --out x.vti",
+        "trap '' XFSZ; ulimit -f 4; exec '{}' export paper-max-volume --backend cpu --format vti --res 32 --out x.vti",
         bin.display()
     );
     let out = std::process::Command::new("bash")

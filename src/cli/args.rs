@@ -175,6 +175,10 @@ pub struct ExportArgs {
     /// PLY: every voxel, not only the feasible ones.
     #[arg(long)]
     pub all: bool,
+    /// PLY: the 1/κ range of the colours, LO,HI with 0 <= LO < HI <= 1 (as render's --range); by
+    /// default the range of the feasible voxels' 1/κ.
+    #[arg(long, value_parser = parse_range)]
+    pub range: Option<crate::colormap::ColorRange>,
     /// Replace the output file if it exists.
     #[arg(long)]
     pub force: bool,

@@ -13,6 +13,7 @@ pub(super) fn export(args: ExportArgs) -> Result<()> {
         path,
         res,
         all,
+        range,
         force,
         backend,
     } = ExportSettings::from_args(args)?;
@@ -24,7 +25,7 @@ pub(super) fn export(args: ExportArgs) -> Result<()> {
         ))
         .into());
     }
-    let s = crate::output::export::export(&backend, &design, res, format, all, &path)?;
+    let s = crate::output::export::export(&backend, &design, res, format, all, range, &path)?;
     outln!(
         "wrote {}: {} points ({} feasible) of a {} x {} x {} grid, voxel {:.5} {}",
         path.display(),

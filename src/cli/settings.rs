@@ -335,6 +335,8 @@ pub struct ExportSettings {
     pub path: PathBuf,
     pub res: u32,
     pub all: bool,
+    /// `--range`: the PLY's colour range (None: the feasible voxels').
+    pub range: Option<crate::colormap::ColorRange>,
     pub force: bool,
     pub backend: BackendChoice,
 }
@@ -370,6 +372,12 @@ impl ExportSettings {
             )
             .into());
         }
+        if args.range.is_some() && format == ExportFormat::Vti {
+            return Err(InputError(
+                "--range applies to --format ply: a .vti holds 1/κ itself, not colours".into(),
+            )
+            .into());
+        }
         let ext = match format {
             ExportFormat::Ply => "ply",
             ExportFormat::Vti => "vti",
@@ -387,6 +395,7 @@ impl ExportSettings {
             path,
             res: args.res,
             all: args.all,
+            range: args.range,
             force: args.force,
             backend: args.backend,
         })

@@ -55,13 +55,75 @@ pub fn ply_vertices(bytes: &[u8]) -> (Vec<String>, Vec<Vec<f64>>) {
 }
 
 /// A VTK XML ImageData reader written from the VTK file-format description (WholeExtent counts
-/// points, cells are one fewer per axis; appended raw data after '_' as a UInt64 byte count and
-/// the values at each array's offset), not from dexmap's writer.
+/// points, cells are one fewer per axis; appended raw data after '_', each array at its offset as
+/// a UInt64 byte count and the values, or, with `compressor="vtkZLibDataCompressor"`, a UInt64
+/// header [blocks, block size, last block's size when partial (0 when full), each block's
+/// compressed size] and the zlib blocks; field data as ascii), not from dexmap's writer.
 pub struct ImageData {
     pub points: [usize; 3],
     pub origin: [f64; 3],
     pub spacing: [f64; 3],
     pub cell_arrays: Vec<(String, Vec<f64>)>,
+    /// Whether the appended data was zlib-compressed.
+    pub compressed: bool,
+    /// The compressed arrays' block headers, in the order of `cell_arrays`.
+    pub block_headers: Vec<Vec<u64>>,
+    /// Field data: numbers (Float64 and the like, ascii) ...
+    pub field_numbers: Vec<(String, Vec<f64>)>,
+    /// ... and strings (ascii String arrays: each string's bytes as numbers, then 0).
+    pub field_strings: Vec<(String, Vec<String>)>,
+}
+
+impl ImageData {
+    pub fn cells(&self, name: &str) -> &[f64] {
+        &self.cell_arrays.iter().find(|a| a.0 == name).unwrap().1
+    }
+    pub fn number(&self, name: &str) -> f64 {
+        let v = &self.field_numbers.iter().find(|a| a.0 == name).unwrap().1;
+        assert_eq!(v.len(), 1, "{name}");
+        v[0]
+    }
+    pub fn strings(&self, name: &str) -> &[String] {
+        &self.field_strings.iter().find(|a| a.0 == name).unwrap().1
+    }
+}
+
+/// The attribute `k` of an XML element's text.
+fn attribute<'a>(decl: &'a str, k: &str) -> Option<&'a str> {
+    let at = decl.find(&format!(" {k}=\""))? + k.len() + 3;
+    Some(&decl[at..at + decl[at..].find('"')?])
+}
+
+/// One array's bytes from the appended data at `at`: raw (a UInt64 count, then the bytes) or
+/// zlib-compressed (the block header, then the blocks), with the header when compressed.
+fn appended(data: &[u8], at: usize, compressed: bool) -> (Vec<u8>, Vec<u64>) {
+    let word = |i: usize| u64::from_le_bytes(data[at + 8 * i..at + 8 * i + 8].try_into().unwrap());
+    if !compressed {
+        let count = word(0) as usize;
+        return (data[at + 8..at + 8 + count].to_vec(), Vec::new());
+    }
+    let (blocks, block_size, last) = (word(0) as usize, word(1) as usize, word(2) as usize);
+    let header: Vec<u64> = (0..3 + blocks).map(word).collect();
+    let mut from = at + 8 * (3 + blocks);
+    let mut out = Vec::new();
+    for b in 0..blocks {
+        let size = header[3 + b] as usize;
+        let mut block = Vec::new();
+        std::io::Read::read_to_end(
+            &mut flate2::read::ZlibDecoder::new(&data[from..from + size]),
+            &mut block,
+        )
+        .unwrap();
+        let expected = if b + 1 == blocks && last != 0 {
+            last
+        } else {
+            block_size
+        };
+        assert_eq!(block.len(), expected, "block {b} of {blocks}");
+        out.extend(block);
+        from += size;
+    }
+    (out, header)
 }
 
 pub fn read_vti(bytes: &[u8]) -> ImageData {
@@ -70,10 +132,16 @@ pub fn read_vti(bytes: &[u8]) -> ImageData {
     let xml = std::str::from_utf8(&bytes[..underscore]).unwrap();
     assert!(xml.contains("type=\"ImageData\"") && xml.contains("byte_order=\"LittleEndian\""));
     assert!(xml.contains("header_type=\"UInt64\""));
+    let root = &xml[xml.find("<VTKFile").unwrap()..];
+    let root = &root[..root.find('>').unwrap()];
+    let compressed = match attribute(root, "compressor") {
+        None => false,
+        Some("vtkZLibDataCompressor") => true,
+        Some(c) => panic!("unexpected compressor {c}"),
+    };
     let attr = |name: &str| -> Vec<f64> {
-        let at = xml.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
-        let end = at + xml[at..].find('"').unwrap();
-        xml[at..end]
+        attribute(xml, name)
+            .unwrap()
             .split_whitespace()
             .map(|v| v.parse().unwrap())
             .collect()
@@ -83,16 +151,12 @@ pub fn read_vti(bytes: &[u8]) -> ImageData {
     let cells: usize = points.iter().map(|p| p - 1).product();
     let data = &bytes[underscore + 1..];
     let cell_xml = &xml[xml.find("<CellData").unwrap()..xml.find("</CellData>").unwrap()];
-    let mut cell_arrays = Vec::new();
+    let (mut cell_arrays, mut block_headers) = (Vec::new(), Vec::new());
     for decl in cell_xml.split("<DataArray").skip(1) {
-        let field = |k: &str| {
-            let at = decl.find(&format!("{k}=\"")).unwrap() + k.len() + 2;
-            decl[at..at + decl[at..].find('"').unwrap()].to_string()
-        };
+        let field = |k: &str| attribute(decl, k).unwrap().to_string();
         assert_eq!(field("format"), "appended");
         let offset: usize = field("offset").parse().unwrap();
-        let count = u64::from_le_bytes(data[offset..offset + 8].try_into().unwrap()) as usize;
-        let raw = &data[offset + 8..offset + 8 + count];
+        let (raw, header) = appended(data, offset, compressed);
         let values: Vec<f64> = match field("type").as_str() {
             "Float32" => raw
                 .chunks_exact(4)
@@ -103,6 +167,42 @@ pub fn read_vti(bytes: &[u8]) -> ImageData {
         };
         assert_eq!(values.len(), cells, "{}", field("Name"));
         cell_arrays.push((field("Name"), values));
+        block_headers.push(header);
+    }
+    let (mut field_numbers, mut field_strings) = (Vec::new(), Vec::new());
+    if let (Some(a), Some(b)) = (xml.find("<FieldData>"), xml.find("</FieldData>")) {
+        // Each element: <DataArray ...>text</DataArray> or <Array ...>text</Array>.
+        let mut rest = &xml[a + "<FieldData>".len()..b];
+        while let Some(open) = rest.find('<') {
+            let close = open + rest[open..].find('>').unwrap();
+            let decl = &rest[open..close];
+            let end = close + rest[close..].find("</").unwrap();
+            let text = &rest[close + 1..end];
+            rest = &rest[end + rest[end..].find('>').unwrap() + 1..];
+            assert_eq!(attribute(decl, "format"), Some("ascii"), "{decl}");
+            let name = attribute(decl, "Name").unwrap().to_string();
+            let tuples: usize = attribute(decl, "NumberOfTuples").unwrap().parse().unwrap();
+            if attribute(decl, "type") == Some("String") {
+                let codes: Vec<u8> = text
+                    .split_whitespace()
+                    .map(|c| c.parse().unwrap())
+                    .collect();
+                assert_eq!(codes.last(), Some(&0), "{name}: each string ends in 0");
+                let strings: Vec<String> = codes[..codes.len() - 1]
+                    .split(|&c| c == 0)
+                    .map(|s| String::from_utf8(s.to_vec()).unwrap())
+                    .collect();
+                assert_eq!(strings.len(), tuples, "{name}");
+                field_strings.push((name, strings));
+            } else {
+                let values: Vec<f64> = text
+                    .split_whitespace()
+                    .map(|v| v.parse().unwrap())
+                    .collect();
+                assert_eq!(values.len(), tuples, "{name}");
+                field_numbers.push((name, values));
+            }
+        }
     }
     let o = attr("Origin");
     let sp = attr("Spacing");
@@ -111,5 +211,9 @@ pub fn read_vti(bytes: &[u8]) -> ImageData {
         origin: [o[0], o[1], o[2]],
         spacing: [sp[0], sp[1], sp[2]],
         cell_arrays,
+        compressed,
+        block_headers,
+        field_numbers,
+        field_strings,
     }
 }
