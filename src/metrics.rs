@@ -295,6 +295,25 @@ impl Metrics {
 }
 
 impl Metrics {
+    /// The metrics of a design with nothing evaluated: what its design columns (name and
+    /// parameters) read, for checking a row read back against its design.
+    pub fn of_design(design: &Design) -> Metrics {
+        Metrics::from_sums(
+            design,
+            false,
+            None,
+            0,
+            &Sums::default(),
+            &Regions::default(),
+            0,
+            &[],
+            "",
+            0.0,
+        )
+    }
+}
+
+impl Metrics {
     /// Flags the design under-resolved or not by these thresholds.
     pub fn judge(&mut self, trust: &Trust) {
         self.under_resolved =

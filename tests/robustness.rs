@@ -647,6 +647,7 @@ fn a_different_sweep_in_the_folder_is_named() {
 fn an_interrupted_refine_says_the_grid_is_done() {
     use dexmap::backend::Backend;
     use dexmap::sweep::{self, grid::SweepGrid, RowSpec, SweepOptions};
+    let _only = IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let opts = SweepOptions {
         grid: SweepGrid::from_toml(GRID, "g.toml").unwrap(),
@@ -673,7 +674,7 @@ fn an_interrupted_refine_says_the_grid_is_done() {
         stop_after: None,
     };
     let report = sweep::run(&Backend::Cpu, &opts).unwrap();
-    // This test binary runs no other in-process sweep, so the flag reaches only this search.
+    // The other in-process sweeps wait for IN_PROCESS, so the flag reaches only this search.
     sweep::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
     let err =
         sweep::refine::refine_optima(&Backend::Cpu, &opts.grid, &report.summary, 12, &opts.rows);
@@ -1200,4 +1201,226 @@ fn endless_inputs_and_huge_grids_are_refused() {
     .unwrap();
     let o = run_in(d, &["sweep", "huge.toml", "--backend", "cpu", "--out", "s"]);
     assert_exit(&o, 2, &["combinations", "1000000000"]);
+}
+
+/// One cell of a CSV line replaced, through the csv crate (the backend column is quoted).
+fn with_cell(line: &str, col: usize, value: &str) -> String {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_reader(line.as_bytes());
+    let mut cells: Vec<String> = rdr
+        .records()
+        .next()
+        .unwrap()
+        .unwrap()
+        .iter()
+        .map(str::to_string)
+        .collect();
+    cells[col] = value.to_string();
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(&cells).unwrap();
+    String::from_utf8(w.into_inner().unwrap())
+        .unwrap()
+        .trim_end()
+        .to_string()
+}
+
+/// Hand-edited rows were taken by `--resume` and `merge`: `a` = 99 (no longer the design at its
+/// index), `gdi` = 7.5 (it became the w_d = 1 optimum), `volume` = inf or 1e400 (the largest
+/// volume, `null` in JSON). Each row is now checked against the grid's design at its index and
+/// its metrics against what a run writes, and refused naming the line, the column and why.
+#[test]
+fn resume_and_merge_refuse_rows_that_are_not_their_design() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    two_shards(d);
+    let grid = d.join("g.toml");
+    assert_ok(&sweep_into(d, &grid, "base", &[]));
+    let column = |folder: &str, name: &str| {
+        let text = std::fs::read_to_string(d.join(folder).join("results.csv")).unwrap();
+        let head = text.lines().next().unwrap().to_string();
+        head.split(',').position(|h| h == name).unwrap()
+    };
+    let cases = [
+        ("a", "99.0", "column a"),
+        ("gdi", "7.5", "column gdi"),
+        ("volume", "inf", "column volume"),
+        ("volume", "1e400", "column volume"),
+        ("feasible_voxels", "-3", "column feasible_voxels"),
+        ("assembled", "1", "column assembled"),
+    ];
+    let copy = |from: &str, to: &str| {
+        let dst = d.join(to);
+        std::fs::create_dir_all(&dst).unwrap();
+        for f in ["results.csv", "sweep.json"] {
+            std::fs::copy(d.join(from).join(f), dst.join(f)).unwrap();
+        }
+    };
+    for (n, (name, value, what)) in cases.iter().enumerate() {
+        // --resume of a whole run, its third row edited.
+        let folder = format!("r{n}");
+        copy("base", &folder);
+        let results = d.join(&folder).join("results.csv");
+        let text = std::fs::read_to_string(&results).unwrap();
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        lines[3] = with_cell(&lines[3], column("base", name), value);
+        std::fs::write(&results, lines.join("\n") + "\n").unwrap();
+        let out = sweep_into(d, &grid, &folder, &["--resume"]);
+        let err = assert_exit(&out, 2, &["line 4", what]);
+        assert!(!err.contains("finished"), "{err}");
+        // merge of two shards, the second row of shard 2 edited.
+        let shard = format!("m{n}");
+        copy("s2", &shard);
+        let results = d.join(&shard).join("results.csv");
+        let text = std::fs::read_to_string(&results).unwrap();
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        lines[2] = with_cell(&lines[2], column("s2", name), value);
+        std::fs::write(&results, lines.join("\n") + "\n").unwrap();
+        let out = dexmap()
+            .current_dir(d)
+            .args(["merge", "s1", &shard, "--out", &format!("o{n}")])
+            .output()
+            .unwrap();
+        assert_exit(&out, 2, &["line 3", what]);
+        assert!(!d.join(format!("o{n}")).join("results.csv").exists());
+    }
+    // Unedited, both are taken.
+    copy("base", "fine");
+    assert_ok(&sweep_into(d, &grid, "fine", &["--resume"]));
+    assert_ok(&run_in(d, &["merge", "s1", "s2", "--out", "merged"]));
+}
+
+/// `merge` of shards where one row was replaced by another design's printed "merged 15 of 16
+/// designs (partial): " and exited 0 without `--allow-partial`. A merge is partial only when
+/// asked; a replaced or deleted row is refused naming the designs, and `--allow-partial` says
+/// which designs are missing.
+#[test]
+fn merge_is_partial_only_when_asked_and_names_the_missing_designs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    two_shards(d);
+    let read = |f: &str| -> Vec<String> {
+        std::fs::read_to_string(d.join(f).join("results.csv"))
+            .unwrap()
+            .lines()
+            .map(str::to_string)
+            .collect()
+    };
+    let index = |line: &str| line.split(',').next().unwrap().to_string();
+    let (s1, s2) = (read("s1"), read("s2"));
+    let copy = |from: &str, to: &str, lines: &[String], rows: Option<usize>| {
+        let dst = d.join(to);
+        std::fs::create_dir_all(&dst).unwrap();
+        std::fs::write(dst.join("results.csv"), lines.join("\n") + "\n").unwrap();
+        let meta = std::fs::read_to_string(d.join(from).join("sweep.json")).unwrap();
+        // As text: a round trip through serde_json's Value may change the grid's last digits.
+        let meta = match rows {
+            Some(n) => {
+                let at = meta.find("\"rows_written\": ").unwrap() + "\"rows_written\": ".len();
+                let end = at + meta[at..].find(|c: char| !c.is_ascii_digit()).unwrap();
+                format!("{}{n}{}", &meta[..at], &meta[end..])
+            }
+            None => meta,
+        };
+        std::fs::write(dst.join("sweep.json"), meta).unwrap();
+    };
+    // Shard 1's last row replaced by shard 2's last (a design shard 2 holds too).
+    let mut replaced = s1.clone();
+    let gone = index(replaced.last().unwrap());
+    let dup = index(s2.last().unwrap());
+    *replaced.last_mut().unwrap() = s2.last().unwrap().clone();
+    copy("s1", "x1", &replaced, None);
+    let out = run_in(d, &["merge", "x1", "s2", "--out", "m1"]);
+    let err = assert_exit(&out, 2, &[]);
+    assert!(err.contains(&format!("design {dup}")), "{err}");
+    assert!(!err.contains("(partial)"), "{err}");
+    let gone_or_order =
+        err.contains(&format!("no row for design {gone}")) || err.contains("out of order");
+    assert!(gone_or_order, "{err}");
+    // Shard 1's second row deleted, its sweep.json matching: refused, naming the design.
+    let mut deleted = s1.clone();
+    let lost = index(&deleted.remove(2));
+    copy("s1", "x2", &deleted, Some(deleted.len() - 1));
+    let out = run_in(d, &["merge", "x2", "s2", "--out", "m2"]);
+    assert_exit(&out, 2, &[&format!("no row for design {lost} (1 in all)")]);
+    assert!(!d.join("m2").join("results.csv").exists());
+    // Asked for, it is partial and says what is missing.
+    let out = run_in(d, &["merge", "x2", "s2", "--out", "m3", "--allow-partial"]);
+    assert_ok(&out);
+    let err = stderr(&out);
+    assert!(
+        err.contains("(partial)") && err.contains(&format!("no row for design {lost} (1 in all)")),
+        "{err}"
+    );
+    // A missing shard: its designs are named, the first few and how many.
+    let out = run_in(d, &["merge", "s1", "--out", "m4", "--allow-partial"]);
+    assert_ok(&out);
+    let err = stderr(&out);
+    let missing = s2.len() - 1;
+    assert!(
+        err.contains("shard 2/2 is missing")
+            && err.contains(&format!("no row for designs {}", index(&s2[1])))
+            && err.contains(&format!("({missing} in all)")),
+        "{err}"
+    );
+}
+
+/// Sweeps run in this test binary's process: the tests that set `sweep::INTERRUPTED` hold this,
+/// so that the flag reaches only their own sweep.
+static IN_PROCESS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// SIGINT during `sweep --tol` ended with exit 0, `"finished": true` and an optimum "NOT
+/// confirmed" that the interrupt left open. Now the run ends interrupted (exit 130), saying that
+/// `--resume` redoes the confirmation, sweep.json stays unfinished, and `--resume` confirms.
+#[test]
+fn an_interrupted_tol_confirmation_leaves_the_run_unfinished() {
+    use dexmap::backend::Backend;
+    use dexmap::sweep::{self, grid::SweepGrid, RowSpec, SweepOptions};
+    let _only = IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let mut opts = SweepOptions {
+        grid: SweepGrid::from_toml(GRID, "g.toml").unwrap(),
+        out: dir.path().to_path_buf(),
+        resolution: 12,
+        rows: RowSpec {
+            weights: vec![0.0, 1.0],
+            ..RowSpec::default()
+        },
+        resume: false,
+        force: false,
+        shard: None,
+        // One batch: the grid pass is done before the flag is looked at.
+        batch: 64,
+        share_classes: true,
+        refine: false,
+        tol: Some(1e-9),
+        max_res: 24,
+        mixed_backends: false,
+        adaptive_batches: false,
+        keep_sur_above_one: true,
+        keep_under_resolved: true,
+        plot_format: Default::default(),
+        stop_after: None,
+    };
+    sweep::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
+    let err = sweep::run(&Backend::Cpu, &opts);
+    sweep::INTERRUPTED.store(false, std::sync::atomic::Ordering::SeqCst);
+    let err = err
+        .err()
+        .expect("an interrupted confirmation is no finished run");
+    assert!(matches!(err, sweep::SweepError::InterruptedTol), "{err}");
+    let text = err.to_string();
+    assert!(
+        text.contains("--tol") && text.contains("`--resume` redoes the confirmation"),
+        "{text}"
+    );
+    let meta = std::fs::read_to_string(dir.path().join(sweep::META)).unwrap();
+    assert!(meta.contains("\"finished\": false"), "{meta}");
+    // --resume redoes it and finishes.
+    opts.resume = true;
+    let report = sweep::run(&Backend::Cpu, &opts).unwrap();
+    assert_eq!(report.evaluated, 0);
+    assert!(!report.summary.confirmed.is_empty());
+    let meta = std::fs::read_to_string(dir.path().join(sweep::META)).unwrap();
+    assert!(meta.contains("\"finished\": true"), "{meta}");
 }

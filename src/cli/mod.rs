@@ -226,7 +226,8 @@ impl ErrorClass {
             Cause::Sweep(
                 SweepError::Interrupted { .. }
                 | SweepError::InterruptedRefine { .. }
-                | SweepError::InterruptedConfirm,
+                | SweepError::InterruptedConfirm
+                | SweepError::InterruptedTol,
             ) => Interrupted,
             Cause::Sweep(SweepError::Io { .. }) => Failure,
             Cause::Render(RenderError::Empty(_) | RenderError::Draw(_)) => Failure,

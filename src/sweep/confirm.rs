@@ -132,8 +132,9 @@ pub fn confirm_optima(
     let mut res = resolution;
     let mut evaluations = 0u64;
     while !active.is_empty() && res < max_res {
+        // An interrupted confirmation leaves optima open: the run is not finished.
         if INTERRUPTED.load(Ordering::SeqCst) {
-            break;
+            return Err(SweepError::InterruptedTol);
         }
         res = (res * 2).min(max_res);
         let wanted: BTreeSet<u64> = active

@@ -41,6 +41,9 @@ pub enum SweepError {
     /// The run was interrupted while confirming a requirement's answer at finer resolutions.
     #[error("interrupted while confirming the requirement's answer at finer resolutions: every design of the grid is done and in results.csv, but summary.json does not say which design holds; `--resume` redoes the confirmation")]
     InterruptedConfirm,
+    /// The run was interrupted while confirming the optima to `--tol`.
+    #[error("interrupted while confirming the optima to --tol at finer resolutions: every design of the grid is done and in results.csv, but the optima are not confirmed (summary.json is not written; sweep.json stays unfinished); `--resume` redoes the confirmation")]
+    InterruptedTol,
 }
 
 impl From<crate::output::io::WriteError> for SweepError {

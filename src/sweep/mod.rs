@@ -464,9 +464,17 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         }
         // The rows must be the first designs of the shard, in order: rows are written batch by
         // batch in index order, so anything else is a file that was edited or mixed up.
-        let expected = this_run().map(|(i, _)| i);
-        for (n, (r, want)) in rows.iter().zip(expected).enumerate() {
+        // Each row is also checked against the design it claims (one pass over the designs).
+        let check =
+            results::RowCheck::new(&opts.rows, &csv::StringRecord::from(header(&opts.rows)));
+        for (n, (r, (want, design))) in rows.iter().zip(this_run()).enumerate() {
             let got: u64 = r[0].parse().expect("checked_rows parsed it");
+            if let (true, Some(why)) = (got == want, check.check(r, &design)) {
+                return Err(SweepError::Csv {
+                    path: results.display().to_string(),
+                    message: format!("line {}, {why}; start over with --force", n + 2),
+                });
+            }
             if got != want {
                 return Err(SweepError::Csv {
                     path: results.display().to_string(),
@@ -999,22 +1007,72 @@ pub fn merge(
     let mut per_shard = vec![0u64; dirs.len()];
     let target = out.join(RESULTS);
     let mut rows = 0u64;
+    let mut missing = Missing::default();
+    let mut repeated: Vec<String> = Vec::new();
+    let first = &metas[0];
+    let check = results::RowCheck::new(&first.rows, &header);
     let written = crate::output::io::write_atomic_with(&target, |file| -> Result<(), SweepError> {
         let mut w = csv::Writer::from_writer(file);
         w.write_record(&header).map_err(csv_error(&target))?;
-        let mut last = None;
+        // The grid's designs, walked alongside the merged rows (both in index order): each row
+        // is checked against the design at its index, and the indices no row has are missing.
+        let mut designs = first.grid.designs();
+        let mut last: Option<(u64, usize)> = None;
+        let mut previous: Vec<Option<u64>> = vec![None; dirs.len()];
         while let Some(s) = (0..heads.len())
             .filter(|&s| heads[s].is_some())
             .min_by_key(|&s| heads[s].as_ref().map(|(i, _)| *i))
         {
             let (index, rec) = heads[s].take().expect("chosen among Some");
-            per_shard[s] += 1;
-            if last != Some(index) {
-                w.write_record(&rec).map_err(csv_error(&target))?;
-                rows += 1;
+            let path = dirs[s].join(RESULTS);
+            let line = rec.position().map_or(0, csv::Position::line);
+            let bad = |message: String| SweepError::Csv {
+                path: path.display().to_string(),
+                message: format!("line {line}, {message}"),
+            };
+            if let Some(p) = previous[s].filter(|&p| index <= p) {
+                return Err(bad(format!(
+                    "design {index} comes after design {p}: the rows are out of order or repeated (the file was edited)"
+                )));
             }
-            last = Some(index);
+            previous[s] = Some(index);
+            per_shard[s] += 1;
+            if let Some((_, other)) = last.filter(|&(i, _)| i == index) {
+                // Refused after the pass, which also finds the design whose row it replaced.
+                if repeated.len() < Missing::SHOWN {
+                    repeated.push(format!(
+                        "design {index} has a row in both {} and {}",
+                        dirs[other].display(),
+                        dirs[s].display()
+                    ));
+                }
+                heads[s] = next(&mut readers[s]);
+                continue;
+            }
+            loop {
+                match designs.next() {
+                    Some((i, _)) if i < index => missing.add(i),
+                    Some((_, d)) => {
+                        if let Some(why) = check.check(&rec, &d) {
+                            return Err(bad(format!("design {index}: {why}")));
+                        }
+                        break;
+                    }
+                    None => {
+                        return Err(bad(format!(
+                            "design {index} is not in the grid, which has {} designs",
+                            first.grid_designs
+                        )))
+                    }
+                }
+            }
+            w.write_record(&rec).map_err(csv_error(&target))?;
+            rows += 1;
+            last = Some((index, s));
             heads[s] = next(&mut readers[s]);
+        }
+        for (i, _) in designs {
+            missing.add(i);
         }
         w.flush().map_err(io_err(&target))
     });
@@ -1033,10 +1091,28 @@ pub fn merge(
         })
         .collect();
     let written = written.and_then(|()| {
-        if short.is_empty() || allow_partial {
+        if !repeated.is_empty() {
+            // Never a partial merge: a shard's file was edited, or the shards overlap.
+            Err(SweepError::Mismatch(format!(
+                "{}{} (a row was replaced by another design's, or the shards overlap)",
+                repeated.join("; "),
+                if missing.count > 0 {
+                    format!("; {}", missing.describe())
+                } else {
+                    String::new()
+                }
+            )))
+        } else if allow_partial {
             Ok(())
-        } else {
+        } else if !short.is_empty() {
             Err(SweepError::Mismatch(short.join("; ")))
+        } else if missing.count > 0 {
+            Err(SweepError::Mismatch(format!(
+                "{} (a row was deleted or replaced by another design's; --allow-partial merges the rest and marks the result partial)",
+                missing.describe()
+            )))
+        } else {
+            Ok(())
         }
     });
     if written.is_err() {
@@ -1044,7 +1120,6 @@ pub fn merge(
         let _ = fs::remove_file(&target);
     }
     written?;
-    let first = &metas[0];
     let partial = rows < first.grid_designs;
     let meta = SweepMeta {
         shard: None,
@@ -1060,6 +1135,7 @@ pub fn merge(
         &serde_json::to_vec_pretty(&meta).expect("serialisable"),
     )?;
     if partial {
+        problems.push(missing.describe());
         eprintln!(
             "dexmap: merged {rows} of {} designs (partial): {}",
             first.grid_designs,
@@ -1080,6 +1156,40 @@ pub fn merge(
         _ => select()?,
     };
     finish_folder(&backend, out, &meta, after, 0, rows, start)
+}
+
+/// The designs a merge found no row for: the first few and how many.
+#[derive(Debug, Default)]
+struct Missing {
+    first: Vec<u64>,
+    count: u64,
+}
+
+impl Missing {
+    const SHOWN: usize = 8;
+
+    fn add(&mut self, index: u64) {
+        if self.first.len() < Self::SHOWN {
+            self.first.push(index);
+        }
+        self.count += 1;
+    }
+
+    /// "no row for designs 5, 9 (2 in all)", the first few named.
+    fn describe(&self) -> String {
+        let shown: Vec<String> = self.first.iter().map(u64::to_string).collect();
+        let more = if self.count > self.first.len() as u64 {
+            ", ..."
+        } else {
+            ""
+        };
+        format!(
+            "no row for design{} {}{more} ({} in all)",
+            if self.count == 1 { "" } else { "s" },
+            shown.join(", "),
+            self.count
+        )
+    }
 }
 
 /// Lines of a results file (for tests and tools): header first.

@@ -5,6 +5,7 @@
 
 use super::error::SweepError;
 use super::objective::Objective;
+use crate::design::Design;
 use crate::mechanism::MechanismKind;
 use crate::metrics::{Column, Metrics, Trust, Unit};
 use crate::regions::RegionSpec;
@@ -174,5 +175,108 @@ impl Candidate {
     /// `MechanismKind::group_column`).
     pub fn group_value(&self, kind: MechanismKind) -> f64 {
         self.get(kind.group_column().0)
+    }
+}
+
+/// What a row read back (by `--resume` or `merge`) is checked against: its design's columns must
+/// be the text this version writes for the grid's design at its index, and its metrics must be
+/// values a run can write (finite, in range, integers, flags).
+pub struct RowCheck {
+    /// The design's columns: position in the row, and the column (its getter reads the design).
+    design: Vec<(usize, Column)>,
+    /// The metric columns: position, name and the rule of its values.
+    metrics: Vec<(usize, String, Rule)>,
+}
+
+/// What a metric column's cells must be.
+#[derive(Debug, Clone, Copy)]
+enum Rule {
+    /// true / false.
+    Flag,
+    /// A non-negative integer.
+    Count,
+    /// A finite number ≥ 0 (volumes, SUR, errors).
+    NonNegative,
+    /// A finite number in [0, 1] (GDI).
+    Unit,
+    /// Any finite number.
+    Finite,
+    /// Not checked here (text, timings, numbers that may be infinite).
+    Free,
+}
+
+impl RowCheck {
+    /// The checks of rows with this header (the header of `spec`, checked by the caller).
+    pub fn new(spec: &RowSpec, header: &csv::StringRecord) -> RowCheck {
+        let params = spec.mechanism.params();
+        let is_design = |name: &str| {
+            name == "name"
+                || params
+                    .iter()
+                    .any(|p| name == p.column || name.strip_suffix("_ratio") == Some(p.column))
+        };
+        let mut design = Vec::new();
+        let mut metrics = Vec::new();
+        for c in spec.columns() {
+            let Some(at) = header.iter().position(|h| h == c.name) else {
+                continue;
+            };
+            if is_design(&c.name) {
+                design.push((at, c));
+                continue;
+            }
+            let name = c.name.as_str();
+            let rule = match c.unit {
+                Unit::Text | Unit::Run => Rule::Free,
+                Unit::Flag => Rule::Flag,
+                Unit::Count => Rule::Count,
+                Unit::Volume => Rule::NonNegative,
+                _ if name == "gdi" => Rule::Unit,
+                _ if name == "sur" || name.ends_with("_err") => Rule::NonNegative,
+                _ if name.starts_with("mixed_") || name == "volume_per_stroke3" => Rule::Finite,
+                _ => Rule::Free,
+            };
+            metrics.push((at, c.name.clone(), rule));
+        }
+        RowCheck { design, metrics }
+    }
+
+    /// Checks a row against the design it claims (the grid's design at its index): None when it
+    /// fits, else the column and what is wrong.
+    pub fn check(&self, rec: &csv::StringRecord, design: &Design) -> Option<String> {
+        let metrics = Metrics::of_design(design);
+        for (at, c) in &self.design {
+            let want = (c.get)(&metrics).text();
+            let got = rec.get(*at).unwrap_or("");
+            if got != want {
+                return Some(format!(
+                    "column {}: {got:?} is not the grid's design {} there ({want:?}); the row was edited or comes from another sweep",
+                    c.name, design.name
+                ));
+            }
+        }
+        for (at, name, rule) in &self.metrics {
+            let v = rec.get(*at).unwrap_or("");
+            let number = || v.parse::<f64>().ok().filter(|x| x.is_finite());
+            let reason = match rule {
+                Rule::Free => None,
+                Rule::Flag => (v != "true" && v != "false").then_some("is not true or false"),
+                Rule::Count => v
+                    .parse::<u64>()
+                    .is_err()
+                    .then_some("is not a non-negative integer"),
+                Rule::Finite => number().is_none().then_some("is not a finite number"),
+                Rule::NonNegative => number()
+                    .is_none_or(|x| x < 0.0)
+                    .then_some("is not a finite number ≥ 0"),
+                Rule::Unit => number()
+                    .is_none_or(|x| !(0.0..=1.0).contains(&x))
+                    .then_some("is not a number in [0, 1]"),
+            };
+            if let Some(r) = reason {
+                return Some(format!("column {name}: {v:?} {r}"));
+            }
+        }
+        None
     }
 }
