@@ -1124,7 +1124,9 @@ pub fn merge(
     let meta = SweepMeta {
         shard: None,
         shard_designs: first.grid_designs,
-        finished: !partial,
+        // Finished only once the summary (and any confirmation, which an interrupt may stop)
+        // is written: below.
+        finished: false,
         rows_written: rows,
         partial,
         plot_format: plot_format.unwrap_or(first.plot_format),
@@ -1155,7 +1157,16 @@ pub fn merge(
         (None, false) => Backend::Cpu,
         _ => select()?,
     };
-    finish_folder(&backend, out, &meta, after, 0, rows, start)
+    let report = finish_folder(&backend, out, &meta, after, 0, rows, start)?;
+    let finished = SweepMeta {
+        finished: !partial,
+        ..meta
+    };
+    write_atomic(
+        &out.join(META),
+        &serde_json::to_vec_pretty(&finished).expect("serialisable"),
+    )?;
+    Ok(report)
 }
 
 /// The designs a merge found no row for: the first few and how many.
