@@ -1201,3 +1201,155 @@ fn endless_inputs_and_huge_grids_are_refused() {
     let o = run_in(d, &["sweep", "huge.toml", "--backend", "cpu", "--out", "s"]);
     assert_exit(&o, 2, &["combinations", "1000000000"]);
 }
+
+/// The `a` of each `--designs` JSON line (`--json` output), in order.
+fn designs_a(d: &Path, args: &[&str]) -> Vec<f64> {
+    let o = run_in(d, args);
+    assert_ok(&o);
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v["design"]["a"].as_f64().unwrap()
+        })
+        .collect()
+}
+
+/// `eval --designs FILE --ratios` read a = 3 as 3, not 3 Δd: now `--ratios` applies to the rows
+/// that give no `ratios` of their own (none, or an empty cell); a row's own `ratios` wins.
+#[test]
+fn designs_rows_take_the_ratios_flag_unless_they_say_ratios() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("r.csv"), "a,b,l,alpha,stroke\n3,2,4,75,2\n").unwrap();
+    std::fs::write(
+        d.join("own.csv"),
+        "a,b,l,alpha,stroke,ratios\n6,4,8,75,2,false\n3,2,4,75,2,\n3,2,4,75,2,true\n",
+    )
+    .unwrap();
+    let eval = |file: &'static str, ratios: bool| {
+        let mut args = vec!["eval", "--designs", file, "--backend", "cpu", "--res", "8"];
+        args.push("--json");
+        if ratios {
+            args.push("--ratios");
+        }
+        designs_a(d, &args)
+    };
+    assert_eq!(eval("r.csv", true), [6.0]);
+    assert_eq!(eval("r.csv", false), [3.0]);
+    assert_eq!(eval("own.csv", true), [6.0, 6.0, 6.0]);
+    // Without --ratios, the empty cell reads as absolute, as before.
+    assert_eq!(eval("own.csv", false), [6.0, 3.0, 6.0]);
+    let help = dexmap().args(["eval", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&help.stdout).replace(char::is_whitespace, "");
+    assert!(help.contains("--ratiosappliestotherows"), "{help}");
+}
+
+/// A headerless CSV of one row gave 0 designs and exit 0, a header alone exited 0 silently,
+/// a column or JSON key given twice kept the last, a JSON array was read as CSV, and an empty
+/// cell's error named neither file nor line. Each is now refused (exit 2) naming file, line and
+/// key, and a JSON array of objects is read as one design per object.
+#[test]
+fn designs_files_need_a_header_rows_and_each_key_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let files = [
+        ("nohead.csv", "3,2,4,75,2\n"),
+        ("head.csv", "a,b,l,alpha,stroke\n"),
+        ("blank.jsonl", "\n\n"),
+        ("dup.csv", "a,b,l,alpha,stroke,a\n6,4,8,75,2,7\n"),
+        ("dup_deg.csv", "a,b,l,alpha,stroke,alpha_deg\n6,4,8,75,2,60\n"),
+        (
+            "dup.jsonl",
+            "{\"a\":6,\"b\":4,\"l\":8,\"alpha\":75,\"stroke\":2}\n{\"a\":6,\"b\":4,\"l\":8,\"alpha\":75,\"stroke\":2,\"a\":7}\n",
+        ),
+        ("empty.csv", "a,b,l,alpha,stroke\n6,4,8,75,2\n6,,8,75,2\n"),
+        (
+            "array.json",
+            "[\n  {\"a\": 6, \"b\": 4, \"l\": 8, \"alpha\": 75, \"stroke\": 2},\n  {\"a\": 5, \"b\": 4, \"l\": 8, \"alpha\": 60, \"stroke\": 2}\n]\n",
+        ),
+        (
+            "array_dup.json",
+            "[{\"a\": 6, \"b\": 4, \"l\": 8, \"alpha\": 75, \"stroke\": 2},\n {\"a\": 5, \"b\": 4, \"l\": 8, \"alpha\": 60, \"stroke\": 2, \"b\": 3}]\n",
+        ),
+        ("array_bad.json", "[{\"a\": 6}, 3]\n"),
+    ];
+    for (name, text) in files {
+        std::fs::write(d.join(name), text).unwrap();
+    }
+    let eval = |file: &str| {
+        run_in(
+            d,
+            &["eval", "--designs", file, "--backend", "cpu", "--res", "8"],
+        )
+    };
+    let cases: [(&str, &[&str]); 9] = [
+        (
+            "nohead.csv",
+            &["nohead.csv line 1", "`3`", "first line must be a header"],
+        ),
+        ("head.csv", &["no designs in head.csv"]),
+        ("blank.jsonl", &["no designs in blank.jsonl"]),
+        ("dup.csv", &["dup.csv line 1", "`a`", "twice"]),
+        (
+            "dup_deg.csv",
+            &["dup_deg.csv line 1", "`alpha_deg`", "twice"],
+        ),
+        ("dup.jsonl", &["dup.jsonl line 2", "`a`", "twice"]),
+        ("empty.csv", &["empty.csv line 3", "missing b", "empty"]),
+        ("array_dup.json", &["array_dup.json line 2", "`b`", "twice"]),
+        (
+            "array_bad.json",
+            &["array_bad.json line 1", "not a JSON object"],
+        ),
+    ];
+    for (file, needles) in cases {
+        assert_exit(&eval(file), 2, needles);
+    }
+    let a = designs_a(
+        d,
+        &[
+            "eval",
+            "--designs",
+            "array.json",
+            "--backend",
+            "cpu",
+            "--res",
+            "8",
+            "--json",
+        ],
+    );
+    assert_eq!(a, [6.0, 5.0]);
+}
+
+/// `--minimize '1e308*a + 1e308*l'` ranked its designs on "= inf": a weight must now be finite
+/// and at most 1e6 (so that a weighted sum of lengths up to 1e9 cannot overflow), the message
+/// saying the range; a key written twice keeps its summed weight within it.
+#[test]
+fn minimize_weights_that_could_overflow_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (minimize, needle) in [
+        ("1e308*a + 1e308*l", "weight 1e308"),
+        ("2e6*a", "weight 2000000"),
+        ("inf*a", "weight inf"),
+        ("1e6*a + 1e6*a", "add up to 2000000"),
+    ] {
+        let o = run_in(
+            d,
+            &[
+                "sweep",
+                "--backend",
+                "cpu",
+                "--minimize",
+                minimize,
+                "--out",
+                "s",
+            ],
+        );
+        assert_exit(&o, 2, &[needle, "0 <= weight <= 1e6"]);
+    }
+    std::fs::write(d.join("g.toml"), "minimize = \"1e308*a\"\n").unwrap();
+    let o = run_in(d, &["sweep", "g.toml", "--backend", "cpu", "--out", "s"]);
+    assert_exit(&o, 2, &["1e308", "0 <= weight <= 1e6"]);
+}

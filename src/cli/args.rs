@@ -311,7 +311,8 @@ pub struct DesignArgs {
     #[command(flatten)]
     pub params: ParamFlags,
     /// Read the length flags that allow it (--a, --b, --l; --base, --platform, --forearm) as
-    /// multiples of the mechanism's reference length (the stroke; the arm).
+    /// multiples of the mechanism's reference length (the stroke; the arm); with `eval
+    /// --designs`, also the rows that give no `ratios` of their own.
     #[arg(long)]
     pub ratios: bool,
     /// The length unit of the design's lengths, for reports, labels and requirements ("mm";
@@ -476,12 +477,14 @@ pub struct EvalArgs {
     /// Print one JSON object instead of a table (with --designs: one JSON line per design).
     #[arg(long)]
     pub json: bool,
-    /// Evaluate many designs in one call: a CSV file with a header (name, unit, mechanism,
-    /// ratios, and the parameters: a, b, l, alpha, theta, stroke, cone for the 3-PUU; base,
-    /// platform, forearm, arm, theta_min, theta_max, ball for the rotary delta) or JSON lines
-    /// with those keys, `-` for standard input; ratios is true or false (1 or 0). Each
-    /// row overrides the design given (or fills in from scratch); one CSV row (or JSON line)
-    /// per design comes out, in order.
+    /// Evaluate many designs in one call: a CSV file whose first line is a header naming the
+    /// keys (name, unit, mechanism, ratios, and the parameters: a, b, l, alpha, theta, stroke,
+    /// cone for the 3-PUU; base, platform, forearm, arm, theta_min, theta_max, ball for the
+    /// rotary delta), JSON lines or a JSON array of objects with those keys (each key once), `-`
+    /// for standard input; ratios is true or false (1 or 0). --ratios applies to the rows that
+    /// give no ratios of their own (a row's own ratios wins; an empty cell gives none). Each row
+    /// overrides the design given (or fills in from scratch); one CSV row (or JSON line) per
+    /// design comes out, in order.
     #[arg(long)]
     pub designs: Option<String>,
 }

@@ -119,7 +119,7 @@ fn eval_many(args: &EvalArgs, source: &str) -> Result<()> {
     } else {
         source
     };
-    let designs = designs_of(&text, origin, &base)?;
+    let designs = designs_of(&text, origin, &base, args.design.ratios)?;
     let spec = args.regions.spec(&base.regions)?;
     let backend = Backend::select(args.backend)?;
     // One table needs one set of columns: one mechanism per run.
@@ -176,32 +176,133 @@ fn eval_many(args: &EvalArgs, source: &str) -> Result<()> {
     Ok(())
 }
 
-/// The designs of an `eval --designs` input, each row over `base`; errors name the line.
-fn designs_of(text: &str, origin: &str, base: &DesignInput) -> Result<Vec<Design>> {
+/// A JSON object's keys and values in the order written, duplicates kept (so that they can be
+/// refused: a map would keep the last without a word).
+struct Pairs(Vec<(String, serde_json::Value)>);
+
+impl<'de> serde::Deserialize<'de> for Pairs {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = Pairs;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "a JSON object")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<Pairs, A::Error> {
+                let mut pairs = Vec::new();
+                while let Some(entry) = map.next_entry::<String, serde_json::Value>()? {
+                    pairs.push(entry);
+                }
+                Ok(Pairs(pairs))
+            }
+        }
+        d.deserialize_map(Visit)
+    }
+}
+
+/// The byte ranges of the elements of the JSON array `text` (already checked to parse).
+fn array_elements(text: &str) -> Vec<std::ops::Range<usize>> {
+    let (mut depth, mut in_string, mut escaped) = (0usize, false, false);
+    let mut start: Option<usize> = None;
+    let mut out = Vec::new();
+    for (i, c) in text.char_indices() {
+        if in_string {
+            match (escaped, c) {
+                (true, _) => escaped = false,
+                (false, '\\') => escaped = true,
+                (false, '"') => in_string = false,
+                _ => {}
+            }
+            continue;
+        }
+        match c {
+            '"' => in_string = true,
+            '[' | '{' => depth += 1,
+            _ => {}
+        }
+        if depth == 1 && (c == ',' || c == ']') {
+            if let Some(s) = start.take() {
+                out.push(s..i);
+            }
+        } else if depth >= 1 && start.is_none() && !c.is_whitespace() && !(depth == 1 && c == '[') {
+            start = Some(i);
+        }
+        if c == ']' || c == '}' {
+            depth = depth.saturating_sub(1);
+        }
+    }
+    out
+}
+
+/// The designs of an `eval --designs` input, each row over `base`; errors name the line. A row
+/// without a `ratios` value of its own takes `ratios` (the `--ratios` flag).
+fn designs_of(text: &str, origin: &str, base: &DesignInput, ratios: bool) -> Result<Vec<Design>> {
     let keys: Vec<&str> = ["name", "unit", "mechanism", "ratios"]
         .into_iter()
         .chain(all_params().into_iter().map(|p| p.key))
         .collect();
     let bad = |line: usize, message: String| InputError(format!("{origin} line {line}: {message}"));
+    let known = || format!("known: {}", keys.join(", "));
+    // A key once per row: a second value would replace the first without a word.
+    let once = |line: usize, fields: &[(String, String)]| -> Result<(), InputError> {
+        for (i, (k, _)) in fields.iter().enumerate() {
+            let base_key = |k: &str| k.strip_suffix("_deg").unwrap_or(k).to_string();
+            if fields[..i].iter().any(|(o, _)| base_key(o) == base_key(k)) {
+                return Err(bad(
+                    line,
+                    format!("key `{k}` is given twice: give each key once"),
+                ));
+            }
+        }
+        Ok(())
+    };
     // Rows as (line, key → text value).
     let mut rows: Vec<(usize, Vec<(String, String)>)> = Vec::new();
-    if text.trim_start().starts_with('{') {
+    // A null is a value not given, as an empty CSV cell is.
+    let fields_of = |pairs: Pairs| -> Vec<(String, String)> {
+        pairs
+            .0
+            .into_iter()
+            .filter(|(_, v)| !v.is_null())
+            .map(|(k, v)| (k, v.as_str().map_or_else(|| v.to_string(), str::to_string)))
+            .collect()
+    };
+    let trimmed = text.trim_start();
+    if trimmed.starts_with('[') {
+        // A JSON array of objects, one design each.
+        if let Err(e) = serde_json::from_str::<Vec<serde_json::Value>>(text) {
+            return Err(bad(
+                e.line(),
+                format!(
+                    "not a JSON array of objects: {e} (or give one object per line: JSON lines)"
+                ),
+            )
+            .into());
+        }
+        for range in array_elements(text) {
+            let line = crate::design::line_column(text, range.start).0;
+            let pairs: Pairs = serde_json::from_str(&text[range])
+                .map_err(|e| bad(line, format!("not a JSON object: {e}")))?;
+            let fields = fields_of(pairs);
+            once(line, &fields)?;
+            rows.push((line, fields));
+        }
+    } else if trimmed.starts_with('{') {
         for (n, line) in text
             .lines()
             .enumerate()
             .filter(|(_, l)| !l.trim().is_empty())
         {
-            let v: serde_json::Map<String, serde_json::Value> = serde_json::from_str(line)
+            let pairs: Pairs = serde_json::from_str(line)
                 .map_err(|e| bad(n + 1, format!("not a JSON object: {e}")))?;
-            // A null is a value not given, as an empty CSV cell is.
-            let fields = v
-                .into_iter()
-                .filter(|(_, v)| !v.is_null())
-                .map(|(k, v)| (k, v.as_str().map_or_else(|| v.to_string(), str::to_string)))
-                .collect();
+            let fields = fields_of(pairs);
+            once(n + 1, &fields)?;
             rows.push((n + 1, fields));
         }
-    } else {
+    } else if !trimmed.is_empty() {
         let mut rdr = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .from_reader(text.as_bytes());
@@ -211,6 +312,24 @@ fn designs_of(text: &str, origin: &str, base: &DesignInput) -> Result<Vec<Design
             .iter()
             .map(str::to_string)
             .collect();
+        // The first line names the columns: a file of values alone would be read as a header
+        // with no rows.
+        if let Some(k) = head
+            .iter()
+            .find(|k| !keys.contains(&k.strip_suffix("_deg").unwrap_or(k)))
+        {
+            return Err(bad(
+                1,
+                format!(
+                    "`{k}` is not a key: the first line must be a header naming the keys of the columns ({})",
+                    known()
+                ),
+            )
+            .into());
+        }
+        let head_fields: Vec<(String, String)> =
+            head.iter().map(|k| (k.clone(), String::new())).collect();
+        once(1, &head_fields)?;
         for (n, rec) in rdr.records().enumerate() {
             let rec = rec.map_err(|e| bad(n + 2, e.to_string()))?;
             rows.push((
@@ -222,23 +341,31 @@ fn designs_of(text: &str, origin: &str, base: &DesignInput) -> Result<Vec<Design
             ));
         }
     }
+    if rows.is_empty() {
+        return Err(InputError(format!(
+            "no designs in {origin}: give a header line and one row per design (CSV), or one JSON object per design"
+        ))
+        .into());
+    }
     let mut out = Vec::with_capacity(rows.len());
     for (line, fields) in rows {
         let mut input = DesignInput::default();
         // Anything but a plain truth value is refused: read as false, it would leave every
-        // length of the row off by the factor Δd without a word.
+        // length of the row off by the factor Δd without a word. An empty cell (or none) takes
+        // --ratios.
         let ratios = match fields.iter().find(|(k, _)| k == "ratios") {
-            None => false,
+            None => ratios,
             Some((_, v)) => match v.to_ascii_lowercase().as_str() {
                 "true" | "1" => true,
-                "false" | "0" | "" => false,
-                _ => {
-                    return Err(bad(
-                        line,
-                        format!("ratios = '{v}' must be true or false (or 1 or 0; empty is false)"),
-                    )
-                    .into())
-                }
+                "false" | "0" => false,
+                "" => ratios,
+                _ => return Err(bad(
+                    line,
+                    format!(
+                        "ratios = '{v}' must be true or false (or 1 or 0; empty takes --ratios)"
+                    ),
+                )
+                .into()),
             },
         };
         for (key, value) in &fields {
@@ -288,7 +415,27 @@ fn designs_of(text: &str, origin: &str, base: &DesignInput) -> Result<Vec<Design
         if input.name.is_none() {
             input.name = Some(format!("row{}", out.len()));
         }
-        let design = base.clone().overridden_by(input).validate()?;
+        let design = base
+            .clone()
+            .overridden_by(input)
+            .validate()
+            .map_err(|e| match e {
+                // Name the row: the design's own hint would speak of flags and files.
+                crate::design::DesignError::Missing { field, .. } => {
+                    let empty = fields
+                        .iter()
+                        .any(|(k, v)| k.strip_suffix("_deg").unwrap_or(k) == field && v.is_empty());
+                    anyhow::Error::from(bad(
+                        line,
+                        format!(
+                            "missing {field}: {} and the design given has none (give it in the row, or a design or --{} to fill it in)",
+                            if empty { "its cell is empty" } else { "the row has no such key" },
+                            field.replace('_', "-")
+                        ),
+                    ))
+                }
+                other => other.into(),
+            })?;
         out.push(design);
     }
     Ok(out)

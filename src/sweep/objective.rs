@@ -7,6 +7,9 @@ use crate::metrics::{Cell, Column, Metrics, Unit};
 use crate::regions::RegionError;
 use serde::{Deserialize, Serialize};
 
+/// The largest weight of a `--minimize` sum: with lengths at most 1e9 the sum stays finite.
+pub const MAX_WEIGHT: f64 = 1e6;
+
 /// What `--minimize` makes small among the designs that hold a requirement.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -21,8 +24,9 @@ pub enum Objective {
 
 impl Objective {
     /// Parses `robot_size`, a length parameter's key (`a`, `stroke`, `forearm`), or a weighted
-    /// sum such as `2*a + l + 0.5*stroke` (non-negative weights). Which keys a design has is
-    /// checked by [`Objective::check`] against its mechanism.
+    /// sum such as `2*a + l + 0.5*stroke` (weights finite, 0 <= w <= 1e6, [`MAX_WEIGHT`]: a
+    /// weight such as 1e308 made the sum overflow to inf and the designs rank on "= inf"). Which
+    /// keys a design has is checked by [`Objective::check`] against its mechanism.
     pub fn parse(text: &str) -> Result<Objective, RegionError> {
         let err = |message: String| RegionError::Minimize {
             text: text.to_string(),
@@ -49,8 +53,11 @@ impl Objective {
                 ),
                 None => (1.0, term),
             };
-            if !(weight.is_finite() && weight >= 0.0) {
-                return Err(err(format!("weight {weight} must be finite and >= 0")));
+            if !(weight.is_finite() && (0.0..=MAX_WEIGHT).contains(&weight)) {
+                return Err(err(format!(
+                    "weight {} must be a finite number with 0 <= weight <= 1e6",
+                    crate::design::show_number(weight)
+                )));
             }
             if !lengths.contains(&name) {
                 return Err(err(format!(
@@ -62,6 +69,13 @@ impl Objective {
                 Some((_, w)) => *w += weight,
                 None => terms.push((name.to_string(), weight)),
             }
+        }
+        // A key written twice sums its weights: the sum keeps to the bound too.
+        if let Some((name, w)) = terms.iter().find(|(_, w)| *w > MAX_WEIGHT) {
+            return Err(err(format!(
+                "the weights of '{name}' add up to {}: each weight must be a finite number with 0 <= weight <= 1e6",
+                crate::design::show_number(*w)
+            )));
         }
         if terms.iter().all(|(_, w)| *w == 0.0) {
             return Err(err("all weights are 0".into()));
@@ -91,16 +105,28 @@ impl Objective {
         Ok(())
     }
 
-    /// The objective of a design (smaller is more compact).
+    /// The objective of a design (smaller is more compact). A weighted sum of lengths is always
+    /// finite: each weight is at most [`MAX_WEIGHT`] (1e6, once per parameter) and each length
+    /// at most [`crate::design::MAX_LENGTH`] (1e9), so each term stays below 1e15. The weight
+    /// bound of [`Objective::parse`] is the guard, so no error path is needed here; a non-finite
+    /// sum would be a bug (asserted in debug builds).
     pub fn value(&self, m: &Metrics) -> f64 {
         let d = &m.design;
         match self {
             Objective::RobotSize => m.robot_size,
-            Objective::Lengths(terms) => terms
-                .iter()
-                // Checked against the mechanism when the run was set up (0 otherwise).
-                .map(|(key, w)| w * d.mechanism.param_index(key).map_or(0.0, |i| d.values[i]))
-                .sum(),
+            Objective::Lengths(terms) => {
+                let value: f64 = terms
+                    .iter()
+                    // Checked against the mechanism when the run was set up (0 otherwise).
+                    .map(|(key, w)| w * d.mechanism.param_index(key).map_or(0.0, |i| d.values[i]))
+                    .sum();
+                debug_assert!(
+                    value.is_finite(),
+                    "objective {self} = {value} for {}",
+                    d.name
+                );
+                value
+            }
         }
     }
 
@@ -191,7 +217,17 @@ mod tests {
         assert!(delta.check(MechanismKind::RotaryDelta).is_ok());
         let e = delta.check(MechanismKind::Puu3).unwrap_err().to_string();
         assert!(e.contains("no length 'base'"), "{e}");
-        for bad in ["volume", "x*a", "-1*a", "0*a", ""] {
+        for bad in [
+            "volume",
+            "x*a",
+            "-1*a",
+            "0*a",
+            "",
+            "1e308*a",
+            "2e6*a",
+            "inf*a",
+            "1e6*a + 1e6*a",
+        ] {
             let e = Objective::parse(bad).unwrap_err().to_string();
             assert!(e.contains("minimize"), "{bad}: {e}");
         }
