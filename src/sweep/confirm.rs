@@ -25,7 +25,8 @@ struct Score {
 fn score(wd: f64, gdi: f64, sur: f64, gdi_err: f64, sur_err: f64) -> Score {
     Score {
         mixed: mixed_index(gdi, sur, wd),
-        err: wd * gdi_err + (1.0 - wd) * sur_err,
+        // The error mixes as the index does.
+        err: mixed_index(gdi_err, sur_err, wd),
     }
 }
 

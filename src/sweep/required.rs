@@ -121,6 +121,9 @@ pub fn confirm_required(
     } else {
         grid.designs().filter(|(i, _)| wanted.contains(i)).collect()
     };
+    let check = |group: &[&Candidate], evaluations: &mut u64| {
+        check_all(backend, group, &by_index, from, max_res, rows, evaluations)
+    };
     let mut checks = Vec::new();
     let mut winner = None;
     let mut evaluations = 0;
@@ -136,15 +139,7 @@ pub fn confirm_required(
             .map(|(_, c)| c)
             .collect();
         next += group.len();
-        let (found, first) = check_all(
-            backend,
-            &group,
-            &by_index,
-            from,
-            max_res,
-            rows,
-            &mut evaluations,
-        )?;
+        let (found, first) = check(&group, &mut evaluations)?;
         checks.extend(found);
         winner = winner.or(first);
     }
@@ -159,15 +154,7 @@ pub fn confirm_required(
         .filter(|c| c.get("objective") < bar)
         .collect();
     // The list is sorted by the objective: the first that holds is the most compact.
-    let (found, better) = check_all(
-        backend,
-        &closer,
-        &by_index,
-        from,
-        max_res,
-        rows,
-        &mut evaluations,
-    )?;
+    let (found, better) = check(&closer, &mut evaluations)?;
     checks.extend(found);
     winner = better.or(winner);
     Ok(Some(Confirmation {
