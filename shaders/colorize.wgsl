@@ -21,7 +21,7 @@ struct ColorizeParams {
 
 const NEUTRAL: u32 = 256u;
 // colormap::FLOOR_ENTRIES: stripe, ground, contour.
-const FLOOR_ENTRIES: u32 = NEUTRAL + FAIL_REASONS + 1u;
+const FLOOR_ENTRIES: u32 = NEUTRAL + FAIL_SLOTS + 1u;
 // colormap::HATCH_PERIOD.
 const HATCH_PERIOD: u32 = 8u;
 

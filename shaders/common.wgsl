@@ -4,7 +4,7 @@
 // mirror src/gpu/types.rs.
 
 // The prelude defines the constants shared with Rust: WORKGROUP_SIZE, VOXELS_PER_THREAD,
-// FEASIBLE and the mechanism's fail codes, FAIL_REASONS (the slots of the per-reason counts),
+// FEASIBLE and the mechanism's fail codes, FAIL_SLOTS (the slots of the per-reason counts),
 // FAR_FAILURE, SUB_POINT_SHIFT, SUB_POINT_MARGIN, SUB_POINT_REACH, CURVED_REACH
 // (src/subvoxel.rs) and SUM_SCALE.
 

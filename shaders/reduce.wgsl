@@ -12,6 +12,12 @@
 // workgroup memory) or reduce_subgroups.wgsl (subgroup operations, where the adapter has them),
 // appended after this file (src/gpu/shaders.rs).
 //
+// The reduction record is generated from one table, src/gpu/record.rs (a row a field: its type
+// and combine rule), and put before this file: the structs Partial (one workgroup's sums, which
+// GpuPartial mirrors) and ThreadSums (one thread's, then the workgroup's), partial_of (one as the
+// other) and combine_thread_sums; the tree's and the subgroups' combines before their entry
+// points. A new sum is a row of that table and its accumulation in thread_sums, below.
+//
 // The error estimates come from a second dispatch over the same workgroups (entry point
 // `refine`, twin of cpu::refine_layer): the first (`reduce`) keeps each voxel's class in a
 // bitmap, one bit a voxel, and the second refines the voxels on the boundary of the
@@ -30,22 +36,6 @@ struct Segment {
     first_workgroup: u32,     // of this dispatch
     workgroup_offset: u32,    // within the design (a design larger than a dispatch is split)
     halo: u32,                // 1: the workgroups only classify (their sums belong elsewhere)
-}
-
-// Mirrors GpuPartial: the sums of one workgroup.
-struct Partial {
-    feasible: u32,
-    boundary_feasible: u32,
-    sum_inv_cond: f32,
-    max_abs_z: f32,
-    fails: array<u32, FAIL_REASONS>,
-    // The error estimates' sub-voxel sums (Sums::add_refined in src/sums.rs).
-    refined_voxels: u32,
-    fraction_excess: f32,
-    fraction_excess_inv_cond: f32,
-    // The box of the feasible voxels' (i, j, k) (lo = 0xffffffff when none).
-    cells_lo: array<u32, 3>,
-    cells_hi: array<u32, 3>,
 }
 
 // Mirrors GpuReduceParams.
@@ -192,26 +182,6 @@ fn walk_step(w: ptr<function, VoxelWalk>) {
     }
 }
 
-// One thread's sums over its voxels, and what the workgroup's are made of (the fields of
-// Partial, with the nearest bad voxels of the workgroup's first two layers).
-struct ThreadSums {
-    // Feasible voxels in the low 16 bits, boundary-feasible ones in the high 16 (a workgroup
-    // has at most WORKGROUP_SIZE · VOXELS_PER_THREAD = 256 · 64 voxels, the host's cap, each
-    // counted at most twice).
-    feasible: u32,
-    sum: f32,
-    max_z: f32,
-    fails: array<u32, FAIL_REASONS>,
-    // The nearest bad voxel in each of the first two layers, as r² and max(|x|, |y|), which
-    // order like their bins. Bad voxels of later layers (small grids, or the many voxels a
-    // workgroup takes on a software adapter) go straight to the profile.
-    bad_r2: vec2<f32>,
-    bad_c: vec2<f32>,
-    // The box of the feasible voxels' (i, j, k) (lo = 0xffffffff when none).
-    cells_lo: vec3<u32>,
-    cells_hi: vec3<u32>,
-}
-
 // Thread t's voxels of the job: the sums, the profile's atomics and the classes' bits as it
 // goes.
 fn thread_sums(job: Job, t: u32) -> ThreadSums {
@@ -225,19 +195,16 @@ fn thread_sums(job: Job, t: u32) -> ThreadSums {
     let nxy = nx * rows;
     let total = nxy * des.grid.dims.z;
 
-    var feasible = 0u;
-    var boundary = 0u;
-    var sum = 0.0;
-    var max_z = 0.0;
-    var fails: array<u32, FAIL_REASONS>;
-    var cells_lo = vec3<u32>(0xffffffffu);
-    var cells_hi = vec3<u32>(0u);
-    // The first layer this workgroup touches, and this thread's nearest bad voxel in it and the
-    // next, kept as r² and max(|x|, |y|), which order like their bins: a bad voxel costs no
-    // square root and no branch.
+    // Every sum at 0 (WGSL's zero value of a var), but the minima: no feasible cell's box yet,
+    // and no bad voxel in the first layer this workgroup touches and the next. The nearest bad
+    // voxels are kept as r² and max(|x|, |y|), which order like their bins: a bad voxel costs
+    // no square root and no branch; those of later layers (small grids, or the many voxels a
+    // workgroup takes on a software adapter) go straight to the profile.
+    var s: ThreadSums;
+    s.cells_lo = vec3<u32>(0xffffffffu);
+    s.bad_r2 = vec2<f32>(FAR, FAR);
+    s.bad_c = vec2<f32>(FAR, FAR);
     let first_layer = first_layer_of(job, des);
-    var bad_r2 = vec2<f32>(FAR, FAR);
-    var bad_c = vec2<f32>(FAR, FAR);
     var walk = walk_start(job, des, t);
     for (var r = 0u; r < VOXELS_PER_THREAD; r++) {
         if (r > 0u) {
@@ -260,27 +227,27 @@ fn thread_sums(job: Job, t: u32) -> ThreadSums {
             }
             var good = false;
             if (res.reason == FEASIBLE) {
-                feasible += w;
-                sum += f32(w) * res.inv_cond;
-                max_z = max(max_z, abs(p.z));
-                cells_lo = min(cells_lo, vec3<u32>(i, j, k));
-                cells_hi = max(cells_hi, vec3<u32>(i, j, k));
+                s.feasible += w;
+                s.sum_inv_cond += f32(w) * res.inv_cond;
+                s.max_abs_z = max(s.max_abs_z, abs(p.z));
+                s.cells_lo = min(s.cells_lo, vec3<u32>(i, j, k));
+                s.cells_hi = max(s.cells_hi, vec3<u32>(i, j, k));
                 if (on_boundary(i, j, k, des.grid.dims)) {
-                    boundary += w;
+                    s.boundary_feasible += w;
                 }
                 good = res.inv_cond >= des.grid.region.x;
             } else if (w == 2u) {
                 // The mirror twin's own reason (twin_code in src/cpu.rs): its limbs in the
                 // order 1, 3, 2.
-                fails[res.reason - 1u] += 1u;
+                s.fails[res.reason - 1u] += 1u;
                 var twin = res.reason;
                 if (res.limb == 1u) {
                     let third = limb_code(des, 2u, p);
                     twin = select(res.reason, third, third != FEASIBLE);
                 }
-                fails[twin - 1u] += 1u;
+                s.fails[twin - 1u] += 1u;
             } else {
-                fails[res.reason - 1u] += w;
+                s.fails[res.reason - 1u] += w;
             }
             if (good) {
                 profile_good(des, k, p, res.inv_cond, w);
@@ -289,15 +256,15 @@ fn thread_sums(job: Job, t: u32) -> ThreadSums {
                 let c = max(abs(p.x), abs(p.y));
                 let slot = k - first_layer;
                 let here = vec2<bool>(slot == 0u, slot == 1u);
-                bad_r2 = select(bad_r2, min(bad_r2, vec2<f32>(r2)), here);
-                bad_c = select(bad_c, min(bad_c, vec2<f32>(c)), here);
+                s.bad_r2 = select(s.bad_r2, min(s.bad_r2, vec2<f32>(r2)), here);
+                s.bad_c = select(s.bad_c, min(s.bad_c, vec2<f32>(c)), here);
                 if (slot > 1u) {
                     bad_to_profile(des, k, r2, c);
                 }
             }
         }
     }
-    return ThreadSums(feasible | (boundary << 16u), sum, max_z, fails, bad_r2, bad_c, cells_lo, cells_hi);
+    return s;
 }
 
 // Voxel v's class (1: feasible) from the bitmap `reduce` wrote.
@@ -496,8 +463,7 @@ fn write_partial(job: Job, s: ThreadSums, incomplete: bool) {
             bad_to_profile(des, first_layer + q, s.bad_r2[q], s.bad_c[q]);
         }
     }
-    partials[job.w] = Partial(s.feasible & 0xffffu, s.feasible >> 16u, s.sum, s.max_z, s.fails,
-                              select(0u, 0xffffffffu, incomplete), 0.0, 0.0,
-                              array<u32, 3>(s.cells_lo.x, s.cells_lo.y, s.cells_lo.z),
-                              array<u32, 3>(s.cells_hi.x, s.cells_hi.y, s.cells_hi.z));
+    var p = partial_of(s);
+    p.refined_voxels = select(0u, 0xffffffffu, incomplete);
+    partials[job.w] = p;
 }

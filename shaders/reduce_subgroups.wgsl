@@ -1,7 +1,8 @@
 // The reduce kernel's entry point where the adapter has subgroup operations (the device has
 // Features::SUBGROUP): each subgroup adds its threads' sums (reduce.wgsl) with one
 // operation per field, and one thread adds the subgroups' in subgroup order, with a single
-// barrier in all. Appended after reduce.wgsl (src/gpu/shaders.rs).
+// barrier in all. Appended after reduce.wgsl (src/gpu/shaders.rs), after subgroup_sums, which
+// is generated from the record table (src/gpu/record.rs) like combine_thread_sums.
 
 // One ThreadSums per subgroup. A subgroup has at least MIN_SUBGROUP_SIZE invocations (the host
 // uses this file only where the adapter says so), so a workgroup makes at most SUBGROUP_SLOTS;
@@ -9,28 +10,6 @@
 // an error rather than sums that miss some threads.
 const SUBGROUP_SLOTS: u32 = WORKGROUP_SIZE / MIN_SUBGROUP_SIZE;
 var<workgroup> sg_sums: array<ThreadSums, SUBGROUP_SLOTS>;
-
-// The sums of a subgroup's threads, in every invocation of it.
-fn subgroup_sums(s: ThreadSums) -> ThreadSums {
-    var fails: array<u32, FAIL_REASONS>;
-    for (var f = 0u; f < FAIL_REASONS; f++) {
-        fails[f] = subgroupAdd(s.fails[f]);
-    }
-    return ThreadSums(subgroupAdd(s.feasible), subgroupAdd(s.sum), subgroupMax(s.max_z),
-                      fails, subgroupMin(s.bad_r2), subgroupMin(s.bad_c),
-                      subgroupMin(s.cells_lo), subgroupMax(s.cells_hi));
-}
-
-// a and b together.
-fn combined(a: ThreadSums, b: ThreadSums) -> ThreadSums {
-    var fails: array<u32, FAIL_REASONS>;
-    for (var f = 0u; f < FAIL_REASONS; f++) {
-        fails[f] = a.fails[f] + b.fails[f];
-    }
-    return ThreadSums(a.feasible + b.feasible, a.sum + b.sum, max(a.max_z, b.max_z),
-                      fails, min(a.bad_r2, b.bad_r2), min(a.bad_c, b.bad_c),
-                      min(a.cells_lo, b.cells_lo), max(a.cells_hi, b.cells_hi));
-}
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn reduce(
@@ -50,7 +29,7 @@ fn reduce(
     if (t == 0u && job.in_range) {
         var total = sg_sums[0];
         for (var q = 1u; q < min(subgroups, SUBGROUP_SLOTS); q++) {
-            total = combined(total, sg_sums[q]);
+            total = combine_thread_sums(total, sg_sums[q]);
         }
         write_partial(job, total, subgroups > SUBGROUP_SLOTS);
     }

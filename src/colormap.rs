@@ -70,7 +70,7 @@ pub fn palette(kind: MechanismKind) -> Vec<u32> {
     p
 }
 
-/// Index of the first floor colour in [`palette`] (`NEUTRAL + FAIL_REASONS + 1` in the shader).
+/// Index of the first floor colour in [`palette`] (`NEUTRAL + FAIL_SLOTS + 1` in the shader).
 pub const FLOOR_ENTRIES: usize = 256 + 1 + crate::mechanism::FAIL_SLOTS;
 
 /// The 1/κ values the colour bar spans: lo maps to the first palette entry, hi to the last (and

@@ -4,6 +4,7 @@
 //! and every struct that crosses to the GPU has the size and member offsets of its host mirror
 //! (`src/gpu/types.rs`). A machine with no adapter, CI's included, catches a shader error here.
 
+use dexmap::gpu::record::{self, Scalar, RECORD};
 use dexmap::gpu::shaders::{
     module, modules, prelude, KernelShape, VOXELS_PER_THREAD, VOXELS_PER_THREAD_SOFTWARE,
     WORKGROUP_SIZE,
@@ -193,15 +194,13 @@ fn structs_match_their_host_mirrors() {
         members!(GpuSegment; "design" => design, "first_workgroup" => first_workgroup,
             "workgroup_offset" => workgroup_offset, "halo" => halo),
     );
+    // Partial is generated from the record table: the WGSL struct has the mirror's fields,
+    // which are the table's (the table's test in src/gpu/types.rs).
     check_struct(
         &reduce,
         "Partial",
         size_of::<GpuPartial>(),
-        members!(GpuPartial; "feasible" => feasible, "boundary_feasible" => boundary_feasible,
-            "sum_inv_cond" => sum_inv_cond, "max_abs_z" => max_abs_z, "fails" => fails,
-            "refined_voxels" => refined_voxels, "fraction_excess" => fraction_excess,
-            "fraction_excess_inv_cond" => fraction_excess_inv_cond, "cells_lo" => cells_lo,
-            "cells_hi" => cells_hi),
+        GpuPartial::FIELDS.to_vec(),
     );
     // GpuReduceParams keeps its two padding words as one array.
     check_struct(
@@ -291,6 +290,121 @@ fn check_prelude(kind: MechanismKind, files: &[&str]) {
     if kind == MechanismKind::Puu3 {
         for r in dexmap::kinematics::FailReason::ALL {
             assert_eq!(kind.reasons()[r.index()].key, r.key());
+        }
+    }
+}
+
+/// The WGSL type of a naga type: its scalar (u32 or f32) and its values (1 for a scalar), and
+/// whether it is a vector.
+fn shape_of(module: &naga::Module, ty: naga::Handle<naga::Type>) -> (Scalar, u32, bool) {
+    let scalar = |s: naga::Scalar| match (s.kind, s.width) {
+        (naga::ScalarKind::Uint, 4) => Scalar::U32,
+        (naga::ScalarKind::Float, 4) => Scalar::F32,
+        other => panic!("a record field of type {other:?}"),
+    };
+    match &module.types[ty].inner {
+        naga::TypeInner::Scalar(s) => (scalar(*s), 1, false),
+        naga::TypeInner::Vector { size, scalar: s } => (scalar(*s), *size as u32, true),
+        naga::TypeInner::Array {
+            base,
+            size: naga::ArraySize::Constant(n),
+            ..
+        } => {
+            let (s, one, vector) = shape_of(module, *base);
+            assert!(
+                one == 1 && !vector,
+                "an array of arrays or vectors in the record"
+            );
+            (s, n.get(), false)
+        }
+        other => panic!("a record field of type {other:?}"),
+    }
+}
+
+/// The members of a struct of the module: (name, scalar, values, vector).
+fn members_of(module: &naga::Module, name: &str) -> Vec<(String, Scalar, u32, bool)> {
+    let (_, ty) = module
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no struct {name} in the module"));
+    let naga::TypeInner::Struct { members, .. } = &ty.inner else {
+        panic!("{name} is not a struct");
+    };
+    members
+        .iter()
+        .map(|m| {
+            let (scalar, count, vector) = shape_of(module, m.ty);
+            (m.name.clone().unwrap_or_default(), scalar, count, vector)
+        })
+        .collect()
+}
+
+/// The structs of the reduction record, in every reduce module, are the table's rows: Partial
+/// its Partial fields (names, types, offsets: the mirror's), ThreadSums those it holds.
+#[test]
+fn the_record_structs_are_the_record_table() {
+    let partial: Vec<_> = RECORD
+        .iter()
+        .filter(|f| f.in_partial())
+        .map(|f| (f.name.to_string(), f.scalar, f.count as u32, false))
+        .collect();
+    let thread: Vec<_> = RECORD
+        .iter()
+        .filter(|f| f.in_thread_sums())
+        .map(|f| (f.name.to_string(), f.scalar, f.count as u32, f.vector))
+        .collect();
+    let offsets: Vec<(&str, usize)> = record::partial_layout()
+        .into_iter()
+        .map(|(f, word)| (f.name, 4 * word))
+        .collect();
+    for (kind, name, shape, source) in modules() {
+        if name != "reduce" {
+            continue;
+        }
+        let label = format!("{kind}/{name} ({shape})");
+        let module = parsed_with(&label, &source, shape.subgroups);
+        assert_eq!(members_of(&module, "Partial"), partial, "{label}: Partial");
+        check_struct(
+            &module,
+            "Partial",
+            4 * record::PARTIAL_WORDS,
+            offsets.clone(),
+        );
+        assert_eq!(
+            members_of(&module, "ThreadSums"),
+            thread,
+            "{label}: ThreadSums"
+        );
+    }
+}
+
+/// No entry point uses more workgroup memory than every adapter offers
+/// (`Limits::downlevel_defaults`, 16 KiB): a field added to the record table costs the tree
+/// 4 · WORKGROUP_SIZE bytes a word.
+#[test]
+fn every_kernel_fits_the_least_workgroup_memory() {
+    let limit = wgpu::Limits::downlevel_defaults().max_compute_workgroup_storage_size;
+    for (kind, name, shape, source) in &modules() {
+        let label = format!("{kind}/{name} ({shape})");
+        let (module, info) = validated(&label, source, shape.subgroups);
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(module.to_ctx()).unwrap();
+        for (index, entry) in module.entry_points.iter().enumerate() {
+            let uses = info.get_entry_point(index);
+            let bytes: u32 = module
+                .global_variables
+                .iter()
+                .filter(|&(handle, var)| {
+                    var.space == naga::AddressSpace::WorkGroup && !uses[handle].is_empty()
+                })
+                .map(|(_, var)| layouter[var.ty].size)
+                .sum();
+            assert!(
+                bytes <= limit,
+                "{label} {}: {bytes} bytes of workgroup memory, more than {limit}",
+                entry.name
+            );
         }
     }
 }

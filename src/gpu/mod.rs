@@ -2,16 +2,18 @@
 //! mode), and per-point results for renders (field mode). Same maths as `cpu.rs`, in f32.
 
 pub mod adapter;
+pub mod record;
 pub mod shaders;
 pub mod types;
 
 use crate::cpu::Field;
+use crate::gpu::record::PartialTotal;
 use crate::gpu::shaders::KernelShape;
 use crate::mechanism::{Mechanism, MechanismKind};
 use crate::regions::{
     find_regions, Profile, ProfileLayout, RegionSpec, Regions, ShapeProfile, GPU_SUM_SCALE,
 };
-use crate::sums::{CellRange, Sums};
+use crate::sums::Sums;
 use crate::workspace::Through;
 use crate::workspace::{SampleGrid, VoxelGrid};
 use std::sync::{Arc, Mutex};
@@ -514,7 +516,8 @@ impl GpuEvaluator {
         // A workgroup's voxels fill whole words of the classification (n is a multiple of 32).
         let words_per_workgroup = n / 32;
         let mut out = Output {
-            sums: vec![Sums::default(); jobs.len()],
+            totals: vec![PartialTotal::new(); jobs.len()],
+            mirrored_rows: vec![None; jobs.len()],
             regions: vec![Regions::default(); jobs.len()],
             open: None,
         };
@@ -529,6 +532,7 @@ impl GpuEvaluator {
             }
             // By halves where the design and its grid are mirror symmetric (src/symmetry.rs).
             let half = symmetry && crate::symmetry::mirrored(m, grid);
+            out.mirrored_rows[index] = half.then_some(grid.dims[1]);
             let [nx, ny, nz] = grid.dims.map(u64::from);
             let rows = if half { ny.div_ceil(2) } else { ny };
             let total_wg = (nx * rows * nz).div_ceil(n);
@@ -606,7 +610,11 @@ impl GpuEvaluator {
         if batch.workgroups > 0 {
             self.run_batch(&batch, jobs, spec, &mut out)?;
         }
-        Ok(out.sums.into_iter().zip(out.regions).collect())
+        let sums = out.totals.iter().zip(&out.mirrored_rows);
+        Ok(sums
+            .map(|(total, &rows)| total.sums(rows))
+            .zip(out.regions)
+            .collect())
     }
 
     fn dispatch_size(&self, workgroups: u64) -> (u32, u32) {
@@ -747,37 +755,10 @@ impl GpuEvaluator {
                 .segments
                 .get(s + 1)
                 .map_or(batch.workgroups as usize, |n| n.first_workgroup as usize);
-            let sums = &mut out.sums[batch.job_of[seg.design as usize]];
-            // A grid evaluated by halves: the feasible cells' box holds the mirror rows too.
-            let header = &batch.headers[seg.design as usize];
-            let mirror = |c: CellRange| {
-                if header.dims[3] == 1 {
-                    let ny = header.dims[1];
-                    CellRange {
-                        lo: [c.lo[0], c.lo[1].min(ny - 1 - c.hi[1]), c.lo[2]],
-                        hi: [c.hi[0], c.hi[1].max(ny - 1 - c.lo[1]), c.hi[2]],
-                    }
-                } else {
-                    c
-                }
-            };
+            // Each partial into its job's total by the record table's rules (src/gpu/record.rs).
+            let total = &mut out.totals[batch.job_of[seg.design as usize]];
             for p in &partials[seg.first_workgroup as usize..end] {
-                sums.merge(&Sums {
-                    feasible: u64::from(p.feasible),
-                    sum_inv_cond: f64::from(p.sum_inv_cond),
-                    max_abs_z: f64::from(p.max_abs_z),
-                    fail_counts: p.fails.map(u64::from),
-                    boundary_feasible: u64::from(p.boundary_feasible),
-                    fraction_excess: f64::from(p.fraction_excess),
-                    fraction_excess_inv_cond: f64::from(p.fraction_excess_inv_cond),
-                    refined_voxels: u64::from(p.refined_voxels),
-                    feasible_cells: (p.feasible > 0).then(|| {
-                        mirror(CellRange {
-                            lo: p.cells_lo,
-                            hi: p.cells_hi,
-                        })
-                    }),
-                });
+                total.add(bytemuck::cast_ref(p));
             }
         }
         for (d, des) in batch.headers.iter().enumerate() {
@@ -1158,7 +1139,10 @@ struct Batch {
 
 /// What `reduce` collects across dispatches.
 struct Output {
-    sums: Vec<Sums>,
+    /// Each job's workgroup partials so far.
+    totals: Vec<PartialTotal>,
+    /// Each job's rows where its grid is evaluated by halves (`crate::symmetry`).
+    mirrored_rows: Vec<Option<u32>>,
     regions: Vec<Regions>,
     /// The profile of a job that continues into the next dispatch.
     open: Option<(usize, Profile)>,

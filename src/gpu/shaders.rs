@@ -1,6 +1,7 @@
 //! The WGSL modules, each made of a generated prelude, `shaders/common.wgsl`, the mechanism's
-//! file and its own (for the reduce module, `reduce.wgsl` and the entry point of the kernel
-//! shape's sums: `reduce_subgroups.wgsl` or `reduce_tree.wgsl`).
+//! file and its own (for the reduce module, the reduction record's structs and combines generated
+//! from its table in `src/gpu/record.rs`, `reduce.wgsl` and the entry point of the kernel shape's
+//! sums: `reduce_subgroups.wgsl` or `reduce_tree.wgsl`).
 //!
 //! The prelude holds every constant that Rust and WGSL share, written from the Rust values, so
 //! that there is one place for each: the workgroup size and voxels per thread of `reduce.wgsl`,
@@ -10,6 +11,7 @@
 //! validator wgpu uses) and checks the struct layouts against the host mirrors, so a machine
 //! with no adapter still catches a shader error.
 
+use crate::gpu::record;
 use crate::mechanism::puu3::kinematics::FAR_FAILURE;
 use crate::mechanism::puu3::subvoxel::{
     CURVED_REACH, SUB_POINT_MARGIN, SUB_POINT_REACH, SUB_POINT_SHIFT,
@@ -127,7 +129,7 @@ pub fn prelude(kind: MechanismKind, voxels_per_thread: u32) -> String {
             i + 1
         ));
     }
-    s.push_str(&format!("const FAIL_REASONS: u32 = {FAIL_SLOTS}u;\n"));
+    s.push_str(&format!("const FAIL_SLOTS: u32 = {FAIL_SLOTS}u;\n"));
     s.push_str(&format!("const FAR_FAILURE: u32 = {FAR_FAILURE:#x}u;\n"));
     s.push_str(&format!(
         "const MODE_BIT: u32 = {:#x}u;\n",
@@ -189,19 +191,30 @@ pub fn modules() -> Vec<(MechanismKind, &'static str, KernelShape, String)> {
 }
 
 /// The source of the module named `name` (one of [`MODULE_NAMES`]) for a mechanism and a
-/// kernel shape. The reduce module is `reduce.wgsl` and the entry point of its sums,
-/// `reduce_subgroups.wgsl` or `reduce_tree.wgsl`. (WGSL's `enable subgroups;` is not needed:
+/// kernel shape. The reduce module is the record's generated WGSL ([`record::wgsl_record`]),
+/// `reduce.wgsl`, and the entry point of its sums with its generated combine:
+/// [`record::wgsl_subgroups`] and `reduce_subgroups.wgsl`, or [`record::wgsl_tree`] and
+/// `reduce_tree.wgsl`. (WGSL's `enable subgroups;` is not needed:
 /// naga 30 rejects it as unimplemented, and gates the subgroup operations by the device's
 /// `Features::SUBGROUP` instead.)
 pub fn module(kind: MechanismKind, name: &str, shape: KernelShape) -> String {
     let vpt = shape.voxels_per_thread;
     match name {
-        "reduce" if shape.subgroups => combined(
-            kind,
-            &format!("{REDUCE_WGSL}\n{REDUCE_SUBGROUPS_WGSL}"),
-            vpt,
-        ),
-        "reduce" => combined(kind, &format!("{REDUCE_WGSL}\n{REDUCE_TREE_WGSL}"), vpt),
+        "reduce" => {
+            // The record's structs and combines (src/gpu/record.rs) before the files that use
+            // them.
+            let (sums, entry) = if shape.subgroups {
+                (record::wgsl_subgroups(), REDUCE_SUBGROUPS_WGSL)
+            } else {
+                (record::wgsl_tree(), REDUCE_TREE_WGSL)
+            };
+            let record = record::wgsl_record();
+            combined(
+                kind,
+                &format!("{record}\n{REDUCE_WGSL}\n{sums}\n{entry}"),
+                vpt,
+            )
+        }
         "field" => combined(kind, FIELD_WGSL, vpt),
         "colorize" => combined(kind, COLORIZE_WGSL, vpt),
         _ => panic!("no shader module {name}"),

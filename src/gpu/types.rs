@@ -92,21 +92,43 @@ pub struct GpuSegment {
     pub halo: u32,
 }
 
-/// Mirrors `Partial` in `reduce.wgsl`: one workgroup's sums.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-pub struct GpuPartial {
-    pub feasible: u32,
-    pub boundary_feasible: u32,
-    pub sum_inv_cond: f32,
-    pub max_abs_z: f32,
-    pub fails: [u32; crate::mechanism::FAIL_SLOTS],
-    pub refined_voxels: u32,
-    pub fraction_excess: f32,
-    pub fraction_excess_inv_cond: f32,
-    /// The box of the feasible voxels' indices (lo = u32::MAX when none).
-    pub cells_lo: [u32; 3],
-    pub cells_hi: [u32; 3],
+/// A `#[repr(C)]` struct with `FIELDS`: its fields' (name, byte offset) in order, for checks
+/// against a table.
+macro_rules! with_fields {
+    ($(#[$meta:meta])* pub struct $name:ident {
+        $($(#[$field_meta:meta])* pub $field:ident: $ty:ty,)*
+    }) => {
+        $(#[$meta])*
+        pub struct $name {
+            $($(#[$field_meta])* pub $field: $ty,)*
+        }
+        impl $name {
+            /// Its fields, (name, byte offset) in order.
+            pub const FIELDS: &'static [(&'static str, usize)] =
+                &[$((stringify!($field), std::mem::offset_of!($name, $field))),*];
+        }
+    };
+}
+
+with_fields! {
+    /// Mirrors `Partial` (WGSL generated from the record table, `src/gpu/record.rs`): one
+    /// workgroup's sums. Its size is checked against the table when the crate compiles, its
+    /// fields' names and offsets (`FIELDS`) by `record::check_mirror` in a test.
+    #[repr(C)]
+    #[derive(Debug, Clone, Copy, Pod, Zeroable)]
+    pub struct GpuPartial {
+        pub feasible: u32,
+        pub boundary_feasible: u32,
+        pub sum_inv_cond: f32,
+        pub max_abs_z: f32,
+        pub fails: [u32; crate::mechanism::FAIL_SLOTS],
+        pub refined_voxels: u32,
+        pub fraction_excess: f32,
+        pub fraction_excess_inv_cond: f32,
+        /// The box of the feasible voxels' indices (lo = u32::MAX when none).
+        pub cells_lo: [u32; 3],
+        pub cells_hi: [u32; 3],
+    }
 }
 
 /// Mirrors `ReduceParams` in `reduce.wgsl`.
@@ -160,7 +182,10 @@ const _: () = assert!(std::mem::size_of::<GpuPuu3Design>() == 272);
 const _: () = assert!(std::mem::size_of::<GpuDeltaLimb>() == 80);
 const _: () = assert!(std::mem::size_of::<GpuDeltaDesign>() == 352);
 const _: () = assert!(std::mem::size_of::<GpuSegment>() == 16);
-const _: () = assert!(std::mem::size_of::<GpuPartial>() == 72);
+const _: () = assert!(
+    std::mem::size_of::<GpuPartial>() == 4 * crate::gpu::record::PARTIAL_WORDS,
+    "GpuPartial and the record table (src/gpu/record.rs) differ in size: a field in one only"
+);
 const _: () = assert!(std::mem::size_of::<GpuReduceParams>() == 16);
 const _: () = assert!(std::mem::size_of::<GpuSampleGrid>() == 96);
 const _: () = assert!(std::mem::size_of::<GpuSample>() == 8);
@@ -278,6 +303,19 @@ impl GpuSampleGrid {
             step_z: v(g.steps[2]),
             dims: [g.dims[0], g.dims[1], g.dims[2], first],
             count: [count, 0, 0, 0],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gpu_partial_has_the_record_tables_fields_at_its_offsets() {
+        let size = std::mem::size_of::<GpuPartial>();
+        if let Err(e) = crate::gpu::record::check_mirror(GpuPartial::FIELDS, size) {
+            panic!("GpuPartial: {e}");
         }
     }
 }
