@@ -90,13 +90,65 @@ pub fn evaluate_mechanisms(
         }
     }
     settle(backend, mechanisms, &mut out, refit.clone(), spec)?;
-    // A fitted grid whose outer layer still holds feasible voxels after every growth cuts the
-    // workspace (the probe saw only part of a long, thin one): the provable box's grid, whose
-    // outer layer is empty by construction, is the one to keep.
-    for (i, before) in refit.into_iter().zip(unfitted) {
-        if out[i].sums.boundary_feasible > 0 {
-            out[i] = before;
+    // A grid fitted around a coarse probe's lone hit (a compact workspace in a box a thousand
+    // times its size) can still be too coarse to show the workspace well, or at all: fit again
+    // inside it, each time over at most half the box, until the workspace fills it.
+    for _ in 0..REFITS {
+        let mut again = Vec::new();
+        for &i in &refit {
+            let e = &mut out[i];
+            let Some(g) = e.grid else { continue };
+            if e.sums.feasible * THIN_FRACTION >= g.total() || e.sums.boundary_feasible > 0 {
+                continue;
+            }
+            let seen = e.sums.feasible_cells.map(|c| c.bounds(&g));
+            if let Some((fitted, local)) =
+                fitted_grid(backend, &mechanisms[i], &g, seen, resolution)?
+            {
+                e.grid = Some(fitted);
+                e.growths = 0;
+                e.fitted_locally |= local;
+                again.push(i);
+            }
         }
+        if again.is_empty() {
+            break;
+        }
+        settle(backend, mechanisms, &mut out, again, spec)?;
+    }
+    // A fitted grid whose outer layer still holds feasible voxels after every growth cuts the
+    // workspace (the probe saw only part of it). Where the provable box's grid saw the workspace,
+    // that grid, whose outer layer is empty by construction, is the one to keep. Where it saw
+    // nothing (a workspace small against its box: a huge stroke or link with a compact
+    // workspace near home), going back to it would report an empty workspace for a design whose
+    // home pose is feasible; fit again instead, to what the fitted grid saw, widened.
+    let mut cut: Vec<(usize, Evaluated)> = refit.into_iter().zip(unfitted).collect();
+    for round in 0..=REFITS {
+        let mut again = Vec::new();
+        for (i, before) in std::mem::take(&mut cut) {
+            if out[i].sums.boundary_feasible == 0 {
+                continue;
+            }
+            let widened = (before.sums.feasible == 0 && round < REFITS)
+                .then(|| widened_grid(mechanisms[i].home(), &out[i], &before, resolution))
+                .flatten();
+            match widened {
+                Some(g) => {
+                    out[i].grid = Some(g);
+                    out[i].growths = 0;
+                    again.push(i);
+                    cut.push((i, before));
+                }
+                None if before.sums.feasible > 0 => out[i] = before,
+                // Still cut after every refit: keep the fitted grid's voxels, which are at least
+                // part of the workspace, and flag the design as under-resolved.
+                None => out[i].fitted_locally = true,
+            }
+        }
+        if again.is_empty() {
+            break;
+        }
+        settle(backend, mechanisms, &mut out, again, spec)?;
     }
     // An assembled design always has its home pose in its workspace, so a grid that still sees
     // no feasible voxel is too coarse for a workspace thinner than a voxel (a sheet): double the
@@ -129,6 +181,39 @@ pub fn evaluate_mechanisms(
         }
     }
     Ok(out)
+}
+
+/// How often a fitted grid that cuts the workspace is fitted again, wider, before the design is
+/// flagged as under-resolved.
+const REFITS: u32 = 6;
+
+/// A grid of `resolution` over three times the extent (in every direction) of the feasible
+/// voxels a fitted grid saw, or of the fitted grid itself where it saw none, inside the provable
+/// box `before` was laid over; None when that box is reached (nothing wider to fit).
+fn widened_grid(
+    home: Option<crate::geometry::Vec3>,
+    fitted: &Evaluated,
+    before: &Evaluated,
+    resolution: u32,
+) -> Option<VoxelGrid> {
+    let (grid, whole) = (fitted.grid?, before.grid?.bounds());
+    let seen = fitted
+        .sums
+        .feasible_cells
+        .map_or(grid.bounds(), |c| c.bounds(&grid));
+    let ext = seen.extent();
+    let mut wide = Aabb {
+        min: std::array::from_fn(|k| (seen.min[k] - ext[k]).max(whole.min[k])),
+        max: std::array::from_fn(|k| (seen.max[k] + ext[k]).min(whole.max[k])),
+    };
+    if let Some(h) = home {
+        for k in 0..3 {
+            wide.min[k] = wide.min[k].min(h[k]);
+            wide.max[k] = wide.max[k].max(h[k]);
+        }
+    }
+    let covers = |a: &Aabb, b: &Aabb| (0..3).all(|k| a.min[k] <= b.min[k] && a.max[k] >= b.max[k]);
+    (!covers(&wide, &whole)).then(|| VoxelGrid::covering(&wide, resolution))
 }
 
 /// A workspace filling less than 1/THIN_FRACTION of its grid gets a grid fitted to it.
@@ -278,6 +363,7 @@ pub fn metrics_of(
     );
     metrics.fitted_grid = e.fitted;
     metrics.fitted_locally = e.fitted_locally;
+    metrics.home_feasible = mechanism.home().is_some();
     metrics.judge(&Trust::default());
     metrics
 }

@@ -101,8 +101,9 @@ pub const DEFAULT_MIN_VOXELS: u64 = 200;
 pub const DEFAULT_MAX_REL_ERROR: f64 = 0.05;
 
 impl Trust {
-    /// Whether a design with these figures is under-resolved. An empty workspace is not: it is
-    /// empty (its home pose cannot be assembled, or no resolution shows it).
+    /// Whether a design with these figures is under-resolved. A grid with no feasible voxel is
+    /// not, by these figures alone: see [`Metrics::judge`], which flags it where the home pose
+    /// is feasible.
     pub fn under_resolved(&self, feasible: u64, e: &Errors) -> bool {
         feasible > 0
             && (feasible < self.min_voxels
@@ -155,6 +156,9 @@ pub struct Metrics {
     /// ... around the home pose only (no probe of the whole box saw the workspace), so that a
     /// part elsewhere may be missed: such a design is under-resolved.
     pub fitted_locally: bool,
+    /// Whether the home pose is feasible: such a design has a workspace, so a grid that shows no
+    /// feasible voxel of it is under-resolved, never empty.
+    pub home_feasible: bool,
     pub fail_counts: BTreeMap<&'static str, u64>,
     /// The usable cylinder and box, and the required region when one was given.
     pub regions: Regions,
@@ -275,6 +279,7 @@ impl Metrics {
             box_growths,
             fitted_grid: false,
             fitted_locally: false,
+            home_feasible: false,
             fail_counts: design
                 .mechanism
                 .reasons()
@@ -314,10 +319,13 @@ impl Metrics {
 }
 
 impl Metrics {
-    /// Flags the design under-resolved or not by these thresholds.
+    /// Flags the design under-resolved or not by these thresholds; also where the grid was fitted
+    /// around the home pose only, or shows no feasible voxel though the home pose is feasible
+    /// (a workspace thinner than a voxel, or of no volume).
     pub fn judge(&mut self, trust: &Trust) {
-        self.under_resolved =
-            self.fitted_locally || trust.under_resolved(self.feasible_voxels, &self.errors);
+        self.under_resolved = self.fitted_locally
+            || (self.home_feasible && self.feasible_voxels == 0)
+            || trust.under_resolved(self.feasible_voxels, &self.errors);
     }
 }
 

@@ -374,3 +374,42 @@ fn both_backends_refine_the_same_boundary() {
     }
     assert!(refined > 1000, "only {refined} voxels refined");
 }
+
+/// The timeout still bounds a submission once the shaders are compiled (the compile now has its
+/// own wait): an evaluator that compiled under the default timeout, then set to 0, reports a
+/// timeout for work no adapter finishes between submit and poll.
+#[test]
+fn submission_past_the_timeout_is_an_error_after_compiling() {
+    if gpu().is_none() {
+        return;
+    }
+    let mut backend = Backend::Gpu(Box::new(GpuEvaluator::new().unwrap()));
+    let d = preset("paper-max-volume").unwrap();
+    evaluate(
+        &backend,
+        std::slice::from_ref(&d),
+        16,
+        &[0.5],
+        &RegionSpec::default(),
+    )
+    .unwrap();
+    let Backend::Gpu(g) = &mut backend else {
+        unreachable!()
+    };
+    g.set_timeout(std::time::Duration::ZERO);
+    let res = if g.device_type() == wgpu::DeviceType::Cpu {
+        256
+    } else {
+        1024
+    };
+    match evaluate(
+        &backend,
+        std::slice::from_ref(&d),
+        res,
+        &[0.5],
+        &RegionSpec::default(),
+    ) {
+        Err(dexmap::gpu::GpuError::Timeout(t)) => assert_eq!(t, 0.0),
+        other => panic!("expected a timeout, got {:?}", other.map(|m| m[0].volume)),
+    }
+}

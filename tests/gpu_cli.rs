@@ -229,7 +229,29 @@ fn gpu_timeout_is_an_error_not_a_hang() {
             .args(["eval", "--backend", "gpu", "--res", res])
             .timeout(std::time::Duration::from_secs(120)),
         1,
-        &["did not finish within 0 s"],
+        &["did not finish", "within 0 s"],
+    );
+}
+
+/// Regression (issue: stuck or unbounded): `DEXMAP_GPU_TIMEOUT` did not cover the driver's shader
+/// compile (a GL compile ran 171 s under a 5 s timeout). The compile is now waited for on a
+/// thread of its own, up to the timeout, and running past it is an error that says so.
+#[test]
+fn gpu_timeout_covers_the_shader_compile() {
+    if !has_adapter() {
+        return;
+    }
+    exits(
+        dexmap_for_gpu()
+            .env("DEXMAP_GPU_TIMEOUT", "0")
+            .args(["eval", "--backend", "gpu", "--res", "16"])
+            .timeout(std::time::Duration::from_secs(120)),
+        1,
+        &[
+            "did not finish compiling",
+            "within 0 s",
+            "DEXMAP_GPU_TIMEOUT",
+        ],
     );
 }
 

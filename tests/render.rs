@@ -1023,3 +1023,30 @@ fn render_prints_the_requirement_as_eval_does() {
     );
     assert_eq!(rendered, run(&["eval"]));
 }
+
+/// Regression (issue: silently wrong at huge scale): `render` of a 3-PUU with a stroke of 10⁶
+/// said the workspace was empty, its res-64 layout pass laid over a provable box a thousand
+/// times the workspace's size. It now takes the grid the evaluation fits to the workspace.
+#[test]
+fn huge_stroke_workspace_is_rendered() {
+    let dir = tempfile::tempdir().unwrap();
+    let stroke = 1e6;
+    let d = Design::from_ratios(
+        "huge stroke",
+        3.0 / stroke,
+        2.0 / stroke,
+        4.0 / stroke,
+        75.0,
+        0.0,
+        stroke,
+        20.0,
+    )
+    .unwrap();
+    render(
+        &Backend::Cpu,
+        &d,
+        &options(dir.path(), 32, 2, ColorMode::Dexterity),
+    )
+    .unwrap();
+    assert!(dir.path().join("slices_z.png").is_file());
+}

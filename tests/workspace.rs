@@ -564,3 +564,88 @@ fn thin_workspace_gets_a_fitted_grid() {
     .unwrap()[0];
     assert!(!p.fitted_grid);
 }
+
+/// Regression (issue: silently wrong at huge scale): `eval --a 3 --b 2 --l 4 --alpha 75 --stroke
+/// 1e6 --res 32` gave V = 0 ± 0, not under-resolved, while the home pose is feasible; at stroke
+/// 1e5, V = 0 at res 32 and 96 but 30.24 at res 64. The workspace (V ≈ 30.3 at any such stroke)
+/// is a compact blob in a provable box a thousand times its size: a coarse probe's lone hit gave a
+/// grid still far too coarse to see it. The grid is now fitted again inside until it shows.
+#[test]
+fn huge_stroke_never_reports_an_empty_workspace() {
+    for stroke in [1e3, 1e5, 1e6] {
+        let d = Design::from_ratios(
+            "huge stroke",
+            3.0 / stroke,
+            2.0 / stroke,
+            4.0 / stroke,
+            75.0,
+            0.0,
+            stroke,
+            20.0,
+        )
+        .unwrap();
+        for res in [32, 64, 96] {
+            let m = &evaluate(
+                &Backend::Cpu,
+                std::slice::from_ref(&d),
+                res,
+                &[0.5],
+                &RegionSpec::default(),
+            )
+            .unwrap()[0];
+            assert!(m.feasible_voxels > 0, "stroke {stroke} res {res}: no voxel");
+            // Within its error bar (doubled: the bar is an estimate) of the fine value, 30.3.
+            assert!(
+                (m.volume - 30.3).abs() <= 2.0 * m.errors.volume + 0.02 * 30.3,
+                "stroke {stroke} res {res}: V = {} ± {}",
+                m.volume,
+                m.errors.volume
+            );
+        }
+    }
+}
+
+/// Regression (same issue): a long link (l = 10⁴ Δd) gave V = 0 unflagged. Its workspace is a
+/// sheet far thinner than it is wide, which no cubic grid of these resolutions resolves: it now
+/// gets a volume and is flagged under-resolved, never "empty".
+#[test]
+fn long_link_is_under_resolved_not_empty() {
+    let d = Design::from_ratios("long link", 1.5, 1.0, 1e4, 75.0, 0.0, 2.0, 20.0).unwrap();
+    for res in [32, 64] {
+        let m = &evaluate(
+            &Backend::Cpu,
+            std::slice::from_ref(&d),
+            res,
+            &[0.5],
+            &RegionSpec::default(),
+        )
+        .unwrap()[0];
+        assert!(m.home_feasible);
+        assert!(
+            m.volume > 0.0 && m.errors.volume > 0.0,
+            "res {res}: V = {}",
+            m.volume
+        );
+        assert!(m.under_resolved, "res {res}: not flagged");
+    }
+}
+
+/// A design whose home pose is feasible but whose grid shows no feasible voxel is flagged
+/// under-resolved (its workspace is thinner than a voxel), whatever its other figures.
+#[test]
+fn feasible_home_with_no_voxel_is_under_resolved() {
+    let d = preset("paper-max-volume").unwrap();
+    let mut m = evaluate(
+        &Backend::Cpu,
+        std::slice::from_ref(&d),
+        32,
+        &[0.5],
+        &RegionSpec::default(),
+    )
+    .unwrap()
+    .remove(0);
+    assert!(m.home_feasible && !m.under_resolved);
+    m.feasible_voxels = 0;
+    m.judge(&dexmap::metrics::Trust::default());
+    assert!(m.under_resolved);
+}

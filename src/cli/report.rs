@@ -132,7 +132,9 @@ pub fn metrics_table(m: &Metrics) -> String {
     if m.under_resolved {
         line(
             "trust",
-            if m.fitted_locally {
+            if m.feasible_voxels == 0 {
+                "UNDER-RESOLVED: no voxel of the grid is feasible, yet the home pose is: the workspace is thinner than a voxel here (or of no volume); raise --res".to_string()
+            } else if m.fitted_locally {
                 "UNDER-RESOLVED: the grid was fitted around the home pose only (no probe of the whole box saw the workspace), so parts elsewhere may be missed; raise --res".to_string()
             } else {
                 "UNDER-RESOLVED: too few feasible voxels or too large an error (--min-voxels, --max-rel-error); raise --res".to_string()

@@ -59,6 +59,9 @@ pub enum GpuError {
     /// The GPU did not finish in time.
     #[error("GPU work did not finish within {0} s (set DEXMAP_GPU_TIMEOUT to wait longer)")]
     Timeout(f64),
+    /// The driver's shader compiler did not finish in time.
+    #[error("the GPU driver did not finish compiling dexmap's shaders within {0} s (set DEXMAP_GPU_TIMEOUT to wait longer, or use --backend cpu)")]
+    CompileTimeout(f64),
     /// An environment setting has a value dexmap cannot use.
     #[error("{name} = '{value}' is out of range: {name} must be {range}")]
     BadSetting {
@@ -190,6 +193,38 @@ fn compile(
             cache: None,
         })
     })
+}
+
+/// Entry points (module, entry) of a mechanism's modules, compiled on a thread of their own and
+/// waited for up to `timeout`: a driver's shader compiler can take minutes (a GL compile of these
+/// kernels was seen to take 171 s), and the timeout that bounds any GPU work bounds it too. A
+/// compile past the timeout is left to finish on its thread; the caller gets the error.
+fn compile_all(
+    device: &wgpu::Device,
+    kind: MechanismKind,
+    entries: &[(&'static str, &'static str)],
+    shape: KernelShape,
+    timeout: Duration,
+) -> Result<Vec<wgpu::ComputePipeline>, GpuError> {
+    let (device, entries) = (device.clone(), entries.to_vec());
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let compiled: Result<Vec<_>, GpuError> = entries
+            .iter()
+            .map(|&(module_name, entry)| compile(&device, kind, module_name, entry, shape))
+            .collect();
+        // The receiver is gone when the wait timed out: nobody needs the pipelines then.
+        let _ = tx.send(compiled);
+    });
+    match rx.recv_timeout(timeout) {
+        Ok(compiled) => compiled,
+        Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+            Err(GpuError::CompileTimeout(timeout.as_secs_f64()))
+        }
+        Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Err(GpuError::Internal(
+            "the shader compiling thread stopped without a result".into(),
+        )),
+    }
 }
 
 /// How long to wait for the GPU: `DEXMAP_GPU_TIMEOUT` seconds (fractions honoured), 600 when
@@ -389,14 +424,15 @@ impl GpuEvaluator {
             voxels_per_thread.unwrap_or_else(|| shaders::voxels_per_thread(info.device_type)),
             subgroups,
         );
-        let colorize_pipeline = compile(
+        let timeout = gpu_timeout()?;
+        let colorize_pipeline = compile_all(
             &device,
             MechanismKind::default(),
-            "colorize",
-            "colorize",
+            &[("colorize", "colorize")],
             shape,
-        )?;
-        let timeout = gpu_timeout()?;
+            timeout,
+        )?
+        .remove(0);
         Ok(GpuEvaluator {
             device,
             queue,
@@ -413,6 +449,12 @@ impl GpuEvaluator {
         })
     }
 
+    /// Sets how long to wait for the GPU (compiles and submissions alike) in code, instead of by
+    /// `DEXMAP_GPU_TIMEOUT` when the evaluator is made.
+    pub fn set_timeout(&mut self, timeout: Duration) {
+        self.timeout = timeout;
+    }
+
     /// Voxels per workgroup of the reduce kernel on this adapter.
     pub fn voxels_per_workgroup(&self) -> u64 {
         u64::from(WORKGROUP_SIZE) * u64::from(self.shape.voxels_per_thread)
@@ -424,12 +466,23 @@ impl GpuEvaluator {
         if let Some(p) = slot.get() {
             return Ok(p);
         }
+        let entries = [
+            ("reduce", "reduce"),
+            ("reduce", "refine"),
+            ("field", "field"),
+            ("field", "field_max_z"),
+            ("field", "field_min_z"),
+        ];
+        let [reduce, refine, field, field_max_z, field_min_z]: [wgpu::ComputePipeline; 5] =
+            compile_all(&self.device, kind, &entries, self.shape, self.timeout)?
+                .try_into()
+                .expect("one pipeline per entry");
         let compiled = MechanismPipelines {
-            reduce: compile(&self.device, kind, "reduce", "reduce", self.shape)?,
-            refine: compile(&self.device, kind, "reduce", "refine", self.shape)?,
-            field: compile(&self.device, kind, "field", "field", self.shape)?,
-            field_max_z: compile(&self.device, kind, "field", "field_max_z", self.shape)?,
-            field_min_z: compile(&self.device, kind, "field", "field_min_z", self.shape)?,
+            reduce,
+            refine,
+            field,
+            field_max_z,
+            field_min_z,
         };
         // Another thread may have compiled them meanwhile: either copy serves.
         Ok(slot.get_or_init(|| compiled))

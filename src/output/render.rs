@@ -249,11 +249,27 @@ pub fn feasible_extent(
     backend: &Backend,
     m: &Mechanism,
 ) -> Result<Option<(Aabb, [f64; 2])>, GpuError> {
-    let Some(grid) = design_grid(m, 64) else {
+    let Some(mut grid) = design_grid(m, 64) else {
         return Ok(None);
     };
-    let samples = SampleGrid::from_voxels(&grid);
-    let field = backend.field(m, &samples)?;
+    let mut field = backend.field(m, &SampleGrid::from_voxels(&grid))?;
+    // A workspace small against its provable box (a huge stroke or link) can fall between the
+    // box grid's points: take the grid the evaluation fits to it, which finds it at any scale.
+    if !field.reason.contains(&0) {
+        let spec = crate::regions::RegionSpec::default();
+        let evaluated =
+            crate::evaluate::evaluate_mechanisms(backend, std::slice::from_ref(m), 64, &spec)?;
+        match evaluated
+            .first()
+            .and_then(|e| e.grid.filter(|_| e.sums.feasible > 0))
+        {
+            Some(fitted) => {
+                grid = fitted;
+                field = backend.field(m, &SampleGrid::from_voxels(&grid))?;
+            }
+            None => return Ok(None),
+        }
+    }
     let mut b = Aabb {
         min: [f64::INFINITY; 3],
         max: [f64::NEG_INFINITY; 3],
