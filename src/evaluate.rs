@@ -91,20 +91,29 @@ pub fn evaluate_mechanisms(
     }
     settle(backend, mechanisms, &mut out, refit.clone(), spec)?;
     // A grid fitted around a coarse probe's lone hit (a compact workspace in a box a thousand
-    // times its size) can still be too coarse to show the workspace well, or at all: fit again
-    // inside it, each time over at most half the box, until the workspace fills it.
+    // times its size, which the box's own grid missed) can still be too coarse to show the
+    // workspace at all: fit again inside it, each time over at most half the box, until it shows.
+    // (Only then: where the fitted grid shows a few voxels, a new fit of the same resolution
+    // was seen to give worse estimates of thin workspaces, not better.)
     for _ in 0..REFITS {
         let mut again = Vec::new();
-        for &i in &refit {
+        for (&i, before) in refit.iter().zip(&unfitted) {
+            if before.sums.feasible > 0 {
+                continue;
+            }
             let e = &mut out[i];
             let Some(g) = e.grid else { continue };
-            if e.sums.feasible * THIN_FRACTION >= g.total() || e.sums.boundary_feasible > 0 {
+            if e.sums.feasible > 0 {
                 continue;
             }
             let seen = e.sums.feasible_cells.map(|c| c.bounds(&g));
             if let Some((fitted, local)) =
                 fitted_grid(backend, &mechanisms[i], &g, seen, resolution)?
             {
+                // A grid that grew past the resolution can be finer than a new fit to it.
+                if fitted.voxel_size >= g.voxel_size {
+                    continue;
+                }
                 e.grid = Some(fitted);
                 e.growths = 0;
                 e.fitted_locally |= local;

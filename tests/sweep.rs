@@ -1032,7 +1032,10 @@ fn tol_confirms_the_optima_of_a_res_256_sweep() {
 /// time for the boundary trigger of the error estimates (issue 9: the voxels refined are those
 /// with a 6-neighbour of the other class, not those the near test flags): against the binary
 /// before it, only the error columns (931 of 1568 rows) and 18 designs' under-resolved flag moved;
-/// every count, volume, GDI, region and optimum is the same.
+/// every count, volume, GDI, region and optimum is the same. Re-pinned a third time for the rule
+/// that a design whose home pose is feasible is never empty (issue 24): against the binary before
+/// it, only the under-resolved flag of the 15 designs with l = a − b (a workspace of no volume,
+/// no feasible voxel) moved, false to true; every other cell is the same.
 #[test]
 fn the_3puu_results_are_unchanged_by_the_mechanism_architecture() {
     let dir = tempfile::tempdir().unwrap();
@@ -1069,8 +1072,8 @@ fn the_3puu_results_are_unchanged_by_the_mechanism_architecture() {
     let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
         (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
     });
-    assert_eq!(text.len(), 1_327_944);
-    assert_eq!(hash, 0x5bf1_e5c7_5afc_f567, "results.csv changed");
+    assert_eq!(text.len(), 1_327_929);
+    assert_eq!(hash, 0x6888_c6fc_23a2_1f0e, "results.csv changed");
 }
 
 /// A grid file may set the under-resolved thresholds and `tol`; the flags override them.
