@@ -52,7 +52,8 @@ pub enum Command {
     /// is still drawn, dashed in orange-red, at its best z (the widest placement of its height),
     /// and the title gives its margins. Its answer is printed as `eval` prints it.
     Render(RenderArgs),
-    /// Write a design's voxels with 1/κ and fail reason as PLY or VTK ImageData (.vti).
+    /// Write a design's voxels with 1/κ and fail reason as PLY, VTK PolyData (.vtp) or ImageData
+    /// (.vti), or its workspace's closed surface and usable cylinder and box as STL or OBJ.
     Export(ExportArgs),
     /// Print a shell completion script (bash, zsh, fish, elvish, powershell) to standard output.
     Completions {
@@ -163,7 +164,10 @@ fn parse_range(s: &str) -> Result<crate::colormap::ColorRange, String> {
 pub struct ExportArgs {
     #[command(flatten)]
     pub design: DesignArgs,
-    /// ply (point cloud) or vti (VTK ImageData); without it, taken from --out's extension.
+    /// ply (point cloud), vtp (VTK points), vti (VTK ImageData), stl or obj (the workspace's
+    /// closed surface in the design's unit; the usable cylinder and box as the OBJ's objects
+    /// usable_cylinder and usable_box, or as <stem>.usable_cylinder.stl and
+    /// <stem>.usable_box.stl beside the STL); without it, taken from --out's extension.
     #[arg(long, value_enum)]
     pub format: Option<crate::output::export::ExportFormat>,
     /// Voxels along the longest box edge (8..=256).
@@ -172,7 +176,7 @@ pub struct ExportArgs {
     /// Output file (default: <design name>.<format>).
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
-    /// PLY: every voxel, not only the feasible ones.
+    /// PLY, VTP: every voxel, not only the feasible ones.
     #[arg(long)]
     pub all: bool,
     /// PLY: the 1/κ range of the colours, LO,HI with 0 <= LO < HI <= 1 (as render's --range); by

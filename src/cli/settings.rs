@@ -344,44 +344,56 @@ pub struct ExportSettings {
 impl ExportSettings {
     pub fn from_args(args: ExportArgs) -> Result<ExportSettings> {
         let design = args.design.resolve()?;
-        let by_extension = args.out.as_ref().and_then(|p| {
-            match p.extension()?.to_str()?.to_lowercase().as_str() {
-                "ply" => Some(ExportFormat::Ply),
-                "vti" => Some(ExportFormat::Vti),
-                _ => None,
+        let by_extension = args.out.as_deref().and_then(ExportFormat::of_path);
+        let format = match (args.format, by_extension, &args.out) {
+            (Some(f), _, _) | (None, Some(f), _) => f,
+            (None, None, Some(out)) => {
+                return Err(InputError(format!(
+                    "--out {}: the file's extension names no export format: give an --out ending in {}, or --format",
+                    out.display(),
+                    ExportFormat::extensions_text()
+                ))
+                .into())
             }
-        });
-        let format = args.format.or(by_extension).ok_or_else(|| {
-            InputError("give --format ply or vti, or an --out file ending in .ply or .vti".into())
-        })?;
-        // A file named for the other format would open in the wrong reader.
+            (None, None, None) => {
+                return Err(InputError(format!(
+                    "give --format (ply, vtp, vti, stl or obj), or an --out file ending in {}",
+                    ExportFormat::extensions_text()
+                ))
+                .into())
+            }
+        };
+        // A file named for another format would open in the wrong reader.
         if let (Some(named), Some(out)) = (by_extension, &args.out) {
             if named != format {
                 return Err(InputError(format!(
                     "--out {} names a .{} file, but --format is {}: give an --out ending in .{2}, or leave --format out",
                     out.display(),
-                    if named == ExportFormat::Ply { "ply" } else { "vti" },
-                    if format == ExportFormat::Ply { "ply" } else { "vti" },
+                    named.extension(),
+                    format.extension(),
                 ))
                 .into());
             }
         }
-        if args.all && format == ExportFormat::Vti {
-            return Err(InputError(
-                "--all applies to --format ply: a .vti always holds every voxel".into(),
-            )
+        if args.all && !format.is_points() {
+            return Err(InputError(format!(
+                "--all applies to --format ply or vtp: {}",
+                if format == ExportFormat::Vti {
+                    "a .vti always holds every voxel"
+                } else {
+                    "a mesh is the workspace's surface"
+                }
+            ))
             .into());
         }
-        if args.range.is_some() && format == ExportFormat::Vti {
-            return Err(InputError(
-                "--range applies to --format ply: a .vti holds 1/κ itself, not colours".into(),
-            )
+        if args.range.is_some() && format != ExportFormat::Ply {
+            return Err(InputError(format!(
+                "--range applies to --format ply: a .{} holds no colours",
+                format.extension()
+            ))
             .into());
         }
-        let ext = match format {
-            ExportFormat::Ply => "ply",
-            ExportFormat::Vti => "vti",
-        };
+        let ext = format.extension();
         let path = args.out.unwrap_or_else(|| {
             // The stem capped, so that a long name stays a valid file name.
             let stem: String = crate::output::export::file_stem_of(&design.name)

@@ -1,6 +1,7 @@
-//! 3-D export of a design's voxels: PLY point clouds (MeshLab, CloudCompare) and VTK ImageData
-//! `.vti` (ParaView), each with 1/κ and the fail reason per voxel. Files are written through a
-//! temporary name.
+//! 3-D export of a design's voxels: PLY point clouds (MeshLab, CloudCompare), VTK PolyData
+//! `.vtp` points and ImageData `.vti` (ParaView), each with 1/κ and the fail reason per voxel;
+//! and meshes for CAD: the workspace's closed surface with the usable cylinder and box as STL
+//! or OBJ ([`super::mesh`]). Files are written through a temporary name.
 
 use super::io::{write_atomic, FileLock};
 use super::render::RenderError;
@@ -14,7 +15,7 @@ use crate::workspace::{SampleGrid, VoxelGrid};
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::io::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Accepted voxel resolutions of an export (the field is held in memory: 5 bytes a voxel).
 pub const EXPORT_RESOLUTION: std::ops::RangeInclusive<u32> = 8..=256;
@@ -26,19 +27,120 @@ pub enum ExportFormat {
     /// green, blue (the renders' colours and 1/κ range), inv_condition (float), fail_reason
     /// (uchar).
     Ply,
+    /// VTK XML PolyData, zlib-compressed: one point per feasible voxel centre (every voxel with
+    /// --all) with a vertex cell each, point data inv_condition (Float32, NaN outside the
+    /// workspace) and fail_reason (UInt8), field data as the .vti's.
+    Vtp,
     /// VTK XML ImageData, zlib-compressed: the whole grid, cell data (one value a voxel)
     /// inv_condition (Float32, NaN outside the workspace) and fail_reason (UInt8), field data
     /// with the unit, the design, V, GDI, SUR and the reason codes' names.
     Vti,
+    /// Binary STL of the workspace's closed surface in the design's unit, with the usable
+    /// cylinder and box beside it as <stem>.usable_cylinder.stl and <stem>.usable_box.stl.
+    Stl,
+    /// Wavefront OBJ, one file: the objects workspace (its closed surface), usable_cylinder and
+    /// usable_box, in the design's unit.
+    Obj,
+}
+
+impl ExportFormat {
+    pub const ALL: [ExportFormat; 5] = [
+        ExportFormat::Ply,
+        ExportFormat::Vtp,
+        ExportFormat::Vti,
+        ExportFormat::Stl,
+        ExportFormat::Obj,
+    ];
+
+    /// The file extension (and `--format` value).
+    pub fn extension(self) -> &'static str {
+        match self {
+            ExportFormat::Ply => "ply",
+            ExportFormat::Vtp => "vtp",
+            ExportFormat::Vti => "vti",
+            ExportFormat::Stl => "stl",
+            ExportFormat::Obj => "obj",
+        }
+    }
+
+    /// The format a file's extension names (any case), if any.
+    pub fn of_path(path: &Path) -> Option<ExportFormat> {
+        let ext = path.extension()?.to_str()?.to_lowercase();
+        ExportFormat::ALL.into_iter().find(|f| f.extension() == ext)
+    }
+
+    /// The extensions, for messages: ".ply, .vtp, .vti, .stl or .obj".
+    pub fn extensions_text() -> String {
+        let all: Vec<String> = ExportFormat::ALL
+            .iter()
+            .map(|f| format!(".{}", f.extension()))
+            .collect();
+        format!(
+            "{} or {}",
+            all[..all.len() - 1].join(", "),
+            all[all.len() - 1]
+        )
+    }
+
+    /// Whether the file holds points, one a voxel (so that `--all` applies), rather than a
+    /// grid or a surface.
+    pub fn is_points(self) -> bool {
+        matches!(self, ExportFormat::Ply | ExportFormat::Vtp)
+    }
+
+    /// Whether the file is a mesh (the workspace's surface and the usable regions).
+    pub fn is_mesh(self) -> bool {
+        matches!(self, ExportFormat::Stl | ExportFormat::Obj)
+    }
+}
+
+/// The usable regions a mesh export writes beside the workspace, by name: the OBJ's object
+/// names and the STL's file suffixes (`<stem>.<name>.stl`).
+pub const REGION_MESHES: [&str; 2] = ["usable_cylinder", "usable_box"];
+
+/// Sides of the polygon a cylinder is written as (inscribed, so within the region): its area
+/// is 0.04 % below the circle's.
+pub const CYLINDER_SIDES: u32 = 128;
+
+/// Every file an export to `path` may write: `path`, and for STL the usable regions' files
+/// beside it (`w.stl` → `w.usable_cylinder.stl`, `w.usable_box.stl`).
+pub fn files_of(format: ExportFormat, path: &Path) -> Vec<PathBuf> {
+    let mut files = vec![path.to_path_buf()];
+    if format == ExportFormat::Stl {
+        let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+        files.extend(
+            REGION_MESHES
+                .iter()
+                .map(|name| path.with_file_name(format!("{stem}.{name}.stl"))),
+        );
+    }
+    files
 }
 
 /// What an export wrote.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ExportSummary {
+    /// Points (PLY, VTP) or cells (VTI) in the file; for a mesh, the voxels sampled.
     pub points: u64,
     pub feasible: u64,
     pub dims: [u32; 3],
     pub voxel_size: f64,
+    /// The files written, the main one first.
+    pub files: Vec<PathBuf>,
+    /// A mesh export's workspace surface.
+    pub surface: Option<SurfaceSummary>,
+}
+
+/// The workspace surface a mesh export wrote, and the regions beside it.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SurfaceSummary {
+    pub triangles: u64,
+    /// The volume the surface encloses, in the design's unit cubed ...
+    pub enclosed_volume: f64,
+    /// ... and V of the evaluation at the same resolution (feasible voxels × voxel volume).
+    pub volume: f64,
+    /// The regions written ([`REGION_MESHES`] names); a region that does not fit is left out.
+    pub regions: Vec<&'static str>,
 }
 
 /// A design's name as a file stem: letters, digits, '-', '_' and '.' kept, anything else
@@ -63,9 +165,12 @@ pub fn file_stem_of(name: &str) -> String {
     }
 }
 
-/// Evaluates the design's voxel grid at `res` in field mode and writes it to `path`. A PLY holds
-/// the feasible voxels, or every voxel with `all`, coloured over `range` (None: the range of the
-/// feasible voxels' 1/κ, as the renders pick it); a VTI always holds the whole grid.
+/// Evaluates the design's voxel grid at `res` in field mode and writes it to `path`. A PLY or VTP
+/// holds the feasible voxels, or every voxel with `all`, a PLY coloured over `range` (None: the
+/// range of the feasible voxels' 1/κ, as the renders pick it); a VTI always holds the whole
+/// grid; an STL or OBJ holds the workspace's closed surface and the usable regions (see
+/// [`files_of`] for the STL's files). A region that does not fit is left out, and an STL file
+/// of it from an earlier export removed, so that no file stands for a region this design lacks.
 pub fn export(
     backend: &Backend,
     design: &Design,
@@ -86,34 +191,143 @@ pub fn export(
     })?;
     let field = backend.field(&m, &SampleGrid::from_voxels(&grid))?;
     let feasible = field.reason.iter().filter(|&&r| r == 0).count() as u64;
-    let bytes = match format {
+    // V, GDI, SUR, their errors and the usable regions as `eval` reports them at this
+    // resolution, for the formats that state them.
+    let metrics = if format == ExportFormat::Ply {
+        None
+    } else {
+        crate::evaluate::evaluate(
+            backend,
+            std::slice::from_ref(design),
+            res,
+            &[],
+            &crate::regions::RegionSpec::default(),
+        )?
+        .pop()
+    };
+    let write = |path: &Path, bytes: &[u8]| {
+        write_atomic(path, bytes).map_err(|e| RenderError::Draw(e.to_string()))
+    };
+    let mut files = vec![path.to_path_buf()];
+    let mut surface = None;
+    match format {
         ExportFormat::Ply => {
             let range = range.unwrap_or_else(|| feasible_range(&field));
-            ply(&grid, &field, design.mechanism, all, range)
+            write(path, &ply(&grid, &field, design.mechanism, all, range))?;
         }
-        ExportFormat::Vti => {
-            // V, GDI, SUR and their errors as `eval` reports them at this resolution.
-            let metrics = crate::evaluate::evaluate(
-                backend,
-                std::slice::from_ref(design),
-                res,
-                &[],
-                &crate::regions::RegionSpec::default(),
-            )?
-            .pop();
-            vti(&grid, &field, design, metrics.as_ref())
+        ExportFormat::Vtp => write(path, &vtp(&grid, &field, design, metrics.as_ref(), all))?,
+        ExportFormat::Vti => write(path, &vti(&grid, &field, design, metrics.as_ref()))?,
+        ExportFormat::Stl | ExportFormat::Obj => {
+            let inside: Vec<bool> = field.reason.iter().map(|&r| r == 0).collect();
+            let workspace =
+                super::mesh::isosurface(grid.dims, &inside, grid.origin, grid.voxel_size);
+            let volume = feasible as f64 * grid.voxel_size.powi(3);
+            let regions = metrics.as_ref().map(region_meshes).unwrap_or_default();
+            let unit = &design.unit;
+            if format == ExportFormat::Obj {
+                let mut comments = vec![
+                    format!("dexmap export: {design}"),
+                    format!("unit: {unit} (every coordinate)"),
+                    format!(
+                        "workspace: closed surface of the feasible voxels at res {res} (voxel {:?} {unit}), enclosing {:?} {unit}^3; V = {volume:?} {unit}^3",
+                        grid.voxel_size,
+                        workspace.volume()
+                    ),
+                ];
+                comments.extend(regions.iter().map(|r| r.text.clone()));
+                let mut meshes = vec![("workspace", &workspace)];
+                meshes.extend(regions.iter().map(|r| (r.name, &r.mesh)));
+                write(path, &super::mesh::obj(&meshes, &comments))?;
+            } else {
+                write(
+                    path,
+                    &super::mesh::stl(
+                        &workspace,
+                        &format!("dexmap workspace surface, unit {unit}: {}", design.name),
+                    ),
+                )?;
+                for (name, file) in REGION_MESHES.iter().zip(&files_of(format, path)[1..]) {
+                    match regions.iter().find(|r| r.name == *name) {
+                        Some(r) => {
+                            write(
+                                file,
+                                &super::mesh::stl(
+                                    &r.mesh,
+                                    &format!("dexmap {name}, unit {unit}: {}", design.name),
+                                ),
+                            )?;
+                            files.push(file.clone());
+                        }
+                        None if file.is_file() => {
+                            std::fs::remove_file(file).map_err(|e| {
+                                RenderError::Draw(format!("{}: {e}", file.display()))
+                            })?;
+                        }
+                        None => {}
+                    }
+                }
+            }
+            surface = Some(SurfaceSummary {
+                triangles: workspace.triangles.len() as u64,
+                enclosed_volume: workspace.volume(),
+                volume,
+                regions: regions.iter().map(|r| r.name).collect(),
+            });
         }
-    };
-    write_atomic(path, &bytes).map_err(|e| RenderError::Draw(e.to_string()))?;
+    }
     Ok(ExportSummary {
         points: match format {
-            ExportFormat::Ply if !all => feasible,
+            ExportFormat::Ply | ExportFormat::Vtp if !all => feasible,
             _ => grid.total(),
         },
         feasible,
         dims: grid.dims,
         voxel_size: grid.voxel_size,
+        files,
+        surface,
     })
+}
+
+/// A usable region as a closed mesh, with its name and a line saying what it is.
+struct RegionMesh {
+    name: &'static str,
+    mesh: super::mesh::TriMesh,
+    text: String,
+}
+
+/// The usable cylinder and box of `metrics` that fit (none fits where no voxel lies inside).
+fn region_meshes(metrics: &Metrics) -> Vec<RegionMesh> {
+    let r = &metrics.regions;
+    let mut out = Vec::new();
+    for (name, region) in REGION_MESHES.iter().zip([r.cylinder, r.cuboid]) {
+        if region.voxels == 0 || region.width <= 0.0 {
+            continue;
+        }
+        let half = 0.5 * region.width;
+        let (mesh, shape) = if *name == "usable_cylinder" {
+            (
+                super::mesh::cylinder(half, region.z_lo, region.z_hi, CYLINDER_SIDES),
+                format!(
+                    "diameter {:?} about the z axis ({CYLINDER_SIDES}-gon inscribed)",
+                    region.width
+                ),
+            )
+        } else {
+            (
+                super::mesh::cuboid(half, region.z_lo, region.z_hi),
+                format!("width {:?} (|x|, |y| <= {half:?})", region.width),
+            )
+        };
+        out.push(RegionMesh {
+            name,
+            mesh,
+            text: format!(
+                "{name}: {shape}, z {:?} .. {:?}, volume {:?}, 1/kappa mean {:?} min {:?}",
+                region.z_lo, region.z_hi, region.volume, region.mean_inv_cond, region.min_inv_cond
+            ),
+        });
+    }
+    out
 }
 
 /// The renders' automatic colour range: around the min..max of 1/κ over the feasible voxels.
@@ -273,10 +487,58 @@ fn field_data(design: &Design, metrics: Option<&Metrics>) -> String {
     s
 }
 
+/// The appended section of a VTK XML file: each array zlib-compressed ([`compressed`]) after
+/// the one before, declared in the XML at its offset.
+#[derive(Default)]
+struct Appended {
+    data: Vec<u8>,
+}
+
+impl Appended {
+    /// Appends `raw` (little-endian values of `vtk_type`) and returns its declaration, with
+    /// `attributes` (` Name="..."`, ` NumberOfComponents="3"`).
+    fn array(&mut self, vtk_type: &str, attributes: &str, raw: &[u8]) -> String {
+        let offset = self.data.len();
+        self.data.extend(compressed(raw));
+        format!(
+            "<DataArray type=\"{vtk_type}\"{attributes} format=\"appended\" offset=\"{offset}\"/>"
+        )
+    }
+}
+
+/// A VTK XML file of `kind` (ImageData, PolyData): the root element, `body` (the element of
+/// `kind` with its opening attributes `open`, field data and pieces, indented), then the
+/// appended data.
+fn vtk_file(kind: &str, open: &str, body: &str, appended: Appended) -> Vec<u8> {
+    let mut s = String::new();
+    let _ = writeln!(s, "<?xml version=\"1.0\"?>");
+    let _ = writeln!(
+        s,
+        "<VTKFile type=\"{kind}\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\" compressor=\"vtkZLibDataCompressor\">"
+    );
+    let _ = writeln!(s, "  <{kind}{open}>");
+    s.push_str(body);
+    let _ = writeln!(s, "  </{kind}>");
+    let _ = write!(s, "  <AppendedData encoding=\"raw\">\n   _");
+    let mut out = s.into_bytes();
+    out.extend(appended.data);
+    out.extend_from_slice(b"\n  </AppendedData>\n</VTKFile>\n");
+    out
+}
+
+/// 1/κ as the VTK files hold it: NaN (VTK's "no value") outside the workspace.
+fn inv_condition_or_nan(v: f32, reason: u8) -> f32 {
+    if reason == 0 {
+        v
+    } else {
+        f32::NAN
+    }
+}
+
 /// VTK XML ImageData with the voxels as **cells**: dims + 1 points per axis from the grid's
 /// corner, so that ParaView's Threshold on fail_reason = 0 (or on inv_condition, NaN outside the
 /// workspace as VTK's readers take "no value") and Integrate Variables give exactly V. The two
-/// cell arrays are zlib-compressed binary in an appended section ([`compressed`]); the field
+/// cell arrays are zlib-compressed binary in an appended section ([`Appended`]); the field
 /// data ([`field_data`]) is ascii.
 fn vti(
     grid: &VoxelGrid,
@@ -292,42 +554,89 @@ fn vti(
         .inv_cond
         .iter()
         .zip(&field.reason)
-        .flat_map(|(&v, &r)| if r == 0 { v } else { f32::NAN }.to_le_bytes())
+        .flat_map(|(&v, &r)| inv_condition_or_nan(v, r).to_le_bytes())
         .collect();
-    let inv = compressed(&inv);
-    let reason = compressed(&field.reason);
+    let mut appended = Appended::default();
+    let inv = appended.array("Float32", " Name=\"inv_condition\"", &inv);
+    let reason = appended.array("UInt8", " Name=\"fail_reason\"", &field.reason);
     let mut s = String::new();
-    let _ = writeln!(s, "<?xml version=\"1.0\"?>");
-    let _ = writeln!(
-        s,
-        "<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\" compressor=\"vtkZLibDataCompressor\">"
-    );
-    let _ = writeln!(
-        s,
-        "  <ImageData WholeExtent=\"{extent}\" Origin=\"{:?} {:?} {:?}\" Spacing=\"{h:?} {h:?} {h:?}\">",
-        o[0], o[1], o[2]
-    );
     let _ = writeln!(s, "    <FieldData>");
     s.push_str(&field_data(design, metrics));
     let _ = writeln!(s, "    </FieldData>");
     let _ = writeln!(s, "    <Piece Extent=\"{extent}\">");
     let _ = writeln!(s, "      <CellData Scalars=\"inv_condition\">");
-    let _ = writeln!(
-        s,
-        "        <DataArray type=\"Float32\" Name=\"inv_condition\" format=\"appended\" offset=\"0\"/>"
-    );
-    let _ = writeln!(
-        s,
-        "        <DataArray type=\"UInt8\" Name=\"fail_reason\" format=\"appended\" offset=\"{}\"/>",
-        inv.len()
-    );
+    let _ = writeln!(s, "        {inv}");
+    let _ = writeln!(s, "        {reason}");
     let _ = writeln!(s, "      </CellData>");
     let _ = writeln!(s, "    </Piece>");
-    let _ = writeln!(s, "  </ImageData>");
-    let _ = write!(s, "  <AppendedData encoding=\"raw\">\n   _");
-    let mut out = s.into_bytes();
-    out.extend(inv);
-    out.extend(reason);
-    out.extend_from_slice(b"\n  </AppendedData>\n</VTKFile>\n");
-    out
+    let open = format!(
+        " WholeExtent=\"{extent}\" Origin=\"{:?} {:?} {:?}\" Spacing=\"{h:?} {h:?} {h:?}\"",
+        o[0], o[1], o[2]
+    );
+    vtk_file("ImageData", &open, &s, appended)
+}
+
+/// VTK XML PolyData: a point at each feasible voxel centre (every voxel with `all`), each its
+/// own vertex cell (so that ParaView draws them and its filters see cells), with point data
+/// inv_condition (NaN outside the workspace) and fail_reason, and the VTI's field data.
+/// Coordinates are Float32, as the PLY's; the arrays are zlib-compressed as the VTI's.
+fn vtp(
+    grid: &VoxelGrid,
+    field: &crate::cpu::Field,
+    design: &Design,
+    metrics: Option<&Metrics>,
+    all: bool,
+) -> Vec<u8> {
+    let [nx, ny, nz] = grid.dims;
+    let (mut points, mut inv, mut reason) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let s = field.index(i, j, k);
+                if !all && field.reason[s] != 0 {
+                    continue;
+                }
+                let p = grid.centre(i, j, k);
+                for x in [p.x as f32, p.y as f32, p.z as f32] {
+                    points.extend_from_slice(&x.to_le_bytes());
+                }
+                inv.extend_from_slice(
+                    &inv_condition_or_nan(field.inv_cond[s], field.reason[s]).to_le_bytes(),
+                );
+                reason.push(field.reason[s]);
+            }
+        }
+    }
+    let n = reason.len() as u64;
+    let connectivity: Vec<u8> = (0..n).flat_map(|i| (i as i64).to_le_bytes()).collect();
+    let offsets: Vec<u8> = (1..=n).flat_map(|i| (i as i64).to_le_bytes()).collect();
+    let mut appended = Appended::default();
+    let inv = appended.array("Float32", " Name=\"inv_condition\"", &inv);
+    let reason = appended.array("UInt8", " Name=\"fail_reason\"", &reason);
+    let points = appended.array(
+        "Float32",
+        " Name=\"Points\" NumberOfComponents=\"3\"",
+        &points,
+    );
+    let connectivity = appended.array("Int64", " Name=\"connectivity\"", &connectivity);
+    let offsets = appended.array("Int64", " Name=\"offsets\"", &offsets);
+    let mut s = String::new();
+    let _ = writeln!(s, "    <FieldData>");
+    s.push_str(&field_data(design, metrics));
+    let _ = writeln!(s, "    </FieldData>");
+    let _ = writeln!(
+        s,
+        "    <Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">"
+    );
+    let _ = writeln!(s, "      <PointData Scalars=\"inv_condition\">");
+    let _ = writeln!(s, "        {inv}");
+    let _ = writeln!(s, "        {reason}");
+    let _ = writeln!(s, "      </PointData>");
+    let _ = writeln!(s, "      <Points>\n        {points}\n      </Points>");
+    let _ = writeln!(
+        s,
+        "      <Verts>\n        {connectivity}\n        {offsets}\n      </Verts>"
+    );
+    let _ = writeln!(s, "    </Piece>");
+    vtk_file("PolyData", "", &s, appended)
 }
