@@ -328,7 +328,7 @@ fn obj_holds_the_workspace_and_the_regions_as_named_closed_objects() {
         let (obj, stl) = (dir.path().join("w.obj"), dir.path().join("w.stl"));
         let res = 48;
         let s = export(&Backend::Cpu, &d, res, ExportFormat::Obj, false, None, &obj).unwrap();
-        assert_eq!(s.files, [obj.clone()], "one file");
+        assert_eq!(s.files, std::slice::from_ref(&obj), "one file");
         export(&Backend::Cpu, &d, res, ExportFormat::Stl, false, None, &stl).unwrap();
         let text = std::fs::read_to_string(&obj).unwrap();
         let (comments, objects) = read_obj(&text);

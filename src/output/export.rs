@@ -246,26 +246,7 @@ pub fn export(
                         &format!("dexmap workspace surface, unit {unit}: {}", design.name),
                     ),
                 )?;
-                for (name, file) in REGION_MESHES.iter().zip(&files_of(format, path)[1..]) {
-                    match regions.iter().find(|r| r.name == *name) {
-                        Some(r) => {
-                            write(
-                                file,
-                                &super::mesh::stl(
-                                    &r.mesh,
-                                    &format!("dexmap {name}, unit {unit}: {}", design.name),
-                                ),
-                            )?;
-                            files.push(file.clone());
-                        }
-                        None if file.is_file() => {
-                            std::fs::remove_file(file).map_err(|e| {
-                                RenderError::Draw(format!("{}: {e}", file.display()))
-                            })?;
-                        }
-                        None => {}
-                    }
-                }
+                files.extend(region_stl_files(path, &regions, unit, &design.name)?);
             }
             surface = Some(SurfaceSummary {
                 triangles: workspace.triangles.len() as u64,
@@ -286,6 +267,35 @@ pub fn export(
         files,
         surface,
     })
+}
+
+/// Writes the STL files of `regions` beside the workspace's `path` ([`files_of`]) and returns
+/// them; the file of a region not among them is removed if an earlier export left one, so that
+/// no file stands for a region this design lacks.
+fn region_stl_files(
+    path: &Path,
+    regions: &[RegionMesh],
+    unit: &str,
+    design_name: &str,
+) -> Result<Vec<PathBuf>, RenderError> {
+    let mut written = Vec::new();
+    for (name, file) in REGION_MESHES
+        .iter()
+        .zip(&files_of(ExportFormat::Stl, path)[1..])
+    {
+        match regions.iter().find(|r| r.name == *name) {
+            Some(r) => {
+                let header = format!("dexmap {name}, unit {unit}: {design_name}");
+                write_atomic(file, &super::mesh::stl(&r.mesh, &header))
+                    .map_err(|e| RenderError::Draw(e.to_string()))?;
+                written.push(file.clone());
+            }
+            None if file.is_file() => std::fs::remove_file(file)
+                .map_err(|e| RenderError::Draw(format!("{}: {e}", file.display())))?,
+            None => {}
+        }
+    }
+    Ok(written)
 }
 
 /// A usable region as a closed mesh, with its name and a line saying what it is.
@@ -639,4 +649,34 @@ fn vtp(
     );
     let _ = writeln!(s, "    </Piece>");
     vtk_file("PolyData", "", &s, appended)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A region that does not fit leaves no file: one an earlier export wrote is removed, the
+    /// other region's written.
+    #[test]
+    fn a_region_that_does_not_fit_leaves_no_stale_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("w.stl");
+        let files = files_of(ExportFormat::Stl, &path);
+        for f in &files[1..] {
+            std::fs::write(f, "from an earlier design").unwrap();
+        }
+        let cylinder = RegionMesh {
+            name: "usable_cylinder",
+            mesh: super::super::mesh::cylinder(1.0, 0.0, 1.0, 16),
+            text: String::new(),
+        };
+        let written = region_stl_files(&path, &[cylinder], "mm", "d").unwrap();
+        assert_eq!(written, files[1..2]);
+        assert!(std::fs::read(&files[1])
+            .unwrap()
+            .starts_with(b"dexmap usable_cylinder, unit mm"));
+        assert!(!files[2].exists(), "the box's stale file stays");
+        assert!(region_stl_files(&path, &[], "mm", "d").unwrap().is_empty());
+        assert!(!files[1].exists());
+    }
 }
