@@ -114,8 +114,10 @@ impl Trust {
 /// The default weights w_d of the mixed index.
 pub const DEFAULT_WEIGHTS: [f64; 3] = [0.0, 0.5, 1.0];
 
-/// Every index of one design's workspace.
-#[derive(Debug, Clone, Serialize)]
+/// Every index of one design's workspace. Its JSON (`eval --json`) writes `null` for what does
+/// not exist for the design, as [`Metrics::has_workspace`], [`Metrics::has_sur`] and
+/// [`Metrics::has_grid`] say (the fields themselves hold 0 there, which the rankings use).
+#[derive(Debug, Clone)]
 pub struct Metrics {
     pub design: Design,
     /// Whether the home pose can be assembled; when not, the workspace is empty.
@@ -314,6 +316,103 @@ impl Metrics {
 }
 
 impl Metrics {
+    /// Whether the workspace has a feasible voxel: GDI, max|p_z|, V* and their errors exist
+    /// only then (an empty workspace has no mean 1/κ: a 0 would bias every mean over designs).
+    pub fn has_workspace(&self) -> bool {
+        self.feasible_voxels > 0
+    }
+
+    /// Whether SUR = V/V* exists (and so the mixed index): a workspace with V* > 0.
+    pub fn has_sur(&self) -> bool {
+        self.has_workspace() && self.robot_size > 0.0
+    }
+
+    /// Whether a grid was laid: a design whose workspace is empty for certain (its home pose
+    /// cannot be assembled) has none, and so no voxel size, box or dimensions.
+    pub fn has_grid(&self) -> bool {
+        self.dims != [0; 3]
+    }
+}
+
+/// The JSON of [`Metrics`]: every field under its name, `null` for a metric that does not exist
+/// for the design (the same rules as the CSV's empty cells, [`columns`]).
+impl Serialize for Metrics {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        // Every field, so that a new one cannot be left out of the JSON without a word.
+        let Metrics {
+            design,
+            assembled,
+            volume,
+            volume_per_stroke3,
+            gdi,
+            robot_size,
+            max_abs_z,
+            sur,
+            sur_above_one,
+            mixed,
+            feasible_voxels,
+            errors,
+            under_resolved,
+            total_voxels,
+            voxel_size,
+            bbox_min,
+            bbox_max,
+            resolution,
+            dims,
+            box_growths,
+            fitted_grid,
+            fitted_locally,
+            fail_counts,
+            regions,
+            backend,
+            seconds,
+            voxels_per_second,
+        } = self;
+        let (workspace, has_sur, laid) = (self.has_workspace(), self.has_sur(), self.has_grid());
+        let some = |x: &f64, exists: bool| exists.then_some(*x);
+        let mut m = s.serialize_map(None)?;
+        m.serialize_entry("design", design)?;
+        m.serialize_entry("assembled", assembled)?;
+        m.serialize_entry("volume", volume)?;
+        m.serialize_entry("volume_per_stroke3", volume_per_stroke3)?;
+        m.serialize_entry("gdi", &some(gdi, workspace))?;
+        m.serialize_entry("robot_size", &some(robot_size, workspace))?;
+        m.serialize_entry("max_abs_z", &some(max_abs_z, workspace))?;
+        m.serialize_entry("sur", &some(sur, has_sur))?;
+        m.serialize_entry("sur_above_one", sur_above_one)?;
+        let mixed: BTreeMap<&String, Option<f64>> =
+            mixed.iter().map(|(k, v)| (k, some(v, has_sur))).collect();
+        m.serialize_entry("mixed", &mixed)?;
+        m.serialize_entry("feasible_voxels", feasible_voxels)?;
+        let mut e = BTreeMap::new();
+        e.insert("volume", Some(errors.volume));
+        e.insert("volume_rel", some(&errors.volume_rel, workspace));
+        e.insert("gdi", some(&errors.gdi, workspace));
+        e.insert("gdi_rel", some(&errors.gdi_rel, workspace));
+        e.insert("sur", some(&errors.sur, has_sur));
+        e.insert("sur_rel", some(&errors.sur_rel, has_sur));
+        m.serialize_entry("errors", &e)?;
+        m.serialize_entry("under_resolved", under_resolved)?;
+        m.serialize_entry("total_voxels", total_voxels)?;
+        m.serialize_entry("voxel_size", &some(voxel_size, laid))?;
+        m.serialize_entry("bbox_min", &laid.then_some(bbox_min))?;
+        m.serialize_entry("bbox_max", &laid.then_some(bbox_max))?;
+        m.serialize_entry("resolution", resolution)?;
+        m.serialize_entry("dims", &laid.then_some(dims))?;
+        m.serialize_entry("box_growths", box_growths)?;
+        m.serialize_entry("fitted_grid", fitted_grid)?;
+        m.serialize_entry("fitted_locally", fitted_locally)?;
+        m.serialize_entry("fail_counts", fail_counts)?;
+        m.serialize_entry("regions", regions)?;
+        m.serialize_entry("backend", backend)?;
+        m.serialize_entry("seconds", seconds)?;
+        m.serialize_entry("voxels_per_second", voxels_per_second)?;
+        m.end()
+    }
+}
+
+impl Metrics {
     /// Flags the design under-resolved or not by these thresholds.
     pub fn judge(&mut self, trust: &Trust) {
         self.under_resolved =
@@ -342,13 +441,23 @@ pub enum Unit {
     Run,
 }
 
-/// One value of a column.
-#[derive(Debug, Clone, PartialEq)]
+/// One value of a column. In JSON (summary.json's designs) each is its own type: a float, an
+/// integer, a boolean, a string, or `null` for [`Cell::Missing`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
 pub enum Cell {
-    Num(f64),
+    // Read back in this order: an integer before a float (JSON `3` is a count, `3.0` a float).
+    /// A count, an index or a resolution.
     Int(u64),
+    /// A real number (always finite or ±inf as written; never NaN).
+    Num(f64),
+    /// true / false.
     Flag(bool),
+    /// Text (a name, a unit, an answer in words).
     Text(String),
+    /// A metric that does not exist for the design (the GDI of an empty workspace, the 1/κ of a
+    /// region that holds no voxel): an empty CSV cell, `null` in JSON, never 0 or NaN.
+    Missing,
 }
 
 impl Cell {
@@ -361,15 +470,36 @@ impl Cell {
             Cell::Int(v) => v.to_string(),
             Cell::Flag(v) => v.to_string(),
             Cell::Text(v) => v.clone(),
+            Cell::Missing => String::new(),
         }
     }
-    /// The value as a number (a flag as 1 / 0), None for text.
+    /// The value as a number (a flag as 1 / 0), None for text and a missing value.
     pub fn number(&self) -> Option<f64> {
         match self {
             Cell::Num(v) => Some(*v),
             Cell::Int(v) => Some(*v as f64),
             Cell::Flag(v) => Some(f64::from(u8::from(*v))),
-            Cell::Text(_) => None,
+            Cell::Text(_) | Cell::Missing => None,
+        }
+    }
+    /// The cell of a CSV text as [`Cell::text`] writes it: empty is missing, `true` / `false` a
+    /// flag, digits alone an integer (a float is always written with a point or an exponent),
+    /// any other number a float; None for NaN and what is no number.
+    pub fn parse_number(text: &str) -> Option<Cell> {
+        match text {
+            "" => Some(Cell::Missing),
+            "true" => Some(Cell::Flag(true)),
+            "false" => Some(Cell::Flag(false)),
+            t if t.bytes().all(|b| b.is_ascii_digit()) => t.parse().ok().map(Cell::Int),
+            t => t.parse::<f64>().ok().filter(|x| !x.is_nan()).map(Cell::Num),
+        }
+    }
+    /// `Num(x)` where the metric exists, else [`Cell::Missing`].
+    pub fn num_if(x: f64, exists: bool) -> Cell {
+        if exists {
+            Cell::Num(x)
+        } else {
+            Cell::Missing
         }
     }
 }
@@ -377,12 +507,16 @@ impl Cell {
 /// Reads a column's value from a design's metrics.
 pub type Getter = Box<dyn Fn(&Metrics) -> Cell + Send + Sync>;
 
-/// A per-design metric: its name (CSV header, candidate key), its unit, and how it is read from
-/// the metrics. [`columns`] is the one list: the CSV header and rows, the sweep's candidates and
-/// the region lines of the printed tables all come from it, so a new metric is added there.
+/// A per-design metric: its name (CSV header, candidate key), its unit, whether it may be
+/// missing, and how it is read from the metrics. [`columns`] is the one list: the CSV header and
+/// rows, the sweep's candidates and the region lines of the printed tables all come from it, so
+/// a new metric is added there.
 pub struct Column {
     pub name: String,
     pub unit: Unit,
+    /// Whether some designs have no value ([`Cell::Missing`], an empty cell): a read-back row
+    /// may leave only these empty.
+    pub optional: bool,
     pub get: Getter,
 }
 
@@ -390,27 +524,48 @@ fn col(name: &str, unit: Unit, get: impl Fn(&Metrics) -> Cell + Send + Sync + 's
     Column {
         name: name.to_string(),
         unit,
+        optional: false,
         get: Box::new(get),
     }
 }
 
+/// A column some designs have no value for (its getter gives [`Cell::Missing`] there).
+fn opt_col(
+    name: &str,
+    unit: Unit,
+    get: impl Fn(&Metrics) -> Cell + Send + Sync + 'static,
+) -> Column {
+    Column {
+        optional: true,
+        ..col(name, unit, get)
+    }
+}
+
+/// A region's columns: its size (0 when none fits), and where it lies and its 1/κ only when it
+/// holds a voxel centre.
 fn region_columns(prefix: &str, width: &str, pick: fn(&Regions) -> Region) -> Vec<Column> {
     let num = |f: fn(&Region) -> f64| move |m: &Metrics| Cell::Num(f(&pick(&m.regions)));
+    let placed = |f: fn(&Region) -> f64| {
+        move |m: &Metrics| {
+            let r = pick(&m.regions);
+            Cell::num_if(f(&r), !r.is_empty())
+        }
+    };
     vec![
         col(&format!("{prefix}_{width}"), Unit::Length, num(|r| r.width)),
         col(&format!("{prefix}_height"), Unit::Length, num(|r| r.height)),
-        col(&format!("{prefix}_z_lo"), Unit::Length, num(|r| r.z_lo)),
-        col(&format!("{prefix}_z_hi"), Unit::Length, num(|r| r.z_hi)),
+        opt_col(&format!("{prefix}_z_lo"), Unit::Length, placed(|r| r.z_lo)),
+        opt_col(&format!("{prefix}_z_hi"), Unit::Length, placed(|r| r.z_hi)),
         col(&format!("{prefix}_volume"), Unit::Volume, num(|r| r.volume)),
-        col(
+        opt_col(
             &format!("{prefix}_mean_inv_cond"),
             Unit::Number,
-            num(|r| r.mean_inv_cond),
+            placed(|r| r.mean_inv_cond),
         ),
-        col(
+        opt_col(
             &format!("{prefix}_min_inv_cond"),
             Unit::Number,
-            num(|r| r.min_inv_cond),
+            placed(|r| r.min_inv_cond),
         ),
     ]
 }
@@ -426,9 +581,20 @@ pub fn columns(
 ) -> Vec<Column> {
     let num = |f: fn(&Metrics) -> f64| move |m: &Metrics| Cell::Num(f(m));
     let int = |f: fn(&Metrics) -> u64| move |m: &Metrics| Cell::Int(f(m));
-    let mut c = vec![col("name", Unit::Text, |m| {
-        Cell::Text(m.design.name.clone())
-    })];
+    // Where it holds (see the `has_*` of [`Metrics`]), else missing.
+    let when = |f: fn(&Metrics) -> f64, exists: fn(&Metrics) -> bool| {
+        move |m: &Metrics| Cell::num_if(f(m), exists(m))
+    };
+    // The design's name, its mechanism (as `--mechanism` spells it) and its length unit: with
+    // them, the parameters and `resolution`, a row names what it is in a table of several
+    // sweeps' rows.
+    let mut c = vec![
+        col("name", Unit::Text, |m| Cell::Text(m.design.name.clone())),
+        col("mechanism", Unit::Text, |m| {
+            Cell::Text(m.design.mechanism.key().to_string())
+        }),
+        col("unit", Unit::Text, |m| Cell::Text(m.design.unit.clone())),
+    ];
     // The parameters from the mechanism's table: the ratio ones (which come first), their
     // ratios, then the rest.
     let params = kind.params();
@@ -462,51 +628,88 @@ pub fn columns(
             Unit::Number,
             num(|m| m.volume_per_stroke3),
         ),
-        col("gdi", Unit::Number, num(|m| m.gdi)),
-        col("sur", Unit::Number, num(|m| m.sur)),
+        opt_col("gdi", Unit::Number, when(|m| m.gdi, Metrics::has_workspace)),
+        opt_col("sur", Unit::Number, when(|m| m.sur, Metrics::has_sur)),
         // SUR > 1: the workspace leaves V* (left out of sweep optima by default).
         col("sur_above_one", Unit::Flag, |m| Cell::Flag(m.sur_above_one)),
-        col("robot_size", Unit::Volume, num(|m| m.robot_size)),
-        col("max_abs_z", Unit::Length, num(|m| m.max_abs_z)),
+        opt_col(
+            "robot_size",
+            Unit::Volume,
+            when(|m| m.robot_size, Metrics::has_workspace),
+        ),
+        opt_col(
+            "max_abs_z",
+            Unit::Length,
+            when(|m| m.max_abs_z, Metrics::has_workspace),
+        ),
         // How far to trust V, GDI and SUR (see Errors), and whether that is too coarse to rank.
         col("volume_err", Unit::Volume, num(|m| m.errors.volume)),
-        col("volume_rel_err", Unit::Number, num(|m| m.errors.volume_rel)),
-        col("gdi_err", Unit::Number, num(|m| m.errors.gdi)),
-        col("gdi_rel_err", Unit::Number, num(|m| m.errors.gdi_rel)),
-        col("sur_err", Unit::Number, num(|m| m.errors.sur)),
-        col("sur_rel_err", Unit::Number, num(|m| m.errors.sur_rel)),
+        opt_col(
+            "volume_rel_err",
+            Unit::Number,
+            when(|m| m.errors.volume_rel, Metrics::has_workspace),
+        ),
+        opt_col(
+            "gdi_err",
+            Unit::Number,
+            when(|m| m.errors.gdi, Metrics::has_workspace),
+        ),
+        opt_col(
+            "gdi_rel_err",
+            Unit::Number,
+            when(|m| m.errors.gdi_rel, Metrics::has_workspace),
+        ),
+        opt_col(
+            "sur_err",
+            Unit::Number,
+            when(|m| m.errors.sur, Metrics::has_sur),
+        ),
+        opt_col(
+            "sur_rel_err",
+            Unit::Number,
+            when(|m| m.errors.sur_rel, Metrics::has_sur),
+        ),
         col("under_resolved", Unit::Flag, |m| {
             Cell::Flag(m.under_resolved)
         }),
     ]);
     for &w in weights {
         let key = weight_key(w);
-        c.push(col(&format!("mixed_{key}"), Unit::Number, move |m| {
-            Cell::Num(m.mixed[&key])
+        c.push(opt_col(&format!("mixed_{key}"), Unit::Number, move |m| {
+            Cell::num_if(m.mixed[&key], m.has_sur())
         }));
     }
     c.extend([
         col("feasible_voxels", Unit::Count, int(|m| m.feasible_voxels)),
         col("total_voxels", Unit::Count, int(|m| m.total_voxels)),
-        col("voxel_size", Unit::Length, num(|m| m.voxel_size)),
+        opt_col(
+            "voxel_size",
+            Unit::Length,
+            when(|m| m.voxel_size, Metrics::has_grid),
+        ),
     ]);
     for (end, pick) in [("min", 0), ("max", 1)] {
         for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
-            c.push(col(&format!("bbox_{end}_{axis}"), Unit::Length, move |m| {
-                Cell::Num(if pick == 0 {
-                    m.bbox_min[k]
-                } else {
-                    m.bbox_max[k]
-                })
-            }));
+            c.push(opt_col(
+                &format!("bbox_{end}_{axis}"),
+                Unit::Length,
+                move |m| {
+                    let b = if pick == 0 { m.bbox_min } else { m.bbox_max };
+                    Cell::num_if(b[k], m.has_grid())
+                },
+            ));
         }
     }
     c.push(col("resolution", Unit::Count, |m| {
         Cell::Int(u64::from(m.resolution))
     }));
     for (k, axis) in ["nx", "ny", "nz"].into_iter().enumerate() {
-        c.push(col(axis, Unit::Count, move |m| {
-            Cell::Int(u64::from(m.dims[k]))
+        c.push(opt_col(axis, Unit::Count, move |m| {
+            if m.has_grid() {
+                Cell::Int(u64::from(m.dims[k]))
+            } else {
+                Cell::Missing
+            }
         }));
     }
     c.push(col("box_growths", Unit::Count, |m| {
@@ -543,8 +746,14 @@ pub fn columns(
         c.push(col("req_undecided", Unit::Flag, move |m| {
             Cell::Flag(fit(m).is_some_and(|f| f.answer == crate::regions::Answer::Undecided))
         }));
+        // A requirement's margins exist for every design (one without a workspace misses by
+        // the whole requirement); its placement only where it fits.
         let margin = |f: fn(&RequiredFit) -> f64| {
-            move |m: &Metrics| Cell::Num(m.regions.required.map_or(0.0, |r| f(&r)))
+            move |m: &Metrics| {
+                m.regions
+                    .required
+                    .map_or(Cell::Missing, |r| Cell::Num(f(&r)))
+            }
         };
         let width = format!("req_{}_margin", req.shape.width_name());
         c.push(col(
@@ -578,16 +787,21 @@ pub fn columns(
             margin(|f| f.margins.height_margin_hi),
         ));
         let placed = |f: fn(&Region) -> f64| {
-            move |m: &Metrics| Cell::Num(m.regions.required.map_or(0.0, |r| f(&r.placed)))
+            move |m: &Metrics| {
+                m.regions
+                    .required
+                    .filter(|r| !r.placed.is_empty())
+                    .map_or(Cell::Missing, |r| Cell::Num(f(&r.placed)))
+            }
         };
-        c.push(col("req_z_lo", Unit::Length, placed(|r| r.z_lo)));
-        c.push(col("req_z_hi", Unit::Length, placed(|r| r.z_hi)));
-        c.push(col(
+        c.push(opt_col("req_z_lo", Unit::Length, placed(|r| r.z_lo)));
+        c.push(opt_col("req_z_hi", Unit::Length, placed(|r| r.z_hi)));
+        c.push(opt_col(
             "req_mean_inv_cond",
             Unit::Number,
             placed(|r| r.mean_inv_cond),
         ));
-        c.push(col(
+        c.push(opt_col(
             "req_min_inv_cond",
             Unit::Number,
             placed(|r| r.min_inv_cond),
@@ -611,6 +825,109 @@ mod tests {
         assert_eq!(unique_weights(&[1.0, 0.0, 1.0, 0.5]), vec![1.0, 0.0, 0.5]);
         assert_ne!(weight_key(0.1234567), weight_key(0.1234568));
         assert_eq!(weight_key(1e-7), "0.0000001");
+    }
+
+    /// What [`Cell::text`] writes, [`Cell::parse_number`] reads back as the same cell; JSON
+    /// keeps each type (an integer as an integer, a missing value as null).
+    #[test]
+    fn cells_round_trip_through_csv_text_and_json() {
+        for c in [
+            Cell::Num(2.0),
+            Cell::Num(-0.5),
+            Cell::Num(1e-300),
+            Cell::Num(f64::INFINITY),
+            Cell::Int(0),
+            Cell::Int(1234),
+            Cell::Flag(true),
+            Cell::Flag(false),
+            Cell::Missing,
+        ] {
+            assert_eq!(Cell::parse_number(&c.text()), Some(c.clone()), "{c:?}");
+            if c != Cell::Num(f64::INFINITY) {
+                let json = serde_json::to_value(&c).unwrap();
+                assert_eq!(serde_json::from_value::<Cell>(json).unwrap(), c);
+            }
+        }
+        assert_eq!(Cell::Num(2.0).text(), "2.0");
+        assert_eq!(Cell::Missing.text(), "");
+        assert!(serde_json::to_value(Cell::Int(3)).unwrap().is_u64());
+        assert!(serde_json::to_value(Cell::Num(3.0)).unwrap().is_f64());
+        assert!(serde_json::to_value(Cell::Flag(true)).unwrap().is_boolean());
+        assert!(serde_json::to_value(Cell::Missing).unwrap().is_null());
+        for bad in ["NaN", "abc", "1,5", "-"] {
+            assert_eq!(Cell::parse_number(bad), None, "{bad}");
+        }
+    }
+
+    /// Only the columns declared optional give a missing value, whatever the design: checked on
+    /// a design with nothing evaluated (every metric that can be missing is), for both
+    /// mechanisms, with a requirement and V* as the objective.
+    #[test]
+    fn only_optional_columns_are_ever_missing() {
+        use crate::regions::{RequiredFit, Requirement};
+        for kind in MechanismKind::ALL {
+            let requirement = Requirement::parse("cylinder=1,0.5", "").unwrap();
+            let spec = RegionSpec {
+                require: Some(requirement),
+                ..RegionSpec::default()
+            };
+            let preset = match kind {
+                MechanismKind::Puu3 => "paper-max-sur",
+                MechanismKind::RotaryDelta => "rotary-delta",
+            };
+            let design = crate::design::preset(preset).unwrap();
+            assert_eq!(design.mechanism, kind);
+            // As an evaluation leaves a design without a workspace: a requirement's answer.
+            let regions = Regions {
+                required: Some(RequiredFit::missing(requirement)),
+                ..Regions::default()
+            };
+            let m = Metrics::from_sums(
+                &design,
+                false,
+                None,
+                0,
+                &Sums::default(),
+                &regions,
+                0,
+                &[0.0, 1.0],
+                "",
+                0.0,
+            );
+            let objective = crate::sweep::Objective::RobotSize.columns();
+            let columns = columns(kind, &[0.0, 1.0], &spec, objective);
+            let missing: Vec<&str> = columns
+                .iter()
+                .filter(|c| (c.get)(&m) == Cell::Missing)
+                .map(|c| c.name.as_str())
+                .collect();
+            for c in &columns {
+                assert!(
+                    c.optional || !missing.contains(&c.name.as_str()),
+                    "{kind}: {} is missing but not optional",
+                    c.name
+                );
+            }
+            for name in [
+                "gdi",
+                "sur",
+                "mixed_1",
+                "voxel_size",
+                "nx",
+                "req_z_lo",
+                "objective",
+            ] {
+                assert!(missing.contains(&name), "{kind}: {name} is not missing");
+            }
+            for name in [
+                "volume",
+                "feasible_voxels",
+                "req_width_margin",
+                "cyl_volume",
+            ] {
+                assert!(!missing.contains(&name), "{kind}: {name} is missing");
+            }
+        }
     }
 
     #[test]

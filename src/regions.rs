@@ -463,20 +463,56 @@ impl LayerProfile {
     }
 }
 
-/// One usable (or required) region, in the design's length unit.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+/// One usable (or required) region, in the design's length unit. In JSON, where it lies and its
+/// 1/κ are `null` when it holds no voxel centre ([`Region::is_empty`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
 pub struct Region {
     /// Diameter of a cylinder, side of a box (0 when no region fits).
     pub width: f64,
     pub height: f64,
+    /// Where it lies (0 when empty) ...
+    #[serde(deserialize_with = "null_as_zero")]
     pub z_lo: f64,
+    #[serde(deserialize_with = "null_as_zero")]
     pub z_hi: f64,
     pub volume: f64,
     /// Mean and minimum 1/κ over the voxel centres inside (0 when empty).
+    #[serde(deserialize_with = "null_as_zero")]
     pub mean_inv_cond: f64,
+    #[serde(deserialize_with = "null_as_zero")]
     pub min_inv_cond: f64,
     /// Voxel centres inside.
     pub voxels: u64,
+}
+
+impl Region {
+    /// Whether it holds no voxel centre (no region fits): it has no place and no 1/κ then.
+    pub fn is_empty(&self) -> bool {
+        self.voxels == 0
+    }
+}
+
+impl Serialize for Region {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let placed = |x: f64| (!self.is_empty()).then_some(x);
+        let mut r = s.serialize_struct("Region", 8)?;
+        r.serialize_field("width", &self.width)?;
+        r.serialize_field("height", &self.height)?;
+        r.serialize_field("z_lo", &placed(self.z_lo))?;
+        r.serialize_field("z_hi", &placed(self.z_hi))?;
+        r.serialize_field("volume", &self.volume)?;
+        r.serialize_field("mean_inv_cond", &placed(self.mean_inv_cond))?;
+        r.serialize_field("min_inv_cond", &placed(self.min_inv_cond))?;
+        r.serialize_field("voxels", &self.voxels)?;
+        r.end()
+    }
+}
+
+/// A value that may be `null` (a missing metric, as [`Region`] writes it) read as 0, what the
+/// struct holds there.
+fn null_as_zero<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(0.0))
 }
 
 /// A requirement's answer at the resolution evaluated, from its margins' intervals.

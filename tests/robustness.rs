@@ -361,7 +361,7 @@ fn sur_above_one_is_flagged_and_left_out_of_the_optima() {
     assert!(summary["sur_above_one"].as_u64().unwrap() >= 1, "{summary}");
     for o in summary["optima"].as_array().unwrap() {
         assert!(o["design"]["sur"].as_f64().unwrap() <= 1.0, "{o}");
-        assert_eq!(o["design"]["sur_above_one"], 0.0);
+        assert_eq!(o["design"]["sur_above_one"], false);
     }
     for c in summary["pareto_front"].as_array().unwrap() {
         assert!(c["sur"].as_f64().unwrap() <= 1.0);
@@ -557,10 +557,20 @@ fn random_inputs_never_panic_or_print_nan() {
             stderr(&out)
         );
         let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(
-            !stdout.contains("NaN") && !stdout.contains("null"),
-            "{text}\n{args:?}: {stdout}"
-        );
+        assert!(!stdout.contains("NaN"), "{text}\n{args:?}: {stdout}");
+        // `null` only for a metric the design lacks (an empty workspace's GDI, a region that
+        // holds no voxel's place), never for a number that went wrong.
+        if let Ok(v) = serde_json::from_str::<serde_json::Value>(&stdout) {
+            let empty = v["feasible_voxels"] == 0;
+            for path in nulls(&v, "") {
+                let key = path.rsplit('/').next().unwrap();
+                let region = ["z_lo", "z_hi", "mean_inv_cond", "min_inv_cond"].contains(&key);
+                assert!(
+                    region || (empty && !path.starts_with("/regions")),
+                    "{text}\n{args:?}: {path} is null in {stdout}"
+                );
+            }
+        }
         evals_ok += usize::from(code == Some(0));
     }
     let axes = [
@@ -1201,6 +1211,23 @@ fn endless_inputs_and_huge_grids_are_refused() {
     .unwrap();
     let o = run_in(d, &["sweep", "huge.toml", "--backend", "cpu", "--out", "s"]);
     assert_exit(&o, 2, &["combinations", "1000000000"]);
+}
+
+/// The paths ("/regions/cylinder/z_lo") of the nulls in a JSON value.
+fn nulls(v: &serde_json::Value, at: &str) -> Vec<String> {
+    match v {
+        serde_json::Value::Null => vec![at.to_string()],
+        serde_json::Value::Object(m) => m
+            .iter()
+            .flat_map(|(k, x)| nulls(x, &format!("{at}/{k}")))
+            .collect(),
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .flat_map(|(i, x)| nulls(x, &format!("{at}/{i}")))
+            .collect(),
+        _ => Vec::new(),
+    }
 }
 
 /// One cell of a CSV line replaced, through the csv crate (the backend column is quoted).

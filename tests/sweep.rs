@@ -1032,7 +1032,10 @@ fn tol_confirms_the_optima_of_a_res_256_sweep() {
 /// time for the boundary trigger of the error estimates (issue 9: the voxels refined are those
 /// with a 6-neighbour of the other class, not those the near test flags): against the binary
 /// before it, only the error columns (931 of 1568 rows) and 18 designs' under-resolved flag moved;
-/// every count, volume, GDI, region and optimum is the same.
+/// every count, volume, GDI, region and optimum is the same. The `mechanism` and `unit` columns
+/// and the empty cells of metrics a design does not have (issue 24) changed the file but no
+/// number: the old pin holds for the file as it was written before (those columns dropped, an
+/// empty cell read as the 0 it was), and a second pin guards the file as it is written now.
 #[test]
 fn the_3puu_results_are_unchanged_by_the_mechanism_architecture() {
     let dir = tempfile::tempdir().unwrap();
@@ -1056,21 +1059,47 @@ fn the_3puu_results_are_unchanged_by_the_mechanism_architecture() {
     let keep: Vec<usize> = (0..head.len())
         .filter(|&i| !RUN_COLUMNS.contains(&&head[i]))
         .collect();
-    let mut text = String::new();
-    let mut line = |cells: Vec<&str>| {
-        text.push_str(&cells.join(","));
-        text.push('\n');
+    // The file as written before issue 24: without `mechanism` and `unit`, a missing metric
+    // written as 0 (an integer column's as "0").
+    let before: Vec<usize> = keep
+        .iter()
+        .copied()
+        .filter(|&i| !["mechanism", "unit"].contains(&&head[i]))
+        .collect();
+    let zero = |i: usize| {
+        if ["nx", "ny", "nz"].contains(&&head[i]) {
+            "0"
+        } else {
+            "0.0"
+        }
     };
-    line(keep.iter().map(|&i| &head[i]).collect());
+    let mut text = String::new();
+    let mut old = String::new();
+    let line = |out: &mut String, cells: Vec<&str>| {
+        out.push_str(&cells.join(","));
+        out.push('\n');
+    };
+    line(&mut text, keep.iter().map(|&i| &head[i]).collect());
+    line(&mut old, before.iter().map(|&i| &head[i]).collect());
     for r in rdr.records() {
         let r = r.unwrap();
-        line(keep.iter().map(|&i| &r[i]).collect());
+        line(&mut text, keep.iter().map(|&i| &r[i]).collect());
+        let cell = |i: usize| if r[i].is_empty() { zero(i) } else { &r[i] };
+        line(&mut old, before.iter().map(|&i| cell(i)).collect());
     }
-    let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    });
-    assert_eq!(text.len(), 1_327_944);
-    assert_eq!(hash, 0x5bf1_e5c7_5afc_f567, "results.csv changed");
+    let fnv = |t: &str| {
+        t.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    };
+    assert_eq!(old.len(), 1_327_944);
+    assert_eq!(
+        fnv(&old),
+        0x5bf1_e5c7_5afc_f567,
+        "results.csv's numbers changed"
+    );
+    assert_eq!(text.len(), 1_314_687, "results.csv changed");
+    assert_eq!(fnv(&text), 0x4e6b_1e92_4c25_2594, "results.csv changed");
 }
 
 /// A grid file may set the under-resolved thresholds and `tol`; the flags override them.

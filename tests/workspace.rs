@@ -341,7 +341,8 @@ fn assert_all_finite(m: &Metrics) {
 }
 
 /// A design whose home pose cannot be assembled (|a_1 − b_1| > l) has an empty workspace, reported
-/// as Ok metrics with V = GDI = SUR = 0 and assembled = false, not as an error or NaN.
+/// as Ok metrics with V = 0 and assembled = false, not as an error or NaN; its JSON writes GDI and
+/// SUR, which do not exist for it, as `null` (the fields hold 0, which the rankings use).
 #[test]
 fn unassemblable_design_has_empty_workspace() {
     let d = Design::from_ratios("empty", 4.0, 0.5, 1.0, 45.0, 0.0, 2.0, 20.0).unwrap();
@@ -361,8 +362,10 @@ fn unassemblable_design_has_empty_workspace() {
     assert_eq!(m.feasible_voxels, 0);
     assert!(m.mixed.values().all(|&v| v == 0.0), "{:?}", m.mixed);
     assert_all_finite(m);
-    let json = serde_json::to_string(m).unwrap();
-    assert!(!json.contains("null") && !json.contains("NaN"), "{json}");
+    let json = serde_json::to_value(m).unwrap();
+    assert!(json["gdi"].is_null() && json["sur"].is_null(), "{json}");
+    assert_eq!(json["volume"], 0.0);
+    assert!(!json.to_string().contains("NaN"), "{json}");
 }
 
 /// The grid's outermost layer of voxels lies outside the provable box, so it is empty: no box

@@ -295,6 +295,10 @@ pub struct MergeArgs {
     /// Evaluator of --tol's re-evaluations: auto, gpu, or cpu (chosen only when there are any).
     #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
     pub backend: BackendChoice,
+    /// Merge shards computed on different kinds of backend (GPU f32 and CPU f64) into one file;
+    /// refused by default.
+    #[arg(long)]
+    pub mixed_backends: bool,
 }
 
 /// A design: a preset name or TOML file, optionally with fields overridden by flags.

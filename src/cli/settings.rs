@@ -290,6 +290,7 @@ pub fn merge_options(args: &MergeArgs) -> MergeOptions {
         plot_format: args.format,
         tol: args.tol,
         max_res: args.max_res,
+        mixed_backends: args.mixed_backends,
     }
 }
 

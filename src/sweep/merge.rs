@@ -17,6 +17,8 @@ pub struct MergeOptions {
     /// `tol`, if it sets one), up to `max_res`.
     pub tol: Option<f64>,
     pub max_res: u32,
+    /// Merge shards (or rows) computed on different kinds of backend: GPU f32 with CPU f64.
+    pub mixed_backends: bool,
 }
 
 impl Default for MergeOptions {
@@ -27,6 +29,7 @@ impl Default for MergeOptions {
             plot_format: None,
             tol: None,
             max_res: 256,
+            mixed_backends: false,
         }
     }
 }
@@ -48,6 +51,7 @@ pub fn merge(
         plot_format,
         tol: confirm,
         max_res,
+        mixed_backends,
     } = options;
     let start = std::time::Instant::now();
     if dirs.is_empty() {
@@ -103,7 +107,40 @@ pub fn merge(
                 )));
             }
         }
+        if let (Some(first), false) = (metas.first(), mixed_backends) {
+            if let (Some(a), Some(b)) = (&m.backend, &first.backend) {
+                if a != b {
+                    return Err(SweepError::Mismatch(format!(
+                        "{} was computed on {} and {} on {}: merging would mix f32 (gpu) and f64 (cpu) rows (pass --mixed-backends to allow it)",
+                        d.display(),
+                        kind_text(a),
+                        dirs[0].display(),
+                        kind_text(b)
+                    )));
+                }
+            }
+        }
         metas.push(m);
+    }
+    // A merge that may re-evaluate (--tol, a requirement's confirmation) must do so as the
+    // shards' rows were evaluated.
+    let may_evaluate =
+        confirm.or(metas[0].grid.tol).is_some() || metas[0].rows.regions.require.is_some();
+    if let Some(on) = metas
+        .iter()
+        .find_map(|m| m.symmetry)
+        .filter(|&on| may_evaluate && on != crate::symmetry::enabled())
+    {
+        return Err(SweepError::Mismatch(format!(
+            "the shards were evaluated with symmetry {} but this merge would re-evaluate designs (--tol or the requirement's confirmation) with symmetry {}: {}",
+            symmetry_text(on),
+            symmetry_text(!on),
+            if on {
+                "run merge without --no-symmetry"
+            } else {
+                "pass --no-symmetry to merge too"
+            }
+        )));
     }
     // The folders must be exactly shards 1..n of one split, each finished.
     let split = |m: &SweepMeta| m.shard.map_or((1, 1), |s| (s.k, s.n));
@@ -177,6 +214,10 @@ pub fn merge(
     let mut repeated: Vec<String> = Vec::new();
     let first = &metas[0];
     let check = results::RowCheck::new(&first.rows, &header);
+    // The backend kind of each row, for folders whose sweep.json does not record it (or
+    // records it wrongly): the first row's kind, and where it came from.
+    let backend_col = header.iter().position(|h| h == "backend");
+    let mut first_kind: Option<(&'static str, String, usize)> = None;
     let written = crate::output::io::write_atomic_with(&target, |file| -> Result<(), SweepError> {
         let mut w = csv::Writer::from_writer(file);
         w.write_record(&header).map_err(csv_error(&target))?;
@@ -196,6 +237,20 @@ pub fn merge(
                 path: path.display().to_string(),
                 message: format!("line {line}, {message}"),
             };
+            if let (Some(c), false) = (backend_col, mixed_backends) {
+                let kind = backend_kind(rec.get(c).unwrap_or(""));
+                match &first_kind {
+                    None => first_kind = Some((kind, rec[c].to_string(), s)),
+                    Some((k, name, at)) if *k != kind => {
+                        return Err(bad(format!(
+                            "design {index} was computed on {} but a row of {} on {name}: merging would mix f32 (gpu) and f64 (cpu) rows (pass --mixed-backends to allow it)",
+                            &rec[c],
+                            dirs[*at].display()
+                        )));
+                    }
+                    Some(_) => {}
+                }
+            }
             if let Some(p) = previous[s].filter(|&p| index <= p) {
                 return Err(bad(format!(
                     "design {index} comes after design {p}: the rows are out of order or repeated (the file was edited)"
@@ -287,6 +342,14 @@ pub fn merge(
     }
     written?;
     let partial = rows < first.grid_designs;
+    // The kinds of backend of the rows merged (several only with --mixed-backends).
+    let mut kinds: Vec<&str> = metas
+        .iter()
+        .filter_map(|m| m.backend.as_deref())
+        .flat_map(|k| k.split('+'))
+        .collect();
+    kinds.sort_unstable();
+    kinds.dedup();
     let meta = SweepMeta {
         shard: None,
         shard_designs: first.grid_designs,
@@ -296,6 +359,8 @@ pub fn merge(
         rows_written: rows,
         partial,
         plot_format: plot_format.unwrap_or(first.plot_format),
+        backend: (!kinds.is_empty()).then(|| kinds.join("+")),
+        symmetry: metas.iter().find_map(|m| m.symmetry),
         ..first.clone()
     };
     write_atomic(
@@ -333,6 +398,15 @@ pub fn merge(
         &serde_json::to_vec_pretty(&finished).expect("serialisable"),
     )?;
     Ok(report)
+}
+
+/// "gpu (f32)", "cpu (f64)", "cpu+gpu (both)": a recorded backend kind, for messages.
+fn kind_text(kind: &str) -> String {
+    match kind {
+        "gpu" => "gpu (f32)".into(),
+        "cpu" => "cpu (f64)".into(),
+        k => format!("{k} (f32 and f64 rows)"),
+    }
 }
 
 /// The designs a merge found no row for: the first few and how many.

@@ -85,6 +85,34 @@ pub struct SweepMeta {
     /// The plots' file format (`--format`); likewise.
     #[serde(default)]
     pub plot_format: crate::output::plots::PlotFormat,
+    /// The kind of evaluator of the rows: "cpu" (f64) or "gpu" (f32), or "cpu+gpu" where
+    /// `--resume --mixed-backends` added rows of the other kind; absent in a folder of an older
+    /// version. `merge` refuses to mix kinds without `--mixed-backends`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backend: Option<String>,
+    /// Whether the evaluators used the mirror symmetry (false: `--no-symmetry`, which may move
+    /// a count by a voxel within rounding of a limit); absent in a folder of an older version.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub symmetry: Option<bool>,
+}
+
+/// The kind of a backend by its name (`Backend::name`, a row's `backend` cell): "gpu" (f32) or
+/// "cpu" (f64).
+pub fn backend_kind(name: &str) -> &'static str {
+    if name.starts_with("gpu") {
+        "gpu"
+    } else {
+        "cpu"
+    }
+}
+
+/// "on" or "off (--no-symmetry)", for messages.
+fn symmetry_text(on: bool) -> &'static str {
+    if on {
+        "on"
+    } else {
+        "off (--no-symmetry)"
+    }
 }
 
 impl SweepMeta {
@@ -111,6 +139,13 @@ impl SweepMeta {
         }
         if self.rows.trust != other.rows.trust {
             d.push("under-resolved thresholds (--min-voxels, --max-rel-error)".into());
+        }
+        if let Some((a, b)) = self.symmetry_differs(other) {
+            d.push(format!(
+                "symmetry {} vs {}",
+                symmetry_text(a),
+                symmetry_text(b)
+            ));
         }
         if self.shard != other.shard {
             let show =
@@ -141,9 +176,21 @@ impl SweepMeta {
         ))
     }
 
-    /// Whether two folders hold parts of the same sweep.
+    /// The two symmetry settings where both folders record one and they differ.
+    fn symmetry_differs(&self, other: &SweepMeta) -> Option<(bool, bool)> {
+        match (self.symmetry, other.symmetry) {
+            (Some(a), Some(b)) if a != b => Some((a, b)),
+            _ => None,
+        }
+    }
+
+    /// Whether two folders hold parts of the same sweep, evaluated the same way (the backend's
+    /// kind apart: `merge --mixed-backends` may mix it).
     fn same_sweep(&self, other: &SweepMeta) -> bool {
-        self.grid == other.grid && self.resolution == other.resolution && self.rows == other.rows
+        self.grid == other.grid
+            && self.resolution == other.resolution
+            && self.rows == other.rows
+            && self.symmetry_differs(other).is_none()
     }
 }
 
@@ -414,7 +461,7 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
             format!("{csv_mb:.1} MB")
         }
     ));
-    let meta = SweepMeta {
+    let mut meta = SweepMeta {
         grid: opts.grid.clone(),
         resolution: opts.resolution,
         rows: opts.rows.clone(),
@@ -428,6 +475,8 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
         keep_sur_above_one: opts.keep_sur_above_one,
         keep_under_resolved: opts.keep_under_resolved,
         plot_format: opts.plot_format,
+        backend: Some(backend_kind(&backend.name()).to_string()),
+        symmetry: Some(crate::symmetry::enabled()),
     };
 
     // What is already done: with --resume, the indices in the CSV (a cut-off last line dropped).
@@ -457,6 +506,11 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
             )));
         }
         let rows = checked_rows(&results, &opts.rows, &backend.name(), opts.mixed_backends)?;
+        // Rows of the other kind kept (`--mixed-backends`): the folder holds both from now on.
+        let kinds_before = old.backend.as_deref();
+        if !rows.is_empty() && kinds_before.is_some_and(|k| Some(k) != meta.backend.as_deref()) {
+            meta.backend = Some("cpu+gpu".to_string());
+        }
         if rows.len() as u64 > shard_designs {
             return Err(SweepError::Csv {
                 path: results.display().to_string(),
@@ -675,7 +729,7 @@ fn checked_rows(
     if !ends_cleanly {
         records.pop();
     }
-    let kind = |b: &str| if b.starts_with("gpu") { "gpu" } else { "cpu" };
+    let kind = backend_kind;
     let backend_col = head.iter().position(|h| h == "backend");
     let mut rows = Vec::new();
     for (n, rec) in records.iter().enumerate() {
@@ -689,7 +743,8 @@ fn checked_rows(
         };
         if rec[0].parse::<u64>().is_err() || candidate(&head, rec).is_none() {
             return Err(bad(format!(
-                "line {line} has a missing or invalid number (NaN included); start over with --force"
+                "line {line}, {}; start over with --force",
+                results::refusal(&head, rec)
             )));
         }
         if let (Some(c), false) = (backend_col, mixed) {

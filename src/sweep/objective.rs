@@ -142,6 +142,15 @@ impl Objective {
         }
     }
 
+    /// Whether the design has the objective: V* only with a workspace (it needs max|p_z|), a
+    /// sum of lengths always.
+    pub fn exists(&self, m: &Metrics) -> bool {
+        match self {
+            Objective::RobotSize => m.has_workspace(),
+            Objective::Lengths(_) => true,
+        }
+    }
+
     /// Whether the objective is a volume (V*) rather than a length.
     pub fn is_volume(&self) -> bool {
         matches!(self, Objective::RobotSize)
@@ -160,12 +169,14 @@ impl Objective {
             Column {
                 name: "objective".into(),
                 unit,
-                get: Box::new(move |m| Cell::Num(of.value(m))),
+                optional: self.is_volume(),
+                get: Box::new(move |m| Cell::num_if(of.value(m), of.exists(m))),
             },
             Column {
                 name: "objective_err".into(),
                 unit,
-                get: Box::new(move |m| Cell::Num(err.error(m))),
+                optional: self.is_volume(),
+                get: Box::new(move |m| Cell::num_if(err.error(m), err.exists(m))),
             },
         ]
     }

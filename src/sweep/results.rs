@@ -7,7 +7,7 @@ use super::error::SweepError;
 use super::objective::Objective;
 use crate::design::Design;
 use crate::mechanism::MechanismKind;
-use crate::metrics::{Column, Metrics, Trust, Unit};
+use crate::metrics::{Cell, Column, Metrics, Trust, Unit};
 use crate::regions::RegionSpec;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -53,9 +53,10 @@ pub fn header(spec: &RowSpec) -> Vec<String> {
         .collect()
 }
 
-/// Columns of text (besides the run's): a design's name, a requirement's answer in words (its
-/// flags `req_holds` and `req_undecided` carry it as numbers).
-pub const TEXT_COLUMNS: [&str; 2] = ["name", "req_answer"];
+/// Columns of text (besides the run's): a design's name, mechanism and length unit, a
+/// requirement's answer in words (its flags `req_holds` and `req_undecided` carry it as
+/// numbers).
+pub const TEXT_COLUMNS: [&str; 4] = ["name", "mechanism", "unit", "req_answer"];
 
 /// Columns that depend on the run (timing, evaluator) rather than on the design: everything
 /// else must be the same for the same design, whichever way the sweep was run.
@@ -74,7 +75,8 @@ pub fn candidate_of(index: u64, m: &Metrics, columns: &[Column]) -> Candidate {
         values: columns
             .iter()
             .filter(|c| c.unit != Unit::Text && c.unit != Unit::Run)
-            .filter_map(|c| Some((c.name.clone(), (c.get)(m).number()?)))
+            .map(|c| (c.name.clone(), (c.get)(m)))
+            .filter(|(_, v)| !matches!(v, Cell::Text(_)))
             .collect(),
     }
 }
@@ -112,7 +114,8 @@ pub fn for_each_row(
     Ok(())
 }
 
-/// The candidate of a CSV row: `index` and every numeric column (None when a number is bad).
+/// The candidate of a CSV row: `index` and every numeric column, typed as written (an empty
+/// cell is a missing metric); None when a number is bad (NaN included) or the row lacks V.
 pub fn candidate(header: &csv::StringRecord, rec: &csv::StringRecord) -> Option<Candidate> {
     let index = rec
         .get(header.iter().position(|h| h == "index")?)?
@@ -124,17 +127,14 @@ pub fn candidate(header: &csv::StringRecord, rec: &csv::StringRecord) -> Option<
         if h == "index" || TEXT_COLUMNS.contains(&h) || RUN_COLUMNS.contains(&h) {
             continue;
         }
-        let x = match v {
-            "true" => 1.0,
-            "false" => 0.0,
-            v => v.parse::<f64>().ok().filter(|x| !x.is_nan())?,
-        };
-        values.insert(h.to_string(), x);
+        values.insert(h.to_string(), Cell::parse_number(v)?);
     }
-    // The summary ranks by these: a row without them is not a design's row.
+    // The summary ranks by these: a row without the columns is not a design's row (GDI and SUR
+    // are missing for an empty workspace; V never is).
     for need in ["gdi", "sur", "volume"] {
         values.get(need)?;
     }
+    values.get("volume")?.number()?;
     // ... and by the mechanism's group column (α for the 3-PUU).
     MechanismKind::ALL
         .iter()
@@ -142,19 +142,58 @@ pub fn candidate(header: &csv::StringRecord, rec: &csv::StringRecord) -> Option<
     Some(Candidate { index, values })
 }
 
+/// Why [`candidate`] refuses a row, for messages: the first cell that is no number (NaN
+/// included), else the column the summary needs that is missing or empty.
+pub fn refusal(header: &csv::StringRecord, rec: &csv::StringRecord) -> String {
+    for (h, v) in header.iter().zip(rec.iter()) {
+        if TEXT_COLUMNS.contains(&h) || RUN_COLUMNS.contains(&h) {
+            continue;
+        }
+        let fits = if h == "index" {
+            v.parse::<u64>().is_ok()
+        } else {
+            Cell::parse_number(v).is_some()
+        };
+        if !fits {
+            return format!("column {h}: {v:?} is an invalid number (NaN included)");
+        }
+    }
+    let at = |name: &str| header.iter().position(|h| h == name);
+    match ["index", "gdi", "sur", "volume"]
+        .iter()
+        .find(|n| at(n).is_none())
+    {
+        Some(n) => format!("has no column {n}"),
+        None if rec
+            .get(at("volume").expect("found"))
+            .is_some_and(str::is_empty) =>
+        {
+            "column volume is empty, but every design has a value there".into()
+        }
+        None => "has no parameter column of a mechanism".into(),
+    }
+}
+
 /// A design of the sweep: its index and every numeric column of its row (the metric table of
-/// [`crate::metrics::columns`]: inputs, indices, usable regions, ...), by column name.
+/// [`crate::metrics::columns`]: inputs, indices, usable regions, ...), by column name, each of
+/// its type (in summary.json: floats, integers, booleans, and `null` for a missing metric).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Candidate {
     pub index: u64,
     #[serde(flatten)]
-    pub values: BTreeMap<String, f64>,
+    pub values: BTreeMap<String, Cell>,
 }
 
 impl Candidate {
-    /// A column's value (0 when the row has no such column).
+    /// A column's value as a number (a flag as 1 / 0), None when the design has none (a
+    /// missing metric) or the row no such column.
+    pub fn value(&self, name: &str) -> Option<f64> {
+        self.values.get(name).and_then(Cell::number)
+    }
+    /// A column's value, 0 where [`Candidate::value`] has none: what the rankings use (an
+    /// empty workspace's missing GDI and SUR rank as 0, below every workspace).
     pub fn get(&self, name: &str) -> f64 {
-        self.values.get(name).copied().unwrap_or(0.0)
+        self.value(name).unwrap_or(0.0)
     }
     pub fn gdi(&self) -> f64 {
         self.get("gdi")
@@ -184,8 +223,9 @@ impl Candidate {
 pub struct RowCheck {
     /// The design's columns: position in the row, and the column (its getter reads the design).
     design: Vec<(usize, Column)>,
-    /// The metric columns: position, name and the rule of its values.
-    metrics: Vec<(usize, String, Rule)>,
+    /// The metric columns: position, name, the rule of its values, and whether a design may
+    /// have none (an empty cell).
+    metrics: Vec<(usize, String, Rule, bool)>,
 }
 
 /// What a metric column's cells must be.
@@ -201,7 +241,9 @@ enum Rule {
     Unit,
     /// Any finite number.
     Finite,
-    /// Not checked here (text, timings, numbers that may be infinite).
+    /// Any number, ±inf included (not NaN).
+    Number,
+    /// Not checked here (text, timings).
     Free,
 }
 
@@ -210,7 +252,7 @@ impl RowCheck {
     pub fn new(spec: &RowSpec, header: &csv::StringRecord) -> RowCheck {
         let params = spec.mechanism.params();
         let is_design = |name: &str| {
-            name == "name"
+            ["name", "mechanism", "unit"].contains(&name)
                 || params
                     .iter()
                     .any(|p| name == p.column || name.strip_suffix("_ratio") == Some(p.column))
@@ -234,9 +276,9 @@ impl RowCheck {
                 _ if name == "gdi" => Rule::Unit,
                 _ if name == "sur" || name.ends_with("_err") => Rule::NonNegative,
                 _ if name.starts_with("mixed_") || name == "volume_per_stroke3" => Rule::Finite,
-                _ => Rule::Free,
+                _ => Rule::Number,
             };
-            metrics.push((at, c.name.clone(), rule));
+            metrics.push((at, c.name.clone(), rule, c.optional));
         }
         RowCheck { design, metrics }
     }
@@ -255,8 +297,16 @@ impl RowCheck {
                 ));
             }
         }
-        for (at, name, rule) in &self.metrics {
+        for (at, name, rule, optional) in &self.metrics {
             let v = rec.get(*at).unwrap_or("");
+            if v.is_empty() && !matches!(rule, Rule::Free) {
+                if *optional {
+                    continue;
+                }
+                return Some(format!(
+                    "column {name} is empty, but every design has a value there"
+                ));
+            }
             let number = || v.parse::<f64>().ok().filter(|x| x.is_finite());
             let reason = match rule {
                 Rule::Free => None,
@@ -266,6 +316,10 @@ impl RowCheck {
                     .is_err()
                     .then_some("is not a non-negative integer"),
                 Rule::Finite => number().is_none().then_some("is not a finite number"),
+                Rule::Number => v
+                    .parse::<f64>()
+                    .map_or(true, f64::is_nan)
+                    .then_some("is not a number"),
                 Rule::NonNegative => number()
                     .is_none_or(|x| x < 0.0)
                     .then_some("is not a finite number ≥ 0"),

@@ -12,10 +12,6 @@ use std::collections::BTreeMap;
 // A row as the summary reads it, at the path it has always had.
 pub use super::results::Candidate;
 
-fn is_default_mechanism(k: &MechanismKind) -> bool {
-    *k == MechanismKind::default()
-}
-
 /// How many designs a requirement's summary lists, most compact first.
 pub const RANKED: usize = 10;
 
@@ -165,8 +161,9 @@ pub struct RefinedRequired {
 /// `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
-    /// The mechanism of the designs (absent for the 3-PUU).
-    #[serde(default, skip_serializing_if = "is_default_mechanism")]
+    /// The mechanism of the designs (as `--mechanism` spells it; a summary written before it
+    /// was always there, which is a 3-PUU's when absent, reads as the 3-PUU).
+    #[serde(default)]
     pub mechanism: MechanismKind,
     /// Whether the results are a merge of only some of the shards (`merge --allow-partial`).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
@@ -616,7 +613,10 @@ mod tests {
         ];
         Candidate {
             index,
-            values: values.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+            values: values
+                .iter()
+                .map(|(k, v)| (k.to_string(), crate::metrics::Cell::Num(*v)))
+                .collect(),
         }
     }
 
