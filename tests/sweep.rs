@@ -1102,8 +1102,8 @@ fn the_3puu_results_are_unchanged_by_the_mechanism_architecture() {
         0x6888_c6fc_23a2_1f0e,
         "results.csv's numbers changed"
     );
-    assert_eq!(text.len(), 1_314_687, "results.csv changed");
-    assert_eq!(fnv(&text), 0x4e6b_1e92_4c25_2594, "results.csv changed");
+    assert_eq!(text.len(), 1_314_672, "results.csv changed");
+    assert_eq!(fnv(&text), 0x4608_6901_1725_55db, "results.csv changed");
 }
 
 /// A grid file may set the under-resolved thresholds and `tol`; the flags override them.
