@@ -83,7 +83,7 @@ pub(super) fn ik(args: IkArgs) -> Result<()> {
             outln!("limb {}       d = {d}   cone angles {c}   {r}", i + 1);
         }
         if !assembled {
-            outln!("workspace    empty: the home pose cannot be assembled");
+            outln!("workspace    empty: {}", MechanismKind::Puu3.unassembled_reason());
         }
         outln!(
             "feasible     {feasible}{}",
@@ -260,7 +260,7 @@ fn ik_rotary_delta(args: &IkArgs, design: &Design) -> Result<()> {
             None => {}
         }
         if !assembled {
-            outln!("workspace    empty: the reference pose cannot be assembled");
+            outln!("workspace    empty: {}", MechanismKind::RotaryDelta.unassembled_reason());
         }
         outln!(
             "feasible     {feasible}{}",

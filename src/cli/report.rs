@@ -17,13 +17,7 @@ pub fn metrics_table(m: &Metrics) -> String {
     if !m.assembled {
         line(
             "workspace",
-            match m.design.mechanism {
-                MechanismKind::Puu3 => "empty: the home pose cannot be assembled (l < |a_1 - b_1|)",
-                MechanismKind::RotaryDelta => {
-                    "empty: the reference pose (every arm mid-range) cannot be assembled"
-                }
-            }
-            .into(),
+            format!("empty: {}", m.design.mechanism.unassembled_reason()),
         );
     }
     line(

@@ -387,6 +387,17 @@ impl MechanismKind {
         }
     }
 
+    /// Why a design of this mechanism can have an empty workspace: its reference pose cannot be
+    /// assembled (one text for every report that says so).
+    pub fn unassembled_reason(self) -> &'static str {
+        match self {
+            MechanismKind::Puu3 => "the home pose cannot be assembled (l < |a_1 - b_1|)",
+            MechanismKind::RotaryDelta => {
+                "the reference pose (every arm at the middle of its range) cannot be assembled"
+            }
+        }
+    }
+
     /// The key of the length the `ratios` parameters are multiples of (and V is reported per
     /// the cube of: `volume_per_stroke3`).
     pub fn reference_length(self) -> &'static str {

@@ -691,14 +691,7 @@ pub fn render(
 ) -> Result<Rendered, RenderError> {
     let m = Mechanism::new(design);
     if !m.assembled() {
-        let why = match design.mechanism {
-            crate::mechanism::MechanismKind::Puu3 => {
-                "the home pose cannot be assembled (l < |a_1 - b_1|)"
-            }
-            crate::mechanism::MechanismKind::RotaryDelta => {
-                "the reference pose (every arm at the middle of its range) cannot be assembled"
-            }
-        };
+        let why = design.mechanism.unassembled_reason();
         return Err(RenderError::Empty(format!(
             "{}: {why}, so the workspace is empty and there is nothing to render",
             design.name
