@@ -184,6 +184,10 @@ fn layer<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
     let mut pending_i: Vec<u32> = Vec::with_capacity(nx as usize);
     let mut pending_v: Vec<f64> = Vec::with_capacity(nx as usize);
     for j in 0..rows {
+        // Cancelled (by an embedding program): the sums are discarded, so stop at once.
+        if crate::cancelled() {
+            break;
+        }
         let row = grid.centre(0, j, k);
         // The mirror row, counted with this one (or this row itself, once).
         let mirror = ny - 1 - j;
@@ -276,6 +280,9 @@ fn row_words(nx: u32) -> usize {
 /// [`layer`]; with `half`, the row after the last evaluated one is the mirror of the row
 /// before it.
 fn refine_layer<M: VoxelKernel>(pass: &Pass<M>, k: u32, classes: &[Vec<u64>]) -> Sums {
+    if crate::cancelled() {
+        return Sums::default();
+    }
     let &Pass {
         m,
         grid,
@@ -410,6 +417,9 @@ pub fn field(m: &Mechanism, grid: &SampleGrid) -> Field {
     let rows: Vec<(Vec<f32>, Vec<u8>)> = (0..ny * nz)
         .into_par_iter()
         .map(|row| {
+            if crate::cancelled() {
+                return (vec![0.0; nx as usize], vec![0; nx as usize]);
+            }
             let (j, k) = (row % ny, row / ny);
             (0..nx)
                 .map(|i| match m.evaluate_point(&grid.point(i, j, k)) {

@@ -77,6 +77,10 @@ pub enum DesignError {
     /// The name is neither a preset nor an existing file.
     #[error("unknown design '{0}': not a preset ({presets}) and not a file", presets = preset_names().join(", "))]
     Unknown(String),
+    /// A row of a design table (`eval --designs`, a Python design or column) is wrong; `at`
+    /// names the row ("d.csv line 3", "designs row 2").
+    #[error("{at}: {message}")]
+    Row { at: String, message: String },
 }
 
 /// A validated design: its mechanism and the values of that mechanism's parameter table
@@ -489,6 +493,135 @@ impl DesignInput {
             values,
         })
     }
+}
+
+/// The keys a row of a design table may have (`eval --designs`, a design of the Python
+/// package): the design's own, then every mechanism's parameters, each once.
+pub fn row_keys() -> Vec<&'static str> {
+    let mut keys = vec!["name", "unit", "mechanism", "ratios"];
+    for p in MechanismKind::ALL.iter().flat_map(|k| k.params()) {
+        if !keys.contains(&p.key) {
+            keys.push(p.key);
+        }
+    }
+    keys
+}
+
+/// A key given twice in a row (`alpha` and `alpha_deg` count as one), as the message to give:
+/// a second value would replace the first without a word.
+pub fn repeated_key(fields: &[(String, String)]) -> Option<String> {
+    let base_key = |k: &str| k.strip_suffix("_deg").unwrap_or(k).to_string();
+    fields.iter().enumerate().find_map(|(i, (k, _))| {
+        fields[..i]
+            .iter()
+            .any(|(o, _)| base_key(o) == base_key(k))
+            .then(|| format!("key `{k}` is given twice: give each key once"))
+    })
+}
+
+/// The design of one row of a design table: its (key, text) pairs over `base`, each length a
+/// multiple of the stroke where the row's `ratios` (else `ratios`) says so; a key ending in
+/// `_deg` is the key without it. An empty value gives no value. Errors name the row by `at`
+/// ("d.csv line 3"); `fill` says what could give a missing parameter ("a design or --l"), so
+/// that each front end speaks of its own inputs. A row without a name is named `default_name`.
+pub fn design_of_row(
+    fields: &[(String, String)],
+    base: &DesignInput,
+    ratios: bool,
+    at: &str,
+    default_name: &str,
+    fill: &dyn Fn(&str) -> String,
+) -> Result<Design, DesignError> {
+    let keys = row_keys();
+    let bad = |message: String| DesignError::Row {
+        at: at.to_string(),
+        message,
+    };
+    let base_key = |k: &str| k.strip_suffix("_deg").unwrap_or(k).to_string();
+    if let Some(message) = repeated_key(fields) {
+        return Err(bad(message));
+    }
+    let mut input = DesignInput::default();
+    // Anything but a plain truth value is refused: read as false, it would leave every length
+    // of the row off by the factor Δd without a word. An empty value (or none) takes `ratios`.
+    let ratios = match fields.iter().find(|(k, _)| k == "ratios") {
+        None => ratios,
+        Some((_, v)) => match v.to_ascii_lowercase().as_str() {
+            "true" | "1" => true,
+            "false" | "0" => false,
+            "" => ratios,
+            _ => {
+                return Err(bad(format!(
+                    "ratios = '{v}' must be true or false (or 1 or 0; empty takes --ratios)"
+                )))
+            }
+        },
+    };
+    for (key, value) in fields {
+        let key = key.strip_suffix("_deg").unwrap_or(key);
+        if !keys.contains(&key) {
+            return Err(bad(format!(
+                "unknown key `{key}` (known: {})",
+                keys.join(", ")
+            )));
+        }
+        match key {
+            "name" => input.name = Some(value.clone()),
+            "unit" => input.unit = Some(value.clone()),
+            "ratios" => {}
+            "mechanism" => {
+                let kind = MechanismKind::parse(value).ok_or_else(|| {
+                    bad(format!(
+                        "mechanism = '{value}' is unknown: it must be one of {}",
+                        MechanismKind::names()
+                    ))
+                })?;
+                input.mechanism = Some((kind, format!(" ({at})")));
+            }
+            // An empty value gives none (a table of several mechanisms' designs leaves the
+            // others' columns empty).
+            _ if value.is_empty() => {}
+            _ => {
+                let number = value
+                    .parse::<f64>()
+                    .map_err(|_| bad(format!("{key} = '{value}' is not a number")))?;
+                input.values.insert(
+                    key.to_string(),
+                    Located {
+                        value: number,
+                        location: format!(" ({at})"),
+                        ratio: ratios,
+                    },
+                );
+            }
+        }
+    }
+    if input.name.is_none() {
+        input.name = Some(default_name.to_string());
+    }
+    let design = base
+        .clone()
+        .overridden_by(input)
+        .validate()
+        .map_err(|e| match e {
+            // Name the row: the design's own hint would speak of flags and files.
+            DesignError::Missing { field, .. } => {
+                let empty = fields
+                    .iter()
+                    .any(|(k, v)| base_key(k) == field && v.is_empty());
+                bad(format!(
+                    "missing {field}: {} and the design given has none (give it in the row, or {} to fill it in)",
+                    if empty {
+                        "its cell is empty"
+                    } else {
+                        "the row has no such key"
+                    },
+                    fill(field)
+                ))
+            }
+            other => other,
+        })?;
+    Ok(design)
 }
 
 /// The message range of an absolute length.

@@ -29,6 +29,19 @@ pub mod workspace;
 /// Set by `--quiet`: no notices and no progress bars.
 pub static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
+/// Set by a program that embeds the library (the Python package, on Ctrl-C) to stop the
+/// evaluation in flight: the CPU evaluator then skips the rows it has not started, so that a
+/// call returns within about a row's time. What an evaluation returns while it is set is
+/// meaningless: whoever sets it discards that, and clears the flag before the next evaluation.
+/// The command line never sets it (its Ctrl-C ends the process, or a sweep after its batch).
+pub static CANCEL: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether [`CANCEL`] is set.
+#[inline]
+pub fn cancelled() -> bool {
+    CANCEL.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// A one-line notice on stderr (the CPU fallback, a sweep's start), unless `--quiet`.
 pub fn notice(message: &str) {
     if !QUIET.load(std::sync::atomic::Ordering::Relaxed) {

@@ -1,16 +1,14 @@
 //! `dexmap eval`: one design (with `--tol`, at the resolution it needs), or many from
 //! `--designs` (a CSV file or JSON lines, one row out per design).
 
-use super::args::{all_params, EvalArgs};
+use super::args::EvalArgs;
 use super::report::metrics_table;
 use super::settings::EvalSettings;
 use super::InputError;
 use crate::backend::Backend;
-use crate::design::{Design, DesignInput, Located};
-use crate::evaluate::evaluate;
+use crate::design::{Design, DesignInput};
 use crate::mechanism::MechanismKind;
-use crate::metrics::Metrics;
-use crate::regions::Answer;
+use crate::sweep::decided;
 use anyhow::Result;
 
 pub(super) fn eval(args: EvalArgs) -> Result<()> {
@@ -29,33 +27,24 @@ pub(super) fn eval(args: EvalArgs) -> Result<()> {
         json,
     } = EvalSettings::from_args(&args)?;
     let backend = Backend::select(backend)?;
-    let mut res = res;
-    let metrics = loop {
-        let mut m = evaluate(
-            &backend,
-            std::slice::from_ref(&design),
-            res,
-            &weights,
-            &regions,
-        )?
-        .pop()
-        .expect("one design in, one metrics out");
-        m.judge(&trust);
-        let Some(tol) = tol else { break m };
-        // With a requirement, --tol also doubles until its answer is decided.
-        let resolved = m.errors.volume_rel <= tol && m.errors.gdi_rel <= tol && decided(&m);
-        if resolved || res >= max_res || m.feasible_voxels == 0 {
-            break m;
-        }
-        res = (res * 2).min(max_res);
+    let rows = crate::sweep::RowSpec {
+        mechanism: design.mechanism,
+        weights,
+        regions,
+        objective: None,
+        trust,
     };
-    // Whether --tol was met (an empty workspace has nothing to resolve).
-    let reached = tol.map(|tol| {
-        metrics.feasible_voxels == 0
-            || (metrics.errors.volume_rel <= tol
-                && metrics.errors.gdi_rel <= tol
-                && decided(&metrics))
-    });
+    let (metrics, reached) = crate::sweep::evaluate_to_tol(
+        &backend,
+        std::slice::from_ref(&design),
+        res,
+        tol,
+        max_res,
+        &rows,
+        &mut crate::sweep::ClassCache::default(),
+    )?
+    .pop()
+    .expect("one design in, one metrics out");
     if let (Some(tol), Some(false)) = (tol, reached) {
         crate::notice(&format!(
             "--tol {tol} not reached by --max-res {}: V ± {:.2} %, GDI ± {:.2} % there{} (a higher --max-res may reach it)",
@@ -94,13 +83,6 @@ pub(super) fn eval(args: EvalArgs) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// Whether a design's requirement, if it has one, is decided (holds or fails).
-fn decided(m: &Metrics) -> bool {
-    m.regions
-        .required
-        .is_none_or(|f| f.answer != Answer::Undecided)
 }
 
 /// `eval --designs`: many designs in one batch, one CSV row or JSON line each, in order.
@@ -240,24 +222,12 @@ fn array_elements(text: &str) -> Vec<std::ops::Range<usize>> {
 /// The designs of an `eval --designs` input, each row over `base`; errors name the line. A row
 /// without a `ratios` value of its own takes `ratios` (the `--ratios` flag).
 fn designs_of(text: &str, origin: &str, base: &DesignInput, ratios: bool) -> Result<Vec<Design>> {
-    let keys: Vec<&str> = ["name", "unit", "mechanism", "ratios"]
-        .into_iter()
-        .chain(all_params().into_iter().map(|p| p.key))
-        .collect();
+    let keys = crate::design::row_keys();
     let bad = |line: usize, message: String| InputError(format!("{origin} line {line}: {message}"));
     let known = || format!("known: {}", keys.join(", "));
     // A key once per row: a second value would replace the first without a word.
     let once = |line: usize, fields: &[(String, String)]| -> Result<(), InputError> {
-        for (i, (k, _)) in fields.iter().enumerate() {
-            let base_key = |k: &str| k.strip_suffix("_deg").unwrap_or(k).to_string();
-            if fields[..i].iter().any(|(o, _)| base_key(o) == base_key(k)) {
-                return Err(bad(
-                    line,
-                    format!("key `{k}` is given twice: give each key once"),
-                ));
-            }
-        }
-        Ok(())
+        crate::design::repeated_key(fields).map_or(Ok(()), |m| Err(bad(line, m)))
     };
     // Rows as (line, key → text value).
     let mut rows: Vec<(usize, Vec<(String, String)>)> = Vec::new();
@@ -349,95 +319,14 @@ fn designs_of(text: &str, origin: &str, base: &DesignInput, ratios: bool) -> Res
     }
     let mut out = Vec::with_capacity(rows.len());
     for (line, fields) in rows {
-        let mut input = DesignInput::default();
-        // Anything but a plain truth value is refused: read as false, it would leave every
-        // length of the row off by the factor Δd without a word. An empty cell (or none) takes
-        // --ratios.
-        let ratios = match fields.iter().find(|(k, _)| k == "ratios") {
-            None => ratios,
-            Some((_, v)) => match v.to_ascii_lowercase().as_str() {
-                "true" | "1" => true,
-                "false" | "0" => false,
-                "" => ratios,
-                _ => {
-                    return Err(bad(
-                        line,
-                        format!(
-                        "ratios = '{v}' must be true or false (or 1 or 0; empty takes --ratios)"
-                    ),
-                    )
-                    .into())
-                }
-            },
-        };
-        for (key, value) in &fields {
-            let key = key.strip_suffix("_deg").unwrap_or(key);
-            if !keys.contains(&key) {
-                return Err(bad(
-                    line,
-                    format!("unknown key `{key}` (known: {})", keys.join(", ")),
-                )
-                .into());
-            }
-            let number = || -> Result<f64> {
-                value
-                    .parse::<f64>()
-                    .map_err(|_| bad(line, format!("{key} = '{value}' is not a number")).into())
-            };
-            let located = |v: f64, ratio: bool| Located {
-                value: v,
-                location: format!(" ({origin} line {line})"),
-                ratio,
-            };
-            match key {
-                "name" => input.name = Some(value.clone()),
-                "unit" => input.unit = Some(value.clone()),
-                "ratios" => {}
-                "mechanism" => {
-                    let kind = MechanismKind::parse(value).ok_or_else(|| {
-                        bad(
-                            line,
-                            format!(
-                                "mechanism = '{value}' is unknown: it must be one of {}",
-                                MechanismKind::names()
-                            ),
-                        )
-                    })?;
-                    input.mechanism = Some((kind, format!(" ({origin} line {line})")));
-                }
-                // An empty cell gives no value (a table of several mechanisms' designs leaves
-                // the others' columns empty).
-                _ if value.is_empty() => {}
-                _ => {
-                    let v = located(number()?, ratios);
-                    input.values.insert(key.to_string(), v);
-                }
-            }
-        }
-        if input.name.is_none() {
-            input.name = Some(format!("row{}", out.len()));
-        }
-        let design = base
-            .clone()
-            .overridden_by(input)
-            .validate()
-            .map_err(|e| match e {
-                // Name the row: the design's own hint would speak of flags and files.
-                crate::design::DesignError::Missing { field, .. } => {
-                    let empty = fields
-                        .iter()
-                        .any(|(k, v)| k.strip_suffix("_deg").unwrap_or(k) == field && v.is_empty());
-                    anyhow::Error::from(bad(
-                        line,
-                        format!(
-                            "missing {field}: {} and the design given has none (give it in the row, or a design or --{} to fill it in)",
-                            if empty { "its cell is empty" } else { "the row has no such key" },
-                            field.replace('_', "-")
-                        ),
-                    ))
-                }
-                other => other.into(),
-            })?;
+        let design = crate::design::design_of_row(
+            &fields,
+            base,
+            ratios,
+            &format!("{origin} line {line}"),
+            &format!("row{}", out.len()),
+            &|field| format!("a design or --{}", field.replace('_', "-")),
+        )?;
         out.push(design);
     }
     Ok(out)

@@ -314,6 +314,62 @@ pub fn evaluate_batch_cached(
         .collect())
 }
 
+/// Whether a design's requirement, if it has one, is decided (holds or fails).
+pub fn decided(m: &Metrics) -> bool {
+    m.regions
+        .required
+        .is_none_or(|f| f.answer != crate::regions::Answer::Undecided)
+}
+
+/// Whether a design's figures meet `--tol`: V and GDI within `tol` (relative) and its
+/// requirement, if any, decided; an empty workspace has nothing to resolve.
+pub fn meets_tol(m: &Metrics, tol: f64) -> bool {
+    m.feasible_voxels == 0 || (m.errors.volume_rel <= tol && m.errors.gdi_rel <= tol && decided(m))
+}
+
+/// `eval --tol` for many designs: each evaluated at `resolution`, then the ones whose figures do
+/// not meet `tol` ([`meets_tol`]) again at twice the resolution, and so on up to `max_res`.
+/// Without `tol`, one evaluation. Each design's metrics come with whether it met `tol` (None
+/// without one), in input order.
+pub fn evaluate_to_tol(
+    backend: &Backend,
+    designs: &[Design],
+    resolution: u32,
+    tol: Option<f64>,
+    max_res: u32,
+    spec: &RowSpec,
+    cache: &mut ClassCache,
+) -> Result<Vec<(Metrics, Option<bool>)>, crate::gpu::GpuError> {
+    let first = evaluate_batch_cached(backend, designs, resolution, spec, true, cache)?;
+    let Some(tol) = tol else {
+        return Ok(first.into_iter().map(|m| (m, None)).collect());
+    };
+    let mut out: Vec<Metrics> = first;
+    let mut res = resolution;
+    loop {
+        let open: Vec<usize> = (0..out.len())
+            .filter(|&i| !meets_tol(&out[i], tol) && out[i].feasible_voxels > 0)
+            .collect();
+        if open.is_empty() || res >= max_res {
+            break;
+        }
+        res = (res * 2).min(max_res);
+        let again: Vec<Design> = open.iter().map(|&i| designs[i].clone()).collect();
+        // `cache` holds evaluations at the first resolution: each finer one has its own.
+        let finer = evaluate_batch(backend, &again, res, spec, true)?;
+        for (i, m) in open.into_iter().zip(finer) {
+            out[i] = m;
+        }
+    }
+    Ok(out
+        .into_iter()
+        .map(|m| {
+            let reached = meets_tol(&m, tol);
+            (m, Some(reached))
+        })
+        .collect())
+}
+
 /// Writes `bytes` to `path` through a temporary name ([`crate::output::io::write_atomic`]).
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
     Ok(crate::output::io::write_atomic(path, bytes)?)

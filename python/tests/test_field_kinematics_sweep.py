@@ -1,0 +1,175 @@
+"""dexmap.field, ik, fk and sweep: shapes, codes, round trips, and the CLI's numbers."""
+
+import csv
+import json
+import os
+
+import numpy as np
+import pytest
+
+import dexmap
+
+RUN_COLUMNS = {"seconds", "voxels_per_second"}
+
+
+@pytest.mark.parametrize("preset", ["paper-max-volume", "rotary-delta"])
+def test_field_shape_nan_and_reason(preset):
+    f = dexmap.field(preset, res=32, backend="cpu")
+    m = dexmap.evaluate(preset, res=32, backend="cpu")
+    assert f.shape == (m["nx"][0], m["ny"][0], m["nz"][0])
+    assert f.inv_condition.dtype == np.float32 and f.reason.dtype == np.uint8
+    feasible = f.reason == 0
+    assert np.all(np.isfinite(f.inv_condition[feasible]))
+    assert np.all(np.isnan(f.inv_condition[~feasible]))
+    assert np.all((f.inv_condition[feasible] > 0) & (f.inv_condition[feasible] <= 1))
+    assert f.reason_names[0] == "feasible"
+    assert f.reason.max() < len(f.reason_names)
+    # The voxel centres of the evaluation's grid: the same feasible voxels, the same volume.
+    assert f.feasible_voxels == int(feasible.sum()) == m["feasible_voxels"][0]
+    assert f.volume == pytest.approx(m["volume"][0], rel=1e-12)
+    assert f.gdi == pytest.approx(m["gdi"][0], rel=1e-6)
+    assert f.spacing == m["voxel_size"][0]
+    assert f.origin == (m["bbox_min_x"][0], m["bbox_min_y"][0], m["bbox_min_z"][0])
+    # The outer layer is empty (the provable box's grid).
+    assert not feasible[0].any() and not feasible[-1].any() and not feasible[:, :, 0].any()
+
+
+def test_field_reason_codes_are_the_fail_counts():
+    f = dexmap.field("paper-max-volume", res=24, backend="cpu")
+    m = dexmap.evaluate("paper-max-volume", res=24, backend="cpu", symmetry=False)
+    for code, name in enumerate(f.reason_names[1:], start=1):
+        assert int((f.reason == code).sum()) == m["fail_" + name][0], name
+
+
+def test_field_indexing_is_x_y_z():
+    f = dexmap.field("paper-max-volume", res=24, backend="cpu")
+    # A feasible voxel's centre is in the workspace: ik there is feasible with the same 1/κ.
+    i, j, k = np.argwhere(f.reason == 0)[len(np.argwhere(f.reason == 0)) // 3]
+    p = [f.centres(0)[i], f.centres(1)[j], f.centres(2)[k]]
+    r = dexmap.ik("paper-max-volume", [p])
+    assert r["feasible"][0]
+    assert np.float32(r["inverse_condition"][0]) == f.inv_condition[i, j, k]
+
+
+def test_to_pyvista_threshold_gives_the_volume():
+    pytest.importorskip("pyvista")
+    f = dexmap.field("paper-max-volume", res=32, backend="cpu")
+    grid = f.to_pyvista()
+    assert grid.n_cells == f.inv_condition.size
+    inside = grid.threshold(0.0, scalars="inv_condition")
+    assert inside.n_cells == f.feasible_voxels
+    volume = inside.compute_cell_sizes(length=False, area=False).cell_data["Volume"].sum()
+    # VTK's cell sizes come from its float32 points.
+    assert volume == pytest.approx(f.volume, rel=1e-6)
+
+
+def test_ik_equals_the_cli(cli):
+    p = [0.3, -0.2, -4.5]
+    want = json.loads(cli("ik", "paper-max-volume", "--p=" + ",".join(map(str, p)), "--json"))
+    got = dexmap.ik("paper-max-volume", [p])
+    assert got["d"][0].tolist() == want["d"]
+    assert got["cone_angles_deg"][0].tolist() == want["cone_angles_deg"]
+    assert bool(got["feasible"][0]) == want["feasible"]
+    if want["feasible"]:
+        assert got["inverse_condition"][0] == want["inverse_condition"]
+        assert got["reason"][0] == 0
+    else:
+        assert got["reason_names"][got["reason"][0]] == want["reason"]
+
+
+@pytest.mark.parametrize("preset", ["paper-max-volume", "linear-delta", "rotary-delta"])
+def test_ik_fk_round_trip(preset):
+    f = dexmap.field(preset, res=20, backend="cpu")
+    idx = np.argwhere(f.reason == 0)[::7]
+    points = np.stack([f.centres(a)[idx[:, a]] for a in range(3)], axis=1)
+    ik = dexmap.ik(preset, points)
+    assert ik["feasible"].all() and ik["assembled"]
+    joints = ik["d"] if "d" in ik else ik["angles_deg"]
+    assert joints.shape == (len(points), 3)
+    fk = dexmap.fk(preset, joints)
+    assert fk["ok"].all()
+    scale = np.abs(points).max()
+    np.testing.assert_allclose(fk["p"], points, atol=1e-9 * scale)
+    key = "within_stroke" if "d" in ik else "within_limits"
+    assert fk[key].all()
+
+
+def test_ik_out_of_reach_is_nan_and_coded():
+    r = dexmap.ik("paper-max-volume", [[0, 0, -1e6], [0, 0, -4.0]])
+    assert not r["feasible"][0] and np.isnan(r["inverse_condition"][0])
+    assert r["reason_names"][r["reason"][0]] == "no_ik"
+    assert np.isnan(r["d"][0]).all()
+    with pytest.raises(ValueError, match=r"shape \(N, 3\)"):
+        dexmap.ik("paper-max-volume", [[1, 2]])
+
+
+SMALL_GRID = {
+    "ratios": True,
+    "a": {"from": 2, "to": 3, "step": 0.5},
+    "b": [1.0, 1.5],
+    "l": [2.5, 3.5],
+    "alpha": [30, 75],
+    "filters": ["b < a"],
+    "res": 24,
+}
+
+
+def test_sweep_of_a_dict_equals_the_cli_results_csv(cli, tmp_path):
+    lines = []
+    for k, v in SMALL_GRID.items():
+        if isinstance(v, dict):
+            v = "{ " + ", ".join(f"{kk} = {vv}" for kk, vv in v.items()) + " }"
+        elif isinstance(v, list):
+            v = json.dumps(v)
+        elif isinstance(v, bool):
+            v = str(v).lower()
+        lines.append(f"{k} = {v}")
+    path = tmp_path / "grid.toml"
+    path.write_text("\n".join(lines) + "\n")
+    cli("sweep", path, "--out", tmp_path / "out", "--backend", "cpu")
+    with open(tmp_path / "out" / "results.csv") as fh:
+        table = list(csv.DictReader(fh))
+    got = dexmap.sweep(SMALL_GRID, backend="cpu")
+    from_file = dexmap.sweep(str(path), backend="cpu")
+    assert list(got) == list(table[0])
+    assert len(got["index"]) == len(table) == 3 * 2 * 2 * 2
+    for i, want in enumerate(table):
+        for key, cell in want.items():
+            if key in RUN_COLUMNS:
+                continue
+            value = got[key][i]
+            assert np.array_equal(value, from_file[key][i]), key
+            if isinstance(value, str):
+                assert cell == value, key
+            elif value.dtype == np.bool_:
+                assert cell == str(bool(value)).lower(), key
+            else:
+                assert float(cell) == float(value), f"row {i} column {key}"
+
+
+def test_sweep_writes_nothing_without_out(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    dexmap.sweep(SMALL_GRID, backend="cpu")
+    assert os.listdir(tmp_path) == []
+
+
+def test_sweep_into_a_folder_returns_its_results(tmp_path):
+    got = dexmap.sweep(SMALL_GRID, backend="cpu", out=tmp_path / "s")
+    for name in ["results.csv", "summary.json", "sweep.json"]:
+        assert (tmp_path / "s" / name).exists(), name
+    again = dexmap.sweep(SMALL_GRID, backend="cpu")
+    assert got["gdi"].tolist() == again["gdi"].tolist()
+    with pytest.raises(ValueError, match="exists"):
+        dexmap.sweep(SMALL_GRID, backend="cpu", out=tmp_path / "s")
+
+
+def test_sweep_grid_errors_are_value_errors():
+    with pytest.raises(ValueError, match="alpha"):
+        dexmap.sweep({**SMALL_GRID, "alpha": [200]}, backend="cpu")
+    with pytest.raises(ValueError, match="minimize"):
+        dexmap.sweep(SMALL_GRID, minimize="2*a + l", backend="cpu")
+
+
+def test_designs_validates_and_multiplies_ratios_out():
+    [d] = dexmap.designs({"ratios": True, "a": 3, "b": 2, "l": 4, "alpha": 75, "stroke": 2})
+    assert (d["a"], d["b"], d["l"], d["mechanism"]) == (6.0, 4.0, 8.0, "3-puu")
