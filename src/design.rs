@@ -858,6 +858,71 @@ mod tests {
     }
 
     #[test]
+    fn a_row_error_names_the_row_field_value_and_range() {
+        let fields = |pairs: &[(&str, &str)]| -> Vec<(String, String)> {
+            pairs
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect()
+        };
+        let base = DesignInput::load("paper-max-volume").unwrap();
+        let fill = |f: &str| format!("--{f}");
+        let err = design_of_row(
+            &fields(&[("a", "-1")]),
+            &base,
+            false,
+            "t.csv line 4",
+            "r",
+            &fill,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("a = -1 (t.csv line 4) is out of range"),
+            "{err}"
+        );
+        let err = design_of_row(
+            &fields(&[("alpha", "1"), ("alpha_deg", "2")]),
+            &base,
+            false,
+            "row 2",
+            "r",
+            &fill,
+        )
+        .unwrap_err()
+        .to_string();
+        assert_eq!(
+            err,
+            "row 2: key `alpha_deg` is given twice: give each key once"
+        );
+        let err = design_of_row(
+            &fields(&[("a", "3")]),
+            &DesignInput::default(),
+            false,
+            "row 0",
+            "r",
+            &fill,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.starts_with("row 0: missing stroke: the row has no such key"),
+            "{err}"
+        );
+        assert!(err.contains("or --stroke to fill it in"), "{err}");
+        let ok = design_of_row(
+            &fields(&[("a", "3"), ("ratios", "1")]),
+            &base,
+            false,
+            "row 0",
+            "r7",
+            &fill,
+        )
+        .unwrap();
+        assert_eq!((ok.name.as_str(), ok.value("a")), ("r7", 6.0));
+    }
+
+    #[test]
     fn cone_must_be_between_0_and_90() {
         let d = Design::from_ratios("x", 1.0, 0.5, 2.0, 45.0, 0.0, 2.0, 90.0);
         assert!(d.unwrap_err().to_string().contains("cone"));

@@ -1,6 +1,6 @@
 """The most compact linear-delta printer that holds a Ø200 × 250 mm build cylinder with 1/κ ≥ 0.3.
 
-A constrained genetic algorithm (pymoo) over continuous a (rail radius), b (effector joint
+Differential evolution (pymoo's DE, feasibility first under constraints) over continuous a (rail radius), b (effector joint
 radius), l (rod length) and the stroke, minimising the frame size 2a + l + stroke (the grid
 file's objective, assets/grids/linear-delta-printer.toml) subject to the requirement: both its
 margins (diameter and height, from dexmap's required-region fit) at or above 0. Each generation
@@ -22,7 +22,7 @@ import tempfile
 import time
 
 import numpy as np
-from pymoo.algorithms.soo.nonconvex.ga import GA
+from pymoo.algorithms.soo.nonconvex.de import DE
 from pymoo.core.problem import Problem
 from pymoo.optimize import minimize
 
@@ -108,7 +108,7 @@ def main(argv=None) -> dict:
     args = p.parse_args(argv)
 
     problem = CompactPrinter(args.res, args.backend)
-    result = minimize(problem, GA(pop_size=args.pop), ("n_eval", args.budget), seed=args.seed, verbose=False)
+    result = minimize(problem, DE(pop_size=args.pop), ("n_eval", args.budget), seed=args.seed, verbose=False)
     print(f"optimiser: {problem.evaluations} evaluations in {problem.seconds:.1f} s")
     answer = None
     if result.X is None:

@@ -201,12 +201,20 @@ fn backend(choice: &str) -> PyResult<Arc<Backend>> {
 // ---------------------------------------------------------------------------------------------
 // Designs from Python values.
 
+/// Whether a value is a truth value: Python's bool or numpy's.
+fn is_bool(v: &Bound<'_, PyAny>) -> PyResult<bool> {
+    Ok(v.is_instance_of::<PyBool>() || v.get_type().name()? == "bool_")
+}
+
+/// A dict of columns read once: each key, its values when a column (else None), and the value.
+type Columns<'py> = Vec<(String, Option<Vec<Bound<'py, PyAny>>>, Bound<'py, PyAny>)>;
+
 /// A Python value as the text of a design table's cell (None: no value, as an empty cell).
 fn cell_text(key: &str, v: &Bound<'_, PyAny>, at: &str) -> PyResult<Option<String>> {
     if v.is_none() {
         return Ok(None);
     }
-    if v.is_instance_of::<PyBool>() || v.get_type().name()?.to_string() == "bool_" {
+    if is_bool(v)? {
         return Ok(Some(v.is_truthy()?.to_string()));
     }
     if let Ok(s) = v.cast::<PyString>() {
@@ -298,7 +306,7 @@ fn designs_of(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Design>> {
             )));
         }
         // Columns as lists, read once.
-        let columns: Vec<(String, Option<Vec<Bound<'_, PyAny>>>, Bound<'_, PyAny>)> = pairs
+        let columns: Columns<'_> = pairs
             .into_iter()
             .map(|(k, v)| {
                 let items = if is_column(&v) {
@@ -895,7 +903,7 @@ fn fk<'py>(
 
 /// A Python value as a TOML value (a grid given as a dict).
 fn toml_value(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
-    if v.is_instance_of::<PyBool>() || v.get_type().name()?.to_string() == "bool_" {
+    if is_bool(v)? {
         return Ok(toml::Value::Boolean(v.is_truthy()?));
     }
     if let Ok(s) = v.cast::<PyString>() {
