@@ -66,6 +66,17 @@ __all__ = [
 ]
 
 
+def _designs_arg(designs: Any) -> Any:
+    """A pandas DataFrame as a dict of columns, its missing values (NaN, None) as values not
+    given (an empty cell of ``eval --designs``); anything else as it is."""
+    if isinstance(designs, dict) or not hasattr(designs, "columns") or not hasattr(designs, "notna"):
+        return designs
+    return {
+        str(k): designs[k].astype(object).where(designs[k].notna(), None).tolist()
+        for k in designs.columns
+    }
+
+
 def presets() -> List[str]:
     """The names of the designs shipped with dexmap (``paper-max-volume``, ...).
 
@@ -82,7 +93,7 @@ def designs(designs: Any) -> List[Dict[str, Any]]:
     design's unit, angles in degrees), ratios multiplied out. Raises ``ValueError`` for a bad
     design, with the message ``dexmap eval --designs`` gives.
     """
-    return list(_dexmap.designs(designs))
+    return list(_dexmap.designs(_designs_arg(designs)))
 
 
 def evaluate(
@@ -104,8 +115,9 @@ def evaluate(
     """Evaluates designs in one batch: workspace volume, GDI, SUR, their errors, regions, ...
 
     ``designs`` is one design, a list of designs, or a dict of equal-length columns with
-    scalars broadcast (``{"mechanism": "3-puu", "ratios": True, "a": X[:, 0], ...}``). All
-    must be of one mechanism.
+    scalars broadcast (``{"mechanism": "3-puu", "ratios": True, "a": X[:, 0], ...}``), or a
+    pandas DataFrame of such columns (a missing value is a value not given). All must be of one
+    mechanism.
 
     Returns a dict with one array per column of ``results.csv`` (``index``, the design's
     parameters, ``volume``, ``gdi``, ``sur``, the errors, ``under_resolved``, the usable
@@ -125,7 +137,7 @@ def evaluate(
     prints the library's notices on stderr.
     """
     return _dexmap.evaluate(
-        designs,
+        _designs_arg(designs),
         res=res,
         backend=backend,
         min_inv_cond=min_inv_cond,

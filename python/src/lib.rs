@@ -57,6 +57,7 @@ static EVALUATING: Mutex<()> = Mutex::new(());
 fn run_cancellable<T: Send>(
     py: Python<'_>,
     sweep_flag: bool,
+    (verbose, symmetry): (bool, bool),
     work: impl FnOnce() -> T + Send,
 ) -> PyResult<T> {
     // Wait for another thread's evaluation, still answering Ctrl-C.
@@ -70,6 +71,8 @@ fn run_cancellable<T: Send>(
             }
         }
     };
+    // This call's settings, under the lock: another thread's call cannot change them mid-way.
+    settings(verbose, symmetry);
     dexmap::CANCEL.store(false, Ordering::SeqCst);
     dexmap::sweep::INTERRUPTED.store(false, Ordering::SeqCst);
     // Set by the worker when it is done (also when it panics: the guard's drop sets it).
@@ -129,7 +132,7 @@ fn run_cancellable<T: Send>(
 }
 
 /// The library-wide settings of one call: notices on stderr only when `verbose`, evaluation by
-/// halves unless `symmetry` is false.
+/// halves unless `symmetry` is false (also set before choosing a backend, for its notice).
 fn settings(verbose: bool, symmetry: bool) {
     dexmap::QUIET.store(!verbose, Ordering::Relaxed);
     dexmap::symmetry::set_enabled(symmetry);
@@ -594,6 +597,8 @@ fn designs<'py>(py: Python<'py>, designs: &Bound<'py, PyAny>) -> PyResult<Bound<
     Ok(list)
 }
 
+/// Metrics of designs in one batch (see dexmap.evaluate): one numpy array per results.csv
+/// column, in input order, and `tol_reached` with `tol`.
 #[pyfunction]
 #[pyo3(signature = (designs, *, res=64, backend="auto", min_inv_cond=0.0, require=None, tol=None,
     max_res=256, symmetry=true, threads=None, wd=None, min_voxels=None, max_rel_error=None,
@@ -629,7 +634,7 @@ fn evaluate<'py>(
     };
     settings(verbose, symmetry);
     let backend = self::backend(backend)?;
-    let evaluated = run_cancellable(py, false, || {
+    let evaluated = run_cancellable(py, false, (verbose, symmetry), || {
         in_pool(threads, || {
             evaluate_in_batches(&backend, &designs, res, tol, max_res, &rows)
         })
@@ -645,7 +650,8 @@ fn evaluate<'py>(
     Ok(out)
 }
 
-/// The per-voxel field of one design on its grid at `res`: a dict of flat arrays and the grid.
+/// The per-voxel field of one design on its grid at `res` (see dexmap.field): the arrays,
+/// shaped (nx, ny, nz), and the grid.
 #[pyfunction]
 #[pyo3(signature = (design, *, res=64, backend="auto", threads=None, verbose=false))]
 fn field<'py>(
@@ -666,7 +672,7 @@ fn field<'py>(
     let field = match grid {
         None => None,
         Some(g) => Some(
-            run_cancellable(py, false, || {
+            run_cancellable(py, false, (verbose, true), || {
                 in_pool(threads, || {
                     backend.field(&m, &dexmap::workspace::SampleGrid::from_voxels(&g))
                 })
@@ -757,6 +763,7 @@ fn nan_rows(rows: Vec<Option<[f64; 3]>>) -> Array2<f64> {
     Array2::from_shape_vec((n, 3), flat).expect("n rows of 3")
 }
 
+/// Inverse kinematics of one design at an (N, 3) float64 array of points (see dexmap.ik).
 #[pyfunction]
 fn ik<'py>(
     py: Python<'py>,
@@ -858,6 +865,7 @@ fn ik<'py>(
     Ok(out)
 }
 
+/// Forward kinematics of one design for an (N, 3) float64 array of joint values (see dexmap.fk).
 #[pyfunction]
 fn fk<'py>(
     py: Python<'py>,
@@ -964,6 +972,8 @@ fn grid_of(obj: &Bound<'_, PyAny>) -> PyResult<SweepGrid> {
     SweepGrid::from_toml(&text, "the grid dict").map_err(value_error)
 }
 
+/// A grid sweep (see dexmap.sweep): in memory without `out`, else into that folder as
+/// `dexmap sweep --out`; its rows as numpy arrays.
 #[pyfunction]
 #[pyo3(signature = (grid=None, *, res=None, backend="auto", out=None, wd=None, require=None,
     min_inv_cond=None, minimize=None, tol=None, max_res=256, refine=false, force=false,
@@ -1040,7 +1050,7 @@ fn sweep<'py>(
         // No folder: the grid pass alone, in memory, batched as the sweep batches it.
         let designs: Vec<(u64, Design)> = grid.designs().collect();
         let (indices, designs): (Vec<u64>, Vec<Design>) = designs.into_iter().unzip();
-        let evaluated = run_cancellable(py, false, || {
+        let evaluated = run_cancellable(py, false, (verbose, symmetry), || {
             in_pool(threads, || {
                 evaluate_in_batches(&backend, &designs, resolution, None, max_res, &rows)
             })
@@ -1076,7 +1086,7 @@ fn sweep<'py>(
         plot_format: Default::default(),
         stop_after: None,
     };
-    let report = run_cancellable(py, true, || {
+    let report = run_cancellable(py, true, (verbose, symmetry), || {
         in_pool(threads, || dexmap::sweep::run(&backend, &opts))
     })?
     .map_err(runtime_error)?;

@@ -149,6 +149,23 @@ def test_pandas_frame_is_the_table():
     assert frame.loc[1, "name"] == "paper-max-sur"
 
 
+def test_a_dataframe_is_a_dict_of_columns_with_missing_values_not_given():
+    pd = pytest.importorskip("pandas")
+    frame = pd.DataFrame(
+        {"preset": ["paper-max-volume"] * 2, "a": [6.0, 7.0], "stroke": [None, 3.0], "name": ["p", "q"]}
+    )
+    got = dexmap.evaluate(frame, res=24, backend="cpu")
+    want = dexmap.evaluate(
+        [{"preset": "paper-max-volume", "a": 6.0, "name": "p"},
+         {"preset": "paper-max-volume", "a": 7.0, "stroke": 3.0, "name": "q"}],
+        res=24,
+        backend="cpu",
+    )
+    assert got["stroke"].tolist() == [2.0, 3.0]
+    assert np.array_equal(got["volume"], want["volume"])
+    assert got["name"].tolist() == ["p", "q"]
+
+
 def test_tol_doubles_until_reached(cli):
     got = dexmap.evaluate("paper-max-volume", res=16, tol=0.01, max_res=128, backend="cpu")
     want = json.loads(
