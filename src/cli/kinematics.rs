@@ -83,7 +83,10 @@ pub(super) fn ik(args: IkArgs) -> Result<()> {
             outln!("limb {}       d = {d}   cone angles {c}   {r}", i + 1);
         }
         if !assembled {
-            outln!("workspace    empty: {}", MechanismKind::Puu3.unassembled_reason());
+            outln!(
+                "workspace    empty: {}",
+                MechanismKind::Puu3.unassembled_reason()
+            );
         }
         outln!(
             "feasible     {feasible}{}",
@@ -260,7 +263,10 @@ fn ik_rotary_delta(args: &IkArgs, design: &Design) -> Result<()> {
             None => {}
         }
         if !assembled {
-            outln!("workspace    empty: {}", MechanismKind::RotaryDelta.unassembled_reason());
+            outln!(
+                "workspace    empty: {}",
+                MechanismKind::RotaryDelta.unassembled_reason()
+            );
         }
         outln!(
             "feasible     {feasible}{}",
