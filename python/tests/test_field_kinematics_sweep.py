@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 import pytest
+from conftest import in_ci
 
 import dexmap
 
@@ -51,8 +52,34 @@ def test_field_indexing_is_x_y_z():
     assert np.float32(r["inverse_condition"][0]) == f.inv_condition[i, j, k]
 
 
+def _pyvista():
+    """pyvista, which the test extras install: in CI its absence is a failure, not a skip."""
+    try:
+        import pyvista
+    except ImportError:
+        if in_ci():
+            pytest.fail("pyvista is missing in CI: install the package's [test] extras")
+        pytest.skip("pyvista is not installed")
+    return pyvista
+
+
+def test_exported_vti_read_by_pyvista_thresholds_to_the_volume(cli, tmp_path):
+    # The issue's check with a real reader: ParaView's default Threshold on the file `export`
+    # writes keeps exactly the workspace (NaN outside), and its cells' volume is eval's V.
+    pv = _pyvista()
+    out = tmp_path / "w.vti"
+    cli("export", "paper-max-volume", "--backend", "cpu", "--res", "32", "--out", out)
+    want = json.loads(cli("eval", "paper-max-volume", "--backend", "cpu", "--res", "32", "--json"))
+    grid = pv.read(str(out))
+    inside = grid.threshold(0.0, scalars="inv_condition")
+    assert inside.n_cells == want["feasible_voxels"]
+    volume = inside.compute_cell_sizes(length=False, area=False).cell_data["Volume"].sum()
+    assert volume == pytest.approx(want["volume"], rel=1e-6)
+    assert str(grid.field_data["unit"][0]) == want["design"].get("unit", "units")
+
+
 def test_to_pyvista_threshold_gives_the_volume():
-    pytest.importorskip("pyvista")
+    _pyvista()
     f = dexmap.field("paper-max-volume", res=32, backend="cpu")
     grid = f.to_pyvista()
     assert grid.n_cells == f.inv_condition.size
