@@ -1,12 +1,13 @@
 // Shared structs and functions of dexmap's compute shaders, for every mechanism. A module is the
 // generated prelude (src/gpu/shaders.rs), this file, the mechanism's file (puu3.wgsl,
 // rotary_delta.wgsl) and the entry file (reduce.wgsl, field.wgsl, colorize.wgsl). The structs
-// mirror src/gpu/types.rs.
+// mirror src/gpu/types.rs (the mechanisms' records: src/mechanism/<name>/gpu.rs).
 
 // The prelude defines the constants shared with Rust: WORKGROUP_SIZE, VOXELS_PER_THREAD,
 // FEASIBLE and the mechanism's fail codes, FAIL_SLOTS (the slots of the per-reason counts),
-// FAR_FAILURE, SUB_POINT_SHIFT, SUB_POINT_MARGIN, SUB_POINT_REACH, CURVED_REACH
-// (src/subvoxel.rs) and SUM_SCALE.
+// FAR_FAILURE, SUB_POINT_SHIFT, SUB_POINT_MARGIN, SUB_POINT_REACH (src/subpoints.rs),
+// SUM_SCALE, and the mechanism's own constants (`wgsl_constants` in its spec.rs: the 3-PUU's
+// CURVED_REACH, the rotary delta's MODE_BIT).
 
 // Mirrors GpuGrid: the voxel grid and usable-region settings of a design, the first member of
 // every mechanism's Design.
@@ -103,8 +104,8 @@ fn inverse_condition(r0: vec3<f32>, r1: vec3<f32>, r2: vec3<f32>) -> f32 {
     return sqrt(clamp(ratio, 0.0, 1.0));
 }
 
-// The sub-points of the error estimates (sub_offset in src/subvoxel.rs; SUB_POINT_SHIFT,
-// SUB_POINT_MARGIN, SUB_POINT_REACH and CURVED_REACH come from the prelude).
+// The sub-points of the error estimates (sub_offset in src/subpoints.rs; SUB_POINT_SHIFT,
+// SUB_POINT_MARGIN and SUB_POINT_REACH come from the prelude).
 
 fn sub_offset(c: u32) -> vec3<f32> {
     let parity = select(-1.0, 1.0, ((c ^ (c >> 1u) ^ (c >> 2u)) & 1u) == 0u);

@@ -7,9 +7,9 @@
 //! The voxel loop is generic over [`VoxelKernel`], which each mechanism implements beside its
 //! kinematics (`mechanism::puu3::kinematics` for the 3-PUU, `crate::mechanism::rotary_delta`).
 
-use crate::mechanism::puu3::kinematics::{
-    inverse_condition, inverse_condition_many, Vec3, FAR_FAILURE,
-};
+use crate::condition::{inverse_condition, inverse_condition_many};
+use crate::geometry::Vec3;
+use crate::kernel::FAR_FAILURE;
 use crate::mechanism::Mechanism;
 use crate::regions::{LayerProfile, Profile, ProfileLayout};
 use crate::sums::{CellRange, Sums};
@@ -48,20 +48,14 @@ pub fn reduce_with_symmetry(
     symmetry: bool,
 ) -> (Sums, Profile) {
     let half = symmetry && crate::symmetry::mirrored(m, grid);
-    match m {
-        Mechanism::Puu3(m) => reduce_with::<_, true, true>(m, grid, min_inv_cond, half),
-        Mechanism::RotaryDelta(m) => reduce_with::<_, true, true>(m, grid, min_inv_cond, half),
-    }
+    crate::each_mechanism!(m, m => reduce_with::<_, true, true>(m, grid, min_inv_cond, half))
 }
 
 /// [`reduce`] without the usable-region profile (the profile comes back empty) and without the
 /// error estimates: the plain evaluation that the benchmarks compare against, to measure what
 /// the regions and the estimates cost.
 pub fn reduce_sums_only(m: &Mechanism, grid: &VoxelGrid) -> Sums {
-    match m {
-        Mechanism::Puu3(m) => reduce_with::<_, false, false>(m, grid, 0.0, false).0,
-        Mechanism::RotaryDelta(m) => reduce_with::<_, false, false>(m, grid, 0.0, false).0,
-    }
+    crate::each_mechanism!(m, m => reduce_with::<_, false, false>(m, grid, 0.0, false).0)
 }
 
 /// [`reduce`] without the error estimates, for the benchmark of what they cost.
@@ -70,10 +64,7 @@ pub fn reduce_without_estimates(
     grid: &VoxelGrid,
     min_inv_cond: f64,
 ) -> (Sums, Profile) {
-    match m {
-        Mechanism::Puu3(m) => reduce_with::<_, true, false>(m, grid, min_inv_cond, false),
-        Mechanism::RotaryDelta(m) => reduce_with::<_, true, false>(m, grid, min_inv_cond, false),
-    }
+    crate::each_mechanism!(m, m => reduce_with::<_, true, false>(m, grid, min_inv_cond, false))
 }
 
 /// The voxel loop. With `half`, only the rows j ≤ (ny − 1)/2 are evaluated and each row but the
@@ -402,7 +393,7 @@ impl Field {
         Field {
             dims,
             inv_cond: vec![0.0; n],
-            reason: vec![crate::mechanism::puu3::kinematics::FailReason::NoIk as u8; n],
+            reason: vec![crate::kernel::NO_IK; n],
         }
     }
 
@@ -446,10 +437,7 @@ pub fn field(m: &Mechanism, grid: &SampleGrid) -> Field {
 /// of the last point). The result is a 2-D field (dims [nx, ny, 1]).
 pub fn field_max_z(m: &Mechanism, grid: &SampleGrid) -> Field {
     through_z(grid, |i, j| {
-        let mut best = (
-            0.0f32,
-            crate::mechanism::puu3::kinematics::FailReason::NoIk as u8,
-        );
+        let mut best = (0.0f32, crate::kernel::NO_IK);
         for k in 0..grid.dims[2] {
             match m.evaluate_point(&grid.point(i, j, k)) {
                 Ok(v) => {

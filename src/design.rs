@@ -9,31 +9,17 @@ use std::fmt;
 use std::path::Path;
 use toml::Spanned;
 
-/// Presets compiled into the binary, so that `dexmap eval paper-max-volume` works from any folder.
-const PRESETS: &[(&str, &str)] = &[
-    (
-        "paper-max-volume",
-        include_str!("../assets/designs/paper-max-volume.toml"),
-    ),
-    (
-        "paper-max-sur",
-        include_str!("../assets/designs/paper-max-sur.toml"),
-    ),
-    (
-        "linear-delta",
-        include_str!("../assets/designs/linear-delta.toml"),
-    ),
-    (
-        "rotary-delta",
-        include_str!("../assets/designs/rotary-delta.toml"),
-    ),
-];
+/// Presets compiled into the binary (each mechanism's `MechanismSpec::presets`), so that
+/// `dexmap eval paper-max-volume` works from any folder: (name, TOML text).
+fn presets() -> impl Iterator<Item = &'static (&'static str, &'static str)> {
+    MechanismKind::ALL.iter().flat_map(|k| k.spec().presets)
+}
 
 // The bounds of every length, beside the parameter tables that check them.
 pub use crate::mechanism::params::{is_length, show_number, MAX_LENGTH, MIN_LENGTH};
 
 /// The preset used when a command is given no design at all.
-pub const DEFAULT_PRESET: &str = "paper-max-volume";
+pub const DEFAULT_PRESET: &str = MechanismKind::Puu3.spec().presets[0].0;
 
 /// Errors met while reading or validating a design.
 #[derive(Debug, thiserror::Error)]
@@ -318,7 +304,7 @@ impl DesignInput {
 
     /// Reads a preset by name or a TOML file by path.
     pub fn load(name_or_path: &str) -> Result<Self, DesignError> {
-        if let Some((_, text)) = PRESETS.iter().find(|(n, _)| *n == name_or_path) {
+        if let Some((_, text)) = presets().find(|(n, _)| *n == name_or_path) {
             return Self::from_toml(text, &format!("preset {name_or_path}"));
         }
         let path = Path::new(name_or_path);
@@ -658,7 +644,7 @@ fn default_unit() -> String {
 
 /// Names of the presets shipped with dexmap.
 pub fn preset_names() -> Vec<&'static str> {
-    PRESETS.iter().map(|(n, _)| *n).collect()
+    presets().map(|(n, _)| *n).collect()
 }
 
 /// A preset by name, validated.
@@ -798,10 +784,7 @@ impl fmt::Display for Design {
             let degree = if p.kind == ParamKind::Angle { "°" } else { "" };
             write!(f, " {}={v}{degree}", p.key)?;
         }
-        let symbol = match self.mechanism {
-            MechanismKind::Puu3 => "Δd",
-            MechanismKind::RotaryDelta => "L",
-        };
+        let symbol = self.mechanism.reference_symbol();
         let ratios: Vec<String> = params
             .iter()
             .filter(|p| p.ratio)

@@ -1,9 +1,44 @@
-//! What the evaluators need of a mechanism, point by point: [`VoxelKernel`], which each mechanism
-//! implements beside its kinematics (`mechanism::puu3::kinematics` for the 3-PUU,
-//! `crate::mechanism::rotary_delta`) and the CPU voxel loop (`crate::cpu`) is generic over. It
-//! sits below both, so that a mechanism's model does not depend on the evaluator.
+//! What the rest of dexmap needs of a mechanism's model: [`Model`] (its reference pose,
+//! provable box, per-point test, constraint margins and `ik`/`fk` reports) and, point by point,
+//! [`VoxelKernel`], which the CPU voxel loop (`crate::cpu`) is generic over. Each mechanism
+//! implements both in its folder (`crate::mechanism::puu3`, `crate::mechanism::rotary_delta`);
+//! `crate::mechanism::Mechanism` dispatches to them. It sits below the mechanisms and the
+//! evaluators, so that a mechanism's model does not depend on the evaluator.
 
 use crate::geometry::Vec3;
+use crate::mechanism::report::{FkReport, IkReport};
+use crate::workspace::Aabb;
+
+/// The bit of a near-test mask that says the failing constraint is beyond reach: the voxel's
+/// share is 0, whatever else was flagged.
+pub const FAR_FAILURE: u32 = 1 << 31;
+
+/// The code of the first reason of every mechanism, "no IK solution" (`no_ik`): what a point
+/// that no limb configuration reaches fails with, and what a design that cannot be assembled
+/// gives every point.
+pub const NO_IK: u8 = 1;
+
+/// A mechanism's kinematic model, as every evaluator and report takes it.
+pub trait Model: Sync {
+    /// Whether the reference pose can be assembled; when not, the workspace is empty.
+    fn assembled(&self) -> bool;
+    /// A pose known to be feasible (the home pose), where there is one.
+    fn home(&self) -> Option<Vec3>;
+    /// Whether the workspace is mirror symmetric under y → −y, limb 1 lying in the plane y = 0
+    /// and limbs 2 and 3 trading places (`crate::symmetry`).
+    fn mirror_y(&self) -> bool;
+    /// The provable box of the workspace, or None when it is empty for certain.
+    fn workspace_box(&self) -> Option<Aabb>;
+    /// The feasibility test and 1/κ at one point: Ok(1/κ) or the failing reason's code.
+    fn evaluate_point(&self, p: &Vec3) -> Result<f64, u8>;
+    /// Signed, dimensionless margins of every constraint at p (positive is satisfied), for
+    /// telling a voxel within rounding of a limit.
+    fn constraint_margins(&self, p: &Vec3) -> Vec<f64>;
+    /// What `dexmap ik` reports at p.
+    fn ik_report(&self, p: &Vec3) -> IkReport;
+    /// What `dexmap fk` reports of actuator values (the mechanism's `fk_flag`).
+    fn fk_report(&self, input: [f64; 3]) -> FkReport;
+}
 
 /// Why a point fails: the first failing reason's code (1-based), and the limb it failed on (0, 1
 /// or 2; 3 for a test of the whole point, after every limb passed).

@@ -881,11 +881,7 @@ mod tests {
                 require: Some(requirement),
                 ..RegionSpec::default()
             };
-            let preset = match kind {
-                MechanismKind::Puu3 => "paper-max-sur",
-                MechanismKind::RotaryDelta => "rotary-delta",
-            };
-            let design = crate::design::preset(preset).unwrap();
+            let design = crate::design::preset(kind.default_preset()).unwrap();
             assert_eq!(design.mechanism, kind);
             // As an evaluation leaves a design without a workspace: a requirement's answer.
             let regions = Regions {

@@ -10,6 +10,8 @@ use dexmap::gpu::shaders::{
     WORKGROUP_SIZE,
 };
 use dexmap::gpu::types::*;
+use dexmap::mechanism::puu3::gpu::{GpuLimb, GpuPuu3Design};
+use dexmap::mechanism::rotary_delta::gpu::{GpuDeltaDesign, GpuDeltaLimb};
 use dexmap::mechanism::MechanismKind;
 use std::mem::{offset_of, size_of};
 

@@ -266,8 +266,10 @@ def ik(design: Any, points: Any) -> Dict[str, Any]:
     every point's code is ``no_ik``), ``inverse_condition`` (float64, (N,), NaN where
     infeasible), ``assembled`` (bool), and the joint values: for the 3-PUU the slider
     displacements ``d`` (N, 3) and the U-joints' ``cone_angles_deg`` (N, 3, 2); for the rotary
-    delta the arm ``angles_deg`` (N, 3) and ``forearm_out_of_plane_deg`` (N, 3). A limb that
-    cannot reach a point has NaN there.
+    delta the arm ``angles_deg`` (N, 3), ``forearm_out_of_plane_deg`` (N, 3) and ``mode`` (a
+    list of "lower", "upper" or None: which FK solution of its own arm angles the point is,
+    None where an arm does not reach). A limb that cannot reach a point has NaN there: the
+    same values as ``dexmap ik --json``.
     """
     return dict(_dexmap.ik(design, _rows3(points, "points")))
 

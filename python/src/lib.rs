@@ -771,8 +771,7 @@ fn ik<'py>(
     points: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use dexmap::geometry::Vec3;
-    use dexmap::mechanism::puu3::kinematics::{cone_angles, inverse_kinematics_all, Puu3};
-    use dexmap::mechanism::rotary_delta::{self, RotaryDelta};
+    use dexmap::mechanism::report::IkValue;
     let design = one_design(design)?;
     let points = rows3(&points, "points")?;
     let mechanism = Mechanism::new(&design);
@@ -802,59 +801,43 @@ fn ik<'py>(
             }
         }
     }
-    match design.mechanism {
-        MechanismKind::Puu3 => {
-            let m = Puu3::new(&design);
-            let mut d = Vec::new();
-            let mut cones = Vec::new();
-            for p in &points {
-                let p = Vec3::new(p[0], p[1], p[2]);
-                let poses = inverse_kinematics_all(&m, &p);
-                let mut di = [f64::NAN; 3];
-                let mut ci = [f64::NAN; 6];
-                for (i, (limb, pose)) in m.limbs.iter().zip(&poses).enumerate() {
-                    if let Some(pose) = pose {
-                        di[i] = pose.d;
-                        let g = cone_angles(limb, &pose.link_dir);
-                        ci[2 * i] = g[0].to_degrees();
-                        ci[2 * i + 1] = g[1].to_degrees();
-                    }
-                }
-                d.push(Some(di));
-                cones.extend(ci);
+    // The mechanism's own values (its `ik` report's), one array (or list, for text) each.
+    let model = mechanism.model();
+    let reports: Vec<_> = points
+        .iter()
+        .map(|p| model.ik_report(&Vec3::new(p[0], p[1], p[2])))
+        .collect();
+    // With no points, the keys and shapes of a report of the origin.
+    let template = match reports.first() {
+        Some(first) => first.clone(),
+        None => model.ik_report(&Vec3::zeros()),
+    };
+    for (k, (key, value)) in template.members.iter().enumerate() {
+        let column = reports.iter().map(|r| &r.members[k].1);
+        match value {
+            IkValue::Numbers { shape, .. } => {
+                let mut dims = vec![reports.len()];
+                dims.extend_from_slice(shape);
+                let flat: Vec<f64> = column
+                    .flat_map(|v| match v {
+                        IkValue::Numbers { values, .. } => values.clone(),
+                        // A member keeps its kind from point to point.
+                        IkValue::Text(_) => vec![f64::NAN; shape.iter().product()],
+                    })
+                    .collect();
+                let array =
+                    numpy::ndarray::ArrayD::from_shape_vec(dims, flat).map_err(runtime_error)?;
+                out.set_item(*key, array.into_pyarray(py))?;
             }
-            let n = points.len();
-            out.set_item("d", nan_rows(d).into_pyarray(py))?;
-            out.set_item(
-                "cone_angles_deg",
-                Array3::from_shape_vec((n, 3, 2), cones)
-                    .expect("n × 3 × 2")
-                    .into_pyarray(py),
-            )?;
-        }
-        MechanismKind::RotaryDelta => {
-            let m = RotaryDelta::new(&rotary_delta::DeltaParams::of(&design));
-            let mut angles = Vec::new();
-            let mut out_of_plane = Vec::new();
-            for p in &points {
-                let p = Vec3::new(p[0], p[1], p[2]);
-                let mut a = [f64::NAN; 3];
-                let mut o = [f64::NAN; 3];
-                for (i, limb) in m.limbs.iter().enumerate() {
-                    if let Some(pose) = rotary_delta::inverse_kinematics(&m, limb, &p) {
-                        a[i] = pose.angle().to_degrees();
-                        let s = pose.forearm_dir.dot(&limb.tangent).clamp(-1.0, 1.0);
-                        o[i] = s.asin().to_degrees();
-                    }
-                }
-                angles.push(Some(a));
-                out_of_plane.push(Some(o));
+            IkValue::Text(_) => {
+                let texts: Vec<Option<&str>> = column
+                    .map(|v| match v {
+                        IkValue::Text(t) => *t,
+                        IkValue::Numbers { .. } => None,
+                    })
+                    .collect();
+                out.set_item(*key, texts)?;
             }
-            out.set_item("angles_deg", nan_rows(angles).into_pyarray(py))?;
-            out.set_item(
-                "forearm_out_of_plane_deg",
-                nan_rows(out_of_plane).into_pyarray(py),
-            )?;
         }
     }
     out.set_item("feasible", PyArray1::from_vec(py, feasible))?;
@@ -872,37 +855,24 @@ fn fk<'py>(
     design: &Bound<'py, PyAny>,
     joints: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use dexmap::mechanism::puu3::kinematics::{forward_kinematics, Puu3};
-    use dexmap::mechanism::rotary_delta::{self, RotaryDelta};
     let design = one_design(design)?;
     let joints = rows3(&joints, "joints")?;
     let mut p = Vec::with_capacity(joints.len());
     let mut within = Vec::with_capacity(joints.len());
     let out = PyDict::new(py);
-    match design.mechanism {
-        MechanismKind::Puu3 => {
-            let m = Puu3::new(&design);
-            for d in &joints {
-                p.push(
-                    forward_kinematics(&m, *d)
-                        .working()
-                        .map(|v| [v.x, v.y, v.z]),
-                );
-                within.push(d.iter().all(|d| d.abs() <= m.half_stroke));
-            }
-            out.set_item("within_stroke", PyArray1::from_vec(py, within))?;
-        }
-        MechanismKind::RotaryDelta => {
-            let m = RotaryDelta::new(&rotary_delta::DeltaParams::of(&design));
-            let (lo, hi) = (m.params.theta_min, m.params.theta_max);
-            for a in &joints {
-                let sol = rotary_delta::forward_kinematics(&m, a.map(f64::to_radians));
-                p.push(sol.working().map(|v| [v.x, v.y, v.z]));
-                within.push(a.iter().all(|a| (lo..=hi).contains(a)));
-            }
-            out.set_item("within_limits", PyArray1::from_vec(py, within))?;
-        }
+    let mechanism = Mechanism::new(&design);
+    let mut within_key = "";
+    for input in &joints {
+        let report = mechanism.model().fk_report(*input);
+        p.push(report.solutions.working().map(|v| [v.x, v.y, v.z]));
+        within_key = report.within.0;
+        within.push(report.within.1);
     }
+    if within_key.is_empty() {
+        // No rows: the key the mechanism's report gives, from a report of nothing in particular.
+        within_key = mechanism.model().fk_report([0.0; 3]).within.0;
+    }
+    out.set_item(within_key, PyArray1::from_vec(py, within))?;
     let ok: Vec<bool> = p.iter().map(Option::is_some).collect();
     out.set_item("p", nan_rows(p).into_pyarray(py))?;
     out.set_item("ok", PyArray1::from_vec(py, ok))?;

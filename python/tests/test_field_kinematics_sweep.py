@@ -104,6 +104,28 @@ def test_ik_equals_the_cli(cli):
         assert got["reason_names"][got["reason"][0]] == want["reason"]
 
 
+def test_rotary_delta_ik_equals_the_cli_with_its_mode(cli):
+    points = [[10.0, 20.0, -700.0], [0.0, 0.0, 200.0], [10.0, 20.0, -300.0]]
+    got = dexmap.ik("rotary-delta", points)
+    for i, p in enumerate(points):
+        want = json.loads(cli("ik", "rotary-delta", "--p=" + ",".join(map(str, p)), "--json"))
+        for key in ("angles_deg", "forearm_out_of_plane_deg"):
+            assert [None if np.isnan(v) else v for v in got[key][i].tolist()] == want[key]
+        assert got["mode"][i] == want["mode"]
+    assert got["mode"][0] == "lower" and got["mode"][2] is None
+
+
+@pytest.mark.parametrize("preset", ["paper-max-volume", "rotary-delta"])
+def test_ik_of_no_points_keeps_the_shapes(preset):
+    r = dexmap.ik(preset, np.zeros((0, 3)))
+    joints = r["d"] if "d" in r else r["angles_deg"]
+    assert joints.shape == (0, 3)
+    if "cone_angles_deg" in r:
+        assert r["cone_angles_deg"].shape == (0, 3, 2)
+    f = dexmap.fk(preset, np.zeros((0, 3)))
+    assert f["p"].shape == (0, 3)
+
+
 @pytest.mark.parametrize("preset", ["paper-max-volume", "linear-delta", "rotary-delta"])
 def test_ik_fk_round_trip(preset):
     f = dexmap.field(preset, res=20, backend="cpu")

@@ -1,7 +1,6 @@
 //! The text reports: the table of `eval`, a requirement's line (`eval` and `render`), and the
 //! summary a sweep or a merge ends with.
 
-use crate::mechanism::MechanismKind;
 use crate::metrics::Metrics;
 use crate::regions::{length_text, region_text, Answer, RequiredFit, Shape};
 use crate::sweep::SweepReport;
@@ -81,12 +80,12 @@ pub fn metrics_table(m: &Metrics) -> String {
             m.sur,
             pm(e.sur, e.sur_rel),
             if m.sur_above_one {
-                match m.design.mechanism {
-                    MechanismKind::Puu3 => "   ABOVE 1: the workspace leaves the base prism (a sweep leaves such designs out of its optima)",
-                    MechanismKind::RotaryDelta => "   ABOVE 1: the workspace leaves the arms' cylinder (a sweep leaves such designs out of its optima)",
-                }
+                format!(
+                    "   ABOVE 1: the workspace leaves the {} (a sweep leaves such designs out of its optima)",
+                    m.design.mechanism.spec().robot_space
+                )
             } else {
-                ""
+                String::new()
             }
         ),
     );

@@ -8,7 +8,7 @@ use super::args::{
 };
 use super::InputError;
 use crate::backend::BackendChoice;
-use crate::design::{Design, DesignError, DesignInput, FileRegions, Located, DEFAULT_PRESET};
+use crate::design::{Design, DesignError, DesignInput, FileRegions, Located};
 use crate::mechanism::MechanismKind;
 use crate::metrics::Trust;
 use crate::output::export::ExportFormat;
@@ -144,10 +144,7 @@ impl DesignArgs {
 
 /// The preset a command uses for a mechanism when given no design.
 fn default_preset(kind: MechanismKind) -> &'static str {
-    match kind {
-        MechanismKind::Puu3 => DEFAULT_PRESET,
-        MechanismKind::RotaryDelta => "rotary-delta",
-    }
+    kind.default_preset()
 }
 
 impl TrustArgs {

@@ -553,13 +553,10 @@ impl GpuEvaluator {
         max_workgroups: u64,
         symmetry: bool,
     ) -> Result<Vec<(Sums, Regions)>, GpuError> {
-        let record_size = |kind: MechanismKind| match kind {
-            MechanismKind::Puu3 => std::mem::size_of::<GpuPuu3Design>(),
-            MechanismKind::RotaryDelta => std::mem::size_of::<GpuDeltaDesign>(),
-        } as u64;
-        let max_designs = |kind: MechanismKind| {
+        let max_designs = |m: &Mechanism| {
+            let record_size = types::record_size(m) as u64;
             MAX_DESIGNS_PER_DISPATCH
-                .min((self.limits.max_storage_buffer_binding_size / record_size(kind)) as usize)
+                .min((self.limits.max_storage_buffer_binding_size / record_size) as usize)
         };
         // Profiles and classifications share a buffer: half a binding each at most.
         let half_binding = self.limits.max_storage_buffer_binding_size / 8;
@@ -598,7 +595,7 @@ impl GpuEvaluator {
                 let full = !batch.headers.is_empty()
                     && (batch.job_of.last() == Some(&index)
                         || batch.kind.is_some_and(|k| k != m.kind())
-                        || batch.headers.len() == max_designs(m.kind())
+                        || batch.headers.len() == max_designs(m)
                         || batch.profile_words + words > max_words);
                 if full {
                     self.run_batch(&batch, jobs, spec, &mut out)?;

@@ -12,11 +12,9 @@
 //! with no adapter still catches a shader error.
 
 use crate::gpu::record;
-use crate::mechanism::puu3::kinematics::FAR_FAILURE;
-use crate::mechanism::puu3::subvoxel::{
-    CURVED_REACH, SUB_POINT_MARGIN, SUB_POINT_REACH, SUB_POINT_SHIFT,
-};
-use crate::mechanism::{MechanismKind, FAIL_SLOTS};
+use crate::kernel::FAR_FAILURE;
+use crate::mechanism::{MechanismKind, WgslConstant, FAIL_SLOTS};
+use crate::subpoints::{SUB_POINT_MARGIN, SUB_POINT_REACH, SUB_POINT_SHIFT};
 
 /// Threads per workgroup of the reduce and field kernels.
 pub const WORKGROUP_SIZE: u32 = 256;
@@ -89,8 +87,6 @@ impl std::fmt::Display for KernelShape {
 }
 
 const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
-const PUU3_WGSL: &str = include_str!("../../shaders/puu3.wgsl");
-const ROTARY_DELTA_WGSL: &str = include_str!("../../shaders/rotary_delta.wgsl");
 const REDUCE_WGSL: &str = include_str!("../../shaders/reduce.wgsl");
 const REDUCE_TREE_WGSL: &str = include_str!("../../shaders/reduce_tree.wgsl");
 const REDUCE_SUBGROUPS_WGSL: &str = include_str!("../../shaders/reduce_subgroups.wgsl");
@@ -104,10 +100,7 @@ fn f32_literal(v: f64) -> String {
 
 /// The WGSL file of a mechanism: its `Design` struct and per-point test.
 pub fn mechanism_source(kind: MechanismKind) -> &'static str {
-    match kind {
-        MechanismKind::Puu3 => PUU3_WGSL,
-        MechanismKind::RotaryDelta => ROTARY_DELTA_WGSL,
-    }
+    kind.spec().wgsl
 }
 
 /// The generated constants of a mechanism's modules, in WGSL, for `voxels_per_thread` (see
@@ -131,10 +124,12 @@ pub fn prelude(kind: MechanismKind, voxels_per_thread: u32) -> String {
     }
     s.push_str(&format!("const FAIL_SLOTS: u32 = {FAIL_SLOTS}u;\n"));
     s.push_str(&format!("const FAR_FAILURE: u32 = {FAR_FAILURE:#x}u;\n"));
-    s.push_str(&format!(
-        "const MODE_BIT: u32 = {:#x}u;\n",
-        crate::mechanism::rotary_delta::MODE_BIT
-    ));
+    for (name, value) in kind.spec().wgsl_constants {
+        s.push_str(&match *value {
+            WgslConstant::U32(v) => format!("const {name}: u32 = {v:#x}u;\n"),
+            WgslConstant::F32(v) => format!("const {name}: f32 = {};\n", f32_literal(v)),
+        });
+    }
     let [x, y, z] = SUB_POINT_SHIFT.map(f32_literal);
     s.push_str(&format!(
         "const SUB_POINT_SHIFT: vec3<f32> = vec3<f32>({x}, {y}, {z});\n"
@@ -146,10 +141,6 @@ pub fn prelude(kind: MechanismKind, voxels_per_thread: u32) -> String {
     s.push_str(&format!(
         "const SUB_POINT_REACH: f32 = {};\n",
         f32_literal(SUB_POINT_REACH)
-    ));
-    s.push_str(&format!(
-        "const CURVED_REACH: f32 = {};\n",
-        f32_literal(CURVED_REACH)
     ));
     s.push_str(&format!(
         "const SUM_SCALE: f32 = {};\n",

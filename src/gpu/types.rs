@@ -2,25 +2,37 @@
 //! WGSL lays a `vec4<f32>` on 16 bytes; every padding field is explicit and every size is checked
 //! at compile time.
 
-use crate::mechanism::puu3::kinematics::{Limb, Puu3};
-use crate::mechanism::rotary_delta::{DeltaLimb, RotaryDelta};
+use crate::geometry::Vec3;
 use crate::mechanism::Mechanism;
 use crate::regions::ProfileLayout;
 use crate::workspace::{SampleGrid, VoxelGrid};
 use bytemuck::{Pod, Zeroable};
 
-fn vec4(v: &crate::mechanism::puu3::kinematics::Vec3) -> [f32; 4] {
+/// A vector as a WGSL `vec4<f32>` (w = 0).
+pub fn vec4(v: &Vec3) -> [f32; 4] {
     [v.x as f32, v.y as f32, v.z as f32, 0.0]
 }
 
-/// Mirrors `Limb` in `puu3.wgsl`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-pub struct GpuLimb {
-    pub rail_offset: [f32; 4],
-    pub rail_dir: [f32; 4],
-    pub cone_normal1: [f32; 4],
-    pub cone_normal2: [f32; 4],
+/// What the GPU evaluator needs of a mechanism's model (each implements it in its folder's
+/// `gpu.rs`): its record, the mirror of the `Design` struct of its WGSL.
+pub trait GpuModel {
+    /// The `#[repr(C)]` record; its first member is the generic [`GpuGrid`].
+    type Record: Pod;
+    /// The model's record with its grid.
+    fn gpu_record(&self, grid: GpuGrid) -> Self::Record;
+}
+
+/// The bytes of a design's record (the `Design` struct of its mechanism's WGSL) with its grid.
+pub fn design_record(m: &Mechanism, grid: GpuGrid) -> Vec<u8> {
+    crate::each_mechanism!(m, m => bytemuck::bytes_of(&m.gpu_record(grid)).to_vec())
+}
+
+/// The size of a mechanism's record.
+pub fn record_size(m: &Mechanism) -> usize {
+    fn size<M: GpuModel>(_: &M) -> usize {
+        std::mem::size_of::<M::Record>()
+    }
+    crate::each_mechanism!(m, m => size(m))
 }
 
 /// Mirrors `Grid` in `common.wgsl`: a design's voxel grid and usable-region settings, the
@@ -37,47 +49,6 @@ pub struct GpuGrid {
     /// x: first word of the design's profile; y: bins per layer; z: first word of its
     /// classification bitmap; w: the voxel in bit 0 of that word (a multiple of 32).
     pub profile: [u32; 4],
-}
-
-/// Mirrors `Design` in `puu3.wgsl`: one 3-PUU design and its voxel grid.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-pub struct GpuPuu3Design {
-    pub grid: GpuGrid,
-    pub limbs: [GpuLimb; 3],
-    pub link: f32,
-    pub inv_link: f32,
-    pub half_stroke: f32,
-    pub sin_cone: f32,
-}
-
-/// Mirrors `DeltaLimb` in `rotary_delta.wgsl`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-pub struct GpuDeltaLimb {
-    pub radial: [f32; 4],
-    pub tangent: [f32; 4],
-    pub offset: [f32; 4],
-    pub limit_low: [f32; 4],
-    pub limit_high: [f32; 4],
-}
-
-/// Mirrors `Design` in `rotary_delta.wgsl`: one rotary-delta design and its voxel grid.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-pub struct GpuDeltaDesign {
-    pub grid: GpuGrid,
-    pub limbs: [GpuDeltaLimb; 3],
-    pub arm: f32,
-    pub forearm: f32,
-    pub arm2_minus_forearm2: f32,
-    pub inv_two_arm: f32,
-    pub angle_min: f32,
-    pub angle_max: f32,
-    pub pseudo_min: f32,
-    pub pseudo_max: f32,
-    pub ball_reach: f32,
-    pub _pad: [f32; 3],
 }
 
 /// Mirrors `Segment` in `reduce.wgsl`: a run of one design's workgroups in a dispatch.
@@ -176,11 +147,7 @@ pub struct GpuColorizeParams {
 }
 
 const _: () = assert!(std::mem::size_of::<GpuColorizeParams>() == 32);
-const _: () = assert!(std::mem::size_of::<GpuLimb>() == 64);
 const _: () = assert!(std::mem::size_of::<GpuGrid>() == 64);
-const _: () = assert!(std::mem::size_of::<GpuPuu3Design>() == 272);
-const _: () = assert!(std::mem::size_of::<GpuDeltaLimb>() == 80);
-const _: () = assert!(std::mem::size_of::<GpuDeltaDesign>() == 352);
 const _: () = assert!(std::mem::size_of::<GpuSegment>() == 16);
 const _: () = assert!(
     std::mem::size_of::<GpuPartial>() == 4 * crate::gpu::record::PARTIAL_WORDS,
@@ -189,31 +156,6 @@ const _: () = assert!(
 const _: () = assert!(std::mem::size_of::<GpuReduceParams>() == 16);
 const _: () = assert!(std::mem::size_of::<GpuSampleGrid>() == 96);
 const _: () = assert!(std::mem::size_of::<GpuSample>() == 8);
-
-impl GpuLimb {
-    fn new(limb: &Limb) -> Self {
-        GpuLimb {
-            rail_offset: vec4(&limb.rail_offset),
-            // w carries the IK branch σ_i.
-            rail_dir: {
-                let mut v = vec4(&limb.rail_dir);
-                v[3] = limb.branch as f32;
-                v
-            },
-            // w carries |n_ij·d_i0| (Limb::cone_rail).
-            cone_normal1: {
-                let mut v = vec4(&limb.cone_normal1);
-                v[3] = limb.cone_rail[0] as f32;
-                v
-            },
-            cone_normal2: {
-                let mut v = vec4(&limb.cone_normal2);
-                v[3] = limb.cone_rail[1] as f32;
-                v
-            },
-        }
-    }
-}
 
 impl GpuGrid {
     /// The header of a design evaluated on `grid`; for field mode the grid fields are unused
@@ -238,58 +180,6 @@ impl GpuGrid {
         self.region = [min_inv_cond as f32, layout.inv_delta as f32, 0.0, 0.0];
         self.profile = [offset, layout.nbins, 0, 0];
         self
-    }
-}
-
-impl GpuPuu3Design {
-    pub fn new(m: &Puu3, grid: GpuGrid) -> Self {
-        GpuPuu3Design {
-            grid,
-            limbs: m.limbs.each_ref().map(GpuLimb::new),
-            link: m.link as f32,
-            inv_link: m.inv_link as f32,
-            half_stroke: m.half_stroke as f32,
-            sin_cone: m.sin_cone as f32,
-        }
-    }
-}
-
-impl GpuDeltaLimb {
-    fn new(limb: &DeltaLimb) -> Self {
-        GpuDeltaLimb {
-            radial: vec4(&limb.radial),
-            tangent: vec4(&limb.tangent),
-            offset: vec4(&limb.offset),
-            limit_low: vec4(&limb.limit_centres[0]),
-            limit_high: vec4(&limb.limit_centres[1]),
-        }
-    }
-}
-
-impl GpuDeltaDesign {
-    pub fn new(m: &RotaryDelta, grid: GpuGrid) -> Self {
-        GpuDeltaDesign {
-            grid,
-            limbs: m.limbs.each_ref().map(GpuDeltaLimb::new),
-            arm: m.arm as f32,
-            forearm: m.forearm as f32,
-            arm2_minus_forearm2: m.arm2_minus_forearm2 as f32,
-            inv_two_arm: m.inv_two_arm as f32,
-            angle_min: m.angle_min as f32,
-            angle_max: m.angle_max as f32,
-            pseudo_min: m.pseudo_min as f32,
-            pseudo_max: m.pseudo_max as f32,
-            ball_reach: m.ball_reach as f32,
-            _pad: [0.0; 3],
-        }
-    }
-}
-
-/// The bytes of a design's record (the `Design` struct of its mechanism's WGSL) with its grid.
-pub fn design_record(m: &Mechanism, grid: GpuGrid) -> Vec<u8> {
-    match m {
-        Mechanism::Puu3(m) => bytemuck::bytes_of(&GpuPuu3Design::new(m, grid)).to_vec(),
-        Mechanism::RotaryDelta(m) => bytemuck::bytes_of(&GpuDeltaDesign::new(m, grid)).to_vec(),
     }
 }
 

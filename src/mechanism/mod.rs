@@ -1,76 +1,65 @@
-//! The mechanisms dexmap maps, one folder each: its model and per-point test (f64), its
-//! provable box, its sub-voxel test and CPU kernel ([`crate::kernel::VoxelKernel`]); with its
-//! parameter and reason tables in [`params`], its GPU record in `crate::gpu::types` and its WGSL
-//! file in `shaders/`. The rest of dexmap (design files and flags, CSV columns, the evaluators,
-//! the usable regions and error estimates, renders and exports) is driven by those tables and by
-//! the [`Mechanism`] enum here.
+//! The mechanisms dexmap maps, one folder each. A mechanism's folder holds
+//! - `spec.rs`: what it declares as data ([`tables::MechanismSpec`]: its parameter table and
+//!   fail reasons, texts, robot size V*, default grid and presets, its WGSL file in `shaders/`);
+//! - its model with its reference pose, IK and FK, provable box and per-point test, which
+//!   implements [`crate::kernel::Model`] (`model.rs`) and [`crate::kernel::VoxelKernel`] (with
+//!   its near test and sub-voxel share);
+//! - `gpu.rs`: its GPU record ([`crate::gpu::types::GpuModel`]);
+//! - `report.rs`: what `ik` and `fk` say of it ([`report`]).
+//!
+//! The rest of dexmap (design files and flags, CSV columns, the evaluators, the usable regions
+//! and error estimates, sweeps, renders and exports) is driven by those and by the [`Mechanism`]
+//! enum here.
 //!
 //! - [`MechanismKind::Puu3`]: the general 3-PUU ([`puu3`]; WGSL `shaders/puu3.wgsl`);
 //! - [`MechanismKind::RotaryDelta`]: the rotary delta ([`rotary_delta`]; WGSL
 //!   `shaders/rotary_delta.wgsl`);
 //! - [`common`]: the maths both share (three-sphere FK).
 //!
-//! Adding a mechanism: see `docs/architecture.md` ("Adding a mechanism"), which lists every
-//! registration, and the WGSL interface a mechanism's shader provides.
+//! Adding a mechanism: its folder, then a variant in [`MechanismKind`] (`params.rs`: `ALL` and
+//! `spec`) and in [`Mechanism`] here (`new`, `kind` and [`each_mechanism!`]); see
+//! `docs/architecture.md` ("Adding a mechanism") for the checklist and the WGSL interface.
 
 pub mod common;
 pub mod params;
 pub mod puu3;
+pub mod report;
 pub mod rotary_delta;
+pub mod tables;
 
 // The parameter and reason tables, at the paths they have always had.
 pub use params::*;
 
 use crate::geometry::Vec3;
+use crate::kernel::Model;
 use crate::workspace::Aabb;
 use puu3::kinematics::{Puu3, Puu3Params};
 use rotary_delta::RotaryDelta;
 
 /// The robot size V* of SUR, the volume that holds the machine down to the workspace's lowest
-/// point (`max_abs_z` = max|p_z|). For the 3-PUU the prism over the base's actuator triangle,
-/// (3√3/4) a² max|p_z|; for the rotary delta the cylinder its arms sweep, π (R + L)² max|p_z|
-/// (R the shoulders' radius, L the arm: an arm reaches R + L from the axis when horizontal, and
-/// the shoulders' prism, (3√3/4) R² max|p_z|, made SUR > 1 the rule).
+/// point (`max_abs_z` = max|p_z|): each mechanism's `MechanismSpec::robot_size`.
 pub fn robot_size(design: &crate::design::Design, max_abs_z: f64) -> f64 {
-    match design.mechanism {
-        MechanismKind::Puu3 => {
-            let a = design.value("a");
-            3.0 * 3f64.sqrt() / 4.0 * a * a * max_abs_z
-        }
-        MechanismKind::RotaryDelta => {
-            let reach = design.value("base") + design.value("arm");
-            std::f64::consts::PI * reach * reach * max_abs_z
-        }
-    }
+    (design.mechanism.spec().robot_size)(&|key| design.value(key), max_abs_z)
 }
 
-/// An exact class's key (see [`class_key`]): the bits of the values that fix the model.
-pub type ClassKey = [u64; 5];
-
-/// The key of a design's exact class: designs with the same key have bit-identical models, so
-/// a sweep evaluates one of them for all (their V*, SUR and mixed index still differ). The
-/// 3-PUU's θ = 0 designs with the same (a − b, l, α, Δd, η) share one (see `Puu3::new`); the
-/// rotary delta has none.
+/// The key of a design's exact class (`MechanismSpec::class_key`): designs with the same key
+/// have bit-identical models, so a sweep evaluates one of them for all (their V*, SUR and mixed
+/// index still differ).
 pub fn class_key(design: &crate::design::Design) -> Option<ClassKey> {
-    match design.mechanism {
-        MechanismKind::Puu3 => puu3::kinematics::class_key(&Puu3Params::of(design)),
-        MechanismKind::RotaryDelta => None,
-    }
+    (design.mechanism.spec().class_key)(&|key| design.value(key))
 }
 
 impl Puu3Params {
     /// A 3-PUU design's parameters (absolute lengths: a design's ratios are multiplied out).
     pub fn of(design: &crate::design::Design) -> Puu3Params {
-        let v = |key: &str| design.value(key);
-        Puu3Params {
-            a: v("a"),
-            b: v("b"),
-            l: v("l"),
-            alpha: v("alpha"),
-            theta: v("theta"),
-            stroke: v("stroke"),
-            cone: v("cone"),
-        }
+        Puu3Params::from_values(&|key| design.value(key))
+    }
+}
+
+impl rotary_delta::DeltaParams {
+    /// A rotary-delta design's parameters (absolute lengths).
+    pub fn of(design: &crate::design::Design) -> rotary_delta::DeltaParams {
+        rotary_delta::DeltaParams::from_values(&|key| design.value(key))
     }
 }
 
@@ -91,6 +80,19 @@ pub enum Mechanism {
     RotaryDelta(RotaryDelta),
 }
 
+/// `$body` with `$m` bound to the model inside a [`Mechanism`], for every mechanism: static
+/// dispatch to the generic code that takes a model's traits (`Model`, `VoxelKernel`,
+/// `GpuModel`), one match that lists every variant.
+#[macro_export]
+macro_rules! each_mechanism {
+    ($mechanism:expr, $m:ident => $body:expr) => {
+        match $mechanism {
+            $crate::mechanism::Mechanism::Puu3($m) => $body,
+            $crate::mechanism::Mechanism::RotaryDelta($m) => $body,
+        }
+    };
+}
+
 impl Mechanism {
     pub fn new(design: &crate::design::Design) -> Mechanism {
         match design.mechanism {
@@ -108,65 +110,49 @@ impl Mechanism {
         }
     }
 
+    /// The model, for what does not need static dispatch.
+    pub fn model(&self) -> &dyn Model {
+        each_mechanism!(self, m => m)
+    }
+
     /// Whether the reference pose can be assembled; when not, the workspace is empty.
     pub fn assembled(&self) -> bool {
-        match self {
-            Mechanism::Puu3(m) => m.home.is_some(),
-            Mechanism::RotaryDelta(m) => m.reference.is_some(),
-        }
+        self.model().assembled()
     }
 
     /// A pose known to be feasible (the home pose), where there is one.
     pub fn home(&self) -> Option<Vec3> {
-        match self {
-            Mechanism::Puu3(m) => m.home,
-            Mechanism::RotaryDelta(m) => m.home,
-        }
+        self.model().home()
     }
 
     /// Whether the workspace is mirror symmetric under y → −y, limb 1 lying in the plane y = 0
     /// and limbs 2 and 3 trading places: the 3-PUU with θ = 0, the rotary delta always.
     pub fn mirror_y(&self) -> bool {
-        match self {
-            Mechanism::Puu3(m) => m.mirror_y,
-            Mechanism::RotaryDelta(_) => true,
-        }
+        self.model().mirror_y()
     }
 
     /// The provable box of the workspace, or None when it is empty for certain.
     pub fn workspace_box(&self) -> Option<Aabb> {
-        match self {
-            Mechanism::Puu3(m) => puu3::bounds::workspace_box(m),
-            Mechanism::RotaryDelta(m) => rotary_delta::workspace_box(m),
-        }
+        self.model().workspace_box()
     }
 
     /// The feasibility test and 1/κ at one point: Ok(1/κ) or the failing reason's code.
     pub fn evaluate_point(&self, p: &Vec3) -> Result<f64, u8> {
-        match self {
-            Mechanism::Puu3(m) => puu3::kinematics::evaluate_point(m, p).map_err(|r| r as u8),
-            Mechanism::RotaryDelta(m) => rotary_delta::evaluate_point(m, p),
-        }
+        self.model().evaluate_point(p)
     }
 
     /// Signed, dimensionless margins of every constraint at p (every limb's, and the rotary
     /// delta's assembly mode; positive is satisfied), for telling a voxel within rounding of a
     /// limit.
     pub fn constraint_margins(&self, p: &Vec3) -> Vec<f64> {
-        match self {
-            Mechanism::Puu3(m) => puu3::kinematics::constraint_margins(m, p)
-                .into_iter()
-                .flatten()
-                .collect(),
-            Mechanism::RotaryDelta(m) => rotary_delta::all_margins(m, p),
-        }
+        self.model().constraint_margins(p)
     }
 
-    /// The 3-PUU model, for the code that only it has (sweep class sharing).
+    /// The 3-PUU model, for the code that only it has (its own tests and reports).
     pub fn as_puu3(&self) -> Option<&Puu3> {
         match self {
             Mechanism::Puu3(m) => Some(m),
-            Mechanism::RotaryDelta(_) => None,
+            _ => None,
         }
     }
 }

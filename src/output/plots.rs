@@ -296,10 +296,7 @@ where
     root.fill(&WHITE)?;
     let kind = summary.mechanism;
     let (_, x_label) = kind.group_column();
-    let what = match kind {
-        crate::mechanism::MechanismKind::Puu3 => "the actuator layout angle α".to_string(),
-        crate::mechanism::MechanismKind::RotaryDelta => "the forearm ratio ℓ/L".to_string(),
-    };
+    let what = kind.spec().group_phrase;
     let cube = format!("V/{}³", kind.reference_symbol());
     let cube_axis = format!("V / {}³ (dimensionless)", kind.reference_symbol());
     let largest = format!("largest {cube}");

@@ -3,7 +3,7 @@
 //! and the lazy, numbered enumeration of the designs it spans.
 
 use crate::design::{line_column, Design, DesignInput, Located};
-use crate::mechanism::MechanismKind;
+use crate::mechanism::{GridAxis, MechanismKind};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use toml::Spanned;
@@ -268,50 +268,33 @@ fn default_unit() -> String {
 
 impl SweepGrid {
     /// docs/model.md §7: 0.5 ≤ a/Δd, b/Δd ≤ 4 and 1 ≤ l/Δd ≤ 4 in steps of 0.5, α = 0..105° in steps of
-    /// 15°, θ = 0, η = 20°, Δd = 2, b < a: 1568 designs.
+    /// 15°, θ = 0, η = 20°, Δd = 2, b < a: 1568 designs (the 3-PUU's default grid).
     pub fn paper() -> SweepGrid {
-        let steps = |from: f64, to: f64, step: f64| range_values(from, to, step).unwrap();
-        SweepGrid::with_axes(
-            MechanismKind::Puu3,
-            vec![
-                steps(0.5, 4.0, 0.5),
-                steps(0.5, 4.0, 0.5),
-                steps(1.0, 4.0, 0.5),
-                steps(0.0, 105.0, 15.0),
-                vec![0.0],
-                vec![2.0],
-                vec![20.0],
-            ],
-            vec![Filter::parse("b < a").unwrap()],
-        )
+        SweepGrid::default_for(MechanismKind::Puu3)
     }
 
     /// The rotary delta's default grid, lengths as multiples of the arm L = 300: R/L 0.4..1 and
     /// r/L 0.1..0.3 (r < R), ℓ/L 1.5..3.5, θ_min −60..−30°, θ_max 60..90°, η = 30°: 540 designs.
     pub fn rotary_delta() -> SweepGrid {
-        let steps = |from: f64, to: f64, step: f64| range_values(from, to, step).unwrap();
-        SweepGrid::with_axes(
-            MechanismKind::RotaryDelta,
-            vec![
-                steps(0.4, 1.0, 0.2),
-                steps(0.1, 0.3, 0.1),
-                steps(1.5, 3.5, 0.5),
-                vec![300.0],
-                steps(-60.0, -30.0, 15.0),
-                steps(60.0, 90.0, 15.0),
-                vec![30.0],
-            ],
-            vec![Filter::parse("platform < base").unwrap()],
-        )
+        SweepGrid::default_for(MechanismKind::RotaryDelta)
     }
 
-    /// The default grid of a mechanism (what `sweep` runs without a grid file, and what a grid
-    /// file's missing variables take).
+    /// The default grid of a mechanism (`MechanismSpec::default_grid`: what `sweep` runs
+    /// without a grid file, and what a grid file's missing variables take).
     pub fn default_for(kind: MechanismKind) -> SweepGrid {
-        match kind {
-            MechanismKind::Puu3 => SweepGrid::paper(),
-            MechanismKind::RotaryDelta => SweepGrid::rotary_delta(),
-        }
+        let spec = kind.spec();
+        let values = spec
+            .default_grid
+            .iter()
+            .map(|axis| match *axis {
+                GridAxis::Steps(from, to, step) => {
+                    range_values(from, to, step).expect("a mechanism's default grid is valid")
+                }
+                GridAxis::Value(v) => vec![v],
+            })
+            .collect();
+        let filter = Filter::parse(spec.default_filter).expect("a mechanism's default filter");
+        SweepGrid::with_axes(kind, values, vec![filter])
     }
 
     fn with_axes(kind: MechanismKind, values: Vec<Vec<f64>>, filters: Vec<Filter>) -> SweepGrid {
@@ -559,10 +542,7 @@ impl SweepGrid {
         // Every value through the design rules, the other variables at harmless values
         // (between parameters, such as θ_min < θ_max, the combinations that break a rule are
         // left out, as a filter would).
-        let base: Vec<f64> = match kind {
-            MechanismKind::Puu3 => vec![2.0, 1.0, 2.0, 45.0, 0.0, 2.0, 20.0],
-            MechanismKind::RotaryDelta => vec![0.6, 0.2, 2.5, 300.0, -90.0, 135.0, 30.0],
-        };
+        let base: Vec<f64> = kind.params().iter().map(|p| p.probe).collect();
         for (k, (key, values)) in grid.axes.iter().enumerate() {
             for &v in values {
                 let mut probe = base.clone();

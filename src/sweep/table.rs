@@ -187,20 +187,14 @@ impl Summary {
             s.push_str(&format!(
                 "{} under-resolved designs (too few feasible voxels or too large an error at this resolution; see under_resolved in results.csv) are left out of the optima, the largest workspace and regions, the Pareto front and the best per {} (--keep-under-resolved keeps them; a finer --res resolves them)\n",
                 self.under_resolved,
-                match kind {
-                    MechanismKind::Puu3 => "α",
-                    MechanismKind::RotaryDelta => "ℓ/L",
-                }
+                kind.spec().group_symbol
             ));
         }
         if self.sur_above_one_excluded && self.sur_above_one > 0 {
             s.push_str(&format!(
                 "{} designs with SUR > 1 (workspace outside the {}) are left out of the optima and the Pareto front (--keep-sur-above-1 keeps them)\n",
                 self.sur_above_one,
-                match kind {
-                    MechanismKind::Puu3 => "base prism",
-                    MechanismKind::RotaryDelta => "arms' cylinder",
-                }
+                kind.spec().robot_space
             ));
         }
         if let Some(req) = &self.required {

@@ -135,6 +135,21 @@ pub struct Puu3Params {
     pub cone: f64,
 }
 
+impl Puu3Params {
+    /// The parameters from a design's values by key (absolute lengths).
+    pub fn from_values(value: crate::mechanism::tables::Values) -> Puu3Params {
+        Puu3Params {
+            a: value("a"),
+            b: value("b"),
+            l: value("l"),
+            alpha: value("alpha"),
+            theta: value("theta"),
+            stroke: value("stroke"),
+            cone: value("cone"),
+        }
+    }
+}
+
 impl Puu3 {
     /// The model of a design's parameters (`Puu3::new` takes a `Design`).
     pub fn from_params(p: &Puu3Params) -> Puu3 {
@@ -327,9 +342,8 @@ pub fn pass_flags(m: &Puu3, limb: &Limb, t: &NearTest, terms: &PassTerms, dir: &
         .fold(0, |bits, (k, &(_, hit))| bits | u32::from(hit) << k)
 }
 
-/// The bit of a near-test mask that says the failing constraint is beyond reach: the voxel's
-/// share is 0, whatever else was flagged.
-pub const FAR_FAILURE: u32 = 1 << 31;
+// The near-test mask's "failing constraint beyond reach" bit, shared by every mechanism.
+pub use crate::kernel::FAR_FAILURE;
 
 /// The cheap test, made alongside the feasibility test, for the voxels whose sub-points
 /// (`mechanism::puu3::subvoxel`) may not all share the centre's feasibility: those with some constraint's

@@ -1,8 +1,13 @@
-//! The general 3-PUU translational parallel manipulator (docs/model.md): its model and
-//! per-point test ([`kinematics`]), its sub-voxel test and CPU kernel ([`subvoxel`]), and its
-//! provable workspace box ([`bounds`]). WGSL: `shaders/puu3.wgsl`; its GPU record lives with the
-//! other records in `crate::gpu::types`; its parameter table in `crate::mechanism::params`.
+//! The general 3-PUU translational parallel manipulator (docs/model.md): its declarations
+//! ([`spec`]), its model and per-point test ([`kinematics`]), its sub-voxel test and CPU kernel
+//! ([`subvoxel`]), its provable workspace box ([`bounds`]), the [`crate::kernel::Model`] they make
+//! ([`model`]), its GPU record ([`gpu`], the mirror of `shaders/puu3.wgsl`'s `Design`) and its
+//! `ik`/`fk` reports ([`report`]).
 
 pub mod bounds;
+pub mod gpu;
 pub mod kinematics;
+pub mod model;
+pub mod report;
+pub mod spec;
 pub mod subvoxel;

@@ -12,6 +12,11 @@
 //! a_i(θ) = cos θ u_i − sin θ ẑ, the elbow E_i = R u_i + L a_i, and the forearm closes the loop
 //! |p + r u_i − E_i| = ℓ.
 
+pub mod gpu;
+pub mod model;
+pub mod report;
+pub mod spec;
+
 use crate::condition::inverse_condition;
 use crate::geometry::Vec3;
 use crate::mechanism::common::{trilaterate, ForwardSolutions};
@@ -34,7 +39,7 @@ pub const BALL_JOINT: u8 = 4;
 pub const UPPER_MODE: u8 = 5;
 
 /// The near flag of the assembly mode, past the limbs' 15 bits.
-pub const MODE_BIT: u32 = 1 << 15;
+pub const MODE_BIT: u32 = spec::MODE_BIT;
 
 /// Which FK solution p is, from the forearm directions of its IK: negative where p is the lower
 /// one (the working mode), positive where it is the upper one, 0 on the parallel singularity.
@@ -112,16 +117,17 @@ pub struct DeltaParams {
 }
 
 impl DeltaParams {
-    /// The values of a rotary-delta design.
-    pub fn of(design: &crate::design::Design) -> DeltaParams {
+    /// The parameters from a design's values by key (`DeltaParams::of` takes a `Design`, in
+    /// `crate::mechanism`, so that the model here depends on no design table).
+    pub fn from_values(value: crate::mechanism::tables::Values) -> DeltaParams {
         DeltaParams {
-            base: design.value("base"),
-            platform: design.value("platform"),
-            arm: design.value("arm"),
-            forearm: design.value("forearm"),
-            theta_min: design.value("theta_min"),
-            theta_max: design.value("theta_max"),
-            ball: design.value("ball"),
+            base: value("base"),
+            platform: value("platform"),
+            arm: value("arm"),
+            forearm: value("forearm"),
+            theta_min: value("theta_min"),
+            theta_max: value("theta_max"),
+            ball: value("ball"),
         }
     }
 }
@@ -364,7 +370,7 @@ pub struct DeltaNear {
     pub inner2: f64,
     pub outer2: f64,
     /// The sub-points' offsets for this voxel edge, found once.
-    pub offsets: crate::mechanism::puu3::subvoxel::SubOffsets,
+    pub offsets: crate::subpoints::SubOffsets,
 }
 
 impl DeltaNear {
@@ -374,7 +380,7 @@ impl DeltaNear {
         reach: 0.0,
         inner2: 0.0,
         outer2: 0.0,
-        offsets: crate::mechanism::puu3::subvoxel::SubOffsets::ZERO,
+        offsets: crate::subpoints::SubOffsets::ZERO,
     };
 
     pub fn new(m: &RotaryDelta, h: f64) -> DeltaNear {
@@ -388,7 +394,7 @@ impl DeltaNear {
                 -1.0
             },
             outer2: (m.forearm + r) * (m.forearm + r),
-            offsets: crate::mechanism::puu3::subvoxel::SubOffsets::new(h),
+            offsets: crate::subpoints::SubOffsets::new(h),
         }
     }
 
@@ -518,7 +524,7 @@ fn reach_near(m: &RotaryDelta, (w, a, b): (&Vec3, f64, f64), reached: bool, t: &
 }
 
 /// One limb's constraints in order, and with `NEAR` its near flags: bits 5·limb + c of `near`
-/// (c: 0 reach, 1 angle low, 2 angle high, 3 ball joint, 4 branch plane), or [`crate::mechanism::puu3::kinematics::FAR_FAILURE`] when the constraint that fails is
+/// (c: 0 reach, 1 angle low, 2 angle high, 3 ball joint, 4 branch plane), or [`crate::kernel::FAR_FAILURE`] when the constraint that fails is
 /// beyond reach. Ok((f_i, c_i)) when the limb passes.
 #[inline(always)]
 pub fn limb_check_near<const NEAR: bool>(
@@ -584,7 +590,7 @@ fn limb_check_deferred<const NEAR: bool>(
             _ => 0b1000,
         };
         *near |= match limb_near_bits(m, limb, p, (&w, a, b), angle, t, own) {
-            0 => crate::mechanism::puu3::kinematics::FAR_FAILURE,
+            0 => crate::kernel::FAR_FAILURE,
             flags => flags << bit,
         };
     };
@@ -656,7 +662,7 @@ pub fn feasible_forearms_failing<const NEAR: bool>(
                 passed[k] = terms;
             }
             Err(code) => {
-                if NEAR && *near & crate::mechanism::puu3::kinematics::FAR_FAILURE == 0 {
+                if NEAR && *near & crate::kernel::FAR_FAILURE == 0 {
                     flags_before(near, k, &passed);
                 }
                 return Err((code, k));
@@ -670,7 +676,7 @@ pub fn feasible_forearms_failing<const NEAR: bool>(
         if mode_near(m, &poses, (det, tilt), p.z, t.reach) {
             *near |= MODE_BIT;
         } else if !working {
-            *near |= crate::mechanism::puu3::kinematics::FAR_FAILURE;
+            *near |= crate::kernel::FAR_FAILURE;
             return Err((UPPER_MODE, 3));
         }
         flags_before(near, 3, &passed);
