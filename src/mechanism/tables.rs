@@ -70,6 +70,24 @@ pub struct ReasonSpec {
     pub colour: [u8; 3],
 }
 
+/// The colours of a mechanism's reasons 1..=5 in reason renders, by place in its order, the
+/// same for every mechanism: grey for no IK, orange and red for the actuators' low and high
+/// limits, violet and pink for the joints' (and the rotary delta's assembly mode).
+pub const REASON_COLOURS: [[u8; 3]; FAIL_SLOTS] = [
+    [60, 60, 60],
+    [232, 120, 40],
+    [200, 30, 45],
+    [150, 110, 220],
+    [240, 130, 200],
+];
+
+/// Every mechanism's first reason (`crate::kernel::NO_IK`).
+pub const NO_IK_REASON: ReasonSpec = ReasonSpec {
+    key: "no_ik",
+    label: "no IK solution",
+    colour: REASON_COLOURS[0],
+};
+
 /// The most fail reasons any mechanism has: the size of the per-reason count arrays on both
 /// backends.
 pub const FAIL_SLOTS: usize = 5;

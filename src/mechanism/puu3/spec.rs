@@ -4,7 +4,7 @@
 use crate::mechanism::puu3::kinematics::{class_key, Puu3Params, CURVED_REACH};
 use crate::mechanism::tables::{
     is_length, non_negative, positive, GridAxis, MechanismSpec, ParamKind, ParamSpec, ReasonSpec,
-    WgslConstant,
+    WgslConstant, NO_IK_REASON, REASON_COLOURS,
 };
 
 /// What the 3-PUU declares.
@@ -175,29 +175,25 @@ pub const PARAMS: &[ParamSpec] = &[
 ];
 
 pub const REASONS: &[ReasonSpec] = &[
-    ReasonSpec {
-        key: "no_ik",
-        label: "no IK solution",
-        colour: [60, 60, 60],
-    },
+    NO_IK_REASON,
     ReasonSpec {
         key: "stroke_low",
         label: "stroke low",
-        colour: [232, 120, 40],
+        colour: REASON_COLOURS[1],
     },
     ReasonSpec {
         key: "stroke_high",
         label: "stroke high",
-        colour: [200, 30, 45],
+        colour: REASON_COLOURS[2],
     },
     ReasonSpec {
         key: "cone_axis1",
         label: "cone axis 1",
-        colour: [150, 110, 220],
+        colour: REASON_COLOURS[3],
     },
     ReasonSpec {
         key: "cone_axis2",
         label: "cone axis 2",
-        colour: [240, 130, 200],
+        colour: REASON_COLOURS[4],
     },
 ];

@@ -3,7 +3,7 @@
 
 use crate::mechanism::tables::{
     is_length, non_negative, positive, GridAxis, MechanismSpec, ParamKind, ParamSpec, ReasonSpec,
-    WgslConstant,
+    WgslConstant, NO_IK_REASON, REASON_COLOURS,
 };
 
 /// The near-test bit of the constraint of the whole point (the assembly mode), above the 5 bits
@@ -180,29 +180,25 @@ pub const PARAMS: &[ParamSpec] = &[
 ];
 
 pub const REASONS: &[ReasonSpec] = &[
-    ReasonSpec {
-        key: "no_ik",
-        label: "no IK solution",
-        colour: [60, 60, 60],
-    },
+    NO_IK_REASON,
     ReasonSpec {
         key: "angle_low",
         label: "arm angle low",
-        colour: [232, 120, 40],
+        colour: REASON_COLOURS[1],
     },
     ReasonSpec {
         key: "angle_high",
         label: "arm angle high",
-        colour: [200, 30, 45],
+        colour: REASON_COLOURS[2],
     },
     ReasonSpec {
         key: "ball_joint",
         label: "ball joint",
-        colour: [150, 110, 220],
+        colour: REASON_COLOURS[3],
     },
     ReasonSpec {
         key: "upper_mode",
         label: "upper assembly mode",
-        colour: [240, 130, 200],
+        colour: REASON_COLOURS[4],
     },
 ];
