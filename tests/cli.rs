@@ -842,3 +842,46 @@ fn exit_codes_follow_one_table() {
         assert_eq!(exit_code(e), *code, "{e}");
     }
 }
+
+/// Regression: the text table of an empty workspace printed GDI, max|p_z|, V*, SUR and the
+/// mixed index as 0 and a 0 × 0 × 0 grid, where the JSON has null and the CSV an empty cell.
+#[test]
+fn eval_text_of_an_empty_workspace_says_none_not_zero() {
+    let text = stdout_of(&[
+        "eval",
+        "--a",
+        "1",
+        "--b",
+        "2",
+        "--l",
+        "0.5",
+        "--alpha",
+        "60",
+        "--stroke",
+        "2",
+        "--backend",
+        "cpu",
+    ]);
+    for key in ["GDI", "max|p_z|", "V*", "SUR", "mixed"] {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(&format!("{key:<12} ")))
+            .unwrap_or_else(|| panic!("no {key} line in\n{text}"));
+        assert!(line.contains("none: no feasible voxel"), "{line}");
+        assert!(!line.contains("0.000000"), "{line}");
+    }
+    assert!(text.contains("grid         none: the workspace is empty for certain"));
+    // A design with a workspace keeps its numbers.
+    let text = stdout_of(&[
+        "eval",
+        "paper-max-volume",
+        "--res",
+        "24",
+        "--backend",
+        "cpu",
+    ]);
+    assert!(
+        text.lines().any(|l| l.starts_with("GDI          0.")),
+        "{text}"
+    );
+}

@@ -19,7 +19,15 @@ pub fn metrics_table(m: &Metrics) -> String {
             format!("empty: {}", m.design.mechanism.unassembled_reason()),
         );
     }
-    line(
+    // What a design lacks (JSON null, an empty CSV cell) says so here too, never 0.
+    const NO_VOXEL: &str = "none: no feasible voxel";
+    if !m.has_grid() {
+        line(
+            "grid",
+            "none: the workspace is empty for certain".to_string(),
+        );
+    } else {
+        line(
         "grid",
         format!(
             "{} x {} x {} voxels of {:.5} (res {}), box [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}]{}",
@@ -42,6 +50,7 @@ pub fn metrics_table(m: &Metrics) -> String {
             }
         ),
     );
+    }
     let e = &m.errors;
     let pm = |abs: f64, rel: f64| format!(" ± {abs:.2e} ({:.2} %)", 100.0 * rel);
     // Lengths and volumes with the design's unit (and litres beside mm or cm).
@@ -67,36 +76,47 @@ pub fn metrics_table(m: &Metrics) -> String {
             m.volume_per_stroke3
         ),
     );
-    line("GDI", format!("{:.6}{}", m.gdi, pm(e.gdi, e.gdi_rel)));
-    line("max|p_z|", format!("{:.6}{length}", m.max_abs_z));
-    line(
-        "V*",
-        format!("{:.6}{cubed}{}", m.robot_size, litres(m.robot_size)),
-    );
-    line(
-        "SUR",
-        format!(
-            "{:.6}{}{}",
-            m.sur,
-            pm(e.sur, e.sur_rel),
-            if m.sur_above_one {
+    if !m.has_workspace() {
+        for key in ["GDI", "max|p_z|", "V*", "SUR", "mixed"] {
+            line(key, NO_VOXEL.to_string());
+        }
+    } else {
+        line("GDI", format!("{:.6}{}", m.gdi, pm(e.gdi, e.gdi_rel)));
+        line("max|p_z|", format!("{:.6}{length}", m.max_abs_z));
+        line(
+            "V*",
+            format!("{:.6}{cubed}{}", m.robot_size, litres(m.robot_size)),
+        );
+        if !m.has_sur() {
+            line("SUR", "none: V* is 0".to_string());
+            line("mixed", "none: V* is 0".to_string());
+        } else {
+            line(
+                "SUR",
                 format!(
+                    "{:.6}{}{}",
+                    m.sur,
+                    pm(e.sur, e.sur_rel),
+                    if m.sur_above_one {
+                        format!(
                     "   ABOVE 1: the workspace leaves the {} (a sweep leaves such designs out of its optima)",
                     m.design.mechanism.spec().robot_space
                 )
-            } else {
-                String::new()
-            }
-        ),
-    );
-    line(
-        "mixed",
-        m.mixed
-            .iter()
-            .map(|(w, v)| format!("w_d={w}: {v:.6}"))
-            .collect::<Vec<_>>()
-            .join("   "),
-    );
+                    } else {
+                        String::new()
+                    }
+                ),
+            );
+            line(
+                "mixed",
+                m.mixed
+                    .iter()
+                    .map(|(w, v)| format!("w_d={w}: {v:.6}"))
+                    .collect::<Vec<_>>()
+                    .join("   "),
+            );
+        }
+    }
     let unit = &m.design.unit;
     let r = &m.regions;
     let floor = if r.min_inv_cond > 0.0 {
