@@ -377,6 +377,25 @@ pub fn metrics_of(
     metrics
 }
 
+/// One mechanism evaluated as `eval` does at `resolution` (no usable-region floor), with the
+/// grid it lays: the box's, grown where its outer layer was not empty, or fitted to a thin
+/// workspace that the box's grid would miss. What a per-voxel output (an export, a field) takes,
+/// so that it holds the voxels eval counts; its `grid` is None where the workspace is empty for
+/// certain.
+pub fn evaluate_one(
+    backend: &Backend,
+    m: &Mechanism,
+    resolution: u32,
+) -> Result<Evaluated, GpuError> {
+    let mut e = evaluate_mechanisms(
+        backend,
+        std::slice::from_ref(m),
+        resolution,
+        &RegionSpec::default(),
+    )?;
+    Ok(e.pop().expect("one evaluation per mechanism"))
+}
+
 /// Evaluates designs in one batch on a backend.
 pub fn evaluate(
     backend: &Backend,

@@ -320,6 +320,32 @@ fn stl_surface_is_watertight_and_encloses_v_with_the_regions_beside_it() {
 /// The OBJ is one file of three named objects (`o` and `g`, which CAD, Blender and trimesh
 /// split on): workspace (the STL's surface, closed), usable_cylinder and usable_box (the STL's
 /// region files), with comments stating the unit, the design, V and each region.
+/// Regression: export laid the provable box's grid, which a compact workspace in a box a
+/// thousand times its size (stroke 10⁶) misses: an STL of 0 triangles "enclosing -0" while
+/// eval reports V ≈ 30. Export takes eval's grid (grown or fitted), so the file holds what eval
+/// counts, in every format.
+#[test]
+fn export_uses_evals_grid_so_a_huge_stroke_is_not_exported_empty() {
+    let d = Design::from_ratios("huge stroke", 3e-6, 2e-6, 4e-6, 75.0, 0.0, 1e6, 20.0).unwrap();
+    let res = 32;
+    let metrics = metrics_at(&Backend::Cpu, &d, res);
+    assert!(metrics.feasible_voxels > 100, "{}", metrics.feasible_voxels);
+    let dir = tempfile::tempdir().unwrap();
+    for format in [ExportFormat::Stl, ExportFormat::Vti, ExportFormat::Ply] {
+        let path = dir.path().join(format!("w.{}", format.extension()));
+        let s = export(&Backend::Cpu, &d, res, format, false, None, &path).unwrap();
+        assert_eq!(s.feasible, metrics.feasible_voxels, "{format:?}");
+        assert_eq!(s.dims, metrics.dims, "{format:?}");
+        assert_eq!(s.resolution, metrics.resolution, "{format:?}");
+        if let Some(surface) = &s.surface {
+            assert!(surface.triangles > 100, "{}", surface.triangles);
+            assert_eq!(surface.volume, metrics.volume);
+            let rel = surface.enclosed_volume / metrics.volume - 1.0;
+            assert!(rel.abs() < 0.2, "encloses {}", surface.enclosed_volume);
+        }
+    }
+}
+
 #[test]
 fn obj_holds_the_workspace_and_the_regions_as_named_closed_objects() {
     for name in ["paper-max-sur", "rotary-delta"] {

@@ -668,19 +668,19 @@ fn field<'py>(
     settings(verbose, true);
     let backend = self::backend(backend)?;
     let m = Mechanism::new(&design);
-    let grid = dexmap::evaluate::design_grid(&m, res);
-    let field = match grid {
-        None => None,
-        Some(g) => Some(
-            run_cancellable(py, false, (verbose, true), || {
-                in_pool(threads, || {
-                    backend.field(&m, &dexmap::workspace::SampleGrid::from_voxels(&g))
-                })
-            })?
-            .map_err(runtime_error)?
-            .map_err(runtime_error)?,
-        ),
-    };
+    // On eval's grid (grown or fitted), so that the field holds the voxels eval counts.
+    let (grid, field) = run_cancellable(py, false, (verbose, true), || {
+        in_pool(threads, || -> Result<_, dexmap::gpu::GpuError> {
+            let grid = dexmap::evaluate::evaluate_one(&backend, &m, res)?.grid;
+            let field = match &grid {
+                None => None,
+                Some(g) => Some(backend.field(&m, &dexmap::workspace::SampleGrid::from_voxels(g))?),
+            };
+            Ok((grid, field))
+        })
+    })?
+    .map_err(runtime_error)?
+    .map_err(runtime_error)?;
     let out = PyDict::new(py);
     let (dims, origin, h) = grid.map_or(([0u32; 3], [0.0; 3], 0.0), |g| {
         (g.dims, g.origin, g.voxel_size)

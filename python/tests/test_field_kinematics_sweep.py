@@ -78,6 +78,16 @@ def test_exported_vti_read_by_pyvista_thresholds_to_the_volume(cli, tmp_path):
     assert str(grid.field_data["unit"][0]) == want["design"].get("unit", "units")
 
 
+def test_field_of_a_huge_stroke_holds_the_voxels_eval_counts():
+    # Regression: the field laid the provable box's grid, which a workspace a thousand times
+    # smaller than its box (stroke 10^6) misses: a field with no feasible voxel.
+    design = {"a": 3, "b": 2, "l": 4, "alpha": 75, "stroke": 1e6}
+    f = dexmap.field(design, res=32, backend="cpu")
+    r = dexmap.evaluate(design, res=32, backend="cpu")
+    assert f.feasible_voxels == int(r["feasible_voxels"][0]) > 100
+    assert f.volume == pytest.approx(float(r["volume"][0]), rel=1e-12)
+
+
 def test_to_pyvista_threshold_gives_the_volume():
     _pyvista()
     f = dexmap.field("paper-max-volume", res=32, backend="cpu")

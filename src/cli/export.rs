@@ -39,11 +39,12 @@ pub(super) fn export(args: ExportArgs) -> Result<()> {
             surface.regions.join(" and ")
         };
         outln!(
-            "wrote {}: the workspace's closed surface ({} triangles, enclosing {} {unit}^3; V = {} {unit}^3 at res {res}) and {regions}, from a {} x {} x {} grid, voxel {:.5} {unit}",
+            "wrote {}: the workspace's closed surface ({} triangles, enclosing {} {unit}^3; V = {} {unit}^3 at res {}) and {regions}, from a {} x {} x {} grid, voxel {:.5} {unit}",
             s.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "),
             surface.triangles,
             significant(surface.enclosed_volume),
             significant(surface.volume),
+            s.resolution,
             s.dims[0],
             s.dims[1],
             s.dims[2],

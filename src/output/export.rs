@@ -8,7 +8,6 @@ use super::render::RenderError;
 use crate::backend::Backend;
 use crate::colormap::ColorRange;
 use crate::design::Design;
-use crate::evaluate::design_grid;
 use crate::mechanism::{Mechanism, MechanismKind};
 use crate::metrics::Metrics;
 use crate::workspace::{SampleGrid, VoxelGrid};
@@ -125,6 +124,9 @@ pub struct ExportSummary {
     pub feasible: u64,
     pub dims: [u32; 3],
     pub voxel_size: f64,
+    /// The grid's resolution: the one asked for, or more where eval's grid needed it (a
+    /// workspace thinner than a voxel).
+    pub resolution: u32,
     /// The files written, the main one first.
     pub files: Vec<PathBuf>,
     /// A mesh export's workspace surface.
@@ -183,28 +185,24 @@ pub fn export(
     // The file itself is locked for the write (its lock removed after); see FileLock.
     let _lock = FileLock::acquire(path)?;
     let m = Mechanism::new(design);
-    let grid = design_grid(&m, res).ok_or_else(|| {
+    // The evaluation `eval` makes at this resolution, and its grid: the box's, grown where its
+    // outer layer was not empty, or one fitted to a thin workspace (which the box's grid may
+    // miss altogether), so that the file shows the voxels eval counts.
+    let evaluated = crate::evaluate::evaluate_one(backend, &m, res)?;
+    let grid = evaluated.grid.ok_or_else(|| {
         RenderError::Empty(format!(
             "{}: the workspace is empty; nothing to export",
             design.name
         ))
     })?;
+    let resolution = evaluated.resolution;
     let field = backend.field(&m, &SampleGrid::from_voxels(&grid))?;
     let feasible = field.reason.iter().filter(|&&r| r == 0).count() as u64;
-    // V, GDI, SUR, their errors and the usable regions as `eval` reports them at this
-    // resolution, for the formats that state them.
-    let metrics = if format == ExportFormat::Ply {
-        None
-    } else {
-        crate::evaluate::evaluate(
-            backend,
-            std::slice::from_ref(design),
-            res,
-            &[],
-            &crate::regions::RegionSpec::default(),
-        )?
-        .pop()
-    };
+    // V, GDI, SUR, their errors and the usable regions as `eval` reports them, for the formats
+    // that state them.
+    let metrics = (format != ExportFormat::Ply).then(|| {
+        crate::evaluate::metrics_of(design, &m, &evaluated, resolution, &[], &backend.name())
+    });
     let write = |path: &Path, bytes: &[u8]| {
         write_atomic(path, bytes).map_err(|e| RenderError::Draw(e.to_string()))
     };
@@ -229,7 +227,7 @@ pub fn export(
                     format!("dexmap export: {design}"),
                     format!("unit: {unit} (every coordinate)"),
                     format!(
-                        "workspace: closed surface of the feasible voxels at res {res} (voxel {:?} {unit}), enclosing {:?} {unit}^3; V = {volume:?} {unit}^3",
+                        "workspace: closed surface of the feasible voxels at res {resolution} (voxel {:?} {unit}), enclosing {:?} {unit}^3; V = {volume:?} {unit}^3",
                         grid.voxel_size,
                         workspace.volume()
                     ),
@@ -264,6 +262,7 @@ pub fn export(
         feasible,
         dims: grid.dims,
         voxel_size: grid.voxel_size,
+        resolution,
         files,
         surface,
     })
