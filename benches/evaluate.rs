@@ -2,7 +2,8 @@
 //!
 //! - cpu / gpu: paper-max-volume at res 128;
 //! - gpu batch: 256 designs of docs/model.md §7's grid at res 64, in one call;
-//! - the paper's 1568-design sweep at res 64 (designs per second).
+//! - the paper's 1568-design sweep at res 64 (designs per second);
+//! - hierarchical against dense evaluation, both presets at res 128 and 256 (CPU).
 //!
 //! The GPU groups are skipped (with a notice) when no adapter exists; `dexmap bench` and
 //! `.ci/gpu-check` are the ways to time a real card.
@@ -153,6 +154,36 @@ fn bench(c: &mut Criterion) {
         })
     });
     group.finish();
+
+    // Hierarchical evaluation (dexmap::hierarchy) against the dense one, on both presets at
+    // res 128 and 256: the dense sums by halves (`cpu::reduce`, what every command runs), and
+    // the hierarchical sums with Σ1/κ exact and by quadrature. Throughput in fine voxels.
+    use dexmap::hierarchy::{reduce_hierarchical_with, HierarchyOptions, InsideSum};
+    for name in ["paper-max-volume", "rotary-delta"] {
+        let m = dexmap::mechanism::Mechanism::new(&preset(name).unwrap());
+        for res in [128, 256] {
+            let grid = dexmap::evaluate::design_grid(&m, res).unwrap();
+            let mut group = c.benchmark_group(format!("hierarchical, cpu, {name}, res {res}"));
+            group
+                .sample_size(10)
+                .measurement_time(Duration::from_secs(5))
+                .throughput(Throughput::Elements(grid.total()));
+            group.bench_function("dense", |b| b.iter(|| dexmap::cpu::reduce(&m, &grid, 0.5)));
+            for (label, inside) in [
+                ("hierarchical, exact", InsideSum::Exact),
+                ("hierarchical, quadrature", InsideSum::Quadrature),
+            ] {
+                let options = HierarchyOptions {
+                    inside,
+                    ..HierarchyOptions::default()
+                };
+                group.bench_function(label, |b| {
+                    b.iter(|| reduce_hierarchical_with(&m, &grid, &options))
+                });
+            }
+            group.finish();
+        }
+    }
 }
 
 criterion_group!(benches, bench);

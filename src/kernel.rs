@@ -63,4 +63,19 @@ pub trait VoxelKernel: Sync {
     ) -> (f64, f64);
     /// 1/κ where every limb reaches p (constraints aside), else 0.
     fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64;
+    /// The cell test of the hierarchical evaluator (`crate::hierarchy`): what [`Self::check`]
+    /// gives at every point within `radius` of `centre`, where it is proven to be the same
+    /// there. `Some(Ok(()))`: every such point passes every constraint; `Some(Err(f))`: every
+    /// such point fails, and its first failure is `f` (the same code on the same limb), every
+    /// constraint tested before it being proven to hold all over the ball; `None`: not
+    /// proven. The proof is made in exact arithmetic with margins that cover the rounding of
+    /// `check` in f64 (a point within about 1e-8 of the mechanism's scale from a constraint's
+    /// surface is never settled), so it holds for `check` as computed, at points computed to
+    /// within rounding of the ball. Wrongly settling is a bug; `None` only costs time.
+    fn settle_cell(&self, centre: &Vec3, radius: f64) -> Option<Result<(), Failure>>;
+    /// [`Self::limb_code`] proven the same at every point within `radius` of `centre`: `Some(0)`
+    /// where the limb's constraints hold all over the ball, `Some(code)` where the limb fails
+    /// everywhere there with that first code, `None` when not proven (for [`twin_code`] of a
+    /// settled cell).
+    fn settle_limb(&self, centre: &Vec3, radius: f64, limb: usize) -> Option<u8>;
 }

@@ -14,6 +14,7 @@ pub mod design;
 pub mod evaluate;
 pub mod geometry;
 pub mod gpu;
+pub mod hierarchy;
 pub mod kernel;
 pub mod lanes;
 pub mod mechanism;

@@ -267,4 +267,14 @@ impl crate::kernel::VoxelKernel for Puu3 {
     fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
         inverse_condition_unconstrained(self, p)
     }
+    fn settle_cell(
+        &self,
+        centre: &Vec3,
+        radius: f64,
+    ) -> Option<Result<(), crate::kernel::Failure>> {
+        crate::mechanism::puu3::cell::settle_cell(self, centre, radius)
+    }
+    fn settle_limb(&self, centre: &Vec3, radius: f64, limb: usize) -> Option<u8> {
+        crate::mechanism::puu3::cell::settle_limb(self, &self.limbs[limb], centre, radius)
+    }
 }

@@ -1,0 +1,555 @@
+//! Hierarchical evaluation on the CPU: the sums of [`crate::cpu::reduce`] over the same
+//! [`VoxelGrid`], at a cost that grows with the workspace's surface rather than its volume.
+//!
+//! The grid is cut into coarse cells of 2^k fine voxels on an edge (k = [`HierarchyOptions`]'
+//! `coarse_log2`, 16 voxels by default), aligned at the grid's corner and clipped at its far
+//! edges. Each cell gets its mechanism's cell test ([`VoxelKernel::settle_cell`]) on the
+//! smallest ball that holds the centres of its fine voxels; a cell the test settles is counted
+//! whole (every fine voxel feasible, or every one failing with the same first reason), and any
+//! other is cut into its eight halves, level by level, down to [`LEAF_EDGE`] voxels, which are
+//! evaluated voxel by voxel exactly as the dense loop does (the same centre arithmetic, the same
+//! `check`). So the classification of every fine voxel is the dense grid's: `feasible`,
+//! `fail_counts`, `boundary_feasible`, `feasible_cells` and `max_abs_z` are bit for bit those of
+//! the dense evaluation, with symmetry as there (by halves where [`crate::symmetry`] allows it:
+//! the rows j ≤ (ny − 1)/2, each standing for its mirror row, a failing cell's twin reason from
+//! [`VoxelKernel::settle_limb`] as [`twin_code`] takes it).
+//!
+//! Σ1/κ over the settled feasible cells is found as [`HierarchyOptions`]' `inside` says: exactly
+//! (every fine voxel's 1/κ; GDI then equals the dense one to rounding, the sums being added in
+//! another order), or by a tensor Gauss rule per cell for the discrete sum over its fine
+//! centres ([`InsideSum::Quadrature`]), with an error estimate in
+//! [`HierarchicalSums::inv_cond_error`].
+//!
+//! Not computed here (left to the dense path, `crate::cpu`): the usable regions' profile and
+//! the sub-voxel error estimates (`fraction_excess`, `fraction_excess_inv_cond`,
+//! `refined_voxels` stay 0 in the sums).
+
+use crate::condition::inverse_condition_many;
+use crate::geometry::Vec3;
+use crate::kernel::{twin_code, Failure, VoxelKernel};
+use crate::mechanism::Mechanism;
+use crate::sums::{CellRange, Sums};
+use crate::workspace::VoxelGrid;
+use rayon::prelude::*;
+
+/// Cells of at most this many fine voxels on an edge are evaluated voxel by voxel. 1: even a
+/// cell of 2³ voxels is tested first (measured: at res 512 it evaluates 40 % fewer voxels
+/// than stopping at 2³ and takes 25 % less time).
+pub const LEAF_EDGE: u32 = 1;
+
+/// Settled feasible cells of fewer fine voxels than this take the exact sum even with
+/// [`InsideSum::Quadrature`]: its three rules cost up to 99 evaluations.
+pub const QUADRATURE_MIN_VOXELS: u64 = 256;
+
+/// The nodes per axis of the quadrature rule whose value is taken, then of the two coarser
+/// rules whose differences make its error estimate.
+pub const QUADRATURE_NODES: [usize; 3] = [4, 3, 2];
+
+/// How Σ1/κ over the settled feasible cells is found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InsideSum {
+    /// 1/κ at every feasible fine voxel, as the dense loop takes it.
+    Exact,
+    /// A settled feasible cell of at least [`QUADRATURE_MIN_VOXELS`] voxels (and not on the
+    /// middle row of a grid evaluated by halves) by the tensor product of discrete Gauss rules
+    /// for the sum over its fine centres, 4 nodes per axis; |Q₄ − Q₃| + |Q₃ − Q₂| (the
+    /// rules of 4, 3 and 2 nodes) is the cell's error estimate.
+    Quadrature,
+}
+
+/// The settings of a hierarchical evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HierarchyOptions {
+    /// The coarse cells have 2^coarse_log2 fine voxels on an edge (at most 2^10; more is
+    /// taken as 10).
+    pub coarse_log2: u32,
+    pub inside: InsideSum,
+    /// Whether to evaluate by halves where [`crate::symmetry::mirrored`] allows it.
+    pub symmetry: bool,
+}
+
+impl Default for HierarchyOptions {
+    /// Coarse cells of 16³ fine voxels, Σ1/κ exact, by halves where the grid allows it.
+    fn default() -> HierarchyOptions {
+        HierarchyOptions {
+            coarse_log2: 4,
+            inside: InsideSum::Exact,
+            symmetry: true,
+        }
+    }
+}
+
+/// What a hierarchical evaluation returns: the dense evaluation's [`Sums`] (without the
+/// sub-voxel error sums) and how it went.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct HierarchicalSums {
+    pub sums: Sums,
+    /// The error estimate of `sums.sum_inv_cond` against the exact sum over the fine voxels:
+    /// Σ over the cells summed by quadrature of |Q₄ − Q₃| + |Q₃ − Q₂| (each counted as often
+    /// as its voxels), 0 with [`InsideSum::Exact`]. An estimate, not a proof: the n-node rule
+    /// is exact for polynomials of degree 2n − 1 in each coordinate, so where 1/κ is smooth
+    /// over the cell each difference is far above the 4-node rule's error. The second term is
+    /// there for the cells beside a kink of 1/κ (where two singular values of the Jacobian
+    /// cross, as on the axis of a mirror-symmetric 3-PUU), where |Q₄ − Q₃| alone was seen to
+    /// fall below the error by a factor of 2 (`tests/hierarchy.rs`).
+    pub inv_cond_error: f64,
+    /// Fine voxels evaluated one by one (each mirror pair once).
+    pub voxels_evaluated: u64,
+    /// Cell tests made, and cells they settled.
+    pub cells_tested: u64,
+    pub cells_settled: u64,
+    /// Points where 1/κ was taken for a quadrature rule.
+    pub quadrature_points: u64,
+    /// Fine voxels (or quadrature nodes) of settled cells that were evaluated and whose own
+    /// test disagreed with the cell's verdict: 0 unless the cell test is wrong. Such a cell is
+    /// counted voxel by voxel, by each voxel's own test.
+    pub contradictions: u64,
+}
+
+impl HierarchicalSums {
+    /// Adds the result over a disjoint set of voxels.
+    pub fn merge(&mut self, o: &HierarchicalSums) {
+        self.sums.merge(&o.sums);
+        self.inv_cond_error += o.inv_cond_error;
+        self.voxels_evaluated += o.voxels_evaluated;
+        self.cells_tested += o.cells_tested;
+        self.cells_settled += o.cells_settled;
+        self.quadrature_points += o.quadrature_points;
+        self.contradictions += o.contradictions;
+    }
+}
+
+/// [`reduce_hierarchical_with`] with the default options, by halves where `--no-symmetry`
+/// ([`crate::symmetry::enabled`]) allows it: the counterpart of
+/// [`crate::cpu::reduce_sums_only`]'s and [`crate::cpu::reduce`]'s sums.
+pub fn reduce_hierarchical(m: &Mechanism, grid: &VoxelGrid) -> HierarchicalSums {
+    let options = HierarchyOptions {
+        symmetry: crate::symmetry::enabled(),
+        ..HierarchyOptions::default()
+    };
+    reduce_hierarchical_with(m, grid, &options)
+}
+
+/// The hierarchical evaluation of `m` on `grid` (see the module's documentation).
+pub fn reduce_hierarchical_with(
+    m: &Mechanism,
+    grid: &VoxelGrid,
+    options: &HierarchyOptions,
+) -> HierarchicalSums {
+    let half = options.symmetry && crate::symmetry::mirrored(m, grid);
+    match m {
+        Mechanism::Puu3(m) => walk_grid(m, grid, options, half),
+        Mechanism::RotaryDelta(m) => walk_grid(m, grid, options, half),
+    }
+}
+
+/// A box of fine voxels: indices lo..hi (exclusive) on each axis.
+type Cells = ([u32; 3], [u32; 3]);
+
+/// What every coarse cell of one evaluation shares.
+struct Walk<'a, M: VoxelKernel> {
+    m: &'a M,
+    grid: &'a VoxelGrid,
+    near: M::Near,
+    /// Whether only the rows j < `rows` = ⌈ny/2⌉ are evaluated, each but the middle one for
+    /// its mirror row too.
+    half: bool,
+    /// The evaluated extent: nx, the rows, nz.
+    dims: [u32; 3],
+    coarse: u32,
+    inside: InsideSum,
+    /// The quadrature rules for a run of n fine centres, at `rules[n]`: the taken rule's nodes
+    /// and weights, then the compared rules' (see [`discrete_gauss`], [`QUADRATURE_NODES`]).
+    rules: Vec<[Vec<(f64, f64)>; 3]>,
+}
+
+/// One coarse cell's accumulator: the result so far, and the feasible voxels' rows waiting for
+/// their 1/κ (of weight 1, and of weight 2 for a row standing for its mirror too).
+struct Acc<R> {
+    out: HierarchicalSums,
+    pending: [Vec<R>; 2],
+    scaled: Vec<[Vec3; 3]>,
+}
+
+fn walk_grid<M: VoxelKernel>(
+    m: &M,
+    grid: &VoxelGrid,
+    options: &HierarchyOptions,
+    half: bool,
+) -> HierarchicalSums {
+    let [nx, ny, nz] = grid.dims;
+    let rows = if half { ny.div_ceil(2) } else { ny };
+    let coarse = 1u32 << options.coarse_log2.min(10);
+    let rules = match options.inside {
+        InsideSum::Exact => Vec::new(),
+        InsideSum::Quadrature => (0..=coarse as usize)
+            .map(|n| QUADRATURE_NODES.map(|nodes| discrete_gauss(n, nodes)))
+            .collect(),
+    };
+    let walk = Walk {
+        m,
+        grid,
+        near: m.near_test(grid.voxel_size),
+        half,
+        dims: [nx, rows, nz],
+        coarse,
+        inside: options.inside,
+        rules,
+    };
+    let counts = walk.dims.map(|d| d.div_ceil(coarse));
+    let total = counts.iter().map(|&c| c as usize).product::<usize>();
+    let wide = crate::lanes::wide();
+    let partials: Vec<HierarchicalSums> = (0..total)
+        .into_par_iter()
+        .map(|n| {
+            if crate::cancelled() {
+                return HierarchicalSums::default();
+            }
+            let (i, rest) = (n % counts[0] as usize, n / counts[0] as usize);
+            let (j, k) = (rest % counts[1] as usize, rest / counts[1] as usize);
+            let lo = [i, j, k].map(|c| c as u32 * coarse);
+            #[cfg(target_arch = "x86_64")]
+            if wide {
+                // SAFETY: `wide` says the CPU has AVX2, all that `coarse_cell_avx2` enables.
+                return unsafe { coarse_cell_avx2(&walk, lo) };
+            }
+            coarse_cell(&walk, lo)
+        })
+        .collect();
+    let mut out = HierarchicalSums::default();
+    for p in &partials {
+        out.merge(p);
+    }
+    out
+}
+
+/// [`coarse_cell`] compiled for AVX2, as the dense loop's layers are (`crate::lanes`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn coarse_cell_avx2<M: VoxelKernel>(walk: &Walk<M>, lo: [u32; 3]) -> HierarchicalSums {
+    coarse_cell(walk, lo)
+}
+
+/// One coarse cell with its corner at `lo`: settled, or cut level by level (an explicit
+/// stack, children in a fixed order, so that the result is the same on every run).
+#[inline(always)]
+fn coarse_cell<M: VoxelKernel>(walk: &Walk<M>, lo: [u32; 3]) -> HierarchicalSums {
+    let mut acc = Acc {
+        out: HierarchicalSums::default(),
+        pending: [Vec::new(), Vec::new()],
+        scaled: Vec::new(),
+    };
+    let mut stack = vec![(lo, walk.coarse)];
+    while let Some((lo, size)) = stack.pop() {
+        let hi: [u32; 3] = std::array::from_fn(|a| (lo[a] + size).min(walk.dims[a]));
+        if (0..3).any(|a| lo[a] >= hi[a]) {
+            continue;
+        }
+        let cells = (lo, hi);
+        if size <= LEAF_EDGE {
+            walk.voxels(&mut acc, cells, None);
+            continue;
+        }
+        let (centre, radius) = walk.ball(cells);
+        acc.out.cells_tested += 1;
+        let settled = match walk.m.settle_cell(&centre, radius) {
+            Some(Ok(())) => {
+                walk.feasible_cell(&mut acc, cells);
+                true
+            }
+            Some(Err(f)) => walk.failing_cell(&mut acc, cells, f, &centre, radius),
+            None => false,
+        };
+        if settled {
+            acc.out.cells_settled += 1;
+            continue;
+        }
+        let s = size / 2;
+        for child in (0..8u32).rev() {
+            let corner = [0, 1, 2].map(|a| lo[a] + (child >> a & 1) * s);
+            stack.push((corner, s));
+        }
+        if acc.pending[0].len() + acc.pending[1].len() > 1024 {
+            walk.flush(&mut acc);
+        }
+    }
+    walk.flush(&mut acc);
+    acc.out
+}
+
+impl<M: VoxelKernel> Walk<'_, M> {
+    /// How many times row j counts: twice for a row standing for its mirror row too.
+    #[inline(always)]
+    fn weight(&self, j: u32) -> u64 {
+        let ny = self.grid.dims[1];
+        if self.half && ny - 1 - j != j {
+            2
+        } else {
+            1
+        }
+    }
+
+    /// The fine voxel centre (i, j, k) with the dense loop's arithmetic (`cpu::voxel_centre`).
+    #[inline(always)]
+    fn centre(&self, i: u32, j: u32, k: u32) -> Vec3 {
+        let row = self.grid.centre(0, j, k);
+        Vec3::new(row.x + f64::from(i) * self.grid.voxel_size, row.y, row.z)
+    }
+
+    /// The centre and radius of a ball holding the fine centres of `cells`, widened by far
+    /// more than the rounding of their coordinates.
+    fn ball(&self, (lo, hi): Cells) -> (Vec3, f64) {
+        let a = self.centre(lo[0], lo[1], lo[2]);
+        let b = self.centre(hi[0] - 1, hi[1] - 1, hi[2] - 1);
+        let h = self.grid.voxel_size;
+        (
+            0.5 * (a + b),
+            0.5 * (b - a).norm() * (1.0 + 1e-9) + 1e-9 * h,
+        )
+    }
+
+    /// Every voxel of `cells` by its own test, as the dense loop does; with `expect`, the
+    /// verdict the cell test gave them, whose contradictions are counted.
+    fn voxels(&self, acc: &mut Acc<M::Rows>, (lo, hi): Cells, expect: Option<Result<(), Failure>>) {
+        for k in lo[2]..hi[2] {
+            for j in lo[1]..hi[1] {
+                let w = self.weight(j);
+                for i in lo[0]..hi[0] {
+                    let p = self.centre(i, j, k);
+                    acc.out.voxels_evaluated += 1;
+                    let verdict = self.m.check::<false>(&p, &self.near, &mut 0);
+                    if let Some(e) = expect {
+                        if e != verdict.as_ref().map(|_| ()).map_err(|f| *f) {
+                            acc.out.contradictions += 1;
+                        }
+                    }
+                    match verdict {
+                        Ok(rows) => {
+                            self.count_feasible(
+                                &mut acc.out.sums,
+                                ([i, j, k], [i + 1, j + 1, k + 1]),
+                            );
+                            acc.pending[usize::from(w == 2)].push(rows);
+                        }
+                        Err(f) if w == 2 => {
+                            let s = &mut acc.out.sums;
+                            s.fail_counts[usize::from(f.code) - 1] += 1;
+                            let twin = twin_code(f, || self.m.limb_code(&p, 2));
+                            s.fail_counts[usize::from(twin) - 1] += 1;
+                        }
+                        Err(f) => acc.out.sums.fail_counts[usize::from(f.code) - 1] += 1,
+                    }
+                }
+            }
+        }
+    }
+
+    /// 1/κ of the waiting rows, in lanes.
+    fn flush(&self, acc: &mut Acc<M::Rows>) {
+        for (twice, pending) in acc.pending.iter_mut().enumerate() {
+            acc.scaled.clear();
+            acc.scaled
+                .extend(pending.iter().map(|rows| self.m.scaled_rows(rows)));
+            let s = &mut acc.out.sums;
+            inverse_condition_many(&acc.scaled, |v| {
+                s.sum_inv_cond += if twice == 1 { v + v } else { v };
+            });
+            pending.clear();
+        }
+    }
+
+    /// Counts the voxels of `cells`, all feasible: their number, boundary voxels, the box of
+    /// feasible cells and max|p_z| (not Σ1/κ), each as the dense loop counts it.
+    fn count_feasible(&self, s: &mut Sums, (lo, hi): Cells) {
+        let [nx, ny, nz] = self.grid.dims;
+        let grid_dims = [nx, ny, nz];
+        let (w2, w1) = self.row_weights(lo[1], hi[1]);
+        let plane = u64::from(hi[0] - lo[0]) * u64::from(hi[2] - lo[2]);
+        s.feasible += plane * (2 * w2 + w1);
+        // Boundary voxels: all but those inside on every axis, row by row for the weights.
+        let inner = |a: usize, from: u32, to: u32| {
+            u64::from((to.min(grid_dims[a] - 1)).saturating_sub(from.max(1)))
+        };
+        let inner_xz = inner(0, lo[0], hi[0]) * inner(2, lo[2], hi[2]);
+        for j in lo[1]..hi[1] {
+            let interior = if j > 0 && j + 1 < ny { inner_xz } else { 0 };
+            s.boundary_feasible += (plane - interior) * self.weight(j);
+        }
+        let z = |k: u32| self.grid.centre(0, 0, k).z.abs();
+        s.max_abs_z = s.max_abs_z.max(z(lo[2])).max(z(hi[2] - 1));
+        let top = if self.half { ny - 1 - lo[1] } else { hi[1] - 1 };
+        let box_ = CellRange {
+            lo,
+            hi: [hi[0] - 1, top, hi[2] - 1],
+        };
+        s.feasible_cells = Some(match s.feasible_cells {
+            Some(c) => c.union(&box_),
+            None => box_,
+        });
+    }
+
+    /// The voxels of rows lo..hi that count twice, and those that count once, per (i, k).
+    fn row_weights(&self, lo: u32, hi: u32) -> (u64, u64) {
+        (lo..hi).fold((0, 0), |(two, one), j| {
+            if self.weight(j) == 2 {
+                (two + 1, one)
+            } else {
+                (two, one + 1)
+            }
+        })
+    }
+
+    /// A cell settled feasible: counted whole, with Σ1/κ exact or by quadrature.
+    fn feasible_cell(&self, acc: &mut Acc<M::Rows>, cells: Cells) {
+        let (lo, hi) = cells;
+        let voxels: u64 = (0..3).map(|a| u64::from(hi[a] - lo[a])).product();
+        let (w2, w1) = self.row_weights(lo[1], hi[1]);
+        let uniform = w1 == 0 || w2 == 0;
+        if self.inside == InsideSum::Quadrature && voxels >= QUADRATURE_MIN_VOXELS && uniform {
+            if let Some((value, error)) = self.quadrature(acc, cells) {
+                let w = if w2 > 0 { 2.0 } else { 1.0 };
+                self.count_feasible(&mut acc.out.sums, cells);
+                acc.out.sums.sum_inv_cond += w * value;
+                acc.out.inv_cond_error += w * error;
+                return;
+            }
+        }
+        self.voxels(acc, cells, Some(Ok(())));
+    }
+
+    /// Σ1/κ over the fine centres of `cells` by the tensor rules, and its error estimate; None
+    /// (a contradiction counted) where a node fails its test.
+    fn quadrature(&self, acc: &mut Acc<M::Rows>, (lo, hi): Cells) -> Option<(f64, f64)> {
+        let h = self.grid.voxel_size;
+        let corner = self.centre(lo[0], lo[1], lo[2]);
+        let mut values = [0.0; 3];
+        for (r, value) in values.iter_mut().enumerate() {
+            let axes: [&[(f64, f64)]; 3] =
+                std::array::from_fn(|a| self.rules[(hi[a] - lo[a]) as usize][r].as_slice());
+            acc.scaled.clear();
+            let mut weights = Vec::with_capacity(64);
+            for &(z, wz) in axes[2] {
+                for &(y, wy) in axes[1] {
+                    for &(x, wx) in axes[0] {
+                        let p = corner + Vec3::new(x, y, z) * h;
+                        acc.out.quadrature_points += 1;
+                        match self.m.check::<false>(&p, &self.near, &mut 0) {
+                            Ok(rows) => acc.scaled.push(self.m.scaled_rows(&rows)),
+                            Err(_) => {
+                                acc.out.contradictions += 1;
+                                return None;
+                            }
+                        }
+                        weights.push(wx * wy * wz);
+                    }
+                }
+            }
+            let mut n = 0;
+            inverse_condition_many(&acc.scaled, |v| {
+                *value += weights[n] * v;
+                n += 1;
+            });
+        }
+        let [q4, q3, q2] = values;
+        Some((q4, (q4 - q3).abs() + (q3 - q2).abs()))
+    }
+
+    /// A cell settled failing with `f` on every fine voxel: counted whole, its mirror rows'
+    /// reason from the twin's limb settled too; false (nothing counted) where that is not
+    /// proven.
+    fn failing_cell(
+        &self,
+        acc: &mut Acc<M::Rows>,
+        (lo, hi): Cells,
+        f: Failure,
+        centre: &Vec3,
+        radius: f64,
+    ) -> bool {
+        let (w2, w1) = self.row_weights(lo[1], hi[1]);
+        let plane = u64::from(hi[0] - lo[0]) * u64::from(hi[2] - lo[2]);
+        let twin = if w2 > 0 && f.limb == 1 {
+            match self.m.settle_limb(centre, radius, 2) {
+                Some(third) => twin_code(f, || third),
+                None => return false,
+            }
+        } else {
+            f.code
+        };
+        let s = &mut acc.out.sums;
+        s.fail_counts[usize::from(f.code) - 1] += plane * (w1 + w2);
+        s.fail_counts[usize::from(twin) - 1] += plane * w2;
+        true
+    }
+}
+
+/// The discrete Gauss rule of `nodes` points for the sum of a function over the n points
+/// t = 0, 1, …, n − 1: (t_q, w_q) with Σ w_q f(t_q) = Σ_t f(t) for every polynomial f of degree
+/// below 2·nodes. Its nodes are the eigenvalues of the Jacobi matrix of the discrete Chebyshev
+/// (Gram) polynomials, α_k = (n − 1)/2 and β_k = k²(n² − k²)/(4(4k² − 1)), and the weights n
+/// times the squared first components of the eigenvectors (Golub and Welsch). Where n ≤ nodes,
+/// the points themselves with weight 1: the exact sum.
+pub fn discrete_gauss(n: usize, nodes: usize) -> Vec<(f64, f64)> {
+    if n <= nodes {
+        return (0..n).map(|t| (t as f64, 1.0)).collect();
+    }
+    let nf = n as f64;
+    let jacobi = nalgebra::DMatrix::from_fn(nodes, nodes, |r, c| {
+        if r == c {
+            0.5 * (nf - 1.0)
+        } else if r.abs_diff(c) == 1 {
+            let k = r.max(c) as f64;
+            (k * k * (nf * nf - k * k) / (4.0 * (4.0 * k * k - 1.0))).sqrt()
+        } else {
+            0.0
+        }
+    });
+    let eigen = nalgebra::SymmetricEigen::new(jacobi);
+    let mut rule: Vec<(f64, f64)> = (0..nodes)
+        .map(|q| {
+            let v = eigen.eigenvectors[(0, q)];
+            (eigen.eigenvalues[q], nf * v * v)
+        })
+        .collect();
+    rule.sort_by(|a, b| a.0.total_cmp(&b.0));
+    rule
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn discrete_gauss_sums_polynomials_of_degree_below_twice_its_nodes_exactly() {
+        for n in [5usize, 8, 13, 16] {
+            for nodes in [3usize, 4] {
+                let rule = discrete_gauss(n, nodes);
+                assert_eq!(rule.len(), nodes);
+                for degree in 0..2 * nodes as i32 {
+                    let exact: f64 = (0..n).map(|t| (t as f64).powi(degree)).sum();
+                    let by_rule: f64 = rule.iter().map(|&(t, w)| w * t.powi(degree)).sum();
+                    approx::assert_relative_eq!(by_rule, exact, max_relative = 1e-11);
+                }
+                // Nodes within the points' hull, weights positive.
+                for &(t, w) in &rule {
+                    assert!(
+                        t > 0.0 && t < (n - 1) as f64 && w > 0.0,
+                        "{n} {nodes}: {t} {w}"
+                    );
+                }
+                // And not exact one degree higher (the test can fail).
+                let d = 2 * nodes as i32;
+                let exact: f64 = (0..n).map(|t| (t as f64).powi(d)).sum();
+                let by_rule: f64 = rule.iter().map(|&(t, w)| w * t.powi(d)).sum();
+                assert!((by_rule - exact).abs() > 1e-9 * exact);
+            }
+        }
+    }
+
+    #[test]
+    fn discrete_gauss_of_few_points_is_the_points() {
+        assert_eq!(
+            discrete_gauss(3, 4),
+            vec![(0.0, 1.0), (1.0, 1.0), (2.0, 1.0)]
+        );
+    }
+}

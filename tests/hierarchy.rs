@@ -1,0 +1,397 @@
+//! The hierarchical evaluator (`dexmap::hierarchy`) against the dense one (`dexmap::cpu`): the
+//! same classification of every fine voxel (V, the fail counts by reason, the outer layer's
+//! feasible voxels, the box of feasible cells, max|p_z| bit for bit) on random designs of both
+//! mechanisms at several resolutions, odd ones too, by halves and whole; GDI equal to rounding
+//! with the exact inside sum and within the stated error with quadrature; and the cell tests
+//! themselves against brute force on balls cut by constraint surfaces.
+
+use dexmap::cpu::reduce_with_symmetry;
+use dexmap::design::{preset, preset_names, Design};
+use dexmap::evaluate::design_grid;
+use dexmap::hierarchy::{reduce_hierarchical_with, HierarchicalSums, HierarchyOptions, InsideSum};
+use dexmap::kernel::{Failure, VoxelKernel};
+use dexmap::kinematics::Vec3;
+use dexmap::mechanism::Mechanism;
+use dexmap::sums::Sums;
+use dexmap::workspace::VoxelGrid;
+
+mod common;
+use common::Rng;
+
+/// Asserts that the hierarchical sums classify every voxel as the dense ones do, and that
+/// Σ1/κ agrees within `inv_cond_slack` (relative) plus the stated error.
+fn assert_same_classification(
+    what: &str,
+    dense: &Sums,
+    hier: &HierarchicalSums,
+    inv_cond_slack: f64,
+) {
+    let s = &hier.sums;
+    assert_eq!(s.feasible, dense.feasible, "{what}: feasible");
+    assert_eq!(s.fail_counts, dense.fail_counts, "{what}: fail counts");
+    assert_eq!(
+        s.boundary_feasible, dense.boundary_feasible,
+        "{what}: boundary"
+    );
+    assert_eq!(s.feasible_cells, dense.feasible_cells, "{what}: cells");
+    assert_eq!(
+        s.max_abs_z.to_bits(),
+        dense.max_abs_z.to_bits(),
+        "{what}: max|z|"
+    );
+    assert_eq!(hier.contradictions, 0, "{what}: contradictions");
+    let diff = (s.sum_inv_cond - dense.sum_inv_cond).abs();
+    let allowed = inv_cond_slack * dense.sum_inv_cond.abs() + hier.inv_cond_error;
+    assert!(
+        diff <= allowed,
+        "{what}: Σ1/κ {} vs dense {} (diff {diff:e}, allowed {allowed:e})",
+        s.sum_inv_cond,
+        dense.sum_inv_cond
+    );
+}
+
+/// Every way of evaluating `design` at `res` against the dense evaluation: exact and by
+/// quadrature, whole and by halves, with coarse cells of 8³ and 16³. Returns the exact
+/// evaluation's totals (by halves, 16³ cells), for the callers' checks that cells settled.
+fn compare_all(design: &Design, res: u32) -> Option<HierarchicalSums> {
+    let m = Mechanism::new(design);
+    let grid = design_grid(&m, res)?;
+    let mut last = None;
+    for symmetry in [false, true] {
+        let dense = reduce_with_symmetry(&m, &grid, 0.5, symmetry).0;
+        for coarse_log2 in [3, 4] {
+            for inside in [InsideSum::Exact, InsideSum::Quadrature] {
+                let options = HierarchyOptions {
+                    coarse_log2,
+                    inside,
+                    symmetry,
+                };
+                let hier = reduce_hierarchical_with(&m, &grid, &options);
+                let what = format!(
+                    "{} at res {res} ({:?}, {inside:?}, 2^{coarse_log2}, symmetry {symmetry})",
+                    design.name, grid.dims
+                );
+                let slack = if inside == InsideSum::Exact {
+                    1e-12
+                } else {
+                    1e-10
+                };
+                assert_same_classification(&what, &dense, &hier, slack);
+                if inside == InsideSum::Exact {
+                    assert_eq!(hier.inv_cond_error, 0.0, "{what}");
+                }
+                last = Some(hier);
+            }
+        }
+    }
+    last
+}
+
+/// `count` designs of `make` from `seed`, named by their index.
+fn draw(make: fn(&mut Rng) -> Design, seed: u64, count: usize) -> Vec<Design> {
+    let mut rng = Rng(seed);
+    (0..count)
+        .map(|i| {
+            let mut d = make(&mut rng);
+            d.name = format!("{}-{i}", d.name);
+            d
+        })
+        .collect()
+}
+
+fn random_puu3(rng: &mut Rng) -> Design {
+    common::random_section7(rng, "puu3")
+}
+
+#[test]
+fn hierarchical_classification_equals_dense_on_random_3puu_designs() {
+    let mut settled = 0;
+    for (n, design) in draw(random_puu3, 26, 24).iter().enumerate() {
+        let res = [24, 37, 48][n % 3];
+        if let Some(h) = compare_all(design, res) {
+            settled += h.cells_settled;
+        }
+    }
+    assert!(settled > 1000, "the cell test settled only {settled} cells");
+}
+
+#[test]
+fn hierarchical_classification_equals_dense_on_random_rotary_deltas() {
+    let mut settled = 0;
+    for (n, design) in draw(common::random_delta, 2626, 24).iter().enumerate() {
+        let res = [24, 37, 48][n % 3];
+        if let Some(h) = compare_all(design, res) {
+            settled += h.cells_settled;
+        }
+    }
+    assert!(settled > 1000, "the cell test settled only {settled} cells");
+}
+
+#[test]
+fn hierarchical_classification_equals_dense_at_finer_and_odd_resolutions() {
+    let mut designs = draw(random_puu3, 96, 3);
+    designs.extend(draw(common::random_delta, 9696, 3));
+    for (n, design) in designs.iter().enumerate() {
+        compare_all(design, [96, 77, 64][n % 3]);
+    }
+}
+
+#[test]
+fn hierarchical_classification_equals_dense_on_every_preset() {
+    for name in preset_names() {
+        let design = preset(name).unwrap();
+        for res in [64, 101] {
+            let h = compare_all(&design, res).unwrap();
+            // The point of it: most of the grid is settled in cells, not voxel by voxel.
+            let grid = design_grid(&Mechanism::new(&design), res).unwrap();
+            assert!(
+                h.voxels_evaluated * 2 < grid.total(),
+                "{name} at res {res}: {} of {} voxels evaluated one by one",
+                h.voxels_evaluated,
+                grid.total()
+            );
+        }
+    }
+}
+
+/// GDI's inside sum by quadrature: within its stated error of the exact sum, the error small
+/// beside the sum, and the 1/κ evaluations far fewer than the feasible voxels.
+#[test]
+fn quadrature_inside_sum_is_within_its_error_estimate_and_cheaper() {
+    for name in ["paper-max-volume", "rotary-delta"] {
+        let m = Mechanism::new(&preset(name).unwrap());
+        let grid = design_grid(&m, 192).unwrap();
+        let run = |inside| {
+            reduce_hierarchical_with(
+                &m,
+                &grid,
+                &HierarchyOptions {
+                    inside,
+                    ..HierarchyOptions::default()
+                },
+            )
+        };
+        let (exact, quad) = (run(InsideSum::Exact), run(InsideSum::Quadrature));
+        assert_eq!(exact.sums.feasible, quad.sums.feasible, "{name}");
+        let diff = (quad.sums.sum_inv_cond - exact.sums.sum_inv_cond).abs();
+        assert!(
+            diff <= quad.inv_cond_error + 1e-10 * exact.sums.sum_inv_cond,
+            "{name}: diff {diff:e} beyond the estimate {:e}",
+            quad.inv_cond_error
+        );
+        assert!(
+            quad.inv_cond_error < 1e-3 * exact.sums.sum_inv_cond,
+            "{name}: error estimate {:e} of {:e}",
+            quad.inv_cond_error,
+            exact.sums.sum_inv_cond
+        );
+        assert!(
+            quad.voxels_evaluated + quad.quadrature_points < exact.voxels_evaluated,
+            "{name}: quadrature saved nothing"
+        );
+    }
+}
+
+/// A random point of the ball of `radius` about `c`: a third of them on its sphere, where a
+/// constraint's extremes over the ball lie.
+fn point_in_ball(rng: &mut Rng, c: &Vec3, radius: f64) -> Vec3 {
+    loop {
+        let v = Vec3::new(
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+        );
+        let n = v.norm();
+        if !(1e-6..=1.0).contains(&n) {
+            continue;
+        }
+        let r = if rng.one_in(3) { radius / n } else { radius };
+        return c + v * r;
+    }
+}
+
+/// A point where the per-point test changes its verdict, with the codes on its two sides (0
+/// feasible), bisected between two points of different codes: the home pose or a random
+/// feasible point of the grid's box, and a random point of it; or with `wanted`, a random point
+/// of that code and a feasible one found within a few voxels of it. None when the draw found
+/// no such pair.
+fn surface_point(
+    m: &Mechanism,
+    grid: &VoxelGrid,
+    rng: &mut Rng,
+    wanted: Option<u8>,
+) -> Option<(Vec3, u8, u8)> {
+    let b = grid.bounds();
+    let random = |rng: &mut Rng| {
+        Vec3::new(
+            rng.range(b.min[0], b.max[0]),
+            rng.range(b.min[1], b.max[1]),
+            rng.range(b.min[2], b.max[2]),
+        )
+    };
+    let code = |p: &Vec3| m.evaluate_point(p).err().unwrap_or(0);
+    let (inside, outside) = match wanted {
+        Some(c) => {
+            let outside = (0..400).map(|_| random(rng)).find(|p| code(p) == c)?;
+            let h = grid.voxel_size;
+            let inside = (0..400)
+                .map(|_| point_in_ball(rng, &outside, 6.0 * h))
+                .find(|p| code(p) == 0)?;
+            (inside, outside)
+        }
+        None => {
+            let feasible = (0..400).map(|_| random(rng)).find(|p| code(p) == 0);
+            let inside = if rng.one_in(3) {
+                m.home().or(feasible)
+            } else {
+                feasible.or(m.home())
+            }?;
+            (inside, random(rng))
+        }
+    };
+    let (mut a, mut z) = (inside, outside);
+    if code(&a) == code(&z) {
+        return None;
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (a + z);
+        if code(&mid) == code(&a) {
+            a = mid;
+        } else {
+            z = mid;
+        }
+    }
+    Some((a, code(&a), code(&z)))
+}
+
+/// The cell test of `k` on balls about points near constraint surfaces, against the per-point
+/// test at many points of each ball: a settled ball whose points disagree fails the test.
+/// Returns how many balls were settled and how many not. With `wanted`, the surfaces are
+/// those between feasible points and points of that code.
+fn brute_force_cells<K: VoxelKernel>(
+    k: &K,
+    m: &Mechanism,
+    grid: &VoxelGrid,
+    rng: &mut Rng,
+    balls: usize,
+    wanted: Option<u8>,
+) -> (u64, u64) {
+    let h = grid.voxel_size;
+    let near = k.near_test(h);
+    let verdict = |p: &Vec3| {
+        k.check::<false>(p, &near, &mut 0)
+            .map(|_| ())
+            .map_err(|f: Failure| f)
+    };
+    let (mut settled, mut open) = (0, 0);
+    let (mut made, mut tries) = (0, 0);
+    while made < balls && tries < 100 * balls {
+        tries += 1;
+        let Some((q, from, to)) = surface_point(m, grid, rng, wanted) else {
+            continue;
+        };
+        if wanted.is_some_and(|c| (from, to) != (0, c)) {
+            continue;
+        }
+        made += 1;
+        let radius = h * rng.range(0.3, 6.0);
+        // Centres on the surface and off it by up to eight radii.
+        let off = 8.0 * radius * rng.next();
+        let c = point_in_ball(rng, &q, off);
+        let Some(expected) = k.settle_cell(&c, radius) else {
+            open += 1;
+            continue;
+        };
+        settled += 1;
+        let third = k.settle_limb(&c, radius, 2);
+        for _ in 0..300 {
+            let p = point_in_ball(rng, &c, radius);
+            assert_eq!(
+                verdict(&p),
+                expected,
+                "settled ball at {c:?} radius {radius} disagrees at {p:?}"
+            );
+            if let Some(code) = third {
+                assert_eq!(
+                    k.limb_code(&p, 2),
+                    code,
+                    "limb 3 at {p:?} in {c:?} r {radius}"
+                );
+            }
+        }
+    }
+    (settled, open)
+}
+
+#[test]
+fn cell_test_never_settles_a_ball_whose_points_disagree() {
+    let mut rng = Rng(2626);
+    let mut designs = draw(random_puu3, 7, 12);
+    designs.extend(draw(common::random_delta, 77, 12));
+    designs.extend(preset_names().iter().map(|n| preset(n).unwrap()));
+    let (mut settled, mut open) = (0, 0);
+    for design in &designs {
+        let m = Mechanism::new(design);
+        let Some(grid) = design_grid(&m, 64) else {
+            continue;
+        };
+        let (s, o) = match &m {
+            Mechanism::Puu3(k) => brute_force_cells(k, &m, &grid, &mut rng, 60, None),
+            Mechanism::RotaryDelta(k) => brute_force_cells(k, &m, &grid, &mut rng, 60, None),
+        };
+        settled += s;
+        open += o;
+    }
+    // Balls near the surfaces: many settled (on one side), many not (cut by a surface).
+    assert!(
+        settled > 200 && open > 200,
+        "settled {settled}, open {open}"
+    );
+}
+
+/// A ball that a constraint's surface cuts is never settled: the ball about a surface point
+/// with a radius of a voxel holds points of both verdicts (checked), and the test says None.
+#[test]
+fn cell_test_leaves_balls_on_a_surface_open() {
+    let mut rng = Rng(26);
+    for name in ["paper-max-volume", "rotary-delta"] {
+        let m = Mechanism::new(&preset(name).unwrap());
+        let grid = design_grid(&m, 64).unwrap();
+        let h = grid.voxel_size;
+        let mut tested = 0;
+        while tested < 100 {
+            let Some((q, _, _)) = surface_point(&m, &grid, &mut rng, None) else {
+                continue;
+            };
+            tested += 1;
+            let settled = match &m {
+                Mechanism::Puu3(k) => k.settle_cell(&q, h),
+                Mechanism::RotaryDelta(k) => k.settle_cell(&q, h),
+            };
+            assert_eq!(
+                settled, None,
+                "{name}: ball on the surface at {q:?} settled"
+            );
+        }
+    }
+}
+
+/// The rotary delta's assembly mode: balls about points where the working mode meets the upper
+/// one (code 5), never settled across it. In these designs that border lies on the branch seam
+/// p_z = 0 (where the working roots jump and the mode flips), which the cell test must keep out
+/// of every ball it settles past the reach test.
+#[test]
+fn cell_test_never_settles_a_ball_across_the_assembly_mode() {
+    let mut rng = Rng(5);
+    let (mut settled, mut open) = (0, 0);
+    for design in draw(common::random_delta, 55, 12) {
+        let m = Mechanism::new(&design);
+        let (Some(grid), Mechanism::RotaryDelta(k)) = (design_grid(&m, 64), &m) else {
+            continue;
+        };
+        let (s, o) = brute_force_cells(k, &m, &grid, &mut rng, 100, Some(5));
+        settled += s;
+        open += o;
+    }
+    assert!(settled > 0 && open > 20, "settled {settled}, open {open}");
+}
