@@ -137,13 +137,18 @@ impl std::fmt::Display for MechanismKind {
 mod tests {
     use super::*;
 
-    /// What every mechanism's declarations must hold for the generic code built on them: the
-    /// reasons fit the count arrays and start with `no_ik` (`kernel::NO_IK`), the probe values
+    /// What every mechanism's declarations must hold for the generic code built on them: `ALL`
+    /// is in the variants' order, the reasons fit the count arrays and start with `no_ik` (`kernel::NO_IK`), the probe values
     /// pass every rule, the default grid has an axis per parameter, every preset is of this
     /// mechanism, the WGSL reads the constants it is given, and keys are unique.
     #[test]
     fn every_spec_is_consistent() {
-        for kind in MechanismKind::ALL {
+        for (index, kind) in MechanismKind::ALL.into_iter().enumerate() {
+            // The GPU evaluator's pipeline slots are indexed by `kind as usize`.
+            assert_eq!(
+                kind as usize, index,
+                "{kind}: ALL out of the variants' order"
+            );
             let spec = kind.spec();
             assert_eq!(spec.key, kind.key());
             assert!(spec.reasons.len() <= FAIL_SLOTS, "{kind}: too many reasons");
