@@ -99,14 +99,36 @@ fn install_stop_handler() {
 /// How `dexmap` ends after [`run`]: on an error, its message on stderr and the exit code of its
 /// [`ErrorClass`].
 pub fn exit(result: Result<()>) -> std::process::ExitCode {
-    let Err(e) = result else {
-        return std::process::ExitCode::SUCCESS;
+    let code = match result {
+        Ok(()) => 0,
+        Err(e) => {
+            let class = ErrorClass::of(&e);
+            if class != ErrorClass::ClosedOutput {
+                eprintln!("dexmap: error: {}", crate::printable(&format!("{e:#}")));
+            }
+            class.code()
+        }
     };
-    let class = ErrorClass::of(&e);
-    if class != ErrorClass::ClosedOutput {
-        eprintln!("dexmap: error: {}", crate::printable(&format!("{e:#}")));
+    if crate::gpu::compile_abandoned() {
+        exit_past_a_running_compile(code);
     }
-    std::process::ExitCode::from(class.code())
+    std::process::ExitCode::from(code)
+}
+
+/// Ends the process at once with `code`, skipping the C library's exit handlers and static
+/// destructors: a shader compile left running past the timeout is still inside the driver's
+/// compiler, which those handlers tear down (a crash at exit instead of the exit code).
+fn exit_past_a_running_compile(code: u8) -> ! {
+    use std::io::Write as _;
+    let _ = std::io::stdout().flush();
+    let _ = std::io::stderr().flush();
+    #[cfg(unix)]
+    // SAFETY: _exit only ends the process; everything written is flushed above.
+    unsafe {
+        libc::_exit(i32::from(code))
+    }
+    #[cfg(not(unix))]
+    std::process::exit(i32::from(code))
 }
 
 /// Refuses an `--out` folder that is a file or `/` (before any work).

@@ -7,6 +7,16 @@ use crate::sweep::SweepReport;
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// A number to six decimals, or to seven significant digits where six decimals would show
+/// nothing of it (V/Δd³ of a stroke of 10⁶, V of a design in metres).
+fn six(x: f64) -> String {
+    if x != 0.0 && x.abs() < 1e-3 {
+        format!("{x:.6e}")
+    } else {
+        format!("{x:.6}")
+    }
+}
+
 /// The human-readable table of `dexmap eval`.
 pub fn metrics_table(m: &Metrics) -> String {
     let mut s = String::new();
@@ -67,13 +77,13 @@ pub fn metrics_table(m: &Metrics) -> String {
     line(
         "volume",
         format!(
-            "V = {:.6} ± {:.2e}{cubed} ({:.2} %){}   V/{}³ = {:.6}",
-            m.volume,
+            "V = {} ± {:.2e}{cubed} ({:.2} %){}   V/{}³ = {}",
+            six(m.volume),
             e.volume,
             100.0 * e.volume_rel,
             litres(m.volume),
             m.design.mechanism.reference_symbol(),
-            m.volume_per_stroke3
+            six(m.volume_per_stroke3)
         ),
     );
     if !m.has_workspace() {
@@ -82,10 +92,10 @@ pub fn metrics_table(m: &Metrics) -> String {
         }
     } else {
         line("GDI", format!("{:.6}{}", m.gdi, pm(e.gdi, e.gdi_rel)));
-        line("max|p_z|", format!("{:.6}{length}", m.max_abs_z));
+        line("max|p_z|", format!("{}{length}", six(m.max_abs_z)));
         line(
             "V*",
-            format!("{:.6}{cubed}{}", m.robot_size, litres(m.robot_size)),
+            format!("{}{cubed}{}", six(m.robot_size), litres(m.robot_size)),
         );
         if !m.has_sur() {
             line("SUR", "none: V* is 0".to_string());
@@ -94,8 +104,8 @@ pub fn metrics_table(m: &Metrics) -> String {
             line(
                 "SUR",
                 format!(
-                    "{:.6}{}{}",
-                    m.sur,
+                    "{}{}{}",
+                    six(m.sur),
                     pm(e.sur, e.sur_rel),
                     if m.sur_above_one {
                         format!(

@@ -197,6 +197,17 @@ fn compile(
     })
 }
 
+/// Set when a shader compile is left running on its thread past the timeout ([`compile_all`]):
+/// the driver is still inside its compiler, so the process must end without the C library's exit
+/// handlers, which would tear the compiler down under that thread (seen as a crash at exit on
+/// lavapipe). `cli::exit` reads it.
+static COMPILE_ABANDONED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether a shader compile was left running past the timeout (see `COMPILE_ABANDONED`).
+pub fn compile_abandoned() -> bool {
+    COMPILE_ABANDONED.load(std::sync::atomic::Ordering::SeqCst)
+}
+
 /// Entry points (module, entry) of a mechanism's modules, compiled on a thread of their own and
 /// waited for up to `timeout`: a driver's shader compiler can take minutes (a GL compile of these
 /// kernels was seen to take 171 s), and the timeout that bounds any GPU work bounds it too. A
@@ -221,6 +232,7 @@ fn compile_all(
     match rx.recv_timeout(timeout) {
         Ok(compiled) => compiled,
         Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+            COMPILE_ABANDONED.store(true, std::sync::atomic::Ordering::SeqCst);
             Err(GpuError::CompileTimeout(timeout.as_secs_f64()))
         }
         Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Err(GpuError::Internal(
