@@ -110,22 +110,10 @@ impl Subject {
         self.presets.iter().map(|n| preset(n).unwrap()).collect()
     }
 
-    /// `count` designs of `make` from the seed `seed`.
-    fn draw(&self, make: fn(&mut Rng) -> Design, seed: u64, count: usize) -> Vec<Design> {
-        let mut rng = Rng(seed);
-        (0..count)
-            .map(|i| {
-                let mut d = make(&mut rng);
-                d.name = format!("{}-{i}", d.name);
-                d
-            })
-            .collect()
-    }
-
     /// Its presets and `count` random designs of `make`.
     fn with_presets(&self, make: fn(&mut Rng) -> Design, seed: u64, count: usize) -> Vec<Design> {
         let mut designs = self.presets();
-        designs.extend(self.draw(make, seed, count));
+        designs.extend(common::draw(make, seed, count));
         designs
     }
 }
@@ -398,7 +386,7 @@ fn near_test_flags_every_voxel_the_boundary_cuts() {
 #[test]
 fn error_estimates_cover_a_finer_grid() {
     for s in MECHANISMS {
-        let designs = s.draw(s.random, 0xca11b, 24);
+        let designs = common::draw(s.random, 0xca11b, 24);
         let at = |res: u32| evaluate(&Backend::Cpu, &designs, res, &[0.5], &RegionSpec::default());
         let (coarse, fine) = (at(48).unwrap(), at(160).unwrap());
         let (mut judged, mut covered_v, mut covered_g) = (0, 0, 0);

@@ -16,7 +16,7 @@ use dexmap::sums::Sums;
 use dexmap::workspace::VoxelGrid;
 
 mod common;
-use common::Rng;
+use common::{draw, Rng};
 
 /// Asserts that the hierarchical sums classify every voxel as the dense ones do, and that
 /// Σ1/κ agrees within `inv_cond_slack` (relative) plus the stated error.
@@ -85,18 +85,6 @@ fn compare_all(design: &Design, res: u32) -> Option<HierarchicalSums> {
         }
     }
     last
-}
-
-/// `count` designs of `make` from `seed`, named by their index.
-fn draw(make: fn(&mut Rng) -> Design, seed: u64, count: usize) -> Vec<Design> {
-    let mut rng = Rng(seed);
-    (0..count)
-        .map(|i| {
-            let mut d = make(&mut rng);
-            d.name = format!("{}-{i}", d.name);
-            d
-        })
-        .collect()
 }
 
 fn random_puu3(rng: &mut Rng) -> Design {

@@ -46,6 +46,22 @@ impl Rng {
     }
 }
 
+/// `count` designs of `make` from the seed `seed`, each named by its index.
+pub fn draw(
+    make: fn(&mut Rng) -> dexmap::design::Design,
+    seed: u64,
+    count: usize,
+) -> Vec<dexmap::design::Design> {
+    let mut rng = Rng(seed);
+    (0..count)
+        .map(|i| {
+            let mut d = make(&mut rng);
+            d.name = format!("{}-{i}", d.name);
+            d
+        })
+        .collect()
+}
+
 /// A rotary delta over wide ranges around the preset: R ∈ [100, 300], r ∈ [0, 100],
 /// L ∈ [150, 400], ℓ ∈ [1.5, 3.5]·L, θ_min ∈ [−60, 0]°, θ_max ∈ [45, 110]°, η ∈ [15, 45]°.
 pub fn random_delta(rng: &mut Rng) -> dexmap::design::Design {
