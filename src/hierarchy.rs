@@ -38,12 +38,23 @@ use rayon::prelude::*;
 pub const LEAF_EDGE: u32 = 1;
 
 /// Settled feasible cells of fewer fine voxels than this take the exact sum even with
-/// [`InsideSum::Quadrature`]: its three rules cost up to 99 evaluations.
-pub const QUADRATURE_MIN_VOXELS: u64 = 256;
+/// [`InsideSum::Quadrature`]: for a 4³ cell the small rules' 9 evaluations replace 64, for a
+/// 2³ cell nothing is saved.
+pub const QUADRATURE_MIN_VOXELS: u64 = 64;
+
+/// Settled feasible cells of at least this many fine voxels take [`QUADRATURE_NODES`], smaller
+/// ones [`SMALL_QUADRATURE_NODES`]: the large rules cost up to 99 evaluations.
+pub const LARGE_QUADRATURE_MIN_VOXELS: u64 = 256;
 
 /// The nodes per axis of the quadrature rule whose value is taken, then of the two coarser
-/// rules whose differences make its error estimate.
+/// rules whose differences make its error estimate, in a cell of at least
+/// [`LARGE_QUADRATURE_MIN_VOXELS`].
 pub const QUADRATURE_NODES: [usize; 3] = [4, 3, 2];
+
+/// The same in a smaller cell (of 4 voxels on an edge at most, where a cubic fits 1/κ far
+/// better than a 4-node rule's error bound needs): the 2-node rule, and the midpoint rule
+/// whose difference from it is the error estimate.
+pub const SMALL_QUADRATURE_NODES: [usize; 2] = [2, 1];
 
 /// How Σ1/κ over the settled feasible cells is found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -53,7 +64,8 @@ pub enum InsideSum {
     /// A settled feasible cell of at least [`QUADRATURE_MIN_VOXELS`] voxels (and not on the
     /// middle row of a grid evaluated by halves) by the tensor product of discrete Gauss rules
     /// for the sum over its fine centres, 4 nodes per axis; |Q₄ − Q₃| + |Q₃ − Q₂| (the
-    /// rules of 4, 3 and 2 nodes) is the cell's error estimate.
+    /// rules of 4, 3 and 2 nodes) is the cell's error estimate. Cells of fewer than
+    /// [`LARGE_QUADRATURE_MIN_VOXELS`] take 2 nodes per axis, with |Q₂ − Q₁| as the estimate.
     Quadrature,
 }
 
@@ -156,8 +168,10 @@ struct Walk<'a, M: VoxelKernel> {
     coarse: u32,
     inside: InsideSum,
     /// The quadrature rules for a run of n fine centres, at `rules[n]`: the taken rule's nodes
-    /// and weights, then the compared rules' (see [`discrete_gauss`], [`QUADRATURE_NODES`]).
+    /// and weights, then the compared rules' (see [`discrete_gauss`], [`QUADRATURE_NODES`]);
+    /// those of the smaller cells at `small_rules[n]` ([`SMALL_QUADRATURE_NODES`]).
     rules: Vec<[Vec<(f64, f64)>; 3]>,
+    small_rules: Vec<[Vec<(f64, f64)>; 2]>,
 }
 
 /// One coarse cell's accumulator: the result so far, and the feasible voxels' rows waiting for
@@ -177,12 +191,22 @@ fn walk_grid<M: VoxelKernel>(
     let [nx, ny, nz] = grid.dims;
     let rows = if half { ny.div_ceil(2) } else { ny };
     let coarse = 1u32 << options.coarse_log2.min(10);
-    let rules = match options.inside {
-        InsideSum::Exact => Vec::new(),
-        InsideSum::Quadrature => (0..=coarse as usize)
-            .map(|n| QUADRATURE_NODES.map(|nodes| discrete_gauss(n, nodes)))
-            .collect(),
+    let rules_of = |nodes: &[usize]| -> Vec<Vec<Vec<(f64, f64)>>> {
+        match options.inside {
+            InsideSum::Exact => Vec::new(),
+            InsideSum::Quadrature => (0..=coarse as usize)
+                .map(|n| nodes.iter().map(|&q| discrete_gauss(n, q)).collect())
+                .collect(),
+        }
     };
+    let rules = rules_of(&QUADRATURE_NODES)
+        .into_iter()
+        .map(|r| <[_; 3]>::try_from(r).expect("three rules"))
+        .collect();
+    let small_rules = rules_of(&SMALL_QUADRATURE_NODES)
+        .into_iter()
+        .map(|r| <[_; 2]>::try_from(r).expect("two rules"))
+        .collect();
     let walk = Walk {
         m,
         grid,
@@ -192,6 +216,7 @@ fn walk_grid<M: VoxelKernel>(
         coarse,
         inside: options.inside,
         rules,
+        small_rules,
     };
     let counts = walk.dims.map(|d| d.div_ceil(coarse));
     let total = counts.iter().map(|&c| c as usize).product::<usize>();
@@ -262,6 +287,11 @@ fn coarse_cell<M: VoxelKernel>(walk: &Walk<M>, lo: [u32; 3]) -> HierarchicalSums
             continue;
         }
         let s = size / 2;
+        if s <= LEAF_EDGE {
+            // The children are leaves: their voxels in one pass, in the children's order.
+            walk.voxels(&mut acc, cells, None);
+            continue;
+        }
         for child in (0..8u32).rev() {
             let corner = [0, 1, 2].map(|a| lo[a] + (child >> a & 1) * s);
             stack.push((corner, s));
@@ -295,6 +325,7 @@ impl<M: VoxelKernel> Walk<'_, M> {
 
     /// The centre and radius of a ball holding the fine centres of `cells`, widened by far
     /// more than the rounding of their coordinates.
+    #[inline(always)]
     fn ball(&self, (lo, hi): Cells) -> (Vec3, f64) {
         let a = self.centre(lo[0], lo[1], lo[2]);
         let b = self.centre(hi[0] - 1, hi[1] - 1, hi[2] - 1);
@@ -307,10 +338,13 @@ impl<M: VoxelKernel> Walk<'_, M> {
 
     /// Every voxel of `cells` by its own test, as the dense loop does; with `expect`, the
     /// verdict the cell test gave them, whose contradictions are counted.
+    #[inline(always)]
     fn voxels(&self, acc: &mut Acc<M::Rows>, (lo, hi): Cells, expect: Option<Result<(), Failure>>) {
         for k in lo[2]..hi[2] {
             for j in lo[1]..hi[1] {
                 let w = self.weight(j);
+                // The feasible run so far along the row, counted whole where it ends.
+                let mut run_start = None;
                 for i in lo[0]..hi[0] {
                     let p = self.centre(i, j, k);
                     acc.out.voxels_evaluated += 1;
@@ -322,11 +356,9 @@ impl<M: VoxelKernel> Walk<'_, M> {
                     }
                     match verdict {
                         Ok(rows) => {
-                            self.count_feasible(
-                                &mut acc.out.sums,
-                                ([i, j, k], [i + 1, j + 1, k + 1]),
-                            );
+                            run_start.get_or_insert(i);
                             acc.pending[usize::from(w == 2)].push(rows);
+                            continue;
                         }
                         Err(f) if w == 2 => {
                             let s = &mut acc.out.sums;
@@ -336,12 +368,19 @@ impl<M: VoxelKernel> Walk<'_, M> {
                         }
                         Err(f) => acc.out.sums.fail_counts[usize::from(f.code) - 1] += 1,
                     }
+                    if let Some(start) = run_start.take() {
+                        self.count_feasible(&mut acc.out.sums, ([start, j, k], [i, j + 1, k + 1]));
+                    }
+                }
+                if let Some(start) = run_start {
+                    self.count_feasible(&mut acc.out.sums, ([start, j, k], [hi[0], j + 1, k + 1]));
                 }
             }
         }
     }
 
     /// 1/κ of the waiting rows, in lanes.
+    #[inline(always)]
     fn flush(&self, acc: &mut Acc<M::Rows>) {
         for (twice, pending) in acc.pending.iter_mut().enumerate() {
             acc.scaled.clear();
@@ -357,6 +396,7 @@ impl<M: VoxelKernel> Walk<'_, M> {
 
     /// Counts the voxels of `cells`, all feasible: their number, boundary voxels, the box of
     /// feasible cells and max|p_z| (not Σ1/κ), each as the dense loop counts it.
+    #[inline(always)]
     fn count_feasible(&self, s: &mut Sums, (lo, hi): Cells) {
         let [nx, ny, nz] = self.grid.dims;
         let grid_dims = [nx, ny, nz];
@@ -386,6 +426,7 @@ impl<M: VoxelKernel> Walk<'_, M> {
     }
 
     /// The voxels of rows lo..hi that count twice, and those that count once, per (i, k).
+    #[inline(always)]
     fn row_weights(&self, lo: u32, hi: u32) -> (u64, u64) {
         (lo..hi).fold((0, 0), |(two, one), j| {
             if self.weight(j) == 2 {
@@ -397,13 +438,15 @@ impl<M: VoxelKernel> Walk<'_, M> {
     }
 
     /// A cell settled feasible: counted whole, with Σ1/κ exact or by quadrature.
+    #[inline(always)]
     fn feasible_cell(&self, acc: &mut Acc<M::Rows>, cells: Cells) {
         let (lo, hi) = cells;
         let voxels: u64 = (0..3).map(|a| u64::from(hi[a] - lo[a])).product();
         let (w2, w1) = self.row_weights(lo[1], hi[1]);
         let uniform = w1 == 0 || w2 == 0;
         if self.inside == InsideSum::Quadrature && voxels >= QUADRATURE_MIN_VOXELS && uniform {
-            if let Some((value, error)) = self.quadrature(acc, cells) {
+            let large = voxels >= LARGE_QUADRATURE_MIN_VOXELS;
+            if let Some((value, error)) = self.quadrature(acc, cells, large) {
                 let w = if w2 > 0 { 2.0 } else { 1.0 };
                 self.count_feasible(&mut acc.out.sums, cells);
                 acc.out.sums.sum_inv_cond += w * value;
@@ -414,17 +457,34 @@ impl<M: VoxelKernel> Walk<'_, M> {
         self.voxels(acc, cells, Some(Ok(())));
     }
 
-    /// Σ1/κ over the fine centres of `cells` by the tensor rules, and its error estimate; None
-    /// (a contradiction counted) where a node fails its test.
-    fn quadrature(&self, acc: &mut Acc<M::Rows>, (lo, hi): Cells) -> Option<(f64, f64)> {
+    /// Σ1/κ over the fine centres of `cells` by the tensor rules (the large ones or the small
+    /// ones), and its error estimate: the sum of the differences between successive rules.
+    /// None (a contradiction counted) where a node fails its test.
+    #[inline(always)]
+    fn quadrature(
+        &self,
+        acc: &mut Acc<M::Rows>,
+        (lo, hi): Cells,
+        large: bool,
+    ) -> Option<(f64, f64)> {
         let h = self.grid.voxel_size;
         let corner = self.centre(lo[0], lo[1], lo[2]);
+        let rules = |a: usize| -> &[Vec<(f64, f64)>] {
+            let n = (hi[a] - lo[a]) as usize;
+            if large {
+                &self.rules[n]
+            } else {
+                &self.small_rules[n]
+            }
+        };
+        let axes_rules = [rules(0), rules(1), rules(2)];
         let mut values = [0.0; 3];
-        for (r, value) in values.iter_mut().enumerate() {
-            let axes: [&[(f64, f64)]; 3] =
-                std::array::from_fn(|a| self.rules[(hi[a] - lo[a]) as usize][r].as_slice());
+        let count = axes_rules[0].len();
+        let mut weights = Vec::with_capacity(64);
+        for (r, value) in values.iter_mut().enumerate().take(count) {
+            let axes: [&[(f64, f64)]; 3] = std::array::from_fn(|a| axes_rules[a][r].as_slice());
             acc.scaled.clear();
-            let mut weights = Vec::with_capacity(64);
+            weights.clear();
             for &(z, wz) in axes[2] {
                 for &(y, wy) in axes[1] {
                     for &(x, wx) in axes[0] {
@@ -447,13 +507,17 @@ impl<M: VoxelKernel> Walk<'_, M> {
                 n += 1;
             });
         }
-        let [q4, q3, q2] = values;
-        Some((q4, (q4 - q3).abs() + (q3 - q2).abs()))
+        let error = values[..count]
+            .windows(2)
+            .map(|w| (w[0] - w[1]).abs())
+            .sum();
+        Some((values[0], error))
     }
 
     /// A cell settled failing with `f` on every fine voxel: counted whole, its mirror rows'
     /// reason from the twin's limb settled too; false (nothing counted) where that is not
     /// proven.
+    #[inline(always)]
     fn failing_cell(
         &self,
         acc: &mut Acc<M::Rows>,

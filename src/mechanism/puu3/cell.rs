@@ -30,6 +30,7 @@ pub const CELL_TOLERANCE: f64 = 1e-8;
 // Each "proven" branch needs a comparison that holds, so that a NaN leaves the cell open: the
 // negated comparisons are meant.
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
+#[inline(always)]
 pub fn settle_limb(m: &Puu3, limb: &Limb, centre: &Vec3, radius: f64) -> Option<u8> {
     let (leg, along, _) = leg_terms(m, limb, centre);
     let perp = leg - along * limb.rail_dir;
@@ -95,6 +96,7 @@ pub fn settle_limb(m: &Puu3, limb: &Limb, centre: &Vec3, radius: f64) -> Option<
 
 /// [`crate::kernel::VoxelKernel::settle_cell`] for the 3-PUU: the limbs in their order, each
 /// settled over the ball ([`settle_limb`]) before the next counts.
+#[inline(always)]
 pub fn settle_cell(
     m: &Puu3,
     centre: &Vec3,

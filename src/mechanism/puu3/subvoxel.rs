@@ -267,6 +267,7 @@ impl crate::kernel::VoxelKernel for Puu3 {
     fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
         inverse_condition_unconstrained(self, p)
     }
+    #[inline(always)]
     fn settle_cell(
         &self,
         centre: &Vec3,
@@ -274,6 +275,7 @@ impl crate::kernel::VoxelKernel for Puu3 {
     ) -> Option<Result<(), crate::kernel::Failure>> {
         crate::mechanism::puu3::cell::settle_cell(self, centre, radius)
     }
+    #[inline(always)]
     fn settle_limb(&self, centre: &Vec3, radius: f64, limb: usize) -> Option<u8> {
         crate::mechanism::puu3::cell::settle_limb(self, &self.limbs[limb], centre, radius)
     }
