@@ -6,7 +6,7 @@
 //! evaluators, so that a mechanism's model does not depend on the evaluator.
 
 use crate::geometry::Vec3;
-use crate::mechanism::report::{FkReport, IkReport};
+use crate::mechanism::report::{FkReport, IkLines, IkReport};
 use crate::workspace::Aabb;
 
 /// The bit of a near-test mask that says the failing constraint is beyond reach: the voxel's
@@ -36,6 +36,8 @@ pub trait Model: Sync {
     fn constraint_margins(&self, p: &Vec3) -> Vec<f64>;
     /// What `dexmap ik` reports at p.
     fn ik_report(&self, p: &Vec3) -> IkReport;
+    /// The text `dexmap ik` prints of one of this model's reports, beyond the shared lines.
+    fn ik_lines(&self, report: &IkReport) -> IkLines;
     /// What `dexmap fk` reports of actuator values (the mechanism's `fk_flag`).
     fn fk_report(&self, input: [f64; 3]) -> FkReport;
 }

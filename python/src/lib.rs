@@ -777,36 +777,34 @@ fn ik<'py>(
     let mechanism = Mechanism::new(&design);
     let assembled = mechanism.assembled();
     let out = PyDict::new(py);
-    let mut feasible = Vec::with_capacity(points.len());
-    let mut reason = Vec::with_capacity(points.len());
-    let mut inv = Vec::with_capacity(points.len());
-    let no_ik = dexmap::cpu::Field::unreachable([1, 1, 1]).reason[0];
-    for p in &points {
-        let p = Vec3::new(p[0], p[1], p[2]);
-        match mechanism.evaluate_point(&p) {
-            Ok(v) if assembled => {
-                feasible.push(true);
-                reason.push(0u8);
-                inv.push(v);
-            }
-            Ok(_) => {
-                feasible.push(false);
-                reason.push(no_ik);
-                inv.push(f64::NAN);
-            }
-            Err(code) => {
-                feasible.push(false);
-                reason.push(if assembled { code } else { no_ik });
-                inv.push(f64::NAN);
-            }
-        }
-    }
-    // The mechanism's own values (its `ik` report's), one array (or list, for text) each.
+    // One `ik` report a point: its test (as the evaluators do it) and the mechanism's values.
     let model = mechanism.model();
     let reports: Vec<_> = points
         .iter()
         .map(|p| model.ik_report(&Vec3::new(p[0], p[1], p[2])))
         .collect();
+    let mut feasible = Vec::with_capacity(points.len());
+    let mut reason = Vec::with_capacity(points.len());
+    let mut inv = Vec::with_capacity(points.len());
+    for report in &reports {
+        // A design that cannot be assembled has no workspace: every point fails as no IK.
+        let (code, v) = match report.point {
+            Ok(v) if assembled => (0u8, v),
+            Ok(_) => (dexmap::kernel::NO_IK, f64::NAN),
+            Err(code) => (
+                if assembled {
+                    code
+                } else {
+                    dexmap::kernel::NO_IK
+                },
+                f64::NAN,
+            ),
+        };
+        feasible.push(code == 0);
+        reason.push(code);
+        inv.push(v);
+    }
+    // The mechanism's own values, one array (or list, for text) each.
     // With no points, the keys and shapes of a report of the origin.
     let template = match reports.first() {
         Some(first) => first.clone(),

@@ -25,6 +25,13 @@ pub(super) fn ik(args: IkArgs) -> Result<()> {
     let assembled = report.assembled;
     let feasible = assembled && report.point.is_ok();
     let inv_cond = report.point.ok().filter(|_| assembled);
+    // The report gives reason codes; what is printed is their keys.
+    let kind = design.mechanism;
+    let reasons: Vec<Vec<&str>> = report
+        .reasons
+        .iter()
+        .map(|codes| codes.iter().map(|&c| kind.reason_key(c)).collect())
+        .collect();
     if args.json {
         let mut v = Map::new();
         for (key, value) in &report.members {
@@ -33,14 +40,14 @@ pub(super) fn ik(args: IkArgs) -> Result<()> {
         let reason = if !assembled {
             Some("not_assembled")
         } else {
-            report.point.err()
+            report.point.err().map(|c| kind.reason_key(c))
         };
         for (key, value) in [
             ("design", json!(design)),
             ("p", json!(args.p)),
             ("feasible", json!(feasible)),
             ("assembled", json!(assembled)),
-            ("reasons", json!(report.reasons)),
+            ("reasons", json!(reasons)),
             ("reason", json!(reason)),
             ("inverse_condition", json!(inv_cond)),
         ] {
@@ -50,7 +57,8 @@ pub(super) fn ik(args: IkArgs) -> Result<()> {
     } else {
         field!("design", "{design}");
         field!("p", "[{}, {}, {}]", p.x, p.y, p.z);
-        for (i, (limb, reasons)) in report.limbs.iter().zip(&report.reasons).enumerate() {
+        let lines = m.model().ik_lines(&report);
+        for (i, (limb, reasons)) in lines.limbs.iter().zip(&reasons).enumerate() {
             let r = if reasons.is_empty() {
                 "ok".to_string()
             } else {
@@ -58,7 +66,7 @@ pub(super) fn ik(args: IkArgs) -> Result<()> {
             };
             field!(format!("limb {}", i + 1), "{limb}   {r}");
         }
-        for (label, text) in &report.notes {
+        for (label, text) in &lines.notes {
             field!(label, "{text}");
         }
         if !assembled {

@@ -71,6 +71,11 @@ impl MechanismKind {
         self.spec().reasons
     }
 
+    /// The key of a fail code (1-based, as the models give them: `reasons()[code - 1]`).
+    pub fn reason_key(self, code: u8) -> &'static str {
+        self.reasons()[usize::from(code) - 1].key
+    }
+
     /// Why a design of this mechanism can have an empty workspace: its reference pose cannot be
     /// assembled (one text for every report that says so).
     pub fn unassembled_reason(self) -> &'static str {

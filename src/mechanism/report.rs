@@ -4,22 +4,49 @@
 
 use crate::mechanism::common::ForwardSolutions;
 
-/// `ik` at one platform position.
+/// `ik` at one platform position, as data: the text `dexmap ik` prints of it is made apart
+/// ([`IkLines`], by the model's `ik_lines`), so that a caller that only wants the numbers (the
+/// Python package, at many points) does not make it.
 #[derive(Debug, Clone)]
 pub struct IkReport {
     /// The mechanism's own values, by key: each limb's actuator value and joint angles, and
     /// whatever else it tells of the point.
     pub members: Vec<(&'static str, IkValue)>,
-    /// Each limb's text after "limb i": its actuator value and joint angles.
-    pub limbs: Vec<String>,
-    /// The constraints each limb fails, by reason key (`ReasonSpec::key`).
-    pub reasons: Vec<Vec<&'static str>>,
-    /// Text lines after the limbs': (label, text).
-    pub notes: Vec<(&'static str, String)>,
+    /// The constraints each limb fails, by reason code (1-based: `ReasonSpec` index + 1).
+    pub reasons: Vec<Vec<u8>>,
     /// Whether the reference pose can be assembled (if not, the workspace is empty).
     pub assembled: bool,
-    /// The point's test as the evaluators do it: Ok(1/κ), or the first failing reason's key.
-    pub point: Result<f64, &'static str>,
+    /// The point's test as the evaluators do it: Ok(1/κ), or the first failing reason's code.
+    pub point: Result<f64, u8>,
+}
+
+impl IkReport {
+    /// The numbers of member `key`, row-major (empty where there is no such member, or it is
+    /// a text).
+    pub fn numbers(&self, key: &str) -> &[f64] {
+        match self.members.iter().find(|(k, _)| *k == key) {
+            Some((_, IkValue::Numbers { values, .. })) => values,
+            _ => &[],
+        }
+    }
+
+    /// The text of member `key` (None where there is no such member, it says nothing, or it
+    /// is numbers).
+    pub fn text(&self, key: &str) -> Option<&'static str> {
+        match self.members.iter().find(|(k, _)| *k == key) {
+            Some((_, IkValue::Text(t))) => *t,
+            _ => None,
+        }
+    }
+}
+
+/// What `dexmap ik` prints of a report besides the lines every mechanism shares.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IkLines {
+    /// Each limb's text after "limb i": its actuator value and joint angles.
+    pub limbs: Vec<String>,
+    /// Text lines after the limbs': (label, text).
+    pub notes: Vec<(&'static str, String)>,
 }
 
 /// One of a mechanism's own `ik` values at a point.

@@ -4,7 +4,7 @@
 use crate::geometry::Vec3;
 use crate::kernel::Model;
 use crate::mechanism::puu3::{bounds, kinematics, kinematics::Puu3, report};
-use crate::mechanism::report::{FkReport, IkReport};
+use crate::mechanism::report::{FkReport, IkLines, IkReport};
 use crate::workspace::Aabb;
 
 impl Model for Puu3 {
@@ -31,6 +31,9 @@ impl Model for Puu3 {
     }
     fn ik_report(&self, p: &Vec3) -> IkReport {
         report::ik_report(self, p)
+    }
+    fn ik_lines(&self, report: &IkReport) -> IkLines {
+        report::ik_lines(report)
     }
     fn fk_report(&self, d: [f64; 3]) -> FkReport {
         report::fk_report(self, d)

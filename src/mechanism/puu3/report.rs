@@ -5,35 +5,35 @@ use crate::geometry::Vec3;
 use crate::mechanism::puu3::kinematics::{
     cone_angles, evaluate_point, forward_kinematics, inverse_kinematics_all, FailReason, Puu3,
 };
-use crate::mechanism::report::{FkReport, IkReport, IkValue};
+use crate::mechanism::report::{FkReport, IkLines, IkReport, IkValue};
 
 /// Each limb's slider displacement d_i and cone angles, and the constraints it fails.
 pub fn ik_report(m: &Puu3, p: &Vec3) -> IkReport {
     let poses = inverse_kinematics_all(m, p);
-    let mut reasons: Vec<Vec<&'static str>> = Vec::new();
+    let mut reasons: Vec<Vec<u8>> = Vec::new();
     let mut d_out = Vec::new();
     let mut cones = Vec::new();
     for (limb, pose) in m.limbs.iter().zip(&poses) {
         let mut r = Vec::new();
         match pose {
             None => {
-                r.push(FailReason::NoIk.key());
+                r.push(FailReason::NoIk as u8);
                 d_out.push(None);
                 cones.push(None);
             }
             Some(pose) => {
                 if pose.d < -m.half_stroke {
-                    r.push(FailReason::StrokeLow.key());
+                    r.push(FailReason::StrokeLow as u8);
                 }
                 if pose.d > m.half_stroke {
-                    r.push(FailReason::StrokeHigh.key());
+                    r.push(FailReason::StrokeHigh as u8);
                 }
                 let g = cone_angles(limb, &pose.link_dir);
                 if g[0].abs() > m.sin_cone.asin() {
-                    r.push(FailReason::ConeAxis1.key());
+                    r.push(FailReason::ConeAxis1 as u8);
                 }
                 if g[1].abs() > m.sin_cone.asin() {
-                    r.push(FailReason::ConeAxis2.key());
+                    r.push(FailReason::ConeAxis2 as u8);
                 }
                 d_out.push(Some(pose.d));
                 cones.push(Some([g[0].to_degrees(), g[1].to_degrees()]));
@@ -41,13 +41,6 @@ pub fn ik_report(m: &Puu3, p: &Vec3) -> IkReport {
         }
         reasons.push(r);
     }
-    let limbs = (0..3)
-        .map(|i| {
-            let d = d_out[i].map_or("unreachable".to_string(), |d| format!("{d:.9}"));
-            let c = cones[i].map_or("-".to_string(), |c| format!("{:.4}°, {:.4}°", c[0], c[1]));
-            format!("d = {d}   cone angles {c}")
-        })
-        .collect();
     IkReport {
         members: vec![
             (
@@ -68,11 +61,28 @@ pub fn ik_report(m: &Puu3, p: &Vec3) -> IkReport {
                 },
             ),
         ],
-        limbs,
         reasons,
-        notes: Vec::new(),
         assembled: m.home.is_some(),
-        point: evaluate_point(m, p).map_err(FailReason::key),
+        point: evaluate_point(m, p).map_err(|r| r as u8),
+    }
+}
+
+/// The text of [`ik_report`]'s limbs: d_i and the cone angles, or "unreachable" (d_i NaN).
+pub fn ik_lines(report: &IkReport) -> IkLines {
+    let d = report.numbers("d");
+    let cones = report.numbers("cone_angles_deg");
+    let limbs = (0..3)
+        .map(|i| {
+            if d[i].is_nan() {
+                return "d = unreachable   cone angles -".to_string();
+            }
+            let c = &cones[2 * i..2 * i + 2];
+            format!("d = {:.9}   cone angles {:.4}°, {:.4}°", d[i], c[0], c[1])
+        })
+        .collect();
+    IkLines {
+        limbs,
+        notes: Vec::new(),
     }
 }
 

@@ -3,7 +3,7 @@
 
 use crate::geometry::Vec3;
 use crate::kernel::Model;
-use crate::mechanism::report::{FkReport, IkReport};
+use crate::mechanism::report::{FkReport, IkLines, IkReport};
 use crate::mechanism::rotary_delta::{self as delta, report, RotaryDelta};
 use crate::workspace::Aabb;
 
@@ -29,6 +29,9 @@ impl Model for RotaryDelta {
     }
     fn ik_report(&self, p: &Vec3) -> IkReport {
         report::ik_report(self, p)
+    }
+    fn ik_lines(&self, report: &IkReport) -> IkLines {
+        report::ik_lines(report)
     }
     fn fk_report(&self, angles: [f64; 3]) -> FkReport {
         report::fk_report(self, angles)

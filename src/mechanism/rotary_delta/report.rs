@@ -2,35 +2,33 @@
 //! forearms' out-of-plane angles per limb, and the assembly mode.
 
 use crate::geometry::Vec3;
-use crate::mechanism::report::{FkReport, IkReport, IkValue};
+use crate::mechanism::report::{FkReport, IkLines, IkReport, IkValue};
 use crate::mechanism::rotary_delta::{self as model, RotaryDelta};
 
 /// Each arm's angle on the working branch (elbow out), the forearm's out-of-plane angle
 /// asin(f_i·t_i), the constraints each limb fails, and which FK solution of its own arm angles
 /// the point is.
 pub fn ik_report(m: &RotaryDelta, p: &Vec3) -> IkReport {
-    let reasons_of = super::spec::REASONS;
-    let key = |code: u8| reasons_of[usize::from(code) - 1].key;
     let mut angles = Vec::new();
     let mut out_of_plane = Vec::new();
-    let mut reasons: Vec<Vec<&'static str>> = Vec::new();
+    let mut reasons: Vec<Vec<u8>> = Vec::new();
     for limb in &m.limbs {
         let mut r = Vec::new();
         match model::inverse_kinematics(m, limb, p) {
             None => {
-                r.push(key(model::NO_IK));
+                r.push(model::NO_IK);
                 angles.push(None);
                 out_of_plane.push(None);
             }
             Some(pose) => {
                 if pose.pseudo < m.pseudo_min {
-                    r.push(key(model::ANGLE_LOW));
+                    r.push(model::ANGLE_LOW);
                 }
                 if pose.pseudo > m.pseudo_max {
-                    r.push(key(model::ANGLE_HIGH));
+                    r.push(model::ANGLE_HIGH);
                 }
                 if p.dot(&limb.tangent).abs() > m.ball_reach {
-                    r.push(key(model::BALL_JOINT));
+                    r.push(model::BALL_JOINT);
                 }
                 angles.push(Some(pose.angle().to_degrees()));
                 let s = pose.forearm_dir.dot(&limb.tangent).clamp(-1.0, 1.0);
@@ -47,27 +45,6 @@ pub fn ik_report(m: &RotaryDelta, p: &Vec3) -> IkReport {
         }
         _ => None,
     };
-    let limbs = (0..3)
-        .map(|i| {
-            let a = angles[i].map_or("unreachable".to_string(), |a| format!("{a:.9}°"));
-            let o = out_of_plane[i].map_or("-".to_string(), |o| format!("{o:.4}°"));
-            format!("θ = {a}   forearm out of plane {o}")
-        })
-        .collect();
-    let notes = match mode {
-        Some(true) => vec![(
-            "mode",
-            "lower: the working FK solution of these angles".to_string(),
-        )],
-        Some(false) => vec![(
-            "mode",
-            format!(
-                "upper: the arms at these angles hold the platform at their lower FK solution instead ({})",
-                key(model::UPPER_MODE)
-            ),
-        )],
-        None => Vec::new(),
-    };
     IkReport {
         members: vec![
             ("angles_deg", per_limb(&angles)),
@@ -77,12 +54,43 @@ pub fn ik_report(m: &RotaryDelta, p: &Vec3) -> IkReport {
                 IkValue::Text(mode.map(|lower| if lower { "lower" } else { "upper" })),
             ),
         ],
-        limbs,
         reasons,
-        notes,
         assembled: m.reference.is_some(),
-        point: model::evaluate_point(m, p).map_err(key),
+        point: model::evaluate_point(m, p),
     }
+}
+
+/// The text of [`ik_report`]'s limbs (θ_i and the out-of-plane angle, or "unreachable" where
+/// θ_i is NaN) and of its assembly mode.
+pub fn ik_lines(report: &IkReport) -> IkLines {
+    let angles = report.numbers("angles_deg");
+    let out_of_plane = report.numbers("forearm_out_of_plane_deg");
+    let limbs = (0..3)
+        .map(|i| {
+            if angles[i].is_nan() {
+                return "θ = unreachable   forearm out of plane -".to_string();
+            }
+            format!(
+                "θ = {:.9}°   forearm out of plane {:.4}°",
+                angles[i], out_of_plane[i]
+            )
+        })
+        .collect();
+    let upper_key = super::spec::REASONS[usize::from(model::UPPER_MODE) - 1].key;
+    let notes = match report.text("mode") {
+        Some("lower") => vec![(
+            "mode",
+            "lower: the working FK solution of these angles".to_string(),
+        )],
+        Some("upper") => vec![(
+            "mode",
+            format!(
+                "upper: the arms at these angles hold the platform at their lower FK solution instead ({upper_key})"
+            ),
+        )],
+        _ => Vec::new(),
+    };
+    IkLines { limbs, notes }
 }
 
 /// One number a limb, NaN where it does not reach.
