@@ -231,6 +231,102 @@ fn ik_outside_the_stroke() {
     }
 }
 
+/// `ik`'s text, pinned as the binary printed it before its report carried reason codes and its
+/// text lines were made apart from it (`Model::ik_lines`): both mechanisms, every limb verdict
+/// (ok, one reason, unreachable), both assembly modes and none, an unassembled design.
+#[test]
+fn ik_text_is_unchanged_since_the_report_carries_codes() {
+    let cases: [(&[&str], &str); 6] = [
+        (
+            &["ik", "paper-max-volume", "--p", "0,0,-7.745966692414834"],
+            "design       paper-max-volume: a=6 b=4 l=8 alpha=75° theta=0° stroke=2 cone=20° (a/Δd=3.0000 b/Δd=2.0000 l/Δd=4.0000)\n\
+             p            [0, 0, -7.745966692414834]\n\
+             limb 1       d = 0.000000000   cone angles 0.0000°, 0.0000°   ok\n\
+             limb 2       d = 0.000000000   cone angles 0.0000°, 0.0000°   ok\n\
+             limb 3       d = 0.000000000   cone angles 0.0000°, 0.0000°   ok\n\
+             feasible     true   1/κ = 0.182574\n\
+             ",
+        ),
+        (
+            &["ik", "paper-max-volume", "--p", "4,0,-7"],
+            "design       paper-max-volume: a=6 b=4 l=8 alpha=75° theta=0° stroke=2 cone=20° (a/Δd=3.0000 b/Δd=2.0000 l/Δd=4.0000)\n\
+             p            [4, 0, -7]\n\
+             limb 1       d = -0.826204801   cone angles -0.0000°, 27.3787°   cone_axis2\n\
+             limb 2       d = 0.883767802   cone angles 25.6589°, -15.3293°   cone_axis1\n\
+             limb 3       d = 0.883767802   cone angles -25.6589°, -15.3293°   cone_axis1\n\
+             feasible     false\n\
+             ",
+        ),
+        (
+            &["ik", "--a", "5", "--b", "1", "--l", "2", "--alpha", "45", "--stroke", "2", "--p", "0,0,-1"],
+            "design       custom: a=5 b=1 l=2 alpha=45° theta=0° stroke=2 cone=20° (a/Δd=2.5000 b/Δd=0.5000 l/Δd=1.0000)\n\
+             p            [0, 0, -1]\n\
+             limb 1       d = unreachable   cone angles -   no_ik\n\
+             limb 2       d = unreachable   cone angles -   no_ik\n\
+             limb 3       d = unreachable   cone angles -   no_ik\n\
+             workspace    empty: the home pose cannot be assembled (l < |a_1 - b_1|)\n\
+             feasible     false\n\
+             ",
+        ),
+        (
+            &["ik", "rotary-delta", "--p", "0,0,-3000"],
+            "design       rotary-delta (rotary-delta): base=200 platform=50 forearm=800 arm=300 theta_min=-45° theta_max=90° ball=30° (base/L=0.6667 platform/L=0.1667 forearm/L=2.6667)\n\
+             p            [0, 0, -3000]\n\
+             limb 1       θ = unreachable   forearm out of plane -   no_ik\n\
+             limb 2       θ = unreachable   forearm out of plane -   no_ik\n\
+             limb 3       θ = unreachable   forearm out of plane -   no_ik\n\
+             feasible     false\n\
+             ",
+        ),
+        (
+            &["ik", "rotary-delta", "--p", "0,0,500"],
+            "design       rotary-delta (rotary-delta): base=200 platform=50 forearm=800 arm=300 theta_min=-45° theta_max=90° ball=30° (base/L=0.6667 platform/L=0.1667 forearm/L=2.6667)\n\
+             p            [0, 0, 500]\n\
+             limb 1       θ = 45.674269292°   forearm out of plane 0.0000°   ok\n\
+             limb 2       θ = 45.674269292°   forearm out of plane 0.0000°   ok\n\
+             limb 3       θ = 45.674269292°   forearm out of plane 0.0000°   ok\n\
+             mode         upper: the arms at these angles hold the platform at their lower FK solution instead (upper_mode)\n\
+             feasible     false\n\
+             ",
+        ),
+        (
+            &["ik", "rotary-delta", "--p", "30,-20,-750"],
+            "design       rotary-delta (rotary-delta): base=200 platform=50 forearm=800 arm=300 theta_min=-45° theta_max=90° ball=30° (base/L=0.6667 platform/L=0.1667 forearm/L=2.6667)\n\
+             p            [30, -20, -750]\n\
+             limb 1       θ = 12.524621379°   forearm out of plane -1.4325°   ok\n\
+             limb 2       θ = 19.363312816°   forearm out of plane -1.1446°   ok\n\
+             limb 3       θ = 15.591672721°   forearm out of plane 2.5778°   ok\n\
+             mode         lower: the working FK solution of these angles\n\
+             feasible     true   1/κ = 0.458703\n\
+             ",
+        ),
+    ];
+    for (args, want) in cases {
+        assert_eq!(stdout_of(args), want, "dexmap {}", args.join(" "));
+    }
+}
+
+/// `ik --json` names each limb's reasons and the point's by key (the report carries codes;
+/// the command line names them from the mechanism's spec).
+#[test]
+fn ik_json_names_the_reasons_by_key() {
+    let v = json_of(&["ik", "paper-max-volume", "--p", "4,0,-7", "--json"]);
+    assert_eq!(
+        v["reasons"],
+        serde_json::json!([["cone_axis2"], ["cone_axis1"], ["cone_axis1"]])
+    );
+    assert_eq!(v["reason"], "cone_axis2");
+    let v = json_of(&["ik", "rotary-delta", "--p", "0,400,-400", "--json"]);
+    assert_eq!(
+        v["reasons"],
+        serde_json::json!([["ball_joint"], ["no_ik"], []])
+    );
+    assert_eq!(v["reason"], "ball_joint");
+    let v = json_of(&["ik", "rotary-delta", "--p", "0,0,500", "--json"]);
+    assert_eq!(v["reasons"], serde_json::json!([[], [], []]));
+    assert_eq!(v["reason"], "upper_mode");
+}
+
 /// FK at mid-stroke of paper-max-volume: the working solution is (0, 0, −√60), and there are two
 /// real solutions, mirror images about z = 0.
 #[test]

@@ -125,6 +125,42 @@ def test_rotary_delta_ik_equals_the_cli_with_its_mode(cli):
     assert got["mode"][0] == "lower" and got["mode"][2] is None
 
 
+UNASSEMBLED_DELTA = [
+    "--mechanism=rotary-delta", "--base=240", "--platform=60", "--arm=300", "--forearm=450",
+    "--theta-min=-60", "--theta-max=90", "--ball=30",
+]
+
+
+@pytest.mark.parametrize(
+    "args, points",
+    [
+        # Feasible, unreachable, stroke low and high, both cone axes.
+        (["paper-max-volume"], [[0, 0, -7.745966692414834], [30, 0, 0], [0, 0, 20],
+                                [0, 0, -30], [-3, -4, -6], [4, 0, -7]]),
+        # Feasible (lower mode), unreachable, angle low and high, ball joint, upper mode.
+        (["rotary-delta"], [[30, -20, -750], [0, 0, -3000], [150, 400, -400],
+                            [450, 0, -900], [0, 400, -400], [0, 0, 500]]),
+        # A design that cannot be assembled: every point is no_ik, even one every limb passes.
+        (UNASSEMBLED_DELTA, [[7.5, 26.7, -1.0], [0, 0, -3000]]),
+    ],
+)
+def test_ik_reasons_equal_the_cli(cli, args, points):
+    """Each point tested once, in its ik report: the same verdict, reason and 1/κ as the CLI."""
+    design = json.loads(cli("ik", *args, "--p=0,0,-1", "--json"))["design"]
+    got = dexmap.ik(design, points)
+    for i, p in enumerate(points):
+        want = json.loads(cli("ik", *args, "--p=" + ",".join(map(str, p)), "--json"))
+        assert bool(got["feasible"][i]) == want["feasible"]
+        assert got["assembled"] == want["assembled"]
+        name = got["reason_names"][got["reason"][i]]
+        assert name == ("feasible" if want["feasible"] else
+                        "no_ik" if not want["assembled"] else want["reason"])
+        if want["feasible"]:
+            assert got["inverse_condition"][i] == want["inverse_condition"]
+        else:
+            assert np.isnan(got["inverse_condition"][i])
+
+
 @pytest.mark.parametrize("preset", ["paper-max-volume", "rotary-delta"])
 def test_ik_of_no_points_keeps_the_shapes(preset):
     r = dexmap.ik(preset, np.zeros((0, 3)))

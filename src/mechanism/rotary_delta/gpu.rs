@@ -2,7 +2,7 @@
 //! `shaders/rotary_delta.wgsl`, with its size checked at compile time.
 
 use crate::gpu::types::{vec4, GpuGrid, GpuModel};
-use crate::mechanism::rotary_delta::{DeltaLimb, RotaryDelta};
+use crate::mechanism::rotary_delta::kinematics::{DeltaLimb, RotaryDelta};
 use bytemuck::{Pod, Zeroable};
 
 /// Mirrors `DeltaLimb` in `rotary_delta.wgsl`.

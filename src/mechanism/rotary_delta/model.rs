@@ -4,7 +4,8 @@
 use crate::geometry::Vec3;
 use crate::kernel::Model;
 use crate::mechanism::report::{FkReport, IkLines, IkReport};
-use crate::mechanism::rotary_delta::{self as delta, report, RotaryDelta};
+use crate::mechanism::rotary_delta::kinematics::{self as delta, RotaryDelta};
+use crate::mechanism::rotary_delta::{bounds, report};
 use crate::workspace::Aabb;
 
 impl Model for RotaryDelta {
@@ -19,7 +20,7 @@ impl Model for RotaryDelta {
         true
     }
     fn workspace_box(&self) -> Option<Aabb> {
-        delta::workspace_box(self)
+        bounds::workspace_box(self)
     }
     fn evaluate_point(&self, p: &Vec3) -> Result<f64, u8> {
         delta::evaluate_point(self, p)

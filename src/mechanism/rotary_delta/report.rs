@@ -3,7 +3,7 @@
 
 use crate::geometry::Vec3;
 use crate::mechanism::report::{FkReport, IkLines, IkReport, IkValue};
-use crate::mechanism::rotary_delta::{self as model, RotaryDelta};
+use crate::mechanism::rotary_delta::kinematics::{self as model, RotaryDelta};
 
 /// Each arm's angle on the working branch (elbow out), the forearm's out-of-plane angle
 /// asin(f_i·t_i), the constraints each limb fails, and which FK solution of its own arm angles

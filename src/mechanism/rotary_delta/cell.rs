@@ -1,0 +1,173 @@
+//! The rotary delta's cell test for the hierarchical evaluator (`crate::hierarchy`): whether
+//! every point of a ball gets the same verdict from the per-point test
+//! ([`super::kinematics::feasible_forearms`]), limb by limb ([`settle_delta_limb`]: reach,
+//! angle limits, ball joint) and then the assembly mode ([`settle_delta_mode`]), each bound
+//! exact or Lipschitz over the ball with a margin that covers the test's f64 rounding.
+
+use super::kinematics::{
+    limb_pose, loop_terms, working_mode, DeltaLimb, RotaryDelta, ANGLE_HIGH, ANGLE_LOW, BALL_JOINT,
+    NO_IK, UPPER_MODE,
+};
+use crate::geometry::Vec3;
+
+/// The relative margin by which every bound of the cell test must clear a limit before a cell
+/// is settled: of a limb's length scale S = L + ℓ + |w_i| + r for the lengths, and times S/L
+/// for the angles (radians) and the mode's unit-free terms, whose rounding grows like S/L.
+/// Far above f64's rounding of the per-point test where the test settles at all: it needs the
+/// arm plane's distance ρ and the root √(ρ² − C²) to stay above [`CELL_ROOT_FLOOR`] of S,
+/// below which the angle's rounding grows like 1/ρ².
+pub const CELL_TOLERANCE: f64 = 1e-7;
+
+/// Below this share of a limb's scale, ρ or √(ρ² − C²) over a cell leaves it unsettled.
+pub const CELL_ROOT_FLOOR: f64 = 1e-3;
+
+/// What the cell test of one limb that passes all over a ball keeps for the assembly mode: the
+/// forearm direction f_i and c_i at the centre, and how far f_i may move over the ball.
+#[derive(Debug, Clone, Copy)]
+struct CellLimb {
+    forearm_dir: Vec3,
+    moved: f64,
+    /// The limb's margin for unit-free terms, [`CELL_TOLERANCE`]·S/L.
+    unit_free_tol: f64,
+}
+
+/// The cell test of one rotary-delta limb (`VoxelKernel::settle_limb`): Ok(Some(kept)) where
+/// every point within `radius` of `centre` passes the limb's constraints, Err(code) where
+/// every such point fails with that first code, Ok(None) when not proven. The bounds, each
+/// exact or a Lipschitz bound over the ball:
+/// - reach: the distances d_min, d_max from w_i to the elbow circle are 1-Lipschitz (a
+///   distance to a set, and the largest distance to it), and the limb reaches p iff
+///   d_min ≤ ℓ ≤ d_max;
+/// - the angle limits: on either side of the branch seam w_z = 0 (which the ball must not
+///   meet) the working angle is a smooth root with |∇θ| = ℓ/(L√disc), and
+///   disc = (ℓ² − d_min²)(d_max² − ℓ²)/(4L²), bounded below by d_min's and d_max's ranges;
+/// - the ball joint: p·t_i is linear;
+/// - for the mode, f_i = (w_i − L a_i(θ_i))/ℓ has df = (I − a_i' f_iᵀ/c_i)dp/ℓ (a_i' = ∂a_i/∂θ,
+///   a_i'·f_i = c_i), whose norm is max(1, 1/|c_i|) = 1/|c_i| with c_i = √disc/ℓ: f_i moves by
+///   at most r/√disc over the ball.
+// Each "proven" branch needs a comparison that holds, so that a NaN leaves the cell open: the
+// negated comparisons are meant.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn settle_delta_limb(
+    m: &RotaryDelta,
+    limb: &DeltaLimb,
+    centre: &Vec3,
+    radius: f64,
+) -> Result<Option<CellLimb>, u8> {
+    let (w, a, b, c, disc) = loop_terms(m, limb, centre);
+    let (arm, forearm) = (m.arm, m.forearm);
+    let scale = arm + forearm + w.norm() + radius;
+    let tol = CELL_TOLERANCE * scale;
+    let rho = (a * a + b * b).sqrt();
+    let across = w.dot(&limb.tangent);
+    let d_min = ((rho - arm) * (rho - arm) + across * across).sqrt();
+    let d_max = ((rho + arm) * (rho + arm) + across * across).sqrt();
+    if d_min - radius > forearm + tol || d_max + radius < forearm - tol {
+        return Err(NO_IK);
+    }
+    let (near_hi, far_lo) = (d_min + radius, d_max - radius);
+    if !(near_hi < forearm - tol && far_lo > forearm + tol) {
+        return Ok(None);
+    }
+    // The seam w_z = −B = 0, where the working root jumps to its mirror image, must not meet
+    // the ball; nor may ρ or the root be so small that the angle's rounding grows.
+    let floor = CELL_ROOT_FLOOR * scale;
+    let disc_lo =
+        (forearm - near_hi) * (forearm + near_hi) * (far_lo - forearm) * (far_lo + forearm)
+            / (4.0 * arm * arm);
+    if !(b.abs() > radius + tol && rho - radius > floor && disc_lo > floor * floor && disc >= 0.0) {
+        return Ok(None);
+    }
+    let root_lo = disc_lo.sqrt();
+    let pose = limb_pose(m, limb, &w, a, b, c, disc);
+    let angle = pose.angle();
+    let spread = radius * forearm / (arm * root_lo);
+    let angle_tol = CELL_TOLERANCE * scale / arm;
+    let (lo, hi) = (angle - spread, angle + spread);
+    if hi < m.angle_min - angle_tol {
+        return Err(ANGLE_LOW);
+    }
+    if !(lo > m.angle_min + angle_tol) {
+        return Ok(None);
+    }
+    if lo > m.angle_max + angle_tol {
+        return Err(ANGLE_HIGH);
+    }
+    if !(hi < m.angle_max - angle_tol) {
+        return Ok(None);
+    }
+    let t = centre.dot(&limb.tangent).abs();
+    if t - radius > m.ball_reach + tol {
+        return Err(BALL_JOINT);
+    }
+    if !(t + radius < m.ball_reach - tol) {
+        return Ok(None);
+    }
+    Ok(Some(CellLimb {
+        forearm_dir: pose.forearm_dir,
+        moved: radius / root_lo,
+        unit_free_tol: angle_tol,
+    }))
+}
+
+/// Whether the assembly mode is the same all over a ball whose limbs all pass there: Some(true)
+/// for the working mode, Some(false) for the upper, None when not proven. With each f_i a unit
+/// vector moving by at most δ_i, det[f_1, f_2, f_3] moves by at most
+/// Σ_i δ_i(|f_j × f_k| + δ_j + δ_k) (a sum of three determinants, each with one difference),
+/// and the tilt ((f_1 − f_2) × (f_1 − f_3))_z by at most |Δa|(|b| + |Δb|) + |a||Δb| for
+/// a = f_1 − f_2, b = f_1 − f_3; both must keep their signs.
+fn settle_delta_mode(limbs: &[CellLimb; 3]) -> Option<bool> {
+    let [f1, f2, f3] = limbs.map(|l| l.forearm_dir);
+    let [m1, m2, m3] = limbs.map(|l| l.moved);
+    let (mode, det, tilt) = working_mode([&f1, &f2, &f3]);
+    let (a, b) = ((f1 - f2).norm(), (f1 - f3).norm());
+    let (da, db) = (m1 + m2, m1 + m3);
+    let tol = limbs.iter().map(|l| l.unit_free_tol).fold(0.0, f64::max);
+    let det_moved = m1 * (f2.cross(&f3).norm() + m2 + m3)
+        + m2 * (f3.cross(&f1).norm() + m3 + m1)
+        + m3 * (f1.cross(&f2).norm() + m1 + m2)
+        + tol;
+    let tilt_moved = da * (b + db) + a * db + tol;
+    (det.abs() > det_moved && tilt.abs() > tilt_moved).then_some(mode < 0.0)
+}
+
+/// `VoxelKernel::settle_cell` for the rotary delta: the limbs in their order, then the mode.
+pub fn settle_cell(
+    m: &RotaryDelta,
+    centre: &Vec3,
+    radius: f64,
+) -> Option<Result<(), crate::kernel::Failure>> {
+    let mut kept = [CellLimb {
+        forearm_dir: Vec3::zeros(),
+        moved: 0.0,
+        unit_free_tol: 0.0,
+    }; 3];
+    for (k, limb) in m.limbs.iter().enumerate() {
+        match settle_delta_limb(m, limb, centre, radius) {
+            Ok(Some(l)) => kept[k] = l,
+            Ok(None) => return None,
+            Err(code) => {
+                return Some(Err(crate::kernel::Failure {
+                    code,
+                    limb: k as u8,
+                }))
+            }
+        }
+    }
+    Some(match settle_delta_mode(&kept)? {
+        true => Ok(()),
+        false => Err(crate::kernel::Failure {
+            code: UPPER_MODE,
+            limb: 3,
+        }),
+    })
+}
+
+/// `VoxelKernel::settle_limb` for the rotary delta: one limb's constraints alone.
+pub fn settle_limb(m: &RotaryDelta, limb: usize, centre: &Vec3, radius: f64) -> Option<u8> {
+    match settle_delta_limb(m, &m.limbs[limb], centre, radius) {
+        Ok(Some(_)) => Some(0),
+        Ok(None) => None,
+        Err(code) => Some(code),
+    }
+}
