@@ -3,8 +3,9 @@
 
 use crate::geometry::Vec3;
 use crate::kernel::Model;
-use crate::mechanism::report::{FkReport, IkReport};
-use crate::mechanism::rotary_delta::{self as delta, report, RotaryDelta};
+use crate::mechanism::report::{FkReport, IkLines, IkReport};
+use crate::mechanism::rotary_delta::kinematics::{self as delta, RotaryDelta};
+use crate::mechanism::rotary_delta::{bounds, report};
 use crate::workspace::Aabb;
 
 impl Model for RotaryDelta {
@@ -19,7 +20,7 @@ impl Model for RotaryDelta {
         true
     }
     fn workspace_box(&self) -> Option<Aabb> {
-        delta::workspace_box(self)
+        bounds::workspace_box(self)
     }
     fn evaluate_point(&self, p: &Vec3) -> Result<f64, u8> {
         delta::evaluate_point(self, p)
@@ -29,6 +30,9 @@ impl Model for RotaryDelta {
     }
     fn ik_report(&self, p: &Vec3) -> IkReport {
         report::ik_report(self, p)
+    }
+    fn ik_lines(&self, report: &IkReport) -> IkLines {
+        report::ik_lines(report)
     }
     fn fk_report(&self, angles: [f64; 3]) -> FkReport {
         report::fk_report(self, angles)
