@@ -3,7 +3,7 @@
 //! - cpu / gpu: paper-max-volume at res 128;
 //! - gpu batch: 256 designs of docs/model.md §7's grid at res 64, in one call;
 //! - the paper's 1568-design sweep at res 64 (designs per second);
-//! - hierarchical against dense evaluation, both presets at res 128 and 256 (CPU).
+//! - hierarchical against dense evaluation, both presets at res 128, 256 and 512 (CPU).
 //!
 //! The GPU groups are skipped (with a notice) when no adapter exists; `dexmap bench` and
 //! `.ci/gpu-check` are the ways to time a real card.
@@ -156,19 +156,36 @@ fn bench(c: &mut Criterion) {
     group.finish();
 
     // Hierarchical evaluation (dexmap::hierarchy) against the dense one, on both presets at
-    // res 128 and 256: the dense sums by halves (`cpu::reduce`, what every command runs), and
-    // the hierarchical sums with Σ1/κ exact and by quadrature. Throughput in fine voxels.
-    use dexmap::hierarchy::{reduce_hierarchical_with, HierarchyOptions, InsideSum};
+    // res 128, 256 and 512: the dense sums and regions by halves (`cpu::reduce`, what the CPU
+    // backend runs on grids below `HIERARCHICAL_MIN_VOXELS` or with --dense), what it runs on
+    // larger ones (`hierarchy::reduce_hierarchical_regions` with quadrature), and the
+    // hierarchical sums alone, with Σ1/κ exact and by quadrature. Throughput in fine voxels.
+    use dexmap::hierarchy::{
+        reduce_hierarchical_regions, reduce_hierarchical_with, HierarchyOptions, InsideSum,
+    };
     for name in ["paper-max-volume", "rotary-delta"] {
         let m = dexmap::mechanism::Mechanism::new(&preset(name).unwrap());
-        for res in [128, 256] {
+        for res in [128, 256, 512] {
             let grid = dexmap::evaluate::design_grid(&m, res).unwrap();
+            let spec = RegionSpec::default();
             let mut group = c.benchmark_group(format!("hierarchical, cpu, {name}, res {res}"));
             group
                 .sample_size(10)
                 .measurement_time(Duration::from_secs(5))
                 .throughput(Throughput::Elements(grid.total()));
-            group.bench_function("dense", |b| b.iter(|| dexmap::cpu::reduce(&m, &grid, 0.5)));
+            group.bench_function("dense, with regions", |b| {
+                b.iter(|| {
+                    let (sums, profile) = dexmap::cpu::reduce(&m, &grid, 0.0);
+                    (sums, dexmap::regions::find_regions(&profile, &grid, &spec))
+                })
+            });
+            let quadrature = HierarchyOptions {
+                inside: InsideSum::Quadrature,
+                ..HierarchyOptions::default()
+            };
+            group.bench_function("hierarchical, quadrature, with regions", |b| {
+                b.iter(|| reduce_hierarchical_regions(&m, &grid, &quadrature, &spec))
+            });
             for (label, inside) in [
                 ("hierarchical, exact", InsideSum::Exact),
                 ("hierarchical, quadrature", InsideSum::Quadrature),

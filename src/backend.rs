@@ -5,7 +5,7 @@ use crate::colormap::{colorize, ColorMode, ColorRange};
 use crate::cpu::{self, Field};
 use crate::gpu::{adapter, GpuError, GpuEvaluator};
 use crate::mechanism::Mechanism;
-use crate::regions::{find_regions, RegionSpec, Regions};
+use crate::regions::{RegionSpec, Regions};
 use crate::sums::Sums;
 use crate::workspace::{SampleGrid, VoxelGrid};
 
@@ -98,10 +98,7 @@ impl Backend {
         match self {
             Backend::Cpu => Ok(jobs
                 .iter()
-                .map(|(m, g)| {
-                    let (sums, profile) = cpu::reduce(m, g, spec.min_inv_cond);
-                    (sums, find_regions(&profile, g, spec))
-                })
+                .map(|(m, g)| crate::hierarchy::reduce_regions(m, g, spec))
                 .collect()),
             Backend::Gpu(g) => g.reduce(jobs, spec),
         }

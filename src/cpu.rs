@@ -109,15 +109,45 @@ fn reduce_with<M: VoxelKernel, const PROFILE: bool, const ESTIMATE: bool>(
         classes.push(class);
     }
     if ESTIMATE {
-        let refined: Vec<Sums> = (0..grid.dims[2])
-            .into_par_iter()
-            .map(|k| refine_layer(&pass, k, &classes))
-            .collect();
-        for s in &refined {
-            sums.merge(s);
-        }
+        sums.merge(&refine_all(&pass, &classes));
     }
     (sums, LayerProfile::stack(pass.layout, layers))
+}
+
+/// The error estimates' sums over the classification `classes` (every layer's bits, as
+/// [`layer`] lays them out): the second pass of [`reduce`], for an evaluator that classed the
+/// voxels another way (`crate::hierarchy`), with the same result bit for bit.
+pub(crate) fn refine_classification<M: VoxelKernel>(
+    m: &M,
+    grid: &VoxelGrid,
+    half: bool,
+    classes: &[Vec<u64>],
+) -> Sums {
+    let pass = Pass {
+        m,
+        grid,
+        min_inv_cond: 0.0,
+        half,
+        near_test: m.near_test(grid.voxel_size),
+        layout: ProfileLayout {
+            nbins: 0,
+            ..ProfileLayout::of(grid)
+        },
+    };
+    refine_all(&pass, classes)
+}
+
+/// [`refine_layer`] over every layer, the partials added in z order.
+fn refine_all<M: VoxelKernel>(pass: &Pass<M>, classes: &[Vec<u64>]) -> Sums {
+    let refined: Vec<Sums> = (0..pass.grid.dims[2])
+        .into_par_iter()
+        .map(|k| refine_layer(pass, k, classes))
+        .collect();
+    let mut sums = Sums::default();
+    for s in &refined {
+        sums.merge(s);
+    }
+    sums
 }
 
 /// What every z layer of one reduction shares.
@@ -257,7 +287,7 @@ fn voxel_centre(row: &Vec3, i: u32, h: f64) -> Vec3 {
 }
 
 /// The u64 words of a row of a layer's classification.
-fn row_words(nx: u32) -> usize {
+pub(crate) fn row_words(nx: u32) -> usize {
     nx.div_ceil(64) as usize
 }
 

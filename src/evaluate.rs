@@ -358,6 +358,13 @@ pub fn metrics_of(
     weights: &[f64],
     backend: &str,
 ) -> Metrics {
+    // The report says where the CPU took the hierarchical evaluation (`crate::hierarchy`).
+    let backend = match e.grid {
+        Some(g) if backend.starts_with("cpu") && crate::hierarchy::used_for(&g) => {
+            format!("{backend}, hierarchical")
+        }
+        _ => backend.to_string(),
+    };
     let mut metrics = Metrics::from_sums(
         design,
         mechanism.assembled(),
@@ -367,7 +374,7 @@ pub fn metrics_of(
         &e.regions,
         e.growths,
         weights,
-        backend,
+        &backend,
         e.seconds,
     );
     metrics.fitted_grid = e.fitted;

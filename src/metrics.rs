@@ -22,7 +22,9 @@ use std::collections::BTreeMap;
 /// about a quarter as much for smooth boundaries, more where the workspace has creases), a floor for
 /// a change that cancels by chance, and a term for the errors that fall only like h (creases in
 /// the grid's plane of symmetry). For GDI the shares weight 1/κ at the voxel centres:
-/// E_G = (Σw + Σ(f − χ)w)/(N + Σ(f − χ)) − GDI, U_G = 2·|E_G| + 0.05·√P·GDI/N. SUR = V/V* also
+/// E_G = (Σw + Σ(f − χ)w)/(N + Σ(f − χ)) − GDI, U_G = 2·|E_G| + 0.05·√P·GDI/N, plus
+/// Q/N where Σ1/κ was summed cell by cell by quadrature with the estimate Q (the hierarchical
+/// evaluation; Q = 0 from the dense ones). SUR = V/V* also
 /// carries the error of max|p_z| (the top of the workspace lies up to about a voxel beyond the
 /// last feasible centre): U_S = SUR·(U_V/V + h/max|p_z|).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
@@ -61,8 +63,9 @@ impl Errors {
         } else {
             gdi
         };
-        let gdi_err =
-            GDI_CHANGE_FACTOR * gdi_change.abs() + GDI_FLOOR_FACTOR * refined.sqrt() * gdi / n;
+        let gdi_err = GDI_CHANGE_FACTOR * gdi_change.abs()
+            + GDI_FLOOR_FACTOR * refined.sqrt() * gdi / n
+            + s.inv_cond_error / n;
         let rel = |e: f64, v: f64| if v > 0.0 { e / v } else { 0.0 };
         let volume_rel = rel(volume_err, volume);
         // A top at z ≈ 0 (SUR's V* vanishing) must not make the ratio infinite.

@@ -670,12 +670,13 @@ pub struct Regions {
     pub required: Option<RequiredFit>,
 }
 
-/// A run of layers [k0, k0 + layers) with every centre of bins below `bins` good.
+/// A run of layers [k0, k0 + layers) with every centre of bins below `bins` good: the
+/// lattice centres of a region.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Run {
-    k0: usize,
-    layers: usize,
-    bins: u32,
+pub struct RegionCells {
+    pub k0: usize,
+    pub layers: usize,
+    pub bins: u32,
 }
 
 /// Bins usable in each layer: the nearest bad bin, capped at the layout's bins, and 0 where the
@@ -701,8 +702,8 @@ fn usable_bins(s: &ShapeProfile, layout: &ProfileLayout, counts: &[u64]) -> Vec<
 
 /// The run of largest volume ((2·bins − 1)² · layers, as the region's width is (2b − 1)Δ); ties
 /// go to the lowest, then the shortest run.
-fn largest_run(bins: &[u32]) -> Option<Run> {
-    let mut best: Option<(u64, Run)> = None;
+fn largest_run(bins: &[u32]) -> Option<RegionCells> {
+    let mut best: Option<(u64, RegionCells)> = None;
     for k0 in 0..bins.len() {
         let mut b = u32::MAX;
         for (k1, &bk) in bins.iter().enumerate().skip(k0) {
@@ -716,7 +717,7 @@ fn largest_run(bins: &[u32]) -> Option<Run> {
             if best.is_none_or(|(bv, _)| v > bv) {
                 best = Some((
                     v,
-                    Run {
+                    RegionCells {
                         k0,
                         layers,
                         bins: b,
@@ -729,15 +730,15 @@ fn largest_run(bins: &[u32]) -> Option<Run> {
 }
 
 /// The widest run of exactly `layers` layers (ties: the lowest).
-fn widest_run(bins: &[u32], layers: usize) -> Option<Run> {
+fn widest_run(bins: &[u32], layers: usize) -> Option<RegionCells> {
     if layers == 0 || layers > bins.len() {
         return None;
     }
-    let mut best: Option<Run> = None;
+    let mut best: Option<RegionCells> = None;
     for k0 in 0..=bins.len() - layers {
         let b = *bins[k0..k0 + layers].iter().min().expect("layers > 0");
         if b > 0 && best.is_none_or(|r| b > r.bins) {
-            best = Some(Run {
+            best = Some(RegionCells {
                 k0,
                 layers,
                 bins: b,
@@ -748,8 +749,8 @@ fn widest_run(bins: &[u32], layers: usize) -> Option<Run> {
 }
 
 /// The tallest run whose layers all have at least `need` bins (ties: the lowest).
-fn tallest_run(bins: &[u32], need: u32) -> Option<Run> {
-    let mut best: Option<Run> = None;
+fn tallest_run(bins: &[u32], need: u32) -> Option<RegionCells> {
+    let mut best: Option<RegionCells> = None;
     let mut start = None;
     for k in 0..=bins.len() {
         let ok = k < bins.len() && bins[k] >= need && need > 0;
@@ -758,7 +759,7 @@ fn tallest_run(bins: &[u32], need: u32) -> Option<Run> {
             (false, Some(k0)) => {
                 let layers = k - k0;
                 if best.is_none_or(|r| layers > r.layers) {
-                    best = Some(Run {
+                    best = Some(RegionCells {
                         k0,
                         layers,
                         bins: need,
@@ -795,29 +796,35 @@ fn lattice_counts(grid: &VoxelGrid, layout: &ProfileLayout) -> (Vec<u64>, Vec<u6
     (cyl, cub)
 }
 
-/// The statistics and extent of a run as a region of `width` × `height` centred in the run's
-/// layers (for a fixed height the run may be a little taller than the region).
-#[allow(clippy::too_many_arguments)]
-fn region_of(
-    run: Run,
-    shape: Shape,
-    s: &ShapeProfile,
-    counts: &[u64],
-    layout: &ProfileLayout,
-    grid: &VoxelGrid,
-    width: f64,
-    height: f64,
-) -> Region {
+/// Σ1/κ and min 1/κ of the good centres of a run's layers in the bins below its `bins`, from
+/// the profile's per-bin sums and minima.
+fn profile_stats(s: &ShapeProfile, layout: &ProfileLayout, run: RegionCells) -> (f64, f64) {
     let nb = layout.nbins as usize;
-    let bins = run.bins as usize;
     let (mut sum, mut min) = (0.0, f64::INFINITY);
     for k in run.k0..run.k0 + run.layers {
-        for b in 0..bins {
+        for b in 0..run.bins as usize {
             sum += s.sum[k * nb + b];
             min = min.min(s.min[k * nb + b]);
         }
     }
-    let voxels = counts[..bins].iter().sum::<u64>() * run.layers as u64;
+    (sum, min)
+}
+
+/// The statistics and extent of a run as a region of `width` × `height` centred in the run's
+/// layers (for a fixed height the run may be a little taller than the region), its Σ1/κ and
+/// min 1/κ from `stats`.
+#[allow(clippy::too_many_arguments)]
+fn region_of(
+    run: RegionCells,
+    shape: Shape,
+    stats: &dyn Fn(Shape, RegionCells) -> (f64, f64),
+    counts: &[u64],
+    grid: &VoxelGrid,
+    width: f64,
+    height: f64,
+) -> Region {
+    let (sum, min) = stats(shape, run);
+    let voxels = counts[..run.bins as usize].iter().sum::<u64>() * run.layers as u64;
     let h = grid.voxel_size;
     let run_lo = grid.origin[2] + run.k0 as f64 * h;
     let run_height = run.layers as f64 * h;
@@ -860,6 +867,27 @@ fn bins_for(width: f64, delta: f64) -> u32 {
 
 /// The usable regions (and the required one) of a design from its profile on `grid`.
 pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> Regions {
+    let stats = |shape: Shape, run: RegionCells| {
+        let s = match shape {
+            Shape::Cylinder => &profile.cylinder,
+            Shape::Box => &profile.cuboid,
+        };
+        profile_stats(s, &profile.layout, run)
+    };
+    find_regions_with(profile, grid, spec, &stats)
+}
+
+/// [`find_regions`] from a profile's nearest bad bins alone (its sums and minima may be
+/// empty), with `stats` giving Σ1/κ (each centre counted once, as the profile's sums count
+/// them) and min 1/κ over the centres of each region chosen: what an evaluator that does not
+/// keep every voxel's 1/κ in bins provides (`crate::hierarchy`). The regions' places depend on
+/// the bad bins only.
+pub fn find_regions_with(
+    profile: &Profile,
+    grid: &VoxelGrid,
+    spec: &RegionSpec,
+    stats: &dyn Fn(Shape, RegionCells) -> (f64, f64),
+) -> Regions {
     let layout = &profile.layout;
     let (cyl_counts, box_counts) = lattice_counts(grid, layout);
     let h = grid.voxel_size;
@@ -877,7 +905,7 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
             }
         };
         found.map_or(Region::default(), |(run, w, ht)| {
-            region_of(run, shape, s, counts, layout, grid, w, ht)
+            region_of(run, shape, stats, counts, grid, w, ht)
         })
     };
     let required = spec.require.map(|req| {
@@ -920,14 +948,13 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
         let answer = margins.answer();
         let placed = match widest {
             Some(r) if fits => region_of(
-                Run {
+                RegionCells {
                     bins: need_bins,
                     ..r
                 },
                 req.shape,
-                s,
+                stats,
                 counts,
-                layout,
                 grid,
                 req.width,
                 req.height,
@@ -1015,7 +1042,7 @@ mod tests {
         // Scores (2b − 1)²·layers: 7²·2 = 98, 5²·3 = 75, 3²·7 = 63, 9²·3 = 243: the last wins.
         assert_eq!(
             largest_run(&bins),
-            Some(Run {
+            Some(RegionCells {
                 k0: 5,
                 layers: 3,
                 bins: 5

@@ -29,6 +29,10 @@ pub struct Sums {
     pub fraction_excess_inv_cond: f64,
     /// ... and how many voxels they are.
     pub refined_voxels: u64,
+    /// The error estimate of `sum_inv_cond` where it was not summed voxel by voxel: 0 from the
+    /// dense evaluators, the quadrature's estimate from the hierarchical one
+    /// ([`crate::hierarchy`]). It enters GDI's error ([`crate::metrics::Errors`]).
+    pub inv_cond_error: f64,
 }
 
 impl Sums {
@@ -48,6 +52,7 @@ impl Sums {
         self.fraction_excess += other.fraction_excess;
         self.fraction_excess_inv_cond += other.fraction_excess_inv_cond;
         self.refined_voxels += other.refined_voxels;
+        self.inv_cond_error += other.inv_cond_error;
     }
 
     /// Adds the sub-voxel terms of one voxel that passed the [`crate::mechanism::puu3::kinematics::NearTest`]: its

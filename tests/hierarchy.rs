@@ -8,10 +8,14 @@
 use dexmap::cpu::reduce_with_symmetry;
 use dexmap::design::{preset, preset_names, Design};
 use dexmap::evaluate::design_grid;
-use dexmap::hierarchy::{reduce_hierarchical_with, HierarchicalSums, HierarchyOptions, InsideSum};
+use dexmap::hierarchy::{
+    reduce_hierarchical_regions, reduce_hierarchical_with, HierarchicalSums, HierarchyOptions,
+    InsideSum,
+};
 use dexmap::kernel::{Failure, VoxelKernel};
 use dexmap::kinematics::Vec3;
 use dexmap::mechanism::Mechanism;
+use dexmap::regions::{find_regions, RegionSpec, Regions, Requirement, Shape};
 use dexmap::sums::Sums;
 use dexmap::workspace::VoxelGrid;
 
@@ -40,14 +44,72 @@ fn assert_same_classification(
         "{what}: max|z|"
     );
     assert_eq!(hier.contradictions, 0, "{what}: contradictions");
+    // The error estimates' sums: the dense loop's second pass over the same classification.
+    assert_eq!(
+        s.refined_voxels, dense.refined_voxels,
+        "{what}: refined voxels"
+    );
+    assert_eq!(
+        s.fraction_excess.to_bits(),
+        dense.fraction_excess.to_bits(),
+        "{what}: fraction excess"
+    );
+    assert_eq!(
+        s.fraction_excess_inv_cond.to_bits(),
+        dense.fraction_excess_inv_cond.to_bits(),
+        "{what}: fraction excess × 1/κ"
+    );
     let diff = (s.sum_inv_cond - dense.sum_inv_cond).abs();
-    let allowed = inv_cond_slack * dense.sum_inv_cond.abs() + hier.inv_cond_error;
+    let allowed = inv_cond_slack * dense.sum_inv_cond.abs() + hier.sums.inv_cond_error;
     assert!(
         diff <= allowed,
         "{what}: Σ1/κ {} vs dense {} (diff {diff:e}, allowed {allowed:e})",
         s.sum_inv_cond,
         dense.sum_inv_cond
     );
+}
+
+/// Asserts that the hierarchical regions are the dense ones: the same places, sizes, voxels,
+/// margins and minimum 1/κ bit for bit, the mean 1/κ to rounding.
+fn assert_same_regions(what: &str, dense: &Regions, hier: &Regions) {
+    let mut pairs = vec![
+        ("cylinder", &dense.cylinder, &hier.cylinder),
+        ("box", &dense.cuboid, &hier.cuboid),
+    ];
+    if let (Some(d), Some(h)) = (&dense.required, &hier.required) {
+        assert_eq!(
+            h.margins, d.margins,
+            "{what}: the required region's margins"
+        );
+        assert_eq!(h.answer, d.answer, "{what}: the required region's answer");
+        pairs.push(("required region", &d.placed, &h.placed));
+    }
+    assert_eq!(dense.required.is_some(), hier.required.is_some(), "{what}");
+    for (shape, d, h) in pairs {
+        assert_eq!(
+            (
+                h.width,
+                h.height,
+                h.z_lo,
+                h.voxels,
+                h.min_inv_cond.to_bits()
+            ),
+            (
+                d.width,
+                d.height,
+                d.z_lo,
+                d.voxels,
+                d.min_inv_cond.to_bits()
+            ),
+            "{what}: the {shape}"
+        );
+        assert!(
+            (h.mean_inv_cond - d.mean_inv_cond).abs() <= 1e-12,
+            "{what}: the {shape}'s mean 1/κ {} vs dense {}",
+            h.mean_inv_cond,
+            d.mean_inv_cond
+        );
+    }
 }
 
 /// Every way of evaluating `design` at `res` against the dense evaluation: exact and by
@@ -65,6 +127,7 @@ fn compare_all(design: &Design, res: u32) -> Option<HierarchicalSums> {
                     coarse_log2,
                     inside,
                     symmetry,
+                    estimates: true,
                 };
                 let hier = reduce_hierarchical_with(&m, &grid, &options);
                 let what = format!(
@@ -78,9 +141,42 @@ fn compare_all(design: &Design, res: u32) -> Option<HierarchicalSums> {
                 };
                 assert_same_classification(&what, &dense, &hier, slack);
                 if inside == InsideSum::Exact {
-                    assert_eq!(hier.inv_cond_error, 0.0, "{what}");
+                    assert_eq!(hier.sums.inv_cond_error, 0.0, "{what}");
                 }
                 last = Some(hier);
+            }
+            // With the usable regions, at the floor 0 (bad: infeasible) and 0.5, and a
+            // required cylinder the largest one's size (which fits, or barely not).
+            for floor in [0.0, 0.5] {
+                let (dense_sums, profile) = reduce_with_symmetry(&m, &grid, floor, symmetry);
+                let mut spec = RegionSpec {
+                    min_inv_cond: floor,
+                    ..RegionSpec::default()
+                };
+                let largest = find_regions(&profile, &grid, &spec).cylinder;
+                spec.require = Some(Requirement {
+                    shape: Shape::Cylinder,
+                    width: largest.width.max(grid.voxel_size),
+                    height: largest.height.max(grid.voxel_size),
+                });
+                let dense = find_regions(&profile, &grid, &spec);
+                let options = HierarchyOptions {
+                    coarse_log2,
+                    inside: InsideSum::Quadrature,
+                    symmetry,
+                    estimates: true,
+                };
+                let (hier, regions) = reduce_hierarchical_regions(&m, &grid, &options, &spec);
+                let what = format!(
+                    "{} at res {res} ({:?}, regions at {floor}, 2^{coarse_log2}, symmetry {symmetry})",
+                    design.name, grid.dims
+                );
+                let slack = if floor > 0.0 { 1e-12 } else { 1e-10 };
+                assert_same_classification(&what, &dense_sums, &hier, slack);
+                if floor > 0.0 {
+                    assert_eq!(hier.sums.inv_cond_error, 0.0, "{what}: Σ1/κ is exact");
+                }
+                assert_same_regions(&what, &dense, &regions);
             }
         }
     }
@@ -163,14 +259,14 @@ fn quadrature_inside_sum_is_within_its_error_estimate_and_cheaper() {
         assert_eq!(exact.sums.feasible, quad.sums.feasible, "{name}");
         let diff = (quad.sums.sum_inv_cond - exact.sums.sum_inv_cond).abs();
         assert!(
-            diff <= quad.inv_cond_error + 1e-10 * exact.sums.sum_inv_cond,
+            diff <= quad.sums.inv_cond_error + 1e-10 * exact.sums.sum_inv_cond,
             "{name}: diff {diff:e} beyond the estimate {:e}",
-            quad.inv_cond_error
+            quad.sums.inv_cond_error
         );
         assert!(
-            quad.inv_cond_error < 1e-3 * exact.sums.sum_inv_cond,
+            quad.sums.inv_cond_error < 1e-3 * exact.sums.sum_inv_cond,
             "{name}: error estimate {:e} of {:e}",
-            quad.inv_cond_error,
+            quad.sums.inv_cond_error,
             exact.sums.sum_inv_cond
         );
         assert!(
@@ -382,4 +478,112 @@ fn cell_test_never_settles_a_ball_across_the_assembly_mode() {
         open += o;
     }
     assert!(settled > 0 && open > 20, "settled {settled}, open {open}");
+}
+
+/// Every leaf of a JSON value by its dotted path.
+fn leaves(v: &serde_json::Value, path: String, out: &mut Vec<(String, serde_json::Value)>) {
+    match v {
+        serde_json::Value::Object(map) => {
+            for (k, x) in map {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                leaves(x, p, out);
+            }
+        }
+        _ => out.push((path, v.clone())),
+    }
+}
+
+/// `eval` on the CPU on grids past `HIERARCHICAL_MIN_VOXELS` is hierarchical, and `--dense`
+/// gives the dense loop: every figure of the two reports the same but GDI (and the mixed
+/// indices made from it, and the regions' mean 1/κ, to rounding), GDI within its error of the
+/// dense one, an error that carries the quadrature's estimate (so above the dense one's; with a
+/// floor above 0 every 1/κ is taken and GDI is the dense one to rounding). With a requirement,
+/// whose margins depend on the bad bins alone.
+#[test]
+fn eval_on_fine_grids_is_hierarchical_and_dense_on_request() {
+    use dexmap::hierarchy::HIERARCHICAL_MIN_VOXELS;
+    for (design, res, floor) in [
+        ("paper-max-volume", "256", "0"),
+        ("paper-max-volume", "256", "0.17"),
+        ("rotary-delta", "384", "0"),
+    ] {
+        let report = |dense: bool| {
+            let mut args = vec![design, "--res", res, "--min-inv-cond", floor];
+            args.extend(["--require", "cylinder=3,0.5"]);
+            if dense {
+                args.push("--dense");
+            }
+            common::cli::eval_json(&args)
+        };
+        let (hier, dense) = (report(false), report(true));
+        let what = format!("{design} at res {res}, floor {floor}");
+        assert!(
+            hier["total_voxels"].as_u64().unwrap() >= HIERARCHICAL_MIN_VOXELS,
+            "{what}: the grid is too small to test the hierarchical path"
+        );
+        let (mut h, mut d) = (Vec::new(), Vec::new());
+        leaves(&hier, String::new(), &mut h);
+        leaves(&dense, String::new(), &mut d);
+        assert_eq!(
+            h.iter().map(|l| &l.0).collect::<Vec<_>>(),
+            d.iter().map(|l| &l.0).collect::<Vec<_>>(),
+            "{what}: keys"
+        );
+        let near = |a: &serde_json::Value, b: &serde_json::Value, tol: f64| {
+            (a.as_f64().unwrap() - b.as_f64().unwrap()).abs() <= tol
+        };
+        let gdi_err = hier["errors"]["gdi"].as_f64().unwrap();
+        for ((key, a), (_, b)) in h.iter().zip(&d) {
+            match key.as_str() {
+                "seconds" | "voxels_per_second" => {}
+                "backend" => assert_eq!(
+                    a.as_str().unwrap(),
+                    format!("{}, hierarchical", b.as_str().unwrap()),
+                    "{what}"
+                ),
+                "gdi" => assert!(near(a, b, gdi_err), "{what}: gdi {a} vs dense {b}"),
+                k if k.starts_with("mixed.") => assert!(near(a, b, gdi_err), "{what}: {k}"),
+                // Above it with quadrature; equal with a floor, which takes every 1/κ.
+                "errors.gdi" | "errors.gdi_rel" if floor == "0" => assert!(
+                    a.as_f64() > b.as_f64(),
+                    "{what}: {key} {a} not above the dense {b}"
+                ),
+                "errors.gdi" | "errors.gdi_rel" => {
+                    assert!(near(a, b, 1e-12), "{what}: {key} {a} vs dense {b}")
+                }
+                k if k.ends_with("mean_inv_cond") && !a.is_null() => {
+                    assert!(near(a, b, 1e-12), "{what}: {k} {a} vs dense {b}")
+                }
+                _ => assert_eq!(a, b, "{what}: {key}"),
+            }
+        }
+        assert_eq!(
+            hier["regions"]["required"]["answer"], "holds",
+            "{what}: the required region is to be placed"
+        );
+    }
+    // `bench` names what it timed.
+    for (flag, hierarchical) in [(None, true), (Some("--dense"), false)] {
+        let mut args = vec![
+            "bench",
+            "paper-max-volume",
+            "--res",
+            "256",
+            "--backend",
+            "cpu",
+        ];
+        args.extend(["--runs", "1", "--json"]);
+        args.extend(flag);
+        let v = common::cli::json_of(&args);
+        let name = v["backend"].as_str().unwrap();
+        assert_eq!(
+            name.ends_with(", hierarchical"),
+            hierarchical,
+            "{flag:?}: {name}"
+        );
+    }
 }

@@ -106,6 +106,7 @@ def evaluate(
     tol: Optional[float] = None,
     max_res: int = 256,
     symmetry: bool = True,
+    dense: bool = False,
     threads: Optional[int] = None,
     wd: Optional[Sequence[float]] = None,
     min_voxels: Optional[int] = None,
@@ -132,6 +133,8 @@ def evaluate(
     Keywords: ``res`` voxels along the longest edge (8..1024); ``backend`` "auto", "gpu" or
     "cpu" (the f64 reference); ``min_inv_cond`` k of the usable regions (0..1); ``require``
     "cylinder=D,H" or "box=W,H"; ``symmetry`` evaluate by halves where the design is mirrored;
+    ``dense`` on the CPU, evaluate voxel by voxel at every resolution (by default a grid of
+    2^23 voxels or more is evaluated hierarchically, as ``dexmap eval`` does without ``--dense``);
     ``threads`` CPU threads (default one per core); ``wd`` the mixed index's weights (default
     0, 0.5, 1); ``min_voxels``, ``max_rel_error`` the under-resolved thresholds; ``verbose``
     prints the library's notices on stderr.
@@ -145,6 +148,7 @@ def evaluate(
         tol=tol,
         max_res=max_res,
         symmetry=symmetry,
+        dense=dense,
         threads=threads,
         wd=None if wd is None else [float(w) for w in wd],
         min_voxels=min_voxels,
@@ -301,6 +305,7 @@ def sweep(
     force: bool = False,
     resume: bool = False,
     symmetry: bool = True,
+    dense: bool = False,
     threads: Optional[int] = None,
     min_voxels: Optional[int] = None,
     max_rel_error: Optional[float] = None,
@@ -317,7 +322,8 @@ def sweep(
     array per results.csv column (as :func:`evaluate`), rows in grid order with ``index`` the
     design's number in the grid. With ``out`` (a folder) the whole sweep runs as ``dexmap sweep
     --out`` (results.csv, summary.json, sweep.json, plots; ``refine``, ``tol``, ``force`` and
-    ``resume`` as its flags) and its results.csv is returned.
+    ``resume`` as its flags) and its results.csv is returned. ``symmetry``, ``dense``,
+    ``threads``, ``min_voxels``, ``max_rel_error`` and ``verbose`` are :func:`evaluate`'s.
     """
     return _dexmap.sweep(
         grid,
@@ -334,6 +340,7 @@ def sweep(
         force=force,
         resume=resume,
         symmetry=symmetry,
+        dense=dense,
         threads=threads,
         min_voxels=min_voxels,
         max_rel_error=max_rel_error,

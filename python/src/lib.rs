@@ -45,8 +45,8 @@ fn runtime_error(e: impl std::fmt::Display) -> PyErr {
 // ---------------------------------------------------------------------------------------------
 // Running an evaluation: the GIL released, Ctrl-C honoured, one at a time.
 
-/// One evaluation at a time in a process: [`dexmap::CANCEL`], the symmetry switch and the
-/// notices' switch are the library's globals.
+/// One evaluation at a time in a process: [`dexmap::CANCEL`], the symmetry and dense switches
+/// and the notices' switch are the library's globals.
 static EVALUATING: Mutex<()> = Mutex::new(());
 
 /// Runs `work` on a worker thread with the GIL released, polling Python's signal handlers every
@@ -57,7 +57,7 @@ static EVALUATING: Mutex<()> = Mutex::new(());
 fn run_cancellable<T: Send>(
     py: Python<'_>,
     sweep_flag: bool,
-    (verbose, symmetry): (bool, bool),
+    (verbose, symmetry, dense): (bool, bool, bool),
     work: impl FnOnce() -> T + Send,
 ) -> PyResult<T> {
     // Wait for another thread's evaluation, still answering Ctrl-C.
@@ -72,7 +72,7 @@ fn run_cancellable<T: Send>(
         }
     };
     // This call's settings, under the lock: another thread's call cannot change them mid-way.
-    settings(verbose, symmetry);
+    settings(verbose, symmetry, dense);
     dexmap::CANCEL.store(false, Ordering::SeqCst);
     dexmap::sweep::INTERRUPTED.store(false, Ordering::SeqCst);
     // Set by the worker when it is done (also when it panics: the guard's drop sets it).
@@ -132,10 +132,12 @@ fn run_cancellable<T: Send>(
 }
 
 /// The library-wide settings of one call: notices on stderr only when `verbose`, evaluation by
-/// halves unless `symmetry` is false (also set before choosing a backend, for its notice).
-fn settings(verbose: bool, symmetry: bool) {
+/// halves unless `symmetry` is false (also set before choosing a backend, for its notice), on
+/// the CPU voxel by voxel at every resolution with `dense` (no hierarchical evaluation).
+fn settings(verbose: bool, symmetry: bool, dense: bool) {
     dexmap::QUIET.store(!verbose, Ordering::Relaxed);
     dexmap::symmetry::set_enabled(symmetry);
+    dexmap::hierarchy::set_dense(dense);
 }
 
 /// Runs `f` on a rayon pool of `threads` threads (kept for later calls), or on the global pool
@@ -601,8 +603,8 @@ fn designs<'py>(py: Python<'py>, designs: &Bound<'py, PyAny>) -> PyResult<Bound<
 /// column, in input order, and `tol_reached` with `tol`.
 #[pyfunction]
 #[pyo3(signature = (designs, *, res=64, backend="auto", min_inv_cond=0.0, require=None, tol=None,
-    max_res=256, symmetry=true, threads=None, wd=None, min_voxels=None, max_rel_error=None,
-    verbose=false))]
+    max_res=256, symmetry=true, dense=false, threads=None, wd=None, min_voxels=None,
+    max_rel_error=None, verbose=false))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate<'py>(
     py: Python<'py>,
@@ -614,6 +616,7 @@ fn evaluate<'py>(
     tol: Option<f64>,
     max_res: i64,
     symmetry: bool,
+    dense: bool,
     threads: Option<i64>,
     wd: Option<Vec<f64>>,
     min_voxels: Option<i64>,
@@ -632,9 +635,9 @@ fn evaluate<'py>(
         objective: None,
         trust: trust(min_voxels, max_rel_error)?,
     };
-    settings(verbose, symmetry);
+    settings(verbose, symmetry, dense);
     let backend = self::backend(backend)?;
-    let evaluated = run_cancellable(py, false, (verbose, symmetry), || {
+    let evaluated = run_cancellable(py, false, (verbose, symmetry, dense), || {
         in_pool(threads, || {
             evaluate_in_batches(&backend, &designs, res, tol, max_res, &rows)
         })
@@ -665,11 +668,11 @@ fn field<'py>(
     let res = check_res("res", res)?;
     let threads = check_threads(threads)?;
     let design = one_design(design)?;
-    settings(verbose, true);
+    settings(verbose, true, false);
     let backend = self::backend(backend)?;
     let m = Mechanism::new(&design);
     // On eval's grid (grown or fitted), so that the field holds the voxels eval counts.
-    let (grid, field) = run_cancellable(py, false, (verbose, true), || {
+    let (grid, field) = run_cancellable(py, false, (verbose, true, false), || {
         in_pool(threads, || -> Result<_, dexmap::gpu::GpuError> {
             let grid = dexmap::evaluate::evaluate_one(&backend, &m, res)?.grid;
             let field = match &grid {
@@ -945,7 +948,7 @@ fn grid_of(obj: &Bound<'_, PyAny>) -> PyResult<SweepGrid> {
 #[pyfunction]
 #[pyo3(signature = (grid=None, *, res=None, backend="auto", out=None, wd=None, require=None,
     min_inv_cond=None, minimize=None, tol=None, max_res=256, refine=false, force=false,
-    resume=false, symmetry=true, threads=None, min_voxels=None, max_rel_error=None,
+    resume=false, symmetry=true, dense=false, threads=None, min_voxels=None, max_rel_error=None,
     verbose=false))]
 #[allow(clippy::too_many_arguments)]
 fn sweep<'py>(
@@ -964,6 +967,7 @@ fn sweep<'py>(
     force: bool,
     resume: bool,
     symmetry: bool,
+    dense: bool,
     threads: Option<i64>,
     min_voxels: Option<i64>,
     max_rel_error: Option<f64>,
@@ -1012,13 +1016,13 @@ fn sweep<'py>(
         objective,
         trust: t,
     };
-    settings(verbose, symmetry);
+    settings(verbose, symmetry, dense);
     let backend = self::backend(backend)?;
     let Some(out) = out else {
         // No folder: the grid pass alone, in memory, batched as the sweep batches it.
         let designs: Vec<(u64, Design)> = grid.designs().collect();
         let (indices, designs): (Vec<u64>, Vec<Design>) = designs.into_iter().unzip();
-        let evaluated = run_cancellable(py, false, (verbose, symmetry), || {
+        let evaluated = run_cancellable(py, false, (verbose, symmetry, dense), || {
             in_pool(threads, || {
                 evaluate_in_batches(&backend, &designs, resolution, None, max_res, &rows)
             })
@@ -1054,7 +1058,7 @@ fn sweep<'py>(
         plot_format: Default::default(),
         stop_after: None,
     };
-    let report = run_cancellable(py, true, (verbose, symmetry), || {
+    let report = run_cancellable(py, true, (verbose, symmetry, dense), || {
         in_pool(threads, || dexmap::sweep::run(&backend, &opts))
     })?
     .map_err(runtime_error)?;

@@ -280,6 +280,18 @@ def test_threads_and_symmetry_keep_the_numbers():
     assert "1 threads" in one["backend"][0]
 
 
+def test_dense_keeps_the_counts_and_moves_gdi_within_its_error():
+    # res 256: a grid past 2^23 voxels, which the CPU evaluates hierarchically unless dense.
+    hier = dexmap.evaluate("paper-max-volume", res=256, backend="cpu")
+    dense = dexmap.evaluate("paper-max-volume", res=256, backend="cpu", dense=True)
+    assert hier["backend"][0] == dense["backend"][0] + ", hierarchical"
+    for key in ("feasible_voxels", "volume", "volume_err", "cyl_diameter", "box_height", "cyl_min_inv_cond"):
+        assert hier[key][0] == dense[key][0], key
+    assert abs(hier["gdi"][0] - dense["gdi"][0]) <= hier["gdi_err"][0]
+    # The quadrature's error estimate joins GDI's.
+    assert hier["gdi_err"][0] > dense["gdi_err"][0]
+
+
 @pytest.mark.skipif(not in_ci() and not os.environ.get("DEXMAP_TEST_GPU"), reason="GPU tests run with CI=true (lavapipe) or DEXMAP_TEST_GPU=1")
 def test_gpu_backend_agrees_with_the_cpu():
     designs = ["paper-max-volume", "paper-max-sur"]

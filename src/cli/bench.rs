@@ -18,17 +18,22 @@ pub(super) fn bench(args: BenchArgs) -> Result<()> {
     evaluate(&backend, &designs, args.res, &DEFAULT_WEIGHTS, &spec)?;
     let mut best = f64::INFINITY;
     let mut voxels = 0u64;
+    // As the reports name it: the CPU's says where it took the hierarchical evaluation.
+    let mut name = backend.name();
     for _ in 0..args.runs {
         let t = Instant::now();
         let metrics = evaluate(&backend, &designs, args.res, &DEFAULT_WEIGHTS, &spec)?;
         best = best.min(t.elapsed().as_secs_f64());
         voxels = metrics.iter().map(|m| m.total_voxels).sum();
+        if let Some(m) = metrics.first() {
+            name.clone_from(&m.backend);
+        }
     }
     let vps = voxels as f64 / best;
     if args.json {
         let v = json!({
             "design": design.name,
-            "backend": backend.name(),
+            "backend": name,
             "resolution": args.res,
             "batch": args.batch,
             "runs": args.runs,
@@ -48,7 +53,7 @@ pub(super) fn bench(args: BenchArgs) -> Result<()> {
         outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         outln!("design       {}", design.name);
-        outln!("backend      {}", backend.name());
+        outln!("backend      {name}");
         if let Backend::Gpu(g) = &backend {
             outln!("kernel       {}", g.kernel_shape());
         }

@@ -60,6 +60,7 @@ use anyhow::Result;
 pub fn run(cli: Cli) -> Result<()> {
     crate::QUIET.store(cli.quiet, std::sync::atomic::Ordering::Relaxed);
     crate::symmetry::set_enabled(!cli.no_symmetry);
+    crate::hierarchy::set_dense(cli.dense);
     if let Some(n) = cli.threads {
         rayon::ThreadPoolBuilder::new()
             .num_threads(usize::from(n))

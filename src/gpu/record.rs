@@ -684,6 +684,7 @@ impl PartialTotal {
             fraction_excess: real("fraction_excess"),
             fraction_excess_inv_cond: real("fraction_excess_inv_cond"),
             refined_voxels: count("refined_voxels"),
+            inv_cond_error: 0.0,
             feasible_cells: (feasible > 0).then(|| {
                 let (lo, hi) = (corner("cells_lo"), corner("cells_hi"));
                 match mirrored_rows {
@@ -776,6 +777,7 @@ mod tests {
                 fraction_excess: f("fraction_excess"),
                 fraction_excess_inv_cond: f("fraction_excess_inv_cond"),
                 refined_voxels: u64::from(u("refined_voxels")),
+                inv_cond_error: 0.0,
                 feasible_cells: (u("feasible") > 0).then(|| {
                     let (lo, hi) = (corner("cells_lo"), corner("cells_hi"));
                     match rows {

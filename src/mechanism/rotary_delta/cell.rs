@@ -48,6 +48,7 @@ struct CellLimb {
 // Each "proven" branch needs a comparison that holds, so that a NaN leaves the cell open: the
 // negated comparisons are meant.
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
+#[inline(always)]
 fn settle_delta_limb(
     m: &RotaryDelta,
     limb: &DeltaLimb,
@@ -116,6 +117,7 @@ fn settle_delta_limb(
 /// Σ_i δ_i(|f_j × f_k| + δ_j + δ_k) (a sum of three determinants, each with one difference),
 /// and the tilt ((f_1 − f_2) × (f_1 − f_3))_z by at most |Δa|(|b| + |Δb|) + |a||Δb| for
 /// a = f_1 − f_2, b = f_1 − f_3; both must keep their signs.
+#[inline(always)]
 fn settle_delta_mode(limbs: &[CellLimb; 3]) -> Option<bool> {
     let [f1, f2, f3] = limbs.map(|l| l.forearm_dir);
     let [m1, m2, m3] = limbs.map(|l| l.moved);
@@ -132,6 +134,7 @@ fn settle_delta_mode(limbs: &[CellLimb; 3]) -> Option<bool> {
 }
 
 /// `VoxelKernel::settle_cell` for the rotary delta: the limbs in their order, then the mode.
+#[inline(always)]
 pub fn settle_cell(
     m: &RotaryDelta,
     centre: &Vec3,
@@ -164,6 +167,7 @@ pub fn settle_cell(
 }
 
 /// `VoxelKernel::settle_limb` for the rotary delta: one limb's constraints alone.
+#[inline(always)]
 pub fn settle_limb(m: &RotaryDelta, limb: usize, centre: &Vec3, radius: f64) -> Option<u8> {
     match settle_delta_limb(m, &m.limbs[limb], centre, radius) {
         Ok(Some(_)) => Some(0),

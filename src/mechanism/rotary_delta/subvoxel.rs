@@ -203,6 +203,7 @@ impl crate::kernel::VoxelKernel for RotaryDelta {
     fn inverse_condition_unconstrained(&self, p: &Vec3) -> f64 {
         inverse_condition_unconstrained(self, p)
     }
+    #[inline(always)]
     fn settle_cell(
         &self,
         centre: &Vec3,
@@ -210,6 +211,7 @@ impl crate::kernel::VoxelKernel for RotaryDelta {
     ) -> Option<Result<(), crate::kernel::Failure>> {
         cell::settle_cell(self, centre, radius)
     }
+    #[inline(always)]
     fn settle_limb(&self, centre: &Vec3, radius: f64, limb: usize) -> Option<u8> {
         cell::settle_limb(self, limb, centre, radius)
     }
