@@ -506,21 +506,29 @@ fn leaves(v: &serde_json::Value, path: String, out: &mut Vec<(String, serde_json
 #[test]
 fn eval_on_fine_grids_is_hierarchical_and_dense_on_request() {
     use dexmap::hierarchy::HIERARCHICAL_MIN_VOXELS;
-    for (design, res, floor) in [
-        ("paper-max-volume", "256", "0"),
-        ("paper-max-volume", "256", "0.17"),
-        ("rotary-delta", "384", "0"),
+    for (design, res, floor, extra) in [
+        ("paper-max-volume", "256", "0", None),
+        ("paper-max-volume", "256", "0.17", None),
+        // The widest regions of a fixed height.
+        (
+            "paper-max-volume",
+            "256",
+            "0",
+            Some(["--region-height", "0.4"]),
+        ),
+        ("rotary-delta", "384", "0", None),
     ] {
         let report = |dense: bool| {
             let mut args = vec![design, "--res", res, "--min-inv-cond", floor];
             args.extend(["--require", "cylinder=3,0.5"]);
+            args.extend(extra.iter().flatten());
             if dense {
                 args.push("--dense");
             }
             common::cli::eval_json(&args)
         };
         let (hier, dense) = (report(false), report(true));
-        let what = format!("{design} at res {res}, floor {floor}");
+        let what = format!("{design} at res {res}, floor {floor}, {extra:?}");
         assert!(
             hier["total_voxels"].as_u64().unwrap() >= HIERARCHICAL_MIN_VOXELS,
             "{what}: the grid is too small to test the hierarchical path"
