@@ -1,0 +1,129 @@
+//! The regions' 1/κ on the hierarchical path: Σ1/κ and min 1/κ over the voxels of the regions
+//! found from the walk's bad bins, the second of its two steps (see the module above).
+
+use crate::condition::inverse_condition_many;
+use crate::geometry::Vec3;
+use crate::kernel::VoxelKernel;
+use crate::regions::{bins_of, ProfileLayout, RegionCells, Shape};
+use crate::workspace::VoxelGrid;
+use rayon::prelude::*;
+
+/// Σ1/κ (each centre counted once, a mirror pair twice) and min 1/κ over the centres of each
+/// region of `regions`: layers `k0`.. of `layers`, bins of the shape below `bins`, every centre
+/// good for certain. One pass over the layers the regions span (in parallel, the layers' sums
+/// added in z order), each centre tested once for all the regions that hold it. A centre that
+/// fails its test (none can, the bins having been found from the same tests) is left out.
+pub fn region_stats<M: VoxelKernel>(
+    m: &M,
+    grid: &VoxelGrid,
+    half: bool,
+    layout: &ProfileLayout,
+    regions: &[(Shape, RegionCells)],
+) -> Vec<(f64, f64)> {
+    assert!(regions.len() <= 8, "a mask of 8 regions");
+    let [nx, ny, _] = grid.dims;
+    let rows = if half { ny.div_ceil(2) } else { ny };
+    let near = m.near_test(grid.voxel_size);
+    let h = grid.voxel_size;
+    // Centres of a bin below b lie within (b − ½)Δ of the axis (in r, or in |x| and |y|): a
+    // row's candidates are those within a voxel more, each then binned exactly as the profile
+    // bins it.
+    let reach: Vec<f64> = regions
+        .iter()
+        .map(|(_, c)| (f64::from(c.bins) - 0.5) * layout.delta + h)
+        .collect();
+    let layer = |k: u32| -> Vec<(f64, f64)> {
+        let mut stats = vec![(0.0, f64::INFINITY); regions.len()];
+        if crate::cancelled() {
+            return stats;
+        }
+        let active: Vec<usize> = (0..regions.len())
+            .filter(|&r| {
+                (regions[r].1.k0..regions[r].1.k0 + regions[r].1.layers).contains(&(k as usize))
+            })
+            .collect();
+        // The rows waiting for their 1/κ (of weight 1 and 2), with the regions holding each.
+        let mut pending: [Vec<(M::Rows, u8)>; 2] = [Vec::new(), Vec::new()];
+        let mut scaled = Vec::new();
+        let mut flush = |pending: &mut [Vec<(M::Rows, u8)>; 2], stats: &mut [(f64, f64)]| {
+            for (twice, waiting) in pending.iter_mut().enumerate() {
+                scaled.clear();
+                scaled.extend(waiting.iter().map(|(r, _)| m.scaled_rows(r)));
+                let mut n = 0;
+                inverse_condition_many(&scaled, |v| {
+                    let mask = waiting[n].1;
+                    n += 1;
+                    for (r, (sum, min)) in stats.iter_mut().enumerate() {
+                        if mask >> r & 1 == 1 {
+                            *sum += if twice == 1 { v + v } else { v };
+                            *min = min.min(v);
+                        }
+                    }
+                });
+                waiting.clear();
+            }
+        };
+        for j in 0..rows {
+            let row = grid.centre(0, j, k);
+            let twice = usize::from(half && ny - 1 - j != j);
+            // The candidates: the union of the active regions' chords.
+            let (mut from, mut to) = (f64::INFINITY, f64::NEG_INFINITY);
+            for &r in &active {
+                if row.y.abs() > reach[r] {
+                    continue;
+                }
+                let half_chord = match regions[r].0 {
+                    Shape::Cylinder => (reach[r] * reach[r] - row.y * row.y).max(0.0).sqrt(),
+                    Shape::Box => reach[r],
+                };
+                from = from.min(((-half_chord - row.x) / h).floor().max(0.0));
+                to = to.max(((half_chord - row.x) / h).ceil().min(f64::from(nx) - 1.0));
+            }
+            if to < from {
+                continue;
+            }
+            for i in from as u32..=to as u32 {
+                let x = row.x + f64::from(i) * h;
+                let (rb, cb) = bins_of(x, row.y, layout.inv_delta);
+                let mut mask = 0u8;
+                for &r in &active {
+                    let (shape, cells) = regions[r];
+                    let bin = match shape {
+                        Shape::Cylinder => rb,
+                        Shape::Box => cb,
+                    };
+                    if bin < cells.bins {
+                        mask |= 1 << r;
+                    }
+                }
+                if mask == 0 {
+                    continue;
+                }
+                let p = Vec3::new(x, row.y, row.z);
+                if let Ok(rows) = m.check::<false>(&p, &near, &mut 0) {
+                    pending[twice].push((rows, mask));
+                }
+            }
+            if pending[0].len() + pending[1].len() > 1024 {
+                flush(&mut pending, &mut stats);
+            }
+        }
+        flush(&mut pending, &mut stats);
+        stats
+    };
+    let lo = regions.iter().map(|(_, c)| c.k0).min().unwrap_or(0) as u32;
+    let hi = regions
+        .iter()
+        .map(|(_, c)| c.k0 + c.layers)
+        .max()
+        .unwrap_or(0) as u32;
+    let partials: Vec<Vec<(f64, f64)>> = (lo..hi).into_par_iter().map(layer).collect();
+    let mut out = vec![(0.0, f64::INFINITY); regions.len()];
+    for p in partials {
+        for ((sum, min), (s, m)) in out.iter_mut().zip(p) {
+            *sum += s;
+            *min = min.min(m);
+        }
+    }
+    out
+}
