@@ -878,8 +878,9 @@ pub fn find_regions(profile: &Profile, grid: &VoxelGrid, spec: &RegionSpec) -> R
 }
 
 /// [`find_regions`] from a profile's nearest bad bins alone (its sums and minima may be
-/// empty), with `stats` giving Σ1/κ (each centre counted once, as the profile's sums count
-/// them) and min 1/κ over the centres of each region chosen: what an evaluator that does not
+/// empty), with `stats` giving Σ1/κ (as the profile's sums count it: by halves, a centre of a
+/// row evaluated for its mirror row too counts twice) and min 1/κ over the centres of each
+/// region chosen: what an evaluator that does not
 /// keep every voxel's 1/κ in bins provides (`crate::hierarchy`). The regions' places depend on
 /// the bad bins only.
 pub fn find_regions_with(

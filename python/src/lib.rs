@@ -72,7 +72,10 @@ fn run_cancellable<T: Send>(
         }
     };
     // This call's settings, under the lock: another thread's call cannot change them mid-way.
-    settings(verbose, symmetry, dense);
+    settings(verbose, symmetry);
+    // Not before the lock (as the notices' and symmetry's are, for choosing the backend):
+    // nothing reads it until the evaluation, which another thread's call must not switch.
+    dexmap::hierarchy::set_dense(dense);
     dexmap::CANCEL.store(false, Ordering::SeqCst);
     dexmap::sweep::INTERRUPTED.store(false, Ordering::SeqCst);
     // Set by the worker when it is done (also when it panics: the guard's drop sets it).
@@ -132,12 +135,10 @@ fn run_cancellable<T: Send>(
 }
 
 /// The library-wide settings of one call: notices on stderr only when `verbose`, evaluation by
-/// halves unless `symmetry` is false (also set before choosing a backend, for its notice), on
-/// the CPU voxel by voxel at every resolution with `dense` (no hierarchical evaluation).
-fn settings(verbose: bool, symmetry: bool, dense: bool) {
+/// halves unless `symmetry` is false (also set before choosing a backend, for its notice).
+fn settings(verbose: bool, symmetry: bool) {
     dexmap::QUIET.store(!verbose, Ordering::Relaxed);
     dexmap::symmetry::set_enabled(symmetry);
-    dexmap::hierarchy::set_dense(dense);
 }
 
 /// Runs `f` on a rayon pool of `threads` threads (kept for later calls), or on the global pool
@@ -635,7 +636,7 @@ fn evaluate<'py>(
         objective: None,
         trust: trust(min_voxels, max_rel_error)?,
     };
-    settings(verbose, symmetry, dense);
+    settings(verbose, symmetry);
     let backend = self::backend(backend)?;
     let evaluated = run_cancellable(py, false, (verbose, symmetry, dense), || {
         in_pool(threads, || {
@@ -668,7 +669,7 @@ fn field<'py>(
     let res = check_res("res", res)?;
     let threads = check_threads(threads)?;
     let design = one_design(design)?;
-    settings(verbose, true, false);
+    settings(verbose, true);
     let backend = self::backend(backend)?;
     let m = Mechanism::new(&design);
     // On eval's grid (grown or fitted), so that the field holds the voxels eval counts.
@@ -1016,7 +1017,7 @@ fn sweep<'py>(
         objective,
         trust: t,
     };
-    settings(verbose, symmetry, dense);
+    settings(verbose, symmetry);
     let backend = self::backend(backend)?;
     let Some(out) = out else {
         // No folder: the grid pass alone, in memory, batched as the sweep batches it.

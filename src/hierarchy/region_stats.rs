@@ -21,9 +21,6 @@ pub fn region_stats<M: VoxelKernel>(
     regions: &[(Shape, RegionCells)],
 ) -> Vec<(f64, f64)> {
     assert!(regions.len() <= 8, "a mask of 8 regions");
-    let [nx, ny, _] = grid.dims;
-    let rows = if half { ny.div_ceil(2) } else { ny };
-    let near = m.near_test(grid.voxel_size);
     let h = grid.voxel_size;
     // Centres of a bin below b lie within (b − ½)Δ of the axis (in r, or in |x| and |y|): a
     // row's candidates are those within a voxel more, each then binned exactly as the profile
@@ -32,84 +29,23 @@ pub fn region_stats<M: VoxelKernel>(
         .iter()
         .map(|(_, c)| (f64::from(c.bins) - 0.5) * layout.delta + h)
         .collect();
-    let layer = |k: u32| -> Vec<(f64, f64)> {
-        let mut stats = vec![(0.0, f64::INFINITY); regions.len()];
-        if crate::cancelled() {
-            return stats;
+    let pass = Pass {
+        m,
+        grid,
+        half,
+        near: m.near_test(h),
+        reach,
+        regions,
+        layout,
+    };
+    let wide = crate::lanes::wide();
+    let layer = |k: u32| {
+        #[cfg(target_arch = "x86_64")]
+        if wide {
+            // SAFETY: `wide` says the CPU has AVX2, all that `layer_avx2` enables.
+            return unsafe { layer_avx2(&pass, k) };
         }
-        let active: Vec<usize> = (0..regions.len())
-            .filter(|&r| {
-                (regions[r].1.k0..regions[r].1.k0 + regions[r].1.layers).contains(&(k as usize))
-            })
-            .collect();
-        // The rows waiting for their 1/κ (of weight 1 and 2), with the regions holding each.
-        let mut pending: [Vec<(M::Rows, u8)>; 2] = [Vec::new(), Vec::new()];
-        let mut scaled = Vec::new();
-        let mut flush = |pending: &mut [Vec<(M::Rows, u8)>; 2], stats: &mut [(f64, f64)]| {
-            for (twice, waiting) in pending.iter_mut().enumerate() {
-                scaled.clear();
-                scaled.extend(waiting.iter().map(|(r, _)| m.scaled_rows(r)));
-                let mut n = 0;
-                inverse_condition_many(&scaled, |v| {
-                    let mask = waiting[n].1;
-                    n += 1;
-                    for (r, (sum, min)) in stats.iter_mut().enumerate() {
-                        if mask >> r & 1 == 1 {
-                            *sum += if twice == 1 { v + v } else { v };
-                            *min = min.min(v);
-                        }
-                    }
-                });
-                waiting.clear();
-            }
-        };
-        for j in 0..rows {
-            let row = grid.centre(0, j, k);
-            let twice = usize::from(half && ny - 1 - j != j);
-            // The candidates: the union of the active regions' chords.
-            let (mut from, mut to) = (f64::INFINITY, f64::NEG_INFINITY);
-            for &r in &active {
-                if row.y.abs() > reach[r] {
-                    continue;
-                }
-                let half_chord = match regions[r].0 {
-                    Shape::Cylinder => (reach[r] * reach[r] - row.y * row.y).max(0.0).sqrt(),
-                    Shape::Box => reach[r],
-                };
-                from = from.min(((-half_chord - row.x) / h).floor().max(0.0));
-                to = to.max(((half_chord - row.x) / h).ceil().min(f64::from(nx) - 1.0));
-            }
-            if to < from {
-                continue;
-            }
-            for i in from as u32..=to as u32 {
-                let x = row.x + f64::from(i) * h;
-                let (rb, cb) = bins_of(x, row.y, layout.inv_delta);
-                let mut mask = 0u8;
-                for &r in &active {
-                    let (shape, cells) = regions[r];
-                    let bin = match shape {
-                        Shape::Cylinder => rb,
-                        Shape::Box => cb,
-                    };
-                    if bin < cells.bins {
-                        mask |= 1 << r;
-                    }
-                }
-                if mask == 0 {
-                    continue;
-                }
-                let p = Vec3::new(x, row.y, row.z);
-                if let Ok(rows) = m.check::<false>(&p, &near, &mut 0) {
-                    pending[twice].push((rows, mask));
-                }
-            }
-            if pending[0].len() + pending[1].len() > 1024 {
-                flush(&mut pending, &mut stats);
-            }
-        }
-        flush(&mut pending, &mut stats);
-        stats
+        layer(&pass, k)
     };
     let lo = regions.iter().map(|(_, c)| c.k0).min().unwrap_or(0) as u32;
     let hi = regions
@@ -126,4 +62,117 @@ pub fn region_stats<M: VoxelKernel>(
         }
     }
     out
+}
+
+/// What every layer of one [`region_stats`] pass shares.
+struct Pass<'a, M: VoxelKernel> {
+    m: &'a M,
+    grid: &'a VoxelGrid,
+    half: bool,
+    near: M::Near,
+    /// Per region, how far from the axis its candidates reach.
+    reach: Vec<f64>,
+    regions: &'a [(Shape, RegionCells)],
+    layout: &'a ProfileLayout,
+}
+
+/// [`layer`] compiled for AVX2, as the dense loop's layers are (`crate::lanes`): the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn layer_avx2<M: VoxelKernel>(pass: &Pass<M>, k: u32) -> Vec<(f64, f64)> {
+    layer(pass, k)
+}
+
+/// Layer k's part of [`region_stats`]: each region's Σ1/κ and min 1/κ there.
+#[inline(always)]
+fn layer<M: VoxelKernel>(pass: &Pass<M>, k: u32) -> Vec<(f64, f64)> {
+    let Pass {
+        m,
+        grid,
+        half,
+        near,
+        reach,
+        regions,
+        layout,
+    } = pass;
+    let [nx, ny, _] = grid.dims;
+    let rows = if *half { ny.div_ceil(2) } else { ny };
+    let h = grid.voxel_size;
+    let mut stats = vec![(0.0, f64::INFINITY); regions.len()];
+    if crate::cancelled() {
+        return stats;
+    }
+    let active: Vec<usize> = (0..regions.len())
+        .filter(|&r| {
+            (regions[r].1.k0..regions[r].1.k0 + regions[r].1.layers).contains(&(k as usize))
+        })
+        .collect();
+    // The rows waiting for their 1/κ (of weight 1 and 2), with the regions holding each.
+    let mut pending: [Vec<(M::Rows, u8)>; 2] = [Vec::new(), Vec::new()];
+    let mut scaled = Vec::new();
+    let mut flush = |pending: &mut [Vec<(M::Rows, u8)>; 2], stats: &mut [(f64, f64)]| {
+        for (twice, waiting) in pending.iter_mut().enumerate() {
+            scaled.clear();
+            scaled.extend(waiting.iter().map(|(r, _)| m.scaled_rows(r)));
+            let mut n = 0;
+            inverse_condition_many(&scaled, |v| {
+                let mask = waiting[n].1;
+                n += 1;
+                for (r, (sum, min)) in stats.iter_mut().enumerate() {
+                    if mask >> r & 1 == 1 {
+                        *sum += if twice == 1 { v + v } else { v };
+                        *min = min.min(v);
+                    }
+                }
+            });
+            waiting.clear();
+        }
+    };
+    for j in 0..rows {
+        let row = grid.centre(0, j, k);
+        let twice = usize::from(*half && ny - 1 - j != j);
+        // The candidates: the union of the active regions' chords.
+        let (mut from, mut to) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &r in &active {
+            if row.y.abs() > reach[r] {
+                continue;
+            }
+            let half_chord = match regions[r].0 {
+                Shape::Cylinder => (reach[r] * reach[r] - row.y * row.y).max(0.0).sqrt(),
+                Shape::Box => reach[r],
+            };
+            from = from.min(((-half_chord - row.x) / h).floor().max(0.0));
+            to = to.max(((half_chord - row.x) / h).ceil().min(f64::from(nx) - 1.0));
+        }
+        if to < from {
+            continue;
+        }
+        for i in from as u32..=to as u32 {
+            let x = row.x + f64::from(i) * h;
+            let (rb, cb) = bins_of(x, row.y, layout.inv_delta);
+            let mut mask = 0u8;
+            for &r in &active {
+                let (shape, cells) = regions[r];
+                let bin = match shape {
+                    Shape::Cylinder => rb,
+                    Shape::Box => cb,
+                };
+                if bin < cells.bins {
+                    mask |= 1 << r;
+                }
+            }
+            if mask == 0 {
+                continue;
+            }
+            let p = Vec3::new(x, row.y, row.z);
+            if let Ok(rows) = m.check::<false>(&p, near, &mut 0) {
+                pending[twice].push((rows, mask));
+            }
+        }
+        if pending[0].len() + pending[1].len() > 1024 {
+            flush(&mut pending, &mut stats);
+        }
+    }
+    flush(&mut pending, &mut stats);
+    stats
 }

@@ -359,7 +359,9 @@ impl<M: VoxelKernel> Walk<'_, M> {
                     let mut n = 0;
                     inverse_condition_many(&acc.scaled, |v| {
                         s.sum_inv_cond += if twice == 1 { v + v } else { v };
-                        if v < floor {
+                        // Good only when v ≥ floor, as `LayerProfile::row` takes it (a NaN
+                        // is bad there too).
+                        if v.is_nan() || v < floor {
                             below.push(at[n]);
                         }
                         n += 1;

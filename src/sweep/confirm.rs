@@ -132,6 +132,7 @@ pub fn confirm_optima(
     }
     let mut res = resolution;
     let mut evaluations = 0u64;
+    let mut names: BTreeMap<u32, String> = BTreeMap::new();
     while !active.is_empty() && res < max_res {
         // An interrupted confirmation leaves optima open: the run is not finished.
         if INTERRUPTED.load(Ordering::SeqCst) {
@@ -147,6 +148,10 @@ pub fn confirm_optima(
         let batch: Vec<crate::design::Design> = designs.iter().map(|(_, d)| d.clone()).collect();
         let metrics: Vec<Metrics> = evaluate_batch(backend, &batch, res, rows, true)?;
         evaluations += metrics.len() as u64;
+        // The backend as the rows name it at this resolution (the CPU's: hierarchical or not).
+        if let Some(m) = metrics.first() {
+            names.insert(res, m.backend.clone());
+        }
         let by_index: BTreeMap<u64, &Metrics> =
             designs.iter().map(|(i, _)| *i).zip(&metrics).collect();
         active.retain(|&w| {
@@ -172,7 +177,10 @@ pub fn confirm_optima(
         .flatten()
         .map(|c| Confirmed {
             evaluations,
-            backend: backend.name(),
+            backend: names
+                .get(&c.resolution)
+                .cloned()
+                .unwrap_or_else(|| backend.name()),
             ..c
         })
         .collect())
