@@ -360,7 +360,10 @@ pub fn metrics_of(
 ) -> Metrics {
     // The report says where the CPU took the hierarchical evaluation (`crate::hierarchy`).
     let backend = match e.grid {
-        Some(g) if backend.starts_with("cpu") && crate::hierarchy::used_for(&g) => {
+        Some(g)
+            if backend.starts_with("cpu")
+                && crate::hierarchy::used_for(&g, e.regions.min_inv_cond) =>
+        {
             format!("{backend}, hierarchical")
         }
         _ => backend.to_string(),

@@ -500,9 +500,9 @@ fn leaves(v: &serde_json::Value, path: String, out: &mut Vec<(String, serde_json
 /// `eval` on the CPU on grids past `HIERARCHICAL_MIN_VOXELS` is hierarchical, and `--dense`
 /// gives the dense loop: every figure of the two reports the same but GDI (and the mixed
 /// indices made from it, and the regions' mean 1/κ, to rounding), GDI within its error of the
-/// dense one, an error that carries the quadrature's estimate (so above the dense one's; with a
-/// floor above 0 every 1/κ is taken and GDI is the dense one to rounding). With a requirement,
-/// whose margins depend on the bad bins alone.
+/// dense one, an error that carries the quadrature's estimate (so above the dense one's). A
+/// floor above 0 takes the dense loop either way: the two reports are then the same. With a
+/// requirement, whose margins depend on the bad bins alone.
 #[test]
 fn eval_on_fine_grids_is_hierarchical_and_dense_on_request() {
     use dexmap::hierarchy::HIERARCHICAL_MIN_VOXELS;
@@ -548,21 +548,19 @@ fn eval_on_fine_grids_is_hierarchical_and_dense_on_request() {
         for ((key, a), (_, b)) in h.iter().zip(&d) {
             match key.as_str() {
                 "seconds" | "voxels_per_second" => {}
-                "backend" => assert_eq!(
+                // A floor above 0 takes the dense loop on either path (it was no faster).
+                "backend" if floor == "0" => assert_eq!(
                     a.as_str().unwrap(),
                     format!("{}, hierarchical", b.as_str().unwrap()),
                     "{what}"
                 ),
                 "gdi" => assert!(near(a, b, gdi_err), "{what}: gdi {a} vs dense {b}"),
                 k if k.starts_with("mixed.") => assert!(near(a, b, gdi_err), "{what}: {k}"),
-                // Above it with quadrature; equal with a floor, which takes every 1/κ.
+                // Above it with quadrature.
                 "errors.gdi" | "errors.gdi_rel" if floor == "0" => assert!(
                     a.as_f64() > b.as_f64(),
                     "{what}: {key} {a} not above the dense {b}"
                 ),
-                "errors.gdi" | "errors.gdi_rel" => {
-                    assert!(near(a, b, 1e-12), "{what}: {key} {a} vs dense {b}")
-                }
                 k if k.ends_with("mean_inv_cond") && !a.is_null() => {
                     assert!(near(a, b, 1e-12), "{what}: {k} {a} vs dense {b}")
                 }

@@ -68,10 +68,12 @@ pub fn set_dense(on: bool) {
     DENSE.store(on, Ordering::Relaxed);
 }
 
-/// Whether the CPU backend evaluates `grid` hierarchically: a grid of at least
-/// [`HIERARCHICAL_MIN_VOXELS`], without `--dense`.
-pub fn used_for(grid: &VoxelGrid) -> bool {
-    !dense() && grid.total() >= HIERARCHICAL_MIN_VOXELS
+/// Whether the CPU backend evaluates `grid` hierarchically for regions under the floor
+/// `min_inv_cond`: a grid of at least [`HIERARCHICAL_MIN_VOXELS`], no floor (a floor above 0
+/// takes every feasible voxel's 1/κ on either path, and the hierarchical one was measured no
+/// faster then: docs/performance.md), without `--dense`.
+pub fn used_for(grid: &VoxelGrid, min_inv_cond: f64) -> bool {
+    !dense() && min_inv_cond <= 0.0 && grid.total() >= HIERARCHICAL_MIN_VOXELS
 }
 
 /// What the CPU backend computes for one design on `grid`: its sums and its usable regions
@@ -80,7 +82,7 @@ pub fn used_for(grid: &VoxelGrid) -> bool {
 /// loop ([`crate::cpu::reduce`]). Either way V, the fail counts, the error estimates' sums and
 /// the regions' places are the same.
 pub fn reduce_regions(m: &Mechanism, grid: &VoxelGrid, spec: &RegionSpec) -> (Sums, Regions) {
-    if used_for(grid) {
+    if used_for(grid, spec.min_inv_cond) {
         let options = HierarchyOptions {
             inside: InsideSum::Quadrature,
             symmetry: crate::symmetry::enabled(),
