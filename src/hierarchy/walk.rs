@@ -63,11 +63,18 @@ impl<R> Acc<R> {
     /// The bins of a bad centre at (x, y) in layer k.
     #[inline(always)]
     fn bad(&mut self, inv_delta: f64, k: u32, x: f64, y: f64) {
-        let (rb, cb) = bins_of(x, y, inv_delta);
-        let b = &mut self.bad[(k - self.first_layer) as usize];
-        b[0] = b[0].min(rb);
-        b[1] = b[1].min(cb);
+        mark_bad(&mut self.bad, self.first_layer, inv_delta, (k, x, y));
     }
+}
+
+/// The bins of a bad centre at (x, y) in layer k, into the least bins of the layers from
+/// `first_layer` on.
+#[inline(always)]
+fn mark_bad(bad: &mut [[u32; 2]], first_layer: u32, inv_delta: f64, (k, x, y): (u32, f64, f64)) {
+    let (rb, cb) = bins_of(x, y, inv_delta);
+    let b = &mut bad[(k - first_layer) as usize];
+    b[0] = b[0].min(rb);
+    b[1] = b[1].min(cb);
 }
 
 /// The walk over `grid` (by halves with `half`): the sums, and with a floor `min_inv_cond` a
@@ -354,21 +361,17 @@ impl<M: VoxelKernel> Walk<'_, M> {
             let s = &mut acc.out.sums;
             match self.regions {
                 Some((layout, floor)) if floor > 0.0 => {
-                    let mut below = Vec::new();
-                    let at = &acc.pending_at[twice];
+                    let (at, bad, first) = (&acc.pending_at[twice], &mut acc.bad, acc.first_layer);
                     let mut n = 0;
                     inverse_condition_many(&acc.scaled, |v| {
                         s.sum_inv_cond += if twice == 1 { v + v } else { v };
                         // Good only when v ≥ floor, as `LayerProfile::row` takes it (a NaN
                         // is bad there too).
                         if v.is_nan() || v < floor {
-                            below.push(at[n]);
+                            mark_bad(bad, first, layout.inv_delta, at[n]);
                         }
                         n += 1;
                     });
-                    for (k, x, y) in below {
-                        acc.bad(layout.inv_delta, k, x, y);
-                    }
                 }
                 _ => inverse_condition_many(&acc.scaled, |v| {
                     s.sum_inv_cond += if twice == 1 { v + v } else { v };
