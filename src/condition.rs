@@ -116,6 +116,14 @@ pub fn inverse_condition_many(rows: &[[Vec3; 3]], mut emit: impl FnMut(f64)) {
     }
 }
 
+/// [`inverse_condition`] of four row sets in lanes, given coordinate by coordinate (row k's
+/// x, y, z each an [`F64x4`]): bit for bit the values it gives each lane, for a mechanism that
+/// computes its rows in lanes too (`VoxelKernel::feasible_inverse_conditions`).
+#[inline(always)]
+pub fn inverse_condition_lanes(r0: [F64x4; 3], r1: [F64x4; 3], r2: [F64x4; 3]) -> F64x4 {
+    inverse_condition_of(r0, r1, r2)
+}
+
 /// The arithmetic of [`inverse_condition`], on one voxel or on lanes, with selects for the
 /// special cases (G = 0, or G a multiple of I).
 #[inline(always)]

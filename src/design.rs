@@ -158,16 +158,22 @@ const FILE_KEYS: [&str; 6] = [
     "min_inv_cond",
 ];
 
-/// Reads the `require` and `min_inv_cond` keys of a file; errors name the line and column.
+/// Reads the `require` and `min_inv_cond` keys of a file; errors name `origin`, with the line
+/// and column when `positions` (not in a text generated from a Python dict).
 pub fn file_regions(
     text: &str,
     origin: &str,
+    positions: bool,
     require: Option<Spanned<String>>,
     min_inv_cond: Option<Spanned<f64>>,
 ) -> Result<FileRegions, crate::regions::RegionError> {
     let at = |span: std::ops::Range<usize>| {
-        let (line, column) = line_column(text, span.start);
-        format!(" (line {line}, column {column} of {origin})")
+        if positions {
+            let (line, column) = line_column(text, span.start);
+            format!(" (line {line}, column {column} of {origin})")
+        } else {
+            format!(" (in {origin})")
+        }
     };
     Ok(FileRegions {
         require: require
@@ -297,7 +303,7 @@ impl DesignInput {
             unit: string("unit")?,
             mechanism,
             values,
-            regions: file_regions(text, origin, require, min_inv_cond)?,
+            regions: file_regions(text, origin, true, require, min_inv_cond)?,
             origin: Some(origin.to_string()),
         })
     }

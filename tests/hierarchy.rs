@@ -433,6 +433,62 @@ fn cell_test_never_settles_a_ball_whose_points_disagree() {
     );
 }
 
+/// The feasible points' 1/κ without the tests (the regions' pass): one value per point, bit for
+/// bit those of `check`, `scaled_rows` and `inverse_condition`, for runs of every length mod 4
+/// (the lanes' tail).
+fn assert_feasible_inverse_conditions_exact<K: VoxelKernel>(k: &K, grid: &VoxelGrid) -> usize {
+    let near = k.near_test(grid.voxel_size);
+    let mut points = Vec::new();
+    for kk in 0..grid.dims[2] {
+        for j in 0..grid.dims[1] {
+            for i in 0..grid.dims[0] {
+                let p = grid.centre(i, j, kk);
+                if k.check::<false>(&p, &near, &mut 0).is_ok() {
+                    points.push(p);
+                }
+            }
+        }
+    }
+    let expected: Vec<u64> = points
+        .iter()
+        .map(|p| {
+            let rows = k.check::<false>(p, &near, &mut 0).unwrap();
+            dexmap::condition::inverse_condition(&k.scaled_rows(&rows)).to_bits()
+        })
+        .collect();
+    for len in [points.len(), points.len().saturating_sub(1), 5, 3, 1] {
+        let len = len.min(points.len());
+        let mut got = Vec::new();
+        k.feasible_inverse_conditions(&points[..len], &near, |v| got.push(v.to_bits()));
+        assert_eq!(got, expected[..len], "{len} points");
+    }
+    points.len()
+}
+
+#[test]
+fn feasible_inverse_conditions_in_lanes_equal_the_checked_ones() {
+    let mut designs = draw(random_puu3, 11, 8);
+    designs.extend(draw(common::random_delta, 1111, 8));
+    designs.extend(preset_names().iter().map(|n| preset(n).unwrap()));
+    let mut points = [0, 0];
+    for design in &designs {
+        let m = Mechanism::new(design);
+        let Some(grid) = design_grid(&m, 40) else {
+            continue;
+        };
+        match &m {
+            Mechanism::Puu3(k) => points[0] += assert_feasible_inverse_conditions_exact(k, &grid),
+            Mechanism::RotaryDelta(k) => {
+                points[1] += assert_feasible_inverse_conditions_exact(k, &grid)
+            }
+        }
+    }
+    assert!(
+        points.iter().all(|&n| n > 5_000),
+        "feasible points (3-PUU, rotary delta): {points:?}"
+    );
+}
+
 /// A ball that a constraint's surface cuts is never settled: the ball about a surface point
 /// with a radius of a voxel holds points of both verdicts (checked), and the test says None.
 #[test]
@@ -530,7 +586,7 @@ fn eval_on_fine_grids_is_hierarchical_and_dense_on_request() {
         let (hier, dense) = (report(false), report(true));
         let what = format!("{design} at res {res}, floor {floor}, {extra:?}");
         assert!(
-            hier["total_voxels"].as_u64().unwrap() >= HIERARCHICAL_MIN_VOXELS,
+            hier["total_voxels"].as_u64().unwrap() > HIERARCHICAL_MIN_VOXELS,
             "{what}: the grid is too small to test the hierarchical path"
         );
         let (mut h, mut d) = (Vec::new(), Vec::new());

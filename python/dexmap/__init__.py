@@ -134,7 +134,7 @@ def evaluate(
     "cpu" (the f64 reference); ``min_inv_cond`` k of the usable regions (0..1); ``require``
     "cylinder=D,H" or "box=W,H"; ``symmetry`` evaluate by halves where the design is mirrored;
     ``dense`` on the CPU, evaluate voxel by voxel at every resolution (by default a grid of
-    2^23 voxels or more without ``min_inv_cond`` is evaluated hierarchically, as ``dexmap eval``
+    more than 2^21 voxels (finer than res 128) without ``min_inv_cond`` is evaluated hierarchically, as ``dexmap eval``
     does without ``--dense``);
     ``threads`` CPU threads (default one per core); ``wd`` the mixed index's weights (default
     0, 0.5, 1); ``min_voxels``, ``max_rel_error`` the under-resolved thresholds; ``verbose``

@@ -941,7 +941,7 @@ fn grid_of(obj: &Bound<'_, PyAny>) -> PyResult<SweepGrid> {
         unreachable!("a dict is a table")
     };
     let text = toml::to_string(&table).map_err(runtime_error)?;
-    SweepGrid::from_toml(&text, "the grid dict").map_err(value_error)
+    SweepGrid::from_generated_toml(&text, "the grid dict").map_err(value_error)
 }
 
 /// A grid sweep (see dexmap.sweep): in memory without `out`, else into that folder as

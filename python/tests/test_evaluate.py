@@ -281,7 +281,7 @@ def test_threads_and_symmetry_keep_the_numbers():
 
 
 def test_dense_keeps_the_counts_and_moves_gdi_within_its_error():
-    # res 256: a grid past 2^23 voxels, which the CPU evaluates hierarchically unless dense.
+    # res 256: a grid past 2^21 voxels, which the CPU evaluates hierarchically unless dense.
     hier = dexmap.evaluate("paper-max-volume", res=256, backend="cpu")
     dense = dexmap.evaluate("paper-max-volume", res=256, backend="cpu", dense=True)
     assert hier["backend"][0] == dense["backend"][0] + ", hierarchical"

@@ -265,6 +265,20 @@ def test_sweep_grid_errors_are_value_errors():
         dexmap.sweep(SMALL_GRID, minimize="2*a + l", backend="cpu")
 
 
+def test_grid_dict_errors_name_the_key_not_a_line_of_generated_text():
+    # Found by trying: a dict's errors cited "line 2, column 9" of the TOML made from it.
+    cases = [
+        ({**SMALL_GRID, "bogus": 3}, "key `bogus`: unknown key"),
+        ({**SMALL_GRID, "a": {"from": 1, "to": "x"}}, "key `a`: "),
+        ({**SMALL_GRID, "require": "cylinder 3x"}, r"\(in the grid dict\)"),
+    ]
+    for grid, message in cases:
+        with pytest.raises(ValueError, match=message) as caught:
+            dexmap.sweep(grid, backend="cpu")
+        assert "line" not in str(caught.value), caught.value
+        assert "column" not in str(caught.value), caught.value
+
+
 def test_designs_validates_and_multiplies_ratios_out():
     [d] = dexmap.designs({"ratios": True, "a": 3, "b": 2, "l": 4, "alpha": 75, "stroke": 2})
     assert (d["a"], d["b"], d["l"], d["mechanism"]) == (6.0, 4.0, 8.0, "3-puu")

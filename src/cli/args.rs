@@ -25,8 +25,8 @@ pub struct Cli {
     /// approximate).
     #[arg(long, global = true)]
     pub no_symmetry: bool,
-    /// On the CPU, evaluate every grid voxel by voxel. By default a grid of 2^23 voxels or more
-    /// (about res 256) is evaluated hierarchically, unless --min-inv-cond is set: cells that no constraint surface cuts are
+    /// On the CPU, evaluate every grid voxel by voxel. By default a grid of more than 2^21 voxels
+    /// (finer than res 128) is evaluated hierarchically, unless --min-inv-cond is set: cells that no constraint surface cuts are
     /// settled whole and their Σ1/κ taken by quadrature, its error added to GDI's (the same V,
     /// fail counts and regions; GDI within its error; faster on fine grids).
     #[arg(long, global = true)]

@@ -50,10 +50,12 @@ pub use quadrature::discrete_gauss;
 pub use region_stats::region_stats;
 use walk::walk_grid;
 
-/// Grids of at least this many voxels are evaluated hierarchically by the CPU backend
-/// ([`reduce_regions`]) unless `--dense` says otherwise (about a res-256 grid of the
-/// paper-max-volume preset): below it the dense loop was measured as fast (docs/performance.md).
-pub const HIERARCHICAL_MIN_VOXELS: u64 = 1 << 23;
+/// Grids of more than this many voxels are evaluated hierarchically by the CPU backend
+/// ([`reduce_regions`]) unless `--dense` says otherwise: 2^21, what a res-128 grid holds at
+/// most (128³), so that res 128 and below keep the dense loop (about as fast there, and the
+/// reference of the speed targets); above it the hierarchical path was measured faster on
+/// both presets (docs/performance.md).
+pub const HIERARCHICAL_MIN_VOXELS: u64 = 1 << 21;
 
 static DENSE: AtomicBool = AtomicBool::new(false);
 
@@ -69,11 +71,11 @@ pub fn set_dense(on: bool) {
 }
 
 /// Whether the CPU backend evaluates `grid` hierarchically for regions under the floor
-/// `min_inv_cond`: a grid of at least [`HIERARCHICAL_MIN_VOXELS`], no floor (a floor above 0
+/// `min_inv_cond`: a grid of more than [`HIERARCHICAL_MIN_VOXELS`], no floor (a floor above 0
 /// takes every feasible voxel's 1/κ on either path, and the hierarchical one was measured no
 /// faster then: docs/performance.md), without `--dense`.
 pub fn used_for(grid: &VoxelGrid, min_inv_cond: f64) -> bool {
-    !dense() && min_inv_cond <= 0.0 && grid.total() >= HIERARCHICAL_MIN_VOXELS
+    !dense() && min_inv_cond <= 0.0 && grid.total() > HIERARCHICAL_MIN_VOXELS
 }
 
 /// What the CPU backend computes for one design on `grid`: its sums and its usable regions
@@ -183,9 +185,11 @@ pub struct HierarchicalSums {
     pub cells_settled: u64,
     /// Points where 1/κ was taken for a quadrature rule.
     pub quadrature_points: u64,
-    /// Fine voxels (or quadrature nodes) of settled cells that were evaluated and whose own
-    /// test disagreed with the cell's verdict: 0 unless the cell test is wrong. Such a cell is
-    /// counted voxel by voxel, by each voxel's own test.
+    /// Fine voxels of settled feasible cells evaluated one by one (those too small for the
+    /// quadrature, or with Σ1/κ exact) whose own test disagreed with the cell's verdict: 0
+    /// unless the cell test is wrong. Such a voxel is counted by its own test. A quadrature
+    /// rule's nodes are not tested (the cell test's proof covers them; `tests/hierarchy.rs`
+    /// checks the proofs against brute force).
     pub contradictions: u64,
 }
 

@@ -1,7 +1,6 @@
 //! The regions' 1/κ on the hierarchical path: Σ1/κ and min 1/κ over the voxels of the regions
 //! found from the walk's bad bins, the second of its two steps (see the module above).
 
-use crate::condition::inverse_condition_many;
 use crate::geometry::Vec3;
 use crate::kernel::VoxelKernel;
 use crate::regions::{bins_of, ProfileLayout, RegionCells, Shape};
@@ -11,8 +10,9 @@ use rayon::prelude::*;
 /// Σ1/κ (each centre counted once, a mirror pair twice) and min 1/κ over the centres of each
 /// region of `regions`: layers `k0`.. of `layers`, bins of the shape below `bins`, every centre
 /// good for certain. One pass over the layers the regions span (in parallel, the layers' sums
-/// added in z order), each centre tested once for all the regions that hold it. A centre that
-/// fails its test (none can, the bins having been found from the same tests) is left out.
+/// added in z order), each centre's 1/κ taken once for all the regions that hold it, by
+/// [`VoxelKernel::feasible_inverse_conditions`]: every centre passes its tests (the bins were
+/// found from the same tests), so the mechanism may skip them (the 3-PUU does).
 pub fn region_stats<M: VoxelKernel>(
     m: &M,
     grid: &VoxelGrid,
@@ -107,27 +107,9 @@ fn layer<M: VoxelKernel>(pass: &Pass<M>, k: u32) -> Vec<(f64, f64)> {
             (regions[r].1.k0..regions[r].1.k0 + regions[r].1.layers).contains(&(k as usize))
         })
         .collect();
-    // The rows waiting for their 1/κ (of weight 1 and 2), with the regions holding each.
-    let mut pending: [Vec<(M::Rows, u8)>; 2] = [Vec::new(), Vec::new()];
-    let mut scaled = Vec::new();
-    let mut flush = |pending: &mut [Vec<(M::Rows, u8)>; 2], stats: &mut [(f64, f64)]| {
-        for (twice, waiting) in pending.iter_mut().enumerate() {
-            scaled.clear();
-            scaled.extend(waiting.iter().map(|(r, _)| m.scaled_rows(r)));
-            let mut n = 0;
-            inverse_condition_many(&scaled, |v| {
-                let mask = waiting[n].1;
-                n += 1;
-                for (r, (sum, min)) in stats.iter_mut().enumerate() {
-                    if mask >> r & 1 == 1 {
-                        *sum += if twice == 1 { v + v } else { v };
-                        *min = min.min(v);
-                    }
-                }
-            });
-            waiting.clear();
-        }
-    };
+    // A row's centres in the regions, and the regions holding each.
+    let mut points = Vec::new();
+    let mut masks = Vec::new();
     for j in 0..rows {
         let row = grid.centre(0, j, k);
         let twice = usize::from(*half && ny - 1 - j != j);
@@ -164,15 +146,22 @@ fn layer<M: VoxelKernel>(pass: &Pass<M>, k: u32) -> Vec<(f64, f64)> {
             if mask == 0 {
                 continue;
             }
-            let p = Vec3::new(x, row.y, row.z);
-            if let Ok(rows) = m.check::<false>(&p, near, &mut 0) {
-                pending[twice].push((rows, mask));
+            points.push(Vec3::new(x, row.y, row.z));
+            masks.push(mask);
+        }
+        let mut n = 0;
+        m.feasible_inverse_conditions(&points, near, |v| {
+            let mask = masks[n];
+            n += 1;
+            for (r, (sum, min)) in stats.iter_mut().enumerate() {
+                if mask >> r & 1 == 1 {
+                    *sum += if twice == 1 { v + v } else { v };
+                    *min = min.min(v);
+                }
             }
-        }
-        if pending[0].len() + pending[1].len() > 1024 {
-            flush(&mut pending, &mut stats);
-        }
+        });
+        points.clear();
+        masks.clear();
     }
-    flush(&mut pending, &mut stats);
     stats
 }

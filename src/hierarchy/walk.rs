@@ -164,7 +164,6 @@ pub(super) fn walk_grid<M: VoxelKernel>(
             }
             #[cfg(not(target_arch = "x86_64"))]
             coarse_cell(&walk, lo, &mut acc);
-            walk.flush(&mut acc);
             // The least bins seen: the same whatever order the cells come in.
             for (n, b) in acc.bad.iter().enumerate() {
                 let k = lo[2] as usize + n;
@@ -220,7 +219,7 @@ fn coarse_cell_avx2<M: VoxelKernel>(walk: &Walk<M>, lo: [u32; 3], acc: &mut Acc<
 
 /// One coarse cell with its corner at `lo`, into `acc`: settled, or cut level by level (an
 /// explicit stack, children in a fixed order, so that the result is the same on every run).
-/// Some of its feasible voxels may still wait for their 1/κ ([`Walk::flush`]).
+/// Its feasible voxels' 1/κ are taken here ([`Walk::flush`]), in the AVX2 build with the rest.
 #[inline(always)]
 fn coarse_cell<M: VoxelKernel>(walk: &Walk<M>, lo: [u32; 3], acc: &mut Acc<M::Rows>) {
     let mut stack = vec![(lo, walk.coarse)];
@@ -262,6 +261,7 @@ fn coarse_cell<M: VoxelKernel>(walk: &Walk<M>, lo: [u32; 3], acc: &mut Acc<M::Ro
             walk.flush(acc);
         }
     }
+    walk.flush(acc);
 }
 
 impl<M: VoxelKernel> Walk<'_, M> {
@@ -464,27 +464,22 @@ impl<M: VoxelKernel> Walk<'_, M> {
         let quadrature = self.inside == InsideSum::Quadrature && floor <= 0.0;
         if quadrature && voxels >= QUADRATURE_MIN_VOXELS && uniform {
             let large = voxels >= LARGE_QUADRATURE_MIN_VOXELS;
-            if let Some((value, error)) = self.quadrature(acc, cells, large) {
-                let w = if w2 > 0 { 2.0 } else { 1.0 };
-                self.count_feasible(&mut acc.out.sums, cells);
-                acc.out.sums.sum_inv_cond += w * value;
-                acc.out.sums.inv_cond_error += w * error;
-                return;
-            }
+            let (value, error) = self.quadrature(acc, cells, large);
+            let w = if w2 > 0 { 2.0 } else { 1.0 };
+            self.count_feasible(&mut acc.out.sums, cells);
+            acc.out.sums.sum_inv_cond += w * value;
+            acc.out.sums.inv_cond_error += w * error;
+            return;
         }
         self.voxels(acc, cells, Some(Ok(())));
     }
 
     /// Σ1/κ over the fine centres of `cells` by the tensor rules (the large ones or the small
     /// ones), and its error estimate: the sum of the differences between successive rules.
-    /// None (a contradiction counted) where a node fails its test.
+    /// The nodes lie in the cell's ball, which the cell test proved feasible, so their 1/κ are
+    /// taken without the tests ([`VoxelKernel::feasible_inverse_conditions`]).
     #[inline(always)]
-    fn quadrature(
-        &self,
-        acc: &mut Acc<M::Rows>,
-        (lo, hi): Cells,
-        large: bool,
-    ) -> Option<(f64, f64)> {
+    fn quadrature(&self, acc: &mut Acc<M::Rows>, (lo, hi): Cells, large: bool) -> (f64, f64) {
         let h = self.grid.voxel_size;
         let corner = self.centre(lo[0], lo[1], lo[2]);
         let rules = |a: usize| -> &[Vec<(f64, f64)>] {
@@ -499,37 +494,32 @@ impl<M: VoxelKernel> Walk<'_, M> {
         let mut values = [0.0; 3];
         let count = axes_rules[0].len();
         let mut weights = Vec::with_capacity(64);
+        let mut points = Vec::with_capacity(64);
         for (r, value) in values.iter_mut().enumerate().take(count) {
             let axes: [&[(f64, f64)]; 3] = std::array::from_fn(|a| axes_rules[a][r].as_slice());
-            acc.scaled.clear();
+            points.clear();
             weights.clear();
             for &(z, wz) in axes[2] {
                 for &(y, wy) in axes[1] {
                     for &(x, wx) in axes[0] {
-                        let p = corner + Vec3::new(x, y, z) * h;
-                        acc.out.quadrature_points += 1;
-                        match self.m.check::<false>(&p, &self.near, &mut 0) {
-                            Ok(rows) => acc.scaled.push(self.m.scaled_rows(&rows)),
-                            Err(_) => {
-                                acc.out.contradictions += 1;
-                                return None;
-                            }
-                        }
+                        points.push(corner + Vec3::new(x, y, z) * h);
                         weights.push(wx * wy * wz);
                     }
                 }
             }
+            acc.out.quadrature_points += points.len() as u64;
             let mut n = 0;
-            inverse_condition_many(&acc.scaled, |v| {
-                *value += weights[n] * v;
-                n += 1;
-            });
+            self.m
+                .feasible_inverse_conditions(&points, &self.near, |v| {
+                    *value += weights[n] * v;
+                    n += 1;
+                });
         }
         let error = values[..count]
             .windows(2)
             .map(|w| (w[0] - w[1]).abs())
             .sum();
-        Some((values[0], error))
+        (values[0], error)
     }
 
     /// A cell settled failing with `f` on every fine voxel: counted whole, its mirror rows'

@@ -15,15 +15,15 @@ pub enum GridError {
     #[error("{origin}: {message}")]
     Toml { origin: String, message: String },
     /// A key has a value of the wrong shape or out of range.
-    #[error("{origin}: key `{key}` (line {line}, column {column}): {message}")]
+    #[error("{origin}: key `{key}`{at}: {message}")]
     Key {
         origin: String,
         key: String,
-        line: usize,
-        column: usize,
+        /// Where it stands: " (line L, column C)" in a file, empty in generated text.
+        at: String,
         message: String,
     },
-    /// A usable-region key is wrong (the message names it, with line and column).
+    /// A usable-region key is wrong (the message names it, with line and column in a file).
     #[error("{0}")]
     Region(String),
     /// The grid spans no design at all.
@@ -325,9 +325,19 @@ impl SweepGrid {
         self.mechanism.params().iter().map(|p| p.key).collect()
     }
 
-    /// Parses a grid file; `origin` names it in messages. Missing variables take the values of
-    /// the mechanism's default grid.
+    /// Parses a grid file; `origin` names it in messages, with each wrong key's line and column.
+    /// Missing variables take the values of the mechanism's default grid.
     pub fn from_toml(text: &str, origin: &str) -> Result<SweepGrid, GridError> {
+        SweepGrid::parse(text, origin, true)
+    }
+
+    /// [`SweepGrid::from_toml`] of a text the caller generated (from a Python dict): messages
+    /// name the key and `origin`, not a line and column the user never saw.
+    pub fn from_generated_toml(text: &str, origin: &str) -> Result<SweepGrid, GridError> {
+        SweepGrid::parse(text, origin, false)
+    }
+
+    fn parse(text: &str, origin: &str, positions: bool) -> Result<SweepGrid, GridError> {
         let toml_error = |e: toml::de::Error| GridError::Toml {
             origin: origin.to_string(),
             message: e.to_string().trim_end().to_string(),
@@ -335,12 +345,16 @@ impl SweepGrid {
         let file: BTreeMap<String, Spanned<toml::Value>> =
             toml::from_str(text).map_err(toml_error)?;
         let key_error = |key: &str, span: std::ops::Range<usize>, message: String| {
-            let (line, column) = line_column(text, span.start);
+            let at = if positions {
+                let (line, column) = line_column(text, span.start);
+                format!(" (line {line}, column {column})")
+            } else {
+                String::new()
+            };
             GridError::Key {
                 origin: origin.to_string(),
                 key: key.to_string(),
-                line,
-                column,
+                at,
                 message,
             }
         };
@@ -519,7 +533,7 @@ impl SweepGrid {
         if let Some(unit) = unit {
             grid.unit = unit;
         }
-        let regions = crate::design::file_regions(text, origin, require, min_inv_cond)
+        let regions = crate::design::file_regions(text, origin, positions, require, min_inv_cond)
             .map_err(|e| GridError::Region(e.to_string()))?;
         grid.require = regions.require;
         grid.min_inv_cond = regions.min_inv_cond;

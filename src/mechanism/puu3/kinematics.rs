@@ -586,6 +586,59 @@ pub fn leg_terms(m: &Puu3, limb: &Limb, p: &Vec3) -> (Vec3, f64, f64) {
     (leg, along, along * along - leg.dot(&leg) + m.link * m.link)
 }
 
+/// 1/κ at points where every limb passes its tests, in order, four at a time in lanes and
+/// without the tests: bit for bit what [`feasible_link_dirs`], [`scaled_jacobian_rows`] and
+/// [`inverse_condition`] give there (the same operations in the same order: [`leg_terms`], the
+/// link direction of [`limb_check_near`]), meaningless elsewhere. The lanes past the end repeat
+/// the last point, and are not emitted.
+#[inline(always)]
+pub fn feasible_inverse_conditions(m: &Puu3, points: &[Vec3], mut emit: impl FnMut(f64)) {
+    use crate::lanes::{F64x4, Real, LANES};
+    type V = [F64x4; 3];
+    let s = F64x4::splat;
+    let dot = |a: V, b: V| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    // Plain loops, not `array::from_fn`, whose closures were not always inlined into the
+    // AVX2 callers (and then ran the lanes one by one).
+    let v3 = |x: f64, y: f64, z: f64| -> V { [s(x), s(y), s(z)] };
+    let zero = v3(0.0, 0.0, 0.0);
+    for group in points.chunks(LANES) {
+        let mut p = [F64x4([0.0; LANES]); 3];
+        for l in 0..LANES {
+            let q = group[l.min(group.len() - 1)];
+            for a in 0..3 {
+                p[a].0[l] = q[a];
+            }
+        }
+        let mut dirs = [zero; 3];
+        let mut c = [s(0.0); 3];
+        for (k, limb) in m.limbs.iter().enumerate() {
+            let rail = v3(limb.rail_dir.x, limb.rail_dir.y, limb.rail_dir.z);
+            let o = &limb.rail_offset;
+            let leg = [p[0] - s(o.x), p[1] - s(o.y), p[2] - s(o.z)];
+            let along = dot(rail, leg);
+            let disc = along * along - dot(leg, leg) + s(m.link * m.link);
+            let root = F64x4::select(disc.lt(s(0.0)), s(0.0), disc).sqrt();
+            let d = along - s(limb.branch) * root;
+            for a in 0..3 {
+                dirs[k][a] = (leg[a] - d * rail[a]) * s(m.inv_link);
+            }
+            c[k] = dot(dirs[k], rail);
+        }
+        let scale = [c[1] * c[2], c[0] * c[2], c[0] * c[1]];
+        let row = |k: usize| -> V {
+            [
+                dirs[k][0] * scale[k],
+                dirs[k][1] * scale[k],
+                dirs[k][2] * scale[k],
+            ]
+        };
+        let out = crate::condition::inverse_condition_lanes(row(0), row(1), row(2));
+        for &v in &out.0[..group.len()] {
+            emit(v);
+        }
+    }
+}
+
 /// The link directions l_i0 at p when every limb passes its tests, else the first failing reason.
 /// Limbs are tested in turn, each for reach, stroke, cone axis 1 and cone axis 2, and the first
 /// failure ends the test: most voxels of a box fail on the first limb, after one IK.

@@ -240,6 +240,10 @@ impl crate::kernel::VoxelKernel for Puu3 {
             }
         })
     }
+    #[inline(always)]
+    fn feasible_inverse_conditions(&self, points: &[Vec3], _: &NearTest, emit: impl FnMut(f64)) {
+        crate::mechanism::puu3::kinematics::feasible_inverse_conditions(self, points, emit)
+    }
     fn limb_code(&self, p: &Vec3, limb: usize) -> u8 {
         let l = &self.limbs[limb];
         let (leg, along, disc) = leg_terms(self, l, p);
