@@ -119,6 +119,24 @@ fn settle_delta_limb(
 /// a = f_1 − f_2, b = f_1 − f_3; both must keep their signs.
 #[inline(always)]
 fn settle_delta_mode(limbs: &[CellLimb; 3]) -> Option<bool> {
+    let b = mode_bounds(limbs);
+    (b.det.abs() > b.det_moved && b.tilt.abs() > b.tilt_moved).then_some(b.mode < 0.0)
+}
+
+/// The assembly mode's terms at a ball's centre (det[f], the tilt, and their product, whose
+/// sign is the mode) and how far det and the tilt may move over the ball, margins included.
+#[derive(Debug, Clone, Copy)]
+struct ModeBounds {
+    mode: f64,
+    det: f64,
+    det_moved: f64,
+    tilt: f64,
+    tilt_moved: f64,
+}
+
+/// [`settle_delta_mode`]'s bounds (see there).
+#[inline(always)]
+fn mode_bounds(limbs: &[CellLimb; 3]) -> ModeBounds {
     let [f1, f2, f3] = limbs.map(|l| l.forearm_dir);
     let [m1, m2, m3] = limbs.map(|l| l.moved);
     let (mode, det, tilt) = working_mode([&f1, &f2, &f3]);
@@ -130,7 +148,13 @@ fn settle_delta_mode(limbs: &[CellLimb; 3]) -> Option<bool> {
         + m3 * (f1.cross(&f2).norm() + m1 + m2)
         + tol;
     let tilt_moved = da * (b + db) + a * db + tol;
-    (det.abs() > det_moved && tilt.abs() > tilt_moved).then_some(mode < 0.0)
+    ModeBounds {
+        mode,
+        det,
+        det_moved,
+        tilt,
+        tilt_moved,
+    }
 }
 
 /// `VoxelKernel::settle_cell` for the rotary delta: the limbs in their order, then the mode.
@@ -173,5 +197,107 @@ pub fn settle_limb(m: &RotaryDelta, limb: usize, centre: &Vec3, radius: f64) -> 
         Ok(Some(_)) => Some(0),
         Ok(None) => None,
         Err(code) => Some(code),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mechanism::Mechanism;
+
+    /// xorshift64*: numbers in [0, 1), the same on every run.
+    struct Rng(u64);
+
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn range(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.next()
+        }
+    }
+
+    /// The bounds behind the assembly mode's settling hold over the ball: each forearm
+    /// direction moves by at most its `moved`, det[f] and the tilt by at most theirs, at many
+    /// points of balls where every limb passes, on random designs. The mode itself changes
+    /// smoothly nowhere in these designs' workspaces (only across the branch seam, which the
+    /// limbs' test keeps out), so only this test fails when the bounds are too small (weakening
+    /// them 50× failed no other test); it also requires the movement seen to reach a quarter of
+    /// each bound (seen: 0.99, 0.71 and 0.57), so that a bound 4× too small fails here.
+    #[test]
+    fn mode_bounds_hold_over_the_ball() {
+        let mut rng = Rng(0x5eed_cafe);
+        let (mut balls, mut worst) = (0, [0.0f64; 3]);
+        for _ in 0..16 {
+            let arm = rng.range(150.0, 400.0);
+            let design = crate::design::Design::rotary_delta(
+                "bounds",
+                rng.range(100.0, 300.0),
+                rng.range(0.0, 100.0),
+                arm,
+                rng.range(1.5, 3.5) * arm,
+                rng.range(-60.0, 0.0),
+                rng.range(45.0, 110.0),
+                rng.range(15.0, 45.0),
+            )
+            .unwrap();
+            let Mechanism::RotaryDelta(m) = Mechanism::new(&design) else {
+                unreachable!("a rotary delta")
+            };
+            let Some(bbox) = super::super::workspace_box(&m) else {
+                continue;
+            };
+            for _ in 0..300 {
+                let c = Vec3::from_fn(|a, _| rng.range(bbox.min[a], bbox.max[a]));
+                let radius = rng.range(1e-3, 5e-2) * arm;
+                let mut kept = [CellLimb {
+                    forearm_dir: Vec3::zeros(),
+                    moved: 0.0,
+                    unit_free_tol: 0.0,
+                }; 3];
+                let passes = (0..3).all(|k| match settle_delta_limb(&m, &m.limbs[k], &c, radius) {
+                    Ok(Some(l)) => {
+                        kept[k] = l;
+                        true
+                    }
+                    _ => false,
+                });
+                if !passes {
+                    continue;
+                }
+                balls += 1;
+                let b = mode_bounds(&kept);
+                for _ in 0..40 {
+                    // A point of the ball, most of them near its surface.
+                    let dir = Vec3::from_fn(|_, _| rng.range(-1.0, 1.0)).normalize();
+                    let p = c + dir * radius * rng.next().cbrt();
+                    let f: [Vec3; 3] = std::array::from_fn(|k| {
+                        let (w, a, bb, cc, disc) = loop_terms(&m, &m.limbs[k], &p);
+                        limb_pose(&m, &m.limbs[k], &w, a, bb, cc, disc).forearm_dir
+                    });
+                    for k in 0..3 {
+                        let moved = (f[k] - kept[k].forearm_dir).norm();
+                        assert!(moved <= kept[k].moved, "limb {k} at {p:?}: {moved}");
+                        worst[0] = worst[0].max(moved / kept[k].moved);
+                    }
+                    let (_, det, tilt) = working_mode([&f[0], &f[1], &f[2]]);
+                    assert!((det - b.det).abs() <= b.det_moved, "det at {p:?}: {b:?}");
+                    assert!(
+                        (tilt - b.tilt).abs() <= b.tilt_moved,
+                        "tilt at {p:?}: {b:?}"
+                    );
+                    worst[1] = worst[1].max((det - b.det).abs() / b.det_moved);
+                    worst[2] = worst[2].max((tilt - b.tilt).abs() / b.tilt_moved);
+                }
+            }
+        }
+        assert!(balls > 300, "{balls} balls where every limb passes");
+        assert!(
+            worst.iter().all(|&w| w > 0.25),
+            "the largest movement seen of f, det, tilt over its bound: {worst:?}"
+        );
     }
 }
