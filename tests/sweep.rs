@@ -700,6 +700,60 @@ fn repeated_weights_count_once() {
     assert_eq!(header.matches("mixed_").count(), 2, "{header}");
 }
 
+/// Regression (found by trying): a grid of absolute lengths (`ratios = false`, in mm) printed
+/// its table in ratios (a/Δd, V/Δd³) while its `bound:` lines were in mm. Its table now shows
+/// the lengths and volumes in its unit; a grid of ratios keeps the ratios.
+#[test]
+fn an_absolute_grid_prints_its_table_in_its_unit() {
+    let dir = tempfile::tempdir().unwrap();
+    let table = |name: &str, grid: &str| {
+        let path = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&path, grid).unwrap();
+        let out = dir.path().join(name);
+        let args = ["-q", "sweep", "--backend", "cpu", "--res", "48", "--out"];
+        let mut cmd = dexmap();
+        cmd.args(args).arg(&out).arg(&path);
+        String::from_utf8(run_ok(&mut cmd).stdout).unwrap()
+    };
+    let absolute = table(
+        "mm",
+        "ratios = false\nunit = \"mm\"\na = [5, 6]\nb = 4\nl = 8\nalpha = 75\nstroke = 2\n",
+    );
+    let header = absolute.lines().next().unwrap();
+    for column in [" a ", " stroke ", "V mm³ ± err", "cylV mm³"] {
+        assert!(header.contains(column), "{column:?} in {header}");
+    }
+    assert!(!header.contains("Δd"), "{header}");
+    // a = 5 or 6 as given (a/Δd would be 2.5 or 3), and V in mm³ (V/Δd³ is 8 times less).
+    let optimum = absolute.lines().nth(1).unwrap();
+    let a: f64 = optimum.split_whitespace().nth(1).unwrap().parse().unwrap();
+    assert!(a == 5.0 || a == 6.0, "{optimum}");
+    let ratios = table(
+        "ratios",
+        "a = [2.5, 3]\nb = 2\nl = 4\nalpha = 75\nstroke = 2\n",
+    );
+    let header = ratios.lines().next().unwrap();
+    assert!(
+        header.contains("a/Δd") && header.contains("V/Δd³ ± err"),
+        "{header}"
+    );
+    let v = |t: &str| -> f64 {
+        t.lines()
+            .nth(1)
+            .unwrap()
+            .split_whitespace()
+            .nth(6)
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let (v_mm, v_ratio) = (v(&absolute), v(&ratios));
+    assert!(
+        (v_mm / v_ratio - 8.0).abs() < 1e-2,
+        "{v_mm} mm³ against {v_ratio} Δd³"
+    );
+}
+
 /// Results do not depend on the absolute size: the same ratios at Δd = 2 and Δd = 1e-9.
 #[test]
 fn results_are_scale_free() {

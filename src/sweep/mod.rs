@@ -865,6 +865,7 @@ fn finish_folder(
         summary.tol = Some(tol);
     }
     summary.unit = meta.grid.unit.clone();
+    summary.ratios = meta.grid.ratios;
     // Refined designs get ids past the grid's: one per weight, then the requirement's search's
     // steps.
     let mut next_id = meta.grid_designs;

@@ -171,6 +171,11 @@ pub struct Summary {
     /// The designs' length unit ("units" when the grid names none).
     #[serde(default)]
     pub unit: String,
+    /// Whether the grid gave its lengths as ratios: the table then shows the ratios and V over
+    /// the reference length cubed, else the lengths and volumes in the unit. A summary written
+    /// before this key reads as ratios, which its table showed.
+    #[serde(default = "ratios_by_default")]
+    pub ratios: bool,
     /// Designs in the results (after merging shards).
     pub designs: u64,
     /// Designs with SUR > 1 (the workspace leaves V*: the base prism, the rotary delta's arm
@@ -216,6 +221,10 @@ pub struct Summary {
     pub tol: Option<f64>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub confirmed: Vec<Confirmed>,
+}
+
+fn ratios_by_default() -> bool {
+    true
 }
 
 /// The designs a summary counts but by default leaves out of its optima: those with SUR > 1
@@ -455,6 +464,7 @@ impl SummaryBuilder {
             mechanism: self.spec.mechanism,
             partial: false,
             unit: String::new(),
+            ratios: true,
             designs: self.designs,
             sur_above_one: self.sur_above_one,
             sur_above_one_excluded: !self.keep.sur_above_one,

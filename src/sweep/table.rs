@@ -54,12 +54,36 @@ impl Summary {
     /// usable cylinder and box, and with a requirement the most compact designs that hold it.
     pub fn table(&self) -> String {
         let kind = self.mechanism;
-        let columns = kind.summary_columns();
+        // The parameters' columns, and how each volume is shown: as the grid gave its lengths,
+        // ratios (V over the reference length cubed) or lengths in the unit.
+        let columns: Vec<(String, &str, Option<usize>)> = if self.ratios {
+            kind.summary_columns()
+                .iter()
+                .map(|&(header, column, decimals)| (header.to_string(), column, Some(decimals)))
+                .collect()
+        } else {
+            kind.ranking_columns()
+                .iter()
+                .map(|&(label, column)| match column.ends_with("_deg") {
+                    true => (format!("{label}°"), column, Some(1)),
+                    false => (label.to_string(), column, None),
+                })
+                .collect()
+        };
         let reference = kind.reference_length();
-        let cube = format!("V/{}³", kind.reference_symbol());
+        let unit = display_unit(&self.unit);
+        let cube = if self.ratios {
+            format!("V/{}³", kind.reference_symbol())
+        } else if unit.is_empty() {
+            "V".to_string()
+        } else {
+            format!("V {unit}³")
+        };
+        // Ratios fit in 6 characters; lengths in a unit get 7.
+        let width = if self.ratios { 6 } else { 7 };
         let mut s = format!("{:>5}  ", "w_d");
-        for (header, _, _) in columns {
-            s.push_str(&format!("{header:>6} "));
+        for (header, _, _) in &columns {
+            s.push_str(&format!("{header:>width$} "));
         }
         s.push_str(&format!(
             " {:>17} {:>15} {:>15} {:>15}  {:>10} {:>10}  {}\n",
@@ -71,20 +95,41 @@ impl Summary {
             format!("box{cube}"),
             "design"
         ));
-        let ref3 = |c: &Candidate| c.get(reference).powi(3);
+        let ratios = self.ratios;
+        let per = |c: &Candidate| {
+            if ratios {
+                c.get(reference).powi(3)
+            } else {
+                1.0
+            }
+        };
+        let region = |v: f64| {
+            if ratios {
+                format!("{v:>10.4}")
+            } else {
+                format!("{:>10}", four_digits(v))
+            }
+        };
         let mut row = |label: String, mixed: Option<(f64, f64)>, c: &Candidate| {
             s.push_str(&format!("{label:>5}  "));
-            for (_, column, decimals) in columns {
-                s.push_str(&format!("{:>6.*} ", *decimals, c.get(column)));
+            for (_, column, decimals) in &columns {
+                let v = c.get(column);
+                match decimals {
+                    Some(d) => s.push_str(&format!("{v:>width$.d$} ")),
+                    None => s.push_str(&format!("{:>width$} ", four_digits(v))),
+                }
             }
             s.push_str(&format!(
-                " {:>17} {:>15} {:>15} {:>15}  {:>10.4} {:>10.4}  d{}\n",
-                plus_minus(c.volume_per_stroke3(), c.get("volume_err") / ref3(c)),
+                " {:>17} {:>15} {:>15} {:>15}  {} {}  d{}\n",
+                match ratios {
+                    true => plus_minus(c.volume_per_stroke3(), c.get("volume_err") / per(c)),
+                    false => plus_minus(c.volume(), c.get("volume_err")),
+                },
                 plus_minus(c.gdi(), c.get("gdi_err")),
                 plus_minus(c.sur(), c.get("sur_err")),
                 mixed.map_or("-".to_string(), |(m, e)| plus_minus(m, e)),
-                c.get("cyl_volume") / ref3(c),
-                c.get("box_volume") / ref3(c),
+                region(c.get("cyl_volume") / per(c)),
+                region(c.get("box_volume") / per(c)),
                 c.index
             ));
         };
@@ -398,6 +443,20 @@ fn objective_unit(minimize: &str, unit: &str) -> String {
         format!("{unit}³")
     } else {
         unit.to_string()
+    }
+}
+
+/// A length or volume in the unit of an absolute grid, to four significant digits ("130.0",
+/// "6.000", "1.254e7"): a table's column of any scale.
+fn four_digits(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 {
+        "0".to_string()
+    } else if (1e-3..1e7).contains(&a) {
+        let d = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+        format!("{v:.d$}")
+    } else {
+        format!("{v:.3e}")
     }
 }
 
