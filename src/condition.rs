@@ -116,12 +116,45 @@ pub fn inverse_condition_many(rows: &[[Vec3; 3]], mut emit: impl FnMut(f64)) {
     }
 }
 
-/// [`inverse_condition`] of four row sets in lanes, given coordinate by coordinate (row k's
-/// x, y, z each an [`F64x4`]): bit for bit the values it gives each lane, for a mechanism that
-/// computes its rows in lanes too (`VoxelKernel::feasible_inverse_conditions`).
+/// A mechanism's scaled Jacobian rows at four points given in lanes (each coordinate an
+/// [`F64x4`]; row k's x, y, z likewise), for [`inverse_conditions_in_lanes`]. A trait method
+/// inlined always, not a closure: a closure this long was not inlined into the AVX2 callers,
+/// and then ran its lanes one by one (15 % slower).
+pub trait RowsInLanes {
+    fn rows_in_lanes(&self, p: [F64x4; 3]) -> [[F64x4; 3]; 3];
+}
+
+/// 1/κ at each of `points`, in order, four at a time, from `m`'s rows in lanes: each lane's 1/κ
+/// bit for bit what [`inverse_condition`] gives those rows (for a mechanism that computes its
+/// rows in lanes too: `VoxelKernel::feasible_inverse_conditions`). The lanes past the end of
+/// the last group repeat its last point, and are not emitted.
 #[inline(always)]
-pub fn inverse_condition_lanes(r0: [F64x4; 3], r1: [F64x4; 3], r2: [F64x4; 3]) -> F64x4 {
-    inverse_condition_of(r0, r1, r2)
+pub fn inverse_conditions_in_lanes<M: RowsInLanes>(
+    m: &M,
+    points: &[Vec3],
+    mut emit: impl FnMut(f64),
+) {
+    for group in points.chunks(LANES) {
+        let mut p = [F64x4([0.0; LANES]); 3];
+        for l in 0..LANES {
+            let q = group[l.min(group.len() - 1)];
+            for (a, lanes) in p.iter_mut().enumerate() {
+                lanes.0[l] = q[a];
+            }
+        }
+        let [r0, r1, r2] = m.rows_in_lanes(p);
+        let out = inverse_condition_of(r0, r1, r2);
+        for &v in &out.0[..group.len()] {
+            emit(v);
+        }
+    }
+}
+
+/// The dot product of two vectors given in lanes, in the order of nalgebra's (x, then y, then
+/// z), so that lanes give its bits.
+#[inline(always)]
+pub fn dot_lanes(a: [F64x4; 3], b: [F64x4; 3]) -> F64x4 {
+    dot(a, b)
 }
 
 /// The arithmetic of [`inverse_condition`], on one voxel or on lanes, with selects for the

@@ -83,21 +83,11 @@ pub trait VoxelKernel: Sync {
         near: &mut u32,
     ) -> Result<Self::Rows, Failure>;
     /// 1/κ at each of `points`, one value each, in order; points known to pass every constraint
-    /// (a region's centres, found from the same tests): bit for bit what [`Self::check`],
+    /// (a region's centres, a proven cell's quadrature nodes): bit for bit what [`Self::check`],
     /// [`Self::scaled_rows`] and [`crate::condition::inverse_condition`] give there, without the
-    /// tests where the mechanism can skip them. Meaningless at a point that fails (here 1, the
-    /// identity's).
-    fn feasible_inverse_conditions(&self, points: &[Vec3], t: &Self::Near, emit: impl FnMut(f64)) {
-        let identity = [Vec3::x(), Vec3::y(), Vec3::z()];
-        let scaled: Vec<[Vec3; 3]> = points
-            .iter()
-            .map(|p| match self.check::<false>(p, t, &mut 0) {
-                Ok(rows) => self.scaled_rows(&rows),
-                Err(_) => identity,
-            })
-            .collect();
-        crate::condition::inverse_condition_many(&scaled, emit);
-    }
+    /// tests (meaningless at a point that fails). Both mechanisms take their IK in lanes
+    /// ([`crate::condition::inverse_conditions_in_lanes`]).
+    fn feasible_inverse_conditions(&self, points: &[Vec3], emit: impl FnMut(f64));
     /// One limb's constraints at p alone: 0 where they hold, else the first failing code (for
     /// [`twin_code`]).
     fn limb_code(&self, p: &Vec3, limb: usize) -> u8;

@@ -459,7 +459,7 @@ fn assert_feasible_inverse_conditions_exact<K: VoxelKernel>(k: &K, grid: &VoxelG
     for len in [points.len(), points.len().saturating_sub(1), 5, 3, 1] {
         let len = len.min(points.len());
         let mut got = Vec::new();
-        k.feasible_inverse_conditions(&points[..len], &near, |v| got.push(v.to_bits()));
+        k.feasible_inverse_conditions(&points[..len], |v| got.push(v.to_bits()));
         assert_eq!(got, expected[..len], "{len} points");
     }
     points.len()

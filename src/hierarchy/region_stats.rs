@@ -33,7 +33,6 @@ pub fn region_stats<M: VoxelKernel>(
         m,
         grid,
         half,
-        near: m.near_test(h),
         reach,
         regions,
         layout,
@@ -69,7 +68,6 @@ struct Pass<'a, M: VoxelKernel> {
     m: &'a M,
     grid: &'a VoxelGrid,
     half: bool,
-    near: M::Near,
     /// Per region, how far from the axis its candidates reach.
     reach: Vec<f64>,
     regions: &'a [(Shape, RegionCells)],
@@ -90,7 +88,6 @@ fn layer<M: VoxelKernel>(pass: &Pass<M>, k: u32) -> Vec<(f64, f64)> {
         m,
         grid,
         half,
-        near,
         reach,
         regions,
         layout,
@@ -150,7 +147,7 @@ fn layer<M: VoxelKernel>(pass: &Pass<M>, k: u32) -> Vec<(f64, f64)> {
             masks.push(mask);
         }
         let mut n = 0;
-        m.feasible_inverse_conditions(&points, near, |v| {
+        m.feasible_inverse_conditions(&points, |v| {
             let mask = masks[n];
             n += 1;
             for (r, (sum, min)) in stats.iter_mut().enumerate() {

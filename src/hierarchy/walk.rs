@@ -509,11 +509,10 @@ impl<M: VoxelKernel> Walk<'_, M> {
             }
             acc.out.quadrature_points += points.len() as u64;
             let mut n = 0;
-            self.m
-                .feasible_inverse_conditions(&points, &self.near, |v| {
-                    *value += weights[n] * v;
-                    n += 1;
-                });
+            self.m.feasible_inverse_conditions(&points, |v| {
+                *value += weights[n] * v;
+                n += 1;
+            });
         }
         let error = values[..count]
             .windows(2)

@@ -586,33 +586,22 @@ pub fn leg_terms(m: &Puu3, limb: &Limb, p: &Vec3) -> (Vec3, f64, f64) {
     (leg, along, along * along - leg.dot(&leg) + m.link * m.link)
 }
 
-/// 1/κ at points where every limb passes its tests, in order, four at a time in lanes and
-/// without the tests: bit for bit what [`feasible_link_dirs`], [`scaled_jacobian_rows`] and
-/// [`inverse_condition`] give there (the same operations in the same order: [`leg_terms`], the
-/// link direction of [`limb_check_near`]), meaningless elsewhere. The lanes past the end repeat
-/// the last point, and are not emitted.
-#[inline(always)]
-pub fn feasible_inverse_conditions(m: &Puu3, points: &[Vec3], mut emit: impl FnMut(f64)) {
-    use crate::lanes::{F64x4, Real, LANES};
-    type V = [F64x4; 3];
-    let s = F64x4::splat;
-    let dot = |a: V, b: V| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    // Plain loops, not `array::from_fn`, whose closures were not always inlined into the
-    // AVX2 callers (and then ran the lanes one by one).
-    let v3 = |x: f64, y: f64, z: f64| -> V { [s(x), s(y), s(z)] };
-    let zero = v3(0.0, 0.0, 0.0);
-    for group in points.chunks(LANES) {
-        let mut p = [F64x4([0.0; LANES]); 3];
-        for l in 0..LANES {
-            let q = group[l.min(group.len() - 1)];
-            for a in 0..3 {
-                p[a].0[l] = q[a];
-            }
-        }
-        let mut dirs = [zero; 3];
+/// The scaled rows at four points in lanes, for `VoxelKernel::feasible_inverse_conditions` at
+/// points where every limb passes its tests (without the tests): with [`inverse_condition`], bit
+/// for bit what [`feasible_link_dirs`] and [`scaled_jacobian_rows`] give there (the same
+/// operations in the same order: [`leg_terms`], the link direction of [`limb_check_near`]),
+/// meaningless elsewhere.
+impl crate::condition::RowsInLanes for Puu3 {
+    #[inline(always)]
+    fn rows_in_lanes(&self, p: [crate::lanes::F64x4; 3]) -> [[crate::lanes::F64x4; 3]; 3] {
+        use crate::condition::dot_lanes as dot;
+        use crate::lanes::{F64x4, Real};
+        let m = self;
+        let s = F64x4::splat;
+        let mut dirs = [[s(0.0); 3]; 3];
         let mut c = [s(0.0); 3];
         for (k, limb) in m.limbs.iter().enumerate() {
-            let rail = v3(limb.rail_dir.x, limb.rail_dir.y, limb.rail_dir.z);
+            let rail = [s(limb.rail_dir.x), s(limb.rail_dir.y), s(limb.rail_dir.z)];
             let o = &limb.rail_offset;
             let leg = [p[0] - s(o.x), p[1] - s(o.y), p[2] - s(o.z)];
             let along = dot(rail, leg);
@@ -625,17 +614,13 @@ pub fn feasible_inverse_conditions(m: &Puu3, points: &[Vec3], mut emit: impl FnM
             c[k] = dot(dirs[k], rail);
         }
         let scale = [c[1] * c[2], c[0] * c[2], c[0] * c[1]];
-        let row = |k: usize| -> V {
-            [
-                dirs[k][0] * scale[k],
-                dirs[k][1] * scale[k],
-                dirs[k][2] * scale[k],
-            ]
-        };
-        let out = crate::condition::inverse_condition_lanes(row(0), row(1), row(2));
-        for &v in &out.0[..group.len()] {
-            emit(v);
+        let mut rows = dirs;
+        for (row, scale) in rows.iter_mut().zip(scale) {
+            for x in row.iter_mut() {
+                *x = *x * scale;
+            }
         }
+        rows
     }
 }
 

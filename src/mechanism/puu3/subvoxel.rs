@@ -241,8 +241,8 @@ impl crate::kernel::VoxelKernel for Puu3 {
         })
     }
     #[inline(always)]
-    fn feasible_inverse_conditions(&self, points: &[Vec3], _: &NearTest, emit: impl FnMut(f64)) {
-        crate::mechanism::puu3::kinematics::feasible_inverse_conditions(self, points, emit)
+    fn feasible_inverse_conditions(&self, points: &[Vec3], emit: impl FnMut(f64)) {
+        crate::condition::inverse_conditions_in_lanes(self, points, emit)
     }
     fn limb_code(&self, p: &Vec3, limb: usize) -> u8 {
         let l = &self.limbs[limb];

@@ -246,30 +246,21 @@ pub fn inverse_kinematics(m: &RotaryDelta, limb: &DeltaLimb, p: &Vec3) -> Option
     Some(limb_pose(m, limb, &w, a, b, c, disc))
 }
 
-/// 1/κ at points where every limb passes its tests, in order, four at a time in lanes and
-/// without the tests: bit for bit what [`feasible_forearms_near`], [`scaled_jacobian_rows`] and
-/// [`inverse_condition`] give there (the operations of [`loop_terms`] and [`limb_pose`] in their
-/// order, the products with z's components included, so that even zeros keep their signs),
-/// meaningless elsewhere. The lanes past the end repeat the last point, and are not emitted.
-#[inline(always)]
-pub fn feasible_inverse_conditions(m: &RotaryDelta, points: &[Vec3], mut emit: impl FnMut(f64)) {
-    use crate::lanes::{F64x4, Real, LANES};
-    type V = [F64x4; 3];
-    let s = F64x4::splat;
-    let dot = |a: V, b: V| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    let abs = |x: F64x4| F64x4([x.0[0].abs(), x.0[1].abs(), x.0[2].abs(), x.0[3].abs()]);
-    let neg = |x: F64x4| F64x4([-x.0[0], -x.0[1], -x.0[2], -x.0[3]]);
-    let z: V = [s(0.0), s(0.0), s(1.0)];
-    // Plain loops, not `array::from_fn`, whose closures were not always inlined into the
-    // AVX2 callers (and then ran the lanes one by one).
-    for group in points.chunks(LANES) {
-        let mut p = [s(0.0); 3];
-        for l in 0..LANES {
-            let q = group[l.min(group.len() - 1)];
-            for a in 0..3 {
-                p[a].0[l] = q[a];
-            }
-        }
+/// The scaled rows at four points in lanes, for `VoxelKernel::feasible_inverse_conditions` at
+/// points where every limb passes its tests (without the tests): with [`inverse_condition`], bit
+/// for bit what [`feasible_forearms_near`] and [`scaled_jacobian_rows`] give there (the
+/// operations of [`loop_terms`] and [`limb_pose`] in their order, the products with z's
+/// components included, so that even zeros keep their signs), meaningless elsewhere.
+impl crate::condition::RowsInLanes for RotaryDelta {
+    #[inline(always)]
+    fn rows_in_lanes(&self, p: [crate::lanes::F64x4; 3]) -> [[crate::lanes::F64x4; 3]; 3] {
+        use crate::condition::dot_lanes as dot;
+        use crate::lanes::{F64x4, Real};
+        let m = self;
+        let s = F64x4::splat;
+        let abs = |x: F64x4| F64x4([x.0[0].abs(), x.0[1].abs(), x.0[2].abs(), x.0[3].abs()]);
+        let neg = |x: F64x4| F64x4([-x.0[0], -x.0[1], -x.0[2], -x.0[3]]);
+        let z = [s(0.0), s(0.0), s(1.0)];
         let mut forearms = [[s(0.0); 3]; 3];
         let mut c_of = [s(0.0); 3];
         for (k, limb) in m.limbs.iter().enumerate() {
@@ -295,14 +286,13 @@ pub fn feasible_inverse_conditions(m: &RotaryDelta, points: &[Vec3], mut emit: i
             c_of[k] = dot(forearms[k], tangential);
         }
         let scale = [c_of[1] * c_of[2], c_of[0] * c_of[2], c_of[0] * c_of[1]];
-        let row = |k: usize| -> V {
-            let f = forearms[k];
-            [f[0] * scale[k], f[1] * scale[k], f[2] * scale[k]]
-        };
-        let out = crate::condition::inverse_condition_lanes(row(0), row(1), row(2));
-        for &v in &out.0[..group.len()] {
-            emit(v);
+        let mut rows = forearms;
+        for (row, scale) in rows.iter_mut().zip(scale) {
+            for x in row.iter_mut() {
+                *x = *x * scale;
+            }
         }
+        rows
     }
 }
 

@@ -175,8 +175,8 @@ impl crate::kernel::VoxelKernel for RotaryDelta {
         })
     }
     #[inline(always)]
-    fn feasible_inverse_conditions(&self, points: &[Vec3], _: &DeltaNear, emit: impl FnMut(f64)) {
-        super::kinematics::feasible_inverse_conditions(self, points, emit)
+    fn feasible_inverse_conditions(&self, points: &[Vec3], emit: impl FnMut(f64)) {
+        crate::condition::inverse_conditions_in_lanes(self, points, emit)
     }
     fn limb_code(&self, p: &Vec3, limb: usize) -> u8 {
         match limb_check_near::<false>(self, &self.limbs[limb], p, &DeltaNear::NONE, 0, &mut 0) {
