@@ -424,3 +424,131 @@ pub fn evaluate(
         .map(|((d, m), e)| metrics_of(d, m, e, e.resolution, weights, &name))
         .collect())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Vec3;
+    use crate::sums::CellRange;
+
+    fn evaluated(grid: VoxelGrid, seen: Option<CellRange>) -> Evaluated {
+        Evaluated {
+            grid: Some(grid),
+            sums: Sums {
+                feasible_cells: seen,
+                ..Sums::default()
+            },
+            regions: Regions::default(),
+            growths: 0,
+            fitted: true,
+            fitted_locally: false,
+            resolution: 32,
+            seconds: 0.0,
+        }
+    }
+
+    fn cube(lo: f64, hi: f64) -> Aabb {
+        Aabb {
+            min: [lo; 3],
+            max: [hi; 3],
+        }
+    }
+
+    /// Whether `outer` holds `inner`, to rounding of the grids' arithmetic.
+    fn holds(outer: &Aabb, inner: &Aabb) -> bool {
+        (0..3).all(|k| outer.min[k] <= inner.min[k] + 1e-9 && outer.max[k] >= inner.max[k] - 1e-9)
+    }
+
+    /// The provable box's grid, over [-10, 10]³.
+    fn provable() -> Evaluated {
+        evaluated(VoxelGrid::covering(&cube(-10.0, 10.0), 32), None)
+    }
+
+    #[test]
+    fn widened_grid_spans_three_times_what_the_fitted_grid_saw() {
+        let fitted_grid = VoxelGrid::covering(&cube(0.0, 2.0), 32);
+        let seen = CellRange {
+            lo: [10; 3],
+            hi: [19; 3],
+        };
+        let fitted = evaluated(fitted_grid, Some(seen));
+        let seen = seen.bounds(&fitted_grid);
+        let ext = seen.extent();
+        let wide = widened_grid(None, &fitted, &provable(), 32).expect("the box is not reached");
+        let want = Aabb {
+            min: std::array::from_fn(|k| seen.min[k] - ext[k]),
+            max: std::array::from_fn(|k| seen.max[k] + ext[k]),
+        };
+        assert!(
+            holds(&wide.bounds(), &want),
+            "{:?} ⊉ {want:?}",
+            wide.bounds()
+        );
+        // Fitted to that extent: its voxels are a third of the seen extent's over 30, not the
+        // provable box's.
+        assert!(
+            wide.voxel_size < 1.01 * 3.0 * ext[0] / 30.0,
+            "{}",
+            wide.voxel_size
+        );
+    }
+
+    #[test]
+    fn widened_grid_of_a_fitted_grid_that_saw_nothing_widens_the_grid_itself() {
+        let fitted_grid = VoxelGrid::covering(&cube(1.0, 2.0), 32);
+        let fitted = evaluated(fitted_grid, None);
+        let own = fitted_grid.bounds();
+        let ext = own.extent();
+        let wide = widened_grid(None, &fitted, &provable(), 32).expect("the box is not reached");
+        let want = Aabb {
+            min: std::array::from_fn(|k| own.min[k] - ext[k]),
+            max: std::array::from_fn(|k| own.max[k] + ext[k]),
+        };
+        assert!(
+            holds(&wide.bounds(), &want),
+            "{:?} ⊉ {want:?}",
+            wide.bounds()
+        );
+    }
+
+    #[test]
+    fn widened_grid_takes_in_the_home_pose() {
+        let fitted = evaluated(VoxelGrid::covering(&cube(1.0, 2.0), 32), None);
+        let home = Vec3::new(-6.0, 0.0, 5.0);
+        let wide = widened_grid(Some(home), &fitted, &provable(), 32).unwrap();
+        let point = Aabb {
+            min: [home.x, home.y, home.z],
+            max: [home.x, home.y, home.z],
+        };
+        assert!(holds(&wide.bounds(), &point), "{:?}", wide.bounds());
+    }
+
+    #[test]
+    fn widened_grid_stays_inside_the_provable_box_and_ends_there() {
+        // Seen near the corner of the provable box's grid: the widened box is clipped to that
+        // grid's bounds there (its outer layer included).
+        let limit = provable().grid.unwrap().bounds();
+        let fitted_grid = VoxelGrid::covering(&cube(7.0, 9.0), 32);
+        let fitted = evaluated(fitted_grid, None);
+        let wide = widened_grid(None, &fitted, &provable(), 32).unwrap();
+        let own = fitted_grid.bounds();
+        let clipped = Aabb {
+            min: [own.min[0] - own.extent()[0]; 3],
+            max: limit.max,
+        };
+        assert!(holds(&wide.bounds(), &clipped), "{:?}", wide.bounds());
+        // The grid's own outer layer is all it adds past the limit.
+        assert!(
+            wide.bounds().max[0] < limit.max[0] + 1.01 * wide.voxel_size,
+            "{:?} {}",
+            wide.bounds(),
+            wide.voxel_size
+        );
+        // A fitted grid as wide as the box: nothing wider to fit.
+        let whole = evaluated(VoxelGrid::covering(&cube(-10.0, 10.0), 32), None);
+        assert!(widened_grid(None, &whole, &provable(), 32).is_none());
+        // Nor one whose widening reaches the box on every side.
+        let small = evaluated(VoxelGrid::covering(&cube(-9.0, 9.0), 32), None);
+        assert!(widened_grid(None, &small, &provable(), 32).is_none());
+    }
+}

@@ -422,6 +422,41 @@ fn help_exits_zero() {
     }
 }
 
+/// The help's hand-written lists name every preset and every mechanism there is: a new preset
+/// or mechanism must be added to them (clap's "possible values" list themselves, these do not).
+#[test]
+fn help_names_every_preset_and_mechanism() {
+    let help = |args: &[&str]| {
+        let out = run_ok(dexmap().args(args).arg("--help"));
+        String::from_utf8(out.stdout).unwrap()
+    };
+    for sub in ["eval", "render", "export", "ik"] {
+        let text = help(&[sub]);
+        for name in dexmap::design::preset_names() {
+            assert!(
+                text.contains(name),
+                "{sub} --help does not name the preset {name}"
+            );
+        }
+    }
+    let sweep = help(&["sweep"]);
+    let eval = help(&["eval"]);
+    for kind in dexmap::mechanism::MechanismKind::ALL {
+        let name = clap::ValueEnum::to_possible_value(&kind)
+            .unwrap()
+            .get_name()
+            .to_string();
+        assert!(
+            sweep.contains(&format!("{name} or")) || sweep.contains(&format!("or {name}")),
+            "sweep --help does not name the mechanism {name} in its list"
+        );
+        assert!(
+            eval.contains(&format!("{name} or")) || eval.contains(&format!("or {name}")),
+            "eval --help does not name the mechanism {name} in its list"
+        );
+    }
+}
+
 /// `--ratios` applies to the flags only (cli/settings.rs: "a file states its own `ratios`"; --a help:
 /// "absolute, or a/Δd with --ratios"): overriding `a` of the absolute linear-delta preset with
 /// `--ratios --a 0.5` gives a = 0.5·300 = 150 and keeps the file's absolute b = 40, l = 250.
@@ -907,7 +942,7 @@ fn exit_codes_follow_one_table() {
         ),
         (SweepError::Gpu(GpuError::Timeout(1.0)).into(), 1),
         (RenderError::Draw("x".into()).into(), 1),
-        (RenderError::Empty("x".into()).into(), 1),
+        (RenderError::Empty("x".into()).into(), 2),
         (anyhow::anyhow!("anything else"), 1),
         // An output that is no folder or no regular file: input; a lock that is a link: I/O.
         (LockError::Unfit("x".into()).into(), 2),

@@ -553,4 +553,24 @@ fn bad_region_settings_exit_2_naming_the_field() {
         2,
         &["--require"],
     );
+    // The grid file's objective without its requirement, and one naming a length the grid's
+    // mechanism lacks: the same checks as the flag's (one function for the CLI and Python).
+    let unranked = dir.path().join("u.toml");
+    std::fs::write(&unranked, "a = [2, 3]\nminimize = \"a + l\"\n").unwrap();
+    exits(
+        dexmap()
+            .args(["sweep", "--backend", "cpu", "--out"])
+            .arg(dir.path().join("q"))
+            .arg(&unranked),
+        2,
+        &["--minimize ranks", "--require"],
+    );
+    exits(
+        dexmap()
+            .args(["sweep", "--backend", "cpu", "--require", "cylinder=1,1"])
+            .args(["--minimize", "forearm", "--out"])
+            .arg(dir.path().join("r")),
+        2,
+        &["has no length 'forearm'", "a, b, l, stroke"],
+    );
 }

@@ -158,6 +158,38 @@ fn empty_design_is_refused_with_a_message() {
     assert!(e.to_string().contains("cannot be assembled"), "{e}");
 }
 
+/// Seen: `dexmap render` of a design that cannot be assembled said why but exited 1, the code
+/// of an I/O or GPU failure; it is the input's fault (exit 2), as for a bad flag, and nothing is
+/// written.
+#[test]
+fn render_of_a_design_with_nothing_to_draw_exits_as_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("pictures");
+    let design = [
+        "--a", "10", "--b", "1", "--l", "2", "--alpha", "60", "--stroke", "1",
+    ];
+    exits(
+        dexmap()
+            .args(["render", "--backend", "cpu"])
+            .args(design)
+            .arg("--out")
+            .arg(&out),
+        2,
+        &["cannot be assembled", "nothing to render"],
+    );
+    exits(
+        dexmap()
+            .args(["export", "--backend", "cpu"])
+            .args(design)
+            .arg("--out")
+            .arg(dir.path().join("workspace.ply")),
+        2,
+        &["cannot be assembled"],
+    );
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
 /// The PLY keeps the standard `quality` and RGB properties (which MeshLab and VTK's reader keep)
 /// next to the named ones.
 #[test]

@@ -15,7 +15,7 @@ use dexmap::mechanism::{Mechanism, MechanismKind};
 use dexmap::metrics::{Cell, Column, Metrics, Trust, Unit};
 use dexmap::regions::{check_min_inv_cond, RegionSpec, Requirement};
 use dexmap::sweep::grid::SweepGrid;
-use dexmap::sweep::{ClassCache, Objective, RowSpec};
+use dexmap::sweep::{ranking_objective, ClassCache, Objective, RankingError, RowSpec};
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
@@ -991,21 +991,17 @@ fn sweep<'py>(
         Some(r) => Some(Requirement::parse(r, " (require)").map_err(value_error)?),
         None => grid.require,
     };
-    let objective = match minimize {
-        Some(text) => Some(Objective::parse(text).map_err(value_error)?),
-        None => grid.minimize.clone(),
-    };
-    if let Some(o) = &objective {
-        o.check(grid.mechanism).map_err(value_error)?;
-    }
-    if objective.is_some() && regions.require.is_none() {
-        return Err(value_error(
-            "minimize ranks the designs that hold a required region: give require='cylinder=D,H' or 'box=W,H' (or require in the grid)",
-        ));
-    }
-    let objective = regions
-        .require
-        .map(|_| objective.unwrap_or(Objective::RobotSize));
+    let given = minimize
+        .map(Objective::parse)
+        .transpose()
+        .map_err(value_error)?;
+    let objective = ranking_objective(given, grid.minimize.clone(), grid.mechanism, regions.require)
+        .map_err(|e| match e {
+            RankingError::Objective(e) => value_error(e),
+            RankingError::NoRequirement => value_error(
+                "minimize ranks the designs that hold a required region: give require='cylinder=D,H' or 'box=W,H' (or require in the grid)",
+            ),
+        })?;
     let t = trust(
         min_voxels.or(grid.min_voxels.map(|n| n as i64)),
         max_rel_error.or(grid.max_rel_error),

@@ -261,8 +261,10 @@ def test_sweep_into_a_folder_returns_its_results(tmp_path):
 def test_sweep_grid_errors_are_value_errors():
     with pytest.raises(ValueError, match="alpha"):
         dexmap.sweep({**SMALL_GRID, "alpha": [200]}, backend="cpu")
-    with pytest.raises(ValueError, match="minimize"):
+    with pytest.raises(ValueError, match="minimize ranks .* give require="):
         dexmap.sweep(SMALL_GRID, minimize="2*a + l", backend="cpu")
+    with pytest.raises(ValueError, match="no length 'forearm'"):
+        dexmap.sweep(SMALL_GRID, minimize="forearm", require="cylinder=1,1", backend="cpu")
 
 
 def test_grid_dict_errors_name_the_key_not_a_line_of_generated_text():

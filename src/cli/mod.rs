@@ -253,7 +253,10 @@ impl ErrorClass {
                 | SweepError::InterruptedTol,
             ) => Interrupted,
             Cause::Sweep(SweepError::Io { .. }) => Failure,
-            Cause::Render(RenderError::Empty(_) | RenderError::Draw(_)) => Failure,
+            // A picture of a design with nothing to draw (no workspace, no region for the view
+            // asked for): the input's, as a design that does not assemble is for `eval`'s flags.
+            Cause::Render(RenderError::Empty(_)) => Usage,
+            Cause::Render(RenderError::Draw(_)) => Failure,
             // Another run holds the output folder (README, "One run per folder").
             Cause::Lock(LockError::Busy { .. })
             | Cause::Sweep(SweepError::Lock(LockError::Busy { .. }))

@@ -13,7 +13,9 @@ use crate::mechanism::MechanismKind;
 use crate::metrics::Trust;
 use crate::output::export::ExportFormat;
 use crate::regions::{check_length, check_min_inv_cond, Fix, RegionError, RegionSpec, Requirement};
-use crate::sweep::{grid::SweepGrid, MergeOptions, Objective, SweepOptions};
+use crate::sweep::{
+    grid::SweepGrid, ranking_objective, MergeOptions, Objective, RankingError, SweepOptions,
+};
 use anyhow::Result;
 use std::path::PathBuf;
 
@@ -224,23 +226,16 @@ pub fn sweep_options(args: &SweepArgs) -> Result<SweepOptions> {
         require: grid.require,
         min_inv_cond: grid.min_inv_cond,
     })?;
-    let objective = match &args.minimize {
-        Some(text) => Some(Objective::parse(text)?),
-        None => grid.minimize.clone(),
-    };
-    if let Some(o) = &objective {
-        o.check(grid.mechanism)?;
-    }
-    if objective.is_some() && regions.require.is_none() {
-        return Err(InputError(
-            "--minimize ranks the designs that hold a required region: give --require cylinder=D,H or box=W,H (or require in the grid file)".into(),
-        )
-        .into());
-    }
-    // A requirement always ranks by something: the overall size V* unless told otherwise.
-    let objective = regions
-        .require
-        .map(|_| objective.unwrap_or(Objective::RobotSize));
+    let given = args.minimize.as_deref().map(Objective::parse).transpose()?;
+    let objective =
+        ranking_objective(given, grid.minimize.clone(), grid.mechanism, regions.require)
+            .map_err(|e| match e {
+                RankingError::Objective(e) => anyhow::Error::from(e),
+                RankingError::NoRequirement => InputError(
+                    "--minimize ranks the designs that hold a required region: give --require cylinder=D,H or box=W,H (or require in the grid file)".into(),
+                )
+                .into(),
+            })?;
     let resolution = args.res.or(grid.res).unwrap_or(64);
     let tol = args.tol.or(grid.tol);
     check_max_res(tol, resolution, args.max_res)?;

@@ -2,7 +2,10 @@
 //! mode), and per-point results for renders (field mode). Same maths as `cpu.rs`, in f32.
 
 pub mod adapter;
+mod error;
+mod pipelines;
 pub mod record;
+mod settings;
 pub mod shaders;
 pub mod types;
 
@@ -21,6 +24,14 @@ use std::time::Duration;
 use types::*;
 use wgpu::util::DeviceExt;
 
+use error::scoped;
+pub use error::GpuError;
+pub use pipelines::compile_abandoned;
+use pipelines::{compile_all, BufferPool};
+pub use settings::{
+    check_settings, gpu_timeout, has_subgroups, subgroups_setting, voxels_per_thread_setting,
+    MAX_VOXELS_PER_THREAD,
+};
 pub use shaders::{VOXELS_PER_THREAD, VOXELS_PER_THREAD_SOFTWARE, WORKGROUP_SIZE};
 
 /// Upper bound on the workgroups of one reduce dispatch: keeps the partials buffer (72 bytes a
@@ -37,61 +48,9 @@ pub const MAX_CLASS_WORDS: u64 = 1 << 24;
 /// Upper bound on the points of one field dispatch.
 const MAX_SAMPLES_PER_DISPATCH: u64 = 1 << 22;
 
-/// GPU failures, each reported as an error rather than a panic or a hang.
-#[derive(Debug, thiserror::Error)]
-pub enum GpuError {
-    /// No usable adapter (or none matching WGPU_ADAPTER_NAME).
-    #[error("{0}")]
-    NoAdapter(String),
-    /// The adapter refused to create a device.
-    #[error("could not create a device on {adapter}: {message}")]
-    RequestDevice { adapter: String, message: String },
-    /// wgpu reported a validation error (a bug in dexmap, or a limit it did not respect).
-    #[error("GPU validation error: {0}")]
-    Validation(String),
-    /// The device ran out of memory.
-    #[error("GPU out of memory: {0}")]
-    OutOfMemory(String),
-    /// Another error reported by wgpu.
-    #[error("GPU internal error: {0}")]
-    Internal(String),
-    /// The device was lost (driver reset, GPU removed).
-    #[error("GPU device lost: {0}")]
-    DeviceLost(String),
-    /// The GPU did not finish in time.
-    #[error("GPU work did not finish within {0} s (set DEXMAP_GPU_TIMEOUT to wait longer)")]
-    Timeout(f64),
-    /// The driver's shader compiler did not finish in time.
-    #[error("the GPU driver did not finish compiling dexmap's shaders within {0} s (set DEXMAP_GPU_TIMEOUT to wait longer, or use --backend cpu)")]
-    CompileTimeout(f64),
-    /// An environment setting has a value dexmap cannot use.
-    #[error("{name} = '{value}' is out of range: {name} must be {range}")]
-    BadSetting {
-        name: &'static str,
-        value: String,
-        range: &'static str,
-    },
-    /// Reading results back failed.
-    #[error("could not read GPU results back: {0}")]
-    Readback(String),
-    /// A setting asked for what the adapter does not offer.
-    #[error("{setting} asks for {wanted}, which {adapter} does not offer")]
-    Unsupported {
-        setting: &'static str,
-        wanted: &'static str,
-        adapter: String,
-    },
-}
-
-impl From<wgpu::Error> for GpuError {
-    fn from(e: wgpu::Error) -> Self {
-        match e {
-            wgpu::Error::OutOfMemory { .. } => GpuError::OutOfMemory(e.to_string()),
-            wgpu::Error::Validation { description, .. } => GpuError::Validation(description),
-            wgpu::Error::Internal { description, .. } => GpuError::Internal(description),
-        }
-    }
-}
+/// What `reduce_subgroups.wgsl` writes in a partial's `refined_voxels` when its workgroup ran in
+/// more subgroups than it keeps sums for (never a count: at most 2 · 256 · 64).
+const TOO_MANY_SUBGROUPS: u32 = u32::MAX;
 
 /// The compute pipelines of one mechanism.
 struct MechanismPipelines {
@@ -125,217 +84,6 @@ pub struct GpuEvaluator {
     shape: KernelShape,
     /// Whether the adapter offers the subgroup sums ([`has_subgroups`]), used or not.
     subgroups_offered: bool,
-}
-
-/// Buffers kept between dispatches, by label: a batch that fits in the one it finds reuses it,
-/// and a larger batch replaces it with one of the next power of two bytes, so that a sweep of
-/// many batches allocates each buffer a few times rather than once per batch.
-#[derive(Default)]
-struct BufferPool {
-    buffers: Vec<(&'static str, wgpu::Buffer)>,
-}
-
-impl BufferPool {
-    /// The buffer `label` with at least `size` bytes and `usage` (rounded up to a power of
-    /// two, but never past what the device may bind, so that rounding cannot fail a batch
-    /// that fits).
-    fn get(
-        &mut self,
-        device: &wgpu::Device,
-        label: &'static str,
-        size: u64,
-        usage: wgpu::BufferUsages,
-    ) -> wgpu::Buffer {
-        let limits = device.limits();
-        let cap = if usage.contains(wgpu::BufferUsages::UNIFORM) {
-            limits.max_uniform_buffer_binding_size
-        } else {
-            limits.max_storage_buffer_binding_size
-        }
-        .min(limits.max_buffer_size);
-        let size = size.max(256).next_power_of_two().min(cap).max(size);
-        let slot = self.buffers.iter().position(|(l, _)| *l == label);
-        if let Some(i) = slot {
-            let b = &self.buffers[i].1;
-            if b.size() >= size && b.usage() == usage {
-                return b.clone();
-            }
-            self.buffers.swap_remove(i).1.destroy();
-        }
-        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some(label),
-            size,
-            usage,
-            mapped_at_creation: false,
-        });
-        self.buffers.push((label, buffer.clone()));
-        buffer
-    }
-}
-
-/// One entry point of a mechanism's module, compiled in an error scope.
-fn compile(
-    device: &wgpu::Device,
-    kind: MechanismKind,
-    module_name: &str,
-    entry: &str,
-    shape: KernelShape,
-) -> Result<wgpu::ComputePipeline, GpuError> {
-    scoped(device, || {
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(entry),
-            source: wgpu::ShaderSource::Wgsl(shaders::module(kind, module_name, shape).into()),
-        });
-        device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(entry),
-            layout: None,
-            module: &module,
-            entry_point: Some(entry),
-            compilation_options: Default::default(),
-            cache: None,
-        })
-    })
-}
-
-/// Set when a shader compile is left running on its thread past the timeout ([`compile_all`]):
-/// the driver is still inside its compiler, so the process must end without the C library's exit
-/// handlers, which would tear the compiler down under that thread (seen as a crash at exit on
-/// lavapipe). `cli::exit` reads it.
-static COMPILE_ABANDONED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-
-/// Whether a shader compile was left running past the timeout (see `COMPILE_ABANDONED`).
-pub fn compile_abandoned() -> bool {
-    COMPILE_ABANDONED.load(std::sync::atomic::Ordering::SeqCst)
-}
-
-/// Entry points (module, entry) of a mechanism's modules, compiled on a thread of their own and
-/// waited for up to `timeout`: a driver's shader compiler can take minutes (a GL compile of these
-/// kernels was seen to take 171 s), and the timeout that bounds any GPU work bounds it too. A
-/// compile past the timeout is left to finish on its thread; the caller gets the error.
-fn compile_all(
-    device: &wgpu::Device,
-    kind: MechanismKind,
-    entries: &[(&'static str, &'static str)],
-    shape: KernelShape,
-    timeout: Duration,
-) -> Result<Vec<wgpu::ComputePipeline>, GpuError> {
-    let (device, entries) = (device.clone(), entries.to_vec());
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let compiled: Result<Vec<_>, GpuError> = entries
-            .iter()
-            .map(|&(module_name, entry)| compile(&device, kind, module_name, entry, shape))
-            .collect();
-        // The receiver is gone when the wait timed out: nobody needs the pipelines then.
-        let _ = tx.send(compiled);
-    });
-    match rx.recv_timeout(timeout) {
-        Ok(compiled) => compiled,
-        Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
-            COMPILE_ABANDONED.store(true, std::sync::atomic::Ordering::SeqCst);
-            Err(GpuError::CompileTimeout(timeout.as_secs_f64()))
-        }
-        Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Err(GpuError::Internal(
-            "the shader compiling thread stopped without a result".into(),
-        )),
-    }
-}
-
-/// How long to wait for the GPU: `DEXMAP_GPU_TIMEOUT` seconds (fractions honoured), 600 when
-/// unset; any other value than a number from 0 to 10⁶ is refused rather than ignored.
-/// Checks every setting the GPU path reads from the environment (`WGPU_BACKEND`,
-/// `DEXMAP_GPU_TIMEOUT`, `DEXMAP_SUBGROUPS`, `DEXMAP_VOXELS_PER_THREAD`) before an adapter is
-/// sought, so that a bad value is refused even where `--backend auto` would have fallen back
-/// to the CPU (and the value been ignored without a word).
-pub fn check_settings() -> Result<(), GpuError> {
-    adapter::check_backend_env()?;
-    gpu_timeout()?;
-    subgroups_setting()?;
-    voxels_per_thread_setting()?;
-    Ok(())
-}
-
-pub fn gpu_timeout() -> Result<Duration, GpuError> {
-    let Some(raw) = std::env::var_os("DEXMAP_GPU_TIMEOUT") else {
-        return Ok(Duration::from_secs(600));
-    };
-    let text = raw.to_string_lossy().into_owned();
-    match text.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && (0.0..=1e6).contains(&v) => Ok(Duration::from_secs_f64(v)),
-        _ => Err(GpuError::BadSetting {
-            name: "DEXMAP_GPU_TIMEOUT",
-            value: text,
-            range: "a number of seconds from 0 to 1000000 (fractions allowed)",
-        }),
-    }
-}
-
-/// What `reduce_subgroups.wgsl` writes in a partial's `refined_voxels` when its workgroup ran in
-/// more subgroups than it keeps sums for (never a count: at most 2 · 256 · 64).
-const TOO_MANY_SUBGROUPS: u32 = u32::MAX;
-
-/// Whether the adapter offers the subgroup operations `reduce_subgroups.wgsl` needs: the
-/// feature, with subgroups of at least [`shaders::MIN_SUBGROUP_SIZE`] invocations.
-pub fn has_subgroups(adapter: &wgpu::Adapter) -> bool {
-    adapter.features().contains(wgpu::Features::SUBGROUP)
-        && adapter.get_info().subgroup_min_size >= shaders::MIN_SUBGROUP_SIZE
-}
-
-/// The reduce kernel's sums when `DEXMAP_SUBGROUPS` sets them (0: the tree in workgroup memory,
-/// 1: subgroup operations, an error where the adapter has none), else None: subgroups where the
-/// adapter offers them.
-pub fn subgroups_setting() -> Result<Option<bool>, GpuError> {
-    let Some(raw) = std::env::var_os("DEXMAP_SUBGROUPS") else {
-        return Ok(None);
-    };
-    let text = raw.to_string_lossy().into_owned();
-    match text.trim() {
-        "0" => Ok(Some(false)),
-        "1" => Ok(Some(true)),
-        _ => Err(GpuError::BadSetting {
-            name: "DEXMAP_SUBGROUPS",
-            value: text,
-            range: "0 (sums by a tree in workgroup memory) or 1 (by subgroup operations)",
-        }),
-    }
-}
-
-/// The most voxels per thread: a workgroup's feasible count, each voxel counted at most twice,
-/// must fit the 16 bits `reduce.wgsl` packs it in (2 · 256 · 64 = 32 768 < 65 536; 128 could
-/// overflow into the boundary count), and `refine` packs a boundary voxel's place in its
-/// thread's list in 6 bits.
-pub const MAX_VOXELS_PER_THREAD: u32 = 64;
-const _: () =
-    assert!(MAX_VOXELS_PER_THREAD <= 64 && 2 * WORKGROUP_SIZE * MAX_VOXELS_PER_THREAD < 1 << 16);
-
-/// The reduce kernel's voxels per thread when `DEXMAP_VOXELS_PER_THREAD` sets it (a whole number
-/// from 1 to 64; for measuring the kernel's shapes on a card), else None: the adapter's default.
-pub fn voxels_per_thread_setting() -> Result<Option<u32>, GpuError> {
-    let Some(raw) = std::env::var_os("DEXMAP_VOXELS_PER_THREAD") else {
-        return Ok(None);
-    };
-    let text = raw.to_string_lossy().into_owned();
-    match text.trim().parse::<u32>() {
-        Ok(v) if (1..=MAX_VOXELS_PER_THREAD).contains(&v) => Ok(Some(v)),
-        _ => Err(GpuError::BadSetting {
-            name: "DEXMAP_VOXELS_PER_THREAD",
-            value: text,
-            range: "a whole number from 1 to 64",
-        }),
-    }
-}
-
-/// Runs `f` inside out-of-memory and validation error scopes and returns the first error.
-fn scoped<T>(device: &wgpu::Device, f: impl FnOnce() -> T) -> Result<T, GpuError> {
-    let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-    let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let out = f();
-    let v = pollster::block_on(validation.pop());
-    let o = pollster::block_on(oom.pop());
-    match v.or(o) {
-        Some(e) => Err(e.into()),
-        None => Ok(out),
-    }
 }
 
 impl GpuEvaluator {

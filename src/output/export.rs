@@ -190,10 +190,17 @@ pub fn export(
     // miss altogether), so that the file shows the voxels eval counts.
     let evaluated = crate::evaluate::evaluate_one(backend, &m, res)?;
     let grid = evaluated.grid.ok_or_else(|| {
-        RenderError::Empty(format!(
-            "{}: the workspace is empty; nothing to export",
-            design.name
-        ))
+        // Why it is empty where the model says (a design that cannot be assembled), as `render`
+        // and `eval` say it.
+        let why = if m.assembled() {
+            "the workspace is empty".to_string()
+        } else {
+            format!(
+                "{}, so the workspace is empty",
+                design.mechanism.unassembled_reason()
+            )
+        };
+        RenderError::Empty(format!("{}: {why}; nothing to export", design.name))
     })?;
     let resolution = evaluated.resolution;
     let field = backend.field(&m, &SampleGrid::from_voxels(&grid))?;

@@ -21,7 +21,7 @@ use crate::evaluate::{evaluate_mechanisms, metrics_of};
 use crate::mechanism::Mechanism;
 use crate::metrics::Metrics;
 use grid::SweepGrid;
-pub use objective::Objective;
+pub use objective::{ranking_objective, Objective, RankingError};
 use serde::{Deserialize, Serialize};
 pub use shard::{Shard, ShardPlan, ShardRule};
 use std::collections::HashMap;

@@ -4,7 +4,7 @@
 
 use crate::mechanism::{MechanismKind, ParamKind};
 use crate::metrics::{Cell, Column, Metrics, Unit};
-use crate::regions::RegionError;
+use crate::regions::{RegionError, Requirement};
 use serde::{Deserialize, Serialize};
 
 /// The largest weight of a `--minimize` sum: with lengths at most 1e9 the sum stays finite.
@@ -20,6 +20,39 @@ pub enum Objective {
     /// A weighted sum of length parameters, such as w_a·a + w_l·l + w_s·Δd or 2·base + forearm
     /// (one term per parameter, in the order written).
     Lengths(Vec<(String, f64)>),
+}
+
+/// Why a sweep has no objective to rank by ([`ranking_objective`]).
+#[derive(Debug, thiserror::Error)]
+pub enum RankingError {
+    /// The objective names a length the grid's mechanism lacks.
+    #[error(transparent)]
+    Objective(#[from] RegionError),
+    /// An objective was asked for, but no region is required: it ranks only the designs that
+    /// hold one. Each front end says how to require one (`--require`, `require=`).
+    #[error("minimize ranks the designs that hold a required region, and none is required")]
+    NoRequirement,
+}
+
+/// The objective a sweep ranks by: `given` (a flag or a keyword) over the grid file's
+/// `minimize`, checked against the grid's mechanism, and the overall size V* where a region is
+/// required and neither names one (a requirement always ranks by something); None where no
+/// region is required. One place for `dexmap sweep` and the Python `sweep()`.
+pub fn ranking_objective(
+    given: Option<Objective>,
+    grid_minimize: Option<Objective>,
+    kind: MechanismKind,
+    require: Option<Requirement>,
+) -> Result<Option<Objective>, RankingError> {
+    let objective = given.or(grid_minimize);
+    if let Some(o) = &objective {
+        o.check(kind)?;
+    }
+    match (require, objective) {
+        (None, Some(_)) => Err(RankingError::NoRequirement),
+        (None, None) => Ok(None),
+        (Some(_), o) => Ok(Some(o.unwrap_or(Objective::RobotSize))),
+    }
 }
 
 impl Objective {
