@@ -66,11 +66,32 @@ __all__ = [
 ]
 
 
+def _path(value: Any) -> Any:
+    """A path object (``pathlib.Path``, any ``os.PathLike``) as the text of its path, so that a
+    design or grid file may be given either way; anything else as it is."""
+    return _os.fspath(value) if isinstance(value, _os.PathLike) else value
+
+
+def _number(name: str, value: Any) -> Any:
+    """A numeric keyword as given, but a truth value refused: ``True`` is an int to Python, and
+    ``threads=True`` or ``tol=True`` would otherwise be taken as 1."""
+    if isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be a number, not {value!r}")
+    return value
+
+
 def _designs_arg(designs: Any) -> Any:
     """A pandas DataFrame as a dict of columns, its missing values (NaN, None) as values not
-    given (an empty cell of ``eval --designs``); anything else as it is."""
-    if isinstance(designs, dict) or not hasattr(designs, "columns") or not hasattr(designs, "notna"):
+    given (an empty cell of ``eval --designs``); a path object as its text (alone, in a list,
+    or as a dict's ``preset``); anything else as it is."""
+    if isinstance(designs, (list, tuple)):
+        return [_designs_arg(d) for d in designs]
+    if isinstance(designs, dict):
+        if "preset" in designs:
+            return {**designs, "preset": _path(designs["preset"])}
         return designs
+    if not hasattr(designs, "columns") or not hasattr(designs, "notna"):
+        return _path(designs)
     return {
         str(k): designs[k].astype(object).where(designs[k].notna(), None).tolist()
         for k in designs.columns
@@ -142,18 +163,18 @@ def evaluate(
     """
     return _dexmap.evaluate(
         _designs_arg(designs),
-        res=res,
+        res=_number("res", res),
         backend=backend,
-        min_inv_cond=min_inv_cond,
+        min_inv_cond=_number("min_inv_cond", min_inv_cond),
         require=require,
-        tol=tol,
-        max_res=max_res,
+        tol=_number("tol", tol),
+        max_res=_number("max_res", max_res),
         symmetry=symmetry,
         dense=dense,
-        threads=threads,
-        wd=None if wd is None else [float(w) for w in wd],
-        min_voxels=min_voxels,
-        max_rel_error=max_rel_error,
+        threads=_number("threads", threads),
+        wd=None if wd is None else [float(_number("wd", w)) for w in wd],
+        min_voxels=_number("min_voxels", min_voxels),
+        max_rel_error=_number("max_rel_error", max_rel_error),
         verbose=verbose,
     )
 
@@ -172,7 +193,8 @@ class Field:
         spacing: the voxel edge, in ``unit``.
         unit: the design's length unit.
         volume: the feasible voxels' volume (their count times spacing³), unit³.
-        gdi: the mean 1/κ over the feasible voxels (of the field's float32 values).
+        gdi: the mean 1/κ over the feasible voxels (of the field's float32 values); NaN
+            where there are none (an empty workspace has no GDI, as in :func:`evaluate`).
         feasible_voxels: the count of feasible voxels.
         name, mechanism, resolution, backend: the design's name and mechanism, the grid's
             resolution and the evaluator.
@@ -209,11 +231,16 @@ class Field:
         Each voxel is a cell; ``grid.threshold(0.0, scalars="inv_condition")`` keeps the
         feasible ones, whose volume is :attr:`volume`. Needs pyvista (``pip install pyvista``).
         """
+        nx, ny, nz = self.shape
+        if nx * ny * nz == 0:
+            raise ValueError(
+                f"{self.name}: the workspace is empty for certain, so the field has no voxels "
+                "to convert"
+            )
         try:
             import pyvista as pv
         except ImportError as e:  # pragma: no cover - depends on the environment
             raise ImportError("Field.to_pyvista needs pyvista: pip install pyvista") from e
-        nx, ny, nz = self.shape
         grid = pv.ImageData(
             dimensions=(nx + 1, ny + 1, nz + 1),
             spacing=(self.spacing,) * 3,
@@ -249,7 +276,13 @@ def field(
     and ``to_pyvista()``. A design whose workspace is empty for certain has a (0, 0, 0) field.
     """
     return Field(
-        _dexmap.field(design, res=res, backend=backend, threads=threads, verbose=verbose)
+        _dexmap.field(
+            _designs_arg(design),
+            res=_number("res", res),
+            backend=backend,
+            threads=_number("threads", threads),
+            verbose=verbose,
+        )
     )
 
 
@@ -276,7 +309,7 @@ def ik(design: Any, points: Any) -> Dict[str, Any]:
     None where an arm does not reach). A limb that cannot reach a point has NaN there: the
     same values as ``dexmap ik --json``.
     """
-    return dict(_dexmap.ik(design, _rows3(points, "points")))
+    return dict(_dexmap.ik(_designs_arg(design), _rows3(points, "points")))
 
 
 def fk(design: Any, joints: Any) -> Dict[str, np.ndarray]:
@@ -287,11 +320,11 @@ def fk(design: Any, joints: Any) -> Dict[str, np.ndarray]:
     there is none), ``ok`` (bool, (N,)), and ``within_stroke`` (3-PUU) or ``within_limits``
     (rotary delta): whether the joint values lie within their range.
     """
-    return dict(_dexmap.fk(design, _rows3(joints, "joints")))
+    return dict(_dexmap.fk(_designs_arg(design), _rows3(joints, "joints")))
 
 
 def sweep(
-    grid: Union[str, Dict[str, Any], None] = None,
+    grid: Union[str, "_os.PathLike[str]", Dict[str, Any], None] = None,
     *,
     res: Optional[int] = None,
     backend: str = "auto",
@@ -323,27 +356,39 @@ def sweep(
     array per results.csv column (as :func:`evaluate`), rows in grid order with ``index`` the
     design's number in the grid. With ``out`` (a folder) the whole sweep runs as ``dexmap sweep
     --out`` (results.csv, summary.json, sweep.json, plots; ``refine``, ``tol``, ``force`` and
-    ``resume`` as its flags) and its results.csv is returned. ``symmetry``, ``dense``,
-    ``threads``, ``min_voxels``, ``max_rel_error`` and ``verbose`` are :func:`evaluate`'s.
+    ``resume`` as its flags) and its results.csv is returned; those four are steps of a sweep
+    into a folder, so without ``out`` they raise ``ValueError`` rather than be ignored.
+    ``symmetry``, ``dense``, ``threads``, ``min_voxels``, ``max_rel_error`` and ``verbose`` are
+    :func:`evaluate`'s.
     """
+    if out is not None and _os.fspath(out) == "":
+        raise ValueError("out = '' is not a folder's path: give a folder, or None for no files")
+    if out is None:
+        steps = [k for k, v in (("tol", tol), ("refine", refine), ("force", force),
+                                ("resume", resume)) if v not in (None, False)]
+        if steps:
+            raise ValueError(
+                f"{', '.join(steps)} need{'s' if len(steps) == 1 else ''} out=: "
+                "they are steps of a sweep into a folder (without out only the grid pass runs)"
+            )
     return _dexmap.sweep(
-        grid,
-        res=res,
+        _path(grid),
+        res=_number("res", res),
         backend=backend,
-        out=None if out is None else str(out),
-        wd=None if wd is None else [float(w) for w in wd],
+        out=None if out is None else _os.fspath(out),
+        wd=None if wd is None else [float(_number("wd", w)) for w in wd],
         require=require,
-        min_inv_cond=min_inv_cond,
+        min_inv_cond=_number("min_inv_cond", min_inv_cond),
         minimize=minimize,
-        tol=tol,
-        max_res=max_res,
+        tol=_number("tol", tol),
+        max_res=_number("max_res", max_res),
         refine=refine,
         force=force,
         resume=resume,
         symmetry=symmetry,
         dense=dense,
-        threads=threads,
-        min_voxels=min_voxels,
-        max_rel_error=max_rel_error,
+        threads=_number("threads", threads),
+        min_voxels=_number("min_voxels", min_voxels),
+        max_rel_error=_number("max_rel_error", max_rel_error),
         verbose=verbose,
     )

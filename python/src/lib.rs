@@ -207,9 +207,31 @@ fn backend(choice: &str) -> PyResult<Arc<Backend>> {
 // ---------------------------------------------------------------------------------------------
 // Designs from Python values.
 
-/// Whether a value is a truth value: Python's bool or numpy's.
+/// Whether a value is a truth value: Python's bool or numpy's (`numpy.bool`, `numpy.bool_` before
+/// numpy 2: a type of that name that is not Python's).
 fn is_bool(v: &Bound<'_, PyAny>) -> PyResult<bool> {
-    Ok(v.is_instance_of::<PyBool>() || v.get_type().name()? == "bool_")
+    if v.is_instance_of::<PyBool>() {
+        return Ok(true);
+    }
+    let name = v.get_type().name()?;
+    Ok(name == "bool_" || name == "bool")
+}
+
+/// Whether a value is a whole number: Python's int or a numpy integer (`int64`, `uint8`, ...),
+/// whose text is then its digits (as a name, `7`, not `7.0`).
+fn is_integer(v: &Bound<'_, PyAny>) -> PyResult<bool> {
+    if v.is_instance_of::<PyInt>() {
+        return Ok(true);
+    }
+    let name = v.get_type().name()?.to_string();
+    Ok(name.starts_with("int") || name.starts_with("uint"))
+}
+
+/// Whether a value is a complex number (Python's or numpy's), which a float conversion would
+/// take by dropping its imaginary part with only a warning.
+fn is_complex(v: &Bound<'_, PyAny>) -> PyResult<bool> {
+    Ok(v.is_instance_of::<pyo3::types::PyComplex>()
+        || v.get_type().name()?.to_string().starts_with("complex"))
 }
 
 /// A dict of columns read once: each key, its values when a column (else None), and the value.
@@ -226,8 +248,14 @@ fn cell_text(key: &str, v: &Bound<'_, PyAny>, at: &str) -> PyResult<Option<Strin
     if let Ok(s) = v.cast::<PyString>() {
         return Ok(Some(s.extract::<String>()?));
     }
-    if v.is_instance_of::<PyInt>() {
+    if is_integer(v)? {
         return Ok(Some(v.str()?.extract::<String>()?));
+    }
+    if is_complex(v)? {
+        return Err(value_error(format!(
+            "{at}: {key} = {} is a complex number: give a real one",
+            v.repr()?
+        )));
     }
     if let Ok(x) = v.extract::<f64>() {
         // Rust's shortest round-trip text: it parses back to the same bits.
@@ -724,10 +752,11 @@ fn field<'py>(
     out.set_item("volume", feasible as f64 * h * h * h)?;
     out.set_item(
         "gdi",
+        // An empty workspace has no GDI: NaN, as `evaluate` gives it (never 0).
         if feasible > 0 {
             sum / feasible as f64
         } else {
-            0.0
+            f64::NAN
         },
     )?;
     out.set_item("resolution", res)?;
@@ -751,11 +780,24 @@ fn rows3(a: &PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Vec<[f64; 3]>> {
             view.shape()
         )));
     }
-    Ok(view
+    let rows: Vec<[f64; 3]> = view
         .rows()
         .into_iter()
         .map(|r| [r[0], r[1], r[2]])
-        .collect())
+        .collect();
+    // As the command line's --p, --d and --angles: a NaN or an infinity has no position, and
+    // the kinematics of a 1e300 come out NaN (an FK "solution" of NaN was reported ok).
+    if let Some((n, row)) = rows
+        .iter()
+        .enumerate()
+        .find(|(_, r)| r.iter().any(|v| !v.is_finite() || v.abs() > 1e12))
+    {
+        return Err(value_error(format!(
+            "{what}[{n}] = [{}, {}, {}] is out of range: each value must be finite, |v| <= 1e12",
+            row[0], row[1], row[2]
+        )));
+    }
+    Ok(rows)
 }
 
 fn nan_rows(rows: Vec<Option<[f64; 3]>>) -> Array2<f64> {
@@ -1034,6 +1076,10 @@ fn sweep<'py>(
             indices.into_iter().map(|i| i as i64).collect(),
         );
     };
+    // As the command line's --out: a file, or `/`, refused before any work.
+    if let Some(why) = dexmap::output::io::unfit_output_folder(&out) {
+        return Err(value_error(format!("out = {why}")));
+    }
     dexmap::output::font::ensure_font().map_err(runtime_error)?;
     let opts = dexmap::sweep::SweepOptions {
         grid,
@@ -1067,11 +1113,25 @@ fn sweep<'py>(
         Err(
             e @ (dexmap::sweep::SweepError::Mismatch(_)
             | dexmap::sweep::SweepError::Csv { .. }
-            | dexmap::sweep::SweepError::Input { .. }),
-        ) => return Err(value_error(e)),
+            | dexmap::sweep::SweepError::Input { .. }
+            // An `out` that is a file, or a folder another run holds: the input's, as in the
+            // command line's exit codes.
+            | dexmap::sweep::SweepError::Lock(
+                dexmap::output::io::LockError::Unfit(_)
+                | dexmap::output::io::LockError::Busy { .. },
+            )),
+        ) => return Err(value_error(keyword_words(&e.to_string()))),
         Err(e) => return Err(runtime_error(e)),
     }
     read_results(py, &rows, &out.join(dexmap::sweep::RESULTS))
+}
+
+/// A library message in the Python keywords' words: the sweep's own messages name the command
+/// line's flags (`--resume`, `--force`, `--out`).
+fn keyword_words(text: &str) -> String {
+    text.replace("--resume", "resume=True")
+        .replace("--force", "force=True")
+        .replace("--out", "out")
 }
 
 /// A results.csv read back as columns, typed by the table's units.
