@@ -63,6 +63,10 @@ pub enum DesignError {
     /// The name is neither a preset nor an existing file.
     #[error("unknown design '{0}': not a preset ({presets}) and not a file", presets = preset_names().join(", "))]
     Unknown(String),
+    /// The unit is no text dexmap can print after every length and in file headers: empty, too
+    /// long, or with a control character (a newline broke the text table's layout).
+    #[error("unit = {value:?} is not usable: unit must be {rule}")]
+    Unit { value: String, rule: String },
     /// A row of a design table (`eval --designs`, a Python design or column) is wrong; `at`
     /// names the row ("d.csv line 3", "designs row 2").
     #[error("{at}: {message}")]
@@ -478,6 +482,11 @@ impl DesignInput {
                     .map_or(String::new(), |v| v.location.clone()),
             });
         }
+        // A name may be anything (escaped where printed, made safe where a file is named after
+        // it); a unit is printed after every length, in labels and file headers as it is.
+        if let Some(unit) = &self.unit {
+            check_unit(unit)?;
+        }
         Ok(Design {
             name: self.name.clone().unwrap_or_else(|| "custom".to_string()),
             unit: self.unit.clone().unwrap_or_else(default_unit),
@@ -642,6 +651,23 @@ fn check(
             location: v.location.clone(),
         })
     }
+}
+
+/// The most characters of a design's unit.
+pub const MAX_UNIT: usize = 32;
+
+/// A unit: 1 to [`MAX_UNIT`] characters, none a control character (a newline, a tab).
+fn check_unit(unit: &str) -> Result<(), DesignError> {
+    let n = unit.chars().count();
+    if (1..=MAX_UNIT).contains(&n) && !unit.chars().any(char::is_control) {
+        return Ok(());
+    }
+    Err(DesignError::Unit {
+        value: unit.to_string(),
+        rule: format!(
+            "1 to {MAX_UNIT} characters, none of them a control character (a newline, a tab)"
+        ),
+    })
 }
 
 fn default_unit() -> String {

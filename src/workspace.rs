@@ -35,13 +35,13 @@ pub struct VoxelGrid {
 pub const RESOLUTION_RANGE: std::ops::RangeInclusive<u32> = 8..=1024;
 
 /// Checks a resolution (voxels along the longest box edge): a `--res` or `--max-res` flag, or a
-/// grid file's `res`.
-pub fn check_resolution(v: u32) -> Result<u32, String> {
+/// grid file's `res`, named `field` in the message.
+pub fn check_resolution(field: &str, v: u32) -> Result<u32, String> {
     if RESOLUTION_RANGE.contains(&v) {
         Ok(v)
     } else {
         Err(format!(
-            "{v} is out of range: res must be {}..={}",
+            "{v} is out of range: {field} must be {}..={}",
             RESOLUTION_RANGE.start(),
             RESOLUTION_RANGE.end()
         ))

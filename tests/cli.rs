@@ -121,12 +121,58 @@ fn cone_out_of_range_is_an_input_error() {
     assert!(err.contains("0 < cone < 90"), "{err}");
 }
 
-/// Resolutions outside 8..=1024 are refused by the argument parser, naming the range.
+/// Resolutions outside 8..=1024 are refused by the argument parser, naming the flag and the
+/// range (seen: --max-res 5000 was refused as "res must be 8..=1024").
 #[test]
 fn resolution_out_of_range_is_an_input_error() {
     for res in ["4", "2000"] {
         let err = input_error(&["eval", "--backend", "cpu", "--res", res]);
-        assert!(err.contains("8..=1024"), "--res {res}: {err}");
+        assert!(err.contains("--res must be 8..=1024"), "--res {res}: {err}");
+        for command in ["eval", "sweep"] {
+            let err = input_error(&[command, "--backend", "cpu", "--max-res", res]);
+            assert!(
+                err.contains("--max-res must be 8..=1024"),
+                "--max-res {res}: {err}"
+            );
+        }
+    }
+}
+
+/// Seen: `--unit ""` was taken, and a unit with a newline broke the text table's layout. A
+/// unit is 1 to 32 characters without control characters, from a flag or a file (a name may be
+/// anything: it is escaped where printed).
+#[test]
+fn unusable_units_are_refused() {
+    for unit in ["", "m\nm", "m\tm", &"x".repeat(33)] {
+        let err = input_error(&[
+            "eval",
+            "paper-max-volume",
+            "--backend",
+            "cpu",
+            "--unit",
+            unit,
+        ]);
+        assert!(
+            err.contains("unit must be 1 to 32 characters"),
+            "{unit:?}: {err}"
+        );
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("d.toml");
+    std::fs::write(
+        &file,
+        "unit = \"\"\nratios = true\na = 3\nb = 2\nl = 4\nalpha = 75\nstroke = 2\n",
+    )
+    .unwrap();
+    let err = input_error(&["eval", "--backend", "cpu", file.to_str().unwrap()]);
+    assert!(err.contains("unit must be 1 to 32 characters"), "{err}");
+    // A unit of 32 characters, and one of letters beyond ASCII, are fine.
+    for unit in ["µm", &"x".repeat(32)] {
+        run_ok(
+            dexmap()
+                .args(["eval", "paper-max-volume", "--backend", "cpu", "--res", "8"])
+                .args(["--unit", unit]),
+        );
     }
 }
 
@@ -420,6 +466,71 @@ fn help_exits_zero() {
         let text = String::from_utf8(out.stdout).unwrap();
         assert!(text.contains("Usage"), "{sub:?}: {text}");
     }
+}
+
+/// Seen: a workspace thinner than a voxel (no feasible voxel, the home pose feasible: flagged
+/// under-resolved) said "tol 0.01 reached", its V and GDI unknown; an unassembled design's
+/// empty workspace still reaches any tol (there is nothing to resolve).
+#[test]
+fn tol_is_not_reached_by_a_grid_that_shows_no_voxel_of_a_workspace() {
+    let thin = [
+        "--a", "1e-9", "--b", "0", "--l", "1e9", "--alpha", "75", "--stroke", "1e-9",
+    ];
+    let v = json_of(
+        &[
+            &[
+                "eval",
+                "--backend",
+                "cpu",
+                "--tol",
+                "0.01",
+                "--max-res",
+                "64",
+                "--json",
+            ][..],
+            &thin[..],
+        ]
+        .concat(),
+    );
+    assert_eq!(v["feasible_voxels"], 0);
+    assert_eq!(v["home_feasible"], true);
+    assert_eq!(v["tol"]["reached"], false, "{}", v["tol"]);
+    let text = stdout_of(
+        &[
+            &[
+                "eval",
+                "--backend",
+                "cpu",
+                "--tol",
+                "0.01",
+                "--max-res",
+                "64",
+            ][..],
+            &thin[..],
+        ]
+        .concat(),
+    );
+    assert!(text.contains("tol          0.01 NOT reached"), "{text}");
+    let empty = json_of(&[
+        "eval",
+        "--backend",
+        "cpu",
+        "--tol",
+        "0.01",
+        "--json",
+        "--a",
+        "10",
+        "--b",
+        "1",
+        "--l",
+        "2",
+        "--alpha",
+        "60",
+        "--stroke",
+        "1",
+    ]);
+    assert_eq!(empty["assembled"], false);
+    assert_eq!(empty["tol"]["reached"], true);
 }
 
 /// The help's hand-written lists name every preset and every mechanism there is: a new preset
@@ -1014,5 +1125,20 @@ fn eval_text_of_an_empty_workspace_says_none_not_zero() {
     assert!(
         text.lines().any(|l| l.starts_with("GDI          0.")),
         "{text}"
+    );
+}
+
+/// Seen: `bench` of a design that cannot be assembled timed nothing ("0 voxels ... 0.000e0
+/// voxels/s") and exited 0; it is refused as bad input, saying why.
+#[test]
+fn bench_of_an_empty_workspace_is_refused() {
+    exits(
+        dexmap()
+            .args(["bench", "--backend", "cpu", "--runs", "1"])
+            .args([
+                "--a", "10", "--b", "1", "--l", "2", "--alpha", "60", "--stroke", "1",
+            ]),
+        2,
+        &["cannot be assembled", "no voxels to time"],
     );
 }

@@ -298,6 +298,47 @@ fn refuses_bad_values(name: &str, values: &[&str]) {
     }
 }
 
+/// Seen: `dexmap info` took any value of the GPU settings (exit 0), and showed the adapter's
+/// default kernel shape where `DEXMAP_VOXELS_PER_THREAD` or `DEXMAP_SUBGROUPS` set another. It
+/// refuses them as `eval` does (exit 2, naming the variable; no adapter needed to refuse), and
+/// shows the shape they set.
+#[test]
+fn info_checks_the_gpu_settings_and_shows_the_shape_they_set() {
+    for (name, bad) in [
+        ("WGPU_BACKEND", "foo"),
+        ("DEXMAP_VOXELS_PER_THREAD", "abc"),
+        ("DEXMAP_SUBGROUPS", "7"),
+        ("DEXMAP_GPU_TIMEOUT", "-1"),
+    ] {
+        for json in [false, true] {
+            let mut cmd = dexmap_for_gpu();
+            cmd.env(name, bad).arg("info");
+            if json {
+                cmd.arg("--json");
+            }
+            exits(&mut cmd, 2, &[name]);
+        }
+    }
+    if !has_adapter() {
+        return;
+    }
+    let info = |env: &[(&str, &str)]| {
+        let mut cmd = dexmap_for_gpu();
+        cmd.envs(env.iter().copied()).args(["info", "--json"]);
+        let v = json_from(&mut cmd);
+        v["chosen"].clone()
+    };
+    assert_eq!(
+        info(&[("DEXMAP_VOXELS_PER_THREAD", "8")])["voxels_per_thread"],
+        8
+    );
+    assert_eq!(
+        info(&[("DEXMAP_VOXELS_PER_THREAD", "3")])["voxels_per_thread"],
+        3
+    );
+    assert_eq!(info(&[("DEXMAP_SUBGROUPS", "0")])["subgroups"], false);
+}
+
 /// `DEXMAP_VOXELS_PER_THREAD` sets the reduce kernel's shape (reported by `bench --json`, with
 /// the same figures); a value outside 1..=64 is refused, naming the variable (exit 2).
 #[test]

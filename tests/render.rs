@@ -498,8 +498,10 @@ fn vti_cells_integrate_to_the_volume() {
     );
 }
 
-/// The label font: a DEXMAP_FONT that cannot be read, or is not a font, is a clear error (exit 1,
-/// no panic, no image); a bad --px is refused as input (exit 2).
+/// The label font: a DEXMAP_FONT that cannot be read, or is not a font, is a clear error, an
+/// environment setting's (exit 2, as the README's exit codes have it; it was exit 1), refused
+/// before any work by `render` and `sweep`, no panic, no image; a bad --px is refused as input
+/// (exit 2).
 #[test]
 fn font_and_input_errors_through_the_binary() {
     let dir = tempfile::tempdir().unwrap();
@@ -523,10 +525,19 @@ fn font_and_input_errors_through_the_binary() {
                     "--out",
                 ])
                 .arg(dir.path().join("out")),
-            1,
-            &[needle],
+            2,
+            &[needle, "DEXMAP_FONT"],
         );
         assert!(!dir.path().join("out/slices_z.png").exists());
+        exits(
+            dexmap()
+                .env("DEXMAP_FONT", &font)
+                .args(["sweep", "--backend", "cpu", "--res", "8", "--out"])
+                .arg(dir.path().join("sweep")),
+            2,
+            &[needle],
+        );
+        assert!(!dir.path().join("sweep").exists());
     }
     exits(dexmap().args(["render", "--px", "4"]), 2, &["16..=2048"]);
 }

@@ -508,7 +508,7 @@ fn results_dict<'py>(
 fn check_res(key: &str, v: i64) -> PyResult<u32> {
     u32::try_from(v)
         .ok()
-        .and_then(|v| dexmap::workspace::check_resolution(v).ok())
+        .and_then(|v| dexmap::workspace::check_resolution(key, v).ok())
         .ok_or_else(|| {
             let r = dexmap::workspace::RESOLUTION_RANGE;
             value_error(format!(
@@ -1080,7 +1080,7 @@ fn sweep<'py>(
     if let Some(why) = dexmap::output::io::unfit_output_folder(&out) {
         return Err(value_error(format!("out = {why}")));
     }
-    dexmap::output::font::ensure_font().map_err(runtime_error)?;
+    dexmap::output::font::ensure_font().map_err(value_error)?;
     let opts = dexmap::sweep::SweepOptions {
         grid,
         out: out.clone(),

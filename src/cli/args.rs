@@ -245,8 +245,8 @@ pub struct SweepArgs {
     #[arg(long, requires = "resume")]
     pub mixed_backends: bool,
     /// Keep designs with SUR > 1 (the workspace leaves the robot size V*: the base prism, the
-    /// rotary delta's arm cylinder; V* no longer bounds it) in the optima, the Pareto front and
-    /// --refine; by default they are left out.
+    /// rotary delta's arm cylinder; V* no longer bounds it) in the optima, the largest workspace
+    /// and regions, the Pareto front, the best per α and --refine; by default they are left out.
     #[arg(long = "keep-sur-above-1")]
     pub keep_sur_above_one: bool,
     /// Keep under-resolved designs (see --min-voxels and --max-rel-error) in the optima, the
@@ -261,7 +261,7 @@ pub struct SweepArgs {
     pub tol: Option<f64>,
     /// The finest resolution --tol goes to, and the confirmation of a requirement's answer
     /// (which doubles from --res until each design's answer is decided).
-    #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
+    #[arg(long, default_value_t = 256, value_parser = parse_max_resolution)]
     pub max_res: u32,
     #[command(flatten)]
     pub trust: TrustArgs,
@@ -300,7 +300,7 @@ pub struct MergeArgs {
     #[arg(long, value_parser = parse_tol, allow_hyphen_values = true)]
     pub tol: Option<f64>,
     /// The finest resolution --tol goes to, and the confirmation of a requirement's answer.
-    #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
+    #[arg(long, default_value_t = 256, value_parser = parse_max_resolution)]
     pub max_res: u32,
     /// Evaluator of --tol's re-evaluations: auto, gpu, or cpu (chosen only when there are any).
     #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
@@ -408,10 +408,20 @@ pub struct RegionArgs {
 }
 
 fn parse_resolution(s: &str) -> Result<u32, String> {
+    parse_resolution_of("--res", s)
+}
+
+fn parse_max_resolution(s: &str) -> Result<u32, String> {
+    parse_resolution_of("--max-res", s)
+}
+
+/// A resolution flag's value, its range named with the flag (--max-res was refused as "res must
+/// be 8..=1024").
+fn parse_resolution_of(flag: &str, s: &str) -> Result<u32, String> {
     let v: u32 = s
         .parse()
         .map_err(|_| format!("'{s}' is not a whole number"))?;
-    crate::workspace::check_resolution(v)
+    crate::workspace::check_resolution(flag, v)
 }
 
 /// When a design's figures are too coarse to rank it (the `under_resolved` flag).
@@ -486,7 +496,7 @@ pub struct EvalArgs {
     pub tol: Option<f64>,
     /// The finest resolution --tol goes to (with --require, --tol also doubles until the
     /// requirement's answer is decided).
-    #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
+    #[arg(long, default_value_t = 256, value_parser = parse_max_resolution)]
     pub max_res: u32,
     /// Print one JSON object instead of a table (with --designs: one JSON line per design).
     #[arg(long)]

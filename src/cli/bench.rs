@@ -1,6 +1,7 @@
 //! `dexmap bench`: the evaluation's throughput on a backend.
 
 use super::args::BenchArgs;
+use super::InputError;
 use crate::backend::Backend;
 use crate::evaluate::evaluate;
 use crate::metrics::DEFAULT_WEIGHTS;
@@ -11,6 +12,21 @@ use std::time::Instant;
 
 pub(super) fn bench(args: BenchArgs) -> Result<()> {
     let design = args.design.resolve()?;
+    // Nothing to time where the workspace is empty for certain (seen: "0 voxels ... 0.000e0
+    // voxels/s", exit 0): refused as a render of it is.
+    let m = crate::mechanism::Mechanism::new(&design);
+    if crate::evaluate::design_grid(&m, args.res).is_none() {
+        let why = if m.assembled() {
+            "no pose is reachable for certain"
+        } else {
+            design.mechanism.unassembled_reason()
+        };
+        return Err(InputError(format!(
+            "{}: {why}, so the workspace is empty and there are no voxels to time",
+            design.name
+        ))
+        .into());
+    }
     let backend = Backend::select(args.backend)?;
     let designs = vec![design.clone(); args.batch as usize];
     // Warm-up: pipelines, caches, thread pool.

@@ -6,6 +6,8 @@ use anyhow::Result;
 use serde_json::json;
 
 pub(super) fn info(args: InfoArgs) -> Result<()> {
+    // The settings the adapters' summaries depend on, refused as `eval` refuses them (exit 2).
+    crate::gpu::check_settings()?;
     let instance = adapter::instance();
     let adapters = adapter::all_adapters(&instance);
     let summaries: Vec<_> = adapters.iter().map(adapter::summary).collect();

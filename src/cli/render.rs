@@ -16,7 +16,7 @@ pub(super) fn render(args: RenderArgs) -> Result<()> {
         backend,
     } = RenderSettings::from_args(args)?;
     super::check_out_folder(&options.out)?;
-    crate::output::font::ensure_font().map_err(anyhow::Error::msg)?;
+    crate::output::font::ensure_font().map_err(InputError)?;
     let names = [
         format!("slices_{}.png", ["x", "y", "z"][options.axis as usize]),
         "top.png".to_string(),

@@ -5,6 +5,7 @@ use super::args::{MergeArgs, SweepArgs};
 use super::report::sweep_report;
 use super::settings::{merge_options, sweep_options};
 use super::ErrorClass;
+use super::InputError;
 use crate::backend::Backend;
 use crate::sweep::{self, SweepError};
 use anyhow::Result;
@@ -25,7 +26,7 @@ pub(super) fn sweep(args: SweepArgs) -> Result<()> {
     let opts = sweep_options(&args)?;
     super::check_out_folder(&opts.out)?;
     // The plots need the font: find out now, not after the sweep.
-    crate::output::font::ensure_font().map_err(anyhow::Error::msg)?;
+    crate::output::font::ensure_font().map_err(InputError)?;
     let backend = Backend::select(args.backend)?;
     install_interrupt_handler();
     let report = match sweep::run(&backend, &opts) {
@@ -49,7 +50,7 @@ pub(super) fn sweep(args: SweepArgs) -> Result<()> {
 
 pub(super) fn merge(args: MergeArgs) -> Result<()> {
     super::check_out_folder(&args.out)?;
-    crate::output::font::ensure_font().map_err(anyhow::Error::msg)?;
+    crate::output::font::ensure_font().map_err(InputError)?;
     // The merge re-evaluates only for --tol (or a grid file's tol), on the backend asked for.
     let report = sweep::merge(
         || Backend::select(args.backend),

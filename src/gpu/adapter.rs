@@ -18,10 +18,13 @@ pub struct AdapterSummary {
     pub max_compute_invocations_per_workgroup: u32,
     pub max_compute_workgroup_storage_size: u32,
     pub max_storage_buffers_per_shader_stage: u32,
-    /// Voxels per thread the reduce kernel takes on it (`crate::gpu::shaders::voxels_per_thread`).
+    /// Voxels per thread the reduce kernel takes on it: `DEXMAP_VOXELS_PER_THREAD` where set, else
+    /// the adapter's default (`crate::gpu::shaders::voxels_per_thread`).
     pub voxels_per_thread: u32,
     /// The subgroup sizes it reports (min, max), and whether the reduce kernel adds its sums by
-    /// subgroup operations on it ([`super::has_subgroups`]).
+    /// subgroup operations on it: `DEXMAP_SUBGROUPS` where set (1 where the adapter has none is
+    /// an error of the evaluator, shown as false here), else where it offers them
+    /// ([`super::has_subgroups`]).
     pub subgroup_sizes: [u32; 2],
     pub subgroups: bool,
 }
@@ -43,9 +46,13 @@ pub fn summary(adapter: &wgpu::Adapter) -> AdapterSummary {
         max_compute_invocations_per_workgroup: limits.max_compute_invocations_per_workgroup,
         max_compute_workgroup_storage_size: limits.max_compute_workgroup_storage_size,
         max_storage_buffers_per_shader_stage: limits.max_storage_buffers_per_shader_stage,
-        voxels_per_thread: super::shaders::voxels_per_thread(info.device_type),
+        voxels_per_thread: super::voxels_per_thread_setting()
+            .ok()
+            .flatten()
+            .unwrap_or_else(|| super::shaders::voxels_per_thread(info.device_type)),
         subgroup_sizes: [info.subgroup_min_size, info.subgroup_max_size],
-        subgroups: super::has_subgroups(adapter),
+        subgroups: super::has_subgroups(adapter)
+            && super::subgroups_setting().ok().flatten().unwrap_or(true),
     }
 }
 

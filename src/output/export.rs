@@ -205,6 +205,17 @@ pub fn export(
     let resolution = evaluated.resolution;
     let field = backend.field(&m, &SampleGrid::from_voxels(&grid))?;
     let feasible = field.reason.iter().filter(|&&r| r == 0).count() as u64;
+    // A file of the feasible voxels (or of their surface) with none would hold nothing: refused
+    // as `render` refuses to draw it. The VTI, and `--all`, hold the whole grid's fail reasons,
+    // which show why it is empty.
+    let whole_grid = format == ExportFormat::Vti
+        || (all && matches!(format, ExportFormat::Ply | ExportFormat::Vtp));
+    if feasible == 0 && !whole_grid {
+        return Err(RenderError::Empty(format!(
+            "{}: no voxel of its grid at res {resolution} is feasible, so the file would hold nothing (a .vti, or --all for .ply and .vtp, holds the grid's fail reasons)",
+            design.name
+        )));
+    }
     // V, GDI, SUR, their errors and the usable regions as `eval` reports them, for the formats
     // that state them.
     let metrics = (format != ExportFormat::Ply).then(|| {

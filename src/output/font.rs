@@ -7,7 +7,8 @@ use std::sync::OnceLock;
 /// depend on what fonts a machine has. `DEXMAP_FONT` may name another TTF file.
 const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
-/// Registers the label font once; an error names the file when `DEXMAP_FONT` is unusable.
+/// Registers the label font once; an error names the file when `DEXMAP_FONT` is unusable (the
+/// built-in font cannot fail, so an error is always that setting's: the CLI's exit 2).
 pub fn ensure_font() -> Result<(), String> {
     static DONE: OnceLock<Result<(), String>> = OnceLock::new();
     DONE.get_or_init(|| {

@@ -511,7 +511,7 @@ impl SweepGrid {
         }
         if let Some(res) = res {
             let span = res.span();
-            let v = crate::workspace::check_resolution(res.into_inner())
+            let v = crate::workspace::check_resolution("res", res.into_inner())
                 .map_err(|m| key_error("res", span, m))?;
             grid.res = Some(v);
         }

@@ -369,9 +369,14 @@ pub fn decided(m: &Metrics) -> bool {
 }
 
 /// Whether a design's figures meet `--tol`: V and GDI within `tol` (relative) and its
-/// requirement, if any, decided; an empty workspace has nothing to resolve.
+/// requirement, if any, decided; a workspace empty for certain has nothing to resolve, but one
+/// whose home pose is feasible and that no voxel shows (thinner than a voxel) has V and GDI
+/// unknown, not known to `tol`.
 pub fn meets_tol(m: &Metrics, tol: f64) -> bool {
-    m.feasible_voxels == 0 || (m.errors.volume_rel <= tol && m.errors.gdi_rel <= tol && decided(m))
+    if m.feasible_voxels == 0 {
+        return !m.home_feasible;
+    }
+    m.errors.volume_rel <= tol && m.errors.gdi_rel <= tol && decided(m)
 }
 
 /// `eval --tol` for many designs: each evaluated at `resolution`, then the ones whose figures do

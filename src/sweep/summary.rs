@@ -179,8 +179,9 @@ pub struct Summary {
     /// Designs in the results (after merging shards).
     pub designs: u64,
     /// Designs with SUR > 1 (the workspace leaves V*: the base prism, the rotary delta's arm
-    /// cylinder), and whether they were left out of the optima and the Pareto front (the
-    /// default; `--keep-sur-above-1` keeps them).
+    /// cylinder), and whether they were left out of the optima, the largest workspace and
+    /// regions, the Pareto front and the best per α (the default; `--keep-sur-above-1` keeps
+    /// them).
     #[serde(default)]
     pub sur_above_one: u64,
     #[serde(default)]
@@ -306,10 +307,19 @@ impl SummaryBuilder {
             self.add_outside_optima(c, false, false);
             return;
         }
+        // An empty workspace has no GDI or SUR (empty cells, read as 0): nothing ranks it, and
+        // it holds no requirement (seen: named every optimum, at "0.0000 ± 0.0000", of a grid
+        // whose only workspace was under-resolved).
+        if c.volume() <= 0.0 {
+            self.add_outside_optima(c, false, false);
+            return;
+        }
         if c.sur() > 1.0 {
             self.sur_above_one += 1;
             if !self.keep.sur_above_one {
-                self.add_outside_optima(c, true, true);
+                // Out of the largest workspace and regions too, as the README and the best per
+                // α have it (seen: maxV crowned a SUR > 1 design the best per α left out).
+                self.add_outside_optima(c, true, false);
                 return;
             }
         }
@@ -387,16 +397,16 @@ impl SummaryBuilder {
 
     /// The parts of [`Self::add`] that are not rankings by the indices: the largest regions, the
     /// requirement's ranking and the per-α bests (a SUR > 1 design still has its V and regions).
-    /// The largest workspace and regions (when `resolved`: an under-resolved design's V and
-    /// regions are not known well enough to crown it), and the requirement's count and (when
-    /// `rank`) ranking.
-    fn add_outside_optima(&mut self, c: Candidate, rank: bool, resolved: bool) {
+    /// The largest workspace and regions (when `crown`: an under-resolved design's V and regions
+    /// are not known well enough to crown it, a SUR > 1 design is left out of them as of the
+    /// optima), and the requirement's count and (when `rank`) ranking.
+    fn add_outside_optima(&mut self, c: Candidate, rank: bool, crown: bool) {
         let largest = [
             (&mut self.largest, "volume"),
             (&mut self.largest_cylinder, "cyl_volume"),
             (&mut self.largest_box, "box_volume"),
         ];
-        for (slot, key) in largest.into_iter().filter(|_| resolved) {
+        for (slot, key) in largest.into_iter().filter(|_| crown) {
             let v = c.get(key);
             if v > 0.0
                 && slot
@@ -651,6 +661,65 @@ mod tests {
         assert_eq!(idx, vec![0, 1, 3]);
         assert_eq!(s.optima[0].design.index, 3); // w_d = 0: best SUR
         assert_eq!(s.optima[1].design.index, 0); // w_d = 1: best GDI
+    }
+
+    fn with(mut c: Candidate, key: &str, v: f64) -> Candidate {
+        c.values
+            .insert(key.to_string(), crate::metrics::Cell::Num(v));
+        c
+    }
+
+    /// Seen: `maxV` crowned a design of SUR > 1 that the best per α left out (the README leaves
+    /// such designs out of the largest workspace and regions too); `--keep-sur-above-1` keeps it.
+    #[test]
+    fn sur_above_one_is_left_out_of_the_largest_workspace() {
+        let big = with(with(cand(0, 0.3, 1.5), "volume", 9.0), "cyl_volume", 5.0);
+        let small = with(with(cand(1, 0.2, 0.4), "volume", 2.0), "cyl_volume", 1.0);
+        for keep in [false, true] {
+            let mut b = SummaryBuilder::new(32, &spec(&[0.0])).keep(Keep {
+                sur_above_one: keep,
+                ..Keep::default()
+            });
+            b.add(big.clone());
+            b.add(small.clone());
+            let s = b.finish();
+            let want = if keep { 0 } else { 1 };
+            assert_eq!(s.largest_volume.unwrap().index, want, "keep {keep}");
+            assert_eq!(s.largest_cylinder.unwrap().index, want, "keep {keep}");
+            assert_eq!(s.by_alpha[0].max_volume_design, want, "keep {keep}");
+            assert_eq!(s.sur_above_one, 1);
+        }
+    }
+
+    /// Seen: with no design to rank (one under-resolved, the others empty), every optimum and the
+    /// best per α named an empty workspace at "0.0000 ± 0.0000", its missing GDI and SUR read
+    /// as 0. An empty workspace ranks nowhere.
+    #[test]
+    fn an_empty_workspace_is_never_an_optimum() {
+        let empty = |i: u64| {
+            let mut c = cand(i, 0.0, 0.0);
+            for key in ["gdi", "sur", "volume_per_stroke3"] {
+                c.values.remove(key);
+            }
+            with(c, "volume", 0.0)
+        };
+        let mut b = SummaryBuilder::new(32, &spec(&[0.0, 1.0]));
+        b.add(empty(0));
+        b.add(empty(1));
+        let s = b.finish();
+        assert!(s.optima.is_empty(), "{:?}", s.optima);
+        assert!(s.by_alpha.is_empty());
+        assert!(s.largest_volume.is_none() && s.pareto_front.is_empty());
+        assert_eq!(s.designs, 2);
+        assert_eq!(s.non_empty, 0);
+        // With one workspace among them, it is every optimum.
+        let mut b = SummaryBuilder::new(32, &spec(&[0.0, 1.0]));
+        b.add(empty(0));
+        b.add(cand(1, 0.1, 0.1));
+        b.add(empty(2));
+        let s = b.finish();
+        assert!(s.optima.iter().all(|o| o.design.index == 1));
+        assert_eq!(s.by_alpha[0].best_gdi_design, 1);
     }
 
     #[test]

@@ -154,6 +154,10 @@ impl Summary {
                 &r.design,
             );
         }
+        if self.optima.is_empty() && self.largest_volume.is_none() {
+            // The lines below say which designs were left out, and why.
+            s.push_str("    none: no design has a workspace that ranks\n");
+        }
         // The grid bounds the optima sit on, one line per design.
         let unit = display_unit(&self.unit);
         let mut on_bounds: Vec<(String, Vec<String>, &[BoundFlag])> = Vec::new();
@@ -237,9 +241,10 @@ impl Summary {
         }
         if self.sur_above_one_excluded && self.sur_above_one > 0 {
             s.push_str(&format!(
-                "{} designs with SUR > 1 (workspace outside the {}) are left out of the optima and the Pareto front (--keep-sur-above-1 keeps them)\n",
+                "{} designs with SUR > 1 (workspace outside the {}) are left out of the optima, the largest workspace and regions, the Pareto front and the best per {} (--keep-sur-above-1 keeps them)\n",
                 self.sur_above_one,
-                kind.spec().robot_space
+                kind.spec().robot_space,
+                kind.spec().group_symbol
             ));
         }
         if let Some(req) = &self.required {
