@@ -578,3 +578,59 @@ fn gpu_mesh_is_closed_and_matches_the_cpus() {
         );
     }
 }
+
+/// Seen: on a full disk the STL was written and its regions' files were not, and the retry was
+/// refused as "w.stl exists"; a render left slices_z.png without top.png. Such sets are written
+/// all or none (`output::io::write_all_atomic`, its unit test), and a file of the set that
+/// cannot be written (a folder stands at its name) is refused before any work (exit 2): none of
+/// the set appears.
+#[test]
+fn a_set_of_files_is_written_all_or_none() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::create_dir(d.join("w.usable_box.stl")).unwrap();
+    let out = dexmap()
+        .current_dir(d)
+        .args([
+            "export",
+            "paper-max-volume",
+            "--backend",
+            "cpu",
+            "--res",
+            "24",
+            "--out",
+            "w.stl",
+        ])
+        .output()
+        .unwrap();
+    assert_exit(&out, 2, &["w.usable_box.stl", "a folder"]);
+    let left: Vec<String> = listing(d)
+        .into_iter()
+        .filter(|n| !n.starts_with(".dexmap"))
+        .collect();
+    assert_eq!(left, ["w.usable_box.stl"], "left behind: {left:?}");
+    // A render: top.png is written last.
+    let pictures = d.join("pictures");
+    std::fs::create_dir_all(pictures.join("top.png")).unwrap();
+    let out = dexmap()
+        .args([
+            "render",
+            "paper-max-volume",
+            "--backend",
+            "cpu",
+            "--px",
+            "32",
+            "--slices",
+            "1",
+        ])
+        .arg("--out")
+        .arg(&pictures)
+        .output()
+        .unwrap();
+    assert_exit(&out, 2, &["top.png", "a folder"]);
+    let left: Vec<String> = listing(&pictures)
+        .into_iter()
+        .filter(|n| !n.starts_with(".dexmap"))
+        .collect();
+    assert_eq!(left, ["top.png"], "left behind: {left:?}");
+}

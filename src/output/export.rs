@@ -3,7 +3,7 @@
 //! and meshes for CAD: the workspace's closed surface with the usable cylinder and box as STL
 //! or OBJ ([`super::mesh`]). Files are written through a temporary name.
 
-use super::io::{write_atomic, FileLock};
+use super::io::{write_all_atomic, write_atomic, FileLock, LockError};
 use super::render::RenderError;
 use crate::backend::Backend;
 use crate::colormap::ColorRange;
@@ -184,6 +184,12 @@ pub fn export(
 ) -> Result<ExportSummary, RenderError> {
     // The file itself is locked for the write (its lock removed after); see FileLock.
     let _lock = FileLock::acquire(path)?;
+    // The files beside it (an STL's regions), refused before any work as the file itself is.
+    for file in files_of(format, path).iter().skip(1) {
+        if let Some(why) = super::io::unfit_output_file(file) {
+            return Err(LockError::Unfit(why).into());
+        }
+    }
     let m = Mechanism::new(design);
     // The evaluation `eval` makes at this resolution, and its grid: the box's, grown where its
     // outer layer was not empty, or one fitted to a thin workspace (which the box's grid may
@@ -255,14 +261,20 @@ pub fn export(
                 meshes.extend(regions.iter().map(|r| (r.name, &r.mesh)));
                 write(path, &super::mesh::obj(&meshes, &comments))?;
             } else {
-                write(
-                    path,
-                    &super::mesh::stl(
-                        &workspace,
-                        &format!("dexmap workspace surface, unit {unit}: {}", design.name),
-                    ),
-                )?;
-                files.extend(region_stl_files(path, &regions, unit, &design.name)?);
+                let surface = super::mesh::stl(
+                    &workspace,
+                    &format!("dexmap workspace surface, unit {unit}: {}", design.name),
+                );
+                let (mut written, stale) = region_stl_files(path, &regions, unit, &design.name);
+                written.insert(0, (path.to_path_buf(), surface));
+                // The surface and its regions' files all or none (seen: a full disk left the
+                // surface without its regions, and the retry refused the file as existing).
+                write_all_atomic(&written).map_err(|e| RenderError::Draw(e.to_string()))?;
+                files.extend(written.into_iter().skip(1).map(|(p, _)| p));
+                for file in stale {
+                    std::fs::remove_file(&file)
+                        .map_err(|e| RenderError::Draw(format!("{}: {e}", file.display())))?;
+                }
             }
             surface = Some(SurfaceSummary {
                 triangles: workspace.triangles.len() as u64,
@@ -286,16 +298,16 @@ pub fn export(
     })
 }
 
-/// Writes the STL files of `regions` beside the workspace's `path` ([`files_of`]) and returns
-/// them; the file of a region not among them is removed if an earlier export left one, so that
-/// no file stands for a region this design lacks.
+/// The STL files of `regions` beside the workspace's `path` ([`files_of`]), with their bytes,
+/// and the files of regions not among them that an earlier export left (to be removed, so that
+/// no file stands for a region this design lacks).
 fn region_stl_files(
     path: &Path,
     regions: &[RegionMesh],
     unit: &str,
     design_name: &str,
-) -> Result<Vec<PathBuf>, RenderError> {
-    let mut written = Vec::new();
+) -> (Vec<(PathBuf, Vec<u8>)>, Vec<PathBuf>) {
+    let (mut files, mut stale) = (Vec::new(), Vec::new());
     for (name, file) in REGION_MESHES
         .iter()
         .zip(&files_of(ExportFormat::Stl, path)[1..])
@@ -303,16 +315,13 @@ fn region_stl_files(
         match regions.iter().find(|r| r.name == *name) {
             Some(r) => {
                 let header = format!("dexmap {name}, unit {unit}: {design_name}");
-                write_atomic(file, &super::mesh::stl(&r.mesh, &header))
-                    .map_err(|e| RenderError::Draw(e.to_string()))?;
-                written.push(file.clone());
+                files.push((file.clone(), super::mesh::stl(&r.mesh, &header)));
             }
-            None if file.is_file() => std::fs::remove_file(file)
-                .map_err(|e| RenderError::Draw(format!("{}: {e}", file.display())))?,
+            None if file.is_file() => stale.push(file.clone()),
             None => {}
         }
     }
-    Ok(written)
+    (files, stale)
 }
 
 /// A usable region as a closed mesh, with its name and a line saying what it is.
@@ -672,8 +681,8 @@ fn vtp(
 mod tests {
     use super::*;
 
-    /// A region that does not fit leaves no file: one an earlier export wrote is removed, the
-    /// other region's written.
+    /// A region that does not fit leaves no file: one an earlier export wrote is to be removed
+    /// (`export` removes it once the others are written), the other region's is written.
     #[test]
     fn a_region_that_does_not_fit_leaves_no_stale_file() {
         let dir = tempfile::tempdir().unwrap();
@@ -687,13 +696,15 @@ mod tests {
             mesh: super::super::mesh::cylinder(1.0, 0.0, 1.0, 16),
             text: String::new(),
         };
-        let written = region_stl_files(&path, &[cylinder], "mm", "d").unwrap();
-        assert_eq!(written, files[1..2]);
-        assert!(std::fs::read(&files[1])
-            .unwrap()
-            .starts_with(b"dexmap usable_cylinder, unit mm"));
-        assert!(!files[2].exists(), "the box's stale file stays");
-        assert!(region_stl_files(&path, &[], "mm", "d").unwrap().is_empty());
-        assert!(!files[1].exists());
+        let (written, stale) = region_stl_files(&path, &[cylinder], "mm", "d");
+        assert_eq!(written.len(), 1);
+        assert_eq!(written[0].0, files[1]);
+        assert!(written[0].1.starts_with(b"dexmap usable_cylinder, unit mm"));
+        assert_eq!(stale, files[2..3], "the box's stale file stays");
+        let (written, stale) = region_stl_files(&path, &[], "mm", "d");
+        assert!(written.is_empty());
+        assert_eq!(stale, files[1..]);
+        std::fs::remove_file(&files[1]).unwrap();
+        assert_eq!(region_stl_files(&path, &[], "mm", "d").1, files[2..]);
     }
 }

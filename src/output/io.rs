@@ -82,45 +82,100 @@ pub fn write_atomic_with<E: From<WriteError>>(
     path: &Path,
     write: impl FnOnce(File) -> Result<(), E>,
 ) -> Result<(), E> {
-    let name = path
-        .file_name()
-        .filter(|_| !path.is_dir())
-        .ok_or_else(|| WriteError {
-            path: path.display().to_string(),
-            cause: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"),
-        })?;
-    // The temporary file sits beside the target, so that the rename stays on one file system.
-    let mut tmp_name = name.to_os_string();
-    tmp_name.push(".tmp");
-    let tmp = path.with_file_name(tmp_name);
-    if let Some(kind) = not_regular(path) {
-        return Err(WriteError {
-            path: path.display().to_string(),
-            cause: std::io::Error::new(
-                std::io::ErrorKind::InvalidInput,
-                format!("it is {kind}, not a regular file: dexmap writes only to regular files or new paths"),
-            ),
+    Ok(Temporary::write(path, write)?.commit()?)
+}
+
+/// Writes several files as one: every one to its temporary first, and only when all are
+/// written are they renamed over their targets, so that a failure (a full disk) leaves none of
+/// them half-done, nor some new beside others old (an STL beside its regions' files, a render's
+/// slices beside its top view).
+pub fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<(), WriteError> {
+    let written = files
+        .iter()
+        .map(|(path, bytes)| {
+            Temporary::write(path, |mut file| {
+                file.write_all(bytes).map_err(WriteError::at(path))
+            })
+        })
+        .collect::<Result<Vec<_>, WriteError>>()?;
+    for t in written {
+        t.commit()?;
+    }
+    Ok(())
+}
+
+/// A file written whole at `<name>.tmp` beside its target, renamed over the target by
+/// [`Temporary::commit`]; removed when dropped otherwise.
+struct Temporary {
+    tmp: PathBuf,
+    path: PathBuf,
+    committed: bool,
+}
+
+impl Temporary {
+    /// `write` into a new temporary beside `path` (refused where `path` is not a regular file).
+    fn write<E: From<WriteError>>(
+        path: &Path,
+        write: impl FnOnce(File) -> Result<(), E>,
+    ) -> Result<Temporary, E> {
+        let name = path
+            .file_name()
+            .filter(|_| !path.is_dir())
+            .ok_or_else(|| WriteError {
+                path: path.display().to_string(),
+                cause: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"),
+            })?;
+        // The temporary file sits beside the target, so that the rename stays on one file
+        // system.
+        let mut tmp_name = name.to_os_string();
+        tmp_name.push(".tmp");
+        let tmp = path.with_file_name(tmp_name);
+        if let Some(kind) = not_regular(path) {
+            return Err(WriteError {
+                path: path.display().to_string(),
+                cause: std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    format!("it is {kind}, not a regular file: dexmap writes only to regular files or new paths"),
+                ),
+            }
+            .into());
         }
-        .into());
+        // A stale temporary (a killed run's) goes first; the new one is made afresh, never
+        // through a symbolic link left at its name.
+        if fs::symlink_metadata(&tmp).is_ok_and(|m| !m.is_dir()) {
+            let _ = fs::remove_file(&tmp);
+        }
+        track(&tmp);
+        // From here on, dropping it (on any error below) removes the temporary.
+        let temporary = Temporary {
+            tmp,
+            path: path.to_path_buf(),
+            committed: false,
+        };
+        let file = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&temporary.tmp)
+            .map_err(|e| E::from(WriteError::at(path)(e)))?;
+        write(file)?;
+        Ok(temporary)
     }
-    // A stale temporary (a killed run's) goes first; the new one is made afresh, never through
-    // a symbolic link left at its name.
-    if fs::symlink_metadata(&tmp).is_ok_and(|m| !m.is_dir()) {
-        let _ = fs::remove_file(&tmp);
+
+    /// Renames the temporary over its target.
+    fn commit(mut self) -> Result<(), WriteError> {
+        fs::rename(&self.tmp, &self.path).map_err(WriteError::at(&self.path))?;
+        self.committed = true;
+        Ok(())
     }
-    track(&tmp);
-    let written = OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&tmp)
-        .map_err(|e| E::from(WriteError::at(path)(e)))
-        .and_then(write)
-        .and_then(|()| fs::rename(&tmp, path).map_err(|e| E::from(WriteError::at(path)(e))));
-    if written.is_err() {
-        let _ = fs::remove_file(&tmp);
+}
+
+impl Drop for Temporary {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = fs::remove_file(&self.tmp);
+        }
+        untrack(&self.tmp);
     }
-    untrack(&tmp);
-    written
 }
 
 /// Encodes an RGB buffer as PNG and writes it through a temporary name.
@@ -130,11 +185,20 @@ pub fn save_png(
     height: u32,
     rgb: Vec<u8>,
 ) -> Result<(), Box<dyn std::error::Error>> {
+    write_atomic(path, &encode_png(width, height, rgb)?)?;
+    Ok(())
+}
+
+/// An RGB buffer encoded as PNG (for [`write_all_atomic`]).
+pub fn encode_png(
+    width: u32,
+    height: u32,
+    rgb: Vec<u8>,
+) -> Result<Vec<u8>, Box<dyn std::error::Error>> {
     let img = image::RgbImage::from_raw(width, height, rgb).ok_or("image buffer size")?;
     let mut bytes = std::io::Cursor::new(Vec::new());
     img.write_to(&mut bytes, image::ImageFormat::Png)?;
-    write_atomic(path, bytes.get_ref())?;
-    Ok(())
+    Ok(bytes.into_inner())
 }
 
 /// Writes an SVG drawing through a temporary name.
@@ -418,6 +482,34 @@ impl Drop for FileLock {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A set of files whose last cannot be written (a folder at its name) leaves none of them,
+    /// nor a temporary, and an older file at the first name as it was; a set that can be written
+    /// is, whole.
+    #[test]
+    fn a_set_of_files_is_written_all_or_none() {
+        let dir = tempfile::tempdir().unwrap();
+        let (first, second) = (dir.path().join("a.stl"), dir.path().join("b.stl"));
+        fs::write(&first, b"old").unwrap();
+        fs::create_dir(&second).unwrap();
+        let files = [
+            (first.clone(), b"new".to_vec()),
+            (second.clone(), b"x".to_vec()),
+        ];
+        let err = write_all_atomic(&files).unwrap_err();
+        assert_eq!(err.path, second.display().to_string());
+        assert_eq!(fs::read(&first).unwrap(), b"old");
+        let mut names: Vec<_> = fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["a.stl", "b.stl"]);
+        fs::remove_dir(&second).unwrap();
+        write_all_atomic(&files).unwrap();
+        assert_eq!(fs::read(&first).unwrap(), b"new");
+        assert_eq!(fs::read(&second).unwrap(), b"x");
+    }
 
     /// A write that fails half-way leaves neither the temporary nor a target, and its error names
     /// the target (writing to a folder path: tests/sweep.rs).

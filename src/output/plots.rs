@@ -33,6 +33,24 @@ pub enum PlotFormat {
     Both,
 }
 
+/// The stems of the plots a sweep writes ([`sweep_plots`]).
+pub const PLOT_STEMS: [&str; 2] = ["gdi_vs_sur", "best_vs_alpha"];
+
+impl PlotFormat {
+    /// The file names of the sweep's plots in this format.
+    pub fn files(self) -> Vec<String> {
+        let extensions: &[&str] = match self {
+            PlotFormat::Png => &["png"],
+            PlotFormat::Svg => &["svg"],
+            PlotFormat::Both => &["png", "svg"],
+        };
+        PLOT_STEMS
+            .iter()
+            .flat_map(|stem| extensions.iter().map(move |e| format!("{stem}.{e}")))
+            .collect()
+    }
+}
+
 /// Draws one plot of `size` pixels into `stem`.png and/or `stem`.svg (each written through a
 /// temporary name); returns the paths written.
 macro_rules! draw_plot {
@@ -73,11 +91,11 @@ pub fn sweep_plots(
     format: PlotFormat,
 ) -> PlotResult<Vec<PathBuf>> {
     ensure_font()?;
-    let mut paths = draw_plot!(out.join("gdi_vs_sur"), (1000, 760), format, |root| {
+    let mut paths = draw_plot!(out.join(PLOT_STEMS[0]), (1000, 760), format, |root| {
         gdi_vs_sur(&root, results, summary)
     })?;
     paths.extend(draw_plot!(
-        out.join("best_vs_alpha"),
+        out.join(PLOT_STEMS[1]),
         (900, 1100),
         format,
         |root| { best_vs_alpha(&root, summary) }

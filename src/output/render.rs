@@ -5,7 +5,7 @@
 //! PNGs through a temporary name.
 
 use super::font::ensure_font;
-use super::io::{save_png, FolderLock, LockError};
+use super::io::{encode_png, write_all_atomic, FolderLock, LockError};
 use crate::backend::{Backend, Through};
 use crate::colormap::{
     hatch, viridis, ColorMode, ColorRange, BELOW_FLOOR_GROUND, FLOOR_CONTOUR, NEUTRAL,
@@ -17,7 +17,7 @@ use crate::mechanism::Mechanism;
 use crate::regions::{Answer, Fix, Region, RegionSpec, Regions, RequiredFit, Shape};
 use crate::workspace::{Aabb, SampleGrid};
 use plotters::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Errors of `render` and `export`.
 #[derive(Debug, thiserror::Error)]
@@ -434,8 +434,7 @@ fn compose(
     design: &Design,
     what: &str,
     (color, range): (ColorMode, ColorRange),
-    path: &Path,
-) -> DrawResult<()> {
+) -> DrawResult<Vec<u8>> {
     ensure_font()?;
     let n = panels.len() as u32;
     let cols = (f64::from(n).sqrt().ceil() as u32).max(1);
@@ -669,7 +668,7 @@ fn compose(
         }
         root.present()?;
     }
-    save_png(path, width, height, buf)
+    encode_png(width, height, buf)
 }
 
 /// What `render` made: the pictures and, with a requirement, its answer and margins (which the
@@ -706,6 +705,16 @@ pub fn render(
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| RenderError::Draw(format!("{}: {e}", opts.out.display())))?;
     let _lock = FolderLock::acquire(&opts.out)?;
+    let slices_path = opts
+        .out
+        .join(format!("slices_{}.png", AXIS_NAMES[opts.axis.index()]));
+    let top_path = opts.out.join("top.png");
+    // Refused before any drawing where a folder or a device stands at a picture's name.
+    for path in [&slices_path, &top_path] {
+        if let Some(why) = super::io::unfit_output_file(path) {
+            return Err(LockError::Unfit(why).into());
+        }
+    }
     let draw_err = |e: Box<dyn std::error::Error>| RenderError::Draw(e.to_string());
 
     // The top view: `auto` is the worst 1/κ over z with a requirement or a floor (the weak spots
@@ -826,7 +835,6 @@ pub fn render(
             warn: drawn.and_then(|d| d.warning()),
         });
     }
-    let slices_path = opts.out.join(format!("slices_{}.png", AXIS_NAMES[w]));
     let mut what = match opts.color {
         ColorMode::Dexterity => format!("{} sections, 1/κ", AXIS_NAMES[w]),
         ColorMode::Reason => format!("{} sections, 1/κ and failing constraint", AXIS_NAMES[w]),
@@ -835,14 +843,13 @@ pub fn render(
     if let Some(d) = &drawn {
         what.push_str(&format!("; outline: {}", region_note(d)));
     }
-    compose(
+    let slices = compose(
         &panels,
         opts.px,
         opts.axis.panel_axes(),
         design,
         &what,
         (opts.color, colours),
-        &slices_path,
     )
     .map_err(draw_err)?;
 
@@ -925,17 +932,18 @@ pub fn render(
             )
         }
     };
-    let top_path = opts.out.join("top.png");
-    compose(
+    let top = compose(
         std::slice::from_ref(&top),
         opts.px,
         Axis::Z.panel_axes(),
         design,
         &top_what,
         (ColorMode::Dexterity, colours),
-        &top_path,
     )
     .map_err(draw_err)?;
+    // Both pictures or neither (seen: a full disk left slices_z.png without top.png).
+    write_all_atomic(&[(slices_path.clone(), slices), (top_path.clone(), top)])
+        .map_err(|e| RenderError::Draw(e.to_string()))?;
     Ok(Rendered {
         paths: vec![slices_path, top_path],
         titles: vec![title(design, &what), title(design, &top_what)],

@@ -474,6 +474,15 @@ pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepE
     fs::create_dir_all(&opts.out).map_err(io_err(&opts.out))?;
     // One run at a time in a folder: a second `--resume` would interleave its rows.
     let _lock = crate::output::io::FolderLock::acquire(&opts.out)?;
+    // Each file the run writes, refused before any work where it is a folder, a FIFO or a device
+    // (seen: a folder named gdi_vs_sur.png failed the run after its whole evaluation, as "not a
+    // file name").
+    let files = [RESULTS, SUMMARY, META].map(String::from);
+    for name in files.into_iter().chain(opts.plot_format.files()) {
+        if let Some(why) = crate::output::io::unfit_output_file(&opts.out.join(name)) {
+            return Err(crate::output::io::LockError::Unfit(why).into());
+        }
+    }
     let results = opts.out.join(RESULTS);
     let meta_path = opts.out.join(META);
     let combinations = opts.grid.combinations_total();
