@@ -1443,6 +1443,9 @@ fn an_interrupted_tol_confirmation_leaves_the_run_unfinished() {
     );
     let meta = std::fs::read_to_string(dir.path().join(sweep::META)).unwrap();
     assert!(meta.contains("\"finished\": false"), "{meta}");
+    // The summary of the grid pass is there, marked partial (it was not written at all).
+    let summary = std::fs::read_to_string(dir.path().join(sweep::SUMMARY)).unwrap();
+    assert!(summary.contains("\"partial\": true"), "{summary}");
     // --resume redoes it and finishes.
     opts.resume = true;
     let report = sweep::run(&Backend::Cpu, &opts).unwrap();
@@ -1450,6 +1453,62 @@ fn an_interrupted_tol_confirmation_leaves_the_run_unfinished() {
     assert!(!report.summary.confirmed.is_empty());
     let meta = std::fs::read_to_string(dir.path().join(sweep::META)).unwrap();
     assert!(meta.contains("\"finished\": true"), "{meta}");
+}
+
+/// Seen: Ctrl-C during `--refine` (or a requirement's confirmation) left no summary.json and no
+/// plots, and with `--force` over an earlier run's folder that run's plots stayed beside the new
+/// results.csv. Now the summary of the steps done is written, marked partial, with its plots,
+/// and the run still ends interrupted.
+#[test]
+fn an_interrupted_refinement_writes_a_partial_summary_and_its_plots() {
+    use dexmap::backend::Backend;
+    use dexmap::sweep::{self, grid::SweepGrid, RowSpec, SweepOptions};
+    let _only = IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    for stale in ["gdi_vs_sur.png", "best_vs_alpha.png", "summary.json"] {
+        std::fs::write(dir.path().join(stale), "an earlier run's").unwrap();
+    }
+    let opts = SweepOptions {
+        grid: SweepGrid::from_toml(GRID, "g.toml").unwrap(),
+        out: dir.path().to_path_buf(),
+        resolution: 12,
+        rows: RowSpec {
+            weights: vec![0.0, 1.0],
+            ..RowSpec::default()
+        },
+        resume: false,
+        force: true,
+        shard: None,
+        // One batch: the grid pass is done before the flag is looked at.
+        batch: 64,
+        share_classes: true,
+        refine: true,
+        tol: None,
+        max_res: 24,
+        mixed_backends: false,
+        adaptive_batches: false,
+        keep_sur_above_one: true,
+        keep_under_resolved: true,
+        plot_format: Default::default(),
+        stop_after: None,
+    };
+    sweep::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
+    let err = sweep::run(&Backend::Cpu, &opts);
+    sweep::INTERRUPTED.store(false, std::sync::atomic::Ordering::SeqCst);
+    let err = err
+        .err()
+        .expect("an interrupted refinement is no finished run");
+    assert!(
+        matches!(err, sweep::SweepError::InterruptedRefine { designs: 16 }),
+        "{err}"
+    );
+    assert!(err.to_string().contains("marked partial"), "{err}");
+    let summary = std::fs::read_to_string(dir.path().join(sweep::SUMMARY)).unwrap();
+    assert!(summary.contains("\"partial\": true"), "{summary}");
+    for plot in ["gdi_vs_sur.png", "best_vs_alpha.png"] {
+        let bytes = std::fs::read(dir.path().join(plot)).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG"), "{plot} is the earlier run's");
+    }
 }
 
 /// The `a` of each `--designs` JSON line (`--json` output), in order.

@@ -147,6 +147,10 @@ pub fn confirm_optima(
             grid.designs().filter(|(i, _)| wanted.contains(i)).collect();
         let batch: Vec<crate::design::Design> = designs.iter().map(|(_, d)| d.clone()).collect();
         let metrics: Vec<Metrics> = evaluate_batch(backend, &batch, res, rows, true)?;
+        // After the level too, so that a Ctrl-C during the last one is not ignored.
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            return Err(SweepError::InterruptedTol);
+        }
         evaluations += metrics.len() as u64;
         // The backend as the rows name it at this resolution (the CPU's: hierarchical or not).
         if let Some(m) = metrics.first() {

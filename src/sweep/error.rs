@@ -36,13 +36,13 @@ pub enum SweepError {
     #[error("interrupted after {done} of {total} designs (summary.json and the plots cover those, marked partial); `--resume` finishes the sweep (and redoes --refine)")]
     Interrupted { done: u64, total: u64 },
     /// The run was interrupted during `--refine`, after every design of the grid was done.
-    #[error("interrupted during --refine: all {designs} designs are done and in results.csv; `--resume --refine` redoes the refinement")]
+    #[error("interrupted during --refine: all {designs} designs are done and in results.csv, summary.json and the plots are those of the steps done, marked partial; `--resume --refine` redoes the refinement")]
     InterruptedRefine { designs: u64 },
     /// The run was interrupted while confirming a requirement's answer at finer resolutions.
-    #[error("interrupted while confirming the requirement's answer at finer resolutions: every design of the grid is done and in results.csv, but summary.json does not say which design holds; `--resume` redoes the confirmation")]
+    #[error("interrupted while confirming the requirement's answer at finer resolutions: every design of the grid is done and in results.csv, and summary.json (marked partial) ranks them at the grid's resolution, without the confirmation that says which design holds; `--resume` redoes the confirmation")]
     InterruptedConfirm,
     /// The run was interrupted while confirming the optima to `--tol`.
-    #[error("interrupted while confirming the optima to --tol at finer resolutions: every design of the grid is done and in results.csv, but the optima are not confirmed (summary.json is not written; sweep.json stays unfinished); `--resume` redoes the confirmation")]
+    #[error("interrupted while confirming the optima to --tol at finer resolutions: every design of the grid is done and in results.csv, but the optima are not confirmed (summary.json is marked partial; sweep.json stays unfinished); `--resume` redoes the confirmation")]
     InterruptedTol,
 }
 

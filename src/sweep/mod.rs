@@ -865,11 +865,70 @@ fn finish_folder(
         sur_above_one: meta.keep_sur_above_one,
         under_resolved: meta.keep_under_resolved,
     };
+    summary.unit = meta.grid.unit.clone();
+    summary.ratios = meta.grid.ratios;
+    // The steps after the grid pass. Interrupted, the summary of what they had done is still
+    // written, marked partial, and the plots with it (seen: no summary.json, and with --force
+    // an earlier run's plots beside the new results.csv), before the interruption's error.
+    let interrupted = match after_pass(backend, meta, after, &results, keep, &mut summary) {
+        Ok(()) => None,
+        Err(
+            e @ (SweepError::InterruptedRefine { .. }
+            | SweepError::InterruptedConfirm
+            | SweepError::InterruptedTol),
+        ) => {
+            summary.partial = true;
+            Some(e)
+        }
+        Err(e) => return Err(e),
+    };
+    required::flag_bounds(&mut summary, &meta.grid);
+    let written = write_atomic(
+        &out.join(SUMMARY),
+        &serde_json::to_vec_pretty(&summary).expect("serialisable"),
+    )
+    .and_then(|()| {
+        crate::output::plots::sweep_plots(&results, &summary, out, meta.plot_format).map_err(|e| {
+            SweepError::Io {
+                path: out.display().to_string(),
+                cause: std::io::Error::other(e.to_string()),
+            }
+        })
+    });
+    let plots = match (interrupted, written) {
+        (None, written) => written?,
+        // A failure here (a full disk) must not hide the interruption and its exit code.
+        (Some(e), Err(w)) => {
+            eprintln!("dexmap: the partial summary could not be written: {w}");
+            return Err(e);
+        }
+        (Some(e), Ok(_)) => return Err(e),
+    };
+    Ok(SweepReport {
+        summary,
+        evaluated,
+        evaluations: 0,
+        skipped,
+        seconds: start.elapsed().as_secs_f64(),
+        plots,
+    })
+}
+
+/// The steps of a run after its grid pass, into `summary`: `--tol`'s confirmation of the optima,
+/// `--refine`, a requirement's answer confirmed on finer grids and its refinement.
+fn after_pass(
+    backend: &Backend,
+    meta: &SweepMeta,
+    after: AfterPass,
+    results: &Path,
+    keep: Keep,
+    summary: &mut Summary,
+) -> Result<(), SweepError> {
     if let Some(tol) = after.tol {
         summary.confirmed = confirm::confirm_optima(
             backend,
             &meta.grid,
-            &results,
+            results,
             meta.resolution,
             &meta.rows,
             keep,
@@ -878,14 +937,12 @@ fn finish_folder(
         )?;
         summary.tol = Some(tol);
     }
-    summary.unit = meta.grid.unit.clone();
-    summary.ratios = meta.grid.ratios;
     // Refined designs get ids past the grid's: one per weight, then the requirement's search's
     // steps.
     let mut next_id = meta.grid_designs;
     if after.refine {
         summary.refined =
-            refine::refine_optima(backend, &meta.grid, &summary, meta.resolution, &meta.rows)?;
+            refine::refine_optima(backend, &meta.grid, summary, meta.resolution, &meta.rows)?;
         for r in &mut summary.refined {
             r.design.index = next_id;
             next_id += 1;
@@ -897,7 +954,7 @@ fn finish_folder(
     let max_res = after.max_res.max(meta.resolution);
     if confirm {
         let confirmation =
-            required::confirm_required(backend, &meta.grid, &summary, &meta.rows, max_res)?;
+            required::confirm_required(backend, &meta.grid, summary, &meta.rows, max_res)?;
         if let Some(req) = &mut summary.required {
             req.confirmation = confirmation;
         }
@@ -914,7 +971,7 @@ fn finish_folder(
             });
         if let Some(start) = start {
             let mut refined = refine::refine_required(
-                backend, &meta.grid, &summary, &start, resolution, &meta.rows,
+                backend, &meta.grid, summary, &start, resolution, &meta.rows,
             )?;
             if let (true, Some(r), Some(c)) = (
                 confirm,
@@ -939,24 +996,7 @@ fn finish_folder(
             summary.refined_required = refined;
         }
     }
-    required::flag_bounds(&mut summary, &meta.grid);
-    write_atomic(
-        &out.join(SUMMARY),
-        &serde_json::to_vec_pretty(&summary).expect("serialisable"),
-    )?;
-    let plots = crate::output::plots::sweep_plots(&results, &summary, out, meta.plot_format)
-        .map_err(|e| SweepError::Io {
-            path: out.display().to_string(),
-            cause: std::io::Error::other(e.to_string()),
-        })?;
-    Ok(SweepReport {
-        summary,
-        evaluated,
-        evaluations: 0,
-        skipped,
-        seconds: start.elapsed().as_secs_f64(),
-        plots,
-    })
+    Ok(())
 }
 
 /// Lines of a results file (for tests and tools): header first.

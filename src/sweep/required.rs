@@ -78,6 +78,11 @@ fn decide(
         res = res.saturating_mul(2).min(max_res);
         let batch: Vec<Design> = pending.iter().map(|&i| designs[i].clone()).collect();
         let metrics = evaluate_batch(backend, &batch, res, rows, true)?;
+        // Checked after the level too: a Ctrl-C during the last one was acknowledged and then
+        // ignored (the run finished and exited 0).
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            return Err(SweepError::InterruptedConfirm);
+        }
         *evaluations += metrics.len() as u64;
         let mut still = Vec::new();
         for (&i, m) in pending.iter().zip(&metrics) {
