@@ -16,7 +16,7 @@ fn presets() -> impl Iterator<Item = &'static (&'static str, &'static str)> {
 }
 
 // The bounds of every length, beside the parameter tables that check them.
-pub use crate::mechanism::params::{is_length, show_number, MAX_LENGTH, MIN_LENGTH};
+pub use crate::mechanism::params::{fixed, is_length, show_number, MAX_LENGTH, MIN_LENGTH};
 
 /// The preset used when a command is given no design at all.
 pub const DEFAULT_PRESET: &str = MechanismKind::Puu3.spec().presets[0].0;

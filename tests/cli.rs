@@ -1142,3 +1142,68 @@ fn bench_of_an_empty_workspace_is_refused() {
         &["cannot be assembled", "no voxels to time"],
     );
 }
+
+/// Seen in the text reports: "voxels of 0.00000" and a box of zeros for a design a micrometre
+/// wide, "-0.000000000" in an FK solution, a tolerance of 1e-300 written out in 300 digits, and
+/// "± 0.00e0 (0.00 %)" after the V of an empty workspace (whose JSON error is null).
+#[test]
+fn text_reports_show_every_number_readably() {
+    let tiny = stdout_of(&[
+        "eval",
+        "--backend",
+        "cpu",
+        "--a",
+        "1e-6",
+        "--b",
+        "0",
+        "--l",
+        "1e-6",
+        "--alpha",
+        "75",
+        "--stroke",
+        "1e-6",
+    ]);
+    let grid = tiny.lines().find(|l| l.starts_with("grid")).unwrap();
+    assert!(!grid.contains("of 0.00000 "), "{grid}");
+    assert!(grid.contains("voxels of 0.0000000266"), "{grid}");
+    assert!(
+        !grid.contains("[-0.0000,") && !grid.contains(" -0.0000,"),
+        "{grid}"
+    );
+    let fk = stdout_of(&["fk", "paper-max-volume", "--d", "5,5,5"]);
+    assert!(
+        fk.contains("p            [0.000000000, 0.000000000, -12.79"),
+        "{fk}"
+    );
+    assert!(!fk.contains("-0.000000000"), "{fk}");
+    let tol = stdout_of(&[
+        "eval",
+        "paper-max-volume",
+        "--backend",
+        "cpu",
+        "--res",
+        "8",
+        "--max-res",
+        "8",
+        "--tol",
+        "1e-300",
+    ]);
+    assert!(tol.contains("tol          1e-300 NOT reached"), "{tol}");
+    let empty = stdout_of(&[
+        "eval",
+        "--backend",
+        "cpu",
+        "--a",
+        "10",
+        "--b",
+        "1",
+        "--l",
+        "2",
+        "--alpha",
+        "60",
+        "--stroke",
+        "1",
+    ]);
+    let volume = empty.lines().find(|l| l.starts_with("volume")).unwrap();
+    assert!(!volume.contains('%') && !volume.contains('±'), "{volume}");
+}

@@ -6,7 +6,7 @@ use super::report::metrics_table;
 use super::settings::EvalSettings;
 use super::InputError;
 use crate::backend::Backend;
-use crate::design::{Design, DesignInput};
+use crate::design::{show_number, Design, DesignInput};
 use crate::mechanism::MechanismKind;
 use crate::sweep::decided;
 use anyhow::Result;
@@ -47,7 +47,8 @@ pub(super) fn eval(args: EvalArgs) -> Result<()> {
     .expect("one design in, one metrics out");
     if let (Some(tol), Some(false)) = (tol, reached) {
         crate::notice(&format!(
-            "--tol {tol} not reached by --max-res {}: V ± {:.2} %, GDI ± {:.2} % there{} (a higher --max-res may reach it)",
+            "--tol {} not reached by --max-res {}: V ± {:.2} %, GDI ± {:.2} % there{} (a higher --max-res may reach it)",
+            show_number(tol),
             max_res,
             100.0 * metrics.errors.volume_rel,
             100.0 * metrics.errors.gdi_rel,
@@ -71,8 +72,9 @@ pub(super) fn eval(args: EvalArgs) -> Result<()> {
         out!("{}", metrics_table(&metrics));
         if let (Some(tol), Some(reached)) = (tol, reached) {
             outln!(
-                "{:<12} {tol} {} at res {}",
+                "{:<12} {} {} at res {}",
                 "tol",
+                show_number(tol),
                 if reached {
                     "reached"
                 } else {

@@ -4,6 +4,7 @@
 
 use super::args::{FkArgs, IkArgs};
 use super::InputError;
+use crate::design::fixed;
 use crate::geometry::Vec3;
 use crate::mechanism::common::ForwardSolutions;
 use crate::mechanism::Mechanism;
@@ -133,16 +134,22 @@ pub(super) fn fk(args: FkArgs) -> Result<()> {
         field!("design", "{design}");
         field!(report.input_label, "{}", report.input_text);
         match working {
-            Some(p) => field!("p", "[{:.9}, {:.9}, {:.9}]", p[0], p[1], p[2]),
+            Some(p) => field!(
+                "p",
+                "[{}, {}, {}]",
+                fixed(p[0], 9),
+                fixed(p[1], 9),
+                fixed(p[2], 9)
+            ),
             None => field!("p", "none: {}", reason.unwrap_or("")),
         }
         for (i, s) in solutions.iter().enumerate() {
             field!(
                 format!("solution {}", i + 1),
-                "[{:.9}, {:.9}, {:.9}]{}",
-                s[0],
-                s[1],
-                s[2],
+                "[{}, {}, {}]{}",
+                fixed(s[0], 9),
+                fixed(s[1], 9),
+                fixed(s[2], 9),
                 if i == 0 { "   (working: lower)" } else { "" }
             );
         }

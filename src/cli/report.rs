@@ -1,6 +1,7 @@
 //! The text reports: the table of `eval`, a requirement's line (`eval` and `render`), and the
 //! summary a sweep or a merge ends with.
 
+use crate::design::fixed;
 use crate::metrics::Metrics;
 use crate::regions::{length_text, region_text, Answer, RequiredFit, Shape};
 use crate::sweep::SweepReport;
@@ -37,29 +38,32 @@ pub fn metrics_table(m: &Metrics) -> String {
             "none: the workspace is empty for certain".to_string(),
         );
     } else {
+        // Decimals enough for the voxel's own digits (seen: "voxels of 0.00000" and a box of
+        // zeros for a design a micrometre wide), and never a "-0.0000".
+        let places = |at_least: i32| {
+            (at_least - 2 - m.voxel_size.log10().floor() as i32).clamp(at_least, 17) as usize
+        };
+        let (voxel, corner) = (places(5), places(4));
+        let point = |p: &[f64; 3]| p.map(|x| fixed(x, corner)).join(", ");
         line(
-        "grid",
-        format!(
-            "{} x {} x {} voxels of {:.5} (res {}), box [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}]{}",
-            m.dims[0],
-            m.dims[1],
-            m.dims[2],
-            m.voxel_size,
-            m.resolution,
-            m.bbox_min[0],
-            m.bbox_min[1],
-            m.bbox_min[2],
-            m.bbox_max[0],
-            m.bbox_max[1],
-            m.bbox_max[2],
-            match (m.fitted_grid, m.box_growths) {
-                (true, 0) => " (fitted to a thin workspace)".to_string(),
-                (true, g) => format!(" (fitted to a thin workspace, grown {g}x)"),
-                (false, 0) => String::new(),
-                (false, g) => format!(" (grown {g}x)"),
-            }
-        ),
-    );
+            "grid",
+            format!(
+                "{} x {} x {} voxels of {} (res {}), box [{}] .. [{}]{}",
+                m.dims[0],
+                m.dims[1],
+                m.dims[2],
+                fixed(m.voxel_size, voxel),
+                m.resolution,
+                point(&m.bbox_min),
+                point(&m.bbox_max),
+                match (m.fitted_grid, m.box_growths) {
+                    (true, 0) => " (fitted to a thin workspace)".to_string(),
+                    (true, g) => format!(" (fitted to a thin workspace, grown {g}x)"),
+                    (false, 0) => String::new(),
+                    (false, g) => format!(" (grown {g}x)"),
+                }
+            ),
+        );
     }
     let e = &m.errors;
     let pm = |abs: f64, rel: f64| format!(" ± {abs:.2e} ({:.2} %)", 100.0 * rel);
@@ -74,13 +78,17 @@ pub fn metrics_table(m: &Metrics) -> String {
         "mm" | "cm" => format!(", {}", crate::regions::volume_text(v, unit)),
         _ => String::new(),
     };
+    // An empty workspace's V is 0 with no relative error (JSON's volume_rel is null).
+    let error = if m.has_workspace() {
+        format!(" ± {:.2e}{cubed} ({:.2} %)", e.volume, 100.0 * e.volume_rel)
+    } else {
+        cubed.clone()
+    };
     line(
         "volume",
         format!(
-            "V = {} ± {:.2e}{cubed} ({:.2} %){}   V/{}³ = {}",
+            "V = {}{error}{}   V/{}³ = {}",
             six(m.volume),
-            e.volume,
-            100.0 * e.volume_rel,
             litres(m.volume),
             m.design.mechanism.reference_symbol(),
             six(m.volume_per_stroke3)

@@ -14,6 +14,16 @@ pub fn is_length(v: f64) -> bool {
     (MIN_LENGTH..=MAX_LENGTH).contains(&v)
 }
 
+/// `v` to `decimals` places, without the sign of a value that rounds to zero ("-0.000000000"
+/// for an FK solution's -1e-17 read as a negative number).
+pub fn fixed(v: f64, decimals: usize) -> String {
+    let text = format!("{v:.decimals$}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
+        _ => text,
+    }
+}
+
 /// A number for a message: plain where that is short, with an exponent where plain would print
 /// hundreds of digits (1e300).
 pub fn show_number(v: f64) -> String {

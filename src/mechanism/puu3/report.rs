@@ -77,7 +77,12 @@ pub fn ik_lines(report: &IkReport) -> IkLines {
                 return "d = unreachable   cone angles -".to_string();
             }
             let c = &cones[2 * i..2 * i + 2];
-            format!("d = {:.9}   cone angles {:.4}°, {:.4}°", d[i], c[0], c[1])
+            format!(
+                "d = {}   cone angles {:.4}°, {:.4}°",
+                crate::mechanism::fixed(d[i], 9),
+                c[0],
+                c[1]
+            )
         })
         .collect();
     IkLines {

@@ -71,8 +71,9 @@ pub fn ik_lines(report: &IkReport) -> IkLines {
                 return "θ = unreachable   forearm out of plane -".to_string();
             }
             format!(
-                "θ = {:.9}°   forearm out of plane {:.4}°",
-                angles[i], out_of_plane[i]
+                "θ = {}°   forearm out of plane {:.4}°",
+                crate::mechanism::fixed(angles[i], 9),
+                out_of_plane[i]
             )
         })
         .collect();
