@@ -276,7 +276,7 @@ pub fn unfit_output_folder(folder: &Path) -> Option<String> {
 #[derive(Debug, thiserror::Error)]
 pub enum LockError {
     /// Another process holds the lock.
-    #[error("{folder} is in use by another dexmap run (pid {pid}); wait for it to finish or choose another output folder")]
+    #[error("{folder} is in use by another dexmap run (pid {pid}); wait for it to finish or give another --out")]
     Busy { folder: String, pid: String },
     /// The lock file could not be created or locked.
     #[error("cannot write into {folder}: it is not a writable folder ({cause})")]
