@@ -438,3 +438,49 @@ fn eval_at_128(design: &serde_json::Value, require: &str) -> serde_json::Value {
     ]);
     json["regions"]["required"].clone()
 }
+
+/// Seen: in a requirement sweep's ranking, designs of exactly equal objective were listed in
+/// strict order, unmarked, while neighbours within each other's error were marked `≈`. Equal
+/// ones are now marked `=` (tied, by index), those within error `≈`.
+#[test]
+fn equal_objectives_are_marked_tied_in_the_ranking() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = dir.path().join("g.toml");
+    // Two b for each a: objectives 2a + l + stroke equal in pairs, exact (inputs).
+    std::fs::write(
+        &grid,
+        "ratios = true\na = [3.0, 3.5]\nb = [1.5, 2.0]\nl = [4.0]\nalpha = [75]\nres = 32\nrequire = \"cylinder=0.5,0.2\"\nminimize = \"2*a + l + stroke\"\n",
+    )
+    .unwrap();
+    let text = stdout_of(&[
+        "sweep",
+        grid.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--max-res",
+        "32",
+        "--out",
+        dir.path().join("out").to_str().unwrap(),
+    ]);
+    let ranked: Vec<&str> = text
+        .lines()
+        .filter(|l| {
+            l.contains("2*a + l + stroke = ")
+                && l.trim_start().starts_with(|c: char| c.is_ascii_digit())
+        })
+        .collect();
+    assert_eq!(ranked.len(), 4, "{text}");
+    let marks: Vec<char> = ranked
+        .iter()
+        .map(|l| {
+            l.trim_start()
+                .split('.')
+                .nth(1)
+                .unwrap()
+                .chars()
+                .next()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(marks, [' ', '=', ' ', '='], "{text}");
+}

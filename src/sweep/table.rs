@@ -292,16 +292,23 @@ impl Summary {
         let listing = |s: &mut String, list: &[Candidate]| {
             let mut previous: Option<&Candidate> = None;
             for (rank, c) in list.iter().enumerate() {
-                // Designs whose objectives lie within each other's error are no order.
-                let tied = previous.is_some_and(|p| {
-                    c.get("objective") - c.get("objective_err")
-                        <= p.get("objective") + p.get("objective_err")
-                        && c.get("objective") != p.get("objective")
-                });
+                // Designs whose objectives lie within each other's error are no order (≈), and
+                // equal ones are tied (=, ranked by index; seen unmarked among marked
+                // neighbours).
+                let mark = match previous {
+                    Some(p) if c.get("objective") == p.get("objective") => "=",
+                    Some(p)
+                        if c.get("objective") - c.get("objective_err")
+                            <= p.get("objective") + p.get("objective_err") =>
+                    {
+                        "≈"
+                    }
+                    _ => " ",
+                };
                 s.push_str(&format!(
                     "  {:>2}.{} d{:<6} {} = {}  {}  margins: {}\n",
                     rank + 1,
-                    if tied { "≈" } else { " " },
+                    mark,
                     c.index,
                     req.minimize,
                     objective_text(c, &objective_unit),
