@@ -302,7 +302,8 @@ def ik(design: Any, points: Any) -> Dict[str, Any]:
     (bool, (N,)), ``reason`` (uint8, (N,): 0 where feasible, else the fail code,
     ``reason_names[code]`` its name; a design that cannot be assembled has no workspace and
     every point's code is ``no_ik``), ``inverse_condition`` (float64, (N,), NaN where
-    infeasible), ``assembled`` (bool), and the joint values: for the 3-PUU the slider
+    infeasible), ``reasons`` (a list of N lists, one per limb, of the names of every constraint
+    the limb fails there), ``assembled`` (bool), and the joint values: for the 3-PUU the slider
     displacements ``d`` (N, 3) and the U-joints' ``cone_angles_deg`` (N, 3, 2); for the rotary
     delta the arm ``angles_deg`` (N, 3), ``forearm_out_of_plane_deg`` (N, 3) and ``mode`` (a
     list of "lower", "upper" or None: which FK solution of its own arm angles the point is,

@@ -884,6 +884,19 @@ fn ik<'py>(
             }
         }
     }
+    // Every constraint each limb fails, by name, as `dexmap ik --json`'s `reasons` (a point's
+    // list of three lists; `reason` is the first code of the point's test).
+    let kind = design.mechanism;
+    let reasons: Vec<Vec<Vec<&str>>> = reports
+        .iter()
+        .map(|r| {
+            r.reasons
+                .iter()
+                .map(|codes| codes.iter().map(|&c| kind.reason_key(c)).collect())
+                .collect()
+        })
+        .collect();
+    out.set_item("reasons", reasons)?;
     out.set_item("feasible", PyArray1::from_vec(py, feasible))?;
     out.set_item("reason", PyArray1::from_vec(py, reason))?;
     out.set_item("inverse_condition", PyArray1::from_vec(py, inv))?;

@@ -159,6 +159,8 @@ def test_ik_reasons_equal_the_cli(cli, args, points):
             assert got["inverse_condition"][i] == want["inverse_condition"]
         else:
             assert np.isnan(got["inverse_condition"][i])
+        # Every constraint each limb fails (seen missing from Python's ik).
+        assert got["reasons"][i] == want["reasons"]
 
 
 @pytest.mark.parametrize("preset", ["paper-max-volume", "rotary-delta"])
