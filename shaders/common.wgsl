@@ -99,7 +99,9 @@ fn inverse_condition(r0: vec3<f32>, r1: vec3<f32>, r2: vec3<f32>) -> f32 {
     let lambda_mid = 0.5 * (sum + sqrt(disc));
     var ratio = 0.0;
     if (lambda_mid > 0.0) {
-        ratio = prod * inv_max / lambda_mid;
+        // At most λ_mid/λ_max, as λ_min ≤ λ_mid: near rank 1, prod and λ_mid are both rounding
+        // and their quotient is not (see inverse_condition_of in condition.rs).
+        ratio = min(prod * inv_max / lambda_mid, lambda_mid * inv_max);
     }
     return sqrt(clamp(ratio, 0.0, 1.0));
 }

@@ -117,7 +117,7 @@ impl Backend {
         range: ColorRange,
     ) -> Result<Vec<u8>, GpuError> {
         let field = match self {
-            _ if !m.assembled() => Field::unreachable([grid.dims[0], grid.dims[1], 1]),
+            _ if !m.defined() => Field::unreachable([grid.dims[0], grid.dims[1], 1]),
             Backend::Gpu(g) => return g.render(m, grid, through, mode == ColorMode::Reason, range),
             Backend::Cpu => match through {
                 Through::Slice => cpu::field(m, grid),
@@ -128,10 +128,10 @@ impl Backend {
         Ok(colorize(&field, m.kind(), mode, range))
     }
 
-    /// 1/κ and the fail code at every point. A design whose home pose cannot be assembled has no
+    /// 1/κ and the fail code at every point. A 3-PUU whose home pose cannot be assembled has no
     /// workspace at all (docs/model.md §5): every point of its field is infeasible, coded NoIk.
     pub fn field(&self, m: &Mechanism, grid: &SampleGrid) -> Result<Field, GpuError> {
-        if !m.assembled() {
+        if !m.defined() {
             return Ok(Field::unreachable(grid.dims));
         }
         match self {

@@ -80,8 +80,10 @@ pub fn cos_third_acos<T: Real>(r: T) -> T {
 /// s3 = λ1λ2λ3 = (r_1·(r_2 × r_3))², sums of squares that need no subtraction of large terms.
 /// Then λ_mid + λ_min = (s2 - s3/λ_max)/λ_max and λ_mid λ_min = s3/λ_max, a quadratic solved
 /// stably. The triple product is accurate to about ε|r_1||r_2||r_3|, so when the rows are close to
-/// rank 1 (σ_2/σ_1 ≲ 1e-6, all three links nearly parallel) 1/κ carries an absolute error of about
-/// ε·σ_1/σ_2; elsewhere (tested down to σ_2/σ_1 = 1e-5) it agrees with an SVD to 1e-9.
+/// rank 1 (σ_2/σ_1 ≲ 1e-6, all three links nearly parallel) λ_min/λ_max from it is rounding over
+/// rounding; it is capped by λ_mid/λ_max (λ_min ≤ λ_mid), so 1/κ there is at most about σ_2/σ_1
+/// (0 to rounding for rows of rank 1); elsewhere (tested down to σ_2/σ_1 = 1e-5) it agrees with
+/// an SVD to 1e-9.
 #[inline(always)]
 pub fn inverse_condition(rows: &[Vec3; 3]) -> f64 {
     let [a, b, c] = rows;
@@ -219,6 +221,11 @@ fn inverse_condition_of<T: Real>(r0: [T; 3], r1: [T; 3], r2: [T; 3]) -> T {
     let positive = lambda_mid.gt(k(0.0));
     let ratio = prod * inv_max / T::select(positive, lambda_mid, k(1.0));
     let ratio = T::select(positive, ratio, k(0.0));
+    // λ_min ≤ λ_mid: near rank 1 (three links parallel, as everywhere in a 3-PUU with a = b,
+    // θ = 0 and vertical rails) prod and λ_mid are both rounding, and their quotient was seen to
+    // give 1/κ = 0.056 for rows of rank 1; λ_mid/λ_max bounds it by σ₂/σ₁, as it must.
+    let cap = lambda_mid * inv_max;
+    let ratio = T::select(ratio.gt(cap), cap, ratio);
     let ratio = T::select(ratio.lt(k(0.0)), k(0.0), ratio);
     let ratio = T::select(ratio.gt(k(1.0)), k(1.0), ratio);
     let value = ratio.sqrt();
@@ -332,6 +339,32 @@ mod condition_tests {
             let library = inverse_condition_with_library_trigonometry(r);
             assert!((got - exact).abs() <= 2e-9, "{r:?}: {got} vs exact {exact}");
             assert!((got - library).abs() <= 1e-9, "{r:?}: {got} vs {library}");
+        }
+    }
+
+    /// Rows of rank 1 (three parallel links) have 1/κ = 0 to rounding, and rows near rank 1
+    /// at most about σ₂/σ₁, as an SVD gives. Seen: 1/κ = 0.056 for rows of rank 1.
+    #[test]
+    fn rows_near_rank_one_have_1_over_kappa_below_sigma2_over_sigma1() {
+        for r in random_rows(2_000, 13) {
+            let v = r[0];
+            assert!(inverse_condition(&[v, v * -0.7, v * 1.3]) <= 1e-7, "{v:?}");
+            for e in [1e-3, 1e-6, 1e-9, 1e-12] {
+                let rows = [v, v * -0.7 + r[1] * e, v * 1.3 + r[2] * e];
+                let mut sigma: Vec<f64> =
+                    nalgebra::Matrix3::from_rows(&rows.map(|x| x.transpose()))
+                        .singular_values()
+                        .iter()
+                        .copied()
+                        .collect();
+                sigma.sort_by(f64::total_cmp);
+                let bound = sigma[1] / sigma[2];
+                let got = inverse_condition(&rows);
+                assert!(
+                    got <= 2.0 * bound + 1e-7,
+                    "{rows:?}: {got} > σ₂/σ₁ = {bound}"
+                );
+            }
         }
     }
 

@@ -656,8 +656,9 @@ fn check(
 /// The most characters of a design's unit.
 pub const MAX_UNIT: usize = 32;
 
-/// A unit: 1 to [`MAX_UNIT`] characters, none a control character (a newline, a tab).
-fn check_unit(unit: &str) -> Result<(), DesignError> {
+/// A unit: 1 to [`MAX_UNIT`] characters, none a control character (a newline, a tab); a design's
+/// and a sweep grid's.
+pub fn check_unit(unit: &str) -> Result<(), DesignError> {
     let n = unit.chars().count();
     if (1..=MAX_UNIT).contains(&n) && !unit.chars().any(char::is_control) {
         return Ok(());

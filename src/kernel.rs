@@ -20,8 +20,14 @@ pub const NO_IK: u8 = 1;
 
 /// A mechanism's kinematic model, as every evaluator and report takes it.
 pub trait Model: Sync {
-    /// Whether the reference pose can be assembled; when not, the workspace is empty.
+    /// Whether the reference pose can be assembled (reported as `assembled`).
     fn assembled(&self) -> bool;
+    /// Whether the constraints of a point are defined for this design: the 3-PUU's only where
+    /// its home pose can be assembled (they fix the cone planes there), so that a 3-PUU that
+    /// cannot be assembled has an empty workspace; the rotary delta's always (they do not
+    /// depend on its reference pose: seen, designs whose reference pose cannot be assembled
+    /// were reported empty with feasible points).
+    fn defined(&self) -> bool;
     /// A pose known to be feasible (the home pose), where there is one.
     fn home(&self) -> Option<Vec3>;
     /// Whether the workspace is mirror symmetric under y → −y, limb 1 lying in the plane y = 0

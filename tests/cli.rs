@@ -647,7 +647,18 @@ fn command_line_conventions() {
         assert!(c.status.success() && c.stdout.len() > 1000, "{shell}");
     }
     let man = dexmap().arg("man").output().unwrap();
-    assert!(String::from_utf8_lossy(&man.stdout).contains(".TH dexmap 1"));
+    let man = String::from_utf8_lossy(&man.stdout).into_owned();
+    assert!(
+        man.contains(".TH dexmap 1") && man.contains("dexmap\\-eval(1)"),
+        "{man}"
+    );
+    // Seen: the page named dexmap-eval(1) and the others, which nothing wrote.
+    let eval = stdout_of(&["man", "eval"]);
+    assert!(
+        eval.contains(".TH dexmap-eval 1") && eval.contains("\\-\\-res"),
+        "{eval}"
+    );
+    assert!(input_error(&["man", "nope"]).contains("man nope: no such command"));
     let dir = tempfile::tempdir().unwrap();
     run_ok(dexmap().current_dir(dir.path()).args([
         "export",
@@ -1206,4 +1217,32 @@ fn text_reports_show_every_number_readably() {
     ]);
     let volume = empty.lines().find(|l| l.starts_with("volume")).unwrap();
     assert!(!volume.contains('%') && !volume.contains('±'), "{volume}");
+}
+
+/// Seen: `eval --designs` named a bad CSV row by its count plus one, not its line: "line 3" for
+/// a row on line 5 after two blank lines, and for one after a quoted cell of two lines.
+#[test]
+fn a_bad_csv_row_is_named_by_its_own_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let head = "name,a,b,l,alpha,stroke,ratios\n";
+    for (body, line) in [
+        ("x,3,2,4,75,2,true\n\n\ny,3,2,4,275,2,true\n", 5),
+        ("\"x\ny\",3,2,4,75,2,true\nz,3,2,4,275,2,true\n", 4),
+        ("x,3,2,4,75,2,true\r\n\r\nz,3,2,4,275,2,true\r\n", 4),
+        ("x,3,2,4,275,2,true\n", 2),
+    ] {
+        let file = dir.path().join("d.csv");
+        std::fs::write(&file, format!("{head}{body}")).unwrap();
+        let err = input_error(&[
+            "eval",
+            "--backend",
+            "cpu",
+            "--designs",
+            file.to_str().unwrap(),
+        ]);
+        assert!(
+            err.contains(&format!("d.csv line {line})")),
+            "{body:?}: {err}"
+        );
+    }
 }

@@ -402,14 +402,89 @@ fn submission_past_the_timeout_is_an_error_after_compiling() {
     } else {
         1024
     };
-    match evaluate(
-        &backend,
-        std::slice::from_ref(&d),
-        res,
-        &[0.5],
-        &RegionSpec::default(),
-    ) {
-        Err(dexmap::gpu::GpuError::Timeout(t)) => assert_eq!(t, 0.0),
-        other => panic!("expected a timeout, got {:?}", other.map(|m| m[0].volume)),
+    // llvmpipe's GL runs a dispatch inside the submit: no work is left for the wait to cut.
+    let inside_submit =
+        g.adapter_backend() == wgpu::Backend::Gl && g.device_type() == wgpu::DeviceType::Cpu;
+    let run = |backend: &Backend| {
+        evaluate(
+            backend,
+            std::slice::from_ref(&d),
+            res,
+            &[0.5],
+            &RegionSpec::default(),
+        )
+    };
+    match (run(&backend), inside_submit) {
+        (Err(dexmap::gpu::GpuError::Timeout(t)), false) => assert_eq!(t, 0.0),
+        (Ok(m), true) => {
+            let Backend::Gpu(g) = &mut backend else {
+                unreachable!()
+            };
+            g.set_timeout(std::time::Duration::from_secs(600));
+            assert_eq!(m[0].volume, run(&backend).unwrap()[0].volume);
+        }
+        (other, _) => panic!("expected a timeout, got {:?}", other.map(|m| m[0].volume)),
     }
+}
+
+/// A submission that outlasts one wait ([`dexmap::gpu::WAIT_SLICE`]) is waited for to the
+/// timeout. Seen: on a GL adapter every wait is cut to 4.3 s by wgpu, and work longer than that
+/// was reported as past a `DEXMAP_GPU_TIMEOUT` of 600 s.
+#[test]
+fn a_submission_longer_than_one_wait_is_no_timeout() {
+    let Some(Backend::Gpu(gpu)) = gpu() else {
+        return;
+    };
+    let d = preset("paper-max-volume").unwrap();
+    let backend = Backend::Gpu(Box::new(GpuEvaluator::new().unwrap()));
+    let mut longest = std::time::Duration::ZERO;
+    for res in [64, 128, 256, 384] {
+        let start = std::time::Instant::now();
+        let m = evaluate(
+            &backend,
+            std::slice::from_ref(&d),
+            res,
+            &[0.5],
+            &RegionSpec::default(),
+        )
+        .unwrap_or_else(|e| panic!("res {res}: {e}"));
+        assert!(m[0].volume > 0.0);
+        longest = start.elapsed();
+        // Two submissions (the classification, then its refinement): one of them took more
+        // than two waits.
+        if longest > 4 * dexmap::gpu::WAIT_SLICE {
+            break;
+        }
+    }
+    // A software adapter (CI's) is slow enough to need several waits; a card may not be.
+    if gpu.device_type() == wgpu::DeviceType::Cpu {
+        assert!(
+            longest > 4 * dexmap::gpu::WAIT_SLICE,
+            "no evaluation outlasted four waits: {longest:?}"
+        );
+    }
+}
+
+/// A 3-PUU whose three links are parallel everywhere (a = b, θ = 0, vertical rails: the
+/// Jacobian's rows have rank 1) has no dexterity anywhere, on both backends. Seen: 1/κ up to
+/// 0.056 at its points and GDI 0.0044 on the CPU, from rounding over rounding.
+#[test]
+fn parallel_links_have_no_dexterity_on_either_backend() {
+    let d = Design::from_ratios("parallel", 2.0, 2.0, 3.0, 90.0, 0.0, 1.0, 25.0).unwrap();
+    let m = Mechanism::new(&d);
+    let p =
+        dexmap::geometry::Vec3::new(0.264858671869394, 0.10009177325491991, -2.7369641257138437);
+    let v = m.model().evaluate_point(&p).expect("the point is feasible");
+    assert!(v <= 1e-7, "1/κ = {v}");
+    let cpu = one(&Backend::Cpu, &d, 24);
+    assert!(
+        cpu.feasible_voxels > 0 && cpu.gdi <= 1e-7,
+        "CPU GDI {}",
+        cpu.gdi
+    );
+    let Some(gpu) = gpu() else { return };
+    let on_gpu = one(gpu, &d, 24);
+    // f32 rows of rank 1: 1/κ is f32 rounding at most.
+    assert_eq!(on_gpu.feasible_voxels, cpu.feasible_voxels);
+    assert!(on_gpu.gdi <= 1e-3, "GPU GDI {}", on_gpu.gdi);
 }

@@ -455,3 +455,60 @@ fn robot_size_is_the_arms_cylinder() {
         max_relative = 1e-14
     );
 }
+
+/// The workspace does not depend on the reference pose. Seen: a design whose reference pose
+/// (every arm at mid-range) cannot be assembled was reported empty ("not_assembled" at every
+/// point), though its points pass every constraint: 382 voxels at res 24, V ≈ 4.3·10⁷.
+#[test]
+fn a_design_whose_reference_pose_cannot_be_assembled_keeps_its_workspace() {
+    let d = Design::rotary_delta(
+        "unassembled",
+        213.5239832181322,
+        82.56463475455871,
+        394.23392831767046,
+        383.1346716738816,
+        13.51323652393367,
+        81.5625542306415,
+        55.30030862590379,
+    )
+    .unwrap();
+    let m = model(&d);
+    assert!(m.reference.is_none(), "the reference pose is assembled");
+    let mechanism = dexmap::mechanism::Mechanism::new(&d);
+    assert!(!mechanism.assembled() && mechanism.defined());
+    let e = dexmap::evaluate::evaluate_one(&dexmap::backend::Backend::Cpu, &mechanism, 24).unwrap();
+    let grid = e.grid.expect("a grid is laid");
+    // Every voxel centre by the point test: what the evaluation counts.
+    let [nx, ny, nz] = grid.dims;
+    let mut feasible = 0u64;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                feasible += u64::from(evaluate_point(&m, &grid.centre(i, j, k)).is_ok());
+            }
+        }
+    }
+    assert_eq!(e.sums.feasible, feasible);
+    assert!(feasible > 300, "{feasible} feasible voxels");
+    let metrics = evaluate(
+        &dexmap::backend::Backend::Cpu,
+        &[d],
+        24,
+        &[0.5],
+        &RegionSpec::default(),
+    )
+    .unwrap();
+    assert!(!metrics[0].assembled && metrics[0].volume > 4e7 && metrics[0].gdi > 0.3);
+    // `ik` (and Python's) at a point of it: feasible, the reference pose not assembled.
+    let report = mechanism
+        .model()
+        .ik_report(&grid.centre(nx / 2, ny / 2, nz / 4));
+    let inside = (0..nz)
+        .flat_map(|k| (0..ny).flat_map(move |j| (0..nx).map(move |i| (i, j, k))))
+        .map(|(i, j, k)| grid.centre(i, j, k))
+        .find(|p| evaluate_point(&m, p).is_ok())
+        .unwrap();
+    let report_inside = mechanism.model().ik_report(&inside);
+    assert!(!report.assembled && report.defined);
+    assert!(report_inside.point.is_ok() && report_inside.defined);
+}

@@ -68,8 +68,12 @@ __all__ = [
 
 def _path(value: Any) -> Any:
     """A path object (``pathlib.Path``, any ``os.PathLike``) as the text of its path, so that a
-    design or grid file may be given either way; anything else as it is."""
-    return _os.fspath(value) if isinstance(value, _os.PathLike) else value
+    design or grid file may be given either way; anything else as it is. A relative path gets a
+    leading ``./``: a path object means a file, even one named like a preset."""
+    if not isinstance(value, _os.PathLike):
+        return value
+    path = _os.fspath(value)
+    return path if _os.path.isabs(path) else _os.path.join(_os.curdir, path)
 
 
 def _number(name: str, value: Any) -> Any:
@@ -300,7 +304,7 @@ def ik(design: Any, points: Any) -> Dict[str, Any]:
 
     ``points`` has shape (N, 3) (one point of shape (3,) is N = 1). Returns ``feasible``
     (bool, (N,)), ``reason`` (uint8, (N,): 0 where feasible, else the fail code,
-    ``reason_names[code]`` its name; a design that cannot be assembled has no workspace and
+    ``reason_names[code]`` its name; a 3-PUU that cannot be assembled has no workspace and
     every point's code is ``no_ik``), ``inverse_condition`` (float64, (N,), NaN where
     infeasible), ``reasons`` (a list of N lists, one per limb, of the names of every constraint
     the limb fails there), ``assembled`` (bool), and the joint values: for the 3-PUU the slider

@@ -217,21 +217,22 @@ fn is_bool(v: &Bound<'_, PyAny>) -> PyResult<bool> {
     Ok(name == "bool_" || name == "bool")
 }
 
-/// Whether a value is a whole number: Python's int or a numpy integer (`int64`, `uint8`, ...),
-/// whose text is then its digits (as a name, `7`, not `7.0`).
+/// Whether a value is a whole number: Python's int or any integer type with `__index__` (numpy's
+/// `int64`, `uint8`, `longlong`, ...), whose text is then its digits (as a name, `7`, not `7.0`).
+/// Truth values are told apart before ([`is_bool`]).
 fn is_integer(v: &Bound<'_, PyAny>) -> PyResult<bool> {
-    if v.is_instance_of::<PyInt>() {
-        return Ok(true);
-    }
-    let name = v.get_type().name()?.to_string();
-    Ok(name.starts_with("int") || name.starts_with("uint"))
+    Ok(v.is_instance_of::<PyInt>() || v.hasattr("__index__")?)
 }
 
-/// Whether a value is a complex number (Python's or numpy's), which a float conversion would
-/// take by dropping its imaginary part with only a warning.
+/// Whether a value is a complex number that is not a real one (Python's `complex`, numpy's
+/// `complex64` .. `clongdouble`: `numbers.Complex` but not `numbers.Real`), which a float
+/// conversion would take by dropping its imaginary part with only a warning.
 fn is_complex(v: &Bound<'_, PyAny>) -> PyResult<bool> {
-    Ok(v.is_instance_of::<pyo3::types::PyComplex>()
-        || v.get_type().name()?.to_string().starts_with("complex"))
+    let numbers = v.py().import("numbers")?;
+    Ok(
+        v.is_instance(&numbers.getattr("Complex")?)?
+            && !v.is_instance(&numbers.getattr("Real")?)?,
+    )
 }
 
 /// A dict of columns read once: each key, its values when a column (else None), and the value.
@@ -821,7 +822,7 @@ fn ik<'py>(
     let design = one_design(design)?;
     let points = rows3(&points, "points")?;
     let mechanism = Mechanism::new(&design);
-    let assembled = mechanism.assembled();
+    let (assembled, defined) = (mechanism.assembled(), mechanism.defined());
     let out = PyDict::new(py);
     // One `ik` report a point: its test (as the evaluators do it) and the mechanism's values.
     let model = mechanism.model();
@@ -833,18 +834,11 @@ fn ik<'py>(
     let mut reason = Vec::with_capacity(points.len());
     let mut inv = Vec::with_capacity(points.len());
     for report in &reports {
-        // A design that cannot be assembled has no workspace: every point fails as no IK.
+        // A 3-PUU that cannot be assembled has no workspace: every point fails as no IK.
         let (code, v) = match report.point {
-            Ok(v) if assembled => (0u8, v),
+            Ok(v) if defined => (0u8, v),
             Ok(_) => (dexmap::kernel::NO_IK, f64::NAN),
-            Err(code) => (
-                if assembled {
-                    code
-                } else {
-                    dexmap::kernel::NO_IK
-                },
-                f64::NAN,
-            ),
+            Err(code) => (if defined { code } else { dexmap::kernel::NO_IK }, f64::NAN),
         };
         feasible.push(code == 0);
         reason.push(code);
@@ -1143,6 +1137,7 @@ fn sweep<'py>(
 /// line's flags (`--resume`, `--force`, `--out`).
 fn keyword_words(text: &str) -> String {
     text.replace("--resume", "resume=True")
+        .replace("--refine", "refine=True")
         .replace("--force", "force=True")
         .replace("--out", "out")
 }

@@ -140,8 +140,11 @@ UNASSEMBLED_DELTA = [
         # Feasible (lower mode), unreachable, angle low and high, ball joint, upper mode.
         (["rotary-delta"], [[30, -20, -750], [0, 0, -3000], [150, 400, -400],
                             [450, 0, -900], [0, 400, -400], [0, 0, 500]]),
-        # A design that cannot be assembled: every point is no_ik, even one every limb passes.
+        # A rotary delta whose reference pose cannot be assembled: its points are tested as any
+        # (its workspace does not depend on that pose; seen: every point was no_ik).
         (UNASSEMBLED_DELTA, [[7.5, 26.7, -1.0], [0, 0, -3000]]),
+        # A 3-PUU that cannot be assembled: every point is no_ik (the CLI's not_assembled).
+        (["--a=8", "--b=1", "--l=2", "--alpha=45", "--stroke=2"], [[0, 0, -1], [0, 0, -3]]),
     ],
 )
 def test_ik_reasons_equal_the_cli(cli, args, points):
@@ -154,7 +157,7 @@ def test_ik_reasons_equal_the_cli(cli, args, points):
         assert got["assembled"] == want["assembled"]
         name = got["reason_names"][got["reason"][i]]
         assert name == ("feasible" if want["feasible"] else
-                        "no_ik" if not want["assembled"] else want["reason"])
+                        "no_ik" if want["reason"] == "not_assembled" else want["reason"])
         if want["feasible"]:
             assert got["inverse_condition"][i] == want["inverse_condition"]
         else:
@@ -286,3 +289,26 @@ def test_grid_dict_errors_name_the_key_not_a_line_of_generated_text():
 def test_designs_validates_and_multiplies_ratios_out():
     [d] = dexmap.designs({"ratios": True, "a": 3, "b": 2, "l": 4, "alpha": 75, "stroke": 2})
     assert (d["a"], d["b"], d["l"], d["mechanism"]) == (6.0, 4.0, 8.0, "3-puu")
+
+
+def test_a_rotary_delta_unassembled_at_its_reference_pose_keeps_its_workspace():
+    # Seen: every point of such a design was no_ik and its volume 0, though its points pass
+    # every constraint of the model.
+    design = {
+        "mechanism": "rotary-delta",
+        "base": 213.5239832181322,
+        "platform": 82.56463475455871,
+        "arm": 394.23392831767046,
+        "forearm": 383.1346716738816,
+        "theta_min": 13.51323652393367,
+        "theta_max": 81.5625542306415,
+        "ball": 55.30030862590379,
+    }
+    got = dexmap.evaluate(design, res=24, backend="cpu")
+    assert not got["assembled"][0] and got["volume"][0] > 4e7
+    field = dexmap.field(design, res=24, backend="cpu")
+    assert field.feasible_voxels == 382
+    i, j, k = np.argwhere(field.reason == 0)[:5].T
+    points = np.stack([field.centres(0)[i], field.centres(1)[j], field.centres(2)[k]], axis=1)
+    ik = dexmap.ik(design, points)
+    assert not ik["assembled"] and ik["feasible"].all()

@@ -2,6 +2,7 @@
 pinned to the behaviour it now has."""
 
 import math
+import pathlib
 
 import numpy as np
 import pytest
@@ -44,17 +45,20 @@ def test_complex_values_are_refused_not_cut_to_their_real_part():
     # Seen: a complex column lost its imaginary part with only a numpy warning.
     with pytest.raises(ValueError, match="alpha .* complex"):
         dexmap.evaluate({**DESIGN, "alpha": np.array([75 + 5j, 45])}, backend="cpu")
-    with pytest.raises(ValueError, match="complex"):
-        dexmap.designs({**DESIGN, "alpha": 75 + 0j})
+    for value in [75 + 0j, np.complex64(75), np.clongdouble(75)]:
+        with pytest.raises(ValueError, match="complex"):
+            dexmap.designs({**DESIGN, "alpha": value})
 
 
 def test_integer_names_keep_their_digits():
     # Seen: name=np.array([7, 8]) gave the names '7.0' and '8.0'.
     got = dexmap.designs({**DESIGN, "name": np.array([7, 8]), "a": [3, 3]})
     assert [d["name"] for d in got] == ["7", "8"]
+    for kind in [np.int8, np.uint16, np.longlong, np.ulonglong]:
+        assert dexmap.designs({**DESIGN, "name": kind(7)})[0]["name"] == "7", kind
 
 
-def test_paths_are_taken_as_design_and_grid_files(tmp_path):
+def test_paths_are_taken_as_design_and_grid_files(tmp_path, monkeypatch):
     # Seen: pathlib.Path was refused as "designs must be a preset's name, a dict, ... not PosixPath".
     design = tmp_path / "d.toml"
     design.write_text('ratios = true\na = 3\nb = 2\nl = 4\nalpha = 75\nstroke = 2\n')
@@ -65,6 +69,12 @@ def test_paths_are_taken_as_design_and_grid_files(tmp_path):
     assert dexmap.field(design, res=16, backend="cpu").feasible_voxels > 0
     assert dexmap.ik(design, [0, 0, -7])["reason"].shape == (1,)
     assert dexmap.fk(design, [0, 0, 0])["ok"].shape == (1,)
+    # A path object is a file, even one named like a preset.
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "paper-max-sur").write_text(design.read_text())
+    as_file = dexmap.evaluate(pathlib.Path("paper-max-sur"), res=16, backend="cpu")
+    assert as_file["volume"].tolist() == want
+    assert dexmap.evaluate("paper-max-sur", res=16, backend="cpu")["volume"].tolist() != want
     grid = tmp_path / "g.toml"
     grid.write_text('ratios = true\na = [2.5, 3]\nb = [1.5]\nl = [3.5]\nalpha = [75]\nres = 16\n')
     by_path = dexmap.sweep(grid, backend="cpu")

@@ -37,9 +37,11 @@ pub struct Cli {
 pub enum Command {
     /// Evaluate one design: workspace volume, GDI, SUR and the mixed index on a voxel grid.
     Eval(EvalArgs),
-    /// Inverse kinematics at a platform position: slider displacements, cone angles, feasibility.
+    /// Inverse kinematics at a platform position: the actuators' values (3-PUU slider
+    /// displacements, rotary-delta arm angles), the joints' angles, feasibility.
     Ik(IkArgs),
-    /// Forward kinematics from slider displacements: the working solution and all real ones.
+    /// Forward kinematics from the actuators' values (--d for the 3-PUU, --angles for the rotary
+    /// delta): the working solution and all real ones.
     Fk(FkArgs),
     /// Time the evaluation of a design (after a warm-up) and print voxels per second.
     Bench(BenchArgs),
@@ -66,8 +68,13 @@ pub enum Command {
         /// The shell to complete for.
         shell: clap_complete::Shell,
     },
-    /// Print the manual page (roff) to standard output: `dexmap man > dexmap.1`.
-    Man,
+    /// Print a manual page (roff) to standard output: `dexmap man > dexmap.1`, and a command's
+    /// own page (its options), as the first one's list names them: `dexmap man eval >
+    /// dexmap-eval.1`.
+    Man {
+        /// The command whose page to print (eval, sweep, ...); without it, dexmap's own page.
+        command: Option<String>,
+    },
 }
 
 fn parse_px(s: &str) -> Result<u32, String> {
@@ -138,8 +145,9 @@ pub struct RenderArgs {
     #[arg(long)]
     pub force: bool,
     /// The 1/κ range of the colour bar, LO,HI with 0 <= LO < HI <= 1 (the same for every
-    /// picture, to compare designs); by default the range of the workspace's 1/κ.
-    #[arg(long, value_parser = parse_range)]
+    /// picture, to compare designs); by default the range of the workspace's 1/κ, padded by 2 %
+    /// of it (at least 0.005) either way.
+    #[arg(long, value_parser = parse_range, allow_hyphen_values = true)]
     pub range: Option<crate::colormap::ColorRange>,
     #[command(flatten)]
     pub regions: RegionArgs,
@@ -182,12 +190,14 @@ pub struct ExportArgs {
     /// Output file (default: <design name>.<format>).
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
-    /// PLY, VTP: every voxel, not only the feasible ones.
+    /// PLY, VTP: every voxel, not only the feasible ones (an infeasible one's 1/κ is NaN in a
+    /// VTP, 0 in a PLY, which has no missing value: its fail_reason tells it apart).
     #[arg(long)]
     pub all: bool,
     /// PLY: the 1/κ range of the colours, LO,HI with 0 <= LO < HI <= 1 (as render's --range); by
-    /// default the range of the feasible voxels' 1/κ.
-    #[arg(long, value_parser = parse_range)]
+    /// default the range of the feasible voxels' 1/κ, padded by 2 % of it (at least 0.005) either
+    /// way, as the renders pick it.
+    #[arg(long, value_parser = parse_range, allow_hyphen_values = true)]
     pub range: Option<crate::colormap::ColorRange>,
     /// Replace the output file if it exists.
     #[arg(long)]

@@ -16,7 +16,7 @@ pub(super) fn bench(args: BenchArgs) -> Result<()> {
     // voxels/s", exit 0): refused as a render of it is.
     let m = crate::mechanism::Mechanism::new(&design);
     if crate::evaluate::design_grid(&m, args.res).is_none() {
-        let why = if m.assembled() {
+        let why = if m.defined() {
             "no pose is reachable for certain"
         } else {
             design.mechanism.unassembled_reason()

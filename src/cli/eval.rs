@@ -45,7 +45,12 @@ pub(super) fn eval(args: EvalArgs) -> Result<()> {
     )?
     .pop()
     .expect("one design in, one metrics out");
-    if let (Some(tol), Some(false)) = (tol, reached) {
+    if let (Some(tol), Some(false), 0) = (tol, reached, metrics.feasible_voxels) {
+        crate::notice(&format!(
+            "--tol {} not reached by --max-res {max_res}: no voxel of the grid shows the workspace there (thinner than a voxel), so V and GDI are unknown",
+            show_number(tol)
+        ));
+    } else if let (Some(tol), Some(false)) = (tol, reached) {
         crate::notice(&format!(
             "--tol {} not reached by --max-res {}: V ± {:.2} %, GDI ± {:.2} % there{} (a higher --max-res may reach it)",
             show_number(tol),
@@ -302,13 +307,34 @@ fn designs_of(text: &str, origin: &str, base: &DesignInput, ratios: bool) -> Res
         let head_fields: Vec<(String, String)> =
             head.iter().map(|k| (k.clone(), String::new())).collect();
         once(1, &head_fields)?;
-        for (n, rec) in rdr.records().enumerate() {
-            let rec = rec.map_err(|e| bad(n + 2, e.to_string()))?;
+        // A record's own line, from the byte it starts at (seen: its count plus one, wrong
+        // after a blank line or a cell of several lines; the reader's line count skips blank
+        // lines too).
+        let line_at = |byte: u64| {
+            // The reader's position is where it began: before the blank lines it skipped.
+            let start = text.as_bytes()[(byte as usize).min(text.len())..]
+                .iter()
+                .position(|&b| b != b'\n' && b != b'\r')
+                .map_or(text.len(), |n| byte as usize + n);
+            crate::design::line_column(text, start).0
+        };
+        let mut record = csv::StringRecord::new();
+        loop {
+            let line = line_at(rdr.position().byte());
+            match rdr.read_record(&mut record) {
+                Ok(false) => break,
+                Ok(true) => {}
+                Err(e) => {
+                    let at = e.position().map_or(line, |p| line_at(p.byte()));
+                    return Err(bad(at, e.to_string()).into());
+                }
+            }
+            let line = record.position().map_or(line, |p| line_at(p.byte()));
             rows.push((
-                n + 2,
+                line,
                 head.iter()
                     .cloned()
-                    .zip(rec.iter().map(str::to_string))
+                    .zip(record.iter().map(str::to_string))
                     .collect(),
             ));
         }

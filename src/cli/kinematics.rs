@@ -23,9 +23,9 @@ pub(super) fn ik(args: IkArgs) -> Result<()> {
     let m = Mechanism::new(&design);
     let p = Vec3::from(args.p);
     let report = m.model().ik_report(&p);
-    let assembled = report.assembled;
-    let feasible = assembled && report.point.is_ok();
-    let inv_cond = report.point.ok().filter(|_| assembled);
+    let (assembled, defined) = (report.assembled, report.defined);
+    let feasible = defined && report.point.is_ok();
+    let inv_cond = report.point.ok().filter(|_| defined);
     // The report gives reason codes; what is printed is their keys.
     let kind = design.mechanism;
     let reasons: Vec<Vec<&str>> = report
@@ -38,7 +38,7 @@ pub(super) fn ik(args: IkArgs) -> Result<()> {
         for (key, value) in &report.members {
             v.insert(key.to_string(), value.to_json());
         }
-        let reason = if !assembled {
+        let reason = if !defined {
             Some("not_assembled")
         } else {
             report.point.err().map(|c| kind.reason_key(c))
@@ -70,7 +70,7 @@ pub(super) fn ik(args: IkArgs) -> Result<()> {
         for (label, text) in &lines.notes {
             field!(label, "{text}");
         }
-        if !assembled {
+        if !defined {
             field!(
                 "workspace",
                 "empty: {}",

@@ -2,7 +2,7 @@
 //! generated from the schema in `args.rs`.
 
 use super::args::Cli;
-use super::output_error;
+use super::{output_error, InputError};
 use anyhow::Result;
 use clap::CommandFactory;
 
@@ -13,9 +13,29 @@ pub(super) fn completions(shell: clap_complete::Shell) -> Result<()> {
     Ok(())
 }
 
-pub(super) fn man() -> Result<()> {
+/// dexmap(1), or with `command` that command's page, dexmap-<command>(1), which the first page's
+/// list of commands names (seen: it named pages nothing wrote, so no option of any command was
+/// in the manual).
+pub(super) fn man(command: Option<&str>) -> Result<()> {
+    let mut cmd = Cli::command().disable_help_subcommand(true);
+    // Built, each command has its page's name: "dexmap-eval".
+    cmd.build();
+    let page = match command {
+        None => cmd,
+        Some(name) => match cmd.find_subcommand(name) {
+            Some(sub) => sub.clone(),
+            None => {
+                let names: Vec<&str> = cmd.get_subcommands().map(|c| c.get_name()).collect();
+                return Err(InputError(format!(
+                    "man {name}: no such command; give one of {}, or none for dexmap's own page",
+                    names.join(", ")
+                ))
+                .into());
+            }
+        },
+    };
     let mut text = Vec::new();
-    clap_mangen::Man::new(Cli::command())
+    clap_mangen::Man::new(page)
         .render(&mut text)
         .map_err(output_error)?;
     out!("{}", String::from_utf8_lossy(&text));

@@ -83,7 +83,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Render(args) => render::render(args),
         Command::Export(args) => export::export(args),
         Command::Completions { shell } => man::completions(shell),
-        Command::Man => man::man(),
+        Command::Man { command } => man::man(command.as_deref()),
     }
 }
 
@@ -172,8 +172,8 @@ pub fn output_error(e: std::io::Error) -> anyhow::Error {
 ///
 /// | class          | code | errors |
 /// |----------------|------|--------|
-/// | `Usage`        | 2    | the user's input: a flag, a design, a `--designs` file, a grid file, a requirement; a results folder that is not what `--resume` or `merge` needs (another sweep's, unfinished, rows that do not read, no sweep.json); an output that exists, without `--force`; an `--out` that is no regular file (a device, a FIFO, a folder) or no folder (a file, `/`); a GPU setting that cannot be used (`DEXMAP_SUBGROUPS`, `DEXMAP_GPU_TIMEOUT`); an output folder that another run holds |
-/// | `Failure`      | 1    | what dexmap could not do: make a folder or write a file (a full disk, a read-only folder, one that cannot be locked, a lock file that is a link or a folder), the GPU, the label font, a picture, a design without a workspace to draw, standard output (`> /dev/full`) |
+/// | `Usage`        | 2    | the user's input: a flag, a design, a `--designs` file, a grid file, a requirement; a results folder that is not what `--resume` or `merge` needs (another sweep's, unfinished, rows that do not read, no sweep.json); an output that exists, without `--force`; an `--out` that is no regular file (a device, a FIFO, a folder) or no folder (a file, `/`); a GPU setting that cannot be used (`DEXMAP_SUBGROUPS`, `DEXMAP_GPU_TIMEOUT`) or a `DEXMAP_FONT` that is no font; a render, export or bench of a design with nothing to draw or time; an output folder that another run holds |
+/// | `Failure`      | 1    | what dexmap could not do: make a folder or write a file (a full disk, a read-only folder, one that cannot be locked, a lock file that is a link or a folder), the GPU, a picture, standard output (`> /dev/full`) |
 /// | `Interrupted`  | 130  | Ctrl-C or SIGTERM stopped a command (128 + SIGINT) |
 /// | `ClosedOutput` | 0    | the reader of standard output (`head`) closed it: no message |
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -24,7 +24,9 @@ pub fn metrics_table(m: &Metrics) -> String {
     let mut line = |k: &str, v: String| s.push_str(&format!("{k:<12} {v}\n"));
     line("design", m.design.to_string());
     line("backend", m.backend.clone());
-    if !m.assembled {
+    // Where that is why it is empty (a 3-PUU that cannot be assembled; a rotary delta's
+    // workspace does not depend on its reference pose).
+    if !m.has_grid() && !crate::mechanism::Mechanism::new(&m.design).defined() {
         line(
             "workspace",
             format!("empty: {}", m.design.mechanism.unassembled_reason()),

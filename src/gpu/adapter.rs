@@ -31,6 +31,15 @@ pub struct AdapterSummary {
 
 pub fn summary(adapter: &wgpu::Adapter) -> AdapterSummary {
     let info = adapter.get_info();
+    // As the evaluator would take it; `DEXMAP_SUBGROUPS=1` where the adapter has none (its
+    // error) is shown as the tree.
+    let (vpt, subgroups) = (
+        super::voxels_per_thread_setting().ok().flatten(),
+        super::subgroups_setting().ok().flatten(),
+    );
+    let shape = super::kernel_shape(adapter, vpt, subgroups)
+        .or_else(|_| super::kernel_shape(adapter, vpt, Some(false)))
+        .expect("the tree is always offered");
     let limits = adapter.limits();
     AdapterSummary {
         name: info.name,
@@ -46,13 +55,9 @@ pub fn summary(adapter: &wgpu::Adapter) -> AdapterSummary {
         max_compute_invocations_per_workgroup: limits.max_compute_invocations_per_workgroup,
         max_compute_workgroup_storage_size: limits.max_compute_workgroup_storage_size,
         max_storage_buffers_per_shader_stage: limits.max_storage_buffers_per_shader_stage,
-        voxels_per_thread: super::voxels_per_thread_setting()
-            .ok()
-            .flatten()
-            .unwrap_or_else(|| super::shaders::voxels_per_thread(info.device_type)),
+        voxels_per_thread: shape.voxels_per_thread,
         subgroup_sizes: [info.subgroup_min_size, info.subgroup_max_size],
-        subgroups: super::has_subgroups(adapter)
-            && super::subgroups_setting().ok().flatten().unwrap_or(true),
+        subgroups: shape.subgroups,
     }
 }
 

@@ -29,8 +29,8 @@ pub use error::GpuError;
 pub use pipelines::compile_abandoned;
 use pipelines::{compile_all, BufferPool};
 pub use settings::{
-    check_settings, gpu_timeout, has_subgroups, subgroups_setting, voxels_per_thread_setting,
-    MAX_VOXELS_PER_THREAD,
+    check_settings, gpu_timeout, has_subgroups, kernel_shape, subgroups_setting,
+    voxels_per_thread_setting, MAX_VOXELS_PER_THREAD,
 };
 pub use shaders::{VOXELS_PER_THREAD, VOXELS_PER_THREAD_SOFTWARE, WORKGROUP_SIZE};
 
@@ -133,6 +133,11 @@ impl GpuEvaluator {
         self.info.device_type
     }
 
+    /// The adapter's backend (Vulkan, GL, Metal, DX12).
+    pub fn adapter_backend(&self) -> wgpu::Backend {
+        self.info.backend
+    }
+
     fn open(
         adapter: wgpu::Adapter,
         voxels_per_thread: Option<u32>,
@@ -141,18 +146,8 @@ impl GpuEvaluator {
         let info = adapter.get_info();
         let limits = adapter.limits();
         let offered = has_subgroups(&adapter);
-        let subgroups = match subgroups {
-            Some(true) if !offered => {
-                return Err(GpuError::Unsupported {
-                    setting: "DEXMAP_SUBGROUPS=1",
-                    wanted: "subgroup operations (of 4 or more invocations)",
-                    adapter: info.name.clone(),
-                })
-            }
-            Some(wanted) => wanted,
-            None => offered,
-        };
-        let required_features = if subgroups {
+        let shape = kernel_shape(&adapter, voxels_per_thread, subgroups)?;
+        let required_features = if shape.subgroups {
             wgpu::Features::SUBGROUP
         } else {
             wgpu::Features::empty()
@@ -182,10 +177,6 @@ impl GpuEvaluator {
                 fault.lock().unwrap().get_or_insert(e.to_string());
             }));
         }
-        let shape = KernelShape::new(
-            voxels_per_thread.unwrap_or_else(|| shaders::voxels_per_thread(info.device_type)),
-            subgroups,
-        );
         let timeout = gpu_timeout()?;
         let colorize_pipeline = compile_all(
             &device,
@@ -220,6 +211,18 @@ impl GpuEvaluator {
     /// Voxels per workgroup of the reduce kernel on this adapter.
     pub fn voxels_per_workgroup(&self) -> u64 {
         u64::from(WORKGROUP_SIZE) * u64::from(self.shape.voxels_per_thread)
+    }
+
+    /// Compiles every mechanism's kernels now rather than on first use. For a process that
+    /// shares one evaluator between threads: a GL adapter holds one context lock through a
+    /// compile (one was seen to take minutes), and wgpu's GL backend panics when another thread
+    /// waits more than a second for that lock (seen in the tests, run in parallel, on a machine
+    /// with Mesa's GL and no Vulkan).
+    pub fn compile_every_mechanism(&self) -> Result<(), GpuError> {
+        for kind in MechanismKind::ALL {
+            self.pipelines(kind)?;
+        }
+        Ok(())
     }
 
     /// The pipelines of a mechanism, compiled on first use.
@@ -889,6 +892,30 @@ impl GpuEvaluator {
         self.read_range(staging, staging.size(), submission)
     }
 
+    /// Waits for `submission` up to the timeout, in slices of at most [`WAIT_SLICE`]: wgpu's GL
+    /// backend cuts any one wait to 2³² ns (4.3 s) and then reports a timeout, which ended GL
+    /// work long before `DEXMAP_GPU_TIMEOUT`; and it holds the GL context's lock through a wait.
+    fn wait(&self, submission: wgpu::SubmissionIndex) -> Result<(), GpuError> {
+        let start = std::time::Instant::now();
+        loop {
+            let left = self.timeout.saturating_sub(start.elapsed());
+            let slice = left.min(WAIT_SLICE);
+            match self.device.poll(wgpu::PollType::Wait {
+                submission_index: Some(submission.clone()),
+                timeout: Some(slice),
+            }) {
+                Ok(_) => return Ok(()),
+                Err(wgpu::PollError::Timeout) if left > slice => continue,
+                Err(wgpu::PollError::Timeout) => {
+                    self.timed_out
+                        .store(true, std::sync::atomic::Ordering::SeqCst);
+                    return Err(GpuError::Timeout(self.timeout.as_secs_f64()));
+                }
+                Err(other) => return Err(GpuError::Readback(other.to_string())),
+            }
+        }
+    }
+
     /// The first `size` bytes of a staging buffer once `submission` is done.
     fn read_range(
         &self,
@@ -900,19 +927,7 @@ impl GpuEvaluator {
         staging.map_async(wgpu::MapMode::Read, ..size, move |r| {
             let _ = tx.send(r);
         });
-        self.device
-            .poll(wgpu::PollType::Wait {
-                submission_index: Some(submission),
-                timeout: Some(self.timeout),
-            })
-            .map_err(|e| match e {
-                wgpu::PollError::Timeout => {
-                    self.timed_out
-                        .store(true, std::sync::atomic::Ordering::SeqCst);
-                    GpuError::Timeout(self.timeout.as_secs_f64())
-                }
-                other => GpuError::Readback(other.to_string()),
-            })?;
+        self.wait(submission)?;
         self.check_fault()?;
         match rx.recv_timeout(Duration::from_secs(5)) {
             Ok(Ok(())) => {}
@@ -927,6 +942,11 @@ impl GpuEvaluator {
         Ok(data)
     }
 }
+
+/// The longest single wait for a submission ([`GpuEvaluator::wait`]): well under the 4.3 s that
+/// wgpu's GL backend allows one, and under the 1 s for which it lets another thread wait for the
+/// GL context's lock before it panics.
+pub const WAIT_SLICE: Duration = Duration::from_millis(250);
 
 /// One dispatch's worth of designs and segments.
 #[derive(Default)]

@@ -2,7 +2,7 @@
 //! with the variable's name and its allowed range.
 
 use super::adapter;
-use super::shaders::{self, WORKGROUP_SIZE};
+use super::shaders::{self, KernelShape, WORKGROUP_SIZE};
 use super::GpuError;
 use std::time::Duration;
 
@@ -84,4 +84,32 @@ pub fn voxels_per_thread_setting() -> Result<Option<u32>, GpuError> {
             range: "a whole number from 1 to 64",
         }),
     }
+}
+
+/// The reduce kernel's shape on `adapter` under the settings given (`DEXMAP_VOXELS_PER_THREAD`,
+/// `DEXMAP_SUBGROUPS`, as [`voxels_per_thread_setting`] and [`subgroups_setting`] read them):
+/// the voxels per thread set, else the adapter's default; subgroup sums as set (an error where
+/// the adapter has none), else where it offers them. One rule for the evaluator and `info`.
+pub fn kernel_shape(
+    adapter: &wgpu::Adapter,
+    voxels_per_thread: Option<u32>,
+    subgroups: Option<bool>,
+) -> Result<KernelShape, GpuError> {
+    let info = adapter.get_info();
+    let offered = has_subgroups(adapter);
+    let subgroups = match subgroups {
+        Some(true) if !offered => {
+            return Err(GpuError::Unsupported {
+                setting: "DEXMAP_SUBGROUPS=1",
+                wanted: "subgroup operations (of 4 or more invocations)",
+                adapter: info.name,
+            })
+        }
+        Some(wanted) => wanted,
+        None => offered,
+    };
+    Ok(KernelShape::new(
+        voxels_per_thread.unwrap_or_else(|| shaders::voxels_per_thread(info.device_type)),
+        subgroups,
+    ))
 }

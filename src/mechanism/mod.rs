@@ -115,9 +115,15 @@ impl Mechanism {
         each_mechanism!(self, m => m)
     }
 
-    /// Whether the reference pose can be assembled; when not, the workspace is empty.
+    /// Whether the reference pose can be assembled (see [`Model::assembled`]).
     pub fn assembled(&self) -> bool {
         self.model().assembled()
+    }
+
+    /// Whether the constraints of a point are defined; when not (a 3-PUU that cannot be
+    /// assembled), the workspace is empty (see [`Model::defined`]).
+    pub fn defined(&self) -> bool {
+        self.model().defined()
     }
 
     /// A pose known to be feasible (the home pose), where there is one.

@@ -76,8 +76,9 @@ impl MechanismKind {
         self.reasons()[usize::from(code) - 1].key
     }
 
-    /// Why a design of this mechanism can have an empty workspace: its reference pose cannot be
-    /// assembled (one text for every report that says so).
+    /// Why a design whose constraints are not defined (`Mechanism::defined`: a 3-PUU) has an
+    /// empty workspace: its reference pose cannot be assembled (one text for every report that
+    /// says so).
     pub fn unassembled_reason(self) -> &'static str {
         self.spec().unassembled_reason
     }

@@ -3,7 +3,7 @@
 //! and meshes for CAD: the workspace's closed surface with the usable cylinder and box as STL
 //! or OBJ ([`super::mesh`]). Files are written through a temporary name.
 
-use super::io::{write_all_atomic, write_atomic, FileLock, LockError};
+use super::io::{write_all_atomic, write_atomic, FileLock};
 use super::render::RenderError;
 use crate::backend::Backend;
 use crate::colormap::ColorRange;
@@ -184,12 +184,6 @@ pub fn export(
 ) -> Result<ExportSummary, RenderError> {
     // The file itself is locked for the write (its lock removed after); see FileLock.
     let _lock = FileLock::acquire(path)?;
-    // The files beside it (an STL's regions), refused before any work as the file itself is.
-    for file in files_of(format, path).iter().skip(1) {
-        if let Some(why) = super::io::unfit_output_file(file) {
-            return Err(LockError::Unfit(why).into());
-        }
-    }
     let m = Mechanism::new(design);
     // The evaluation `eval` makes at this resolution, and its grid: the box's, grown where its
     // outer layer was not empty, or one fitted to a thin workspace (which the box's grid may
@@ -198,7 +192,7 @@ pub fn export(
     let grid = evaluated.grid.ok_or_else(|| {
         // Why it is empty where the model says (a design that cannot be assembled), as `render`
         // and `eval` say it.
-        let why = if m.assembled() {
+        let why = if m.defined() {
             "the workspace is empty".to_string()
         } else {
             format!(
@@ -433,7 +427,7 @@ fn ply(
     let reasons = reasons.join(", ");
     let (lo, hi) = (range.lo, range.hi);
     let header = format!(
-        "ply\nformat binary_little_endian 1.0\ncomment dexmap {kind} workspace voxels; quality = inv_condition = 1/kappa; fail_reason 0 = feasible, {reasons}\ncomment colours: viridis over 1/kappa {lo} .. {hi}\nelement vertex {count}\nproperty float x\nproperty float y\nproperty float z\nproperty float quality\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nproperty float inv_condition\nproperty uchar fail_reason\nend_header\n"
+        "ply\nformat binary_little_endian 1.0\ncomment dexmap {kind} workspace voxels; quality = inv_condition = 1/kappa (0 where fail_reason is not 0: PLY has no value for none); fail_reason 0 = feasible, {reasons}\ncomment colours: viridis over 1/kappa {lo} .. {hi}\nelement vertex {count}\nproperty float x\nproperty float y\nproperty float z\nproperty float quality\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nproperty float inv_condition\nproperty uchar fail_reason\nend_header\n"
     );
     let mut out = header.into_bytes();
     out.extend(body);

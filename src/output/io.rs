@@ -86,9 +86,11 @@ pub fn write_atomic_with<E: From<WriteError>>(
 }
 
 /// Writes several files as one: every one to its temporary first, and only when all are
-/// written are they renamed over their targets, so that a failure (a full disk) leaves none of
-/// them half-done, nor some new beside others old (an STL beside its regions' files, a render's
-/// slices beside its top view).
+/// written are they renamed over their targets, so that a failure while writing (a full disk,
+/// the usual one) leaves none of them changed, rather than some new beside others old (an STL
+/// beside its regions' files, a render's slices beside its top view). Only a rename that fails
+/// after others succeeded (rare: each temporary sits beside its target), or a kill between the
+/// renames, can still leave the set mixed.
 pub fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<(), WriteError> {
     let written = files
         .iter()

@@ -689,7 +689,7 @@ pub fn render(
     opts: &RenderOptions,
 ) -> Result<Rendered, RenderError> {
     let m = Mechanism::new(design);
-    if !m.assembled() {
+    if !m.defined() {
         let why = design.mechanism.unassembled_reason();
         return Err(RenderError::Empty(format!(
             "{}: {why}, so the workspace is empty and there is nothing to render",
@@ -709,12 +709,6 @@ pub fn render(
         .out
         .join(format!("slices_{}.png", AXIS_NAMES[opts.axis.index()]));
     let top_path = opts.out.join("top.png");
-    // Refused before any drawing where a folder or a device stands at a picture's name.
-    for path in [&slices_path, &top_path] {
-        if let Some(why) = super::io::unfit_output_file(path) {
-            return Err(LockError::Unfit(why).into());
-        }
-    }
     let draw_err = |e: Box<dyn std::error::Error>| RenderError::Draw(e.to_string());
 
     // The top view: `auto` is the worst 1/κ over z with a requirement or a floor (the weak spots

@@ -453,8 +453,14 @@ impl SweepGrid {
         let wd: Option<Spanned<Vec<f64>>> = get("wd")
             .map(|v| typed(&v).map_err(|m| key_error("wd", v.span(), m)))
             .transpose()?;
+        // The rule a design file's unit keeps ([`crate::design::check_unit`]).
         let unit: Option<String> = get("unit")
-            .map(|v| typed::<String>(&v).map_err(|m| key_error("unit", v.span(), m)))
+            .map(|v| {
+                let unit = typed::<String>(&v).map_err(|m| key_error("unit", v.span(), m))?;
+                crate::design::check_unit(unit.get_ref())
+                    .map_err(|e| key_error("unit", v.span(), e.to_string()))?;
+                Ok::<_, GridError>(unit)
+            })
             .transpose()?
             .map(Spanned::into_inner);
         let require: Option<Spanned<String>> = get("require")

@@ -184,6 +184,7 @@ pub fn merge(
     }
     fs::create_dir_all(out).map_err(io_err(out))?;
     let _lock = crate::output::io::FolderLock::acquire(out)?;
+    super::check_output_names(out, plot_format.unwrap_or(metas[0].plot_format))?;
     // k-way merge by index; memory holds one row per shard.
     let mut readers = Vec::new();
     let mut header = None;

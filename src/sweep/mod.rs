@@ -399,8 +399,10 @@ pub fn evaluate_to_tol(
     let mut out: Vec<Metrics> = first;
     let mut res = resolution;
     loop {
+        // A workspace empty for certain meets any tol; one that no voxel shows yet (thinner
+        // than a voxel) is tried finer, as any design that does not meet it.
         let open: Vec<usize> = (0..out.len())
-            .filter(|&i| !meets_tol(&out[i], tol) && out[i].feasible_voxels > 0)
+            .filter(|&i| !meets_tol(&out[i], tol))
             .collect();
         if open.is_empty() || res >= max_res {
             break;
@@ -468,21 +470,29 @@ fn outputs_in(folder: &Path) -> Option<PathBuf> {
         .find(|p| p.exists())
 }
 
+/// Each file a run or a merge writes into `out`, refused before any work where it is a folder, a
+/// FIFO or a device (seen: a folder named gdi_vs_sur.png failed the run after its whole
+/// evaluation, as "not a file name").
+pub(crate) fn check_output_names(
+    out: &Path,
+    plot_format: crate::output::plots::PlotFormat,
+) -> Result<(), SweepError> {
+    let files = [RESULTS, SUMMARY, META].map(String::from);
+    for name in files.into_iter().chain(plot_format.files()) {
+        if let Some(why) = crate::output::io::unfit_output_file(&out.join(name)) {
+            return Err(crate::output::io::LockError::Unfit(why).into());
+        }
+    }
+    Ok(())
+}
+
 /// Runs a sweep into `opts.out`.
 pub fn run(backend: &Backend, opts: &SweepOptions) -> Result<SweepReport, SweepError> {
     let start = std::time::Instant::now();
     fs::create_dir_all(&opts.out).map_err(io_err(&opts.out))?;
     // One run at a time in a folder: a second `--resume` would interleave its rows.
     let _lock = crate::output::io::FolderLock::acquire(&opts.out)?;
-    // Each file the run writes, refused before any work where it is a folder, a FIFO or a device
-    // (seen: a folder named gdi_vs_sur.png failed the run after its whole evaluation, as "not a
-    // file name").
-    let files = [RESULTS, SUMMARY, META].map(String::from);
-    for name in files.into_iter().chain(opts.plot_format.files()) {
-        if let Some(why) = crate::output::io::unfit_output_file(&opts.out.join(name)) {
-            return Err(crate::output::io::LockError::Unfit(why).into());
-        }
-    }
+    check_output_names(&opts.out, opts.plot_format)?;
     let results = opts.out.join(RESULTS);
     let meta_path = opts.out.join(META);
     let combinations = opts.grid.combinations_total();
@@ -981,7 +991,15 @@ fn after_pass(
                     .as_mut()
                     .and_then(|q| q.confirmation.as_mut()),
             ) {
-                required::confirm_refined(backend, &meta.rows, resolution, &r.path, next_id, c)?;
+                // Interrupted here, the requirement's answer is confirmed: what stopped is the
+                // refinement's confirmation, and `--resume --refine` redoes it.
+                required::confirm_refined(backend, &meta.rows, resolution, &r.path, next_id, c)
+                    .map_err(|e| match e {
+                        SweepError::InterruptedConfirm => SweepError::InterruptedRefine {
+                            designs: meta.grid_designs,
+                        },
+                        e => e,
+                    })?;
                 // The refined design is the last step that held on the finer grid (the last
                 // step itself when none did: its check says so).
                 let k = c.refined_winner.map_or(0, |id| (id - next_id) as usize);

@@ -109,6 +109,10 @@ fn search(
         }
         best.evaluations += trial.len() as u64;
         let metrics = evaluate_batch(backend, &trial, resolution, rows, true)?;
+        // After the step too, so that a Ctrl-C during the last one is not ignored.
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            return Err(SweepError::InterruptedRefine { designs: done });
+        }
         let winner = metrics
             .iter()
             .zip(&trial)

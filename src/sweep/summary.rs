@@ -395,9 +395,7 @@ impl SummaryBuilder {
         self.add_to_front(c);
     }
 
-    /// The parts of [`Self::add`] that are not rankings by the indices: the largest regions, the
-    /// requirement's ranking and the per-α bests (a SUR > 1 design still has its V and regions).
-    /// The largest workspace and regions (when `crown`: an under-resolved design's V and regions
+    /// The parts of [`Self::add`] that are not rankings by the indices: the largest workspace and regions (when `crown`: an under-resolved design's V and regions
     /// are not known well enough to crown it, a SUR > 1 design is left out of them as of the
     /// optima), and the requirement's count and (when `rank`) ranking.
     fn add_outside_optima(&mut self, c: Candidate, rank: bool, crown: bool) {

@@ -20,12 +20,18 @@ use std::sync::OnceLock;
 /// test that asks.
 pub fn gpu() -> Option<&'static Backend> {
     static GPU: OnceLock<Option<Backend>> = OnceLock::new();
-    GPU.get_or_init(|| match GpuEvaluator::new() {
-        Ok(g) => Some(Backend::Gpu(Box::new(g))),
-        Err(e) if dexmap::backend::in_ci() => panic!("CI=true but no GPU adapter: {e}"),
-        Err(e) => {
-            eprintln!("no GPU adapter ({e}): GPU tests not run on this machine");
-            None
+    // Every kernel compiled before any test uses the evaluator: see `compile_every_mechanism`.
+    GPU.get_or_init(|| {
+        match GpuEvaluator::new().and_then(|g| {
+            g.compile_every_mechanism()?;
+            Ok(g)
+        }) {
+            Ok(g) => Some(Backend::Gpu(Box::new(g))),
+            Err(e) if dexmap::backend::in_ci() => panic!("CI=true but no GPU adapter: {e}"),
+            Err(e) => {
+                eprintln!("no GPU adapter ({e}): GPU tests not run on this machine");
+                None
+            }
         }
     })
     .as_ref()

@@ -11,6 +11,9 @@ impl Model for Puu3 {
     fn assembled(&self) -> bool {
         self.home.is_some()
     }
+    fn defined(&self) -> bool {
+        self.home.is_some()
+    }
     fn home(&self) -> Option<Vec3> {
         self.home
     }

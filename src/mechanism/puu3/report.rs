@@ -63,6 +63,7 @@ pub fn ik_report(m: &Puu3, p: &Vec3) -> IkReport {
         ],
         reasons,
         assembled: m.home.is_some(),
+        defined: m.home.is_some(),
         point: evaluate_point(m, p).map_err(|r| r as u8),
     }
 }

@@ -20,13 +20,12 @@ fn sinusoid_max(a: f64, b: f64, lo: f64, hi: f64) -> f64 {
     best
 }
 
-/// The provable box of a rotary delta's workspace (None when not assembled): every feasible
+/// The provable box of a rotary delta's workspace (None when it is empty): every feasible
 /// point is p = (R − r)u_i + L a_i(θ_i) + ℓ f_i with θ_i within its limits and |f_i·t_i| ≤ sin η,
 /// whose support along e is (R − r)u_i·e + L max_θ(cos θ u_i·e − sin θ e_z) + ℓ max_f f·e, the
 /// last |e| when |e·t_i| ≤ sin η, else sin η |e·t_i| + cos η |e − (e·t_i)t_i|. The box is the
 /// intersection of the three limbs' boxes along ±x, ±y, ±z.
 pub fn workspace_box(m: &RotaryDelta) -> Option<crate::workspace::Aabb> {
-    m.reference?;
     let eta = m.params.ball.to_radians();
     let (sin_eta, cos_eta) = (eta.sin(), eta.cos());
     let mut bbox = crate::workspace::Aabb {

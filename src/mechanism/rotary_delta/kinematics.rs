@@ -155,7 +155,8 @@ pub struct RotaryDelta {
     /// ℓ sin η: the ball-joint test is |p·t_i| ≤ this (f_i·t_i = w_i·t_i/ℓ = p·t_i/ℓ).
     pub ball_reach: f64,
     /// The reference pose: every θ_i at (θ_min + θ_max)/2, the lower FK solution; None when the
-    /// three spheres do not meet there (the design is not assembled and has no workspace).
+    /// three spheres do not meet there (the design is not `assembled`; its workspace, which does
+    /// not depend on that pose, need not be empty).
     pub reference: Option<Vec3>,
     /// The reference pose when the IK's working branch returns the mid angle there, as it does
     /// for every usual design: then it is feasible, which the thin-workspace search relies on.

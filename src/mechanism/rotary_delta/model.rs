@@ -12,6 +12,9 @@ impl Model for RotaryDelta {
     fn assembled(&self) -> bool {
         self.reference.is_some()
     }
+    fn defined(&self) -> bool {
+        true
+    }
     fn home(&self) -> Option<Vec3> {
         self.home
     }
