@@ -124,7 +124,8 @@ pub const DEFAULT_WEIGHTS: [f64; 3] = [0.0, 0.5, 1.0];
 #[derive(Debug, Clone)]
 pub struct Metrics {
     pub design: Design,
-    /// Whether the home pose can be assembled; when not, the workspace is empty.
+    /// Whether the home (3-PUU) or reference (rotary delta) pose can be assembled; when not, a
+    /// 3-PUU's workspace is empty, while a rotary delta's does not depend on it.
     pub assembled: bool,
     /// Workspace volume V (absolute units³).
     pub volume: f64,
