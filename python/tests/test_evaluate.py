@@ -255,6 +255,10 @@ def test_keyboard_interrupt_stops_an_evaluation_within_a_second():
         sent.append(time.monotonic())
         os.kill(os.getpid(), signal.SIGINT)
 
+    # Python's own Ctrl-C handler, whatever this process inherited: a background job starts
+    # with SIGINT ignored, and Python then installs none (seen: "DID NOT RAISE" when the test
+    # suite ran as one).
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.5, interrupt)
     timer.start()
     try:
@@ -264,6 +268,7 @@ def test_keyboard_interrupt_stops_an_evaluation_within_a_second():
     finally:
         timer.cancel()
         timer.join()
+        signal.signal(signal.SIGINT, inherited)
     assert sent, "the evaluation ended before the interrupt: make it bigger"
     assert stopped - sent[0] < 1.5, f"stopped {stopped - sent[0]:.2f} s after Ctrl-C"
     # The cancellation does not leak into the next call.
