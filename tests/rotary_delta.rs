@@ -509,6 +509,6 @@ fn a_design_whose_reference_pose_cannot_be_assembled_keeps_its_workspace() {
         .find(|p| evaluate_point(&m, p).is_ok())
         .unwrap();
     let report_inside = mechanism.model().ik_report(&inside);
-    assert!(!report.assembled && report.defined);
-    assert!(report_inside.point.is_ok() && report_inside.defined);
+    assert!(!report.assembled && mechanism.defined());
+    assert!(report_inside.point.is_ok());
 }

@@ -23,7 +23,7 @@ pub(super) fn ik(args: IkArgs) -> Result<()> {
     let m = Mechanism::new(&design);
     let p = Vec3::from(args.p);
     let report = m.model().ik_report(&p);
-    let (assembled, defined) = (report.assembled, report.defined);
+    let (assembled, defined) = (report.assembled, m.defined());
     let feasible = defined && report.point.is_ok();
     let inv_cond = report.point.ok().filter(|_| defined);
     // The report gives reason codes; what is printed is their keys.

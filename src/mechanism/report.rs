@@ -16,9 +16,6 @@ pub struct IkReport {
     pub reasons: Vec<Vec<u8>>,
     /// Whether the reference pose can be assembled ([`crate::kernel::Model::assembled`]).
     pub assembled: bool,
-    /// Whether the point's constraints are defined ([`crate::kernel::Model::defined`]): if
-    /// not, the workspace is empty and the point is reported `not_assembled`.
-    pub defined: bool,
     /// The point's test as the evaluators do it: Ok(1/κ), or the first failing reason's code.
     pub point: Result<f64, u8>,
 }

@@ -63,7 +63,6 @@ pub fn ik_report(m: &Puu3, p: &Vec3) -> IkReport {
         ],
         reasons,
         assembled: m.home.is_some(),
-        defined: m.home.is_some(),
         point: evaluate_point(m, p).map_err(|r| r as u8),
     }
 }

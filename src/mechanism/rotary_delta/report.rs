@@ -56,7 +56,6 @@ pub fn ik_report(m: &RotaryDelta, p: &Vec3) -> IkReport {
         ],
         reasons,
         assembled: m.reference.is_some(),
-        defined: true,
         point: model::evaluate_point(m, p),
     }
 }
